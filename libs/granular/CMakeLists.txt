@@ -1,0 +1,3 @@
+# trackbed::granular — DEM of rigid sphere clumps (DESIGN.md §3).
+# Must never depend on trackbed::continuum (checked by tests/check_layering.cmake).
+trackbed_add_library(granular DEPS Eigen3::Eigen OpenMP::OpenMP_CXX fmt::fmt spdlog::spdlog Qhull::qhull_r)

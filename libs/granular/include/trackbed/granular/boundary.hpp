@@ -1,0 +1,83 @@
+#pragma once
+/// \file
+/// The DEM boundary interface: what a sphere can touch, and where its reaction
+/// goes (DESIGN.md §3.2, §3.4, §5). Planes, rigid boxes and triangle meshes
+/// implement it in trackbed::granular; the FE face set of the embankment
+/// implements it in trackbed::coupling.
+///
+/// Calls are coarse-grained: one virtual call per boundary per step, each
+/// handling all spheres, so that nothing virtual sits in the per-contact loop.
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace trackbed::granular {
+
+/// Read-only view of the spheres' current state, as a boundary's narrow phase needs it.
+struct SphereView {
+  std::span<const Eigen::Vector3d> position;  ///< sphere centres [m]
+  std::span<const Eigen::Vector3d> velocity;  ///< sphere centre velocities [m/s]
+  std::span<const double> radius;             ///< sphere radii [m], > 0
+};
+
+/// One sphere–boundary contact as found by a boundary's narrow phase.
+struct BoundaryContact {
+  std::int32_t sphere = -1;  ///< index of the sphere in the engine (into SphereView)
+  /// Boundary-local id of the touched feature (plane, box face, triangle, FE face).
+  /// Together with `sphere` and the boundary it keys the tangential contact history.
+  std::int64_t feature = 0;
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();  ///< contact point on the boundary surface [m]
+  Eigen::Vector3d normal =
+      Eigen::Vector3d::UnitZ();  ///< unit surface normal at `point`, towards the sphere centre [-]
+  /// Signed gap between sphere surface and boundary [m]: negative means overlap,
+  /// so the overlap of eq. (1) is x_n = -gap.
+  double gap = 0.0;
+  Eigen::Vector3d velocity =
+      Eigen::Vector3d::Zero();  ///< velocity of the boundary surface at `point` [m/s]
+};
+
+/// Anything spheres can touch. Implementations own their geometry, motion and
+/// broad phase; the engine owns the contact law and the tangential history.
+class Boundary {
+ public:
+  virtual ~Boundary();
+
+  /// Human-readable name for logs and results.
+  [[nodiscard]] virtual std::string name() const = 0;
+
+  /// Index of the boundary's material in the engine's material table; the
+  /// sphere–boundary pair uses the same mixing rule as a sphere–sphere pair
+  /// with the boundary as a sphere of infinite radius.
+  [[nodiscard]] virtual int material() const = 0;
+
+  /// Called once per DEM step before contact detection, with the time at the
+  /// start of the step [s] and the step [s]: move to the current position
+  /// (prescribed motion, interpolated FE motion) and update the broad phase.
+  virtual void begin_step(double time, double dt) = 0;
+
+  /// Narrow phase for all spheres: append to `out` every contact whose gap is
+  /// below `range` [m] (range >= 0; range > 0 lets the engine keep a skin).
+  virtual void find_contacts(const SphereView& spheres, double range,
+                             std::vector<BoundaryContact>& out) = 0;
+
+  /// Receives the forces exerted by the spheres on the boundary [N], one per
+  /// contact of the last find_contacts (same order), applied at `point`.
+  virtual void apply_contact_forces(std::span<const BoundaryContact> contacts,
+                                    std::span<const Eigen::Vector3d> force) = 0;
+
+  /// Called once per DEM step after the spheres moved; a boundary free under
+  /// force (the sleeper) integrates its own motion here.
+  virtual void end_step(double time, double dt) = 0;
+
+  /// Total force [N] received from the spheres in the last step.
+  [[nodiscard]] virtual Eigen::Vector3d force() const = 0;
+  /// Total moment [N m] received in the last step, about the global origin.
+  [[nodiscard]] virtual Eigen::Vector3d moment() const = 0;
+};
+
+}  // namespace trackbed::granular

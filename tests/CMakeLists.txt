@@ -1,0 +1,31 @@
+include(GoogleTest)
+
+# One GoogleTest executable per library (tests/<lib>/*.cpp), plus the
+# integration tests of the app. Test names containing "Slow" are skipped in the
+# sanitizer pass of scripts/test (they still run in the Release pass).
+function(trackbed_add_test_suite name)
+  cmake_parse_arguments(ARG "" "LABEL" "DEPS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp")
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(test_${name} ${sources})
+  target_link_libraries(test_${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(test_${name} PRIVATE
+    TRACKBED_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TRACKBED_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  trackbed_configure_target(test_${name})
+  gtest_discover_tests(test_${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS "${ARG_LABEL}" ENVIRONMENT "OMP_NUM_THREADS=2")
+endfunction()
+
+trackbed_add_test_suite(granular LABEL unit DEPS trackbed::granular)
+trackbed_add_test_suite(continuum LABEL unit DEPS trackbed::continuum)
+trackbed_add_test_suite(coupling LABEL unit DEPS trackbed::coupling)
+if(TRACKBED_BUILD_APPS AND TARGET trackbed_app)
+  trackbed_add_test_suite(integration LABEL integration DEPS trackbed_app)
+endif()
+
+# Layering: granular and continuum never include each other (DESIGN.md §1).
+add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}
+         -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)
+set_tests_properties(layering PROPERTIES LABELS unit)
