@@ -59,4 +59,22 @@ struct Mesh {
       face_sets;  ///< named face sets, e.g. "embankment_top"
 };
 
+/// What validate_mesh() accepts.
+struct MeshValidationOptions {
+  /// Two distinct nodes closer than this are duplicates (a non-conforming
+  /// seam) [m]; a negative value means 1e-9 times the bounding-box diagonal.
+  double coincident_node_tolerance = -1.0;
+  /// Whether nodes that no element references are allowed.
+  bool allow_unused_nodes = false;
+};
+
+/// Checks the invariants of a Mesh and throws std::invalid_argument with a
+/// message naming the offending element, node or set and the fix:
+/// element_block sized like elements and indexing block_names; connectivity
+/// indices in range and distinct within each element; no two nodes within the
+/// coincidence tolerance (duplicate nodes break conformity); every node used by
+/// some element (unless allowed); node and face sets non-empty (an empty set
+/// is an orphan), in range (face numbers 0..5) and free of repeated entries.
+void validate_mesh(const Mesh& mesh, const MeshValidationOptions& options = {});
+
 }  // namespace trackbed::continuum
