@@ -135,6 +135,24 @@ void validate_mesh(const Mesh& mesh, const MeshValidationOptions& options) {
       throw std::invalid_argument(fmt::format(
           "mesh: node set '{}' lists node {} more than once; list each node once", name, *dup));
   }
+  for (const auto& [name, set] : mesh.element_sets) {
+    if (set.empty())
+      throw std::invalid_argument(
+          fmt::format("mesh: element set '{}' is empty (an orphan set); remove it", name));
+    for (std::int32_t v : set)
+      if (v < 0 || v >= ne)
+        throw std::invalid_argument(fmt::format(
+            "mesh: element set '{}' references element {} but the mesh has {} elements; fix the "
+            "set",
+            name, v, ne));
+    std::vector<std::int32_t> sorted = set;
+    std::sort(sorted.begin(), sorted.end());
+    const auto dup = std::adjacent_find(sorted.begin(), sorted.end());
+    if (dup != sorted.end())
+      throw std::invalid_argument(fmt::format(
+          "mesh: element set '{}' lists element {} more than once; list each element once", name,
+          *dup));
+  }
   for (const auto& [name, set] : mesh.face_sets) {
     if (set.empty())
       throw std::invalid_argument(

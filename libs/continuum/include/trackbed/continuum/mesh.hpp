@@ -57,6 +57,9 @@ struct Mesh {
   std::map<std::string, std::vector<std::int32_t>> node_sets;  ///< named node sets
   std::map<std::string, std::vector<FaceRef>>
       face_sets;  ///< named face sets, e.g. "embankment_top"
+  /// Named element sets besides the blocks (e.g. Abaqus *ELSET, Gmsh's extra
+  /// physical groups); element indices.
+  std::map<std::string, std::vector<std::int32_t>> element_sets;
 };
 
 /// What validate_mesh() accepts.
@@ -74,7 +77,8 @@ struct MeshValidationOptions {
 /// indices in range and distinct within each element; no two nodes within the
 /// coincidence tolerance (duplicate nodes break conformity); every node used by
 /// some element (unless allowed); node and face sets non-empty (an empty set
-/// is an orphan), in range (face numbers 0..5) and free of repeated entries.
+/// is an orphan), in range (face numbers 0..5) and free of repeated entries;
+/// element sets likewise.
 void validate_mesh(const Mesh& mesh, const MeshValidationOptions& options = {});
 
 }  // namespace trackbed::continuum
