@@ -41,6 +41,7 @@ PY=/usr/bin/python3
 "$root/scripts/install-deps" --peers
 command -v liggghts >/dev/null || { echo "run_liggghts_compare: liggghts not on PATH after install-deps" >&2; exit 1; }
 mkdir -p "$out"
+out=$(cd "$out" && pwd)  # LIGGGHTS runs inside $out/work: every path below is absolute
 rm -f "$out"/liggghts_*.log "$out"/bench_granular.json
 
 if ((smoke)); then settle_s=300; timed_s=300; settle_c=300; timed_c=300; else
@@ -65,7 +66,13 @@ run_liggghts() {
     vars=(-var settle "$settle_c" -var timed "$timed_c")
   fi
   echo "run_liggghts_compare: LIGGGHTS $case, $np process(es), run $rep/$reps ..."
-  (cd "$out/work" && "${launch[@]}" -in "$here/liggghts/in.dense_$case" "${vars[@]}" \
+  rm -f "$log" "${log%.log}.cpu"
+  local wrap=()
+  # Serial runs also record the CPU seconds of the timed phase (how much of a core
+  # LIGGGHTS really got on the shared box): liggghts/cpu_of_timed_phase.py.
+  ((np == 1)) && wrap=("$PY" "$here/liggghts/cpu_of_timed_phase.py" "$log" "${log%.log}.cpu"
+                       "PEERS settled_coordination" --)
+  (cd "$out/work" && "${wrap[@]}" "${launch[@]}" -in "$here/liggghts/in.dense_$case" "${vars[@]}" \
       -log "$log" -screen "$out/work/screen_${case}_np${np}.txt" >/dev/null) ||
     { echo "run_liggghts_compare: LIGGGHTS $case np$np failed; see $log" >&2; exit 1; }
   grep -a "^Loop time" "$log" | tail -1

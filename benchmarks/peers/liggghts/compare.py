@@ -43,7 +43,12 @@ def parse_liggghts_log(path):
         raise ValueError(f"{path}: no finished timed run (need two 'Loop time' lines and "
                          "'PEERS timed_coordination'); read the log's end for LIGGGHTS's error")
     seconds, procs, steps, atoms = loops[-1]
-    return {"procs": procs, "steps": steps, "atoms": atoms, "loop_s": seconds,
+    cpu = None
+    cpu_file = path[: -len(".log")] + ".cpu"  # from cpu_of_timed_phase.py (serial runs)
+    if os.path.exists(cpu_file):
+        with open(cpu_file) as f:
+            cpu = float(f.read())
+    return {"procs": procs, "steps": steps, "atoms": atoms, "loop_s": seconds, "cpu_s": cpu,
             "sphere_steps_per_s": atoms * steps / seconds,
             "coordination_start": coord.get("settled"), "coordination_end": coord["timed"]}
 
@@ -119,7 +124,9 @@ def main():
             print(f"{case:8} {threads:>3}  {cell(lv) + ' ' + tag:>34}  {cell(ov):>34}  "
                   f"{fmt(ratio, '.2f'):>8}")
             rows.append({"case": case, "threads": threads, "liggghts_procs": ref_procs,
-                         "liggghts": lv, "liggghts_median": lm, "ours": ov, "ours_median": om,
+                         "liggghts": lv, "liggghts_median": lm,
+                         "liggghts_core_share": [r["cpu_s"] / r["loop_s"] for r in lruns
+                                                 if r["cpu_s"]], "ours": ov, "ours_median": om,
                          "ratio": ratio,
                          "liggghts_coordination_end":
                              med([r["coordination_end"] for r in lruns]) if lruns else None,
@@ -132,6 +139,12 @@ def main():
         if r["liggghts_coordination_end"] is not None and r["threads"] == r["liggghts_procs"]:
             print(f"  {r['case']:8} np{r['liggghts_procs']}: {fmt(r['liggghts_coordination_start'], '.2f')}"
                   f" -> {fmt(r['liggghts_coordination_end'], '.2f')}")
+
+    print("\nLIGGGHTS share of a core in the timed phase (CPU s / loop s; < 1: it waited for a core):")
+    for case in ("spheres", "clumps"):
+        shares = [r["cpu_s"] / r["loop_s"] for r in lig.get((case, 1), []) if r["cpu_s"]]
+        if shares:
+            print(f"  {case:8} np1: median {med(shares):.2f} [{min(shares):.2f}..{max(shares):.2f}]")
 
     print("\nTargets (issue 3): ours/LIGGGHTS >= 1.5 on 1 thread; ours 1 -> 2 threads >= 1.8x")
     verdict = {}
