@@ -2,4 +2,6 @@
 
 namespace trackbed::granular {
 Boundary::~Boundary() = default;
+void Boundary::save_state(std::ostream& /*out*/) const {}
+void Boundary::load_state(std::istream& /*in*/) {}
 }  // namespace trackbed::granular

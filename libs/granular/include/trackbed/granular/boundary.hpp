@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <iosfwd>
 #include <limits>
 #include <span>
 #include <string>
@@ -55,9 +56,10 @@ class Boundary {
   /// with the boundary as a sphere of infinite radius.
   [[nodiscard]] virtual int material() const = 0;
 
-  /// Called once per DEM step before contact detection, with the time at the
-  /// start of the step [s] and the step [s]: move to the current position
-  /// (prescribed motion, interpolated FE motion) and update the broad phase.
+  /// Called once per DEM step before contact detection. `time` [s] is the time
+  /// at which this step's contacts are evaluated (the end of the step, t_n + dt)
+  /// and `dt` [s] the step: move there (prescribed motion, interpolated FE
+  /// motion, drift of a free body) and update the broad phase.
   virtual void begin_step(double time, double dt) = 0;
 
   /// Narrow phase for all spheres: append to `out` every contact whose gap is
@@ -70,14 +72,21 @@ class Boundary {
   virtual void apply_contact_forces(std::span<const BoundaryContact> contacts,
                                     std::span<const Eigen::Vector3d> force) = 0;
 
-  /// Called once per DEM step after the spheres moved; a boundary free under
-  /// force (the sleeper) integrates its own motion here.
+  /// Called once per DEM step after the forces of the step were applied, with
+  /// the same `time` as begin_step; a boundary free under force (the sleeper)
+  /// completes its own velocity update (kick) here.
   virtual void end_step(double time, double dt) = 0;
 
   /// Total force [N] received from the spheres in the last step.
   [[nodiscard]] virtual Eigen::Vector3d force() const = 0;
   /// Total moment [N m] received in the last step, about the global origin.
   [[nodiscard]] virtual Eigen::Vector3d moment() const = 0;
+
+  /// Writes the boundary's own dynamic state (pose, velocity of a free body) for
+  /// Engine::save; the default writes nothing (a stateless or time-driven boundary).
+  virtual void save_state(std::ostream& out) const;
+  /// Reads what save_state wrote; the default reads nothing.
+  virtual void load_state(std::istream& in);
 };
 
 }  // namespace trackbed::granular

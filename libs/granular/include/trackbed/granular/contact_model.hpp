@@ -1,0 +1,260 @@
+#pragma once
+/// \file
+/// Contact-force kernels (DESIGN.md §3.2, eqs. (1)-(6)): small header-only
+/// functions of plain data, no virtual call, no allocation, so that a GPU
+/// backend can share them. A contact model is composed, at run time, of a
+/// normal part (Hertz or Hooke), a damping part and a tangential part (the
+/// LAMMPS 2023 granular design); the engine turns the run-time choice into one
+/// template instantiation of its force loop (see dispatch_contact_model).
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <utility>
+
+namespace trackbed::granular {
+
+/// Elastic normal law.
+enum class NormalModel : std::uint8_t {
+  Hertz,  ///< Fn = Kn xn^(3/2), Kn = (4/3) E* sqrt(R*), eqs. (1), (5)
+  Hooke,  ///< Fn = kn xn, kn given (linear spring)
+};
+/// Normal damping law, written with the contact's normal tangent stiffness k = dFn/dxn.
+enum class DampingModel : std::uint8_t {
+  None,          ///< no normal damping
+  Viscoelastic,  ///< Fd = A k dxn/dt: for Hertz exactly eq. (1)'s (3/2) A Kn xn^(1/2) dxn/dt
+  MassVelocity,  ///< Fd = 2 zeta sqrt(k m*) dxn/dt (linear spring-dashpot; zeta from e)
+};
+/// Tangential law.
+enum class TangentialModel : std::uint8_t {
+  None,            ///< frictionless
+  CoulombHistory,  ///< incremental spring (Mindlin Ks xn^(1/2) for Hertz, ks for Hooke), eq. (2),
+                   ///< capped at mu Fn, eq. (3)
+};
+
+/// Run-time choice of the contact model and its model-specific constants.
+struct ContactModel {
+  NormalModel normal = NormalModel::Hertz;                       ///< elastic normal part
+  DampingModel damping = DampingModel::Viscoelastic;             ///< normal damping part
+  TangentialModel tangential = TangentialModel::CoulombHistory;  ///< tangential part
+  double normal_stiffness = 3e7;        ///< Hooke kn [N/m] (DESIGN.md Table 1 value)
+  double tangential_stiffness = 2.6e6;  ///< Hooke ks [N/m]
+  /// Impact speed [m/s] at which the Viscoelastic damping time A is calibrated from
+  /// the pair's restitution (when the materials give no damping_time).
+  double reference_impact_speed = 1.0;
+};
+
+/// Per-pair constants the kernels read (mixed materials plus model constants).
+struct PairConstants {
+  double effective_modulus = 0.0;       ///< E* [Pa]
+  double effective_shear = 0.0;         ///< G* [Pa]
+  double friction = 0.0;                ///< mu [-]
+  double damping_time = -1.0;           ///< fixed A [s], or < 0: calibrate per contact
+  double hertz_damping_number = 0.0;    ///< c(e) of the dimensionless Hertz impact
+  double damping_ratio = 0.0;           ///< zeta for MassVelocity damping [-]
+  double hooke_kn = 0.0;                ///< Hooke kn [N/m]
+  double hooke_ks = 0.0;                ///< Hooke ks [N/m]
+  double reference_impact_speed = 1.0;  ///< calibration speed [m/s]
+};
+
+/// Tangential history and per-contact constants of one contact, kept while it lasts.
+struct ContactHistory {
+  Eigen::Vector3d shear = Eigen::Vector3d::Zero();  ///< tangential spring elongation xs [m]
+  /// Per-contact damping time A [s] (Viscoelastic), computed at first touch; < 0 = unset.
+  double damping_time = -1.0;
+  /// Tangential stiffness of the previous step [N/m] (for energy bookkeeping).
+  double tangential_stiffness = 0.0;
+};
+
+/// Geometry and kinematics of one contact, as the kernel needs them.
+struct ContactGeometry {
+  Eigen::Vector3d normal;    ///< unit normal from body j to body i [-]
+  double overlap;            ///< xn > 0 [m]
+  Eigen::Vector3d velocity;  ///< relative velocity v_i - v_j at the contact point [m/s]
+  double effective_radius;   ///< R* [m]
+  double effective_mass;     ///< m* [kg]
+};
+
+/// What the kernel returns: the force on body i (body j gets the opposite), and
+/// the energies the engine books.
+struct ContactForce {
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();  ///< total force on i [N]
+  double normal_force = 0.0;                        ///< signed normal force, > 0 repulsive [N]
+  double elastic_energy = 0.0;  ///< stored normal + tangential energy after the step [J]
+  double dissipated = 0.0;      ///< energy dissipated in this step [J] (damping, slip)
+};
+
+/// Hertz normal part, eqs. (1), (5), (6).
+struct HertzNormal {
+  /// Kn = (4/3) E* sqrt(R*) [N/m^1.5].
+  static double stiffness(const PairConstants& p, double r_eff) {
+    return (4.0 / 3.0) * p.effective_modulus * std::sqrt(r_eff);
+  }
+  /// Elastic force Kn xn^(3/2) [N]; sets `k_tangent` = dF/dxn = (3/2) Kn xn^(1/2).
+  static double force(double kn, double xn, double sqrt_xn, double& k_tangent) {
+    k_tangent = 1.5 * kn * sqrt_xn;
+    return kn * xn * sqrt_xn;
+  }
+  /// Stored energy (2/5) Kn xn^(5/2) [J].
+  static double energy(double kn, double xn, double sqrt_xn) {
+    return 0.4 * kn * xn * xn * sqrt_xn;
+  }
+  /// Mindlin tangential stiffness 8 G* sqrt(R* xn) [N/m], eqs. (2), (6).
+  static double shear_stiffness(const PairConstants& p, double r_eff, double sqrt_xn) {
+    return 8.0 * p.effective_shear * std::sqrt(r_eff) * sqrt_xn;
+  }
+};
+
+/// Hooke (linear spring) normal part.
+struct HookeNormal {
+  /// kn [N/m].
+  static double stiffness(const PairConstants& p, double /*r_eff*/) { return p.hooke_kn; }
+  /// Elastic force kn xn [N]; k_tangent = kn.
+  static double force(double kn, double xn, double /*sqrt_xn*/, double& k_tangent) {
+    k_tangent = kn;
+    return kn * xn;
+  }
+  /// Stored energy kn xn^2 / 2 [J].
+  static double energy(double kn, double xn, double /*sqrt_xn*/) { return 0.5 * kn * xn * xn; }
+  /// ks [N/m].
+  static double shear_stiffness(const PairConstants& p, double /*r_eff*/, double /*sqrt_xn*/) {
+    return p.hooke_ks;
+  }
+};
+
+/// No normal damping.
+struct NoDamping {
+  /// Damping coefficient [N s/m].
+  static double coefficient(const PairConstants&, ContactHistory&, double, double, double) {
+    return 0.0;
+  }
+};
+
+/// Viscoelastic damping Fd = A k dxn/dt (eq. (1) for Hertz).
+struct ViscoelasticDamping {
+  /// Damping coefficient A k [N s/m]; calibrates A at first touch when the pair has none.
+  static double coefficient(const PairConstants& p, ContactHistory& h, double kn, double k_tangent,
+                            double m_eff) {
+    if (h.damping_time < 0.0) h.damping_time = calibrate(p, kn, m_eff);
+    return h.damping_time * k_tangent;
+  }
+  /// A [s] for this pair: fixed, or from c(e) with x0 = (m* v^2 / Kn)^(2/5) (Hertz) or
+  /// A = 2 zeta sqrt(m*/kn) (Hooke: `hertz_damping_number` is then 0 and zeta used).
+  static double calibrate(const PairConstants& p, double kn, double m_eff) {
+    if (p.damping_time >= 0.0) return p.damping_time;
+    if (p.hooke_kn > 0.0) return 2.0 * p.damping_ratio * std::sqrt(m_eff / kn);
+    const double v = p.reference_impact_speed;
+    const double x0 = std::pow(m_eff * v * v / kn, 0.4);
+    return p.hertz_damping_number * x0 / v;
+  }
+};
+
+/// Mass-velocity damping Fd = 2 zeta sqrt(k m*) dxn/dt.
+struct MassVelocityDamping {
+  /// Damping coefficient [N s/m].
+  static double coefficient(const PairConstants& p, ContactHistory&, double, double k_tangent,
+                            double m_eff) {
+    return 2.0 * p.damping_ratio * std::sqrt(k_tangent * m_eff);
+  }
+};
+
+/// Frictionless tangential part.
+struct NoTangential {
+  static constexpr bool kActive = false;  ///< no tangential force computed
+};
+/// Incremental Coulomb tangential spring with history, eqs. (2)-(3).
+struct CoulombHistoryTangential {
+  static constexpr bool kActive = true;  ///< tangential force computed
+};
+
+/// The contact kernel: force on body i for one contact of overlap xn > 0 over a
+/// step dt, updating the tangential history. Composed of Normal, Damping and
+/// Tangential parts. The tangential spring is first rotated into the current
+/// tangent plane (magnitude kept), then incremented by v_t dt, then capped at
+/// mu |Fn| by rescaling (the energy released is booked as dissipated).
+template <class Normal, class Damping, class Tangential>
+inline ContactForce contact_force(const PairConstants& p, const ContactGeometry& g,
+                                  ContactHistory& h, double dt) {
+  ContactForce out;
+  const double xn = g.overlap;
+  const double sqrt_xn = std::sqrt(xn);
+  const double kn = Normal::stiffness(p, g.effective_radius);
+  double k_tangent = 0.0;
+  const double f_elastic = Normal::force(kn, xn, sqrt_xn, k_tangent);
+  const double vn = g.velocity.dot(g.normal);  // < 0 while approaching
+  const double rate = -vn;                     // dxn/dt
+  const double c = Damping::coefficient(p, h, kn, k_tangent, g.effective_mass);
+  const double f_damp = c * rate;
+  const double fn = f_elastic + f_damp;
+  out.normal_force = fn;
+  out.force = fn * g.normal;
+  out.elastic_energy = Normal::energy(kn, xn, sqrt_xn);
+  out.dissipated = f_damp * rate * dt;
+  if constexpr (Tangential::kActive) {
+    // Rotate the spring into the current tangent plane, keeping its length.
+    Eigen::Vector3d s = h.shear;
+    const double s2 = s.squaredNorm();
+    if (s2 > 0.0) {
+      s -= s.dot(g.normal) * g.normal;
+      const double t2 = s.squaredNorm();
+      if (t2 > 0.0) s *= std::sqrt(s2 / t2);
+    }
+    const Eigen::Vector3d vt = g.velocity - vn * g.normal;
+    s += vt * dt;
+    const double kt = Normal::shear_stiffness(p, g.effective_radius, sqrt_xn);
+    // Energy created/removed by the stiffness change at fixed elongation (incremental law).
+    out.dissipated -= 0.5 * (kt - h.tangential_stiffness) * s2;
+    Eigen::Vector3d ft = -kt * s;
+    const double ft2 = ft.squaredNorm();
+    const double cap = p.friction * std::abs(fn);
+    if (ft2 > cap * cap) {
+      const double scale = cap / std::sqrt(ft2);
+      const double e_before = 0.5 * kt * s.squaredNorm();
+      s *= scale;
+      ft *= scale;
+      out.dissipated += e_before * (1.0 - scale * scale);
+    }
+    h.shear = s;
+    h.tangential_stiffness = kt;
+    out.force += ft;
+    out.elastic_energy += 0.5 * kt * s.squaredNorm();
+  }
+  return out;
+}
+
+/// Calls f(Normal{}, Damping{}, Tangential{}) with the parts that `model` selects,
+/// so that a force loop is instantiated once per combination.
+template <class F>
+decltype(auto) dispatch_contact_model(const ContactModel& model, F&& f) {
+  auto with_tangential = [&](auto normal, auto damping) -> decltype(auto) {
+    switch (model.tangential) {
+      case TangentialModel::None:
+        return f(normal, damping, NoTangential{});
+      case TangentialModel::CoulombHistory:
+        return f(normal, damping, CoulombHistoryTangential{});
+    }
+    throw std::invalid_argument("ContactModel: unknown tangential model");
+  };
+  auto with_damping = [&](auto normal) -> decltype(auto) {
+    switch (model.damping) {
+      case DampingModel::None:
+        return with_tangential(normal, NoDamping{});
+      case DampingModel::Viscoelastic:
+        return with_tangential(normal, ViscoelasticDamping{});
+      case DampingModel::MassVelocity:
+        return with_tangential(normal, MassVelocityDamping{});
+    }
+    throw std::invalid_argument("ContactModel: unknown damping model");
+  };
+  switch (model.normal) {
+    case NormalModel::Hertz:
+      return with_damping(HertzNormal{});
+    case NormalModel::Hooke:
+      return with_damping(HookeNormal{});
+  }
+  throw std::invalid_argument("ContactModel: unknown normal model");
+}
+
+}  // namespace trackbed::granular

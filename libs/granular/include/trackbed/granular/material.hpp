@@ -1,0 +1,91 @@
+#pragma once
+/// \file
+/// DEM materials and the one property-mixing rule used for every contact pair
+/// (DESIGN.md §3.2, eqs. (5)-(6)), plus the calibration of the viscous damping
+/// time A of eq. (1) from a coefficient of restitution and its inverse.
+
+#include <limits>
+
+namespace trackbed::granular {
+
+/// Elastic and frictional properties of a DEM material (a sphere's or a wall's).
+struct Material {
+  double density = 2545.0;      ///< mass density rho [kg/m^3], > 0
+  double youngs_modulus = 5e9;  ///< Young's modulus E [Pa], > 0
+  double poisson_ratio = 0.22;  ///< Poisson's ratio v [-], in (-1, 0.5)
+  double friction = 0.5;        ///< Coulomb friction coefficient mu [-], >= 0
+  double restitution = 0.5;     ///< normal coefficient of restitution e [-], in (0, 1]
+  /// Damping time A of eq. (1) [s]. Negative (default): calibrated per contact from
+  /// `restitution` at the engine's reference impact speed. Zero or positive: used as is.
+  double damping_time = -1.0;
+
+  /// Shear modulus G = E / (2 (1 + v)) [Pa].
+  [[nodiscard]] double shear_modulus() const {
+    return youngs_modulus / (2.0 * (1.0 + poisson_ratio));
+  }
+  /// Throws std::invalid_argument naming the offending field if any value is out of range.
+  void validate() const;
+};
+
+/// Properties of one material pair after mixing (the same rule for sphere-sphere and
+/// sphere-wall pairs: a wall is a sphere of infinite radius and mass).
+struct PairMaterial {
+  double effective_modulus = 0.0;  ///< E* = 1 / ((1-v1^2)/E1 + (1-v2^2)/E2) [Pa]
+  double effective_shear = 0.0;    ///< G* = 1 / ((2-v1)/G1 + (2-v2)/G2) [Pa]
+  double friction = 0.0;           ///< mu of the pair: geometric mean of the two [-]
+  double restitution = 1.0;        ///< e of the pair: geometric mean of the two [-]
+  /// Damping time A [s] if both materials give one (>= 0: mean of the two), else -1
+  /// (calibrate per contact from `restitution`).
+  double damping_time = -1.0;
+  /// Dimensionless Hertz damping number c(e) (see hertz_damping_number), or 0 for e = 1.
+  double hertz_damping_number = 0.0;
+  /// Linear damping ratio zeta(e) = -ln e / sqrt(pi^2 + ln^2 e) [-].
+  double damping_ratio = 0.0;
+};
+
+/// Mixes two materials into pair properties. For identical materials this gives
+/// E* = E / (2 (1 - v^2)) and G* = G / (2 (2 - v)) as in DESIGN.md §3.2.
+[[nodiscard]] PairMaterial mix(const Material& a, const Material& b);
+
+/// Effective radius R* = Ra Rb / (Ra + Rb) [m]; pass +infinity for a wall.
+[[nodiscard]] inline double effective_radius(double ra, double rb) {
+  if (rb == std::numeric_limits<double>::infinity()) return ra;
+  if (ra == std::numeric_limits<double>::infinity()) return rb;
+  return ra * rb / (ra + rb);
+}
+/// Effective mass m* = ma mb / (ma + mb) [kg]; pass +infinity for a wall or a fixed body.
+[[nodiscard]] inline double effective_mass(double ma, double mb) {
+  return effective_radius(ma, mb);
+}
+
+/// Hertz normal stiffness Kn = (4/3) E* sqrt(R*) [N/m^1.5], eq. (5).
+[[nodiscard]] double hertz_normal_stiffness(double effective_modulus, double effective_radius);
+
+/// Coefficient of restitution of the dimensionless Hertz impact
+///   X'' = -X^(3/2) - (3/2) c X^(1/2) X',  X(0) = 0, X'(0) = 1,
+/// i.e. e = -X'(t_end) at separation (X back to 0). Any real impact with eq. (1)
+/// reduces to it with c = A v0 / x0, x0 = (m* v0^2 / Kn)^(2/5) (Ramirez et al. 1999).
+[[nodiscard]] double hertz_restitution_from_damping_number(double c);
+/// Inverse of hertz_restitution_from_damping_number, e in (0, 1] -> c >= 0.
+[[nodiscard]] double hertz_damping_number(double restitution);
+
+/// Damping time A [s] of eq. (1) that gives restitution e for a Hertz impact at
+/// normal speed `impact_speed` [m/s] of a pair of effective mass m* [kg] and
+/// stiffness Kn [N/m^1.5] (eq. (5)).
+[[nodiscard]] double hertz_damping_time(double restitution, double impact_speed,
+                                        double effective_mass, double normal_stiffness);
+/// Inverse of hertz_damping_time: the restitution that damping time A [s] gives.
+[[nodiscard]] double hertz_restitution(double damping_time, double impact_speed,
+                                       double effective_mass, double normal_stiffness);
+
+/// Damping ratio zeta of a linear spring-dashpot that gives restitution e:
+/// zeta = -ln e / sqrt(pi^2 + ln^2 e).
+[[nodiscard]] double linear_damping_ratio(double restitution);
+/// Inverse: e = exp(-zeta pi / sqrt(1 - zeta^2)) for zeta < 1 (0 for zeta >= 1).
+[[nodiscard]] double linear_restitution(double damping_ratio);
+
+/// Critical time step of eq. (7) [s]:
+///   t_max = pi R_min / (0.163 v + 0.8766) * sqrt(rho / G).
+[[nodiscard]] double rayleigh_time_step(const Material& m, double min_radius);
+
+}  // namespace trackbed::granular

@@ -1,0 +1,147 @@
+#pragma once
+/// \file
+/// Boundaries of trackbed::granular (DESIGN.md §3.4): infinite planes and rigid
+/// bodies made of boxes and triangle meshes (STL), fixed, moving with a
+/// prescribed motion, or free under force (the sleeper: a rigid box loaded on its
+/// top, optionally constrained to vertical motion).
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <array>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "trackbed/granular/boundary.hpp"
+
+namespace trackbed::granular {
+
+/// An infinite plane, optionally translating at a constant velocity.
+class PlaneWall final : public Boundary {
+ public:
+  /// Plane through `point` [m] with unit `normal` (towards the spheres' side) made of
+  /// material `material`; throws std::invalid_argument for a zero normal.
+  PlaneWall(std::string name, const Eigen::Vector3d& point, const Eigen::Vector3d& normal,
+            int material);
+  /// Translates the plane at `velocity` [m/s] from time 0 (position = point + velocity t).
+  void set_velocity(const Eigen::Vector3d& velocity) { velocity_ = velocity; }
+  /// Current point on the plane [m].
+  [[nodiscard]] const Eigen::Vector3d& point() const { return point_; }
+  /// Unit normal [-].
+  [[nodiscard]] const Eigen::Vector3d& normal() const { return normal_; }
+
+  [[nodiscard]] std::string name() const override { return name_; }
+  [[nodiscard]] int material() const override { return material_; }
+  void begin_step(double time, double dt) override;
+  void find_contacts(const SphereView& spheres, double range,
+                     std::vector<BoundaryContact>& out) override;
+  void apply_contact_forces(std::span<const BoundaryContact> contacts,
+                            std::span<const Eigen::Vector3d> force) override;
+  void end_step(double time, double dt) override;
+  [[nodiscard]] Eigen::Vector3d force() const override { return force_; }
+  [[nodiscard]] Eigen::Vector3d moment() const override { return moment_; }
+
+ private:
+  std::string name_;
+  Eigen::Vector3d point0_, point_, normal_, velocity_ = Eigen::Vector3d::Zero();
+  int material_;
+  Eigen::Vector3d force_ = Eigen::Vector3d::Zero(), moment_ = Eigen::Vector3d::Zero();
+};
+
+/// A triangle surface: vertices and counter-clockwise triangles (outward normal by
+/// the right-hand rule).
+struct TriangleMesh {
+  std::vector<Eigen::Vector3d> vertices;               ///< vertex coordinates [m]
+  std::vector<std::array<std::int32_t, 3>> triangles;  ///< vertex indices per triangle
+  /// Appends an axis-aligned box [lower, upper] [m] as 12 outward-facing triangles.
+  void add_box(const Eigen::Vector3d& lower, const Eigen::Vector3d& upper);
+  /// Appends another mesh.
+  void append(const TriangleMesh& other);
+};
+
+/// Reads an STL file, ASCII or binary (detected from the content), merging
+/// coincident vertices; coordinates are multiplied by `scale` (e.g. 1e-3 for mm).
+/// Throws std::runtime_error naming the file and what is wrong.
+[[nodiscard]] TriangleMesh read_stl(const std::string& path, double scale = 1.0);
+
+/// Pose and velocity of a rigid body at a time (reference point = body origin).
+struct RigidPose {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();               ///< body origin [m]
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  ///< body -> world
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();               ///< origin velocity [m/s]
+  Eigen::Vector3d angular_velocity = Eigen::Vector3d::Zero();       ///< world frame [rad/s]
+};
+
+/// A rigid body bounded by a triangle mesh (boxes are meshes too), given in its
+/// body frame. The body is fixed, moves with a prescribed motion, or is free under
+/// the contact forces, gravity and an applied load (velocity Verlet: drift in
+/// begin_step, kick in end_step). Flat coplanar triangles form one facet, so a
+/// sphere crossing triangle edges of a flat face keeps one contact and its history.
+class RigidWall final : public Boundary {
+ public:
+  /// How the body moves.
+  enum class Motion { Fixed, Prescribed, Free };
+
+  /// Body with surface `mesh` (body frame) at pose `pose`, made of `material`.
+  /// Throws std::invalid_argument for an empty or degenerate mesh.
+  RigidWall(std::string name, TriangleMesh mesh, int material, const RigidPose& pose = {});
+
+  /// Prescribed motion: pose(t) for every time t [s].
+  void set_prescribed_motion(std::function<RigidPose(double)> pose_of_time);
+  /// Free motion with mass [kg] and principal moments [kg m^2] about the body origin
+  /// (which must be the centre of mass, body axes principal); gravity [m/s^2].
+  void set_free(double mass, const Eigen::Vector3d& principal_moments,
+                const Eigen::Vector3d& gravity);
+  /// Applied load for free motion: force(t) [N] acting at body point `point_body` [m].
+  void set_load(std::function<Eigen::Vector3d(double)> force_of_time,
+                const Eigen::Vector3d& point_body = Eigen::Vector3d::Zero());
+  /// Free motion constraints: translation multiplied componentwise by `mask`
+  /// (e.g. (0,0,1): vertical only) and rotation locked if `lock_rotation`.
+  void set_constraints(const Eigen::Vector3d& translation_mask, bool lock_rotation);
+
+  /// Current pose.
+  [[nodiscard]] const RigidPose& pose() const { return pose_; }
+  /// Motion mode.
+  [[nodiscard]] Motion motion() const { return motion_; }
+  /// Number of facets (maximal sets of coplanar triangles).
+  [[nodiscard]] std::size_t facet_count() const { return facet_normal_.size(); }
+
+  [[nodiscard]] std::string name() const override { return name_; }
+  [[nodiscard]] int material() const override { return material_; }
+  void begin_step(double time, double dt) override;
+  void find_contacts(const SphereView& spheres, double range,
+                     std::vector<BoundaryContact>& out) override;
+  void apply_contact_forces(std::span<const BoundaryContact> contacts,
+                            std::span<const Eigen::Vector3d> force) override;
+  void end_step(double time, double dt) override;
+  [[nodiscard]] Eigen::Vector3d force() const override { return force_; }
+  [[nodiscard]] Eigen::Vector3d moment() const override { return moment_; }
+  void save_state(std::ostream& out) const override;
+  void load_state(std::istream& in) override;
+
+ private:
+  void update_world_geometry();
+
+  std::string name_;
+  TriangleMesh mesh_;
+  int material_;
+  Motion motion_ = Motion::Fixed;
+  RigidPose pose_;
+  std::function<RigidPose(double)> prescribed_;
+  double mass_ = 0.0;
+  Eigen::Vector3d inertia_ = Eigen::Vector3d::Zero(), gravity_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d angular_momentum_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d mask_ = Eigen::Vector3d::Ones();
+  bool lock_rotation_ = false;
+  std::function<Eigen::Vector3d(double)> load_;
+  Eigen::Vector3d load_point_ = Eigen::Vector3d::Zero();
+  std::vector<std::int32_t> facet_of_triangle_;
+  std::vector<Eigen::Vector3d> facet_normal_;  // body frame
+  std::vector<Eigen::Vector3d> world_vertices_;
+  std::vector<Eigen::Vector3d> world_normals_;  // per triangle
+  Eigen::Vector3d box_lower_, box_upper_;       // world AABB of the mesh
+  Eigen::Vector3d force_ = Eigen::Vector3d::Zero(), moment_ = Eigen::Vector3d::Zero();
+};
+
+}  // namespace trackbed::granular

@@ -1,0 +1,939 @@
+#include "trackbed/granular/engine.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <istream>
+#include <limits>
+#include <ostream>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "trackbed/granular/rigid_rotation.hpp"
+
+namespace trackbed::granular {
+
+namespace {
+
+constexpr std::uint64_t kMagic = 0x74726b6264656d31ULL;  // "trkbdem1"
+
+template <class T>
+void write_pod(std::ostream& out, const T& v) {
+  // Raw bytes of plain data (Eigen fixed-size vectors are plain arrays of doubles).
+  out.write(reinterpret_cast<const char*>(&v), sizeof v);
+}
+template <class T>
+void read_pod(std::istream& in, T& v) {
+  // Raw bytes of plain data (Eigen fixed-size vectors are plain arrays of doubles).
+  in.read(reinterpret_cast<char*>(&v), sizeof v);
+}
+template <class T>
+void write_vec(std::ostream& out, const std::vector<T>& v) {
+  // Raw bytes of plain data (Eigen fixed-size vectors are plain arrays of doubles).
+  write_pod(out, static_cast<std::uint64_t>(v.size()));
+  out.write(reinterpret_cast<const char*>(v.data()),
+            static_cast<std::streamsize>(v.size() * sizeof(T)));
+}
+template <class T>
+void read_vec(std::istream& in, std::vector<T>& v, const char* what) {
+  std::uint64_t n = 0;
+  read_pod(in, n);
+  if (!in || n > (std::uint64_t{1} << 40))
+    throw std::runtime_error(fmt::format("Engine::load: corrupt or truncated state at '{}'", what));
+  v.resize(n);
+  in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(n * sizeof(T)));
+  if (!in) throw std::runtime_error(fmt::format("Engine::load: truncated state at '{}'", what));
+}
+template <class T>
+void read_vec_expect(std::istream& in, std::vector<T>& v, std::size_t expect, const char* what) {
+  read_vec(in, v, what);
+  if (v.size() != expect)
+    throw std::runtime_error(fmt::format(
+        "Engine::load: '{}' has {} entries in the state but {} in this engine; set the engine up "
+        "identically before load()",
+        what, v.size(), expect));
+}
+
+// Key of a boundary contact history: sphere, then feature.
+struct BoundaryKey {
+  std::int32_t sphere;
+  std::int64_t feature;
+  friend bool operator<(const BoundaryKey& a, const BoundaryKey& b) {
+    return a.sphere != b.sphere ? a.sphere < b.sphere : a.feature < b.feature;
+  }
+  friend bool operator==(const BoundaryKey& a, const BoundaryKey& b) = default;
+};
+
+}  // namespace
+
+struct Engine::Impl {
+  int threads = 1;
+  double skin = 0.0;
+  NeighborList nlist;
+  std::vector<ContactHistory> hist;          // per neighbour entry
+  std::vector<Eigen::Vector3d> entry_force;  // force on i of the last pass (touching entries)
+  std::vector<std::uint8_t> touching;        // per neighbour entry
+  // Boundary contacts of the last pass, per boundary (sorted by key), with histories.
+  struct BoundaryState {
+    std::vector<BoundaryContact> found;
+    std::vector<BoundaryKey> keys;
+    std::vector<ContactHistory> hist;
+    std::vector<Eigen::Vector3d> force_on_boundary;
+    std::vector<BoundaryKey> new_keys;
+    std::vector<ContactHistory> new_hist;
+    std::vector<std::size_t> order;
+  };
+  std::vector<BoundaryState> bstate;
+  // Per-thread force/torque buffers (thread 0 writes the engine arrays directly).
+  std::vector<std::vector<Eigen::Vector3d>> tforce, ttorque;
+  std::vector<double> t_elastic, t_dissipated;
+  std::vector<std::uint8_t> clump_isotropic;
+  double elastic = 0.0, dissipated = 0.0, external_work = 0.0;
+  std::int64_t steps_since_build = 0;
+  bool need_build = true;
+};
+
+Engine::Engine(EngineSettings settings)
+    : settings_(std::move(settings)), impl_(std::make_unique<Impl>()) {
+  const auto& s = settings_;
+  if (!(s.time_step_fraction > 0.0 && s.time_step_fraction <= 1.0))
+    throw std::invalid_argument(
+        fmt::format("EngineSettings: time_step_fraction = {} must lie in (0, 1] (0.2 by eq. (8))",
+                    s.time_step_fraction));
+  if (!(s.time_step >= 0.0))
+    throw std::invalid_argument(
+        fmt::format("EngineSettings: time_step = {} s must be >= 0 (0 = automatic)", s.time_step));
+  if (!(s.skin >= 0.0))
+    throw std::invalid_argument(fmt::format("EngineSettings: skin = {} m must be >= 0", s.skin));
+  if (!(s.local_damping >= 0.0 && s.local_damping < 1.0))
+    throw std::invalid_argument(
+        fmt::format("EngineSettings: local_damping = {} must lie in [0, 1)", s.local_damping));
+  if (s.threads < 0)
+    throw std::invalid_argument("EngineSettings: threads must be >= 0 (0 = OpenMP default)");
+  if (!s.gravity.allFinite()) throw std::invalid_argument("EngineSettings: gravity must be finite");
+  if (!(s.contact.reference_impact_speed > 0.0))
+    throw std::invalid_argument("EngineSettings: contact.reference_impact_speed must be > 0 m/s");
+  if (s.contact.normal == NormalModel::Hooke &&
+      !(s.contact.normal_stiffness > 0.0 && s.contact.tangential_stiffness >= 0.0))
+    throw std::invalid_argument(
+        "EngineSettings: Hooke contact needs normal_stiffness > 0 and tangential_stiffness >= 0");
+  for (int a = 0; a < 3; ++a)
+    if (s.periodic.periodic[a] && !(s.periodic.upper[a] > s.periodic.lower[a]))
+      throw std::invalid_argument(
+          fmt::format("EngineSettings: periodic axis {} needs upper > lower", a));
+  impl_->threads = s.threads > 0 ? s.threads : std::max(1, omp_get_max_threads());
+  dt_ = s.time_step;
+}
+
+Engine::~Engine() = default;
+Engine::Engine(Engine&&) noexcept = default;
+Engine& Engine::operator=(Engine&&) noexcept = default;
+
+int Engine::add_material(const Material& material) {
+  material.validate();
+  materials_.push_back(material);
+  prepared_ = false;
+  return static_cast<int>(materials_.size()) - 1;
+}
+
+int Engine::add_template(const ClumpTemplate& t) {
+  t.validate();
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    const int m = t.sphere_material(k);
+    if (m < 0 || m >= static_cast<int>(materials_.size()))
+      throw std::invalid_argument(
+          fmt::format("Engine::add_template: sphere {} of template '{}' uses material {}, but only "
+                      "{} materials exist; "
+                      "add the material first",
+                      k, t.name, m, materials_.size()));
+  }
+  templates_.push_back(t);
+  return static_cast<int>(templates_.size()) - 1;
+}
+
+int Engine::add_clump(int template_id, const ClumpInit& init) {
+  if (template_id < 0 || template_id >= static_cast<int>(templates_.size()))
+    throw std::invalid_argument(
+        fmt::format("Engine::add_clump: template {} does not exist ({} templates)", template_id,
+                    templates_.size()));
+  if (!init.position.allFinite() || !init.velocity.allFinite() ||
+      !init.angular_velocity.allFinite())
+    throw std::invalid_argument("Engine::add_clump: position and velocities must be finite");
+  const auto& t = templates_[static_cast<std::size_t>(template_id)];
+  const int c = static_cast<int>(clump_mass_.size());
+  Eigen::Quaterniond q = init.orientation.normalized();
+  clump_x_.push_back(init.position);
+  clump_v_.push_back(init.velocity);
+  clump_q_.push_back(q);
+  clump_inertia_.push_back(t.principal_moments);
+  clump_l_.push_back(q * t.principal_moments.cwiseProduct(q.conjugate() * init.angular_velocity));
+  clump_w_.push_back(init.angular_velocity);
+  clump_f_.push_back(Eigen::Vector3d::Zero());
+  clump_t_.push_back(Eigen::Vector3d::Zero());
+  clump_fext_.push_back(Eigen::Vector3d::Zero());
+  clump_text_.push_back(Eigen::Vector3d::Zero());
+  clump_mask_.push_back(Eigen::Vector3d::Ones());
+  clump_mass_.push_back(t.mass);
+  clump_template_.push_back(template_id);
+  clump_first_sphere_.push_back(static_cast<std::int32_t>(sphere_radius_.size()));
+  clump_sphere_count_.push_back(static_cast<std::int32_t>(t.size()));
+  clump_lock_rotation_.push_back(0);
+  const double imax = t.principal_moments.maxCoeff(), imin = t.principal_moments.minCoeff();
+  impl_->clump_isotropic.push_back(imax - imin <= 1e-12 * imax ? 1 : 0);
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    const Eigen::Vector3d arm = q * t.positions[k];
+    sphere_local_.push_back(t.positions[k]);
+    sphere_arm_.push_back(arm);
+    sphere_x_.push_back(init.position + arm);
+    sphere_v_.push_back(init.velocity + init.angular_velocity.cross(arm));
+    sphere_w_.push_back(init.angular_velocity);
+    sphere_f_.push_back(Eigen::Vector3d::Zero());
+    sphere_t_.push_back(Eigen::Vector3d::Zero());
+    sphere_radius_.push_back(t.radii[k]);
+    sphere_mass_.push_back(t.mass);
+    sphere_clump_.push_back(c);
+    sphere_material_.push_back(t.sphere_material(k));
+  }
+  impl_->need_build = true;
+  return c;
+}
+
+int Engine::add_boundary(std::shared_ptr<Boundary> boundary) {
+  if (!boundary) throw std::invalid_argument("Engine::add_boundary: null boundary");
+  const int m = boundary->material();
+  if (m < 0 || m >= static_cast<int>(materials_.size()))
+    throw std::invalid_argument(
+        fmt::format("Engine::add_boundary: boundary '{}' uses material {}, but only {} exist",
+                    boundary->name(), m, materials_.size()));
+  boundaries_.push_back(std::move(boundary));
+  impl_->bstate.emplace_back();
+  return static_cast<int>(boundaries_.size()) - 1;
+}
+
+static void check_clump(int clump, std::size_t n, const char* fn) {
+  if (clump < 0 || static_cast<std::size_t>(clump) >= n)
+    throw std::invalid_argument(
+        fmt::format("Engine::{}: clump {} does not exist ({} clumps)", fn, clump, n));
+}
+
+void Engine::set_fixed(int clump, bool fixed) {
+  check_clump(clump, clump_count(), "set_fixed");
+  const auto c = static_cast<std::size_t>(clump);
+  clump_mask_[c] = fixed ? Eigen::Vector3d::Zero() : Eigen::Vector3d::Ones();
+  clump_lock_rotation_[c] = fixed ? 1 : 0;
+  if (fixed) {
+    clump_v_[c].setZero();
+    clump_w_[c].setZero();
+    clump_l_[c].setZero();
+  }
+}
+
+void Engine::set_constraints(int clump, const Eigen::Vector3d& mask, bool lock_rotation) {
+  check_clump(clump, clump_count(), "set_constraints");
+  const auto c = static_cast<std::size_t>(clump);
+  clump_mask_[c] = mask;
+  clump_lock_rotation_[c] = lock_rotation ? 1 : 0;
+  if (lock_rotation) {
+    clump_w_[c].setZero();
+    clump_l_[c].setZero();
+  }
+}
+
+void Engine::set_external_load(int clump, const Eigen::Vector3d& force,
+                               const Eigen::Vector3d& moment) {
+  check_clump(clump, clump_count(), "set_external_load");
+  clump_fext_[static_cast<std::size_t>(clump)] = force;
+  clump_text_[static_cast<std::size_t>(clump)] = moment;
+}
+
+void Engine::set_velocity(int clump, const Eigen::Vector3d& v, const Eigen::Vector3d& w) {
+  check_clump(clump, clump_count(), "set_velocity");
+  const auto c = static_cast<std::size_t>(clump);
+  clump_v_[c] = v;
+  clump_w_[c] = w;
+  const auto& q = clump_q_[c];
+  clump_l_[c] = q * clump_inertia_[c].cwiseProduct(q.conjugate() * w);
+}
+
+double Engine::estimate_time_step() const {
+  double best = std::numeric_limits<double>::infinity();
+  std::vector<double> rmin(materials_.size(), std::numeric_limits<double>::infinity());
+  for (std::size_t s = 0; s < sphere_radius_.size(); ++s) {
+    auto& r = rmin[static_cast<std::size_t>(sphere_material_[s])];
+    r = std::min(r, sphere_radius_[s]);
+  }
+  for (std::size_t m = 0; m < materials_.size(); ++m)
+    if (std::isfinite(rmin[m])) best = std::min(best, rayleigh_time_step(materials_[m], rmin[m]));
+  if (!std::isfinite(best))
+    throw std::logic_error("Engine::estimate_time_step: no spheres yet; add clumps first");
+  return settings_.time_step_fraction * best;
+}
+
+void Engine::set_time_step(double dt) {
+  if (!(dt > 0.0))
+    throw std::invalid_argument(fmt::format("Engine::set_time_step: dt = {} s must be > 0", dt));
+  if (sphere_count() > 0) {
+    const double est = estimate_time_step();
+    if (dt > est)
+      spdlog::warn(
+          "granular: time step {:.4g} s exceeds the estimate alpha t_max = {:.4g} s of eqs. "
+          "(7)-(8)",
+          dt, est);
+  }
+  dt_ = dt;
+}
+
+double Engine::time_step() const { return dt_ > 0.0 ? dt_ : estimate_time_step(); }
+
+void Engine::prepare() {
+  if (prepared_) return;
+  const auto nm = materials_.size();
+  if (nm == 0) throw std::logic_error("Engine: add at least one material before stepping");
+  pair_.assign(nm * nm, PairConstants{});
+  const auto& cm = settings_.contact;
+  for (std::size_t a = 0; a < nm; ++a)
+    for (std::size_t b = 0; b < nm; ++b) {
+      const PairMaterial pm = mix(materials_[a], materials_[b]);
+      PairConstants& p = pair_[a * nm + b];
+      p.effective_modulus = pm.effective_modulus;
+      p.effective_shear = pm.effective_shear;
+      p.friction = pm.friction;
+      p.damping_time = pm.damping_time;
+      p.reference_impact_speed = cm.reference_impact_speed;
+      if (cm.normal == NormalModel::Hooke) {
+        p.hooke_kn = cm.normal_stiffness;
+        p.hooke_ks = cm.tangential_stiffness;
+        p.damping_ratio = pm.damping_ratio;
+        p.hertz_damping_number = 0.0;
+      } else {
+        p.hertz_damping_number = pm.hertz_damping_number;
+        // Hertz with mass-velocity damping: the sqrt(5/6) factor of the usual
+        // (Tsuji / LIGGGHTS) restitution fit.
+        p.damping_ratio = std::sqrt(5.0 / 6.0) * pm.damping_ratio;
+      }
+    }
+  if (dt_ <= 0.0) dt_ = estimate_time_step();
+  if (impl_->skin <= 0.0) {
+    if (settings_.skin > 0.0) {
+      impl_->skin = settings_.skin;
+    } else {
+      double sum = 0.0;
+      for (double r : sphere_radius_) sum += r;
+      impl_->skin = sphere_radius_.empty()
+                        ? 0.0
+                        : 0.1 * 2.0 * sum / static_cast<double>(sphere_radius_.size());
+    }
+  }
+  const int nt = impl_->threads;
+  impl_->tforce.resize(static_cast<std::size_t>(nt));
+  impl_->ttorque.resize(static_cast<std::size_t>(nt));
+  for (int t = 1; t < nt; ++t) {
+    impl_->tforce[static_cast<std::size_t>(t)].assign(sphere_count(), Eigen::Vector3d::Zero());
+    impl_->ttorque[static_cast<std::size_t>(t)].assign(sphere_count(), Eigen::Vector3d::Zero());
+  }
+  impl_->t_elastic.assign(static_cast<std::size_t>(nt), 0.0);
+  impl_->t_dissipated.assign(static_cast<std::size_t>(nt), 0.0);
+  prepared_ = true;
+}
+
+void Engine::rebuild_neighbors() {
+  Impl& m = *impl_;
+  const auto& box = settings_.periodic;
+  if (box.any()) {
+    // Wrap clump centres into the box and move their spheres with them.
+    const Eigen::Vector3d len = box.length();
+    for (std::size_t c = 0; c < clump_count(); ++c) {
+      Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+      for (int a = 0; a < 3; ++a)
+        if (box.periodic[a])
+          shift[a] = -len[a] * std::floor((clump_x_[c][a] - box.lower[a]) / len[a]);
+      if (shift.squaredNorm() == 0.0) continue;
+      clump_x_[c] += shift;
+      const auto s0 = static_cast<std::size_t>(clump_first_sphere_[c]);
+      for (std::size_t s = s0; s < s0 + static_cast<std::size_t>(clump_sphere_count_[c]); ++s)
+        sphere_x_[s] += shift;
+    }
+  }
+  const std::vector<std::int64_t> old_off(m.nlist.offsets().begin(), m.nlist.offsets().end());
+  const std::vector<NeighborList::Entry> old_ent(m.nlist.entries().begin(),
+                                                 m.nlist.entries().end());
+  std::vector<ContactHistory> old_hist;
+  std::vector<Eigen::Vector3d> old_force;
+  std::vector<std::uint8_t> old_touch;
+  old_hist.swap(m.hist);
+  old_force.swap(m.entry_force);
+  old_touch.swap(m.touching);
+  m.nlist.build(sphere_x_, sphere_radius_, sphere_clump_, m.skin, box, m.threads);
+  const auto off = m.nlist.offsets();
+  const auto ent = m.nlist.entries();
+  m.hist.assign(ent.size(), ContactHistory{});
+  m.entry_force.assign(ent.size(), Eigen::Vector3d::Zero());
+  m.touching.assign(ent.size(), 0);
+  const auto n = static_cast<std::int64_t>(sphere_count());
+  const bool have_old = old_off.size() == static_cast<std::size_t>(n) + 1;
+  if (have_old) {
+#pragma omp parallel for schedule(static) num_threads(m.threads)
+    for (std::int64_t i = 0; i < n; ++i) {
+      for (std::int64_t e = off[i]; e < off[i + 1]; ++e) {
+        for (std::int64_t o = old_off[i]; o < old_off[i + 1]; ++o) {
+          if (old_ent[o].j != ent[e].j) continue;
+          if (old_touch[o]) {
+            m.hist[e] = old_hist[o];
+            m.entry_force[e] = old_force[o];
+            m.touching[e] = 1;
+          }
+          break;
+        }
+      }
+    }
+  }
+  m.steps_since_build = 0;
+  m.need_build = false;
+}
+
+void Engine::update_spheres() {
+  // Sphere positions, velocities and spins from their clumps.
+  const auto nc = static_cast<std::int64_t>(clump_count());
+#pragma omp parallel for schedule(static) num_threads(impl_->threads)
+  for (std::int64_t c = 0; c < nc; ++c) {
+    const auto s0 = static_cast<std::size_t>(clump_first_sphere_[c]);
+    const auto ns = static_cast<std::size_t>(clump_sphere_count_[c]);
+    const Eigen::Vector3d x = clump_x_[c], v = clump_v_[c], w = clump_w_[c];
+    if (ns == 1 && sphere_local_[s0].squaredNorm() == 0.0) {
+      sphere_x_[s0] = x;
+      sphere_v_[s0] = v;
+      sphere_w_[s0] = w;
+      continue;
+    }
+    const Eigen::Matrix3d rot = clump_q_[c].toRotationMatrix();
+    for (std::size_t s = s0; s < s0 + ns; ++s) {
+      const Eigen::Vector3d arm = rot * sphere_local_[s];
+      sphere_arm_[s] = arm;
+      sphere_x_[s] = x + arm;
+      sphere_v_[s] = v + w.cross(arm);
+      sphere_w_[s] = w;
+    }
+  }
+}
+
+namespace {
+
+// Everything the templated pair loop reads, as plain pointers.
+struct PairLoopData {
+  const Eigen::Vector3d* x;
+  const Eigen::Vector3d* v;
+  const Eigen::Vector3d* w;
+  const double* r;
+  const double* m;
+  const std::int32_t* mat;
+  const std::int64_t* off;
+  const NeighborList::Entry* ent;
+  const Eigen::Vector3d* shift;
+  ContactHistory* hist;
+  Eigen::Vector3d* entry_force;
+  std::uint8_t* touching;
+  const PairConstants* pair;
+  std::size_t nmat;
+  double dt;
+  std::int64_t n;
+};
+
+template <class N, class D, class T, bool kEnergy>
+void pair_loop(const PairLoopData& d, Eigen::Vector3d* f, Eigen::Vector3d* tq, std::int64_t i0,
+               std::int64_t i1, double& elastic, double& dissipated) {
+  double el = 0.0, di = 0.0;
+  for (std::int64_t i = i0; i < i1; ++i) {
+    const Eigen::Vector3d xi = d.x[i];
+    const double ri = d.r[i];
+    const PairConstants* prow = d.pair + static_cast<std::size_t>(d.mat[i]) * d.nmat;
+    Eigen::Vector3d fi = Eigen::Vector3d::Zero(), ti = Eigen::Vector3d::Zero();
+    for (std::int64_t e = d.off[i]; e < d.off[i + 1]; ++e) {
+      const std::int32_t j = d.ent[e].j;
+      const Eigen::Vector3d dx = xi - (d.x[j] + d.shift[d.ent[e].image]);
+      const double rsum = ri + d.r[j];
+      const double dist2 = dx.squaredNorm();
+      if (dist2 >= rsum * rsum) {
+        if (d.touching[e]) {
+          d.touching[e] = 0;
+          d.hist[e] = ContactHistory{};
+        }
+        continue;
+      }
+      const double dist = std::sqrt(dist2);
+      ContactGeometry g;
+      g.normal = dx / dist;
+      g.overlap = rsum - dist;
+      const Eigen::Vector3d arm_i = -(ri - 0.5 * g.overlap) * g.normal;
+      const Eigen::Vector3d arm_j = (d.r[j] - 0.5 * g.overlap) * g.normal;
+      g.velocity = (d.v[i] + d.w[i].cross(arm_i)) - (d.v[j] + d.w[j].cross(arm_j));
+      g.effective_radius = ri * d.r[j] / rsum;
+      g.effective_mass = d.m[i] * d.m[j] / (d.m[i] + d.m[j]);
+      const ContactForce cf = contact_force<N, D, T>(prow[d.mat[j]], g, d.hist[e], d.dt);
+      fi += cf.force;
+      ti += arm_i.cross(cf.force);
+      f[j] -= cf.force;
+      tq[j] -= arm_j.cross(cf.force);
+      d.entry_force[e] = cf.force;
+      d.touching[e] = 1;
+      if constexpr (kEnergy) {
+        el += cf.elastic_energy;
+        di += cf.dissipated;
+      }
+    }
+    f[i] += fi;
+    tq[i] += ti;
+  }
+  elastic += el;
+  dissipated += di;
+}
+
+}  // namespace
+
+void Engine::compute_forces() {
+  Impl& m = *impl_;
+  const auto n = static_cast<std::int64_t>(sphere_count());
+  const int nt = m.threads;
+  PairLoopData d{sphere_x_.data(),
+                 sphere_v_.data(),
+                 sphere_w_.data(),
+                 sphere_radius_.data(),
+                 sphere_mass_.data(),
+                 sphere_material_.data(),
+                 m.nlist.offsets().data(),
+                 m.nlist.entries().data(),
+                 m.nlist.shifts().data(),
+                 m.hist.data(),
+                 m.entry_force.data(),
+                 m.touching.data(),
+                 pair_.data(),
+                 materials_.size(),
+                 dt_,
+                 n};
+  const bool energy = settings_.track_energy;
+  dispatch_contact_model(settings_.contact, [&](auto normal, auto damping, auto tangential) {
+    using N = decltype(normal);
+    using D = decltype(damping);
+    using T = decltype(tangential);
+#pragma omp parallel num_threads(nt)
+    {
+      const int t = omp_get_thread_num();
+      const int tn = omp_get_num_threads();
+      Eigen::Vector3d* f = t == 0 ? sphere_f_.data() : m.tforce[static_cast<std::size_t>(t)].data();
+      Eigen::Vector3d* tq =
+          t == 0 ? sphere_t_.data() : m.ttorque[static_cast<std::size_t>(t)].data();
+      std::fill(f, f + n, Eigen::Vector3d::Zero());
+      std::fill(tq, tq + n, Eigen::Vector3d::Zero());
+      m.t_elastic[static_cast<std::size_t>(t)] = 0.0;
+      m.t_dissipated[static_cast<std::size_t>(t)] = 0.0;
+      // Balance the half lists by entries, not spheres: split at entry offsets.
+      const std::int64_t total = d.off[n];
+      auto split = [&](int k) {
+        const std::int64_t target = total * k / tn;
+        return static_cast<std::int64_t>(std::lower_bound(d.off, d.off + n, target) - d.off);
+      };
+      const std::int64_t i0 = split(t), i1 = t + 1 == tn ? n : split(t + 1);
+      if (energy)
+        pair_loop<N, D, T, true>(d, f, tq, i0, i1, m.t_elastic[static_cast<std::size_t>(t)],
+                                 m.t_dissipated[static_cast<std::size_t>(t)]);
+      else
+        pair_loop<N, D, T, false>(d, f, tq, i0, i1, m.t_elastic[static_cast<std::size_t>(t)],
+                                  m.t_dissipated[static_cast<std::size_t>(t)]);
+#pragma omp barrier
+      // Reduce the thread buffers in fixed thread order (deterministic).
+      if (tn > 1) {
+#pragma omp for schedule(static)
+        for (std::int64_t i = 0; i < n; ++i) {
+          for (int k = 1; k < tn; ++k) {
+            sphere_f_[i] += m.tforce[static_cast<std::size_t>(k)][i];
+            sphere_t_[i] += m.ttorque[static_cast<std::size_t>(k)][i];
+          }
+        }
+      }
+    }
+  });
+  double elastic = 0.0, dissipated = 0.0;
+  for (int t = 0; t < nt; ++t) {
+    elastic += m.t_elastic[static_cast<std::size_t>(t)];
+    dissipated += m.t_dissipated[static_cast<std::size_t>(t)];
+  }
+
+  // Boundaries: their narrow phase, then the same kernel with R_b = m_b = infinity.
+  const SphereView view{sphere_x_, sphere_v_, sphere_radius_};
+  double boundary_power = 0.0;
+  for (std::size_t b = 0; b < boundaries_.size(); ++b) {
+    auto& bs = m.bstate[b];
+    Boundary& bnd = *boundaries_[b];
+    bs.found.clear();
+    bnd.find_contacts(view, 0.0, bs.found);
+    // Drop contacts without overlap; sort by key for the history merge.
+    std::erase_if(bs.found, [](const BoundaryContact& c) { return !(c.gap < 0.0); });
+    bool sorted = true;
+    for (std::size_t k = 1; k < bs.found.size() && sorted; ++k)
+      sorted = !(BoundaryKey{bs.found[k].sphere, bs.found[k].feature} <
+                 BoundaryKey{bs.found[k - 1].sphere, bs.found[k - 1].feature});
+    if (!sorted)
+      std::stable_sort(bs.found.begin(), bs.found.end(),
+                       [](const BoundaryContact& a, const BoundaryContact& c) {
+                         return BoundaryKey{a.sphere, a.feature} < BoundaryKey{c.sphere, c.feature};
+                       });
+    const std::size_t nb = bs.found.size();
+    bs.new_keys.resize(nb);
+    bs.new_hist.resize(nb);
+    bs.force_on_boundary.resize(nb);
+    const PairConstants* prow = pair_.data() + static_cast<std::size_t>(bnd.material());
+    const std::size_t nm = materials_.size();
+    std::size_t o = 0;
+    dispatch_contact_model(settings_.contact, [&](auto normal, auto damping, auto tangential) {
+      using N = decltype(normal);
+      using D = decltype(damping);
+      using T = decltype(tangential);
+      for (std::size_t k = 0; k < nb; ++k) {
+        const BoundaryContact& c = bs.found[k];
+        if (c.sphere < 0 || c.sphere >= n)
+          throw std::runtime_error(
+              fmt::format("boundary '{}' reported sphere {} of {}", bnd.name(), c.sphere, n));
+        const BoundaryKey key{c.sphere, c.feature};
+        while (o < bs.keys.size() && bs.keys[o] < key) ++o;
+        ContactHistory h =
+            (o < bs.keys.size() && bs.keys[o] == key) ? bs.hist[o] : ContactHistory{};
+        const auto i = static_cast<std::size_t>(c.sphere);
+        ContactGeometry g;
+        g.normal = c.normal;
+        g.overlap = -c.gap;
+        const Eigen::Vector3d arm = c.point - sphere_x_[i];
+        g.velocity = sphere_v_[i] + sphere_w_[i].cross(arm) - c.velocity;
+        g.effective_radius = sphere_radius_[i];
+        g.effective_mass = sphere_mass_[i];
+        const PairConstants& p = prow[static_cast<std::size_t>(sphere_material_[i]) * nm];
+        const ContactForce cf = contact_force<N, D, T>(p, g, h, dt_);
+        sphere_f_[i] += cf.force;
+        sphere_t_[i] += arm.cross(cf.force);
+        bs.force_on_boundary[k] = -cf.force;
+        bs.new_keys[k] = key;
+        bs.new_hist[k] = h;
+        elastic += cf.elastic_energy;
+        dissipated += cf.dissipated;
+        boundary_power += cf.force.dot(c.velocity);
+      }
+    });
+    bs.keys.swap(bs.new_keys);
+    bs.hist.swap(bs.new_hist);
+    bnd.apply_contact_forces(bs.found, bs.force_on_boundary);
+  }
+  m.elastic = elastic;
+  if (energy) {
+    m.dissipated += dissipated;
+    m.external_work += boundary_power * dt_;
+  }
+}
+
+void Engine::step(std::int64_t nsteps) {
+  if (nsteps < 0) throw std::invalid_argument("Engine::step: n must be >= 0");
+  prepare();
+  Impl& m = *impl_;
+  const auto nc = static_cast<std::int64_t>(clump_count());
+  const double dt = dt_, half = 0.5 * dt_;
+  const Eigen::Vector3d gravity = settings_.gravity;
+  const double alpha = settings_.local_damping;
+  const bool energy = settings_.track_energy;
+  if (m.need_build) {
+    update_spheres();
+    rebuild_neighbors();
+  }
+  for (std::int64_t s = 0; s < nsteps; ++s) {
+    // 1. Half kick with the last forces, drift, rotate (velocity Verlet / NO_SQUISH).
+    double ext_work = 0.0;
+#pragma omp parallel for schedule(static) num_threads(m.threads) reduction(+ : ext_work)
+    for (std::int64_t c = 0; c < nc; ++c) {
+      const Eigen::Vector3d& mask = clump_mask_[c];
+      clump_v_[c] += (half / clump_mass_[c]) * clump_f_[c].cwiseProduct(mask);
+      const Eigen::Vector3d dx = dt * clump_v_[c];
+      clump_x_[c] += dx;
+      if (energy) ext_work += clump_fext_[c].cwiseProduct(mask).dot(dx);
+      if (clump_lock_rotation_[c]) continue;
+      clump_l_[c] += half * clump_t_[c];
+      if (m.clump_isotropic[c]) {
+        // Isotropic body: omega = L / I; orientation by the Cayley map (second order).
+        const Eigen::Vector3d w = clump_l_[c] / clump_inertia_[c][0];
+        clump_w_[c] = w;
+        const Eigen::Vector3d h = (0.5 * dt) * w;
+        if (h.squaredNorm() > 0.0) {
+          Eigen::Quaterniond dq(1.0, h[0], h[1], h[2]);
+          dq.normalize();
+          clump_q_[c] = (dq * clump_q_[c]).normalized();
+        }
+      } else {
+        clump_w_[c] = free_rotor_step(clump_q_[c], clump_l_[c], clump_inertia_[c], dt);
+      }
+    }
+    if (energy) m.external_work += ext_work;
+    update_spheres();
+    // 2. Rebuild the neighbour lists when a sphere moved more than half the skin.
+    {
+      const auto bp = m.nlist.build_positions();
+      const auto ns = static_cast<std::int64_t>(sphere_count());
+      double maxd2 = 0.0;
+      if (bp.size() == sphere_x_.size()) {
+#pragma omp parallel for schedule(static) num_threads(m.threads) reduction(max : maxd2)
+        for (std::int64_t i = 0; i < ns; ++i)
+          maxd2 = std::max(maxd2, (sphere_x_[i] - bp[i]).squaredNorm());
+      } else {
+        maxd2 = std::numeric_limits<double>::infinity();
+      }
+      if (maxd2 > 0.25 * m.skin * m.skin) rebuild_neighbors();
+    }
+    ++m.steps_since_build;
+    const double t_new = time_ + dt;
+    for (auto& b : boundaries_) b->begin_step(t_new, dt);
+    // 3. Forces at the new positions.
+    compute_forces();
+    // 4. Clump resultants, gravity, external loads, local damping; second half kick.
+    double local_diss = 0.0;
+#pragma omp parallel for schedule(static) num_threads(m.threads) reduction(+ : local_diss)
+    for (std::int64_t c = 0; c < nc; ++c) {
+      const auto s0 = static_cast<std::size_t>(clump_first_sphere_[c]);
+      const auto nsph = static_cast<std::size_t>(clump_sphere_count_[c]);
+      Eigen::Vector3d f = Eigen::Vector3d::Zero(), t = Eigen::Vector3d::Zero();
+      for (std::size_t k = s0; k < s0 + nsph; ++k) {
+        f += sphere_f_[k];
+        t += sphere_t_[k];
+        if (nsph > 1) t += sphere_arm_[k].cross(sphere_f_[k]);
+      }
+      f += clump_mass_[c] * gravity + clump_fext_[c];
+      t += clump_text_[c];
+      if (alpha > 0.0) {
+        // Cundall local damping, per DOF, against the (half-step) velocity.
+        for (int a = 0; a < 3; ++a) {
+          const double fd = -alpha * std::abs(f[a]) *
+                            (clump_v_[c][a] > 0.0 ? 1.0 : (clump_v_[c][a] < 0.0 ? -1.0 : 0.0));
+          const double td = -alpha * std::abs(t[a]) *
+                            (clump_w_[c][a] > 0.0 ? 1.0 : (clump_w_[c][a] < 0.0 ? -1.0 : 0.0));
+          f[a] += fd;
+          t[a] += td;
+          local_diss -= (fd * clump_v_[c][a] * clump_mask_[c][a] +
+                         (clump_lock_rotation_[c] ? 0.0 : td * clump_w_[c][a])) *
+                        dt;
+        }
+      }
+      clump_f_[c] = f;
+      clump_t_[c] = t;
+      clump_v_[c] += (half / clump_mass_[c]) * f.cwiseProduct(clump_mask_[c]);
+      if (!clump_lock_rotation_[c]) {
+        clump_l_[c] += half * t;
+        clump_w_[c] = m.clump_isotropic[c]
+                          ? Eigen::Vector3d(clump_l_[c] / clump_inertia_[c][0])
+                          : angular_velocity(clump_q_[c], clump_l_[c], clump_inertia_[c]);
+      }
+    }
+    if (energy) m.dissipated += local_diss;
+    for (auto& b : boundaries_) b->end_step(t_new, dt);
+    time_ = t_new;
+    ++step_;
+  }
+}
+
+ClumpState Engine::clump_state(int clump) const {
+  check_clump(clump, clump_count(), "clump_state");
+  const auto c = static_cast<std::size_t>(clump);
+  return ClumpState{clump_x_[c], clump_q_[c], clump_v_[c],    clump_w_[c],       clump_l_[c],
+                    clump_f_[c], clump_t_[c], clump_mass_[c], clump_template_[c]};
+}
+
+Energies Engine::energies() const {
+  Energies e;
+  for (std::size_t c = 0; c < clump_count(); ++c) {
+    e.kinetic_translational += 0.5 * clump_mass_[c] * clump_v_[c].squaredNorm();
+    e.kinetic_rotational += 0.5 * clump_w_[c].dot(clump_l_[c]);
+    e.gravitational -= clump_mass_[c] * settings_.gravity.dot(clump_x_[c]);
+  }
+  e.elastic = impl_->elastic;
+  e.dissipated = impl_->dissipated;
+  e.external_work = impl_->external_work;
+  return e;
+}
+
+std::vector<ContactRecord> Engine::contacts() const {
+  std::vector<ContactRecord> out;
+  const Impl& m = *impl_;
+  const auto off = m.nlist.offsets();
+  const auto ent = m.nlist.entries();
+  if (off.size() == sphere_count() + 1 && m.touching.size() == ent.size()) {
+    for (std::size_t i = 0; i < sphere_count(); ++i)
+      for (auto e = off[i]; e < off[i + 1]; ++e) {
+        if (!m.touching[static_cast<std::size_t>(e)]) continue;
+        const auto j = static_cast<std::size_t>(ent[e].j);
+        const Eigen::Vector3d dx = sphere_x_[i] - (sphere_x_[j] + m.nlist.shift(ent[e].image));
+        const double dist = dx.norm();
+        ContactRecord r;
+        r.sphere_a = static_cast<std::int32_t>(i);
+        r.sphere_b = static_cast<std::int32_t>(j);
+        r.normal = dx / dist;
+        r.overlap = sphere_radius_[i] + sphere_radius_[j] - dist;
+        r.point = sphere_x_[i] - (sphere_radius_[i] - 0.5 * r.overlap) * r.normal;
+        r.force = m.entry_force[static_cast<std::size_t>(e)];
+        out.push_back(r);
+      }
+  }
+  for (std::size_t b = 0; b < m.bstate.size(); ++b) {
+    const auto& bs = m.bstate[b];
+    for (std::size_t k = 0; k < bs.found.size(); ++k) {
+      ContactRecord r;
+      r.sphere_a = bs.found[k].sphere;
+      r.boundary = static_cast<std::int32_t>(b);
+      r.point = bs.found[k].point;
+      r.normal = bs.found[k].normal;
+      r.overlap = -bs.found[k].gap;
+      r.force = -bs.force_on_boundary[k];
+      out.push_back(r);
+    }
+  }
+  return out;
+}
+
+double Engine::coordination_number() const {
+  if (clump_count() == 0) return 0.0;
+  std::size_t pairs = 0, walls = 0;
+  for (auto t : impl_->touching) pairs += t;
+  for (const auto& bs : impl_->bstate) walls += bs.found.size();
+  return static_cast<double>(2 * pairs + walls) / static_cast<double>(clump_count());
+}
+
+NeighborStats Engine::neighbor_stats() const {
+  NeighborStats s;
+  s.builds = impl_->nlist.builds();
+  s.skin = impl_->skin > 0.0 ? impl_->skin : settings_.skin;
+  s.pairs = impl_->nlist.entries().size();
+  s.mean_neighbors =
+      sphere_count() ? static_cast<double>(s.pairs) / static_cast<double>(sphere_count()) : 0.0;
+  s.steps_since_build = impl_->steps_since_build;
+  return s;
+}
+
+void Engine::save(std::ostream& out) const {
+  const Impl& m = *impl_;
+  write_pod(out, kMagic);
+  write_pod(out, static_cast<std::uint64_t>(clump_count()));
+  write_pod(out, static_cast<std::uint64_t>(sphere_count()));
+  write_pod(out, static_cast<std::uint64_t>(boundaries_.size()));
+  write_pod(out, time_);
+  write_pod(out, step_);
+  write_pod(out, dt_);
+  write_pod(out, m.skin);
+  write_pod(out, m.elastic);
+  write_pod(out, m.dissipated);
+  write_pod(out, m.external_work);
+  write_pod(out, m.steps_since_build);
+  write_pod(out, static_cast<std::uint8_t>(m.need_build));
+  write_vec(out, clump_x_);
+  write_vec(out, clump_v_);
+  write_vec(out, clump_l_);
+  write_vec(out, clump_w_);
+  write_vec(out, clump_f_);
+  write_vec(out, clump_t_);
+  write_vec(out, clump_q_);
+  write_vec(out, clump_fext_);
+  write_vec(out, clump_text_);
+  write_vec(out, clump_mask_);
+  write_vec(out, clump_lock_rotation_);
+  write_vec(out, sphere_x_);
+  write_vec(out, sphere_v_);
+  write_vec(out, sphere_w_);
+  write_vec(out, sphere_arm_);
+  const std::vector<std::int64_t> off(m.nlist.offsets().begin(), m.nlist.offsets().end());
+  const std::vector<NeighborList::Entry> ent(m.nlist.entries().begin(), m.nlist.entries().end());
+  const std::vector<Eigen::Vector3d> bp(m.nlist.build_positions().begin(),
+                                        m.nlist.build_positions().end());
+  write_vec(out, off);
+  write_vec(out, ent);
+  write_vec(out, bp);
+  write_pod(out, m.nlist.builds());
+  write_pod(out, m.nlist.skin());
+  write_vec(out, m.hist);
+  write_vec(out, m.entry_force);
+  write_vec(out, m.touching);
+  for (std::size_t b = 0; b < boundaries_.size(); ++b) {
+    const auto& bs = m.bstate[b];
+    write_vec(out, bs.found);
+    write_vec(out, bs.keys);
+    write_vec(out, bs.hist);
+    write_vec(out, bs.force_on_boundary);
+    boundaries_[b]->save_state(out);
+  }
+  write_pod(out, kMagic);
+  if (!out) throw std::runtime_error("Engine::save: write failed");
+}
+
+void Engine::load(std::istream& in) {
+  Impl& m = *impl_;
+  std::uint64_t magic = 0, nc = 0, ns = 0, nb = 0;
+  read_pod(in, magic);
+  if (!in || magic != kMagic)
+    throw std::runtime_error("Engine::load: not a trackbed DEM state (bad magic)");
+  read_pod(in, nc);
+  read_pod(in, ns);
+  read_pod(in, nb);
+  if (nc != clump_count() || ns != sphere_count() || nb != boundaries_.size())
+    throw std::runtime_error(
+        fmt::format("Engine::load: the state has {} clumps, {} spheres, {} boundaries; this engine "
+                    "has {}, {}, {}. "
+                    "Set the engine up identically before load()",
+                    nc, ns, nb, clump_count(), sphere_count(), boundaries_.size()));
+  prepare();
+  std::uint8_t need_build = 0;
+  read_pod(in, time_);
+  read_pod(in, step_);
+  read_pod(in, dt_);
+  read_pod(in, m.skin);
+  read_pod(in, m.elastic);
+  read_pod(in, m.dissipated);
+  read_pod(in, m.external_work);
+  read_pod(in, m.steps_since_build);
+  read_pod(in, need_build);
+  m.need_build = need_build != 0;
+  read_vec_expect(in, clump_x_, nc, "clump positions");
+  read_vec_expect(in, clump_v_, nc, "clump velocities");
+  read_vec_expect(in, clump_l_, nc, "clump angular momenta");
+  read_vec_expect(in, clump_w_, nc, "clump spins");
+  read_vec_expect(in, clump_f_, nc, "clump forces");
+  read_vec_expect(in, clump_t_, nc, "clump torques");
+  read_vec_expect(in, clump_q_, nc, "clump orientations");
+  read_vec_expect(in, clump_fext_, nc, "clump external forces");
+  read_vec_expect(in, clump_text_, nc, "clump external moments");
+  read_vec_expect(in, clump_mask_, nc, "clump masks");
+  read_vec_expect(in, clump_lock_rotation_, nc, "clump rotation locks");
+  read_vec_expect(in, sphere_x_, ns, "sphere positions");
+  read_vec_expect(in, sphere_v_, ns, "sphere velocities");
+  read_vec_expect(in, sphere_w_, ns, "sphere spins");
+  read_vec_expect(in, sphere_arm_, ns, "sphere arms");
+  std::vector<std::int64_t> off;
+  std::vector<NeighborList::Entry> ent;
+  std::vector<Eigen::Vector3d> bp;
+  std::int64_t builds = 0;
+  double skin = 0.0;
+  read_vec(in, off, "neighbour offsets");
+  read_vec(in, ent, "neighbour entries");
+  read_vec(in, bp, "neighbour build positions");
+  read_pod(in, builds);
+  read_pod(in, skin);
+  read_vec_expect(in, m.hist, ent.size(), "contact histories");
+  read_vec_expect(in, m.entry_force, ent.size(), "contact forces");
+  read_vec_expect(in, m.touching, ent.size(), "contact flags");
+  m.nlist.assign(std::move(off), std::move(ent), std::move(bp), builds, skin, settings_.periodic);
+  for (std::size_t b = 0; b < boundaries_.size(); ++b) {
+    auto& bs = m.bstate[b];
+    read_vec(in, bs.found, "boundary contacts");
+    read_vec(in, bs.keys, "boundary keys");
+    read_vec(in, bs.hist, "boundary histories");
+    read_vec(in, bs.force_on_boundary, "boundary forces");
+    boundaries_[b]->load_state(in);
+  }
+  read_pod(in, magic);
+  if (!in || magic != kMagic)
+    throw std::runtime_error("Engine::load: truncated state (no end marker)");
+}
+
+}  // namespace trackbed::granular

@@ -1,0 +1,471 @@
+#include "trackbed/granular/walls.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <istream>
+#include <map>
+#include <ostream>
+#include <sstream>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "trackbed/granular/rigid_rotation.hpp"
+
+namespace trackbed::granular {
+
+// ---------------------------------------------------------------- PlaneWall
+
+PlaneWall::PlaneWall(std::string name, const Eigen::Vector3d& point, const Eigen::Vector3d& normal,
+                     int material)
+    : name_(std::move(name)), point0_(point), point_(point), material_(material) {
+  const double len = normal.norm();
+  if (!(len > 0.0) || !std::isfinite(len))
+    throw std::invalid_argument(
+        fmt::format("PlaneWall '{}': normal must be a non-zero finite vector", name_));
+  normal_ = normal / len;
+}
+
+void PlaneWall::begin_step(double time, double /*dt*/) {
+  point_ = point0_ + velocity_ * time;
+  force_.setZero();
+  moment_.setZero();
+}
+
+void PlaneWall::find_contacts(const SphereView& spheres, double range,
+                              std::vector<BoundaryContact>& out) {
+  const auto n = static_cast<std::int32_t>(spheres.position.size());
+  const Eigen::Vector3d p = point_, nrm = normal_;
+  for (std::int32_t i = 0; i < n; ++i) {
+    const double dist = (spheres.position[i] - p).dot(nrm);
+    const double gap = dist - spheres.radius[i];
+    if (gap < range) {
+      BoundaryContact c;
+      c.sphere = i;
+      c.feature = 0;
+      c.point = spheres.position[i] - dist * nrm;
+      c.normal = nrm;
+      c.gap = gap;
+      c.velocity = velocity_;
+      out.push_back(c);
+    }
+  }
+}
+
+void PlaneWall::apply_contact_forces(std::span<const BoundaryContact> contacts,
+                                     std::span<const Eigen::Vector3d> force) {
+  for (std::size_t k = 0; k < contacts.size(); ++k) {
+    force_ += force[k];
+    moment_ += contacts[k].point.cross(force[k]);
+  }
+}
+
+void PlaneWall::end_step(double /*time*/, double /*dt*/) {}
+
+// ---------------------------------------------------------------- TriangleMesh
+
+void TriangleMesh::add_box(const Eigen::Vector3d& lower, const Eigen::Vector3d& upper) {
+  if (!(upper.array() > lower.array()).all())
+    throw std::invalid_argument("TriangleMesh::add_box: upper must exceed lower on every axis");
+  const auto base = static_cast<std::int32_t>(vertices.size());
+  for (int k = 0; k < 8; ++k)
+    vertices.emplace_back((k & 1) ? upper[0] : lower[0], (k & 2) ? upper[1] : lower[1],
+                          (k & 4) ? upper[2] : lower[2]);
+  // Vertex k = i + 2 j + 4 l; counter-clockwise seen from outside.
+  static constexpr std::array<std::array<std::int32_t, 3>, 12> kTris{{{0, 2, 3},
+                                                                      {0, 3, 1},
+                                                                      {4, 5, 7},
+                                                                      {4, 7, 6},
+                                                                      {0, 1, 5},
+                                                                      {0, 5, 4},
+                                                                      {2, 6, 7},
+                                                                      {2, 7, 3},
+                                                                      {0, 4, 6},
+                                                                      {0, 6, 2},
+                                                                      {1, 3, 7},
+                                                                      {1, 7, 5}}};
+  for (const auto& t : kTris) triangles.push_back({base + t[0], base + t[1], base + t[2]});
+}
+
+void TriangleMesh::append(const TriangleMesh& other) {
+  const auto base = static_cast<std::int32_t>(vertices.size());
+  vertices.insert(vertices.end(), other.vertices.begin(), other.vertices.end());
+  for (const auto& t : other.triangles)
+    triangles.push_back({base + t[0], base + t[1], base + t[2]});
+}
+
+TriangleMesh read_stl(const std::string& path, double scale) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(fmt::format("read_stl: cannot open '{}'", path));
+  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  TriangleMesh mesh;
+  std::map<std::array<double, 3>, std::int32_t> index;
+  auto vertex = [&](double x, double y, double z) {
+    const std::array<double, 3> key{x * scale, y * scale, z * scale};
+    auto [it, inserted] = index.try_emplace(key, static_cast<std::int32_t>(mesh.vertices.size()));
+    if (inserted) mesh.vertices.emplace_back(key[0], key[1], key[2]);
+    return it->second;
+  };
+  bool binary = true;
+  if (data.size() >= 84) {
+    std::uint32_t count = 0;
+    std::memcpy(&count, data.data() + 80, 4);
+    binary = data.size() == 84 + 50 * static_cast<std::size_t>(count);
+  }
+  if (data.size() < 84 || !binary) {
+    const auto head = data.substr(0, std::min<std::size_t>(data.size(), 512));
+    if (head.rfind("solid", 0) != 0)
+      throw std::runtime_error(
+          fmt::format("read_stl: '{}' is neither binary STL (size {} != 84 + 50 n) nor ASCII STL "
+                      "(no leading 'solid')",
+                      path, data.size()));
+    binary = false;
+  }
+  if (binary) {
+    std::uint32_t count = 0;
+    std::memcpy(&count, data.data() + 80, 4);
+    for (std::uint32_t t = 0; t < count; ++t) {
+      const char* rec = data.data() + 84 + 50 * static_cast<std::size_t>(t);
+      float v[12];
+      std::memcpy(v, rec, sizeof v);
+      mesh.triangles.push_back(
+          {vertex(v[3], v[4], v[5]), vertex(v[6], v[7], v[8]), vertex(v[9], v[10], v[11])});
+    }
+  } else {
+    std::istringstream s(data);
+    std::string word;
+    std::vector<std::int32_t> corners;
+    std::size_t line_vertices = 0;
+    while (s >> word) {
+      if (word == "vertex") {
+        double x = 0, y = 0, z = 0;
+        if (!(s >> x >> y >> z))
+          throw std::runtime_error(fmt::format("read_stl: '{}': bad vertex line after {} vertices",
+                                               path, line_vertices));
+        ++line_vertices;
+        corners.push_back(vertex(x, y, z));
+      } else if (word == "endfacet") {
+        if (corners.size() != 3)
+          throw std::runtime_error(
+              fmt::format("read_stl: '{}': facet {} has {} vertices, expected 3", path,
+                          mesh.triangles.size(), corners.size()));
+        mesh.triangles.push_back({corners[0], corners[1], corners[2]});
+        corners.clear();
+      }
+    }
+  }
+  if (mesh.triangles.empty())
+    throw std::runtime_error(fmt::format("read_stl: '{}' holds no triangles", path));
+  return mesh;
+}
+
+// ---------------------------------------------------------------- RigidWall
+
+namespace {
+
+enum Region : int { kFace = 0, kEdge = 1, kVertex = 2 };
+
+// Closest point on triangle (a, b, c) to p, by Voronoi regions (Ericson 2005, §5.1.5).
+Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                    const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                                    int& region) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) {
+    region = kVertex;
+    return a;
+  }
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) {
+    region = kVertex;
+    return b;
+  }
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+    region = kEdge;
+    return a + (d1 / (d1 - d3)) * ab;
+  }
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) {
+    region = kVertex;
+    return c;
+  }
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+    region = kEdge;
+    return a + (d2 / (d2 - d6)) * ac;
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
+    region = kEdge;
+    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  }
+  region = kFace;
+  const double denom = 1.0 / (va + vb + vc);
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+template <class T>
+void write_pod(std::ostream& out, const T& v) {
+  out.write(reinterpret_cast<const char*>(&v), sizeof v);
+}
+template <class T>
+void read_pod(std::istream& in, T& v) {
+  in.read(reinterpret_cast<char*>(&v), sizeof v);
+}
+
+}  // namespace
+
+RigidWall::RigidWall(std::string name, TriangleMesh mesh, int material, const RigidPose& pose)
+    : name_(std::move(name)), mesh_(std::move(mesh)), material_(material), pose_(pose) {
+  if (mesh_.triangles.empty())
+    throw std::invalid_argument(fmt::format("RigidWall '{}': the mesh has no triangles", name_));
+  const auto nv = static_cast<std::int32_t>(mesh_.vertices.size());
+  // Group coplanar triangles into facets (same unit normal and offset).
+  std::vector<double> facet_offset;
+  double size = 0.0;
+  for (const auto& v : mesh_.vertices) size = std::max(size, v.cwiseAbs().maxCoeff());
+  const double tol = 1e-9 * std::max(size, 1e-12);
+  for (std::size_t t = 0; t < mesh_.triangles.size(); ++t) {
+    const auto& tri = mesh_.triangles[t];
+    for (auto k : tri)
+      if (k < 0 || k >= nv)
+        throw std::invalid_argument(
+            fmt::format("RigidWall '{}': triangle {} refers to vertex {} of {}", name_, t, k, nv));
+    const Eigen::Vector3d nrm = (mesh_.vertices[tri[1]] - mesh_.vertices[tri[0]])
+                                    .cross(mesh_.vertices[tri[2]] - mesh_.vertices[tri[0]]);
+    if (!(nrm.norm() > 0.0))
+      throw std::invalid_argument(
+          fmt::format("RigidWall '{}': triangle {} is degenerate (zero area)", name_, t));
+    const Eigen::Vector3d u = nrm.normalized();
+    const double off = u.dot(mesh_.vertices[tri[0]]);
+    std::int32_t f = -1;
+    for (std::size_t g = 0; g < facet_normal_.size(); ++g)
+      if ((facet_normal_[g] - u).norm() < 1e-9 && std::abs(facet_offset[g] - off) < tol) {
+        f = static_cast<std::int32_t>(g);
+        break;
+      }
+    if (f < 0) {
+      f = static_cast<std::int32_t>(facet_normal_.size());
+      facet_normal_.push_back(u);
+      facet_offset.push_back(off);
+    }
+    facet_of_triangle_.push_back(f);
+  }
+  update_world_geometry();
+}
+
+void RigidWall::set_prescribed_motion(std::function<RigidPose(double)> pose_of_time) {
+  if (!pose_of_time)
+    throw std::invalid_argument(fmt::format("RigidWall '{}': empty prescribed motion", name_));
+  prescribed_ = std::move(pose_of_time);
+  motion_ = Motion::Prescribed;
+  pose_ = prescribed_(0.0);
+  update_world_geometry();
+}
+
+void RigidWall::set_free(double mass, const Eigen::Vector3d& principal_moments,
+                         const Eigen::Vector3d& gravity) {
+  if (!(mass > 0.0) || !(principal_moments.minCoeff() > 0.0))
+    throw std::invalid_argument(fmt::format(
+        "RigidWall '{}': free motion needs mass > 0 (got {} kg) and principal moments > 0", name_,
+        mass));
+  mass_ = mass;
+  inertia_ = principal_moments;
+  gravity_ = gravity;
+  motion_ = Motion::Free;
+  angular_momentum_ =
+      pose_.orientation *
+      (inertia_.cwiseProduct(pose_.orientation.conjugate() * pose_.angular_velocity));
+}
+
+void RigidWall::set_load(std::function<Eigen::Vector3d(double)> force_of_time,
+                         const Eigen::Vector3d& point_body) {
+  load_ = std::move(force_of_time);
+  load_point_ = point_body;
+}
+
+void RigidWall::set_constraints(const Eigen::Vector3d& translation_mask, bool lock_rotation) {
+  mask_ = translation_mask;
+  lock_rotation_ = lock_rotation;
+  if (lock_rotation_) {
+    pose_.angular_velocity.setZero();
+    angular_momentum_.setZero();
+  }
+  pose_.velocity = pose_.velocity.cwiseProduct(mask_);
+}
+
+void RigidWall::update_world_geometry() {
+  world_vertices_.resize(mesh_.vertices.size());
+  const Eigen::Matrix3d rot = pose_.orientation.toRotationMatrix();
+  box_lower_ = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  box_upper_ = -box_lower_;
+  for (std::size_t k = 0; k < mesh_.vertices.size(); ++k) {
+    world_vertices_[k] = pose_.position + rot * mesh_.vertices[k];
+    box_lower_ = box_lower_.cwiseMin(world_vertices_[k]);
+    box_upper_ = box_upper_.cwiseMax(world_vertices_[k]);
+  }
+  world_normals_.resize(mesh_.triangles.size());
+  for (std::size_t t = 0; t < mesh_.triangles.size(); ++t)
+    world_normals_[t] = rot * facet_normal_[static_cast<std::size_t>(facet_of_triangle_[t])];
+}
+
+void RigidWall::begin_step(double time, double dt) {
+  if (motion_ == Motion::Prescribed) {
+    pose_ = prescribed_(time);
+  } else if (motion_ == Motion::Free) {
+    // Velocity Verlet, first half: kick with the last step's force, then drift.
+    Eigen::Vector3d f = mass_ * gravity_ + force_;
+    Eigen::Vector3d torque = moment_ - pose_.position.cross(force_);
+    if (load_) {
+      const Eigen::Vector3d fl = load_(time - dt);
+      f += fl;
+      torque += (pose_.orientation * load_point_).cross(fl);
+    }
+    pose_.velocity += (0.5 * dt / mass_) * f.cwiseProduct(mask_);
+    pose_.position += dt * pose_.velocity;
+    if (!lock_rotation_) {
+      angular_momentum_ += 0.5 * dt * torque;
+      pose_.angular_velocity = free_rotor_step(pose_.orientation, angular_momentum_, inertia_, dt);
+    }
+  }
+  update_world_geometry();
+  force_.setZero();
+  moment_.setZero();
+}
+
+void RigidWall::find_contacts(const SphereView& spheres, double range,
+                              std::vector<BoundaryContact>& out) {
+  struct Candidate {
+    int region;
+    double gap;
+    std::int32_t tri;
+    Eigen::Vector3d point, normal;
+  };
+  std::vector<Candidate> cand;
+  std::vector<std::int32_t> accepted_tris;
+  const auto n = static_cast<std::int32_t>(spheres.position.size());
+  for (std::int32_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d& x = spheres.position[i];
+    const double r = spheres.radius[i];
+    const double reach = r + std::max(range, 0.0);
+    if (((x.array() + reach) < box_lower_.array()).any() ||
+        ((x.array() - reach) > box_upper_.array()).any())
+      continue;
+    cand.clear();
+    for (std::size_t t = 0; t < mesh_.triangles.size(); ++t) {
+      const auto& tri = mesh_.triangles[t];
+      const Eigen::Vector3d& nt = world_normals_[t];
+      const double signed_dist = (x - world_vertices_[tri[0]]).dot(nt);
+      if (signed_dist < 0.0 || signed_dist - r >= range) continue;  // behind, or too far
+      int region = kFace;
+      const Eigen::Vector3d p = closest_on_triangle(
+          x, world_vertices_[tri[0]], world_vertices_[tri[1]], world_vertices_[tri[2]], region);
+      const Eigen::Vector3d d = x - p;
+      double dist;
+      Eigen::Vector3d nrm;
+      if (region == kFace) {
+        dist = signed_dist;
+        nrm = nt;
+      } else {
+        dist = d.norm();
+        if (!(dist > 0.0)) continue;
+        nrm = d / dist;
+      }
+      const double gap = dist - r;
+      if (gap >= range) continue;
+      cand.push_back({region, gap, static_cast<std::int32_t>(t), p, nrm});
+    }
+    if (cand.empty()) continue;
+    std::sort(cand.begin(), cand.end(), [](const Candidate& a, const Candidate& b) {
+      if (a.region != b.region) return a.region < b.region;
+      if (a.gap != b.gap) return a.gap < b.gap;
+      return a.tri < b.tri;
+    });
+    accepted_tris.clear();
+    const std::size_t first = out.size();
+    for (const auto& c : cand) {
+      const std::int32_t facet = facet_of_triangle_[static_cast<std::size_t>(c.tri)];
+      bool drop = false;
+      for (std::size_t k = first; k < out.size() && !drop; ++k) drop = out[k].feature == facet;
+      // An edge or vertex point that lies on an accepted triangle is that contact again.
+      for (std::size_t k = 0; k < accepted_tris.size() && !drop && c.region != kFace; ++k) {
+        const auto& tri = mesh_.triangles[static_cast<std::size_t>(accepted_tris[k])];
+        int reg = 0;
+        const Eigen::Vector3d q =
+            closest_on_triangle(c.point, world_vertices_[tri[0]], world_vertices_[tri[1]],
+                                world_vertices_[tri[2]], reg);
+        drop = (q - c.point).norm() <= 1e-9 * r;
+      }
+      if (drop) continue;
+      accepted_tris.push_back(c.tri);
+      BoundaryContact bc;
+      bc.sphere = i;
+      bc.feature = facet;
+      bc.point = c.point;
+      bc.normal = c.normal;
+      bc.gap = c.gap;
+      bc.velocity = pose_.velocity + pose_.angular_velocity.cross(c.point - pose_.position);
+      out.push_back(bc);
+    }
+    // Keep the per-sphere contacts ordered by feature (the engine merges histories by key).
+    std::sort(
+        out.begin() + static_cast<std::ptrdiff_t>(first), out.end(),
+        [](const BoundaryContact& a, const BoundaryContact& b) { return a.feature < b.feature; });
+  }
+}
+
+void RigidWall::apply_contact_forces(std::span<const BoundaryContact> contacts,
+                                     std::span<const Eigen::Vector3d> force) {
+  for (std::size_t k = 0; k < contacts.size(); ++k) {
+    force_ += force[k];
+    moment_ += contacts[k].point.cross(force[k]);
+  }
+}
+
+void RigidWall::end_step(double time, double dt) {
+  if (motion_ != Motion::Free) return;
+  // Velocity Verlet, second half: kick with this step's force.
+  Eigen::Vector3d f = mass_ * gravity_ + force_;
+  Eigen::Vector3d torque = moment_ - pose_.position.cross(force_);
+  if (load_) {
+    const Eigen::Vector3d fl = load_(time);
+    f += fl;
+    torque += (pose_.orientation * load_point_).cross(fl);
+  }
+  pose_.velocity += (0.5 * dt / mass_) * f.cwiseProduct(mask_);
+  if (!lock_rotation_) {
+    angular_momentum_ += 0.5 * dt * torque;
+    pose_.angular_velocity = angular_velocity(pose_.orientation, angular_momentum_, inertia_);
+  }
+}
+
+void RigidWall::save_state(std::ostream& out) const {
+  write_pod(out, pose_.position);
+  write_pod(out, pose_.orientation.coeffs().eval());
+  write_pod(out, pose_.velocity);
+  write_pod(out, pose_.angular_velocity);
+  write_pod(out, angular_momentum_);
+  write_pod(out, force_);
+  write_pod(out, moment_);
+}
+
+void RigidWall::load_state(std::istream& in) {
+  Eigen::Vector4d q;
+  read_pod(in, pose_.position);
+  read_pod(in, q);
+  pose_.orientation.coeffs() = q;
+  read_pod(in, pose_.velocity);
+  read_pod(in, pose_.angular_velocity);
+  read_pod(in, angular_momentum_);
+  read_pod(in, force_);
+  read_pod(in, moment_);
+  if (!in) throw std::runtime_error(fmt::format("RigidWall '{}': truncated state", name_));
+  update_world_geometry();
+}
+
+}  // namespace trackbed::granular
