@@ -1,0 +1,252 @@
+#include "trackbed/continuum/vtu.hpp"
+
+#include <fmt/format.h>
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace trackbed::continuum {
+namespace {
+
+std::string xml_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out.push_back(c);
+    }
+  }
+  return out;
+}
+
+/// The raw appended block: each array is a UInt64 byte count then its bytes;
+/// offsets are relative to the first byte after the '_' marker.
+class AppendedData {
+ public:
+  template <class T>
+  std::size_t add(const T* data, std::size_t count) {
+    const std::size_t offset = bytes_.size();
+    const std::uint64_t n = count * sizeof(T);
+    const auto* h = reinterpret_cast<const char*>(&n);
+    bytes_.insert(bytes_.end(), h, h + sizeof n);
+    const auto* d = reinterpret_cast<const char*>(data);
+    bytes_.insert(bytes_.end(), d, d + n);
+    return offset;
+  }
+  [[nodiscard]] const std::vector<char>& bytes() const { return bytes_; }
+
+ private:
+  std::vector<char> bytes_;
+};
+
+void check_fields(std::span<const VtuField> fields, std::size_t count, const char* where) {
+  std::set<std::string> names;
+  for (const VtuField& f : fields) {
+    if (f.name.empty())
+      throw std::invalid_argument(fmt::format("vtu: a {} field has an empty name; name it", where));
+    if (!names.insert(f.name).second)
+      throw std::invalid_argument(
+          fmt::format("vtu: {} field '{}' is given twice; give each field once", where, f.name));
+    const auto nc = static_cast<std::size_t>(f.kind);
+    if (f.values.size() != count * nc)
+      throw std::invalid_argument(
+          fmt::format("vtu: {} field '{}' has {} values but needs {} ({} {}s x {} components)",
+                      where, f.name, f.values.size(), count * nc, count, where, nc));
+  }
+}
+
+void field_headers(std::string& xml, std::span<const VtuField> fields, AppendedData& data) {
+  for (const VtuField& f : fields) {
+    const std::size_t offset = data.add(f.values.data(), f.values.size());
+    xml += fmt::format(
+        "        <DataArray type=\"Float64\" Name=\"{}\" NumberOfComponents=\"{}\" "
+        "format=\"appended\" offset=\"{}\"/>\n",
+        xml_escape(f.name), static_cast<int>(f.kind), offset);
+  }
+}
+
+}  // namespace
+
+VtuField scalar_field(std::string name, std::span<const double> values) {
+  return {std::move(name), VtuFieldKind::kScalar,
+          std::vector<double>(values.begin(), values.end())};
+}
+
+VtuField vector_field(std::string name, std::span<const Eigen::Vector3d> values) {
+  VtuField f{std::move(name), VtuFieldKind::kVector, {}};
+  f.values.reserve(3 * values.size());
+  for (const auto& v : values) f.values.insert(f.values.end(), {v.x(), v.y(), v.z()});
+  return f;
+}
+
+VtuField vector_field_from_dofs(std::string name, const Eigen::VectorXd& dofs) {
+  if (dofs.size() % 3 != 0)
+    throw std::invalid_argument(fmt::format(
+        "vtu: DOF vector for '{}' has {} entries, not a multiple of 3 (3 DOFs per node)", name,
+        dofs.size()));
+  return {std::move(name), VtuFieldKind::kVector,
+          std::vector<double>(dofs.data(), dofs.data() + dofs.size())};
+}
+
+VtuField symmetric_tensor_field(std::string name,
+                                std::span<const Eigen::Matrix<double, 6, 1>> voigt,
+                                bool engineering_shear) {
+  VtuField f{std::move(name), VtuFieldKind::kSymmetricTensor, {}};
+  f.values.reserve(6 * voigt.size());
+  const double s = engineering_shear ? 0.5 : 1.0;
+  for (const auto& v : voigt)
+    f.values.insert(f.values.end(), {v[0], v[1], v[2], s * v[3], s * v[4], s * v[5]});
+  return f;
+}
+
+void write_vtu(const std::filesystem::path& path, const Mesh& mesh,
+               std::span<const VtuField> point_data, std::span<const VtuField> cell_data) {
+  const std::size_t np = mesh.nodes.size(), nc = mesh.elements.size();
+  check_fields(point_data, np, "point");
+  check_fields(cell_data, nc, "cell");
+  for (const VtuField& f : cell_data)
+    if (f.name == "block")
+      throw std::invalid_argument(
+          "vtu: cell field name 'block' is reserved for the element blocks; rename the field");
+  if (mesh.element_block.size() != nc)
+    throw std::invalid_argument("vtu: element_block must have one entry per element");
+
+  AppendedData data;
+  std::string xml;
+  xml += "<?xml version=\"1.0\"?>\n";
+  xml += fmt::format(
+      "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"{}\" "
+      "header_type=\"UInt64\">\n",
+      std::endian::native == std::endian::little ? "LittleEndian" : "BigEndian");
+  xml += "  <UnstructuredGrid>\n";
+  xml += fmt::format("    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{}\">\n", np, nc);
+
+  xml += "      <PointData>\n";
+  field_headers(xml, point_data, data);
+  xml += "      </PointData>\n      <CellData>\n";
+  field_headers(xml, cell_data, data);
+  {
+    std::vector<std::int32_t> block(mesh.element_block.begin(), mesh.element_block.end());
+    xml += fmt::format(
+        "        <DataArray type=\"Int32\" Name=\"block\" format=\"appended\" offset=\"{}\"/>\n",
+        data.add(block.data(), block.size()));
+  }
+  xml += "      </CellData>\n      <Points>\n";
+  {
+    std::vector<double> xyz;
+    xyz.reserve(3 * np);
+    for (const auto& x : mesh.nodes) xyz.insert(xyz.end(), {x.x(), x.y(), x.z()});
+    xml += fmt::format(
+        "        <DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"appended\" "
+        "offset=\"{}\"/>\n",
+        data.add(xyz.data(), xyz.size()));
+  }
+  xml += "      </Points>\n      <Cells>\n";
+  {
+    std::vector<std::int64_t> conn;
+    conn.reserve(20 * nc);
+    for (const auto& e : mesh.elements)
+      for (auto n : e) {
+        if (n < 0 || static_cast<std::size_t>(n) >= np)
+          throw std::invalid_argument(
+              fmt::format("vtu: element {} references node {} of {} (run validate_mesh)",
+                          conn.size() / 20, n, np));
+        conn.push_back(n);
+      }
+    std::vector<std::int64_t> offsets(nc);
+    for (std::size_t e = 0; e < nc; ++e) offsets[e] = static_cast<std::int64_t>(20 * (e + 1));
+    const std::vector<std::uint8_t> types(nc, 25);  // VTK_QUADRATIC_HEXAHEDRON
+    xml += fmt::format(
+        "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"appended\" "
+        "offset=\"{}\"/>\n",
+        data.add(conn.data(), conn.size()));
+    xml += fmt::format(
+        "        <DataArray type=\"Int64\" Name=\"offsets\" format=\"appended\" offset=\"{}\"/>\n",
+        data.add(offsets.data(), offsets.size()));
+    xml += fmt::format(
+        "        <DataArray type=\"UInt8\" Name=\"types\" format=\"appended\" offset=\"{}\"/>\n",
+        data.add(types.data(), types.size()));
+  }
+  xml += "      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n";
+  xml += "  <AppendedData encoding=\"raw\">\n   _";
+
+  std::ofstream out(path, std::ios::binary);
+  if (!out)
+    throw std::runtime_error(
+        fmt::format("{}: cannot open for writing (check the directory exists)", path.string()));
+  out.write(xml.data(), static_cast<std::streamsize>(xml.size()));
+  out.write(data.bytes().data(), static_cast<std::streamsize>(data.bytes().size()));
+  const std::string tail = "\n  </AppendedData>\n</VTKFile>\n";
+  out.write(tail.data(), static_cast<std::streamsize>(tail.size()));
+  out.close();
+  if (!out) throw std::runtime_error(fmt::format("{}: write error (disk full?)", path.string()));
+}
+
+PvdCollection::PvdCollection(std::filesystem::path pvd_path) : path_(std::move(pvd_path)) {}
+
+void PvdCollection::add(double time, const std::filesystem::path& vtu_path) {
+  if (!std::isfinite(time))
+    throw std::invalid_argument(fmt::format("pvd: time {} is not finite", time));
+  if (!entries_.empty() && time < entries_.back().time)
+    throw std::invalid_argument(
+        fmt::format("pvd: time {} s comes before the previous step's {} s; add steps in time order",
+                    time, entries_.back().time));
+  const auto base = path_.parent_path().empty() ? std::filesystem::path(".") : path_.parent_path();
+  std::filesystem::path rel = vtu_path;
+  if (vtu_path.is_absolute() || !path_.parent_path().empty())
+    rel = std::filesystem::proximate(vtu_path, base);
+  entries_.push_back({time, rel.generic_string()});
+  write();
+}
+
+std::filesystem::path PvdCollection::write_step(double time, const Mesh& mesh,
+                                                std::span<const VtuField> point_data,
+                                                std::span<const VtuField> cell_data) {
+  const auto file =
+      path_.parent_path() / fmt::format("{}_{:06d}.vtu", path_.stem().string(), entries_.size());
+  write_vtu(file, mesh, point_data, cell_data);
+  add(time, file);
+  return file;
+}
+
+void PvdCollection::write() const {
+  std::string xml =
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n";
+  for (const Entry& e : entries_)
+    xml += fmt::format("    <DataSet timestep=\"{}\" part=\"0\" file=\"{}\"/>\n", e.time,
+                       xml_escape(e.file));
+  xml += "  </Collection>\n</VTKFile>\n";
+  const auto tmp = std::filesystem::path(path_.string() + ".tmp");
+  {
+    std::ofstream out(tmp);
+    if (!out)
+      throw std::runtime_error(
+          fmt::format("{}: cannot open for writing (check the directory exists)", tmp.string()));
+    out << xml;
+    out.close();
+    if (!out) throw std::runtime_error(fmt::format("{}: write error", tmp.string()));
+  }
+  std::filesystem::rename(tmp, path_);  // atomic replace: a viewer never sees half a file
+}
+
+}  // namespace trackbed::continuum
