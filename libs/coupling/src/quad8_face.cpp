@@ -137,6 +137,11 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
   }
   const double h2 = h * h;
 
+  // Phase 1: unconstrained Newton on the closest-point conditions. Iterates are
+  // kept in the enlarged box [-L, L]^2 (the quad8 map extrapolated), so that a
+  // point just outside the face converges to its stationary point there and is
+  // recognised as outside; far outside, the iterate sticks to the enlarged box.
+  constexpr double kL = 1.5;
   // Start: affine map at the centre, x ~ x0 + xs s + xt t, least squares for (s, t).
   double s = 0.0, t = 0.0;
   {
@@ -151,11 +156,13 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
           det, h));
     }
     const double gs = f.xs.dot(d), gt = f.xt.dot(d);
-    s = std::clamp((c * gs - b * gt) / det, -1.0, 1.0);
-    t = std::clamp((a * gt - b * gs) / det, -1.0, 1.0);
+    s = std::clamp((c * gs - b * gt) / det, -kL, kL);
+    t = std::clamp((a * gt - b * gs) / det, -kL, kL);
   }
 
   Quad8ClosestPoint r;
+  bool converged = false;
+  int at_enlarged_bound = 0;
   for (int it = 0; it < options.max_iterations; ++it) {
     const Frame f = frame(x, s, t);
     const SecondDerivatives dd = shape_second_derivatives(s, t);
@@ -176,38 +183,22 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
       h12 = g12;
       h22 = g22;
     }
-    // Active set of the box [-1, 1]^2: a bound is active when the descent
-    // direction -g points out of the face there.
-    const bool s_active = (s >= 1.0 && gs < 0.0) || (s <= -1.0 && gs > 0.0);
-    const bool t_active = (t >= 1.0 && gt < 0.0) || (t <= -1.0 && gt > 0.0);
-    double ds = 0.0, dt = 0.0;
-    if (!s_active && !t_active) {
-      const double det = h11 * h22 - h12 * h12;
-      if (!(det > 0.0)) {
-        throw std::runtime_error(fmt::format(
-            "quad8_closest_point: singular metric at (s, t) = ({}, {}); the face is folded "
-            "or degenerate",
-            s, t));
-      }
-      ds = -(h22 * gs - h12 * gt) / det;
-      dt = -(h11 * gt - h12 * gs) / det;
-    } else if (!s_active) {
-      ds = -gs / h11;
-    } else if (!t_active) {
-      dt = -gt / h22;
-    }
-    // Projected step. Backtracking on the squared distance guards the far
-    // field only: below 1e-6 in (s, t) the Newton step is trusted, since the
-    // change of |x - p|^2 is then of the order of its rounding error.
+    const double det = h11 * h22 - h12 * h12;
+    if (!(det > 0.0)) break;  // singular metric (folded extrapolation): treat as outside
+    double ds = -(h22 * gs - h12 * gt) / det;
+    double dt = -(h11 * gt - h12 * gs) / det;
+    // Backtracking on the squared distance guards the far field only: below
+    // 1e-6 in (s, t) the Newton step is trusted, since the change of |x - p|^2
+    // is then of the order of its rounding error.
     const double newton_step = std::max(std::abs(ds), std::abs(dt));
-    double sn = std::clamp(s + ds, -1.0, 1.0), tn = std::clamp(t + dt, -1.0, 1.0);
+    double sn = std::clamp(s + ds, -kL, kL), tn = std::clamp(t + dt, -kL, kL);
     if (newton_step > 1e-6) {
       const double phi0 = res.squaredNorm();
       for (int k = 0; k < 40 && squared_distance(x, p, sn, tn) > phi0; ++k) {
         ds *= 0.5;
         dt *= 0.5;
-        sn = std::clamp(s + ds, -1.0, 1.0);
-        tn = std::clamp(t + dt, -1.0, 1.0);
+        sn = std::clamp(s + ds, -kL, kL);
+        tn = std::clamp(t + dt, -kL, kL);
       }
     }
     const double step = std::max(std::abs(sn - s), std::abs(tn - t));
@@ -220,28 +211,100 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
                          (p.lpNorm<Eigen::Infinity>() + h) / std::sqrt(std::min(g11, g22));
     const double tol = std::max(options.step_tolerance, floor);
     if (step <= tol || newton_step <= tol) {
-      r.s = s;
-      r.t = t;
-      r.point = quad8_point(x, s, t);
-      r.normal = quad8_normal(x, s, t);
-      // Inside when no bound is active at the solution: the unconstrained
-      // (Gauss-Newton) step along a clamped coordinate would leave the face by
-      // more than options.inside_tolerance.
-      const Frame fe = frame(x, s, t);
-      const Eigen::Vector3d re = fe.x - p;
-      const double ds_free = -re.dot(fe.xs) / fe.xs.squaredNorm();
-      const double dt_free = -re.dot(fe.xt) / fe.xt.squaredNorm();
-      const double itol = options.inside_tolerance;
-      const bool s_out = (s >= 1.0 && ds_free > itol) || (s <= -1.0 && ds_free < -itol);
-      const bool t_out = (t >= 1.0 && dt_free > itol) || (t <= -1.0 && dt_free < -itol);
-      r.inside = !s_out && !t_out;
-      return r;
+      converged = true;
+      break;
+    }
+    at_enlarged_bound = (std::abs(s) >= kL || std::abs(t) >= kL) ? at_enlarged_bound + 1 : 0;
+    if (at_enlarged_bound >= 3) break;  // far outside: the edges decide
+  }
+  const double itol = options.inside_tolerance;
+  if (converged && std::abs(s) <= 1.0 + itol && std::abs(t) <= 1.0 + itol) {
+    r.s = std::clamp(s, -1.0, 1.0);
+    r.t = std::clamp(t, -1.0, 1.0);
+    r.point = quad8_point(x, r.s, r.t);
+    r.normal = quad8_normal(x, r.s, r.t);
+    r.inside = true;
+    return r;
+  }
+  if (!converged && std::abs(s) < 1.0 && std::abs(t) < 1.0) {
+    throw std::runtime_error(fmt::format(
+        "quad8_closest_point: Newton did not converge in {} iterations for the point "
+        "({}, {}, {}) (last iterate s = {}, t = {}, inside the face); the face is strongly "
+        "distorted or folded",
+        options.max_iterations, p.x(), p.y(), p.z(), s, t));
+  }
+
+  // Phase 2: the point projects outside the face: the closest point lies on
+  // an edge. Each edge is the quadratic x(u) = xm + u (xb - xa)/2 + u^2
+  // ((xa + xb)/2 - xm) through its corners a (u = -1), b (u = +1) and mid-side
+  // m, so the stationarity condition (x(u) - p) . x'(u) = 0 is a cubic in u,
+  // solved exactly on [-1, 1] (end points included).
+  struct Edge {
+    int a, b, m;
+    bool along_s;
+    double fixed;
+  };
+  static constexpr Edge kEdges[4] = {
+      {0, 1, 4, true, -1.0}, {1, 2, 5, false, 1.0}, {3, 2, 6, true, 1.0}, {0, 3, 7, false, -1.0}};
+  double best = std::numeric_limits<double>::infinity();
+  for (const Edge& e : kEdges) {
+    const Eigen::Vector3d A = x[e.m] - p;
+    const Eigen::Vector3d B = 0.5 * (x[e.b] - x[e.a]);
+    const Eigen::Vector3d C = 0.5 * (x[e.a] + x[e.b]) - x[e.m];
+    // g(u) = c0 + c1 u + c2 u^2 + c3 u^3 = (A + B u + C u^2) . (B + 2 C u)
+    const double c0 = A.dot(B), c1 = B.dot(B) + 2.0 * A.dot(C), c2 = 3.0 * B.dot(C),
+                 c3 = 2.0 * C.dot(C);
+    auto g = [&](double u) { return c0 + u * (c1 + u * (c2 + u * c3)); };
+    auto dist2 = [&](double u) { return (A + u * (B + u * C)).squaredNorm(); };
+    // Break [-1, 1] where g' = c1 + 2 c2 u + 3 c3 u^2 vanishes; g is monotone between.
+    std::array<double, 4> brk{-1.0, 1.0, 1.0, 1.0};
+    int nb = 1;
+    const double qa = 3.0 * c3, qb = 2.0 * c2, qc = c1;
+    if (qa != 0.0) {
+      const double disc = qb * qb - 4.0 * qa * qc;
+      if (disc > 0.0) {
+        const double sq = std::sqrt(disc);
+        const double q = -0.5 * (qb + std::copysign(sq, qb));
+        double r1 = q / qa, r2 = (q != 0.0) ? qc / q : r1;
+        if (r1 > r2) std::swap(r1, r2);
+        if (r1 > -1.0 && r1 < 1.0) brk[nb++] = r1;
+        if (r2 > -1.0 && r2 < 1.0 && r2 != r1) brk[nb++] = r2;
+      }
+    } else if (qb != 0.0) {
+      const double r1 = -qc / qb;
+      if (r1 > -1.0 && r1 < 1.0) brk[nb++] = r1;
+    }
+    brk[nb++] = 1.0;
+    auto consider = [&](double u) {
+      const double d2 = dist2(u);
+      if (d2 < best) {
+        best = d2;
+        r.s = e.along_s ? u : e.fixed;
+        r.t = e.along_s ? e.fixed : u;
+      }
+    };
+    consider(-1.0);
+    consider(1.0);
+    for (int k = 0; k + 1 < nb; ++k) {
+      double lo = brk[k], hi = brk[k + 1];
+      double glo = g(lo), ghi = g(hi);
+      if (!(glo < 0.0 && ghi > 0.0)) continue;  // a minimum of |x - p|^2 needs g: - to +
+      for (int it = 0; it < 200 && hi - lo > 1e-16; ++it) {  // bisection: robust, exact
+        const double mid = 0.5 * (lo + hi);
+        const double gm = g(mid);
+        if (gm < 0.0) {
+          lo = mid;
+        } else {
+          hi = mid;
+        }
+      }
+      consider(0.5 * (lo + hi));
     }
   }
-  throw std::runtime_error(fmt::format(
-      "quad8_closest_point: Newton did not converge in {} iterations for the point "
-      "({}, {}, {}) (last iterate s = {}, t = {}); the face is strongly distorted or folded",
-      options.max_iterations, p.x(), p.y(), p.z(), s, t));
+  r.point = quad8_point(x, r.s, r.t);
+  r.normal = quad8_normal(x, r.s, r.t);
+  r.inside = false;
+  return r;
 }
 
 std::array<Eigen::Vector3d, 8> equivalent_nodal_forces(double s, double t,

@@ -1,0 +1,199 @@
+#pragma once
+/// \file
+/// The FE face set (the embankment's top faces, or any face set) as a DEM
+/// boundary (DESIGN.md §5): trackbed::granular::Boundary implemented over
+/// trackbed::continuum::CoupledSurface, using only those two interfaces.
+///
+/// Motion. The boundary holds two FE states of the surface nodes, the previous
+/// one (time t_a) and the current one (t_b). The DEM sub-steps in [t_a, t_b]
+/// see the faces at x_i(t) = X_i + u_i(t_a) + theta (u_i(t_b) - u_i(t_a)),
+/// theta = (t - t_a)/(t_b - t_a), with the surface velocity the derivative of
+/// that motion, (u_i(t_b) - u_i(t_a))/(t_b - t_a) (= (v_a + v_b)/2 for Newmark's
+/// average-acceleration rule). Beyond t_b (an FE side that is not advanced) the
+/// current state is held and the FE's own nodal velocities are reported.
+///
+/// Contact. Broad phase: a uniform grid over the face bounding boxes (a rigorous
+/// bound of the curved quad8, inflated by the largest sphere radius, the
+/// engine's range and a margin), rebuilt when a node moved more than the margin
+/// since the last build. Narrow phase: the closest point of the sphere centre
+/// on the deformed face (quad8_closest_point: Newton on the closest-point
+/// conditions, which is the mapping of eqs 19–22 generalised to a sphere centre
+/// off the surface); gap = signed distance - radius, normal = outward face
+/// normal, surface velocity = sum N_i v_i. A sphere above an edge shared by two
+/// faces gets one contact, not two.
+///
+/// Contact law (the engine computes it): the face is the second body of
+/// infinite radius, so R* = sphere radius in eqs (5)–(6); it contributes the
+/// Young's modulus and Poisson's ratio of the material `material()` points to
+/// in the engine's material table, which should hold the FE material at the
+/// surface (the embankment's E, v): the local Hertz indentation of the
+/// embankment under a stone is far below the FE mesh resolution, so its
+/// compliance belongs to the contact law, while the FE carries the global
+/// deformation. The mixing rule is the engine's, e.g. 1/E* = (1-v_s^2)/E_s +
+/// (1-v_f^2)/E_f.
+///
+/// Forces. Each contact force F on the surface at (s, t) of face e adds the
+/// impulse N_i(s, t) F dt to the 8 nodes of e (eqs 12–18). hand_off_nodal_forces()
+/// divides the accumulated impulse by the accumulated time and passes the
+/// average to CoupledSurface::set_nodal_forces for the next FE step (impulse
+/// preserving subcycling).
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <exception>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "trackbed/continuum/coupled_surface.hpp"
+#include "trackbed/coupling/quad8_face.hpp"
+#include "trackbed/granular/boundary.hpp"
+
+namespace trackbed::coupling {
+
+/// Settings of an FeSurfaceBoundary.
+struct FeSurfaceBoundaryOptions {
+  std::string name = "fe_surface";  ///< name in logs and results
+  /// Index of the FE material at the surface in the DEM engine's material
+  /// table (its E, v enter the contact law; see the file comment).
+  int material = 0;
+  /// Broad-phase margin [m]: face boxes are inflated by it and the grid is
+  /// rebuilt once a node moved farther since the last build. 0 = automatic:
+  /// 5% of the mean face diagonal.
+  double margin = 0.0;
+  /// Broad-phase cell edge [m]; 0 = automatic: the largest inflated face box edge.
+  double cell_size = 0.0;
+  /// FE time [s] of the state read at construction.
+  double initial_time = 0.0;
+  /// Newton tolerances of the narrow phase.
+  Quad8NewtonOptions newton;
+};
+
+/// What one hand-off passed to the FE side (impulse averages over the window).
+struct InterfaceTransfer {
+  double window = 0.0;  ///< accumulated DEM time of the window [s]
+  /// Sum of the averaged nodal forces [N] (equals the averaged contact force).
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+  /// Averaged moment of the contact forces about the global origin [N m]
+  /// (equal to that of the nodal forces at the positions they were mapped on).
+  Eigen::Vector3d moment = Eigen::Vector3d::Zero();
+  /// Work done by the spheres on the surface over the window, along the motion
+  /// the DEM saw: sum F . v_surface dt [J].
+  double dem_work = 0.0;
+};
+
+/// Broad-phase statistics.
+struct FeSurfaceStats {
+  std::int64_t rebuilds = 0;            ///< grid builds so far
+  std::int64_t narrow_phase_tests = 0;  ///< sphere-face closest-point solves in the last call
+  std::int64_t contacts = 0;            ///< contacts returned by the last find_contacts
+};
+
+/// The FE face set as a granular::Boundary (see the file comment).
+class FeSurfaceBoundary final : public granular::Boundary {
+ public:
+  /// Binds to `surface` (kept by reference; it must outlive this object) and
+  /// reads its state at options.initial_time as both previous and current.
+  /// Throws std::invalid_argument for an empty surface, node indices out of
+  /// range, or negative margin / cell size.
+  explicit FeSurfaceBoundary(continuum::CoupledSurface& surface,
+                             FeSurfaceBoundaryOptions options = {});
+
+  // ---- granular::Boundary ------------------------------------------------
+  [[nodiscard]] std::string name() const override { return options_.name; }
+  [[nodiscard]] int material() const override { return options_.material; }
+  /// Moves the faces to DEM time `time` (interpolated between the FE states)
+  /// and refreshes the broad phase. Throws std::invalid_argument if `time`
+  /// lies before the previous FE state (the DEM may not run behind the FE).
+  void begin_step(double time, double dt) override;
+  void find_contacts(const granular::SphereView& spheres, double range,
+                     std::vector<granular::BoundaryContact>& out) override;
+  /// Accumulates the nodal impulses N_i F dt of every contact (dt of the last
+  /// begin_step). Throws std::invalid_argument if the contacts are not those of
+  /// the last find_contacts.
+  void apply_contact_forces(std::span<const granular::BoundaryContact> contacts,
+                            std::span<const Eigen::Vector3d> force) override;
+  void end_step(double time, double dt) override;
+  [[nodiscard]] Eigen::Vector3d force() const override { return step_force_; }
+  [[nodiscard]] Eigen::Vector3d moment() const override { return step_moment_; }
+
+  // ---- the FE side ---------------------------------------------------------
+  /// Reads the surface's displacements and velocities at FE time `time` [s]:
+  /// the current state becomes the previous one. Throws std::invalid_argument
+  /// unless time > the current FE time.
+  void read_fe_state(double time);
+  /// Passes the impulse-averaged nodal forces of the window since the last
+  /// hand-off to CoupledSurface::set_nodal_forces and starts a new window.
+  /// An empty window passes zero forces.
+  InterfaceTransfer hand_off_nodal_forces();
+  /// The impulse-averaged nodal forces of the running window [N] (not yet handed off).
+  [[nodiscard]] std::vector<Eigen::Vector3d> averaged_nodal_forces() const;
+
+  // ---- state and diagnostics ----------------------------------------------
+  /// Current (interpolated) positions of the surface nodes [m].
+  [[nodiscard]] std::span<const Eigen::Vector3d> node_positions() const { return x_; }
+  /// Current surface node velocities seen by the DEM [m/s].
+  [[nodiscard]] std::span<const Eigen::Vector3d> node_velocities() const { return v_; }
+  /// The bound surface.
+  [[nodiscard]] continuum::CoupledSurface& surface() const { return surface_; }
+  /// FE times of the previous and current states [s].
+  [[nodiscard]] double previous_fe_time() const { return t_prev_; }
+  [[nodiscard]] double current_fe_time() const { return t_cur_; }
+  /// Work done by the spheres on the surface since construction [J] (DEM view).
+  [[nodiscard]] double total_dem_work() const { return total_dem_work_; }
+  /// Broad-phase statistics.
+  [[nodiscard]] const FeSurfaceStats& stats() const { return stats_; }
+
+ private:
+  struct Record {  // per returned contact: where it sits on which face
+    std::int32_t sphere;
+    std::int32_t face;
+    double s, t;
+  };
+  struct ThreadBuffer {
+    std::vector<granular::BoundaryContact> contacts;
+    std::vector<Record> records;
+    std::int64_t tests = 0;
+    std::exception_ptr error;
+  };
+  void update_face_boxes();
+  void rebuild_grid(double reach);
+  void contacts_of_sphere(std::int32_t i, const granular::SphereView& spheres, double range,
+                          ThreadBuffer& buffer) const;
+
+  continuum::CoupledSurface& surface_;
+  FeSurfaceBoundaryOptions options_;
+  std::vector<continuum::SurfaceFace> faces_;
+  std::vector<Eigen::Vector3d> reference_, u_prev_, u_cur_, v_cur_, x_, v_;
+  double t_prev_ = 0.0, t_cur_ = 0.0;
+  double dt_ = 0.0;
+  double margin_ = 0.0;
+
+  // Face boxes of the current geometry (rigorous bounds of the curved faces).
+  std::vector<Eigen::Vector3d> box_min_, box_max_;
+  std::vector<Eigen::Vector3d> built_min_, built_max_;  // the boxes at the last grid build
+  // Uniform grid, CSR: faces of cell c are cell_faces_[cell_start_[c] .. cell_start_[c+1]).
+  Eigen::Vector3d grid_origin_ = Eigen::Vector3d::Zero();
+  double cell_ = 1.0;
+  Eigen::Vector3i dims_ = Eigen::Vector3i::Zero();
+  std::vector<std::int32_t> cell_start_, cell_faces_;
+  double built_reach_ = -1.0;
+  bool grid_valid_ = false;
+
+  std::vector<ThreadBuffer> buffers_;
+  std::vector<Record> records_;  // of the last find_contacts, in output order
+  std::size_t records_offset_ = 0;
+
+  // Accumulators of the running window.
+  std::vector<Eigen::Vector3d> impulse_;  // sum N_i F dt per node [N s]
+  double window_ = 0.0;
+  Eigen::Vector3d force_impulse_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d moment_impulse_ = Eigen::Vector3d::Zero();
+  double window_dem_work_ = 0.0;
+  double total_dem_work_ = 0.0;
+  Eigen::Vector3d step_force_ = Eigen::Vector3d::Zero(), step_moment_ = Eigen::Vector3d::Zero();
+  FeSurfaceStats stats_;
+};
+
+}  // namespace trackbed::coupling

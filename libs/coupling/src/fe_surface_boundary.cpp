@@ -1,0 +1,425 @@
+#include "trackbed/coupling/fe_surface_boundary.hpp"
+
+#include <fmt/format.h>
+#include <omp.h>
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <stdexcept>
+
+#include "trackbed/continuum/quad8.hpp"
+
+namespace trackbed::coupling {
+namespace {
+
+namespace q8 = trackbed::continuum::quad8;
+
+/// Candidates per sphere kept on the stack; more faces within range of one
+/// sphere means faces far smaller than the spheres.
+constexpr int kMaxCandidates = 16;
+
+struct Candidate {
+  std::int32_t face;
+  double s, t, gap;
+  Eigen::Vector3d point, normal;
+  bool inside;
+};
+
+double box_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& lo,
+                    const Eigen::Vector3d& hi) noexcept {
+  const Eigen::Vector3d d = (lo - p).cwiseMax(p - hi).cwiseMax(0.0);
+  return d.norm();
+}
+
+}  // namespace
+
+FeSurfaceBoundary::FeSurfaceBoundary(continuum::CoupledSurface& surface,
+                                     FeSurfaceBoundaryOptions options)
+    : surface_(surface), options_(std::move(options)) {
+  const auto faces = surface_.faces();
+  const std::size_t n = surface_.node_count();
+  if (faces.empty() || n == 0) {
+    throw std::invalid_argument(
+        "FeSurfaceBoundary: the coupled surface has no faces; pass a non-empty face set");
+  }
+  if (options_.margin < 0.0 || options_.cell_size < 0.0) {
+    throw std::invalid_argument(fmt::format(
+        "FeSurfaceBoundary: margin ({}) and cell_size ({}) must be >= 0 (0 = automatic)",
+        options_.margin, options_.cell_size));
+  }
+  faces_.assign(faces.begin(), faces.end());
+  for (std::size_t f = 0; f < faces_.size(); ++f) {
+    for (const auto node : faces_[f].nodes) {
+      if (node < 0 || static_cast<std::size_t>(node) >= n) {
+        throw std::invalid_argument(fmt::format(
+            "FeSurfaceBoundary: face {} refers to surface node {}, but the surface has {} nodes", f,
+            node, n));
+      }
+    }
+  }
+  reference_.resize(n);
+  u_prev_.resize(n);
+  u_cur_.resize(n);
+  v_cur_.resize(n);
+  surface_.reference_positions(reference_);
+  surface_.displacements(u_cur_);
+  surface_.velocities(v_cur_);
+  u_prev_ = u_cur_;
+  t_prev_ = t_cur_ = options_.initial_time;
+  x_.resize(n);
+  v_ = v_cur_;
+  for (std::size_t i = 0; i < n; ++i) x_[i] = reference_[i] + u_cur_[i];
+  impulse_.assign(n, Eigen::Vector3d::Zero());
+
+  margin_ = options_.margin;
+  if (margin_ == 0.0) {
+    double sum = 0.0;
+    for (const auto& face : faces_) {
+      sum += std::max((x_[face.nodes[2]] - x_[face.nodes[0]]).norm(),
+                      (x_[face.nodes[3]] - x_[face.nodes[1]]).norm());
+    }
+    margin_ = 0.05 * sum / static_cast<double>(faces_.size());
+  }
+  update_face_boxes();
+}
+
+void FeSurfaceBoundary::update_face_boxes() {
+  // x(s,t) = bilinear map of the corners + sum_m N_m(s,t) d_m, with d_m the
+  // offset of mid-side m from its edge's chord midpoint (the serendipity quad
+  // reproduces bilinear fields). The bilinear part lies in the corners' box and
+  // 0 <= N_m <= 1 in the face, so box(corners) + sum |d_m| bounds the surface.
+  box_min_.resize(faces_.size());
+  box_max_.resize(faces_.size());
+  for (std::size_t f = 0; f < faces_.size(); ++f) {
+    const auto& nd = faces_[f].nodes;
+    Eigen::Vector3d lo = x_[nd[0]], hi = x_[nd[0]];
+    for (int k = 1; k < 4; ++k) {
+      lo = lo.cwiseMin(x_[nd[k]]);
+      hi = hi.cwiseMax(x_[nd[k]]);
+    }
+    double bulge = 0.0;
+    for (int m = 4; m < 8; ++m) {
+      bulge += (x_[nd[m]] - 0.5 * (x_[nd[m - 4]] + x_[nd[(m - 3) % 4]])).norm();
+    }
+    box_min_[f] = lo.array() - bulge;
+    box_max_[f] = hi.array() + bulge;
+  }
+}
+
+void FeSurfaceBoundary::begin_step(double time, double dt) {
+  dt_ = dt;
+  step_force_.setZero();
+  step_moment_.setZero();
+  const std::size_t n = x_.size();
+  const double span = t_cur_ - t_prev_;
+  if (span > 0.0) {
+    const double theta = (time - t_prev_) / span;
+    if (theta < -1e-9) {
+      throw std::invalid_argument(fmt::format(
+          "FeSurfaceBoundary::begin_step: DEM time {} s lies before the previous FE state "
+          "({} s); the DEM may not run behind the FE interval [{}, {}] s",
+          time, t_prev_, t_prev_, t_cur_));
+    }
+    if (theta <= 1.0 + 1e-9) {
+      const double th = std::clamp(theta, 0.0, 1.0);  // rounding of the summed sub-steps only
+      for (std::size_t i = 0; i < n; ++i) {
+        const Eigen::Vector3d du = u_cur_[i] - u_prev_[i];
+        x_[i] = reference_[i] + u_prev_[i] + th * du;
+        v_[i] = du / span;
+      }
+    } else {  // beyond the current FE state: held
+      for (std::size_t i = 0; i < n; ++i) {
+        x_[i] = reference_[i] + u_cur_[i];
+        v_[i] = v_cur_[i];
+      }
+    }
+  } else {
+    for (std::size_t i = 0; i < n; ++i) {
+      x_[i] = reference_[i] + u_cur_[i];
+      v_[i] = v_cur_[i];
+    }
+  }
+  update_face_boxes();
+  if (grid_valid_) {
+    // Rebuild when a face left its built box grown by the margin.
+    for (std::size_t f = 0; f < faces_.size() && grid_valid_; ++f) {
+      const Eigen::Vector3d lo = built_min_[f].array() - margin_;
+      const Eigen::Vector3d hi = built_max_[f].array() + margin_;
+      if ((box_min_[f].array() < lo.array()).any() || (box_max_[f].array() > hi.array()).any()) {
+        grid_valid_ = false;
+      }
+    }
+  }
+}
+
+void FeSurfaceBoundary::rebuild_grid(double reach) {
+  built_min_ = box_min_;
+  built_max_ = box_max_;
+  built_reach_ = reach;
+  const double grow = reach + margin_;
+  Eigen::Vector3d lo = box_min_[0], hi = box_max_[0];
+  double largest = 0.0;
+  for (std::size_t f = 0; f < faces_.size(); ++f) {
+    lo = lo.cwiseMin(box_min_[f]);
+    hi = hi.cwiseMax(box_max_[f]);
+    largest = std::max(largest, (box_max_[f] - box_min_[f]).maxCoeff() + 2.0 * grow);
+  }
+  lo.array() -= grow;
+  hi.array() += grow;
+  cell_ = options_.cell_size > 0.0 ? options_.cell_size : largest;
+  // Keep the grid at most ~4 million cells whatever the cell size asked for.
+  for (;;) {
+    const Eigen::Vector3d extent = (hi - lo) / cell_;
+    dims_ = (extent.array().floor() + 1.0).cast<int>().matrix();
+    if (static_cast<double>(dims_.x()) * dims_.y() * dims_.z() <= 4.0e6) break;
+    cell_ *= 1.5;
+  }
+  grid_origin_ = lo;
+  const std::size_t cells = static_cast<std::size_t>(dims_.x()) * dims_.y() * dims_.z();
+  cell_start_.assign(cells + 1, 0);
+  auto cell_range = [&](std::size_t f, Eigen::Vector3i& a, Eigen::Vector3i& b) {
+    const Eigen::Vector3d fl = (box_min_[f].array() - grow - grid_origin_.array()) / cell_;
+    const Eigen::Vector3d fh = (box_max_[f].array() + grow - grid_origin_.array()) / cell_;
+    a = fl.array().floor().cast<int>().max(0).min(dims_.array() - 1).matrix();
+    b = fh.array().floor().cast<int>().max(0).min(dims_.array() - 1).matrix();
+  };
+  auto cell_index = [&](int i, int j, int k) {
+    return (static_cast<std::size_t>(k) * dims_.y() + j) * dims_.x() + i;
+  };
+  Eigen::Vector3i a, b;
+  for (std::size_t f = 0; f < faces_.size(); ++f) {
+    cell_range(f, a, b);
+    for (int k = a.z(); k <= b.z(); ++k)
+      for (int j = a.y(); j <= b.y(); ++j)
+        for (int i = a.x(); i <= b.x(); ++i) ++cell_start_[cell_index(i, j, k) + 1];
+  }
+  for (std::size_t c = 0; c < cells; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_faces_.assign(cell_start_[cells], 0);
+  std::vector<std::int32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::size_t f = 0; f < faces_.size(); ++f) {
+    cell_range(f, a, b);
+    for (int k = a.z(); k <= b.z(); ++k)
+      for (int j = a.y(); j <= b.y(); ++j)
+        for (int i = a.x(); i <= b.x(); ++i)
+          cell_faces_[fill[cell_index(i, j, k)]++] = static_cast<std::int32_t>(f);
+  }
+  grid_valid_ = true;
+  ++stats_.rebuilds;
+}
+
+void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::SphereView& spheres,
+                                           double range, ThreadBuffer& buffer) const {
+  const Eigen::Vector3d& c = spheres.position[i];
+  const double r = spheres.radius[i];
+  const Eigen::Vector3d rel = (c - grid_origin_) / cell_;
+  const Eigen::Vector3d fl = rel.array().floor();
+  if ((fl.array() < 0.0).any() || (fl.array() >= dims_.cast<double>().array()).any()) return;
+  const std::size_t cell =
+      (static_cast<std::size_t>(fl.z()) * dims_.y() + static_cast<std::size_t>(fl.y())) *
+          dims_.x() +
+      static_cast<std::size_t>(fl.x());
+  std::array<Candidate, kMaxCandidates> cand;
+  int nc = 0;
+  Quad8Nodes xn;
+  for (std::int32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
+    const std::int32_t f = cell_faces_[k];
+    if (box_distance(c, box_min_[f], box_max_[f]) > r + range) continue;
+    const auto& nd = faces_[f].nodes;
+    for (int m = 0; m < 8; ++m) xn[m] = x_[nd[m]];
+    ++buffer.tests;
+    const Quad8ClosestPoint cp = quad8_closest_point(xn, c, options_.newton);
+    const Eigen::Vector3d d = c - cp.point;
+    const double sd = d.dot(cp.normal);
+    Eigen::Vector3d normal = cp.normal;
+    double dist = sd;
+    if (!cp.inside) {
+      // Closest point on an edge or corner: only from the front side; the
+      // contact normal runs from that point to the centre.
+      if (!(sd > 0.0)) continue;
+      dist = d.norm();
+      normal = d / dist;
+    }
+    // A centre more than a radius behind the surface has passed through it:
+    // that is no contact with this face (it may be one with the far side).
+    if (dist < -r) continue;
+    const double gap = dist - r;
+    if (gap > range) continue;
+    if (nc == kMaxCandidates) {
+      throw std::runtime_error(fmt::format(
+          "FeSurfaceBoundary '{}': more than {} faces within range of sphere {} (radius {} m); "
+          "the faces are far smaller than the spheres, use a coarser face set",
+          options_.name, kMaxCandidates, i, r));
+    }
+    cand[nc++] = Candidate{f, cp.s, cp.t, gap, cp.point, normal, cp.inside};
+  }
+  if (nc == 0) return;
+  std::sort(cand.begin(), cand.begin() + nc, [](const Candidate& a, const Candidate& b) {
+    return a.gap < b.gap || (a.gap == b.gap && a.face < b.face);
+  });
+  // The nearest contact always counts; further ones only if they are interior
+  // and not the same point seen from a neighbouring face (shared edges/corners).
+  const double same = 1e-9 * std::max(r, cell_);
+  std::array<int, kMaxCandidates> accepted{};
+  int na = 0;
+  for (int k = 0; k < nc; ++k) {
+    if (na > 0) {
+      if (!cand[k].inside) continue;
+      bool duplicate = false;
+      for (int a = 0; a < na && !duplicate; ++a) {
+        duplicate = (cand[accepted[a]].point - cand[k].point).norm() <= same;
+      }
+      if (duplicate) continue;
+    }
+    accepted[na++] = k;
+  }
+  for (int a = 0; a < na; ++a) {
+    const Candidate& cd = cand[accepted[a]];
+    const auto n = q8::shape(cd.s, cd.t);
+    const auto& nd = faces_[cd.face].nodes;
+    Eigen::Vector3d vel = Eigen::Vector3d::Zero();
+    for (int m = 0; m < 8; ++m) vel += n[m] * v_[nd[m]];
+    granular::BoundaryContact bc;
+    bc.sphere = i;
+    // The nearest contact of a sphere keeps one history key across face
+    // changes (the surface is smooth across faces); extra ones are keyed by face.
+    bc.feature = (a == 0) ? 0 : 1 + static_cast<std::int64_t>(cd.face);
+    bc.point = cd.point;
+    bc.normal = cd.normal;
+    bc.gap = cd.gap;
+    bc.velocity = vel;
+    buffer.contacts.push_back(bc);
+    buffer.records.push_back(Record{i, cd.face, cd.s, cd.t});
+  }
+}
+
+void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, double range,
+                                      std::vector<granular::BoundaryContact>& out) {
+  const std::size_t n = spheres.position.size();
+  if (spheres.radius.size() != n) {
+    throw std::invalid_argument(fmt::format(
+        "FeSurfaceBoundary::find_contacts: {} positions but {} radii", n, spheres.radius.size()));
+  }
+  if (!(range >= 0.0)) {
+    throw std::invalid_argument(
+        fmt::format("FeSurfaceBoundary::find_contacts: range must be >= 0, got {}", range));
+  }
+  records_.clear();
+  records_offset_ = out.size();
+  stats_.narrow_phase_tests = 0;
+  stats_.contacts = 0;
+  if (n == 0) return;
+  double r_max = 0.0;
+  for (const double r : spheres.radius) r_max = std::max(r_max, r);
+  const double reach = r_max + range;
+  if (!grid_valid_ || reach > built_reach_) rebuild_grid(reach);
+
+  // Contiguous chunks per thread, concatenated in thread order: the output is
+  // in sphere order whatever the thread count.
+  const int threads = n >= 4096 ? std::max(1, omp_get_max_threads()) : 1;
+  if (buffers_.size() < static_cast<std::size_t>(threads)) buffers_.resize(threads);
+  for (int t = 0; t < threads; ++t) {
+    buffers_[t].contacts.clear();
+    buffers_[t].records.clear();
+    buffers_[t].tests = 0;
+    buffers_[t].error = nullptr;
+  }
+#pragma omp parallel num_threads(threads) if (threads > 1)
+  {
+    const int t = omp_get_thread_num();
+    const int nt = omp_get_num_threads();
+    const std::size_t begin = n * t / nt, end = n * (t + 1) / nt;
+    ThreadBuffer& buffer = buffers_[t];
+    try {
+      for (std::size_t i = begin; i < end; ++i) {
+        contacts_of_sphere(static_cast<std::int32_t>(i), spheres, range, buffer);
+      }
+    } catch (...) {
+      buffer.error = std::current_exception();
+    }
+  }
+  for (int t = 0; t < threads; ++t) {
+    if (buffers_[t].error) std::rethrow_exception(buffers_[t].error);
+  }
+  for (int t = 0; t < threads; ++t) {
+    out.insert(out.end(), buffers_[t].contacts.begin(), buffers_[t].contacts.end());
+    records_.insert(records_.end(), buffers_[t].records.begin(), buffers_[t].records.end());
+    stats_.narrow_phase_tests += buffers_[t].tests;
+  }
+  stats_.contacts = static_cast<std::int64_t>(records_.size());
+}
+
+void FeSurfaceBoundary::apply_contact_forces(std::span<const granular::BoundaryContact> contacts,
+                                             std::span<const Eigen::Vector3d> force) {
+  if (contacts.size() != records_.size() || force.size() != contacts.size()) {
+    throw std::invalid_argument(fmt::format(
+        "FeSurfaceBoundary::apply_contact_forces: got {} contacts and {} forces, but the last "
+        "find_contacts returned {} contacts; pass exactly those, in order",
+        contacts.size(), force.size(), records_.size()));
+  }
+  for (std::size_t k = 0; k < contacts.size(); ++k) {
+    const Record& rec = records_[k];
+    if (contacts[k].sphere != rec.sphere) {
+      throw std::invalid_argument(fmt::format(
+          "FeSurfaceBoundary::apply_contact_forces: contact {} is for sphere {}, but the last "
+          "find_contacts returned sphere {} there; pass the contacts in their order",
+          k, contacts[k].sphere, rec.sphere));
+    }
+    const Eigen::Vector3d& f = force[k];
+    const auto n = q8::shape(rec.s, rec.t);
+    const auto& nd = faces_[rec.face].nodes;
+    // Eqs (12)-(18): F_i = N_i(s, t) F, accumulated as impulse over the window.
+    for (int m = 0; m < 8; ++m) impulse_[nd[m]] += (n[m] * dt_) * f;
+    const Eigen::Vector3d m = contacts[k].point.cross(f);
+    step_force_ += f;
+    step_moment_ += m;
+    force_impulse_ += dt_ * f;
+    moment_impulse_ += dt_ * m;
+    const double work = f.dot(contacts[k].velocity) * dt_;
+    window_dem_work_ += work;
+    total_dem_work_ += work;
+  }
+}
+
+void FeSurfaceBoundary::end_step(double /*time*/, double dt) { window_ += dt; }
+
+void FeSurfaceBoundary::read_fe_state(double time) {
+  if (!(time > t_cur_)) {
+    throw std::invalid_argument(fmt::format(
+        "FeSurfaceBoundary::read_fe_state: FE time {} s must be later than the current FE "
+        "state's {} s",
+        time, t_cur_));
+  }
+  u_prev_.swap(u_cur_);
+  surface_.displacements(u_cur_);
+  surface_.velocities(v_cur_);
+  t_prev_ = t_cur_;
+  t_cur_ = time;
+}
+
+std::vector<Eigen::Vector3d> FeSurfaceBoundary::averaged_nodal_forces() const {
+  std::vector<Eigen::Vector3d> avg(impulse_.size(), Eigen::Vector3d::Zero());
+  if (window_ > 0.0) {
+    for (std::size_t i = 0; i < impulse_.size(); ++i) avg[i] = impulse_[i] / window_;
+  }
+  return avg;
+}
+
+InterfaceTransfer FeSurfaceBoundary::hand_off_nodal_forces() {
+  const std::vector<Eigen::Vector3d> avg = averaged_nodal_forces();
+  surface_.set_nodal_forces(avg);
+  InterfaceTransfer tr;
+  tr.window = window_;
+  for (const auto& f : avg) tr.force += f;
+  if (window_ > 0.0) tr.moment = moment_impulse_ / window_;
+  tr.dem_work = window_dem_work_;
+  std::fill(impulse_.begin(), impulse_.end(), Eigen::Vector3d::Zero());
+  window_ = 0.0;
+  force_impulse_.setZero();
+  moment_impulse_.setZero();
+  window_dem_work_ = 0.0;
+  return tr;
+}
+
+}  // namespace trackbed::coupling

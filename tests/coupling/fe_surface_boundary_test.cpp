@@ -1,0 +1,275 @@
+// FeSurfaceBoundary: broad/narrow phase, interpolated motion, nodal-force
+// accumulation (DESIGN.md §5).
+#include "trackbed/coupling/fe_surface_boundary.hpp"
+
+#include <gtest/gtest.h>
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+#include "plate_surface.hpp"
+#include "trackbed/continuum/quad8.hpp"
+
+namespace {
+
+using trackbed::coupling::FeSurfaceBoundary;
+using trackbed::coupling::FeSurfaceBoundaryOptions;
+using trackbed::coupling::testing::PlateSurface;
+using trackbed::granular::BoundaryContact;
+using trackbed::granular::SphereView;
+
+struct Spheres {
+  std::vector<Eigen::Vector3d> x, v;
+  std::vector<double> r;
+  SphereView view() const { return {x, v, r}; }
+  void add(const Eigen::Vector3d& p, double radius) {
+    x.push_back(p);
+    v.push_back(Eigen::Vector3d::Zero());
+    r.push_back(radius);
+  }
+};
+
+// On a flat patch, a sphere anywhere (mid-face, over an edge, over a corner
+// node) gets exactly one contact with the exact gap, point and normal.
+TEST(FeSurfaceBoundary, FlatPatchOneExactContactAnywhere) {
+  PlateSurface plate(4, 3, 0.0, 0.0, 0.25, 0.18);  // faces 0.0625 x 0.06 m
+  FeSurfaceBoundary b(plate);
+  const double r = 0.0175, overlap = 1e-4;
+  Spheres sp;
+  const double xs[] = {0.03, 0.0625, 0.125, 0.2, 0.001};
+  const double ys[] = {0.02, 0.06, 0.12, 0.179};
+  for (double x : xs)
+    for (double y : ys) sp.add({x, y, r - overlap}, r);
+  b.begin_step(0.0, 1e-6);
+  std::vector<BoundaryContact> out;
+  b.find_contacts(sp.view(), 0.0, out);
+  ASSERT_EQ(out.size(), sp.x.size());
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    EXPECT_EQ(out[k].sphere, static_cast<int>(k));
+    EXPECT_NEAR(out[k].gap, -overlap, 1e-15);
+    EXPECT_NEAR((out[k].normal - Eigen::Vector3d::UnitZ()).norm(), 0.0, 1e-15);
+    EXPECT_NEAR((out[k].point - Eigen::Vector3d(sp.x[k].x(), sp.x[k].y(), 0.0)).norm(), 0.0, 1e-15);
+  }
+  // Beyond the range: nothing; within a range: found with a positive gap.
+  Spheres far;
+  far.add({0.1, 0.1, r + 0.002}, r);
+  out.clear();
+  b.find_contacts(far.view(), 0.001, out);
+  EXPECT_TRUE(out.empty());
+  b.find_contacts(far.view(), 0.0025, out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_NEAR(out[0].gap, 0.002, 1e-15);
+  // Off the patch (beyond its edge in plan, above it): the edge is the closest point.
+  Spheres edge;
+  edge.add({0.25 + 0.01, 0.09, 0.005}, r);
+  out.clear();
+  b.find_contacts(edge.view(), 0.0, out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_NEAR(out[0].gap, std::hypot(0.01, 0.005) - r, 1e-15);
+  EXPECT_NEAR(out[0].normal.dot(Eigen::Vector3d(0.01, 0.0, 0.005).normalized()), 1.0, 1e-14);
+}
+
+// A tilted patch (a plane through the origin with normal n): gap = n.c - r.
+TEST(FeSurfaceBoundary, TiltedPlaneExactGapAndNormal) {
+  const Eigen::Vector3d n = Eigen::Vector3d(-0.2, 0.1, 1.0).normalized();
+  PlateSurface plate(5, 5, -0.15, -0.15, 0.3, 0.3,
+                     [&](double x, double y) { return -(n.x() * x + n.y() * y) / n.z(); });
+  FeSurfaceBoundary b(plate);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(-0.1, 0.1);
+  Spheres sp;
+  std::vector<double> expect;
+  for (int k = 0; k < 100; ++k) {
+    Eigen::Vector3d c(u(rng), u(rng), 0.0);
+    c.z() = -(n.x() * c.x() + n.y() * c.y()) / n.z();
+    const double d = 0.016 + 0.002 * (k % 3);
+    sp.add(c + d * n, 0.0175);
+    expect.push_back(d - 0.0175);
+  }
+  b.begin_step(0.0, 1e-6);
+  std::vector<BoundaryContact> out;
+  b.find_contacts(sp.view(), 0.001, out);
+  std::size_t within = 0;
+  for (const double g : expect) within += (g <= 0.001) ? 1 : 0;
+  ASSERT_EQ(out.size(), within);
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    EXPECT_NEAR(out[k].gap, expect[out[k].sphere], 1e-14);
+    EXPECT_NEAR(out[k].normal.dot(n), 1.0, 1e-14);
+  }
+}
+
+// Brute force reference: every sphere against every face (no broad phase),
+// the nearest contact per sphere. The grid must find the same, also after the
+// surface moved beyond the margin (rebuild).
+TEST(FeSurfaceBoundary, BroadPhaseMatchesBruteForceOnCurvedMovingSurface) {
+  auto height = [](double x, double y) { return 0.02 * std::sin(6.0 * x) * std::cos(5.0 * y); };
+  PlateSurface plate(16, 6, 0.0, 0.0, 1.0, 0.36, height);
+  FeSurfaceBoundary b(plate);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> ux(-0.05, 1.05), uy(-0.05, 0.41), uz(-0.01, 0.03),
+      ur(0.01, 0.025);
+  Spheres sp;
+  for (int k = 0; k < 1500; ++k) {
+    const double x = ux(rng), y = uy(rng);
+    sp.add({x, y, height(x, y) + ur(rng) + uz(rng)}, ur(rng));
+  }
+  const double range = 0.002;
+  for (int round = 0; round < 2; ++round) {
+    if (round == 1) {  // move the surface: 5 mm down and a bulge
+      for (std::size_t i = 0; i < plate.u().size(); ++i) {
+        const auto& p = plate.ref()[i];
+        plate.u()[i] = Eigen::Vector3d(0.001 * p.y(), 0.0, -0.005 - 0.004 * std::sin(3.0 * p.x()));
+      }
+      b.read_fe_state(1e-3);
+    }
+    b.begin_step(round == 0 ? 0.0 : 1e-3, 1e-6);
+    std::vector<BoundaryContact> out;
+    b.find_contacts(sp.view(), range, out);
+    // Brute force.
+    std::vector<double> best(sp.x.size(), 1e300);
+    const auto x = b.node_positions();
+    for (const auto& f : plate.faces()) {
+      trackbed::coupling::Quad8Nodes xn;
+      for (int m = 0; m < 8; ++m) xn[m] = x[f.nodes[m]];
+      for (std::size_t i = 0; i < sp.x.size(); ++i) {
+        const auto cp = trackbed::coupling::quad8_closest_point(xn, sp.x[i]);
+        const Eigen::Vector3d d = sp.x[i] - cp.point;
+        const double sd = d.dot(cp.normal);
+        if (!cp.inside && !(sd > 0.0)) continue;
+        const double dist = cp.inside ? sd : d.norm();
+        if (dist < -sp.r[i]) continue;
+        best[i] = std::min(best[i], dist - sp.r[i]);
+      }
+    }
+    std::vector<double> found(sp.x.size(), 1e300);
+    for (const auto& c : out) found[c.sphere] = std::min(found[c.sphere], c.gap);
+    int expected_count = 0;
+    for (std::size_t i = 0; i < sp.x.size(); ++i) {
+      if (best[i] <= range) {
+        ++expected_count;
+        EXPECT_NEAR(found[i], best[i], 1e-13) << "sphere " << i << " round " << round;
+      } else {
+        EXPECT_EQ(found[i], 1e300) << "sphere " << i << " round " << round;
+      }
+    }
+    EXPECT_GT(expected_count, 150);
+    EXPECT_EQ(b.stats().rebuilds, round + 1);
+  }
+}
+
+// Motion between FE states is linear in time; the surface velocity is its derivative.
+TEST(FeSurfaceBoundary, InterpolatesFaceMotionBetweenFeStates) {
+  PlateSurface plate(2, 2, 0.0, 0.0, 0.2, 0.2);
+  FeSurfaceBoundary b(plate);
+  for (auto& u : plate.u()) u = Eigen::Vector3d(0.0, 0.0, -0.004);
+  for (auto& v : plate.v()) v = Eigen::Vector3d(0.0, 0.0, -9.0);  // not what the DEM sees
+  const double t1 = 2e-4;
+  b.read_fe_state(t1);
+  Spheres sp;
+  sp.add({0.07, 0.11, 0.0175}, 0.0175);
+  for (const double theta : {0.25, 0.5, 1.0}) {
+    b.begin_step(theta * t1, 5e-6);
+    std::vector<BoundaryContact> out;
+    b.find_contacts(sp.view(), 0.01, out);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_NEAR(out[0].gap, 0.004 * theta, 1e-15);
+    EXPECT_NEAR((out[0].velocity - Eigen::Vector3d(0, 0, -0.004 / t1)).norm(), 0.0, 1e-12);
+  }
+  // Beyond the last FE state the state is held with the FE's velocities.
+  b.begin_step(2.0 * t1, 5e-6);
+  std::vector<BoundaryContact> out;
+  b.find_contacts(sp.view(), 0.01, out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_NEAR(out[0].gap, 0.004, 1e-15);
+  EXPECT_NEAR(out[0].velocity.z(), -9.0, 1e-12);
+  // Before the previous state: refused.
+  EXPECT_THROW(b.begin_step(-1e-4, 5e-6), std::invalid_argument);
+  EXPECT_THROW(b.read_fe_state(t1), std::invalid_argument);
+}
+
+// Forces -> impulse-averaged nodal forces: the sum equals the time-averaged
+// contact force, the moment that of the forces at their points, and each
+// node gets N_i(s, t) of each force.
+TEST(FeSurfaceBoundary, HandsOffImpulseAveragedNodalForces) {
+  PlateSurface plate(3, 3, 0.0, 0.0, 0.3, 0.3,
+                     [](double x, double y) { return 0.01 * x * x - 0.02 * x * y; });
+  FeSurfaceBoundary b(plate);
+  Spheres sp;
+  sp.add({0.041, 0.163, 0.017}, 0.0175);
+  sp.add({0.2, 0.2, 0.015}, 0.0175);
+  sp.add({0.1, 0.05, 0.017}, 0.0175);
+  const double dts[] = {1e-6, 2e-6, 0.5e-6, 1.5e-6};
+  Eigen::Vector3d impulse = Eigen::Vector3d::Zero(), moment_impulse = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> nodal(plate.node_count(), Eigen::Vector3d::Zero());
+  double time = 0.0, window = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    b.begin_step(time + dts[k], dts[k]);
+    std::vector<BoundaryContact> out;
+    b.find_contacts(sp.view(), 0.0, out);
+    ASSERT_EQ(out.size(), 3u);
+    std::vector<Eigen::Vector3d> f;
+    for (std::size_t c = 0; c < out.size(); ++c) {
+      f.emplace_back(10.0 * (k + 1), -5.0 * c, -100.0 - 20.0 * k * c);
+    }
+    b.apply_contact_forces(out, f);
+    b.end_step(time + dts[k], dts[k]);
+    Eigen::Vector3d step_f = Eigen::Vector3d::Zero();
+    for (std::size_t c = 0; c < out.size(); ++c) {
+      impulse += dts[k] * f[c];
+      moment_impulse += dts[k] * out[c].point.cross(f[c]);
+      step_f += f[c];
+      // Reference nodal split: (s, t) of the contact point by the in-plane inverse map.
+      const auto& faces = plate.faces();
+      for (const auto& face : faces) {
+        trackbed::coupling::Quad8Nodes xn;
+        for (int m = 0; m < 8; ++m) xn[m] = b.node_positions()[face.nodes[m]];
+        const auto inv =
+            trackbed::coupling::quad8_inverse_xy(xn, out[c].point.x(), out[c].point.y());
+        if (!inv.inside) continue;
+        const auto n = trackbed::continuum::quad8::shape(inv.s, inv.t);
+        for (int m = 0; m < 8; ++m) nodal[face.nodes[m]] += dts[k] * n[m] * f[c];
+        break;
+      }
+    }
+    EXPECT_LE((b.force() - step_f).norm(), 1e-12 * step_f.norm());
+    time += dts[k];
+    window += dts[k];
+  }
+  const auto tr = b.hand_off_nodal_forces();
+  EXPECT_EQ(plate.hand_offs(), 1);
+  EXPECT_NEAR(tr.window, window, 1e-20);
+  const Eigen::Vector3d favg = impulse / window;
+  EXPECT_LE((tr.force - favg).norm(), 1e-12 * favg.norm());
+  EXPECT_LE((tr.moment - moment_impulse / window).norm(), 1e-12 * favg.norm());
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero(), mom = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < plate.node_count(); ++i) {
+    EXPECT_LE((plate.forces()[i] - nodal[i] / window).norm(), 1e-10 * favg.norm()) << i;
+    sum += plate.forces()[i];
+    mom += b.node_positions()[i].cross(plate.forces()[i]);
+  }
+  EXPECT_LE((sum - favg).norm(), 1e-12 * favg.norm());
+  // The surface did not move: nodal moment == contact moment.
+  EXPECT_LE((mom - tr.moment).norm(), 1e-12 * favg.norm());
+  // A fresh window starts empty.
+  const auto tr2 = b.hand_off_nodal_forces();
+  EXPECT_EQ(tr2.window, 0.0);
+  EXPECT_EQ(tr2.force.norm(), 0.0);
+}
+
+TEST(FeSurfaceBoundary, RejectsMismatchedContacts) {
+  PlateSurface plate(2, 2, 0.0, 0.0, 0.2, 0.2);
+  FeSurfaceBoundary b(plate);
+  Spheres sp;
+  sp.add({0.05, 0.05, 0.017}, 0.0175);
+  b.begin_step(0.0, 1e-6);
+  std::vector<BoundaryContact> out;
+  b.find_contacts(sp.view(), 0.0, out);
+  ASSERT_EQ(out.size(), 1u);
+  const std::vector<Eigen::Vector3d> two(2, Eigen::Vector3d::Zero());
+  std::vector<BoundaryContact> doubled = {out[0], out[0]};
+  EXPECT_THROW(b.apply_contact_forces(doubled, two), std::invalid_argument);
+}
+
+}  // namespace
