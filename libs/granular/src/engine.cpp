@@ -295,6 +295,23 @@ void Engine::prepare() {
   if (nm == 0) throw std::logic_error("Engine: add at least one material before stepping");
   pair_.assign(nm * nm, PairConstants{});
   const auto& cm = settings_.contact;
+  // Calibrate each distinct restitution once, for the damping law in use.
+  std::vector<std::pair<double, double>> calibrated;
+  auto calibrate = [&](double e) {
+    for (const auto& [ee, c] : calibrated)
+      if (ee == e) return c;
+    double c = 0.0;
+    if (cm.damping != DampingModel::None) {
+      if (cm.normal == NormalModel::Hooke)
+        c = linear_damping_ratio(e);  // Viscoelastic uses A = 2 zeta sqrt(m*/kn)
+      else if (cm.damping == DampingModel::Viscoelastic)
+        c = hertz_damping_number(e);
+      else
+        c = hertz_mass_velocity_damping_ratio(e);
+    }
+    calibrated.emplace_back(e, c);
+    return c;
+  };
   for (std::size_t a = 0; a < nm; ++a)
     for (std::size_t b = 0; b < nm; ++b) {
       const PairMaterial pm = mix(materials_[a], materials_[b]);
@@ -304,16 +321,15 @@ void Engine::prepare() {
       p.friction = pm.friction;
       p.damping_time = pm.damping_time;
       p.reference_impact_speed = cm.reference_impact_speed;
+      const double c = calibrate(pm.restitution);
       if (cm.normal == NormalModel::Hooke) {
         p.hooke_kn = cm.normal_stiffness;
         p.hooke_ks = cm.tangential_stiffness;
-        p.damping_ratio = pm.damping_ratio;
-        p.hertz_damping_number = 0.0;
+        p.damping_ratio = c;
+      } else if (cm.damping == DampingModel::Viscoelastic) {
+        p.hertz_damping_number = c;
       } else {
-        p.hertz_damping_number = pm.hertz_damping_number;
-        // Hertz with mass-velocity damping: the sqrt(5/6) factor of the usual
-        // (Tsuji / LIGGGHTS) restitution fit.
-        p.damping_ratio = std::sqrt(5.0 / 6.0) * pm.damping_ratio;
+        p.damping_ratio = c;
       }
     }
   if (dt_ <= 0.0) dt_ = estimate_time_step();

@@ -33,8 +33,6 @@ PairMaterial mix(const Material& a, const Material& b) {
   p.damping_time = (a.damping_time >= 0.0 && b.damping_time >= 0.0)
                        ? 0.5 * (a.damping_time + b.damping_time)
                        : -1.0;
-  p.hertz_damping_number = hertz_damping_number(p.restitution);
-  p.damping_ratio = linear_damping_ratio(p.restitution);
   return p;
 }
 
@@ -42,17 +40,32 @@ double hertz_normal_stiffness(double effective_modulus, double effective_radius)
   return (4.0 / 3.0) * effective_modulus * std::sqrt(effective_radius);
 }
 
-double hertz_restitution_from_damping_number(double c) {
-  if (c < 0.0)
-    throw std::invalid_argument(fmt::format("hertz damping number c = {} must be >= 0", c));
-  // RK4 on the dimensionless impact; contact lasts about 3 time units undamped.
+namespace {
+
+enum class ImpactLaw { HertzViscoelastic, HertzMassVelocity, Linear };
+
+// Restitution of the dimensionless impact X'' = -max(0, elastic + damping), X(0) = 0,
+// X'(0) = 1, by RK4; the contact lasts about 3 time units undamped.
+double impact_restitution(ImpactLaw law, double c) {
   constexpr double h = 2e-4;
-  auto acc = [c](double x, double v) {
-    const double s = std::sqrt(std::max(x, 0.0));
-    return -x * s - 1.5 * c * s * v;
+  auto acc = [law, c](double x, double v) {
+    const double xp = std::max(x, 0.0);
+    double f = 0.0;
+    switch (law) {
+      case ImpactLaw::HertzViscoelastic:
+        f = xp * std::sqrt(xp) + 1.5 * c * std::sqrt(xp) * v;
+        break;
+      case ImpactLaw::HertzMassVelocity:
+        f = xp * std::sqrt(xp) + 2.0 * c * std::sqrt(1.5) * std::sqrt(std::sqrt(xp)) * v;
+        break;
+      case ImpactLaw::Linear:
+        f = xp + 2.0 * c * v;
+        break;
+    }
+    return -std::max(f, 0.0);
   };
   double x = 0.0, v = 1.0;
-  for (int n = 0; n < 200000; ++n) {
+  for (int n = 0; n < 400000; ++n) {
     const double k1x = v, k1v = acc(x, v);
     const double k2x = v + 0.5 * h * k1v, k2v = acc(x + 0.5 * h * k1x, v + 0.5 * h * k1v);
     const double k3x = v + 0.5 * h * k2v, k3v = acc(x + 0.5 * h * k2x, v + 0.5 * h * k2v);
@@ -60,29 +73,66 @@ double hertz_restitution_from_damping_number(double c) {
     const double xn = x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
     const double vn = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
     if (xn <= 0.0 && n > 0) {
-      // Separation inside this step: interpolate the velocity at x = 0.
-      const double f = x / (x - xn);
+      const double f = x / (x - xn);  // separation inside this step
       return -(v + f * (vn - v));
     }
-    if (vn >= 0.0 && v < 0.0) return 0.0;  // stuck (over-damped): no rebound
     x = xn;
     v = vn;
   }
   return 0.0;
 }
 
-double hertz_damping_number(double restitution) {
+double invert_restitution(ImpactLaw law, double restitution, const char* what) {
   if (!(restitution > 0.0 && restitution <= 1.0))
-    throw std::invalid_argument(fmt::format(
-        "restitution e = {} must lie in (0, 1] for the Hertz damping calibration", restitution));
+    throw std::invalid_argument(
+        fmt::format("{}: restitution e = {} must lie in (0, 1]", what, restitution));
   if (restitution == 1.0) return 0.0;
-  double lo = 0.0, hi = 0.5;
-  while (hertz_restitution_from_damping_number(hi) > restitution) hi *= 2.0;
-  for (int it = 0; it < 60 && hi - lo > 1e-12 * hi; ++it) {
+  double lo = 0.0, hi = 0.25;
+  while (impact_restitution(law, hi) > restitution) {
+    hi *= 2.0;
+    if (hi > 1e6)
+      throw std::invalid_argument(
+          fmt::format("{}: restitution e = {} is unreachable", what, restitution));
+  }
+  for (int it = 0; it < 60 && hi - lo > 1e-13 * hi; ++it) {
     const double mid = 0.5 * (lo + hi);
-    (hertz_restitution_from_damping_number(mid) > restitution ? lo : hi) = mid;
+    (impact_restitution(law, mid) > restitution ? lo : hi) = mid;
   }
   return 0.5 * (lo + hi);
+}
+
+void check_damping(double d, const char* what) {
+  if (!(d >= 0.0)) throw std::invalid_argument(fmt::format("{}: damping {} must be >= 0", what, d));
+}
+
+}  // namespace
+
+double hertz_restitution_from_damping_number(double c) {
+  check_damping(c, "hertz_restitution_from_damping_number");
+  return impact_restitution(ImpactLaw::HertzViscoelastic, c);
+}
+
+double hertz_damping_number(double restitution) {
+  return invert_restitution(ImpactLaw::HertzViscoelastic, restitution, "hertz_damping_number");
+}
+
+double linear_damping_ratio(double restitution) {
+  return invert_restitution(ImpactLaw::Linear, restitution, "linear_damping_ratio");
+}
+
+double linear_restitution(double damping_ratio) {
+  check_damping(damping_ratio, "linear_restitution");
+  return impact_restitution(ImpactLaw::Linear, damping_ratio);
+}
+
+double hertz_mass_velocity_damping_ratio(double restitution) {
+  return invert_restitution(ImpactLaw::HertzMassVelocity, restitution,
+                            "hertz_mass_velocity_damping_ratio");
+}
+
+double hertz_mass_velocity_restitution(double damping_ratio) {
+  check_damping(damping_ratio, "hertz_mass_velocity_restitution");
+  return impact_restitution(ImpactLaw::HertzMassVelocity, damping_ratio);
 }
 
 double hertz_damping_time(double restitution, double impact_speed, double effective_mass,
@@ -106,21 +156,6 @@ double hertz_restitution(double damping_time, double impact_speed, double effect
         damping_time, impact_speed, effective_mass, normal_stiffness));
   const double x0 = std::pow(effective_mass * impact_speed * impact_speed / normal_stiffness, 0.4);
   return hertz_restitution_from_damping_number(damping_time * impact_speed / x0);
-}
-
-double linear_damping_ratio(double restitution) {
-  if (!(restitution > 0.0 && restitution <= 1.0))
-    throw std::invalid_argument(fmt::format("restitution e = {} must lie in (0, 1]", restitution));
-  const double l = std::log(restitution);
-  return -l / std::sqrt(std::numbers::pi * std::numbers::pi + l * l);
-}
-
-double linear_restitution(double damping_ratio) {
-  if (damping_ratio < 0.0)
-    throw std::invalid_argument(fmt::format("damping ratio {} must be >= 0", damping_ratio));
-  if (damping_ratio >= 1.0) return 0.0;
-  return std::exp(-damping_ratio * std::numbers::pi /
-                  std::sqrt(1.0 - damping_ratio * damping_ratio));
 }
 
 double rayleigh_time_step(const Material& m, double min_radius) {

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
@@ -186,8 +187,10 @@ inline ContactForce contact_force(const PairConstants& p, const ContactGeometry&
   const double vn = g.velocity.dot(g.normal);  // < 0 while approaching
   const double rate = -vn;                     // dxn/dt
   const double c = Damping::coefficient(p, h, kn, k_tangent, g.effective_mass);
-  const double f_damp = c * rate;
-  const double fn = f_elastic + f_damp;
+  // No attraction: the total normal force is clipped at zero (the spheres then
+  // separate freely); the calibrations in material.hpp assume the same.
+  const double fn = std::max(0.0, f_elastic + c * rate);
+  const double f_damp = fn - f_elastic;
   out.normal_force = fn;
   out.force = fn * g.normal;
   out.elastic_energy = Normal::energy(kn, xn, sqrt_xn);

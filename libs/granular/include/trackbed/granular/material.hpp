@@ -37,10 +37,6 @@ struct PairMaterial {
   /// Damping time A [s] if both materials give one (>= 0: mean of the two), else -1
   /// (calibrate per contact from `restitution`).
   double damping_time = -1.0;
-  /// Dimensionless Hertz damping number c(e) (see hertz_damping_number), or 0 for e = 1.
-  double hertz_damping_number = 0.0;
-  /// Linear damping ratio zeta(e) = -ln e / sqrt(pi^2 + ln^2 e) [-].
-  double damping_ratio = 0.0;
 };
 
 /// Mixes two materials into pair properties. For identical materials this gives
@@ -61,10 +57,11 @@ struct PairMaterial {
 /// Hertz normal stiffness Kn = (4/3) E* sqrt(R*) [N/m^1.5], eq. (5).
 [[nodiscard]] double hertz_normal_stiffness(double effective_modulus, double effective_radius);
 
-/// Coefficient of restitution of the dimensionless Hertz impact
-///   X'' = -X^(3/2) - (3/2) c X^(1/2) X',  X(0) = 0, X'(0) = 1,
-/// i.e. e = -X'(t_end) at separation (X back to 0). Any real impact with eq. (1)
-/// reduces to it with c = A v0 / x0, x0 = (m* v0^2 / Kn)^(2/5) (Ramirez et al. 1999).
+/// Coefficient of restitution of the dimensionless Hertz impact with eq. (1)'s damping
+///   X'' = -max(0, X^(3/2) + (3/2) c X^(1/2) X'),  X(0) = 0, X'(0) = 1,
+/// i.e. e = -X' when X is back to 0 (the normal force is never attractive). Any real
+/// impact with eq. (1) reduces to it with c = A v0 / x0, x0 = (m* v0^2 / Kn)^(2/5)
+/// (Ramirez et al. 1999), so e depends on the impact speed v0 through c.
 [[nodiscard]] double hertz_restitution_from_damping_number(double c);
 /// Inverse of hertz_restitution_from_damping_number, e in (0, 1] -> c >= 0.
 [[nodiscard]] double hertz_damping_number(double restitution);
@@ -78,11 +75,18 @@ struct PairMaterial {
 [[nodiscard]] double hertz_restitution(double damping_time, double impact_speed,
                                        double effective_mass, double normal_stiffness);
 
-/// Damping ratio zeta of a linear spring-dashpot that gives restitution e:
-/// zeta = -ln e / sqrt(pi^2 + ln^2 e).
+/// Damping ratio zeta of a linear spring-dashpot (Fd = 2 zeta sqrt(kn m*) dxn/dt, force
+/// never attractive) that gives restitution e; speed-independent.
 [[nodiscard]] double linear_damping_ratio(double restitution);
-/// Inverse: e = exp(-zeta pi / sqrt(1 - zeta^2)) for zeta < 1 (0 for zeta >= 1).
+/// Inverse of linear_damping_ratio: restitution of damping ratio zeta >= 0.
 [[nodiscard]] double linear_restitution(double damping_ratio);
+
+/// Damping ratio zeta of Hertz contact with mass-velocity damping
+/// Fd = 2 zeta sqrt(k m*) dxn/dt, k = (3/2) Kn xn^(1/2) (the LIGGGHTS form), that gives
+/// restitution e; speed-independent.
+[[nodiscard]] double hertz_mass_velocity_damping_ratio(double restitution);
+/// Inverse of hertz_mass_velocity_damping_ratio.
+[[nodiscard]] double hertz_mass_velocity_restitution(double damping_ratio);
 
 /// Critical time step of eq. (7) [s]:
 ///   t_max = pi R_min / (0.163 v + 0.8766) * sqrt(rho / G).

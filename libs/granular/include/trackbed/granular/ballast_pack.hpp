@@ -1,0 +1,137 @@
+#pragma once
+/// \file
+/// A packed ballast layer (issue 5 item 6): randomly oriented clumps from a
+/// template library are placed without overlap above a region, poured under
+/// gravity onto a supplied boundary, settled until a kinetic-energy criterion
+/// holds, trimmed to the target profile and settled again.
+///
+/// The region is a prism: a convex polygon in the x-z plane (the reference
+/// trapezoid of DESIGN.md §6, or a rectangle) extruded over [y_min, y_max].
+/// y (and optionally x) are periodic; otherwise plane walls close the pour box.
+///
+/// Settling criterion: total kinetic energy (translational + rotational) below
+/// settle_energy_fraction * M g d, M the total mass, d the mean volume-equivalent
+/// stone diameter (the energy of lifting the bed by one stone), checked every
+/// check_interval once the top layer has had time to fall.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "trackbed/granular/boundary.hpp"
+#include "trackbed/granular/clump_template.hpp"
+#include "trackbed/granular/gradation.hpp"
+#include "trackbed/granular/material.hpp"
+#include "trackbed/granular/template_library.hpp"
+
+namespace trackbed::granular {
+
+/// The prism to fill.
+struct PackRegion {
+  /// Convex polygon (x, z) [m], counter-clockwise; its lowest z is the floor level.
+  std::vector<Eigen::Vector2d> profile;
+  double y_min = 0.0;       ///< [m]
+  double y_max = 0.23;      ///< [m]
+  bool periodic_y = true;   ///< periodic y-sides (else plane walls)
+  bool periodic_x = false;  ///< periodic x-sides (a box with no x-walls; tests)
+
+  /// The reference ballast trapezoid of DESIGN.md §6: bottom 2.0 m from x0,
+  /// top 1.5 m centred, height 0.3 m above z0, slice [y0, y0 + 0.23].
+  static PackRegion reference_slice(double x0 = 0.0, double z0 = 0.0, double y0 = 0.0);
+  /// A trapezoid: bottom width, top width (centred), height [m].
+  static PackRegion trapezoid(double x0, double z0, double bottom, double top, double height,
+                              double y0, double width);
+  /// A box [lo, hi] [m].
+  static PackRegion box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
+
+  /// Profile area [m^2] times width [m] [m^3].
+  [[nodiscard]] double volume() const;
+  /// True if (x, z) lies inside the profile.
+  [[nodiscard]] bool contains_xz(double x, double z) const;
+  /// Throws std::invalid_argument if the profile is not a convex CCW polygon or y_max <= y_min.
+  void validate() const;
+};
+
+/// Controls of the packing process.
+struct BallastPackParams {
+  Material stone;                        ///< ballast material (engine index 0)
+  Material boundary_material;            ///< material index 1, for the supplied boundary and walls
+  double porosity_guess = 0.42;          ///< to size the number of clumps poured [-]
+  double overfill = 1.2;                 ///< poured bed height / profile height [-] (trimmed after)
+  double local_damping = 0.3;            ///< Cundall damping during the quasi-static pour [-]
+  double settle_energy_fraction = 1e-6;  ///< KE criterion (file comment) [-]
+  double check_interval = 0.005;         ///< simulated time between KE checks [s]
+  double max_settle_time = 4.0;          ///< give up settling after this simulated time [s]
+  double time_step_fraction = 0.2;       ///< alpha of eq. (8) [-]
+  std::uint64_t seed = 1;                ///< placement and orientation seed
+  int threads = 0;                       ///< OpenMP threads for the engine (0 = all)
+  /// Trim to the profile and settle again (false: keep the poured box as is).
+  bool trim = true;
+};
+
+/// One clump of the packed layer.
+struct PackedClump {
+  int template_id = 0;                                              ///< into BallastPack::templates
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();               ///< centre of mass [m]
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  ///< principal -> world
+};
+
+/// Measured properties of the packed layer.
+struct BallastPackReport {
+  int clumps = 0;     ///< clumps in the final layer [-]
+  int spheres = 0;    ///< spheres in the final layer [-]
+  double mass = 0.0;  ///< total mass [kg]
+  /// 1 - solid volume / slab volume in the interior slab from one stone
+  /// diameter above the floor to one below the highest clump centre, over the
+  /// profile's top width [-].
+  double porosity = 0.0;
+  /// 1 - solid volume inside the profile / profile volume [-].
+  double profile_porosity = 0.0;
+  double coordination_number = 0.0;    ///< mean contacts per clump (engine definition) [-]
+  std::vector<double> sieve;           ///< sieves of the achieved curve [m]
+  std::vector<double> passing;         ///< achieved mass fraction passing [-]
+  std::vector<double> target_passing;  ///< target curve at the same sieves [-]
+  Eigen::Vector3d floor_reaction = Eigen::Vector3d::Zero();  ///< force on the supplied boundary [N]
+  double weight = 0.0;                                       ///< M |g| [N]
+  double max_overlap_ratio = 0.0;  ///< max sphere-sphere overlap / smaller radius [-]
+  int poured_clumps = 0;           ///< clumps poured before trimming [-]
+  bool settled = false;            ///< the KE criterion was met in every settle phase
+  double simulated_time = 0.0;     ///< total simulated time [s]
+  std::int64_t steps = 0;          ///< total DEM steps [-]
+  double time_step = 0.0;          ///< DEM time step [s]
+};
+
+/// The result: templates, clumps and the report.
+struct BallastPack {
+  std::vector<ClumpTemplate> templates;  ///< engine templates (library order)
+  std::vector<double> template_sieve;    ///< sieve size of each template [m]
+  std::vector<PackedClump> clumps;       ///< the settled clumps
+  BallastPackReport report;              ///< measurements
+};
+
+/// Packs `region` with stones of `library` onto `floor` (a boundary using
+/// material index 0 or 1 of the engine: 0 = params.stone, 1 =
+/// params.boundary_material), under gravity -9.81 z. `target` gives the
+/// sieves of the achieved gradation curve. Throws std::invalid_argument for
+/// an empty library or a bad region/params.
+BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& target,
+                         const PackRegion& region, std::shared_ptr<Boundary> floor,
+                         const BallastPackParams& params);
+
+/// Solid volume [m^3] of the union of spheres (overlaps counted once)
+/// inside the box [lo, hi], by column integration with column size h [m]
+/// (exact along z, midpoint in x, y). Spheres sticking out of a periodic side
+/// (periodic_x / periodic_y, period hi - lo) count with their images.
+double solid_volume_in_box(std::span<const Eigen::Vector3d> centres, std::span<const double> radii,
+                           const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double h,
+                           bool periodic_x = false, bool periodic_y = false);
+
+/// Solid volume [m^3] of the union of spheres inside the region's prism,
+/// column size h [m] (periodic sides as in the region).
+double solid_volume_in_region(std::span<const Eigen::Vector3d> centres,
+                              std::span<const double> radii, const PackRegion& region, double h);
+
+}  // namespace trackbed::granular

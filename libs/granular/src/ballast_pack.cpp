@@ -1,0 +1,434 @@
+#include "trackbed/granular/ballast_pack.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <numbers>
+#include <stdexcept>
+
+#include "trackbed/granular/engine.hpp"
+#include "trackbed/granular/walls.hpp"
+
+namespace trackbed::granular {
+
+// ---------------------------------------------------------------- region
+
+PackRegion PackRegion::trapezoid(double x0, double z0, double bottom, double top, double height,
+                                 double y0, double width) {
+  PackRegion r;
+  const double inset = 0.5 * (bottom - top);
+  r.profile = {
+      {x0, z0}, {x0 + bottom, z0}, {x0 + bottom - inset, z0 + height}, {x0 + inset, z0 + height}};
+  r.y_min = y0;
+  r.y_max = y0 + width;
+  r.validate();
+  return r;
+}
+
+PackRegion PackRegion::reference_slice(double x0, double z0, double y0) {
+  return trapezoid(x0, z0, 2.0, 1.5, 0.3, y0, 0.23);
+}
+
+PackRegion PackRegion::box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  PackRegion r;
+  r.profile = {{lo.x(), lo.z()}, {hi.x(), lo.z()}, {hi.x(), hi.z()}, {lo.x(), hi.z()}};
+  r.y_min = lo.y();
+  r.y_max = hi.y();
+  r.validate();
+  return r;
+}
+
+void PackRegion::validate() const {
+  if (profile.size() < 3) {
+    throw std::invalid_argument("PackRegion: the x-z profile needs at least 3 corners");
+  }
+  if (!(y_max > y_min)) {
+    throw std::invalid_argument(
+        fmt::format("PackRegion: y_max = {} must exceed y_min = {} [m]", y_max, y_min));
+  }
+  const std::size_t n = profile.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d e1 = profile[(i + 1) % n] - profile[i];
+    const Eigen::Vector2d e2 = profile[(i + 2) % n] - profile[(i + 1) % n];
+    if (e1.x() * e2.y() - e1.y() * e2.x() <= 0.0) {
+      throw std::invalid_argument(fmt::format(
+          "PackRegion: the profile is not convex and counter-clockwise in (x, z) at corner {}; "
+          "list the corners counter-clockwise",
+          (i + 1) % n));
+    }
+  }
+}
+
+double PackRegion::volume() const {
+  double a = 0.0;
+  for (std::size_t i = 0; i < profile.size(); ++i) {
+    const auto& p = profile[i];
+    const auto& q = profile[(i + 1) % profile.size()];
+    a += p.x() * q.y() - q.x() * p.y();
+  }
+  return 0.5 * a * (y_max - y_min);
+}
+
+bool PackRegion::contains_xz(double x, double z) const {
+  for (std::size_t i = 0; i < profile.size(); ++i) {
+    const Eigen::Vector2d e = profile[(i + 1) % profile.size()] - profile[i];
+    const Eigen::Vector2d r = Eigen::Vector2d(x, z) - profile[i];
+    if (e.x() * r.y() - e.y() * r.x() < 0.0) return false;
+  }
+  return true;
+}
+
+// ------------------------------------------------------- solid volumes
+
+namespace {
+
+// z-range of a convex profile at abscissa x (empty if lo > hi).
+std::pair<double, double> profile_z_range(const PackRegion& region, double x) {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  const auto& p = region.profile;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const Eigen::Vector2d a = p[i], b = p[(i + 1) % p.size()];
+    if ((x - a.x()) * (x - b.x()) > 0.0 || a.x() == b.x()) continue;
+    const double z = a.y() + (x - a.x()) / (b.x() - a.x()) * (b.y() - a.y());
+    lo = std::min(lo, z);
+    hi = std::max(hi, z);
+  }
+  return {lo, hi};
+}
+
+double solid_volume_columns(std::span<const Eigen::Vector3d> centres, std::span<const double> radii,
+                            const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double h, bool px,
+                            bool py,
+                            const std::function<std::pair<double, double>(double)>& zrange) {
+  if (!(h > 0.0)) throw std::invalid_argument("solid volume: column size h must be positive");
+  const int nx = std::max(1, static_cast<int>(std::ceil((hi.x() - lo.x()) / h)));
+  const int ny = std::max(1, static_cast<int>(std::ceil((hi.y() - lo.y()) / h)));
+  const double hx = (hi.x() - lo.x()) / nx, hy = (hi.y() - lo.y()) / ny;
+  const Eigen::Vector3d len = hi - lo;
+  // Intervals per column (CSR after a counting pass would be leaner; the
+  // packing is measured a few times per run, so clarity wins).
+  std::vector<std::vector<std::pair<double, double>>> col(static_cast<std::size_t>(nx) * ny);
+  auto add = [&](const Eigen::Vector3d& c, double r) {
+    const int i0 = std::max(0, static_cast<int>(std::floor((c.x() - r - lo.x()) / hx)));
+    const int i1 = std::min(nx - 1, static_cast<int>(std::floor((c.x() + r - lo.x()) / hx)));
+    const int j0 = std::max(0, static_cast<int>(std::floor((c.y() - r - lo.y()) / hy)));
+    const int j1 = std::min(ny - 1, static_cast<int>(std::floor((c.y() + r - lo.y()) / hy)));
+    for (int i = i0; i <= i1; ++i) {
+      const double x = lo.x() + (i + 0.5) * hx;
+      for (int j = j0; j <= j1; ++j) {
+        const double y = lo.y() + (j + 0.5) * hy;
+        const double q = r * r - (x - c.x()) * (x - c.x()) - (y - c.y()) * (y - c.y());
+        if (q <= 0.0) continue;
+        const double s = std::sqrt(q);
+        col[static_cast<std::size_t>(i) * ny + j].emplace_back(c.z() - s, c.z() + s);
+      }
+    }
+  };
+  for (std::size_t k = 0; k < centres.size(); ++k) {
+    for (int sx = (px ? -1 : 0); sx <= (px ? 1 : 0); ++sx)
+      for (int sy = (py ? -1 : 0); sy <= (py ? 1 : 0); ++sy)
+        add(centres[k] + Eigen::Vector3d(sx * len.x(), sy * len.y(), 0.0), radii[k]);
+  }
+  double volume = 0.0;
+  for (int i = 0; i < nx; ++i) {
+    const auto [zlo, zhi] = zrange(lo.x() + (i + 0.5) * hx);
+    if (!(zhi > zlo)) continue;
+    for (int j = 0; j < ny; ++j) {
+      auto& seg = col[static_cast<std::size_t>(i) * ny + j];
+      if (seg.empty()) continue;
+      std::sort(seg.begin(), seg.end());
+      double l = 0.0, a = -std::numeric_limits<double>::infinity(), b = a;
+      auto close = [&] {
+        const double s0 = std::max(a, zlo), s1 = std::min(b, zhi);
+        if (s1 > s0) l += s1 - s0;
+      };
+      for (const auto& [s0, s1] : seg) {
+        if (s0 > b) {
+          close();
+          a = s0;
+          b = s1;
+        } else {
+          b = std::max(b, s1);
+        }
+      }
+      close();
+      volume += l * hx * hy;
+    }
+  }
+  return volume;
+}
+
+}  // namespace
+
+double solid_volume_in_box(std::span<const Eigen::Vector3d> centres, std::span<const double> radii,
+                           const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double h,
+                           bool periodic_x, bool periodic_y) {
+  return solid_volume_columns(centres, radii, lo, hi, h, periodic_x, periodic_y, [&](double) {
+    return std::pair{lo.z(), hi.z()};
+  });
+}
+
+double solid_volume_in_region(std::span<const Eigen::Vector3d> centres,
+                              std::span<const double> radii, const PackRegion& region, double h) {
+  region.validate();
+  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, z0 = x0, z1 = -x0;
+  for (const auto& p : region.profile) {
+    x0 = std::min(x0, p.x());
+    x1 = std::max(x1, p.x());
+    z0 = std::min(z0, p.y());
+    z1 = std::max(z1, p.y());
+  }
+  return solid_volume_columns(centres, radii, {x0, region.y_min, z0}, {x1, region.y_max, z1}, h,
+                              region.periodic_x, region.periodic_y,
+                              [&](double x) { return profile_z_range(region, x); });
+}
+
+// ------------------------------------------------------------- packing
+
+namespace {
+
+Eigen::Quaterniond random_orientation(ShapeRandom& rng) {
+  // Shoemake's uniform random rotation.
+  const double u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform();
+  const double a = std::sqrt(1.0 - u1), b = std::sqrt(u1);
+  const double t2 = 2.0 * std::numbers::pi * u2, t3 = 2.0 * std::numbers::pi * u3;
+  return Eigen::Quaterniond(b * std::cos(t3), a * std::sin(t2), a * std::cos(t2), b * std::sin(t3))
+      .normalized();
+}
+
+struct Extent {
+  double x0, x1, z0, z1;
+};
+
+Extent extent_of(const PackRegion& r) {
+  Extent e{std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
+           std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+  for (const auto& p : r.profile) {
+    e.x0 = std::min(e.x0, p.x());
+    e.x1 = std::max(e.x1, p.x());
+    e.z0 = std::min(e.z0, p.y());
+    e.z1 = std::max(e.z1, p.y());
+  }
+  return e;
+}
+
+// Engine for a phase: materials, templates, periodic box, walls, floor.
+Engine make_engine(const BallastPack& pack, const PackRegion& region, const Extent& ext, double top,
+                   const BallastPackParams& params, std::shared_ptr<Boundary> floor, bool x_walls) {
+  EngineSettings s;
+  s.gravity = Eigen::Vector3d(0.0, 0.0, -9.81);
+  s.local_damping = params.local_damping;
+  s.time_step_fraction = params.time_step_fraction;
+  s.threads = params.threads;
+  s.track_energy = true;
+  s.periodic.periodic = {region.periodic_x, region.periodic_y, false};
+  s.periodic.lower = Eigen::Vector3d(ext.x0, region.y_min, ext.z0 - 1.0);
+  s.periodic.upper = Eigen::Vector3d(ext.x1, region.y_max, top + 1.0);
+  Engine e(s);
+  e.add_material(params.stone);
+  e.add_material(params.boundary_material);
+  for (const auto& t : pack.templates) e.add_template(t);
+  e.add_boundary(std::move(floor));
+  if (!region.periodic_y) {
+    e.add_boundary(std::make_shared<PlaneWall>("y-min wall", Eigen::Vector3d(0, region.y_min, 0),
+                                               Eigen::Vector3d::UnitY(), 1));
+    e.add_boundary(std::make_shared<PlaneWall>("y-max wall", Eigen::Vector3d(0, region.y_max, 0),
+                                               -Eigen::Vector3d::UnitY(), 1));
+  }
+  if (x_walls && !region.periodic_x) {
+    e.add_boundary(std::make_shared<PlaneWall>("x-min wall", Eigen::Vector3d(ext.x0, 0, 0),
+                                               Eigen::Vector3d::UnitX(), 1));
+    e.add_boundary(std::make_shared<PlaneWall>("x-max wall", Eigen::Vector3d(ext.x1, 0, 0),
+                                               -Eigen::Vector3d::UnitX(), 1));
+  }
+  return e;
+}
+
+// Steps until the KE criterion holds (not before min_time); returns whether it did.
+bool settle(Engine& e, double min_time, double energy_scale, const BallastPackParams& p) {
+  const double t0 = e.time();
+  const auto chunk = std::max<std::int64_t>(1, std::llround(p.check_interval / e.time_step()));
+  while (e.time() - t0 < p.max_settle_time) {
+    e.step(chunk);
+    if (e.time() - t0 < min_time) continue;
+    const Energies en = e.energies();
+    if (en.kinetic_translational + en.kinetic_rotational < p.settle_energy_fraction * energy_scale)
+      return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& target,
+                         const PackRegion& region, std::shared_ptr<Boundary> floor,
+                         const BallastPackParams& params) {
+  if (library.shapes.empty()) {
+    throw std::invalid_argument("pack_ballast: the template library is empty; generate shapes");
+  }
+  if (!floor) throw std::invalid_argument("pack_ballast: no floor boundary given");
+  if (floor->material() != 0 && floor->material() != 1) {
+    throw std::invalid_argument(fmt::format(
+        "pack_ballast: the floor uses material index {}; use 0 (stone) or 1 (boundary_material)",
+        floor->material()));
+  }
+  if (!(params.overfill >= 1.0) || !(params.porosity_guess > 0.0 && params.porosity_guess < 1.0)) {
+    throw std::invalid_argument("pack_ballast: overfill must be >= 1 and porosity_guess in (0, 1)");
+  }
+  region.validate();
+  const Extent ext = extent_of(region);
+  BallastPack pack;
+  double mean_volume = 0.0, max_bound = 0.0, mean_diameter = 0.0;
+  for (const auto& s : library.shapes) {
+    pack.templates.push_back(to_clump_template(s, params.stone.density, 0));
+    pack.template_sieve.push_back(s.sieve_size);
+    mean_volume += s.volume;
+    mean_diameter += s.equivalent_diameter();
+    max_bound = std::max(max_bound, s.bounding_radius());
+  }
+  mean_volume /= static_cast<double>(library.shapes.size());
+  mean_diameter /= static_cast<double>(library.shapes.size());
+
+  // 1. Number to pour: fill the x-extent box to overfill x profile height.
+  const double width = region.y_max - region.y_min;
+  const double height = ext.z1 - ext.z0;
+  const double box_volume = (ext.x1 - ext.x0) * width * height * params.overfill;
+  const int n_pour =
+      static_cast<int>(std::ceil(box_volume * (1.0 - params.porosity_guess) / mean_volume));
+
+  // 2. Placement without overlap: a cubic cell grid of size 2 R_max above the
+  //    floor; each clump's bounding sphere stays inside its cell (jitter within
+  //    the slack), random template and orientation.
+  const double cell = 2.0 * max_bound * 1.02;
+  const int nx = std::max(1, static_cast<int>(std::floor((ext.x1 - ext.x0) / cell)));
+  const int ny = std::max(1, static_cast<int>(std::floor(width / cell)));
+  const double cx = (ext.x1 - ext.x0) / nx, cy = width / ny;
+  ShapeRandom rng(params.seed);
+  std::vector<PackedClump> poured;
+  for (int k = 0; k < n_pour; ++k) {
+    const int layer = k / (nx * ny), in_layer = k % (nx * ny);
+    const int ix = in_layer % nx, iy = in_layer / nx;
+    PackedClump c;
+    c.template_id = static_cast<int>(rng.next() % library.shapes.size());
+    const double rb = library.shapes[static_cast<std::size_t>(c.template_id)].bounding_radius();
+    const Eigen::Vector3d slack(0.5 * cx - rb, 0.5 * cy - rb, 0.5 * cell - rb);
+    c.position = Eigen::Vector3d(ext.x0 + (ix + 0.5) * cx, region.y_min + (iy + 0.5) * cy,
+                                 ext.z0 + (layer + 0.5) * cell + 0.01 * cell);
+    for (int a = 0; a < 3; ++a) c.position[a] += std::max(0.0, slack[a]) * rng.uniform(-1.0, 1.0);
+    c.orientation = random_orientation(rng);
+    poured.push_back(c);
+  }
+  const double top = ext.z0 + (n_pour / (nx * ny) + 1) * cell;
+
+  double total_mass = 0.0;
+  for (const auto& c : poured) total_mass += pack.templates[c.template_id].mass;
+  BallastPackReport& rep = pack.report;
+  rep.poured_clumps = n_pour;
+
+  // 3. Pour and settle (walls on non-periodic sides).
+  Engine e1 = make_engine(pack, region, ext, top, params, floor, true);
+  for (const auto& c : poured) {
+    ClumpInit init;
+    init.position = c.position;
+    init.orientation = c.orientation;
+    e1.add_clump(c.template_id, init);
+  }
+  const double g = 9.81;
+  // The top layer falls to the floor in about sqrt(2 H / (g (1 - damping))).
+  const double fall = std::sqrt(2.0 * (top - ext.z0) / (g * (1.0 - params.local_damping)));
+  bool settled = settle(e1, fall, total_mass * g * mean_diameter, params);
+  rep.simulated_time += e1.time();
+  rep.steps += e1.step_count();
+  rep.time_step = e1.time_step();
+
+  std::vector<PackedClump> kept;
+  for (std::size_t c = 0; c < e1.clump_count(); ++c) {
+    const ClumpState st = e1.clump_state(static_cast<int>(c));
+    PackedClump pc{st.template_id, st.position, st.orientation};
+    if (!params.trim || region.contains_xz(st.position.x(), st.position.z())) kept.push_back(pc);
+  }
+  std::unique_ptr<Engine> final_engine;
+  if (params.trim) {
+    // 4. Trim to the profile (clumps whose centre is outside are removed), then
+    //    settle again without the x-walls (the shoulders find their own slope).
+    auto e2 = std::make_unique<Engine>(make_engine(pack, region, ext, top, params, floor, false));
+    e2->set_time_step(e1.time_step());
+    total_mass = 0.0;
+    for (const auto& c : kept) {
+      ClumpInit init;
+      init.position = c.position;
+      init.orientation = c.orientation;
+      e2->add_clump(c.template_id, init);
+      total_mass += pack.templates[c.template_id].mass;
+    }
+    settled = settle(*e2, 10.0 * params.check_interval, total_mass * g * mean_diameter, params) &&
+              settled;
+    rep.simulated_time += e2->time();
+    rep.steps += e2->step_count();
+    final_engine = std::move(e2);
+  } else {
+    final_engine = std::make_unique<Engine>(std::move(e1));
+  }
+  Engine& e = *final_engine;
+  rep.settled = settled;
+
+  // 5. Report.
+  pack.clumps.clear();
+  std::vector<double> sizes, masses;
+  for (std::size_t c = 0; c < e.clump_count(); ++c) {
+    const ClumpState st = e.clump_state(static_cast<int>(c));
+    pack.clumps.push_back({st.template_id, st.position, st.orientation});
+    sizes.push_back(pack.template_sieve[static_cast<std::size_t>(st.template_id)]);
+    masses.push_back(st.mass);
+  }
+  rep.clumps = static_cast<int>(e.clump_count());
+  rep.spheres = static_cast<int>(e.sphere_count());
+  rep.mass = total_mass;
+  rep.weight = total_mass * g;
+  rep.floor_reaction = e.boundary(0).force();
+  rep.coordination_number = e.coordination_number();
+  rep.sieve = target.sieve();
+  rep.passing = passing_by_mass(rep.sieve, sizes, masses);
+  rep.target_passing = target.passing();
+  for (const auto& c : e.contacts()) {
+    if (c.sphere_b < 0) continue;
+    const double rmin = std::min(e.sphere_radii()[static_cast<std::size_t>(c.sphere_a)],
+                                 e.sphere_radii()[static_cast<std::size_t>(c.sphere_b)]);
+    rep.max_overlap_ratio = std::max(rep.max_overlap_ratio, c.overlap / rmin);
+  }
+  const auto xs = e.sphere_positions();
+  const auto rs = e.sphere_radii();
+  const double h = 0.1 * mean_diameter;
+  rep.profile_porosity = 1.0 - solid_volume_in_region(xs, rs, region, h) / region.volume();
+  // Interior slab over the profile's top width.
+  double zc_max = ext.z0;
+  for (const auto& c : pack.clumps) zc_max = std::max(zc_max, c.position.z());
+  const double z_lo = ext.z0 + mean_diameter, z_hi = zc_max - mean_diameter;
+  double tx0 = ext.x1, tx1 = ext.x0;
+  for (const auto& p : region.profile)
+    if (p.y() >= ext.z1 - 1e-12) {
+      tx0 = std::min(tx0, p.x());
+      tx1 = std::max(tx1, p.x());
+    }
+  if (region.periodic_x) {
+    tx0 = ext.x0;
+    tx1 = ext.x1;
+  }
+  if (z_hi > z_lo && tx1 > tx0) {
+    const Eigen::Vector3d lo(tx0, region.y_min, z_lo), hi(tx1, region.y_max, z_hi);
+    const double v = solid_volume_in_box(xs, rs, lo, hi, h, region.periodic_x && tx0 == ext.x0,
+                                         region.periodic_y);
+    rep.porosity = 1.0 - v / ((hi - lo).prod());
+  }
+  spdlog::info(
+      "pack_ballast: {} clumps ({} spheres, {:.2f} kg), porosity {:.3f} (profile {:.3f}), "
+      "coordination {:.2f}, {} steps, settled {}",
+      rep.clumps, rep.spheres, rep.mass, rep.porosity, rep.profile_porosity,
+      rep.coordination_number, rep.steps, rep.settled);
+  return pack;
+}
+
+}  // namespace trackbed::granular
