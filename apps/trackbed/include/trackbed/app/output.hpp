@@ -1,0 +1,113 @@
+#pragma once
+/// \file
+/// Result writers: CSV time series, summary.json and summary.txt, ParaView
+/// particle and force-chain files (binary appended XML PolyData, .vtp) and
+/// PVD time collections.
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace trackbed::app {
+
+/// A CSV time series with a fixed header; every value printed with 17
+/// significant digits so that restarts compare bit for bit.
+class TimeSeriesCsv {
+ public:
+  /// Creates (truncates) `path` and writes the header, or, with `resume_offset` > 0,
+  /// keeps the first `resume_offset` bytes (the state at the checkpoint) and appends.
+  TimeSeriesCsv(const std::filesystem::path& path, std::vector<std::string> columns,
+                std::uintmax_t resume_offset = 0);
+  /// Appends one row; the size must match the header (throws otherwise).
+  void row(std::span<const double> values);
+  /// Flushes and returns the current file size [bytes] (recorded in checkpoints).
+  std::uintmax_t flush();
+  /// Column names.
+  [[nodiscard]] const std::vector<std::string>& columns() const { return columns_; }
+
+ private:
+  std::filesystem::path path_;
+  std::vector<std::string> columns_;
+  std::ofstream out_;
+};
+
+/// Numbers of a finished (or interrupted) run, written as summary.json and summary.txt.
+struct RunSummary {
+  std::string scenario;                         ///< scenario name
+  std::string kind;                             ///< model kind
+  std::string version;                          ///< trackbed version
+  std::string status = "completed";             ///< completed, interrupted, blow-up, partial
+  std::string notes;                            ///< what the run could and could not do
+  int cycles = 0;                               ///< load cycles completed
+  std::vector<double> sleeper_settlement_m;     ///< sleeper settlement at the end of each cycle [m]
+  std::vector<double> embankment_settlement_m;  ///< mean embankment-top settlement per cycle [m]
+  std::vector<double> foundation_settlement_m;  ///< mean foundation-top settlement per cycle [m]
+  std::vector<std::pair<std::string, double>> max_stress_pa;  ///< largest stress per layer [Pa]
+  double plastic_zone_depth_m = 0.0;    ///< depth below the embankment top of yielded points [m]
+  double plastic_zone_volume_m3 = 0.0;  ///< volume of yielded Gauss points [m^3]
+  double wall_time_s = 0.0;             ///< wall time of the run [s]
+  double sphere_steps_per_s = 0.0;      ///< DEM throughput [sphere-steps/s]
+  double wall_time_per_cycle_s = 0.0;   ///< wall time per load cycle [s]
+  int threads = 1;                      ///< OpenMP threads
+  std::uint64_t spheres = 0;            ///< spheres in the model
+  std::uint64_t clumps = 0;             ///< clumps in the model
+  std::uint64_t elements = 0;           ///< FE elements
+  std::uint64_t dem_steps = 0;          ///< DEM steps taken
+  std::uint64_t fe_steps = 0;           ///< FE steps taken
+  double dem_dt_s = 0.0;                ///< DEM step [s]
+  std::vector<std::pair<std::string, std::string>> files;  ///< (what, relative path) written
+};
+
+/// Writes summary.json into `dir`.
+void write_summary_json(const std::filesystem::path& dir, const RunSummary& s);
+/// Writes the human-readable summary.txt into `dir` and returns its text.
+std::string write_summary_text(const std::filesystem::path& dir, const RunSummary& s);
+
+/// Particle fields of a .vtp file (spheres as points).
+struct ParticleFrame {
+  std::span<const Eigen::Vector3d> position;  ///< sphere centres [m]
+  std::span<const double> radius;             ///< radii [m] (empty: omitted)
+  std::span<const std::int32_t> clump;        ///< clump id per sphere (empty: omitted)
+  std::span<const Eigen::Vector3d> velocity;  ///< velocity [m/s] (empty: omitted)
+  std::span<const Eigen::Vector3d> force;     ///< contact force on the sphere [N] (empty: omitted)
+};
+
+/// Writes spheres as VTK PolyData points (binary appended, UInt64 headers).
+void write_particles_vtp(const std::filesystem::path& path, const ParticleFrame& frame);
+
+/// A force chain segment between two sphere centres (or a sphere and a wall point).
+struct ChainSegment {
+  Eigen::Vector3d a;  ///< first end [m]
+  Eigen::Vector3d b;  ///< second end [m]
+  double force;       ///< normal force magnitude [N]
+};
+
+/// Writes force chains as VTK line cells with the cell field "force" [N].
+void write_force_chains_vtp(const std::filesystem::path& path,
+                            std::span<const ChainSegment> chains);
+
+/// A ParaView time collection (.pvd) of files in the same folder.
+class PvdCollection {
+ public:
+  /// The collection file `path`; entries are written on every add (rewritten whole).
+  explicit PvdCollection(std::filesystem::path path);
+  /// Adds a dataset file (relative to the .pvd) at simulated time `time` [s] and rewrites the .pvd.
+  void add(double time, const std::string& file);
+  /// Restores entries from an earlier run (resume) up to time `time` [s].
+  void reload_until(double time);
+
+ private:
+  void write() const;
+  std::filesystem::path path_;
+  std::vector<std::pair<double, std::string>> entries_;
+};
+
+/// Writes `text` to `path` atomically (temporary file in the same folder, then rename).
+void write_file_atomic(const std::filesystem::path& path, const std::string& bytes);
+
+}  // namespace trackbed::app

@@ -1,0 +1,304 @@
+#include "trackbed/app/output.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+
+namespace trackbed::app {
+
+TimeSeriesCsv::TimeSeriesCsv(const std::filesystem::path& path, std::vector<std::string> columns,
+                             std::uintmax_t resume_offset)
+    : path_(path), columns_(std::move(columns)) {
+  if (resume_offset > 0) {
+    if (!std::filesystem::exists(path) || std::filesystem::file_size(path) < resume_offset) {
+      throw std::runtime_error(fmt::format(
+          "resume: '{}' is missing or shorter than at the checkpoint ({} bytes); the output "
+          "folder does not belong to this checkpoint — run without --resume",
+          path.string(), resume_offset));
+    }
+    std::filesystem::resize_file(path, resume_offset);
+    out_.open(path, std::ios::app);
+  } else {
+    out_.open(path, std::ios::trunc);
+    for (std::size_t i = 0; i < columns_.size(); ++i) out_ << (i ? "," : "") << columns_[i];
+    out_ << '\n';
+  }
+  if (!out_) throw std::runtime_error("cannot write '" + path.string() + "'");
+}
+
+void TimeSeriesCsv::row(std::span<const double> values) {
+  if (values.size() != columns_.size()) {
+    throw std::logic_error(fmt::format("CSV '{}': row of {} values for {} columns", path_.string(),
+                                       values.size(), columns_.size()));
+  }
+  std::string line;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (i) line += ',';
+    line += fmt::format("{:.17g}", values[i]);
+  }
+  line += '\n';
+  out_ << line;
+}
+
+std::uintmax_t TimeSeriesCsv::flush() {
+  out_.flush();
+  return static_cast<std::uintmax_t>(out_.tellp());
+}
+
+void write_file_atomic(const std::filesystem::path& path, const std::string& bytes) {
+  const auto tmp = path.string() + ".tmp";
+  {
+    std::FILE* f = std::fopen(tmp.c_str(), "wb");
+    if (f == nullptr) throw std::runtime_error("cannot write '" + tmp + "'");
+    const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+    const bool flushed = std::fflush(f) == 0;
+    std::fclose(f);
+    if (!ok || !flushed) throw std::runtime_error("short write to '" + tmp + "' (disk full?)");
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+namespace {
+
+std::string json_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    switch (c) {
+      case '"':
+        o += "\\\"";
+        break;
+      case '\\':
+        o += "\\\\";
+        break;
+      case '\n':
+        o += "\\n";
+        break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          o += fmt::format("\\u{:04x}", static_cast<int>(c));
+        } else {
+          o += c;
+        }
+    }
+  }
+  return o;
+}
+
+std::string json_num(double v) { return std::isfinite(v) ? fmt::format("{:.10g}", v) : "null"; }
+
+std::string json_array(const std::vector<double>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + json_num(v[i]);
+  return s + "]";
+}
+
+}  // namespace
+
+void write_summary_json(const std::filesystem::path& dir, const RunSummary& s) {
+  std::string j = "{\n";
+  j += fmt::format("  \"scenario\": \"{}\",\n  \"kind\": \"{}\",\n  \"version\": \"{}\",\n",
+                   json_escape(s.scenario), json_escape(s.kind), json_escape(s.version));
+  j += fmt::format("  \"status\": \"{}\",\n  \"notes\": \"{}\",\n", json_escape(s.status),
+                   json_escape(s.notes));
+  j += fmt::format("  \"cycles\": {},\n", s.cycles);
+  j += fmt::format("  \"sleeper_settlement_m\": {},\n", json_array(s.sleeper_settlement_m));
+  j += fmt::format("  \"embankment_settlement_m\": {},\n", json_array(s.embankment_settlement_m));
+  j += fmt::format("  \"foundation_settlement_m\": {},\n", json_array(s.foundation_settlement_m));
+  j += "  \"max_stress_pa\": {";
+  for (std::size_t i = 0; i < s.max_stress_pa.size(); ++i) {
+    j += fmt::format("{}\"{}\": {}", i ? ", " : "", json_escape(s.max_stress_pa[i].first),
+                     json_num(s.max_stress_pa[i].second));
+  }
+  j += "},\n";
+  j += fmt::format("  \"plastic_zone_depth_m\": {},\n", json_num(s.plastic_zone_depth_m));
+  j += fmt::format("  \"plastic_zone_volume_m3\": {},\n", json_num(s.plastic_zone_volume_m3));
+  j += fmt::format("  \"wall_time_s\": {},\n", json_num(s.wall_time_s));
+  j += fmt::format("  \"wall_time_per_cycle_s\": {},\n", json_num(s.wall_time_per_cycle_s));
+  j += fmt::format("  \"sphere_steps_per_s\": {},\n", json_num(s.sphere_steps_per_s));
+  j += fmt::format("  \"threads\": {},\n", s.threads);
+  j += fmt::format("  \"spheres\": {},\n  \"clumps\": {},\n  \"elements\": {},\n", s.spheres,
+                   s.clumps, s.elements);
+  j += fmt::format("  \"dem_steps\": {},\n  \"fe_steps\": {},\n  \"dem_dt_s\": {},\n", s.dem_steps,
+                   s.fe_steps, json_num(s.dem_dt_s));
+  j += "  \"files\": {";
+  for (std::size_t i = 0; i < s.files.size(); ++i) {
+    j += fmt::format("{}\"{}\": \"{}\"", i ? ", " : "", json_escape(s.files[i].first),
+                     json_escape(s.files[i].second));
+  }
+  j += "}\n}\n";
+  write_file_atomic(dir / "summary.json", j);
+}
+
+std::string write_summary_text(const std::filesystem::path& dir, const RunSummary& s) {
+  std::string t = fmt::format("trackbed {} — scenario '{}' ({})\nstatus: {}\n", s.version,
+                              s.scenario, s.kind, s.status);
+  if (!s.notes.empty()) t += "notes: " + s.notes + "\n";
+  t += fmt::format("model: {} spheres in {} clumps, {} FE elements; DEM dt {:.4g} s\n", s.spheres,
+                   s.clumps, s.elements, s.dem_dt_s);
+  t += fmt::format("cycles completed: {}\n", s.cycles);
+  if (!s.sleeper_settlement_m.empty()) {
+    t += fmt::format("final sleeper settlement: {:.4f} mm\n", s.sleeper_settlement_m.back() * 1e3);
+    t += "per cycle (mm):  cycle  sleeper  embankment  foundation\n";
+    for (std::size_t i = 0; i < s.sleeper_settlement_m.size(); ++i) {
+      auto at = [&](const std::vector<double>& v) {
+        return i < v.size() ? fmt::format("{:10.4f}", v[i] * 1e3) : std::string("         -");
+      };
+      t += fmt::format("               {:5d} {:8.4f} {} {}\n", i + 1,
+                       s.sleeper_settlement_m[i] * 1e3, at(s.embankment_settlement_m),
+                       at(s.foundation_settlement_m));
+    }
+  }
+  for (const auto& [layer, v] : s.max_stress_pa) {
+    t += fmt::format("largest stress in {}: {:.2f} kPa\n", layer, v / 1e3);
+  }
+  if (s.plastic_zone_volume_m3 > 0.0) {
+    t += fmt::format("plastic zone: {:.4g} m^3, down to {:.3f} m below the embankment top\n",
+                     s.plastic_zone_volume_m3, s.plastic_zone_depth_m);
+  }
+  t += fmt::format("wall time: {:.1f} s ({:.1f} s per cycle) on {} thread(s)\n", s.wall_time_s,
+                   s.wall_time_per_cycle_s, s.threads);
+  t += fmt::format("throughput: {:.3g} sphere-steps/s ({} DEM steps, {} FE steps)\n",
+                   s.sphere_steps_per_s, s.dem_steps, s.fe_steps);
+  for (const auto& [what, file] : s.files) t += fmt::format("  {:<24} {}\n", what, file);
+  write_file_atomic(dir / "summary.txt", t);
+  return t;
+}
+
+namespace {
+
+/// Binary appended XML VTK: arrays are collected, then written after the XML.
+class AppendedVtk {
+ public:
+  /// Registers an array and returns its DataArray XML element.
+  template <class T>
+  std::string array(const std::string& name, const char* type, int comps, const T* data,
+                    std::size_t count) {
+    const std::string xml = fmt::format(
+        "<DataArray type=\"{}\" Name=\"{}\" NumberOfComponents=\"{}\" format=\"appended\" "
+        "offset=\"{}\"/>\n",
+        type, name, comps, blob_.size());
+    const std::uint64_t bytes = count * sizeof(T) * static_cast<std::size_t>(comps);
+    blob_.append(reinterpret_cast<const char*>(&bytes), sizeof bytes);
+    if (bytes) blob_.append(reinterpret_cast<const char*>(data), bytes);
+    return xml;
+  }
+  [[nodiscard]] const std::string& blob() const { return blob_; }
+
+ private:
+  std::string blob_;
+};
+
+std::string finish(const std::string& xml_body, const AppendedVtk& a) {
+  std::string s =
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" "
+      "byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n";
+  s += xml_body;
+  s += "</PolyData>\n<AppendedData encoding=\"raw\">\n_";
+  s += a.blob();
+  s += "\n</AppendedData>\n</VTKFile>\n";
+  return s;
+}
+
+}  // namespace
+
+void write_particles_vtp(const std::filesystem::path& path, const ParticleFrame& f) {
+  const std::size_t n = f.position.size();
+  auto check = [&](std::size_t m, const char* what) {
+    if (m != 0 && m != n) {
+      throw std::invalid_argument(
+          fmt::format("write_particles_vtp: {} has {} entries for {} points", what, m, n));
+    }
+  };
+  check(f.radius.size(), "radius");
+  check(f.clump.size(), "clump");
+  check(f.velocity.size(), "velocity");
+  check(f.force.size(), "force");
+  AppendedVtk a;
+  std::string body = fmt::format(
+      "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"{}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" "
+      "NumberOfPolys=\"0\">\n<Points>\n",
+      n, n);
+  body += a.array("Points", "Float64", 3, f.position.empty() ? nullptr : f.position[0].data(), n);
+  body += "</Points>\n<PointData>\n";
+  if (!f.radius.empty()) body += a.array("radius", "Float64", 1, f.radius.data(), n);
+  if (!f.clump.empty()) body += a.array("clump", "Int32", 1, f.clump.data(), n);
+  if (!f.velocity.empty()) body += a.array("velocity", "Float64", 3, f.velocity[0].data(), n);
+  if (!f.force.empty()) body += a.array("force", "Float64", 3, f.force[0].data(), n);
+  body += "</PointData>\n<Verts>\n";
+  std::vector<std::int64_t> conn(n), offs(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    conn[i] = static_cast<std::int64_t>(i);
+    offs[i] = static_cast<std::int64_t>(i + 1);
+  }
+  body += a.array("connectivity", "Int64", 1, conn.data(), n);
+  body += a.array("offsets", "Int64", 1, offs.data(), n);
+  body += "</Verts>\n</Piece>\n";
+  write_file_atomic(path, finish(body, a));
+}
+
+void write_force_chains_vtp(const std::filesystem::path& path, std::span<const ChainSegment> c) {
+  const std::size_t n = c.size();
+  std::vector<double> pts(6 * n), force(n);
+  std::vector<std::int64_t> conn(2 * n), offs(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      pts[6 * i + static_cast<std::size_t>(k)] = c[i].a[k];
+      pts[6 * i + 3 + static_cast<std::size_t>(k)] = c[i].b[k];
+    }
+    force[i] = c[i].force;
+    conn[2 * i] = static_cast<std::int64_t>(2 * i);
+    conn[2 * i + 1] = static_cast<std::int64_t>(2 * i + 1);
+    offs[i] = static_cast<std::int64_t>(2 * i + 2);
+  }
+  AppendedVtk a;
+  std::string body = fmt::format(
+      "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"{}\" NumberOfStrips=\"0\" "
+      "NumberOfPolys=\"0\">\n<Points>\n",
+      2 * n, n);
+  body += a.array("Points", "Float64", 3, pts.data(), 2 * n);
+  body += "</Points>\n<CellData Scalars=\"force\">\n";
+  body += a.array("force", "Float64", 1, force.data(), n);
+  body += "</CellData>\n<Lines>\n";
+  body += a.array("connectivity", "Int64", 1, conn.data(), 2 * n);
+  body += a.array("offsets", "Int64", 1, offs.data(), n);
+  body += "</Lines>\n</Piece>\n";
+  write_file_atomic(path, finish(body, a));
+}
+
+PvdCollection::PvdCollection(std::filesystem::path path) : path_(std::move(path)) {}
+
+void PvdCollection::add(double time, const std::string& file) {
+  entries_.emplace_back(time, file);
+  write();
+}
+
+void PvdCollection::reload_until(double time) {
+  entries_.clear();
+  std::ifstream in(path_);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto tpos = line.find("timestep=\"");
+    const auto fpos = line.find("file=\"");
+    if (tpos == std::string::npos || fpos == std::string::npos) continue;
+    const double t = std::stod(line.substr(tpos + 10));
+    const auto fend = line.find('"', fpos + 6);
+    if (t <= time) entries_.emplace_back(t, line.substr(fpos + 6, fend - fpos - 6));
+  }
+  write();
+}
+
+void PvdCollection::write() const {
+  std::string s =
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" "
+      "byte_order=\"LittleEndian\">\n<Collection>\n";
+  for (const auto& [t, f] : entries_) {
+    s += fmt::format("  <DataSet timestep=\"{:.17g}\" part=\"0\" file=\"{}\"/>\n", t, f);
+  }
+  s += "</Collection>\n</VTKFile>\n";
+  write_file_atomic(path_, s);
+}
+
+}  // namespace trackbed::app

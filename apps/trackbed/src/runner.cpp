@@ -1,0 +1,293 @@
+#include "trackbed/app/runner.hpp"
+
+#include "trackbed/app/run_control.hpp"
+#include "trackbed/app/simulation.hpp"
+
+#include <fmt/format.h>
+#include <omp.h>
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+namespace trackbed::app {
+
+Simulation::~Simulation() = default;
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+/// Routes spdlog (ours and the libraries') to the console and run.log while a run lasts.
+class RunLogging {
+ public:
+  RunLogging(const fs::path& dir, bool quiet) : previous_(spdlog::default_logger()) {
+    auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
+    console->set_level(quiet ? spdlog::level::warn : spdlog::level::info);
+    auto file =
+        std::make_shared<spdlog::sinks::basic_file_sink_mt>((dir / "run.log").string(), false);
+    file->set_level(spdlog::level::debug);
+    auto logger =
+        std::make_shared<spdlog::logger>("trackbed", spdlog::sinks_init_list{console, file});
+    logger->set_level(spdlog::level::debug);
+    logger->flush_on(spdlog::level::info);
+    spdlog::set_default_logger(logger);
+  }
+  ~RunLogging() {
+    spdlog::default_logger()->flush();
+    spdlog::set_default_logger(previous_);
+  }
+  RunLogging(const RunLogging&) = delete;
+  RunLogging& operator=(const RunLogging&) = delete;
+
+ private:
+  std::shared_ptr<spdlog::logger> previous_;
+};
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// Times within a cycle of the smallest and largest load (for frames at load extremes).
+std::pair<double, double> load_extremes(const LoadHistory& load, double t0) {
+  const double T = load.period();
+  const int n = 4000;
+  double tmin = t0, tmax = t0, fmin = load.force(t0), fmax = fmin;
+  for (int i = 1; i < n; ++i) {
+    const double t = t0 + T * i / n;
+    const double f = load.force(t);
+    if (f < fmin) {
+      fmin = f;
+      tmin = t;
+    }
+    if (f > fmax) {
+      fmax = f;
+      tmax = t;
+    }
+  }
+  return {tmin - t0, tmax - t0};
+}
+
+/// State of the run loop itself, saved in the "runner" checkpoint section.
+struct LoopState {
+  std::int64_t csv_index = 0;    ///< rows written
+  std::int64_t frame_index = 0;  ///< frames written (index into the frame schedule)
+  std::int32_t cycle = 0;        ///< cycles completed
+  std::uint64_t csv_bytes = 0;   ///< CSV size at the checkpoint
+  double wall_before = 0.0;      ///< wall time of earlier run segments [s]
+  double sphere_steps_before = 0.0;
+};
+
+}  // namespace
+
+RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summary) {
+  const fs::path out = o.out_dir.empty() ? fs::path("out") / s.name : o.out_dir;
+  fs::create_directories(out);
+  RunLogging logging(out, o.quiet);
+  if (o.threads > 0) omp_set_num_threads(o.threads);
+  const int threads = omp_get_max_threads();
+  install_stop_handlers();
+  const auto start = Clock::now();
+
+  summary = RunSummary{};
+  summary.scenario = s.name;
+  summary.kind = s.kind;
+  summary.version = TRACKBED_VERSION;
+  summary.threads = threads;
+
+  spdlog::info("trackbed {}: scenario '{}' ({}) from {}, {} thread(s), results in {}",
+               TRACKBED_VERSION, s.name, s.kind, s.file.string(), threads, out.string());
+  if (s.load) spdlog::info("load: {}", s.load->describe());
+
+  SimulationContext ctx{out, out / "cache", threads};
+  fs::create_directories(ctx.cache_dir);
+  std::unique_ptr<Simulation> sim = make_simulation(s, ctx);
+  ProgressLine progress(isatty(STDERR_FILENO) != 0 && !o.quiet);
+
+  const fs::path ckpt_path = out / "checkpoint.bin";
+  const std::string scenario_id =
+      fmt::format("{:08x}", crc32(read_text(s.file) + s.kind + std::to_string(threads)));
+  LoopState loop;
+  std::optional<Checkpoint> resume_from;
+  if (o.resume) {
+    resume_from = Checkpoint::load(ckpt_path);
+    if (resume_from->section("scenario") != scenario_id) {
+      throw std::runtime_error(fmt::format(
+          "resume: the checkpoint in '{}' was written for another scenario file or thread count; "
+          "run with the same scenario and --threads, or without --resume",
+          ckpt_path.string()));
+    }
+  }
+
+  sim->prepare(progress);
+  if (resume_from) {
+    sim->load(*resume_from);
+    ByteReader r(resume_from->section("runner"));
+    loop.csv_index = r.get<std::int64_t>();
+    loop.frame_index = r.get<std::int64_t>();
+    loop.cycle = r.get<std::int32_t>();
+    loop.csv_bytes = r.get<std::uint64_t>();
+    loop.wall_before = r.get<double>();
+    loop.sphere_steps_before = r.get<double>();
+    spdlog::info("resumed from {} at t = {:.6g} s (cycle {})", ckpt_path.string(), sim->time(),
+                 loop.cycle);
+  }
+
+  const double end = s.time.duration;
+  const double dt_csv = s.output.csv_interval;
+  const double period = s.load ? s.load->period() : end;
+  const int cycles = s.load ? s.time.cycles : 0;
+  // Frame schedule: every vtk_interval, or the load minimum and maximum of each cycle.
+  std::vector<double> frames;
+  if (s.output.vtk_interval > 0.0) {
+    for (std::int64_t k = 0; k * s.output.vtk_interval <= end + 1e-12; ++k) {
+      frames.push_back(static_cast<double>(k) * s.output.vtk_interval);
+    }
+  } else if (s.load) {
+    for (int c = 0; c < std::max(cycles, 1); ++c) {
+      const auto [tmin, tmax] = load_extremes(*s.load, c * period);
+      frames.push_back(c * period + tmin);
+      frames.push_back(c * period + tmax);
+    }
+    std::sort(frames.begin(), frames.end());
+  } else {
+    frames = {0.0, end};
+  }
+  frames.erase(
+      std::remove_if(frames.begin(), frames.end(), [&](double t) { return t > end + 1e-12; }),
+      frames.end());
+
+  TimeSeriesCsv csv(out / "timeseries.csv", sim->columns(), resume_from ? loop.csv_bytes : 0);
+  std::vector<double> row;
+  auto save_checkpoint = [&] {
+    Checkpoint c;
+    c.sections["scenario"] = scenario_id;
+    sim->save(c);
+    ByteWriter w;
+    w.put<std::int64_t>(loop.csv_index);
+    w.put<std::int64_t>(loop.frame_index);
+    w.put<std::int32_t>(loop.cycle);
+    w.put<std::uint64_t>(csv.flush());
+    w.put<double>(loop.wall_before + std::chrono::duration<double>(Clock::now() - start).count());
+    w.put<double>(sim->sphere_steps());
+    c.sections["runner"] = w.bytes();
+    c.save(ckpt_path);
+    spdlog::debug("checkpoint at t = {:.6g} s", sim->time());
+  };
+  auto finish = [&](const std::string& status) {
+    progress.finish();
+    const double wall =
+        loop.wall_before + std::chrono::duration<double>(Clock::now() - start).count();
+    summary.status = status;
+    summary.cycles = loop.cycle;
+    summary.wall_time_s = wall;
+    summary.wall_time_per_cycle_s = loop.cycle > 0 ? wall / loop.cycle : 0.0;
+    summary.sphere_steps_per_s = wall > 0 ? sim->sphere_steps() / wall : 0.0;
+    summary.files.emplace_back("time series", "timeseries.csv");
+    summary.files.emplace_back("log", "run.log");
+    sim->summarize(summary);
+    write_summary_json(out, summary);
+    const std::string text = write_summary_text(out, summary);
+    spdlog::info("summary ({}):\n{}", (out / "summary.txt").string(), text);
+  };
+
+  auto last_ckpt = Clock::now();
+  bool first_row = !resume_from;
+  try {
+    if (first_row) {
+      sim->sample(row);
+      csv.row(row);
+      loop.csv_index = 1;
+    }
+    while (true) {
+      const double t_csv = static_cast<double>(loop.csv_index) * dt_csv;
+      const double t_frame = loop.frame_index < static_cast<std::int64_t>(frames.size())
+                                 ? frames[static_cast<std::size_t>(loop.frame_index)]
+                                 : INFINITY;
+      const double t_cycle = loop.cycle < cycles ? (loop.cycle + 1) * period : INFINITY;
+      if (t_frame <= sim->time() + 1e-12) {
+        sim->write_frame(static_cast<int>(loop.frame_index));
+        ++loop.frame_index;
+        continue;
+      }
+      const double target = std::min({t_csv, t_frame, t_cycle, end});
+      if (sim->time() >= end - 1e-12 && t_frame > end + 1e-12) break;
+      if (target > sim->time() + 1e-12) sim->advance_to(target);
+      sim->check_health();
+      const double now = sim->time();
+      if (now >= t_cycle - 1e-12) {
+        ++loop.cycle;
+        sim->end_cycle(loop.cycle);
+        spdlog::info("cycle {}/{} done at t = {:.4f} s", loop.cycle, cycles, now);
+      }
+      if (now >= t_csv - 1e-12 || now >= end - 1e-12) {
+        sim->sample(row);
+        csv.row(row);
+        ++loop.csv_index;
+        if (!std::all_of(row.begin(), row.end(), [](double v) { return std::isfinite(v); })) {
+          throw BlowupError(fmt::format(
+              "blow-up at t = {:.6g} s: a time-series value is not finite. Likely cause: the time "
+              "step is too large (lower time.dem_dt_factor) or the FE/DEM ratio too large (lower "
+              "time.fe_dem_ratio)",
+              now));
+        }
+        const double wall_since = std::chrono::duration<double>(Clock::now() - last_ckpt).count();
+        const bool stop_here = o.stop_at_time >= 0.0 && now >= o.stop_at_time - 1e-12;
+        if (stop_requested() || stop_here) {
+          save_checkpoint();
+          spdlog::warn("stopped at t = {:.6g} s: checkpoint {} written; continue with --resume",
+                       now, ckpt_path.string());
+          finish("interrupted");
+          return kRunInterrupted;
+        }
+        if (wall_since >= s.output.checkpoint_interval) {
+          save_checkpoint();
+          last_ckpt = Clock::now();
+        }
+      }
+      progress.update(
+          sim->stage(), now, end, loop.cycle, cycles,
+          sim->sphere_steps() /
+              std::max(1e-9, std::chrono::duration<double>(Clock::now() - start).count()));
+    }
+    csv.flush();
+    save_checkpoint();
+  } catch (const BlowupError& e) {
+    csv.flush();
+    spdlog::error("{}", e.what());
+    spdlog::error("the last good checkpoint ({}) and the outputs so far are kept",
+                  ckpt_path.string());
+    summary.notes = e.what();
+    finish("blow-up");
+    return kRunBlowup;
+  }
+  finish("completed");
+  // Figures (issue 7 item 7) with Debian's matplotlib.
+  if (o.figures && s.output.figures) {
+    const fs::path script = fs::path(TRACKBED_SOURCE_DIR_APP) / "tools" / "plot_results.py";
+    if (fs::exists(script) && fs::exists("/usr/bin/python3")) {
+      const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}' > '{}' 2>&1", script.string(),
+                                          out.string(), (out / "figures.log").string());
+      if (std::system(cmd.c_str()) != 0) {
+        spdlog::warn("figures: tools/plot_results.py failed; see {}",
+                     (out / "figures.log").string());
+      } else {
+        spdlog::info("figures written to {}", (out / "figures").string());
+      }
+    }
+  }
+  return kRunCompleted;
+}
+
+}  // namespace trackbed::app

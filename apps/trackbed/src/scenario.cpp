@@ -1,0 +1,611 @@
+#include "trackbed/app/scenario.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+namespace trackbed::app {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kGravity = 9.81;  // [m/s^2], for unit_weight -> density
+
+KeySpec num(std::string name, std::string unit, std::string doc, KeyDefault def, double min = -kInf,
+            double max = kInf, bool min_excl = false) {
+  KeySpec k;
+  k.name = std::move(name);
+  k.type = KeyType::kFloat;
+  k.unit = std::move(unit);
+  k.doc = std::move(doc);
+  k.fallback = std::move(def);
+  k.min = min;
+  k.max = max;
+  k.min_exclusive = min_excl;
+  return k;
+}
+KeySpec req(KeySpec k) {
+  k.required = true;
+  k.fallback = std::monostate{};
+  return k;
+}
+KeySpec opt(KeySpec k) {
+  k.fallback = std::monostate{};
+  return k;
+}
+KeySpec integer(std::string name, std::string doc, std::int64_t def, double min, double max) {
+  KeySpec k = num(std::move(name), "-", std::move(doc), def, min, max);
+  k.type = KeyType::kInteger;
+  return k;
+}
+KeySpec str(std::string name, std::string doc, KeyDefault def,
+            std::vector<std::string> choices = {}) {
+  KeySpec k;
+  k.name = std::move(name);
+  k.type = KeyType::kString;
+  k.doc = std::move(doc);
+  k.fallback = std::move(def);
+  k.choices = std::move(choices);
+  return k;
+}
+KeySpec boolean(std::string name, std::string doc, bool def) {
+  KeySpec k;
+  k.name = std::move(name);
+  k.type = KeyType::kBoolean;
+  k.doc = std::move(doc);
+  k.fallback = def;
+  return k;
+}
+KeySpec vec(std::string name, std::string unit, std::string doc, KeyDefault def, std::size_t len,
+            double min = -kInf, double max = kInf) {
+  KeySpec k = num(std::move(name), std::move(unit), std::move(doc), std::move(def), min, max);
+  k.type = KeyType::kFloatArray;
+  k.length = len;
+  return k;
+}
+KeySpec rows(std::string name, std::string unit, std::string doc, KeyDefault def, std::size_t len) {
+  KeySpec k = vec(std::move(name), std::move(unit), std::move(doc), std::move(def), len);
+  k.type = KeyType::kFloatTable2D;
+  return k;
+}
+KeySpec sub(std::string name, std::string doc, std::shared_ptr<const TableSpec> t,
+            bool required = false) {
+  KeySpec k;
+  k.name = std::move(name);
+  k.type = KeyType::kTable;
+  k.doc = std::move(doc);
+  k.table = std::move(t);
+  k.required = required;
+  return k;
+}
+KeySpec list(std::string name, std::string doc, std::shared_ptr<const TableSpec> t) {
+  KeySpec k = sub(std::move(name), std::move(doc), std::move(t));
+  k.type = KeyType::kTableArray;
+  return k;
+}
+std::shared_ptr<const TableSpec> table(std::string doc, std::vector<KeySpec> keys) {
+  auto t = std::make_shared<TableSpec>();
+  t->doc = std::move(doc);
+  t->keys = std::move(keys);
+  return t;
+}
+
+using V3 = std::vector<double>;
+
+std::shared_ptr<const TableSpec> build_schema() {
+  auto scenario = table("What the scenario is.",
+                        {req(str("name", "short name, used in logs and summaries", {})),
+                         req(str("kind",
+                                 "model kind: the reference track model, a DEM-only or an "
+                                 "FEM-only model from primitives",
+                                 {}, {"track", "dem", "fem"})),
+                         str("description", "free text", std::string()),
+                         integer("seed", "random seed (packing, shapes)", 1, 0, 4.0e18)});
+
+  auto material = table(
+      "A material. Give `density` or `unit_weight` (exactly one).",
+      {opt(num("density", "kg/m^3", "mass density", {}, 1.0, 1e5)),
+       opt(num("unit_weight", "N/m^3", "unit weight gamma (density = gamma / 9.81)", {}, 10.0,
+               1e6)),
+       req(num("young_modulus", "Pa", "Young's modulus E", {}, 0.0, 1e13, true)),
+       req(num("poisson_ratio", "-", "Poisson's ratio v", {}, 0.0, 0.499)),
+       num("friction", "-", "DEM Coulomb friction coefficient mu (DESIGN.md eq. 3)", 0.5, 0.0, 2.0),
+       num("restitution", "-", "DEM restitution coefficient e (calibrates A of eq. 1)", 0.5, 0.01,
+           1.0),
+       str("contact_law", "DEM contact law", std::string("hertz_mindlin"),
+           {"hertz_mindlin", "linear"}),
+       num("normal_stiffness", "N/m", "linear law normal stiffness kn", 3.0e7, 0.0, 1e13, true),
+       num("shear_stiffness", "N/m", "linear law shear stiffness ks", 2.6e6, 0.0, 1e13, true),
+       str("model", "FE constitutive model", std::string("elastic"), {"elastic", "drucker_prager"}),
+       num("cohesion", "Pa", "Drucker–Prager cohesion c", 0.0, 0.0, 1e9),
+       num("friction_angle", "deg", "Drucker–Prager friction angle phi", 0.0, 0.0, 70.0),
+       num("dilation_angle", "deg", "Drucker–Prager dilation angle psi (<= phi)", 0.0, 0.0, 70.0)});
+  auto materials = std::make_shared<TableSpec>();
+  materials->doc =
+      "Materials by name. The track model uses `ballast`, `sleeper`, `embankment`, `foundation`.";
+  materials->map_of = material;
+
+  auto geometry = table(
+      "Track cross-section (x longitudinal, y transverse, z up; origin at the lower-left corner of "
+      "the foundation), DESIGN.md §6.",
+      {num("slice_width", "m", "width of the slice in y (roller y-faces)", 0.23, 0.0, 10.0, true),
+       num("ballast_bottom_width", "m", "ballast trapezoid bottom (x)", 2.0, 0.0, 100.0, true),
+       num("ballast_top_width", "m", "ballast trapezoid top (x)", 1.5, 0.0, 100.0, true),
+       num("ballast_height", "m", "ballast layer height", 0.3, 0.0, 10.0, true),
+       num("embankment_bottom_width", "m", "embankment trapezoid bottom (x)", 2.5, 0.0, 100.0,
+           true),
+       num("embankment_top_width", "m", "embankment trapezoid top (x)", 2.0, 0.0, 100.0, true),
+       num("embankment_height", "m", "embankment height", 0.3, 0.0, 10.0, true),
+       num("foundation_length", "m", "foundation length (x)", 4.0, 0.0, 1000.0, true),
+       num("foundation_height", "m", "foundation height", 0.7, 0.0, 100.0, true)});
+
+  auto ballast = table(
+      "Ballast stones: clump templates (DESIGN.md §3.1) and the packed layer.",
+      {integer("template_count", "number of distinct clump shapes", 40, 1, 100000),
+       integer("spheres_per_clump", "target spheres per clump N", 6, 1, 200),
+       num("mean_sphere_diameter", "m", "mean sphere diameter of the clumps", 0.035, 0.0, 1.0,
+           true),
+       integer("clump_count", "clumps to place (0: fill the layer)", 0, 0, 1e8),
+       rows("gradation", "mm, %",
+            "sieve table [sieve size mm, percent passing], ascending (EN 13450 grading 31.5/50 "
+            "within 22.4–63 mm)",
+            std::vector<std::vector<double>>{
+                {22.4, 0.0}, {31.5, 3.0}, {40.0, 40.0}, {50.0, 85.0}, {63.0, 100.0}},
+            2),
+       num("elongation", "-", "mean intermediate/long axis ratio b/a", 0.7, 0.1, 1.0),
+       num("flatness", "-", "mean short/intermediate axis ratio c/b", 0.7, 0.1, 1.0),
+       num("settle_duration", "s", "settling time under gravity after pouring", 0.5, 0.0, 100.0),
+       num("local_damping", "-", "Cundall local damping during pour and settle", 0.3, 0.0, 0.99),
+       boolean("cache", "reuse a settled pack from the cache folder when inputs are unchanged",
+               true),
+       str("material", "material name of the stones", std::string("ballast"))});
+
+  auto mesh = table(
+      "FE mesh of embankment and foundation (hex20), generated or imported. The defaults give the "
+      "reference 1,280 elements / 6,677 nodes.",
+      {str("source", "where the mesh comes from", std::string("generated"),
+           {"generated", "gmsh", "abaqus"}),
+       str("file", "mesh file (source = gmsh or abaqus), relative to the scenario file",
+           std::string()),
+       integer("elements_x_side",
+               "generated mesh: foundation columns on each side of the embankment", 5, 1, 10000),
+       integer("elements_x_embankment", "generated mesh: columns under and in the embankment", 20,
+               1, 10000),
+       integer("elements_y", "generated mesh: elements across the slice (y)", 4, 1, 10000),
+       integer("elements_z_foundation", "generated mesh: element layers in the foundation", 8, 1,
+               1000),
+       integer("elements_z_embankment", "generated mesh: element layers in the embankment", 4, 1,
+               1000)});
+
+  auto boundary = table(
+      "FE boundary conditions (DESIGN.md §4: x-faces fixed in x, y-faces fixed in y, bottom fixed "
+      "in z).",
+      {str("x_faces", "x = const faces", std::string("roller"), {"roller", "fixed", "free"}),
+       str("y_faces", "y = const faces", std::string("roller"), {"roller", "fixed", "free"}),
+       str("bottom", "z = 0 face", std::string("roller"), {"roller", "fixed"})});
+
+  auto sleeper =
+      table("Rigid sleeper on the ballast top, loaded uniformly on its upper face.",
+            {num("length", "m", "footprint along x", 1.5, 0.0, 10.0, true),
+             num("width", "m", "footprint along y (<= slice width)", 0.23, 0.0, 10.0, true),
+             num("height", "m", "height", 0.2, 0.0, 2.0, true),
+             str("material", "material name", std::string("sleeper")),
+             boolean("vertical_only", "constrain the sleeper to vertical translation", true)});
+
+  auto train = table(
+      "Train passage load (DESIGN.md §6): one peak per axle through the Hetenyi influence line, "
+      "scaled to `peak_force`, repeated at `frequency`. Defaults: CRH2/CRH380A-type 8-car set.",
+      {num("speed_kmh", "km/h", "train speed", 250.0, 0.0, 600.0, true),
+       integer("cars", "cars in the set", 8, 1, 100),
+       num("car_length", "m", "car length over couplers", 25.0, 1.0, 100.0),
+       num("bogie_spacing", "m", "distance between bogie centres of a car", 17.5, 0.1, 100.0),
+       num("axle_spacing", "m", "wheelbase of a bogie", 2.5, 0.1, 10.0),
+       num("rail_bending_stiffness", "N m^2", "rail EI (UIC60: 210 GPa x 3055 cm^4)", 6.416e6, 0.0,
+           1e10, true),
+       num("track_modulus", "N/m^2", "support modulus k per rail", 5.0e7, 0.0, 1e11, true),
+       num("peak_force", "N", "largest sleeper force over a cycle", 75.0e3, 0.0, 1e8, true),
+       num("frequency", "Hz", "repetition frequency of passages", 0.36, 0.0, 100.0, true),
+       num("lead_distance", "m", "first axle's distance before the sleeper at cycle start", 5.0,
+           0.0, 1000.0),
+       boolean("uplift", "keep the negative lobes of the influence line", false)});
+  auto haversine = table("Haversine cyclic load F = mean - amplitude cos(2 pi f t).",
+                         {req(num("amplitude", "N", "half the peak-to-peak force", {}, 0.0, 1e9)),
+                          req(num("mean", "N", "mean force", {}, -1e9, 1e9)),
+                          req(num("frequency", "Hz", "frequency", {}, 0.0, 1000.0, true))});
+  auto csv =
+      table("Tabulated load history (CSV with a header), linearly interpolated.",
+            {req(str("file", "CSV file, relative to the scenario file", {})),
+             str("time_column", "header name of the time column [s]", std::string("time")),
+             str("force_column", "header name of the force column [N]", std::string("force")),
+             str("beyond", "after the last row", std::string("error"), {"error", "hold", "repeat"}),
+             num("period", "s", "cycle period (0: the table's span)", 0.0, 0.0, 1e6),
+             num("scale", "-", "factor applied to the force column", 1.0, -1e6, 1e6)});
+  auto load =
+      table("Load history on the sleeper (track) or the loaded face (fem).",
+            {req(str("type", "kind of history", {}, {"train", "haversine", "csv", "none"})),
+             sub("train", "train passage settings", train),
+             sub("haversine", "haversine settings", haversine), sub("csv", "CSV settings", csv)});
+
+  auto time =
+      table("Time control.",
+            {integer("cycles", "load cycles to run", 1, 0, 100000),
+             num("dem_dt_factor", "-", "alpha of eq. (8): dt = alpha t_max (0.2 dense, 0.4 loose)",
+                 0.2, 0.0, 1.0, true),
+             integer("fe_dem_ratio", "DEM steps per FE step", 40, 1, 100000),
+             num("dt", "s", "explicit time step (0: from eq. 7-8 for DEM; for fem the FE step)",
+                 0.0, 0.0, 1.0),
+             num("seat_duration", "s", "seating of the sleeper under the cycle's starting load",
+                 0.05, 0.0, 100.0),
+             num("duration", "s", "dem/fem models: simulated time (0: cycles x load period)", 0.0,
+                 0.0, 1e6)});
+
+  auto output = table(
+      "What is written and how often.",
+      {num("csv_interval", "s", "time-series row interval", 1.0e-3, 0.0, 1e6, true),
+       num("vtk_interval", "s", "ParaView frame interval (0: at the minima and maxima of cycles)",
+           0.0, 0.0, 1e6),
+       [] {
+         KeySpec k;
+         k.name = "vtk_fields";
+         k.type = KeyType::kStringArray;
+         k.doc = "particle fields in the .vtp files";
+         k.choices = {"radius", "clump", "velocity", "force"};
+         k.fallback = std::vector<std::string>{"radius", "clump", "velocity", "force"};
+         return k;
+       }(),
+       num("force_threshold", "N", "force chains: omit contacts below this force", 0.0, 0.0, 1e9),
+       boolean("force_chains", "write force chains (.vtp line cells)", true),
+       num("checkpoint_interval", "s", "wall-clock time between checkpoints", 300.0, 0.0, 1e6,
+           true),
+       boolean("figures", "make the PNG figures at the end (tools/plot_results.py)", true)});
+
+  auto observation = table(
+      "Observation points (DESIGN.md §6): 6 on the embankment top at x, then 6 on the foundation "
+      "top at the same x, y.",
+      {vec("x", "m", "x positions", V3{1.0, 1.3, 1.6, 1.75, 1.9, 2.0}, 6, -1e3, 1e3),
+       num("y", "m", "y position (0: mid-slice)", 0.0, 0.0, 1e3)});
+
+  auto sphere =
+      table("One DEM sphere (a one-sphere clump).",
+            {req(vec("position", "m", "centre", {}, 3)),
+             vec("velocity", "m/s", "initial velocity", V3{0, 0, 0}, 3),
+             vec("spin", "rad/s", "initial angular velocity", V3{0, 0, 0}, 3),
+             req(num("radius", "m", "radius", {}, 0.0, 100.0, true)),
+             req(str("material", "material name", {})), boolean("fixed", "held in place", false)});
+  auto plane = table("An infinite DEM wall.",
+                     {req(vec("point", "m", "a point of the plane", {}, 3)),
+                      req(vec("normal", "-", "normal towards the particles", {}, 3)),
+                      req(str("material", "material name", {}))});
+  auto pack = table("A generated pack: spheres on a jittered cubic lattice filling a box.",
+                    {req(vec("min", "m", "box lower corner", {}, 3)),
+                     req(vec("max", "m", "box upper corner", {}, 3)),
+                     req(num("radius", "m", "sphere radius", {}, 0.0, 100.0, true)),
+                     num("spacing", "-", "lattice pitch / diameter", 1.05, 1.0, 10.0),
+                     num("jitter", "-", "random offset / radius", 0.02, 0.0, 0.5),
+                     integer("count", "spheres (0: fill the box)", 0, 0, 1e8),
+                     req(str("material", "material name", {}))});
+  auto dem_probe = table("A probe written as CSV.",
+                         {req(str("name", "column prefix", {})),
+                          req(str("what", "what is probed", {}, {"sphere", "plane"})),
+                          integer("index", "sphere or plane index (file order)", 0, 0, 1e9)});
+  auto dem = table("DEM-only model from primitives (scenario.kind = \"dem\").",
+                   {vec("gravity", "m/s^2", "gravity", V3{0, 0, -9.81}, 3),
+                    list("sphere", "explicit spheres", sphere), list("plane", "walls", plane),
+                    list("pack", "generated packs", pack), list("probe", "probes", dem_probe),
+                    num("local_damping", "-", "Cundall local damping", 0.0, 0.0, 0.99)});
+
+  auto block = table("A structured hex20 block [0, size].",
+                     {req(vec("size", "m", "edge lengths x, y, z", {}, 3, 0.0, 1e4)),
+                      vec("elements", "-", "elements along x, y, z", V3{4, 1, 4}, 3, 1, 1e4),
+                      req(str("material", "material name", {}))});
+  auto fem_probe = table(
+      "A point probe (displacement and stress) written as CSV.",
+      {req(str("name", "column prefix", {})), req(vec("point", "m", "physical point", {}, 3))});
+  auto fem = table(
+      "FEM-only model from primitives (scenario.kind = \"fem\"): a block, bottom fixed in z, sides "
+      "on rollers, the load history as a uniform pressure on a top patch.",
+      {sub("block", "the block", block, true),
+       vec("load_patch", "m", "top patch [x0, x1, y0, y1] carrying the load (force / area)",
+           V3{0, 0, 0, 0}, 4),
+       boolean("gravity", "self-weight (geostatic start)", true),
+       num("rayleigh_alpha", "1/s", "Rayleigh mass damping", 0.0, 0.0, 1e6),
+       num("rayleigh_beta", "s", "Rayleigh stiffness damping", 0.0, 0.0, 1.0),
+       list("probe", "probes", fem_probe)});
+
+  return table("A trackbed scenario.",
+               {sub("scenario", "what the scenario is", scenario, true),
+                sub("materials", "materials by name", materials, true),
+                sub("geometry", "track geometry", geometry), sub("ballast", "ballast", ballast),
+                sub("mesh", "FE mesh", mesh), sub("boundary", "FE boundary conditions", boundary),
+                sub("sleeper", "sleeper", sleeper), sub("load", "load history", load, true),
+                sub("time", "time control", time, true), sub("output", "outputs", output),
+                sub("observation", "observation points", observation),
+                sub("dem", "DEM-only model", dem), sub("fem", "FEM-only model", fem)});
+}
+
+const toml::node* find_node(const toml::table& t, const std::string& dotted) {
+  return t.at_path(dotted).node();
+}
+
+}  // namespace
+
+const TableSpec& scenario_schema() {
+  static const std::shared_ptr<const TableSpec> s = build_schema();
+  return *s;
+}
+
+std::string scenario_reference_markdown() {
+  std::string intro =
+      "Generated by `trackbed schema` from the schema the program validates against: every key, "
+      "its type, SI unit, allowed range and default. Unknown keys, wrong types, missing required "
+      "keys and out-of-range values are refused with file:line:column.\n";
+  std::string md = schema_markdown(scenario_schema(), "Scenario file reference");
+  const auto nl = md.find('\n');
+  return md.substr(0, nl + 1) + "\n" + intro + md.substr(nl + 1);
+}
+
+const Material& Scenario::material(const std::string& n) const {
+  for (const auto& m : materials) {
+    if (m.name == n) return m;
+  }
+  std::string have;
+  for (const auto& m : materials) have += (have.empty() ? "" : ", ") + m.name;
+  throw ScenarioError({issue_at(find_node(table, "materials"), file.string(), "materials." + n,
+                                fmt::format("material '{}' is used but not defined; defined: {}. "
+                                            "Add a [materials.{}] table",
+                                            n, have.empty() ? "none" : have, n))});
+}
+
+double Scenario::number(const std::string& dotted) const {
+  return table.at_path(dotted).value<double>().value();
+}
+std::int64_t Scenario::integer(const std::string& dotted) const {
+  return table.at_path(dotted).value<std::int64_t>().value();
+}
+std::string Scenario::string(const std::string& dotted) const {
+  return table.at_path(dotted).value<std::string>().value();
+}
+bool Scenario::boolean(const std::string& dotted) const {
+  return table.at_path(dotted).value<bool>().value();
+}
+std::filesystem::path Scenario::path(const std::string& dotted) const {
+  std::filesystem::path p = string(dotted);
+  if (p.is_relative()) p = file.parent_path() / p;
+  return p;
+}
+
+Scenario parse_scenario(std::string_view text, const std::filesystem::path& file) {
+  Scenario s;
+  s.file = file;
+  const std::string fname = file.string();
+  try {
+    s.table = toml::parse(text, fname);
+  } catch (const toml::parse_error& e) {
+    SchemaIssue i;
+    i.file = fname;
+    i.line = e.source().begin.line;
+    i.column = e.source().begin.column;
+    i.key = "(syntax)";
+    i.message = std::string(e.description()) + "; fix the TOML syntax";
+    throw ScenarioError({i});
+  }
+  std::vector<SchemaIssue> issues;
+  validate_table(s.table, scenario_schema(), "", fname, issues);
+  if (!issues.empty()) throw ScenarioError(std::move(issues));
+
+  // Typed views and the rules that involve several keys.
+  s.name = s.string("scenario.name");
+  s.kind = s.string("scenario.kind");
+  s.seed = static_cast<std::uint64_t>(s.integer("scenario.seed"));
+  auto at = [&](const std::string& dotted) { return find_node(s.table, dotted); };
+  auto fail = [&](const std::string& dotted, const std::string& msg) {
+    issues.push_back(issue_at(at(dotted), fname, dotted, msg));
+  };
+  if (const auto* mats = s.table["materials"].as_table()) {
+    for (auto&& [k, v] : *mats) {
+      const auto& m = *v.as_table();
+      Material mat;
+      mat.name = std::string(k.str());
+      const std::string p = "materials." + mat.name;
+      const auto dens = m["density"].value<double>();
+      const auto gam = m["unit_weight"].value<double>();
+      if (dens.has_value() == gam.has_value()) {
+        fail(p, dens ? "give either density or unit_weight, not both"
+                     : "missing density [kg/m^3] or unit_weight [N/m^3]: give exactly one");
+      }
+      mat.density = dens ? *dens : gam.value_or(0.0) / kGravity;
+      mat.young_modulus = m["young_modulus"].value<double>().value_or(0);
+      mat.poisson_ratio = m["poisson_ratio"].value<double>().value_or(0);
+      mat.friction = m["friction"].value<double>().value_or(0);
+      mat.restitution = m["restitution"].value<double>().value_or(0);
+      mat.contact_law = m["contact_law"].value<std::string>().value_or("");
+      mat.normal_stiffness = m["normal_stiffness"].value<double>().value_or(0);
+      mat.shear_stiffness = m["shear_stiffness"].value<double>().value_or(0);
+      mat.model = m["model"].value<std::string>().value_or("");
+      mat.cohesion = m["cohesion"].value<double>().value_or(0);
+      mat.friction_angle = m["friction_angle"].value<double>().value_or(0) * std::numbers::pi / 180;
+      mat.dilation_angle = m["dilation_angle"].value<double>().value_or(0) * std::numbers::pi / 180;
+      if (mat.dilation_angle > mat.friction_angle) {
+        fail(p + ".dilation_angle", "dilation angle must not exceed the friction angle");
+      }
+      if (mat.model == "drucker_prager" && mat.cohesion <= 0.0 && mat.friction_angle <= 0.0) {
+        fail(p + ".model", "drucker_prager needs cohesion > 0 or friction_angle > 0");
+      }
+      s.materials.push_back(std::move(mat));
+    }
+  }
+  auto need_material = [&](const std::string& key) {
+    const std::string n = s.string(key);
+    for (const auto& m : s.materials) {
+      if (m.name == n) return;
+    }
+    fail(key, fmt::format("material '{}' is not defined; add a [materials.{}] table", n, n));
+  };
+
+  s.time.cycles = static_cast<int>(s.integer("time.cycles"));
+  s.time.dem_dt_factor = s.number("time.dem_dt_factor");
+  s.time.fe_dem_ratio = static_cast<int>(s.integer("time.fe_dem_ratio"));
+  s.time.seat_duration = s.number("time.seat_duration");
+
+  s.output.csv_interval = s.number("output.csv_interval");
+  s.output.vtk_interval = s.number("output.vtk_interval");
+  for (auto&& f : *s.table.at_path("output.vtk_fields").as_array()) {
+    s.output.vtk_fields.push_back(f.value<std::string>().value());
+  }
+  s.output.force_threshold = s.number("output.force_threshold");
+  s.output.force_chains = s.boolean("output.force_chains");
+  s.output.checkpoint_interval = s.number("output.checkpoint_interval");
+  s.output.figures = s.boolean("output.figures");
+
+  // Load history.
+  s.load_type = s.string("load.type");
+  try {
+    if (s.load_type == "train") {
+      TrainSpec t;
+      t.speed = s.number("load.train.speed_kmh") / 3.6;
+      t.cars = static_cast<int>(s.integer("load.train.cars"));
+      t.car_length = s.number("load.train.car_length");
+      t.bogie_spacing = s.number("load.train.bogie_spacing");
+      t.axle_spacing = s.number("load.train.axle_spacing");
+      t.beta = beam_wavenumber(s.number("load.train.rail_bending_stiffness"),
+                               s.number("load.train.track_modulus"));
+      t.peak_force = s.number("load.train.peak_force");
+      t.frequency = s.number("load.train.frequency");
+      t.lead_distance = s.number("load.train.lead_distance");
+      t.uplift = s.boolean("load.train.uplift");
+      s.load = std::make_shared<TrainPassageLoad>(t);
+    } else if (s.load_type == "haversine") {
+      if (!at("load.haversine")) {
+        fail("load",
+             "load.type = \"haversine\" needs a [load.haversine] table (amplitude, mean, "
+             "frequency)");
+      } else {
+        s.load = std::make_shared<HaversineLoad>(s.number("load.haversine.amplitude"),
+                                                 s.number("load.haversine.mean"),
+                                                 s.number("load.haversine.frequency"));
+      }
+    } else if (s.load_type == "csv") {
+      if (!at("load.csv")) {
+        fail("load", "load.type = \"csv\" needs a [load.csv] table with at least `file`");
+      } else {
+        const std::string b = s.string("load.csv.beyond");
+        s.load = std::make_shared<CsvLoad>(s.path("load.csv.file").string(),
+                                           s.string("load.csv.time_column"),
+                                           s.string("load.csv.force_column"),
+                                           b == "hold"     ? CsvBeyond::kHold
+                                           : b == "repeat" ? CsvBeyond::kRepeat
+                                                           : CsvBeyond::kError,
+                                           s.number("load.csv.period"), s.number("load.csv.scale"));
+      }
+    }
+  } catch (const std::exception& e) {
+    fail("load", e.what());
+  }
+  const double period = s.load ? s.load->period() : 0.0;
+  s.time.duration = s.number("time.duration");
+  if (s.time.duration == 0.0) s.time.duration = s.time.cycles * period;
+
+  if (s.kind == "track") {
+    for (const char* m : {"ballast", "sleeper", "embankment", "foundation"}) {
+      if (!s.table.at_path(std::string("materials.") + m).is_table()) {
+        fail("materials", fmt::format("the track model needs [materials.{}]", m));
+      }
+    }
+    need_material("ballast.material");
+    need_material("sleeper.material");
+    const double eb = s.number("geometry.embankment_bottom_width");
+    const double et = s.number("geometry.embankment_top_width");
+    const double bb = s.number("geometry.ballast_bottom_width");
+    const double bt = s.number("geometry.ballast_top_width");
+    const double fl = s.number("geometry.foundation_length");
+    if (et > eb) fail("geometry.embankment_top_width", "must be <= embankment_bottom_width");
+    if (bt > bb) fail("geometry.ballast_top_width", "must be <= ballast_bottom_width");
+    if (bb > et)
+      fail("geometry.ballast_bottom_width",
+           "must be <= embankment_top_width (ballast sits on the embankment top)");
+    if (eb > fl) fail("geometry.embankment_bottom_width", "must be <= foundation_length");
+    if (s.number("sleeper.width") > s.number("geometry.slice_width") + 1e-12) {
+      fail("sleeper.width", "must be <= geometry.slice_width");
+    }
+    if (s.number("sleeper.length") > bt + 1e-12) {
+      fail("sleeper.length", "must be <= geometry.ballast_top_width");
+    }
+    if (!s.load) fail("load.type", "the track model needs a load: train, haversine or csv");
+    if (s.string("mesh.source") != "generated" && s.string("mesh.file").empty()) {
+      fail("mesh.file", "mesh.source = \"" + s.string("mesh.source") + "\" needs mesh.file");
+    }
+    const auto* grad = s.table.at_path("ballast.gradation").as_array();
+    double prev_size = 0, prev_pass = -1;
+    for (std::size_t i = 0; grad && i < grad->size(); ++i) {
+      const auto* row = grad->get(i)->as_array();
+      const double sz = row->get(0)->value<double>().value();
+      const double ps = row->get(1)->value<double>().value();
+      if (sz <= prev_size || ps < prev_pass || ps < 0 || ps > 100) {
+        issues.push_back(issue_at(grad->get(i), fname, fmt::format("ballast.gradation[{}]", i),
+                                  "sieve sizes must increase and percent passing must be "
+                                  "non-decreasing within 0..100"));
+      }
+      prev_size = sz;
+      prev_pass = ps;
+    }
+    // Observation points: 6 on the embankment top, then the same 6 on the foundation top.
+    const double fh = s.number("geometry.foundation_height");
+    const double eh = s.number("geometry.embankment_height");
+    double y = s.number("observation.y");
+    if (y == 0.0) y = 0.5 * s.number("geometry.slice_width");
+    const auto* xs = s.table.at_path("observation.x").as_array();
+    const double x0 = 0.5 * (fl - et), x1 = 0.5 * (fl + et);
+    for (int layer = 0; layer < 2; ++layer) {
+      for (std::size_t i = 0; i < xs->size(); ++i) {
+        const double x = xs->get(i)->value<double>().value();
+        if (layer == 0 && (x < x0 - 1e-12 || x > x1 + 1e-12)) {
+          issues.push_back(
+              issue_at(xs->get(i), fname, fmt::format("observation.x[{}]", i),
+                       fmt::format("x = {} m is off the embankment top [{}, {}] m", x, x0, x1)));
+        }
+        s.observation_points.emplace_back(x, y, layer == 0 ? fh + eh : fh);
+      }
+    }
+  } else if (s.kind == "dem") {
+    const auto* spheres = s.table.at_path("dem.sphere").as_array();
+    const auto* packs = s.table.at_path("dem.pack").as_array();
+    if ((!spheres || spheres->empty()) && (!packs || packs->empty())) {
+      fail("dem", "a DEM model needs at least one [[dem.sphere]] or [[dem.pack]]");
+    }
+    for (const char* lst : {"dem.sphere", "dem.plane", "dem.pack"}) {
+      if (const auto* a = s.table.at_path(lst).as_array()) {
+        for (std::size_t i = 0; i < a->size(); ++i)
+          need_material(fmt::format("{}[{}].material", lst, i));
+      }
+    }
+    if (s.time.duration <= 0.0)
+      fail("time.duration", "a DEM model needs time.duration > 0 (or a load with cycles)");
+  } else if (s.kind == "fem") {
+    if (!at("fem.block")) {
+      fail("fem", "an FEM model needs a [fem.block] table (size, elements, material)");
+    } else {
+      need_material("fem.block.material");
+    }
+    if (s.time.duration <= 0.0)
+      fail("time.duration", "an FEM model needs time.duration > 0 (or a load with cycles)");
+    if (s.number("time.dt") <= 0.0) fail("time.dt", "an FEM model needs the FE step time.dt > 0");
+  }
+  if (!issues.empty()) throw ScenarioError(std::move(issues));
+  return s;
+}
+
+Scenario load_scenario(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) {
+    throw ScenarioError({SchemaIssue{file.string(), 1, 1, "(file)",
+                                     "cannot open the scenario file; check the path"}});
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_scenario(ss.str(), file);
+}
+
+}  // namespace trackbed::app
