@@ -72,6 +72,8 @@ struct BoundaryKey {
 
 struct Engine::Impl {
   int threads = 1;
+  int team = 1;  // threads actually used: 1 for small systems, where a parallel region costs more
+                 // than it saves
   double skin = 0.0;
   NeighborList nlist;
   std::vector<ContactHistory> hist;          // per neighbour entry
@@ -344,7 +346,8 @@ void Engine::prepare() {
                         : 0.1 * 2.0 * sum / static_cast<double>(sphere_radius_.size());
     }
   }
-  const int nt = impl_->threads;
+  impl_->team = sphere_count() >= 2048 ? impl_->threads : 1;
+  const int nt = impl_->team;
   impl_->tforce.resize(static_cast<std::size_t>(nt));
   impl_->ttorque.resize(static_cast<std::size_t>(nt));
   for (int t = 1; t < nt; ++t) {
@@ -383,7 +386,7 @@ void Engine::rebuild_neighbors() {
   old_hist.swap(m.hist);
   old_force.swap(m.entry_force);
   old_touch.swap(m.touching);
-  m.nlist.build(sphere_x_, sphere_radius_, sphere_clump_, m.skin, box, m.threads);
+  m.nlist.build(sphere_x_, sphere_radius_, sphere_clump_, m.skin, box, m.team);
   const auto off = m.nlist.offsets();
   const auto ent = m.nlist.entries();
   m.hist.assign(ent.size(), ContactHistory{});
@@ -392,7 +395,7 @@ void Engine::rebuild_neighbors() {
   const auto n = static_cast<std::int64_t>(sphere_count());
   const bool have_old = old_off.size() == static_cast<std::size_t>(n) + 1;
   if (have_old) {
-#pragma omp parallel for schedule(static) num_threads(m.threads)
+#pragma omp parallel for schedule(static) num_threads(m.team)
     for (std::int64_t i = 0; i < n; ++i) {
       for (std::int64_t e = off[i]; e < off[i + 1]; ++e) {
         for (std::int64_t o = old_off[i]; o < old_off[i + 1]; ++o) {
@@ -414,7 +417,7 @@ void Engine::rebuild_neighbors() {
 void Engine::update_spheres() {
   // Sphere positions, velocities and spins from their clumps.
   const auto nc = static_cast<std::int64_t>(clump_count());
-#pragma omp parallel for schedule(static) num_threads(impl_->threads)
+#pragma omp parallel for schedule(static) num_threads(impl_->team)
   for (std::int64_t c = 0; c < nc; ++c) {
     const auto s0 = static_cast<std::size_t>(clump_first_sphere_[c]);
     const auto ns = static_cast<std::size_t>(clump_sphere_count_[c]);
@@ -512,7 +515,7 @@ void pair_loop(const PairLoopData& d, Eigen::Vector3d* f, Eigen::Vector3d* tq, s
 void Engine::compute_forces() {
   Impl& m = *impl_;
   const auto n = static_cast<std::int64_t>(sphere_count());
-  const int nt = m.threads;
+  const int nt = m.team;
   PairLoopData d{sphere_x_.data(),
                  sphere_v_.data(),
                  sphere_w_.data(),
@@ -663,7 +666,7 @@ void Engine::step(std::int64_t nsteps) {
   for (std::int64_t s = 0; s < nsteps; ++s) {
     // 1. Half kick with the last forces, drift, rotate (velocity Verlet / NO_SQUISH).
     double ext_work = 0.0;
-#pragma omp parallel for schedule(static) num_threads(m.threads) reduction(+ : ext_work)
+#pragma omp parallel for schedule(static) num_threads(m.team) reduction(+ : ext_work)
     for (std::int64_t c = 0; c < nc; ++c) {
       const Eigen::Vector3d& mask = clump_mask_[c];
       clump_v_[c] += (half / clump_mass_[c]) * clump_f_[c].cwiseProduct(mask);
@@ -694,7 +697,7 @@ void Engine::step(std::int64_t nsteps) {
       const auto ns = static_cast<std::int64_t>(sphere_count());
       double maxd2 = 0.0;
       if (bp.size() == sphere_x_.size()) {
-#pragma omp parallel for schedule(static) num_threads(m.threads) reduction(max : maxd2)
+#pragma omp parallel for schedule(static) num_threads(m.team) reduction(max : maxd2)
         for (std::int64_t i = 0; i < ns; ++i)
           maxd2 = std::max(maxd2, (sphere_x_[i] - bp[i]).squaredNorm());
       } else {
@@ -709,7 +712,7 @@ void Engine::step(std::int64_t nsteps) {
     compute_forces();
     // 4. Clump resultants, gravity, external loads, local damping; second half kick.
     double local_diss = 0.0;
-#pragma omp parallel for schedule(static) num_threads(m.threads) reduction(+ : local_diss)
+#pragma omp parallel for schedule(static) num_threads(m.team) reduction(+ : local_diss)
     for (std::int64_t c = 0; c < nc; ++c) {
       const auto s0 = static_cast<std::size_t>(clump_first_sphere_[c]);
       const auto nsph = static_cast<std::size_t>(clump_sphere_count_[c]);
