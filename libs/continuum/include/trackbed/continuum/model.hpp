@@ -1,0 +1,185 @@
+#pragma once
+/// \file
+/// The FE model (DESIGN.md §4): a hex20 mesh with a material per element block,
+/// boundary conditions per DOF, load vectors (nodal forces, face pressure and
+/// traction, gravity), the Gauss-point material state and the OpenMP-parallel
+/// assembly of internal force, tangent stiffness and consistent mass into one
+/// sparse pattern computed once. Outputs: Gauss-point fields, nodal recovery,
+/// reactions, point probes.
+///
+/// DOF numbering: 3 per node, dof = 3 * node + component (x, y, z).
+/// Constraints are applied by symmetric elimination inside the solvers (rows
+/// and columns of constrained DOFs replaced by the identity), so the sparse
+/// pattern of the full 3N x 3N system never changes.
+
+#include "trackbed/continuum/material.hpp"
+#include "trackbed/continuum/mesh.hpp"
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace trackbed::continuum {
+
+/// Sparse matrix type of the assembled systems (column-major, full storage).
+using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+/// Gauss rule of the hex20 elements.
+enum class Integration {
+  Full,     ///< 3x3x3 (27 points), the default (DESIGN.md §4)
+  Reduced,  ///< 2x2x2 (8 points)
+};
+
+/// Material and density of one element block (mesh.block_names order).
+struct Region {
+  Material material;     ///< constitutive law
+  double density = 0.0;  ///< mass density rho [kg/m^3] (>= 0)
+};
+
+/// Options of a Model.
+struct ModelOptions {
+  Integration integration = Integration::Full;  ///< Gauss rule
+  /// An element whose min/max Jacobian determinant over its Gauss points falls
+  /// below this ratio is refused as badly distorted (a negative determinant is
+  /// always refused as inverted).
+  double min_jacobian_ratio = 0.02;
+};
+
+/// A point probe result.
+struct Probe {
+  std::int32_t element = -1;     ///< element containing the point
+  Eigen::Vector3d natural;       ///< (xi, eta, zeta) inside that element
+  Eigen::Vector3d displacement;  ///< interpolated displacement [m]
+  Voigt stress;                  ///< interpolated recovered stress [Pa]
+};
+
+/// The FE model. Holds a copy of the mesh.
+class Model {
+ public:
+  /// Builds the model; `regions[b]` is the material of mesh block b.
+  /// Throws std::invalid_argument for an inconsistent mesh, a bad material, or an
+  /// inverted / badly distorted element (message names the element and its
+  /// Jacobian determinant).
+  Model(Mesh mesh, std::vector<Region> regions, ModelOptions options = {});
+
+  /// The mesh.
+  [[nodiscard]] const Mesh& mesh() const { return mesh_; }
+  /// The regions (one per block).
+  [[nodiscard]] const std::vector<Region>& regions() const { return regions_; }
+  /// Number of nodes.
+  [[nodiscard]] std::size_t node_count() const { return mesh_.nodes.size(); }
+  /// Number of DOFs (3 per node).
+  [[nodiscard]] std::size_t dof_count() const { return 3 * mesh_.nodes.size(); }
+  /// Gauss points per element (27 or 8).
+  [[nodiscard]] int gauss_points_per_element() const { return gauss_per_element_; }
+  /// True if every region is linear elastic.
+  [[nodiscard]] bool is_linear() const { return linear_; }
+  /// True if every region's tangent is symmetric.
+  [[nodiscard]] bool symmetric() const { return symmetric_; }
+
+  // ---- boundary conditions -------------------------------------------------
+  /// Constrains DOF `component` (0..2) of `node` to `value` [m].
+  void fix(std::int32_t node, int component, double value = 0.0);
+  /// Constrains the given components of every node of a named node set to zero.
+  /// Throws std::invalid_argument if the set does not exist.
+  void fix_node_set(const std::string& set, std::array<bool, 3> components);
+  /// Constrains the given components of the listed nodes to zero.
+  void fix_nodes(std::span<const std::int32_t> nodes, std::array<bool, 3> components);
+  /// Removes every constraint.
+  void clear_constraints();
+  /// Per DOF: constrained or not.
+  [[nodiscard]] const std::vector<std::uint8_t>& constrained() const { return constrained_; }
+  /// Per DOF: prescribed value [m] (meaningful where constrained).
+  [[nodiscard]] const Eigen::VectorXd& prescribed() const { return prescribed_; }
+
+  // ---- loads (added into full-size vectors, dof_count()) -------------------
+  /// Body force of gravity: f_i += int rho N_i g dV [N], g [m/s^2].
+  void add_gravity(const Eigen::Vector3d& g, Eigen::VectorXd& f) const;
+  /// Pressure p [Pa] (positive pushes into the body) on faces:
+  /// f_i -= int p N_i n dA with n the outward normal.
+  void add_face_pressure(std::span<const FaceRef> faces, double p, Eigen::VectorXd& f) const;
+  /// Uniform traction t [Pa] on faces: f_i += int N_i t dA.
+  void add_face_traction(std::span<const FaceRef> faces, const Eigen::Vector3d& t,
+                         Eigen::VectorXd& f) const;
+  /// Area [m^2] of faces (3x3 Gauss on the quad8 geometry).
+  [[nodiscard]] double face_area(std::span<const FaceRef> faces) const;
+  /// Face set by name; throws std::invalid_argument if absent.
+  [[nodiscard]] const std::vector<FaceRef>& face_set(const std::string& name) const;
+  /// Node set by name; throws std::invalid_argument if absent.
+  [[nodiscard]] const std::vector<std::int32_t>& node_set(const std::string& name) const;
+
+  // ---- assembly --------------------------------------------------------------
+  /// The sparse pattern of the 3N x 3N system (values zero), computed once.
+  [[nodiscard]] const SparseMatrix& pattern() const { return pattern_; }
+  /// Consistent mass matrix [kg] on the pattern (assembled once).
+  [[nodiscard]] const SparseMatrix& mass() const { return mass_; }
+  /// Elastic (initial) stiffness [N/m] on the pattern (assembled once, lazily).
+  [[nodiscard]] const SparseMatrix& elastic_stiffness();
+  /// Evaluates the trial material state for total displacement u (from the
+  /// committed state), the internal force f_int = int B^T sigma dV [N] and,
+  /// if `tangent` is non-null, the consistent tangent stiffness on the pattern.
+  /// OpenMP over element colours (race-free, deterministic).
+  void evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMatrix* tangent);
+  /// Makes the trial state the committed one (end of a converged step).
+  void commit() { committed_ = trial_; }
+  /// Discards the trial state (step cut-back).
+  void revert() { trial_ = committed_; }
+  /// Geostatic reset: strains and plastic strains set to zero, stresses kept
+  /// (committed and trial).
+  void reset_strains_keep_stress();
+  /// Sets the same initial stress [Pa] at every Gauss point of a block (or all
+  /// blocks for block < 0), zero strain.
+  void set_initial_stress(const Voigt& stress, int block = -1);
+
+  // ---- state and output ----------------------------------------------------
+  /// Committed Gauss-point states, element-major (element * gauss_points_per_element() + q).
+  [[nodiscard]] const std::vector<MaterialPoint>& material_points() const { return committed_; }
+  /// Mutable committed states (restore of a saved state).
+  [[nodiscard]] std::vector<MaterialPoint>& material_points_mutable() { return committed_; }
+  /// Physical coordinates of every Gauss point (same order as material_points()).
+  [[nodiscard]] std::vector<Eigen::Vector3d> gauss_point_positions() const;
+  /// Nodal recovery of the committed Gauss-point stress [Pa]: per element a
+  /// least-squares fit in the hex20 space, averaged over the elements of a node.
+  [[nodiscard]] std::vector<Voigt> nodal_stress() const;
+  /// Nodal recovery of the committed equivalent plastic strain [-].
+  [[nodiscard]] std::vector<double> nodal_eq_plastic_strain() const;
+  /// Inverse mapping: the element and natural coordinates of physical point x
+  /// (Newton on the hex20 map), or nullopt if no element contains it.
+  [[nodiscard]] std::optional<std::pair<std::int32_t, Eigen::Vector3d>> locate(
+      const Eigen::Vector3d& x) const;
+  /// Displacement and recovered stress at physical point x for displacement u.
+  /// Throws std::invalid_argument if x lies outside the mesh.
+  [[nodiscard]] Probe probe(const Eigen::Vector3d& x, const Eigen::VectorXd& u) const;
+
+  /// Number of colours of the element colouring (for diagnostics).
+  [[nodiscard]] std::size_t colour_count() const { return colours_.size(); }
+
+ private:
+  void check_geometry() const;
+  void build_pattern();
+  void assemble_mass();
+  template <class Visitor>
+  void for_each_face_gauss_point(std::span<const FaceRef> faces, Visitor&& visit) const;
+
+  Mesh mesh_;
+  std::vector<Region> regions_;
+  ModelOptions options_;
+  int gauss_per_element_ = 27;
+  bool linear_ = true;
+  bool symmetric_ = true;
+  std::vector<std::uint8_t> constrained_;
+  Eigen::VectorXd prescribed_;
+  SparseMatrix pattern_, mass_, elastic_;
+  bool elastic_ready_ = false;
+  std::vector<std::int32_t> scatter_;               ///< 3600 value indices per element
+  std::vector<std::vector<std::int32_t>> colours_;  ///< elements per colour
+  std::vector<MaterialPoint> committed_, trial_;
+};
+
+}  // namespace trackbed::continuum

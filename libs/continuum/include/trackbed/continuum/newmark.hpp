@@ -1,0 +1,148 @@
+#pragma once
+/// \file
+/// Implicit dynamics M a + C v + f_int(u) = f_ext(t) (DESIGN.md §4): the Newmark
+/// family in one class with (beta, gamma) and presets, the generalized-alpha /
+/// HHT extension (alpha_m, alpha_f) that damps spurious high frequencies,
+/// Rayleigh damping C = a_M M + a_K K_0 (K_0 the elastic stiffness), and
+/// Newton–Raphson inside each step (full, or modified with the reused elastic
+/// factorisation). A linear model factorises once per step size and reuses it.
+///
+/// Generalized-alpha (Chung & Hulbert 1993) balance at the intermediate point:
+///   M a_{n+1-am} + C v_{n+1-af} + (1-af) f_int(u_{n+1}) + af f_int(u_n) = f_ext(t_{n+1-af}),
+///   x_{n+1-a} = (1-a) x_{n+1} + a x_n,
+/// with the Newmark update (reference eqs. 9-11)
+///   u_{n+1} = u_n + dt v_n + dt^2 ((1/2 - beta) a_n + beta a_{n+1}),
+///   v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1}).
+/// am = af = 0 is the classical Newmark method.
+
+#include "trackbed/continuum/model.hpp"
+#include "trackbed/continuum/sparse_factorization.hpp"
+#include "trackbed/continuum/static_solver.hpp"
+
+#include <functional>
+#include <iosfwd>
+
+namespace trackbed::continuum {
+
+/// Parameters of the Newmark / generalized-alpha family.
+struct NewmarkScheme {
+  double beta = 0.25;    ///< Newmark beta ("alpha" of DESIGN.md §4)
+  double gamma = 0.5;    ///< Newmark gamma ("delta" of DESIGN.md §4)
+  double alpha_m = 0.0;  ///< generalized-alpha mass weight
+  double alpha_f = 0.0;  ///< generalized-alpha force weight (HHT: alpha_f = -alpha_HHT)
+
+  /// Average acceleration (trapezoidal) rule: beta = 1/4, gamma = 1/2 (default).
+  static NewmarkScheme average_acceleration() { return {0.25, 0.5, 0.0, 0.0}; }
+  /// Linear acceleration: beta = 1/6, gamma = 1/2 (conditionally stable).
+  static NewmarkScheme linear_acceleration() { return {1.0 / 6.0, 0.5, 0.0, 0.0}; }
+  /// Fox–Goodwin: beta = 1/12, gamma = 1/2 (conditionally stable, 4th-order phase).
+  static NewmarkScheme fox_goodwin() { return {1.0 / 12.0, 0.5, 0.0, 0.0}; }
+  /// HHT-alpha with alpha in [-1/3, 0]: alpha_f = -alpha, gamma = 1/2 - alpha,
+  /// beta = (1 - alpha)^2 / 4. Throws std::invalid_argument out of range.
+  static NewmarkScheme hht(double alpha);
+  /// Generalized-alpha with spectral radius rho_inf in [0, 1] at infinite
+  /// frequency: alpha_m = (2 rho - 1)/(rho + 1), alpha_f = rho/(rho + 1),
+  /// gamma = 1/2 - alpha_m + alpha_f, beta = (1 - alpha_m + alpha_f)^2 / 4.
+  static NewmarkScheme generalized_alpha(double rho_inf);
+  /// Throws std::invalid_argument naming the parameter if the scheme is not
+  /// unconditionally stable (gamma >= 1/2, beta >= (1/2 + gamma)^2 / 4 for plain
+  /// Newmark; alpha_m <= alpha_f <= 1/2 for generalized-alpha) or beta <= 0.
+  void validate() const;
+};
+
+/// Rayleigh damping C = mass * M + stiffness * K_0.
+struct RayleighDamping {
+  double mass = 0.0;       ///< coefficient of M [1/s]
+  double stiffness = 0.0;  ///< coefficient of K_0 [s]
+};
+
+/// Options of the dynamic solver.
+struct DynamicOptions {
+  NewmarkScheme scheme = NewmarkScheme::average_acceleration();  ///< time integrator
+  RayleighDamping damping;                                       ///< damping
+  NewtonOptions newton;                                          ///< Newton controls
+};
+
+/// Full dynamic solver state (save / restore is bit-exact).
+struct DynamicState {
+  double time = 0.0;             ///< t [s]
+  long step = 0;                 ///< steps taken
+  Eigen::VectorXd u, v, a;       ///< displacement [m], velocity [m/s], acceleration [m/s^2]
+  Eigen::VectorXd f_ext, f_int;  ///< external / internal force at t [N]
+  Eigen::VectorXd extra_force;   ///< coupling force for the next step [N]
+  /// Linear models: f_int(u) = linear_f + K_0 (u - linear_u), the reference
+  /// point of the matrix-vector evaluation of the internal force.
+  Eigen::VectorXd linear_u, linear_f;
+  std::vector<MaterialPoint> points;  ///< committed Gauss-point states
+};
+
+/// The Newmark / generalized-alpha dynamic solver (one class, MFEM ode.hpp style).
+class Newmark {
+ public:
+  /// External load callback: fills f (size dof_count(), zeroed) with f_ext(t) [N].
+  using LoadFunction = std::function<void(double t, Eigen::VectorXd& f)>;
+
+  /// Binds to a model (kept by reference; it must outlive the solver).
+  /// Throws std::invalid_argument for an unstable scheme or negative damping.
+  Newmark(Model& model, DynamicOptions options = {});
+
+  /// The time-dependent external load (default: none). Gravity of a geostatic
+  /// state belongs here.
+  void set_load(LoadFunction load) { load_ = std::move(load); }
+  /// Extra nodal forces [N] (full size) held constant over the next step (the
+  /// coupling's averaged DEM forces); replaces the previous ones.
+  void set_extra_force(const Eigen::VectorXd& f);
+  /// The extra force vector (mutable; full size).
+  [[nodiscard]] Eigen::VectorXd& extra_force() { return extra_; }
+
+  /// Starts at time t0 from displacement u0 and velocity v0 (zero if empty);
+  /// the initial acceleration solves M a0 = f_ext(t0) + extra - C v0 - f_int(u0).
+  void initialize(double t0 = 0.0, const Eigen::VectorXd& u0 = {}, const Eigen::VectorXd& v0 = {});
+  /// Advances by dt [s]. Throws std::runtime_error if Newton does not converge.
+  StepReport step(double dt);
+
+  /// Current time [s].
+  [[nodiscard]] double time() const { return state_.time; }
+  /// Current displacement [m].
+  [[nodiscard]] const Eigen::VectorXd& displacement() const { return state_.u; }
+  /// Current velocity [m/s].
+  [[nodiscard]] const Eigen::VectorXd& velocity() const { return state_.v; }
+  /// Current acceleration [m/s^2].
+  [[nodiscard]] const Eigen::VectorXd& acceleration() const { return state_.a; }
+  /// Reactions at constrained DOFs [N]: M a + C v + f_int - f_ext (full size).
+  [[nodiscard]] Eigen::VectorXd reactions() const;
+  /// The bound model.
+  [[nodiscard]] Model& model() { return model_; }
+  /// The options.
+  [[nodiscard]] const DynamicOptions& options() const { return options_; }
+  /// Number of numeric factorisations so far.
+  [[nodiscard]] long factorizations() const { return factor_.factorizations(); }
+
+  /// Linear models skip the element loop in steps (f_int = K_0 u by sparse
+  /// matrix-vector product); this brings the model's Gauss-point states up to
+  /// the current displacement (call before reading stresses). No-op otherwise.
+  void update_material_points();
+
+  /// Snapshot of the full state (includes the Gauss-point states).
+  [[nodiscard]] DynamicState save() const;
+  /// Restores a snapshot (same model); continuing is bit-identical.
+  void restore(const DynamicState& state);
+  /// Writes the state in a binary form (exact doubles).
+  void write(std::ostream& out) const;
+  /// Reads a state written by write(); throws std::runtime_error on mismatch.
+  void read(std::istream& in);
+
+ private:
+  void damping_times(const Eigen::VectorXd& v, Eigen::VectorXd& out) const;
+  void external(double t, Eigen::VectorXd& f) const;
+  Model& model_;
+  DynamicOptions options_;
+  LoadFunction load_;
+  Eigen::VectorXd extra_;
+  DynamicState state_;
+  SparseFactorization factor_;
+  double factor_dt_ = -1.0;  ///< dt of the reused (linear/modified) factor
+  bool initialized_ = false;
+};
+
+}  // namespace trackbed::continuum

@@ -1,0 +1,711 @@
+#include "trackbed/continuum/model.hpp"
+
+#include "trackbed/continuum/hex20.hpp"
+#include "trackbed/continuum/quad8.hpp"
+
+#include <fmt/format.h>
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace trackbed::continuum {
+namespace {
+
+using Mat3x20 = Eigen::Matrix<double, 3, 20>;
+using Mat6x60 = Eigen::Matrix<double, 6, 60>;
+using Mat60 = Eigen::Matrix<double, 60, 60>;
+using Vec60 = Eigen::Matrix<double, 60, 1>;
+
+/// Shape functions and natural derivatives tabulated at the points of a rule.
+template <std::size_t NG>
+struct RuleTable {
+  std::array<Eigen::Matrix<double, 20, 1>, NG> n;
+  std::array<Mat3x20, NG> dn;
+  std::array<double, NG> w;
+  explicit RuleTable(const std::array<hex20::GaussPoint, NG>& g) {
+    for (std::size_t q = 0; q < NG; ++q) {
+      const auto s = hex20::shape(g[q].xi, g[q].eta, g[q].zeta);
+      const auto d = hex20::shape_derivatives(g[q].xi, g[q].eta, g[q].zeta);
+      for (int i = 0; i < 20; ++i) {
+        n[q][i] = s[i];
+        for (int k = 0; k < 3; ++k) dn[q](k, i) = d[k][i];
+      }
+      w[q] = g[q].weight;
+    }
+  }
+};
+
+const RuleTable<27>& table27() {
+  static const RuleTable<27> t(hex20::kGauss3);
+  return t;
+}
+const RuleTable<8>& table8() {
+  static const RuleTable<8> t(hex20::kGauss2);
+  return t;
+}
+
+Mat3x20 element_coords(const Mesh& mesh, std::int32_t e) {
+  Mat3x20 x;
+  const auto& c = mesh.elements[static_cast<std::size_t>(e)];
+  for (int i = 0; i < 20; ++i) x.col(i) = mesh.nodes[static_cast<std::size_t>(c[i])];
+  return x;
+}
+
+/// Jacobian J_kj = dx_j / dxi_k = dN (3x20) * X^T; returns dN/dx (3x20) and det J.
+inline double physical_derivatives(const Mat3x20& dn, const Mat3x20& x, Mat3x20& dndx) {
+  const Eigen::Matrix3d j = dn * x.transpose();
+  const double det = j.determinant();
+  dndx = j.inverse() * dn;
+  return det;
+}
+
+/// Strain-displacement matrix for engineering strain [xx, yy, zz, xy, yz, xz].
+inline void strain_matrix(const Mat3x20& d, Mat6x60& b) {
+  b.setZero();
+  for (int i = 0; i < 20; ++i) {
+    const int c = 3 * i;
+    b(0, c) = d(0, i);
+    b(1, c + 1) = d(1, i);
+    b(2, c + 2) = d(2, i);
+    b(3, c) = d(1, i);
+    b(3, c + 1) = d(0, i);
+    b(4, c + 1) = d(2, i);
+    b(4, c + 2) = d(1, i);
+    b(5, c) = d(2, i);
+    b(5, c + 2) = d(0, i);
+  }
+}
+
+/// Per-element work: trial states from committed ones, internal force and
+/// (optionally) tangent. Templated on the material: no dispatch inside the
+/// Gauss loop. With `elastic` the material is not updated and De is used.
+template <class Law, std::size_t NG>
+void element_kernel(const Law& law, const RuleTable<NG>& rule, const Mat3x20& x, const Vec60& ue,
+                    const MaterialPoint* old, MaterialPoint* out, Vec60* fe, Mat60* ke,
+                    bool elastic) {
+  Mat3x20 dndx;
+  Mat6x60 b;
+  Tangent d;
+  Eigen::Matrix<double, 6, 60> db;
+  const Tangent de = law.elasticity();
+  if (fe) fe->setZero();
+  if (ke) ke->setZero();
+  for (std::size_t q = 0; q < NG; ++q) {
+    const double det = physical_derivatives(rule.dn[q], x, dndx);
+    const double wdet = rule.w[q] * det;
+    strain_matrix(dndx, b);
+    if (elastic) {
+      d = de;
+    } else {
+      const Voigt eps = b * ue;
+      law.update(eps, old[q], out[q], d);
+      if (fe) fe->noalias() += b.transpose() * (out[q].stress * wdet);
+    }
+    if (ke) {
+      db.noalias() = d * b;
+      ke->noalias() += b.transpose() * (db * wdet);
+    }
+  }
+}
+
+}  // namespace
+
+Model::Model(Mesh mesh, std::vector<Region> regions, ModelOptions options)
+    : mesh_(std::move(mesh)), regions_(std::move(regions)), options_(options) {
+  const std::size_t ne = mesh_.elements.size(), nn = mesh_.nodes.size();
+  if (ne == 0) throw std::invalid_argument("Model: the mesh has no elements");
+  if (mesh_.element_block.size() != ne)
+    throw std::invalid_argument(fmt::format(
+        "Model: mesh.element_block has {} entries for {} elements (one block index per element "
+        "is needed)",
+        mesh_.element_block.size(), ne));
+  std::int32_t max_block = 0;
+  for (std::size_t e = 0; e < ne; ++e) {
+    const auto blk = mesh_.element_block[e];
+    if (blk < 0)
+      throw std::invalid_argument(fmt::format("Model: element {} has negative block {}", e, blk));
+    max_block = std::max(max_block, blk);
+    for (int i = 0; i < 20; ++i) {
+      const auto n = mesh_.elements[e][static_cast<std::size_t>(i)];
+      if (n < 0 || static_cast<std::size_t>(n) >= nn)
+        throw std::invalid_argument(
+            fmt::format("Model: element {} node {} is {}, outside the {} mesh nodes", e, i, n, nn));
+    }
+  }
+  if (regions_.size() <= static_cast<std::size_t>(max_block))
+    throw std::invalid_argument(
+        fmt::format("Model: {} regions given but the mesh uses block {}; give one Region per block",
+                    regions_.size(), max_block));
+  for (std::size_t r = 0; r < regions_.size(); ++r) {
+    validate(regions_[r].material);
+    if (!(regions_[r].density >= 0.0) || !std::isfinite(regions_[r].density))
+      throw std::invalid_argument(fmt::format(
+          "Model: region {} density must be >= 0 kg/m^3, got {}", r, regions_[r].density));
+    linear_ = linear_ && continuum::is_linear(regions_[r].material);
+    symmetric_ = symmetric_ && symmetric_tangent(regions_[r].material);
+  }
+  if (!(options_.min_jacobian_ratio >= 0.0 && options_.min_jacobian_ratio < 1.0))
+    throw std::invalid_argument("Model: min_jacobian_ratio must lie in [0, 1)");
+  gauss_per_element_ = options_.integration == Integration::Full ? 27 : 8;
+  check_geometry();
+  constrained_.assign(3 * nn, 0);
+  prescribed_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(3 * nn));
+  build_pattern();
+  assemble_mass();
+  committed_.assign(ne * static_cast<std::size_t>(gauss_per_element_), MaterialPoint{});
+  trial_ = committed_;
+}
+
+void Model::check_geometry() const {
+  // det J is sampled at the 27 Gauss points and at the 20 nodes: an element can
+  // be inverted near a corner while all its Gauss points are still positive.
+  static const std::array<Mat3x20, 47> samples = [] {
+    std::array<Mat3x20, 47> s{};
+    for (std::size_t q = 0; q < 27; ++q) s[q] = table27().dn[q];
+    for (std::size_t i = 0; i < 20; ++i) {
+      const auto& c = hex20::kNodeCoords[i];
+      const auto d = hex20::shape_derivatives(c[0], c[1], c[2]);
+      for (int a = 0; a < 20; ++a)
+        for (int k = 0; k < 3; ++k)
+          s[27 + i](k, a) = d[static_cast<std::size_t>(k)][static_cast<std::size_t>(a)];
+    }
+    return s;
+  }();
+  auto natural = [](std::size_t q) {
+    if (q < 27)
+      return std::array<double, 3>{hex20::kGauss3[q].xi, hex20::kGauss3[q].eta,
+                                   hex20::kGauss3[q].zeta};
+    return hex20::kNodeCoords[q - 27];
+  };
+  for (std::size_t e = 0; e < mesh_.elements.size(); ++e) {
+    const Mat3x20 x = element_coords(mesh_, static_cast<std::int32_t>(e));
+    double dmin = std::numeric_limits<double>::max(), dmax = 0.0;
+    std::size_t qmin = 0;
+    for (std::size_t q = 0; q < samples.size(); ++q) {
+      const double det = (samples[q] * x.transpose()).determinant();
+      dmax = std::max(dmax, det);
+      if (det < dmin || std::isnan(det)) {
+        dmin = det;
+        qmin = q;
+      }
+    }
+    const auto g = natural(qmin);
+    const char* where = qmin < 27 ? "Gauss point" : "node";
+    if (!(dmin > 0.0))
+      throw std::invalid_argument(fmt::format(
+          "Model: element {} is inverted: Jacobian determinant {:.6g} m^3 at {} ({:.3f}, {:.3f}, "
+          "{:.3f}); check its node order (mesh.hpp) and coordinates",
+          e, dmin, where, g[0], g[1], g[2]));
+    if (dmin < options_.min_jacobian_ratio * dmax)
+      throw std::invalid_argument(fmt::format(
+          "Model: element {} is badly distorted: Jacobian determinant {:.6g} m^3 at {} ({:.3f}, "
+          "{:.3f}, {:.3f}) is {:.3g} of its largest {:.6g} (limit ModelOptions::min_jacobian_ratio "
+          "= {}); move its mid-edge nodes or refine",
+          e, dmin, where, g[0], g[1], g[2], dmin / dmax, dmax, options_.min_jacobian_ratio));
+  }
+}
+
+void Model::build_pattern() {
+  const std::size_t nn = mesh_.nodes.size(), ne = mesh_.elements.size();
+  // Node adjacency (nodes sharing an element), sorted.
+  std::vector<std::vector<std::int32_t>> node_elems(nn);
+  for (std::size_t e = 0; e < ne; ++e)
+    for (auto n : mesh_.elements[e])
+      node_elems[static_cast<std::size_t>(n)].push_back(static_cast<std::int32_t>(e));
+  std::vector<std::vector<std::int32_t>> adj(nn);
+  for (std::size_t n = 0; n < nn; ++n) {
+    auto& a = adj[n];
+    for (auto e : node_elems[n])
+      for (auto m : mesh_.elements[static_cast<std::size_t>(e)]) a.push_back(m);
+    std::sort(a.begin(), a.end());
+    a.erase(std::unique(a.begin(), a.end()), a.end());
+  }
+  // CSC arrays of the 3N x 3N pattern: column 3n+c holds rows 3m+{0,1,2}, m in adj[n].
+  const Eigen::Index ndof = static_cast<Eigen::Index>(3 * nn);
+  std::vector<int> outer(3 * nn + 1, 0);
+  for (std::size_t n = 0; n < nn; ++n)
+    for (int c = 0; c < 3; ++c)
+      outer[3 * n + static_cast<std::size_t>(c) + 1] = static_cast<int>(3 * adj[n].size());
+  for (std::size_t i = 0; i < 3 * nn; ++i) outer[i + 1] += outer[i];
+  const std::size_t nnz = static_cast<std::size_t>(outer.back());
+  if (nnz > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+    throw std::invalid_argument("Model: the stiffness pattern exceeds 2^31 nonzeros");
+  pattern_.resize(ndof, ndof);
+  pattern_.resizeNonZeros(static_cast<Eigen::Index>(nnz));
+  std::copy(outer.begin(), outer.end(), pattern_.outerIndexPtr());
+  for (std::size_t n = 0; n < nn; ++n)
+    for (std::size_t c = 0; c < 3; ++c) {
+      int* rows = pattern_.innerIndexPtr() + outer[3 * n + c];
+      for (std::size_t k = 0; k < adj[n].size(); ++k)
+        for (int r = 0; r < 3; ++r) rows[3 * k + static_cast<std::size_t>(r)] = 3 * adj[n][k] + r;
+    }
+  std::fill(pattern_.valuePtr(), pattern_.valuePtr() + nnz, 0.0);
+  // Scatter map: element-local (row, col) of the column-major 60x60 block -> value index.
+  scatter_.resize(ne * 3600);
+#pragma omp parallel for schedule(static)
+  for (std::size_t e = 0; e < ne; ++e) {
+    const auto& conn = mesh_.elements[e];
+    for (int bj = 0; bj < 20; ++bj) {
+      const auto nb = static_cast<std::size_t>(conn[static_cast<std::size_t>(bj)]);
+      const auto& col_nodes = adj[nb];
+      for (int ai = 0; ai < 20; ++ai) {
+        const auto na = conn[static_cast<std::size_t>(ai)];
+        const auto k = static_cast<int>(std::lower_bound(col_nodes.begin(), col_nodes.end(), na) -
+                                        col_nodes.begin());
+        for (int cb = 0; cb < 3; ++cb) {
+          const int base = outer[3 * nb + static_cast<std::size_t>(cb)] + 3 * k;
+          for (int ca = 0; ca < 3; ++ca) {
+            const int local = (3 * bj + cb) * 60 + (3 * ai + ca);
+            scatter_[e * 3600 + static_cast<std::size_t>(local)] = base + ca;
+          }
+        }
+      }
+    }
+  }
+  // Greedy element colouring: elements of one colour share no node, so their
+  // scatter-adds never collide (race-free and deterministic).
+  std::vector<int> colour(ne, -1);
+  std::vector<int> mark;
+  for (std::size_t e = 0; e < ne; ++e) {
+    mark.assign(mark.size(), 0);
+    for (auto n : mesh_.elements[e])
+      for (auto o : node_elems[static_cast<std::size_t>(n)]) {
+        const int c = colour[static_cast<std::size_t>(o)];
+        if (c >= 0) {
+          if (static_cast<std::size_t>(c) >= mark.size())
+            mark.resize(static_cast<std::size_t>(c) + 1, 0);
+          mark[static_cast<std::size_t>(c)] = 1;
+        }
+      }
+    int c = 0;
+    while (static_cast<std::size_t>(c) < mark.size() && mark[static_cast<std::size_t>(c)]) ++c;
+    colour[e] = c;
+    if (static_cast<std::size_t>(c) >= colours_.size())
+      colours_.resize(static_cast<std::size_t>(c) + 1);
+    colours_[static_cast<std::size_t>(c)].push_back(static_cast<std::int32_t>(e));
+  }
+}
+
+void Model::assemble_mass() {
+  mass_ = pattern_;
+  const auto& t = table27();
+  double* values = mass_.valuePtr();
+  for (const auto& elems : colours_) {
+    const auto count = static_cast<std::ptrdiff_t>(elems.size());
+#pragma omp parallel for schedule(static)
+    for (std::ptrdiff_t k = 0; k < count; ++k) {
+      const auto e = elems[static_cast<std::size_t>(k)];
+      const double rho =
+          regions_[static_cast<std::size_t>(mesh_.element_block[static_cast<std::size_t>(e)])]
+              .density;
+      if (rho == 0.0) continue;
+      const Mat3x20 x = element_coords(mesh_, e);
+      Eigen::Matrix<double, 20, 20> m = Eigen::Matrix<double, 20, 20>::Zero();
+      for (std::size_t q = 0; q < 27; ++q) {
+        const double det = (t.dn[q] * x.transpose()).determinant();
+        m.noalias() += t.n[q] * t.n[q].transpose() * (rho * t.w[q] * det);
+      }
+      const std::int32_t* sc = scatter_.data() + static_cast<std::size_t>(e) * 3600;
+      for (int b = 0; b < 20; ++b)
+        for (int a = 0; a < 20; ++a)
+          for (int c = 0; c < 3; ++c) values[sc[(3 * b + c) * 60 + 3 * a + c]] += m(a, b);
+    }
+  }
+}
+
+const SparseMatrix& Model::elastic_stiffness() {
+  if (elastic_ready_) return elastic_;
+  elastic_ = pattern_;
+  Eigen::VectorXd dummy;
+  const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
+  double* values = elastic_.valuePtr();
+  for (const auto& elems : colours_) {
+    const auto count = static_cast<std::ptrdiff_t>(elems.size());
+#pragma omp parallel for schedule(static)
+    for (std::ptrdiff_t k = 0; k < count; ++k) {
+      const auto e = elems[static_cast<std::size_t>(k)];
+      const Mat3x20 x = element_coords(mesh_, e);
+      const Vec60 ue = Vec60::Zero();
+      Mat60 ke;
+      const auto& law =
+          regions_[static_cast<std::size_t>(mesh_.element_block[static_cast<std::size_t>(e)])]
+              .material;
+      const MaterialPoint* old = committed_.data() + static_cast<std::size_t>(e) * ng;
+      std::visit(
+          [&](const auto& l) {
+            if (ng == 27)
+              element_kernel(l, table27(), x, ue, old, nullptr, nullptr, &ke, true);
+            else
+              element_kernel(l, table8(), x, ue, old, nullptr, nullptr, &ke, true);
+          },
+          law);
+      const std::int32_t* sc = scatter_.data() + static_cast<std::size_t>(e) * 3600;
+      const double* kd = ke.data();
+      for (int j = 0; j < 3600; ++j) values[sc[j]] += kd[j];
+    }
+  }
+  elastic_ready_ = true;
+  return elastic_;
+}
+
+void Model::evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMatrix* tangent) {
+  const auto ndof = static_cast<Eigen::Index>(dof_count());
+  if (u.size() != ndof)
+    throw std::invalid_argument(
+        fmt::format("Model::evaluate: u has {} entries, expected {}", u.size(), ndof));
+  f_int.setZero(ndof);
+  double* values = nullptr;
+  if (tangent) {
+    if (tangent->nonZeros() != pattern_.nonZeros() || tangent->rows() != ndof) *tangent = pattern_;
+    std::fill(tangent->valuePtr(), tangent->valuePtr() + tangent->nonZeros(), 0.0);
+    values = tangent->valuePtr();
+  }
+  const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
+  for (const auto& elems : colours_) {
+    const auto count = static_cast<std::ptrdiff_t>(elems.size());
+#pragma omp parallel for schedule(static)
+    for (std::ptrdiff_t k = 0; k < count; ++k) {
+      const auto e = elems[static_cast<std::size_t>(k)];
+      const auto& conn = mesh_.elements[static_cast<std::size_t>(e)];
+      const Mat3x20 x = element_coords(mesh_, e);
+      Vec60 ue;
+      for (int i = 0; i < 20; ++i)
+        ue.segment<3>(3 * i) =
+            u.segment<3>(3 * static_cast<Eigen::Index>(conn[static_cast<std::size_t>(i)]));
+      Vec60 fe;
+      Mat60 ke;
+      const auto& law =
+          regions_[static_cast<std::size_t>(mesh_.element_block[static_cast<std::size_t>(e)])]
+              .material;
+      const MaterialPoint* old = committed_.data() + static_cast<std::size_t>(e) * ng;
+      MaterialPoint* out = trial_.data() + static_cast<std::size_t>(e) * ng;
+      Mat60* kp = tangent ? &ke : nullptr;
+      std::visit(
+          [&](const auto& l) {
+            if (ng == 27)
+              element_kernel(l, table27(), x, ue, old, out, &fe, kp, false);
+            else
+              element_kernel(l, table8(), x, ue, old, out, &fe, kp, false);
+          },
+          law);
+      for (int i = 0; i < 20; ++i)
+        f_int.segment<3>(3 * static_cast<Eigen::Index>(conn[static_cast<std::size_t>(i)])) +=
+            fe.segment<3>(3 * i);
+      if (kp) {
+        const std::int32_t* sc = scatter_.data() + static_cast<std::size_t>(e) * 3600;
+        const double* kd = ke.data();
+        for (int j = 0; j < 3600; ++j) values[sc[j]] += kd[j];
+      }
+    }
+  }
+}
+
+void Model::reset_strains_keep_stress() {
+  for (auto* v : {&committed_, &trial_})
+    for (auto& p : *v) {
+      p.strain.setZero();
+      p.plastic_strain.setZero();
+      p.eq_plastic_strain = 0.0;
+      p.mode = YieldMode::Elastic;
+    }
+}
+
+void Model::set_initial_stress(const Voigt& stress, int block) {
+  const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
+  for (std::size_t e = 0; e < mesh_.elements.size(); ++e) {
+    if (block >= 0 && mesh_.element_block[e] != block) continue;
+    for (std::size_t q = 0; q < ng; ++q) {
+      MaterialPoint& p = committed_[e * ng + q];
+      p = MaterialPoint{};
+      p.stress = stress;
+      trial_[e * ng + q] = p;
+    }
+  }
+}
+
+// ---- boundary conditions -----------------------------------------------------
+
+void Model::fix(std::int32_t node, int component, double value) {
+  if (node < 0 || static_cast<std::size_t>(node) >= node_count())
+    throw std::invalid_argument(
+        fmt::format("Model::fix: node {} outside the {} mesh nodes", node, node_count()));
+  if (component < 0 || component > 2)
+    throw std::invalid_argument(
+        fmt::format("Model::fix: component must be 0 (x), 1 (y) or 2 (z), got {}", component));
+  if (!std::isfinite(value))
+    throw std::invalid_argument(fmt::format("Model::fix: non-finite value for node {}", node));
+  const auto dof = static_cast<std::size_t>(3 * node + component);
+  constrained_[dof] = 1;
+  prescribed_[static_cast<Eigen::Index>(dof)] = value;
+}
+
+void Model::fix_node_set(const std::string& set, std::array<bool, 3> components) {
+  fix_nodes(node_set(set), components);
+}
+
+void Model::fix_nodes(std::span<const std::int32_t> nodes, std::array<bool, 3> components) {
+  for (auto n : nodes)
+    for (int c = 0; c < 3; ++c)
+      if (components[static_cast<std::size_t>(c)]) fix(n, c, 0.0);
+}
+
+void Model::clear_constraints() {
+  std::fill(constrained_.begin(), constrained_.end(), 0);
+  prescribed_.setZero();
+}
+
+const std::vector<FaceRef>& Model::face_set(const std::string& name) const {
+  const auto it = mesh_.face_sets.find(name);
+  if (it == mesh_.face_sets.end()) {
+    std::string names;
+    for (const auto& [k, v] : mesh_.face_sets) names += (names.empty() ? "" : ", ") + k;
+    throw std::invalid_argument(
+        fmt::format("Model: no face set '{}' in the mesh (it has: {})", name, names));
+  }
+  return it->second;
+}
+
+const std::vector<std::int32_t>& Model::node_set(const std::string& name) const {
+  const auto it = mesh_.node_sets.find(name);
+  if (it == mesh_.node_sets.end()) {
+    std::string names;
+    for (const auto& [k, v] : mesh_.node_sets) names += (names.empty() ? "" : ", ") + k;
+    throw std::invalid_argument(
+        fmt::format("Model: no node set '{}' in the mesh (it has: {})", name, names));
+  }
+  return it->second;
+}
+
+// ---- loads -----------------------------------------------------------------------
+
+void Model::add_gravity(const Eigen::Vector3d& g, Eigen::VectorXd& f) const {
+  if (f.size() != static_cast<Eigen::Index>(dof_count()))
+    throw std::invalid_argument("Model::add_gravity: f must have dof_count() entries");
+  const auto& t = table27();
+  for (std::size_t e = 0; e < mesh_.elements.size(); ++e) {
+    const double rho = regions_[static_cast<std::size_t>(mesh_.element_block[e])].density;
+    if (rho == 0.0) continue;
+    const Mat3x20 x = element_coords(mesh_, static_cast<std::int32_t>(e));
+    Eigen::Matrix<double, 20, 1> w = Eigen::Matrix<double, 20, 1>::Zero();
+    for (std::size_t q = 0; q < 27; ++q)
+      w += t.n[q] * (rho * t.w[q] * (t.dn[q] * x.transpose()).determinant());
+    for (int i = 0; i < 20; ++i)
+      f.segment<3>(3 * static_cast<Eigen::Index>(mesh_.elements[e][static_cast<std::size_t>(i)])) +=
+          w[i] * g;
+  }
+}
+
+template <class Visitor>
+void Model::for_each_face_gauss_point(std::span<const FaceRef> faces, Visitor&& visit) const {
+  constexpr double kS5 = 0.77459666924148337704;
+  constexpr std::array<double, 3> gx{-kS5, 0.0, kS5}, gw{5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0};
+  for (const FaceRef& fr : faces) {
+    if (fr.element < 0 || static_cast<std::size_t>(fr.element) >= mesh_.elements.size() ||
+        fr.face < 0 || fr.face > 5)
+      throw std::invalid_argument(fmt::format(
+          "Model: face (element {}, local face {}) is out of range", fr.element, fr.face));
+    const auto& conn = mesh_.elements[static_cast<std::size_t>(fr.element)];
+    std::array<std::int32_t, 8> nodes{};
+    Eigen::Matrix<double, 3, 8> x;
+    for (int i = 0; i < 8; ++i) {
+      nodes[static_cast<std::size_t>(i)] = conn[static_cast<std::size_t>(
+          kHex20FaceNodes[static_cast<std::size_t>(fr.face)][static_cast<std::size_t>(i)])];
+      x.col(i) = mesh_.nodes[static_cast<std::size_t>(nodes[static_cast<std::size_t>(i)])];
+    }
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) {
+        const auto n =
+            quad8::shape(gx[static_cast<std::size_t>(a)], gx[static_cast<std::size_t>(b)]);
+        const auto d = quad8::shape_derivatives(gx[static_cast<std::size_t>(a)],
+                                                gx[static_cast<std::size_t>(b)]);
+        Eigen::Vector3d xs = Eigen::Vector3d::Zero(), xt = Eigen::Vector3d::Zero();
+        for (int i = 0; i < 8; ++i) {
+          xs += d[0][static_cast<std::size_t>(i)] * x.col(i);
+          xt += d[1][static_cast<std::size_t>(i)] * x.col(i);
+        }
+        const Eigen::Vector3d normal_da =
+            xs.cross(xt) * (gw[static_cast<std::size_t>(a)] * gw[static_cast<std::size_t>(b)]);
+        visit(nodes, n, normal_da);
+      }
+  }
+}
+
+void Model::add_face_pressure(std::span<const FaceRef> faces, double p, Eigen::VectorXd& f) const {
+  if (f.size() != static_cast<Eigen::Index>(dof_count()))
+    throw std::invalid_argument("Model::add_face_pressure: f must have dof_count() entries");
+  for_each_face_gauss_point(
+      faces, [&](const auto& nodes, const auto& n, const Eigen::Vector3d& nda) {
+        for (int i = 0; i < 8; ++i)
+          f.segment<3>(3 * static_cast<Eigen::Index>(nodes[static_cast<std::size_t>(i)])) -=
+              p * n[static_cast<std::size_t>(i)] * nda;
+      });
+}
+
+void Model::add_face_traction(std::span<const FaceRef> faces, const Eigen::Vector3d& t,
+                              Eigen::VectorXd& f) const {
+  if (f.size() != static_cast<Eigen::Index>(dof_count()))
+    throw std::invalid_argument("Model::add_face_traction: f must have dof_count() entries");
+  for_each_face_gauss_point(
+      faces, [&](const auto& nodes, const auto& n, const Eigen::Vector3d& nda) {
+        const double da = nda.norm();
+        for (int i = 0; i < 8; ++i)
+          f.segment<3>(3 * static_cast<Eigen::Index>(nodes[static_cast<std::size_t>(i)])) +=
+              n[static_cast<std::size_t>(i)] * da * t;
+      });
+}
+
+double Model::face_area(std::span<const FaceRef> faces) const {
+  double area = 0.0;
+  for_each_face_gauss_point(
+      faces, [&](const auto&, const auto&, const Eigen::Vector3d& nda) { area += nda.norm(); });
+  return area;
+}
+
+// ---- output ------------------------------------------------------------------------
+
+std::vector<Eigen::Vector3d> Model::gauss_point_positions() const {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(committed_.size());
+  for (std::size_t e = 0; e < mesh_.elements.size(); ++e) {
+    const Mat3x20 x = element_coords(mesh_, static_cast<std::int32_t>(e));
+    if (gauss_per_element_ == 27)
+      for (const auto& n : table27().n) out.emplace_back(x * n);
+    else
+      for (const auto& n : table8().n) out.emplace_back(x * n);
+  }
+  return out;
+}
+
+namespace {
+/// Recovery operator R (20 x NG): nodal values = R * Gauss values. 3x3x3: the
+/// least-squares fit in the hex20 space; 2x2x2: trilinear extrapolation to the
+/// corners, mid-edges as the mean of their corners.
+Eigen::MatrixXd recovery_operator(int ng) {
+  if (ng == 27) {
+    Eigen::Matrix<double, 27, 20> n;
+    for (int q = 0; q < 27; ++q) n.row(q) = table27().n[static_cast<std::size_t>(q)].transpose();
+    return (n.transpose() * n).ldlt().solve(n.transpose());
+  }
+  Eigen::Matrix<double, 8, 8> n;
+  for (int q = 0; q < 8; ++q) {
+    const auto& g = hex20::kGauss2[static_cast<std::size_t>(q)];
+    for (int i = 0; i < 8; ++i) {
+      const auto& c = hex20::kNodeCoords[static_cast<std::size_t>(i)];
+      n(q, i) = 0.125 * (1 + c[0] * g.xi) * (1 + c[1] * g.eta) * (1 + c[2] * g.zeta);
+    }
+  }
+  const Eigen::Matrix<double, 8, 8> corner = n.inverse();
+  Eigen::MatrixXd r(20, 8);
+  r.topRows(8) = corner;
+  constexpr std::array<std::array<int, 2>, 12> edges{{{0, 1},
+                                                      {1, 2},
+                                                      {2, 3},
+                                                      {3, 0},
+                                                      {4, 5},
+                                                      {5, 6},
+                                                      {6, 7},
+                                                      {7, 4},
+                                                      {0, 4},
+                                                      {1, 5},
+                                                      {2, 6},
+                                                      {3, 7}}};
+  for (int k = 0; k < 12; ++k)
+    r.row(8 + k) = 0.5 * (corner.row(edges[static_cast<std::size_t>(k)][0]) +
+                          corner.row(edges[static_cast<std::size_t>(k)][1]));
+  return r;
+}
+
+template <class T, class Get>
+std::vector<T> recover(const Mesh& mesh, const std::vector<MaterialPoint>& pts, int ng, Get get,
+                       T zero) {
+  const Eigen::MatrixXd r = recovery_operator(ng);
+  std::vector<T> sum(mesh.nodes.size(), zero);
+  std::vector<int> count(mesh.nodes.size(), 0);
+  for (std::size_t e = 0; e < mesh.elements.size(); ++e)
+    for (int i = 0; i < 20; ++i) {
+      T v = zero;
+      for (int q = 0; q < ng; ++q)
+        v += r(i, q) * get(pts[e * static_cast<std::size_t>(ng) + static_cast<std::size_t>(q)]);
+      const auto n = static_cast<std::size_t>(mesh.elements[e][static_cast<std::size_t>(i)]);
+      sum[n] += v;
+      ++count[n];
+    }
+  for (std::size_t n = 0; n < sum.size(); ++n)
+    if (count[n] > 0) sum[n] /= static_cast<double>(count[n]);
+  return sum;
+}
+}  // namespace
+
+std::vector<Voigt> Model::nodal_stress() const {
+  return recover<Voigt>(
+      mesh_, committed_, gauss_per_element_, [](const MaterialPoint& p) { return p.stress; },
+      Voigt::Zero());
+}
+
+std::vector<double> Model::nodal_eq_plastic_strain() const {
+  return recover<double>(
+      mesh_, committed_, gauss_per_element_,
+      [](const MaterialPoint& p) { return p.eq_plastic_strain; }, 0.0);
+}
+
+std::optional<std::pair<std::int32_t, Eigen::Vector3d>> Model::locate(
+    const Eigen::Vector3d& p) const {
+  for (std::size_t e = 0; e < mesh_.elements.size(); ++e) {
+    const Mat3x20 x = element_coords(mesh_, static_cast<std::int32_t>(e));
+    const Eigen::Vector3d lo = x.rowwise().minCoeff(), hi = x.rowwise().maxCoeff();
+    const double size = (hi - lo).maxCoeff();
+    const double tol = 1e-9 * size;
+    if ((p.array() < lo.array() - tol).any() || (p.array() > hi.array() + tol).any()) continue;
+    Eigen::Vector3d xi = Eigen::Vector3d::Zero();
+    bool ok = false;
+    for (int it = 0; it < 30; ++it) {
+      const auto n = hex20::shape(xi[0], xi[1], xi[2]);
+      const auto d = hex20::shape_derivatives(xi[0], xi[1], xi[2]);
+      Eigen::Vector3d r = -p;
+      Eigen::Matrix3d j = Eigen::Matrix3d::Zero();  // dx/dxi
+      for (int i = 0; i < 20; ++i) {
+        r += n[static_cast<std::size_t>(i)] * x.col(i);
+        for (int k = 0; k < 3; ++k)
+          j.col(k) += d[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)] * x.col(i);
+      }
+      if (r.norm() <= 1e-12 * size) {
+        ok = true;
+        break;
+      }
+      xi -= j.lu().solve(r);
+      if (xi.cwiseAbs().maxCoeff() > 3.0) break;  // diverging: not in this element
+    }
+    if (ok && xi.cwiseAbs().maxCoeff() <= 1.0 + 1e-8)
+      return std::make_pair(static_cast<std::int32_t>(e), xi);
+  }
+  return std::nullopt;
+}
+
+Probe Model::probe(const Eigen::Vector3d& x, const Eigen::VectorXd& u) const {
+  const auto loc = locate(x);
+  if (!loc)
+    throw std::invalid_argument(
+        fmt::format("Model::probe: point ({}, {}, {}) m lies outside the mesh", x[0], x[1], x[2]));
+  if (u.size() != static_cast<Eigen::Index>(dof_count()))
+    throw std::invalid_argument("Model::probe: u must have dof_count() entries");
+  Probe pr;
+  pr.element = loc->first;
+  pr.natural = loc->second;
+  const auto n = hex20::shape(pr.natural[0], pr.natural[1], pr.natural[2]);
+  const auto stress = nodal_stress();
+  pr.displacement.setZero();
+  pr.stress.setZero();
+  const auto& conn = mesh_.elements[static_cast<std::size_t>(pr.element)];
+  for (int i = 0; i < 20; ++i) {
+    const auto nd = conn[static_cast<std::size_t>(i)];
+    pr.displacement +=
+        n[static_cast<std::size_t>(i)] * u.segment<3>(3 * static_cast<Eigen::Index>(nd));
+    pr.stress += n[static_cast<std::size_t>(i)] * stress[static_cast<std::size_t>(nd)];
+  }
+  return pr;
+}
+
+}  // namespace trackbed::continuum

@@ -1,0 +1,352 @@
+#include "trackbed/continuum/newmark.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstring>
+#include <istream>
+#include <ostream>
+#include <stdexcept>
+
+namespace trackbed::continuum {
+namespace {
+
+void zero_constrained(Eigen::VectorXd& r, const std::vector<std::uint8_t>& c) {
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (c[i]) r[static_cast<Eigen::Index>(i)] = 0.0;
+}
+
+/// out = a * A + b * B on the common pattern (values only).
+void combine(const SparseMatrix& a_mat, double a, const SparseMatrix& b_mat, double b,
+             SparseMatrix& out) {
+  if (out.nonZeros() != a_mat.nonZeros()) out = a_mat;
+  const double* av = a_mat.valuePtr();
+  const double* bv = b_mat.valuePtr();
+  double* ov = out.valuePtr();
+  const auto n = a_mat.nonZeros();
+  for (Eigen::Index i = 0; i < n; ++i) ov[i] = a * av[i] + b * bv[i];
+}
+
+}  // namespace
+
+NewmarkScheme NewmarkScheme::hht(double alpha) {
+  if (!(alpha >= -1.0 / 3.0 && alpha <= 0.0))
+    throw std::invalid_argument(
+        fmt::format("NewmarkScheme::hht: alpha must lie in [-1/3, 0], got {}", alpha));
+  return {0.25 * (1.0 - alpha) * (1.0 - alpha), 0.5 - alpha, 0.0, -alpha};
+}
+
+NewmarkScheme NewmarkScheme::generalized_alpha(double rho) {
+  if (!(rho >= 0.0 && rho <= 1.0))
+    throw std::invalid_argument(
+        fmt::format("NewmarkScheme::generalized_alpha: rho_inf must lie in [0, 1], got {}", rho));
+  const double am = (2.0 * rho - 1.0) / (rho + 1.0), af = rho / (rho + 1.0);
+  const double g = 0.5 - am + af;
+  return {0.25 * (1.0 - am + af) * (1.0 - am + af), g, am, af};
+}
+
+void NewmarkScheme::validate() const {
+  if (!(beta > 0.0))
+    throw std::invalid_argument(
+        fmt::format("NewmarkScheme: beta must be > 0 for the implicit solver, got {}", beta));
+  if (!(gamma >= 0.5))
+    throw std::invalid_argument(
+        fmt::format("NewmarkScheme: gamma must be >= 1/2 (else amplitude growth), got {}", gamma));
+  if (alpha_m == 0.0 && alpha_f == 0.0) {
+    // Plain Newmark: conditional stability is allowed (linear acceleration, Fox–Goodwin).
+    return;
+  }
+  if (!(alpha_m <= alpha_f && alpha_f <= 0.5))
+    throw std::invalid_argument(fmt::format(
+        "NewmarkScheme: generalized-alpha needs alpha_m <= alpha_f <= 1/2, got alpha_m = {}, "
+        "alpha_f = {}",
+        alpha_m, alpha_f));
+  if (!(beta >= 0.25 + 0.5 * (alpha_f - alpha_m) - 1e-14))
+    throw std::invalid_argument(fmt::format(
+        "NewmarkScheme: generalized-alpha needs beta >= 1/4 + (alpha_f - alpha_m)/2, got {}",
+        beta));
+}
+
+Newmark::Newmark(Model& model, DynamicOptions options) : model_(model), options_(options) {
+  options_.scheme.validate();
+  if (!(options_.damping.mass >= 0.0 && options_.damping.stiffness >= 0.0))
+    throw std::invalid_argument("Newmark: Rayleigh damping coefficients must be >= 0");
+  const auto n = static_cast<Eigen::Index>(model.dof_count());
+  extra_ = Eigen::VectorXd::Zero(n);
+  state_.u = state_.v = state_.a = state_.f_ext = state_.f_int = Eigen::VectorXd::Zero(n);
+}
+
+void Newmark::set_extra_force(const Eigen::VectorXd& f) {
+  if (f.size() != extra_.size())
+    throw std::invalid_argument(fmt::format(
+        "Newmark::set_extra_force: {} entries, expected {} (3 per node)", f.size(), extra_.size()));
+  extra_ = f;
+}
+
+void Newmark::external(double t, Eigen::VectorXd& f) const {
+  f.setZero(extra_.size());
+  if (load_) load_(t, f);
+  if (f.size() != extra_.size())
+    throw std::invalid_argument("Newmark: the load function changed the size of f");
+}
+
+void Newmark::damping_times(const Eigen::VectorXd& v, Eigen::VectorXd& out) const {
+  out.setZero(v.size());
+  if (options_.damping.mass != 0.0) out.noalias() += options_.damping.mass * (model_.mass() * v);
+  if (options_.damping.stiffness != 0.0)
+    out.noalias() += options_.damping.stiffness * (model_.elastic_stiffness() * v);
+}
+
+void Newmark::initialize(double t0, const Eigen::VectorXd& u0, const Eigen::VectorXd& v0) {
+  const auto n = extra_.size();
+  if ((u0.size() != 0 && u0.size() != n) || (v0.size() != 0 && v0.size() != n))
+    throw std::invalid_argument(
+        fmt::format("Newmark::initialize: u0 and v0 need {} entries (or none)", n));
+  const auto& c = model_.constrained();
+  state_.time = t0;
+  state_.step = 0;
+  state_.u = u0.size() ? u0 : Eigen::VectorXd::Zero(n);
+  state_.v = v0.size() ? v0 : Eigen::VectorXd::Zero(n);
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (c[i]) {
+      state_.u[static_cast<Eigen::Index>(i)] = model_.prescribed()[static_cast<Eigen::Index>(i)];
+      state_.v[static_cast<Eigen::Index>(i)] = 0.0;
+    }
+  (void)model_.elastic_stiffness();  // assemble once (damping, linear steps)
+  model_.evaluate(state_.u, state_.f_int, nullptr);
+  model_.commit();
+  state_.linear_u = state_.u;
+  state_.linear_f = state_.f_int;
+  external(t0, state_.f_ext);
+  Eigen::VectorXd cv;
+  damping_times(state_.v, cv);
+  Eigen::VectorXd rhs = state_.f_ext + extra_ - cv - state_.f_int;
+  zero_constrained(rhs, c);
+  state_.a = Eigen::VectorXd::Zero(n);
+  if (rhs.norm() > 0.0) {
+    SparseMatrix m = model_.mass();
+    eliminate_constraints(m, c);
+    SparseFactorization mf;
+    try {
+      mf.factorize(m, true);
+    } catch (const std::runtime_error&) {
+      throw std::runtime_error(
+          "Newmark::initialize: the mass matrix is singular (a region with zero density?); the "
+          "initial acceleration cannot be computed");
+    }
+    state_.a = mf.solve(rhs);
+  }
+  factor_dt_ = -1.0;
+  initialized_ = true;
+}
+
+StepReport Newmark::step(double dt) {
+  if (!initialized_) initialize();
+  if (!(dt > 0.0) || !std::isfinite(dt))
+    throw std::invalid_argument(fmt::format("Newmark::step: dt must be > 0, got {}", dt));
+  const auto& s = options_.scheme;
+  const auto& c = model_.constrained();
+  const bool linear = model_.is_linear();
+  const bool modified = options_.newton.modified || linear;
+  const double am = s.alpha_m, af = s.alpha_f, beta = s.beta, gamma = s.gamma;
+  const double t1 = state_.time + dt;
+  const double c0 = 1.0 / (beta * dt * dt);
+  // Jacobian dR/du_{n+1} = cm M + ck0 K_0 + (1 - af) K_t  (C = a_M M + a_K K_0).
+  const double cg = (1.0 - af) * gamma / (beta * dt);
+  const double cm = (1.0 - am) * c0 + cg * options_.damping.mass;
+  const double ck0 = cg * options_.damping.stiffness;
+  const SparseMatrix& k0 = model_.elastic_stiffness();
+  const SparseMatrix& m = model_.mass();
+
+  Eigen::VectorXd f1;
+  external(t1, f1);
+  const Eigen::VectorXd f_alpha = (1.0 - af) * f1 + af * state_.f_ext + extra_;
+  const Eigen::VectorXd& un = state_.u;
+  const Eigen::VectorXd& vn = state_.v;
+  const Eigen::VectorXd& an = state_.a;
+  Eigen::VectorXd u = un, a1, v1, f_int, cv, r;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (c[i]) u[static_cast<Eigen::Index>(i)] = model_.prescribed()[static_cast<Eigen::Index>(i)];
+
+  if (modified && factor_dt_ != dt) {
+    SparseMatrix j;
+    combine(m, cm, k0, ck0 + (1.0 - af), j);
+    eliminate_constraints(j, c);
+    factor_.factorize(j, true);
+    factor_dt_ = dt;
+  }
+  SparseMatrix kt, j;
+  StepReport rep;
+  rep.load_factor = t1;
+  double energy0 = 0.0;
+  for (int it = 0;; ++it) {
+    a1 = c0 * (u - un - dt * vn) - (0.5 / beta - 1.0) * an;
+    v1 = vn + dt * ((1.0 - gamma) * an + gamma * a1);
+    if (linear) {
+      f_int = state_.linear_f + k0 * (u - state_.linear_u);
+    } else {
+      model_.evaluate(u, f_int, modified ? nullptr : &kt);
+    }
+    damping_times((1.0 - af) * v1 + af * vn, cv);
+    const Eigen::VectorXd inertia = m * ((1.0 - am) * a1 + am * an);
+    const Eigen::VectorXd fint_alpha = (1.0 - af) * f_int + af * state_.f_int;
+    r = f_alpha - inertia - cv - fint_alpha;
+    zero_constrained(r, c);
+    const double rn = r.norm();
+    rep.residual_norms.push_back(rn);
+    if (!std::isfinite(rn))
+      throw std::runtime_error(fmt::format("Newmark: non-finite residual at t = {} s", t1));
+    const double ref = std::max({f_alpha.norm(), inertia.norm(), fint_alpha.norm(), 1e-300});
+    const bool energy_ok = rep.energy_norms.empty() ||
+                           rep.energy_norms.back() <= options_.newton.energy_tolerance * energy0;
+    if ((rn <= options_.newton.residual_tolerance * ref && (energy_ok || linear)) || rn == 0.0) {
+      rep.converged = true;
+      break;
+    }
+    if (it >= options_.newton.max_iterations)
+      throw std::runtime_error(fmt::format(
+          "Newmark: Newton did not converge at t = {} s in {} iterations (residual {:.3e} N, "
+          "reference {:.3e} N); reduce dt or raise NewtonOptions::max_iterations",
+          t1, it, rn, ref));
+    if (!modified) {
+      combine(m, cm, k0, ck0, j);
+      const double* kv = kt.valuePtr();
+      double* jv = j.valuePtr();
+      for (Eigen::Index i = 0; i < j.nonZeros(); ++i) jv[i] += (1.0 - af) * kv[i];
+      eliminate_constraints(j, c);
+      factor_.factorize(j, model_.symmetric());
+      factor_dt_ = -1.0;  // the reused factor is gone
+    }
+    const Eigen::VectorXd du = factor_.solve(r);
+    u += du;
+    const double energy = std::abs(du.dot(r));
+    if (rep.energy_norms.empty()) energy0 = energy;
+    rep.energy_norms.push_back(energy);
+    rep.iterations = it + 1;
+  }
+  if (!linear) model_.commit();
+  state_.u = u;
+  state_.v = v1;
+  state_.a = a1;
+  state_.f_ext = f1;
+  state_.f_int = f_int;
+  state_.time = t1;
+  ++state_.step;
+  return rep;
+}
+
+Eigen::VectorXd Newmark::reactions() const {
+  Eigen::VectorXd cv;
+  damping_times(state_.v, cv);
+  return model_.mass() * state_.a + cv + state_.f_int - state_.f_ext - extra_;
+}
+
+void Newmark::update_material_points() {
+  if (!model_.is_linear()) return;
+  Eigen::VectorXd f;
+  model_.evaluate(state_.u, f, nullptr);
+  model_.commit();
+}
+
+DynamicState Newmark::save() const {
+  DynamicState s = state_;
+  s.extra_force = extra_;
+  s.points = model_.material_points();
+  return s;
+}
+
+void Newmark::restore(const DynamicState& s) {
+  const auto n = extra_.size();
+  if (s.u.size() != n || s.v.size() != n || s.a.size() != n || s.f_ext.size() != n ||
+      s.f_int.size() != n || s.extra_force.size() != n || s.linear_u.size() != n ||
+      s.linear_f.size() != n || s.points.size() != model_.material_points().size())
+    throw std::invalid_argument(
+        "Newmark::restore: the saved state does not belong to a model of this size");
+  state_ = s;
+  state_.points.clear();
+  extra_ = s.extra_force;
+  model_.material_points_mutable() = s.points;
+  model_.revert();
+  (void)model_.elastic_stiffness();
+  factor_dt_ = -1.0;
+  initialized_ = true;
+}
+
+namespace {
+constexpr char kMagic[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '1'};
+
+void put(std::ostream& o, const void* p, std::size_t n) {
+  o.write(static_cast<const char*>(p), static_cast<std::streamsize>(n));
+}
+void get(std::istream& i, void* p, std::size_t n) {
+  i.read(static_cast<char*>(p), static_cast<std::streamsize>(n));
+  if (!i) throw std::runtime_error("Newmark::read: truncated state stream");
+}
+void put_vec(std::ostream& o, const Eigen::VectorXd& v) {
+  const std::int64_t n = v.size();
+  put(o, &n, sizeof n);
+  put(o, v.data(), sizeof(double) * static_cast<std::size_t>(n));
+}
+void get_vec(std::istream& i, Eigen::VectorXd& v, std::int64_t expect) {
+  std::int64_t n = 0;
+  get(i, &n, sizeof n);
+  if (n != expect)
+    throw std::runtime_error(
+        fmt::format("Newmark::read: vector of {} entries, this model has {}", n, expect));
+  v.resize(static_cast<Eigen::Index>(n));
+  get(i, v.data(), sizeof(double) * static_cast<std::size_t>(n));
+}
+}  // namespace
+
+void Newmark::write(std::ostream& out) const {
+  const DynamicState s = save();
+  put(out, kMagic, sizeof kMagic);
+  put(out, &s.time, sizeof s.time);
+  put(out, &s.step, sizeof s.step);
+  for (const auto* v :
+       {&s.u, &s.v, &s.a, &s.f_ext, &s.f_int, &s.extra_force, &s.linear_u, &s.linear_f})
+    put_vec(out, *v);
+  const std::int64_t np = static_cast<std::int64_t>(s.points.size());
+  put(out, &np, sizeof np);
+  for (const auto& p : s.points) {
+    put(out, p.stress.data(), 6 * sizeof(double));
+    put(out, p.strain.data(), 6 * sizeof(double));
+    put(out, p.plastic_strain.data(), 6 * sizeof(double));
+    put(out, &p.eq_plastic_strain, sizeof(double));
+    const auto mode = static_cast<std::uint8_t>(p.mode);
+    put(out, &mode, 1);
+  }
+  if (!out) throw std::runtime_error("Newmark::write: stream error");
+}
+
+void Newmark::read(std::istream& in) {
+  char magic[8];
+  get(in, magic, sizeof magic);
+  if (std::memcmp(magic, kMagic, sizeof magic) != 0)
+    throw std::runtime_error("Newmark::read: not a trackbed FE state (bad magic)");
+  DynamicState s;
+  get(in, &s.time, sizeof s.time);
+  get(in, &s.step, sizeof s.step);
+  const auto n = static_cast<std::int64_t>(extra_.size());
+  for (auto* v : {&s.u, &s.v, &s.a, &s.f_ext, &s.f_int, &s.extra_force, &s.linear_u, &s.linear_f})
+    get_vec(in, *v, n);
+  std::int64_t np = 0;
+  get(in, &np, sizeof np);
+  if (np != static_cast<std::int64_t>(model_.material_points().size()))
+    throw std::runtime_error(fmt::format("Newmark::read: {} Gauss points, this model has {}", np,
+                                         model_.material_points().size()));
+  s.points.resize(static_cast<std::size_t>(np));
+  for (auto& p : s.points) {
+    get(in, p.stress.data(), 6 * sizeof(double));
+    get(in, p.strain.data(), 6 * sizeof(double));
+    get(in, p.plastic_strain.data(), 6 * sizeof(double));
+    get(in, &p.eq_plastic_strain, sizeof(double));
+    std::uint8_t mode = 0;
+    get(in, &mode, 1);
+    if (mode > 2) throw std::runtime_error("Newmark::read: bad yield mode");
+    p.mode = static_cast<YieldMode>(mode);
+  }
+  restore(s);
+}
+
+}  // namespace trackbed::continuum

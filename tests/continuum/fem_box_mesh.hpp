@@ -1,0 +1,59 @@
+#pragma once
+// Test helper: a structured hex20 mesh of a box [0,lx]x[0,ly]x[0,lz] with
+// nx x ny x nz elements, node sets and face sets named xmin, xmax, ymin, ymax,
+// zmin, zmax. (The library's generator is engineer mesh's; tests of the FE core
+// build their own small meshes so they depend only on mesh.hpp.)
+
+#include "trackbed/continuum/hex20.hpp"
+#include "trackbed/continuum/mesh.hpp"
+
+#include <map>
+#include <tuple>
+
+namespace trackbed::continuum::testing {
+
+inline Mesh box_mesh(int nx, int ny, int nz, double lx, double ly, double lz) {
+  Mesh m;
+  std::map<std::tuple<int, int, int>, std::int32_t> id;
+  const int gx = 2 * nx, gy = 2 * ny, gz = 2 * nz;
+  for (int k = 0; k <= gz; ++k)
+    for (int j = 0; j <= gy; ++j)
+      for (int i = 0; i <= gx; ++i) {
+        if ((i % 2) + (j % 2) + (k % 2) >= 2) continue;  // face / body centres: not hex20 nodes
+        id[{i, j, k}] = static_cast<std::int32_t>(m.nodes.size());
+        m.nodes.emplace_back(lx * i / gx, ly * j / gy, lz * k / gz);
+        auto add = [&](const char* s, bool on) {
+          if (on) m.node_sets[s].push_back(static_cast<std::int32_t>(m.nodes.size() - 1));
+        };
+        add("xmin", i == 0);
+        add("xmax", i == gx);
+        add("ymin", j == 0);
+        add("ymax", j == gy);
+        add("zmin", k == 0);
+        add("zmax", k == gz);
+      }
+  for (int ez = 0; ez < nz; ++ez)
+    for (int ey = 0; ey < ny; ++ey)
+      for (int ex = 0; ex < nx; ++ex) {
+        Hex20Nodes c{};
+        for (int a = 0; a < 20; ++a) {
+          const auto& nc = hex20::kNodeCoords[static_cast<std::size_t>(a)];
+          c[static_cast<std::size_t>(a)] =
+              id.at({2 * ex + 1 + static_cast<int>(nc[0]), 2 * ey + 1 + static_cast<int>(nc[1]),
+                     2 * ez + 1 + static_cast<int>(nc[2])});
+        }
+        const auto e = static_cast<std::int32_t>(m.elements.size());
+        m.elements.push_back(c);
+        m.element_block.push_back(0);
+        if (ez == 0) m.face_sets["zmin"].push_back({e, 0});
+        if (ez == nz - 1) m.face_sets["zmax"].push_back({e, 1});
+        if (ey == 0) m.face_sets["ymin"].push_back({e, 2});
+        if (ex == nx - 1) m.face_sets["xmax"].push_back({e, 3});
+        if (ey == ny - 1) m.face_sets["ymax"].push_back({e, 4});
+        if (ex == 0) m.face_sets["xmin"].push_back({e, 5});
+      }
+  m.block_names = {"block"};
+  return m;
+}
+
+}  // namespace trackbed::continuum::testing
