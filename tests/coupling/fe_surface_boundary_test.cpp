@@ -162,7 +162,9 @@ TEST(FeSurfaceBoundary, BroadPhaseMatchesBruteForceOnCurvedMovingSurface) {
 // Motion between FE states is linear in time; the surface velocity is its derivative.
 TEST(FeSurfaceBoundary, InterpolatesFaceMotionBetweenFeStates) {
   PlateSurface plate(2, 2, 0.0, 0.0, 0.2, 0.2);
-  FeSurfaceBoundary b(plate);
+  FeSurfaceBoundaryOptions opt;
+  opt.motion = trackbed::coupling::FaceMotion::Interpolated;
+  FeSurfaceBoundary b(plate, opt);
   for (auto& u : plate.u()) u = Eigen::Vector3d(0.0, 0.0, -0.004);
   for (auto& v : plate.v()) v = Eigen::Vector3d(0.0, 0.0, -9.0);  // not what the DEM sees
   const double t1 = 2e-4;
@@ -189,13 +191,43 @@ TEST(FeSurfaceBoundary, InterpolatesFaceMotionBetweenFeStates) {
   EXPECT_THROW(b.read_fe_state(t1), std::invalid_argument);
 }
 
+// Default motion: predicted forward from the latest FE state with its
+// velocity and the finite-difference acceleration of the last two states.
+TEST(FeSurfaceBoundary, PredictsFaceMotionFromLatestFeState) {
+  PlateSurface plate(2, 2, 0.0, 0.0, 0.2, 0.2);
+  FeSurfaceBoundary b(plate);
+  Spheres sp;
+  sp.add({0.07, 0.11, 0.0175}, 0.0175);
+  auto gap_at = [&](double t) {
+    b.begin_step(t, 5e-6);
+    std::vector<BoundaryContact> out;
+    b.find_contacts(sp.view(), 0.05, out);
+    EXPECT_EQ(out.size(), 1u);
+    return std::make_pair(out[0].gap, out[0].velocity.z());
+  };
+  // State 1 at t = 0 (at rest) was read at construction; state 2 at t1.
+  for (auto& u : plate.u()) u = Eigen::Vector3d(0.0, 0.0, -0.001);
+  for (auto& v : plate.v()) v = Eigen::Vector3d(0.0, 0.0, -2.0);
+  const double t1 = 1e-3;
+  b.read_fe_state(t1);
+  const double a = -2.0 / t1;  // (v(t1) - v(0)) / t1
+  for (const double tau : {0.0, 2e-4, 1e-3}) {
+    const auto [gap, vz] = gap_at(t1 + tau);
+    EXPECT_NEAR(gap, 0.001 + 2.0 * tau - 0.5 * a * tau * tau, 1e-15);
+    EXPECT_NEAR(vz, -2.0 + a * tau, 1e-12);
+  }
+  EXPECT_THROW(b.begin_step(0.5 * t1, 5e-6), std::invalid_argument);
+}
+
 // Forces -> impulse-averaged nodal forces: the sum equals the time-averaged
 // contact force, the moment that of the forces at their points, and each
 // node gets N_i(s, t) of each force.
 TEST(FeSurfaceBoundary, HandsOffImpulseAveragedNodalForces) {
   PlateSurface plate(3, 3, 0.0, 0.0, 0.3, 0.3,
                      [](double x, double y) { return 0.01 * x * x - 0.02 * x * y; });
-  FeSurfaceBoundary b(plate);
+  FeSurfaceBoundaryOptions opt;
+  opt.fe_load = trackbed::coupling::FeLoadSampling::HeldConstant;
+  FeSurfaceBoundary b(plate, opt);
   Spheres sp;
   sp.add({0.041, 0.163, 0.017}, 0.0175);
   sp.add({0.2, 0.2, 0.015}, 0.0175);
@@ -256,6 +288,35 @@ TEST(FeSurfaceBoundary, HandsOffImpulseAveragedNodalForces) {
   const auto tr2 = b.hand_off_nodal_forces();
   EXPECT_EQ(tr2.window, 0.0);
   EXPECT_EQ(tr2.force.norm(), 0.0);
+}
+
+// For a trapezoidal FE integrator the passed loads make each step's impulse
+// dt (f_n + f_{n+1}) / 2 equal to the window's average.
+TEST(FeSurfaceBoundary, TrapezoidalHandOffMatchesStepImpulse) {
+  PlateSurface plate(1, 1, 0.0, 0.0, 0.1, 0.1);
+  FeSurfaceBoundary b(plate);  // FeLoadSampling::Trapezoidal by default
+  Spheres sp;
+  sp.add({0.03, 0.06, 0.017}, 0.0175);
+  std::vector<Eigen::Vector3d> previous(plate.node_count(), Eigen::Vector3d::Zero());
+  for (int window = 0; window < 4; ++window) {
+    const double fz = -10.0 * (window + 1) * (window % 2 ? 1.0 : 3.0);
+    for (int k = 0; k < 5; ++k) {
+      b.begin_step(1e-6 * (5 * window + k + 1), 1e-6);
+      std::vector<BoundaryContact> out;
+      b.find_contacts(sp.view(), 0.0, out);
+      ASSERT_EQ(out.size(), 1u);
+      const std::vector<Eigen::Vector3d> f = {Eigen::Vector3d(0.0, 1.0, fz)};
+      b.apply_contact_forces(out, f);
+      b.end_step(0.0, 1e-6);
+    }
+    const auto tr = b.hand_off_nodal_forces();
+    EXPECT_NEAR(tr.force.z(), fz, 1e-12 * std::abs(fz));
+    const auto avg = b.applied_nodal_forces();
+    for (std::size_t i = 0; i < plate.node_count(); ++i) {
+      EXPECT_LE((0.5 * (previous[i] + plate.forces()[i]) - avg[i]).norm(), 1e-12 * std::abs(fz));
+    }
+    previous = plate.forces();
+  }
 }
 
 TEST(FeSurfaceBoundary, RejectsMismatchedContacts) {

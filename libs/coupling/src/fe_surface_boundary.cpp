@@ -67,11 +67,14 @@ FeSurfaceBoundary::FeSurfaceBoundary(continuum::CoupledSurface& surface,
   surface_.displacements(u_cur_);
   surface_.velocities(v_cur_);
   u_prev_ = u_cur_;
+  v_prev_ = v_cur_;
   t_prev_ = t_cur_ = options_.initial_time;
   x_.resize(n);
   v_ = v_cur_;
   for (std::size_t i = 0; i < n; ++i) x_[i] = reference_[i] + u_cur_[i];
   impulse_.assign(n, Eigen::Vector3d::Zero());
+  handed_.assign(n, Eigen::Vector3d::Zero());
+  average_.assign(n, Eigen::Vector3d::Zero());
 
   margin_ = options_.margin;
   if (margin_ == 0.0) {
@@ -114,7 +117,21 @@ void FeSurfaceBoundary::begin_step(double time, double dt) {
   step_moment_.setZero();
   const std::size_t n = x_.size();
   const double span = t_cur_ - t_prev_;
-  if (span > 0.0) {
+  if (options_.motion == FaceMotion::Predicted) {
+    const double tau = time - t_cur_;
+    if (tau < -1e-9 * std::max(span, dt)) {
+      throw std::invalid_argument(fmt::format(
+          "FeSurfaceBoundary::begin_step: DEM time {} s lies before the current FE state "
+          "({} s); with FaceMotion::Predicted the DEM runs ahead of the FE",
+          time, t_cur_));
+    }
+    const double acc = span > 0.0 ? 1.0 / span : 0.0;  // finite-difference acceleration
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d a = acc * (v_cur_[i] - v_prev_[i]);
+      x_[i] = reference_[i] + u_cur_[i] + tau * (v_cur_[i] + (0.5 * tau) * a);
+      v_[i] = v_cur_[i] + tau * a;
+    }
+  } else if (span > 0.0) {
     const double theta = (time - t_prev_) / span;
     if (theta < -1e-9) {
       throw std::invalid_argument(fmt::format(
@@ -392,6 +409,7 @@ void FeSurfaceBoundary::read_fe_state(double time) {
         time, t_cur_));
   }
   u_prev_.swap(u_cur_);
+  v_prev_.swap(v_cur_);
   surface_.displacements(u_cur_);
   surface_.velocities(v_cur_);
   t_prev_ = t_cur_;
@@ -407,11 +425,17 @@ std::vector<Eigen::Vector3d> FeSurfaceBoundary::averaged_nodal_forces() const {
 }
 
 InterfaceTransfer FeSurfaceBoundary::hand_off_nodal_forces() {
-  const std::vector<Eigen::Vector3d> avg = averaged_nodal_forces();
-  surface_.set_nodal_forces(avg);
+  average_ = averaged_nodal_forces();
+  if (options_.fe_load == FeLoadSampling::Trapezoidal) {
+    // dt (f_n + f_{n+1}) / 2 = dt F_avg: the FE step's impulse is the window's.
+    for (std::size_t i = 0; i < handed_.size(); ++i) handed_[i] = 2.0 * average_[i] - handed_[i];
+  } else {
+    handed_ = average_;
+  }
+  surface_.set_nodal_forces(handed_);
   InterfaceTransfer tr;
   tr.window = window_;
-  for (const auto& f : avg) tr.force += f;
+  for (const auto& f : average_) tr.force += f;
   if (window_ > 0.0) tr.moment = moment_impulse_ / window_;
   tr.dem_work = window_dem_work_;
   std::fill(impulse_.begin(), impulse_.end(), Eigen::Vector3d::Zero());

@@ -5,12 +5,12 @@
 /// trackbed::continuum::CoupledSurface, using only those two interfaces.
 ///
 /// Motion. The boundary holds two FE states of the surface nodes, the previous
-/// one (time t_a) and the current one (t_b). The DEM sub-steps in [t_a, t_b]
-/// see the faces at x_i(t) = X_i + u_i(t_a) + theta (u_i(t_b) - u_i(t_a)),
-/// theta = (t - t_a)/(t_b - t_a), with the surface velocity the derivative of
-/// that motion, (u_i(t_b) - u_i(t_a))/(t_b - t_a) (= (v_a + v_b)/2 for Newmark's
-/// average-acceleration rule). Beyond t_b (an FE side that is not advanced) the
-/// current state is held and the FE's own nodal velocities are reported.
+/// one (time t_a) and the current one (t_b); FaceMotion says how the DEM sees
+/// the faces between FE steps: predicted forward from t_b (default), or, with
+/// FaceMotion::Interpolated, at x_i(t) = X_i + u_i(t_a) + theta (u_i(t_b) -
+/// u_i(t_a)), theta = (t - t_a)/(t_b - t_a), with the surface velocity the
+/// derivative of that motion (= (v_a + v_b)/2 for Newmark's average-acceleration
+/// rule); beyond t_b the current state is then held with the FE's own velocities.
 ///
 /// Contact. Broad phase: a uniform grid over the face bounding boxes (a rigorous
 /// bound of the curved quad8, inflated by the largest sphere radius, the
@@ -52,8 +52,44 @@
 
 namespace trackbed::coupling {
 
+/// How the DEM sub-steps see the faces move within an FE step.
+enum class FaceMotion {
+  /// DEM leads: from the latest FE state (t_b) the faces are predicted forward,
+  /// x_i(t) = X_i + u_i + tau v_i + tau^2 a_i / 2, tau = t - t_b, with a_i the
+  /// finite-difference acceleration (v_i(t_b) - v_i(t_a))/(t_b - t_a) of the last
+  /// two FE states (zero before there are two). The FE step then carries the
+  /// average force of exactly the window it spans: no lag, local interface
+  /// work error O(dt_FE^3). The default.
+  Predicted,
+  /// FE leads: the DEM window [t_a, t_b] sees the faces move linearly between
+  /// two computed FE states; the FE step to t_b carried the forces of the
+  /// window before it (one FE step of lag: a negative damping of about
+  /// k_contact dt_FE, unstable for light, stiffly contacted nodes).
+  Interpolated,
+};
+
+/// How the FE time integrator uses the nodal forces of a step, which decides
+/// what hand_off_nodal_forces() passes so that the FE step's impulse equals the
+/// DEM window's.
+enum class FeLoadSampling {
+  /// The integrator samples the load at the step ends and integrates it as a
+  /// linear ramp (Newmark / trapezoidal rule with the load in the equilibrium at
+  /// t_{n+1}, as continuum::Newmark does): the step's impulse is dt (f_n +
+  /// f_{n+1})/2, so f_{n+1} = 2 F_avg - f_n is passed. Only the sum f_n + f_{n+1}
+  /// enters the Newmark update of u and v, so the motion is exactly that under
+  /// the held average F_avg; the passed values themselves alternate about it.
+  Trapezoidal,
+  /// The integrator holds the passed load constant over the step (e.g. with an
+  /// acceleration jump M^-1 (f_new - f_old) at its start): F_avg is passed.
+  HeldConstant,
+};
+
 /// Settings of an FeSurfaceBoundary.
 struct FeSurfaceBoundaryOptions {
+  /// Motion of the faces within an FE step (see FaceMotion).
+  FaceMotion motion = FaceMotion::Predicted;
+  /// How the FE side integrates the passed forces over its step (see FeLoadSampling).
+  FeLoadSampling fe_load = FeLoadSampling::Trapezoidal;
   std::string name = "fe_surface";  ///< name in logs and results
   /// Index of the FE material at the surface in the DEM engine's material
   /// table (its E, v enter the contact law; see the file comment).
@@ -73,7 +109,7 @@ struct FeSurfaceBoundaryOptions {
 /// What one hand-off passed to the FE side (impulse averages over the window).
 struct InterfaceTransfer {
   double window = 0.0;  ///< accumulated DEM time of the window [s]
-  /// Sum of the averaged nodal forces [N] (equals the averaged contact force).
+  /// Sum of the impulse-averaged nodal forces [N] (equals the averaged contact force).
   Eigen::Vector3d force = Eigen::Vector3d::Zero();
   /// Averaged moment of the contact forces about the global origin [N m]
   /// (equal to that of the nodal forces at the positions they were mapped on).
@@ -105,7 +141,8 @@ class FeSurfaceBoundary final : public granular::Boundary {
   [[nodiscard]] int material() const override { return options_.material; }
   /// Moves the faces to DEM time `time` (interpolated between the FE states)
   /// and refreshes the broad phase. Throws std::invalid_argument if `time`
-  /// lies before the previous FE state (the DEM may not run behind the FE).
+  /// lies before the previous FE state (Interpolated) or the current one
+  /// (Predicted): the DEM may not run behind the FE.
   void begin_step(double time, double dt) override;
   void find_contacts(const granular::SphereView& spheres, double range,
                      std::vector<granular::BoundaryContact>& out) override;
@@ -123,10 +160,16 @@ class FeSurfaceBoundary final : public granular::Boundary {
   /// the current state becomes the previous one. Throws std::invalid_argument
   /// unless time > the current FE time.
   void read_fe_state(double time);
-  /// Passes the impulse-averaged nodal forces of the window since the last
-  /// hand-off to CoupledSurface::set_nodal_forces and starts a new window.
-  /// An empty window passes zero forces.
+  /// Passes the nodal forces whose FE-step impulse equals the DEM window's
+  /// (the impulse average F_avg, or 2 F_avg - f_prev for FeLoadSampling::
+  /// Trapezoidal) to CoupledSurface::set_nodal_forces and starts a new window.
+  /// An empty window has F_avg = 0.
   InterfaceTransfer hand_off_nodal_forces();
+  /// The nodal forces passed by the last hand-off [N] (zero before the first).
+  [[nodiscard]] std::span<const Eigen::Vector3d> handed_off_nodal_forces() const { return handed_; }
+  /// The impulse-averaged nodal forces F_avg of the last hand-off [N]: what
+  /// acts on the FE surface over its step.
+  [[nodiscard]] std::span<const Eigen::Vector3d> applied_nodal_forces() const { return average_; }
   /// The impulse-averaged nodal forces of the running window [N] (not yet handed off).
   [[nodiscard]] std::vector<Eigen::Vector3d> averaged_nodal_forces() const;
 
@@ -135,6 +178,8 @@ class FeSurfaceBoundary final : public granular::Boundary {
   [[nodiscard]] std::span<const Eigen::Vector3d> node_positions() const { return x_; }
   /// Current surface node velocities seen by the DEM [m/s].
   [[nodiscard]] std::span<const Eigen::Vector3d> node_velocities() const { return v_; }
+  /// The face motion mode.
+  [[nodiscard]] FaceMotion motion() const { return options_.motion; }
   /// The bound surface.
   [[nodiscard]] continuum::CoupledSurface& surface() const { return surface_; }
   /// FE times of the previous and current states [s].
@@ -165,7 +210,7 @@ class FeSurfaceBoundary final : public granular::Boundary {
   continuum::CoupledSurface& surface_;
   FeSurfaceBoundaryOptions options_;
   std::vector<continuum::SurfaceFace> faces_;
-  std::vector<Eigen::Vector3d> reference_, u_prev_, u_cur_, v_cur_, x_, v_;
+  std::vector<Eigen::Vector3d> reference_, u_prev_, u_cur_, v_prev_, v_cur_, x_, v_;
   double t_prev_ = 0.0, t_cur_ = 0.0;
   double dt_ = 0.0;
   double margin_ = 0.0;
@@ -187,6 +232,8 @@ class FeSurfaceBoundary final : public granular::Boundary {
 
   // Accumulators of the running window.
   std::vector<Eigen::Vector3d> impulse_;  // sum N_i F dt per node [N s]
+  std::vector<Eigen::Vector3d> handed_;   // forces passed by the last hand-off [N]
+  std::vector<Eigen::Vector3d> average_;  // F_avg of the last hand-off [N]
   double window_ = 0.0;
   Eigen::Vector3d force_impulse_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d moment_impulse_ = Eigen::Vector3d::Zero();

@@ -1,0 +1,104 @@
+#pragma once
+/// \file
+/// Subcycled DEM–FEM time stepping (DESIGN.md §5): one FE step per K DEM steps
+/// (K = 40 by default), through an abstract time-stepping subdomain interface
+/// so that any DEM or FE code can sit on either side.
+///
+/// One coupled step from t_n to t_{n+1} = t_n + K dt, with the default
+/// FaceMotion::Predicted of the interface:
+///  1. the DEM side advances K steps of dt through [t_n, t_{n+1}], seeing the
+///     faces predicted forward from the FE state at t_n (position, velocity and
+///     finite-difference acceleration), the interface accumulating the nodal
+///     impulses N_i F dt;
+///  2. their impulse average is handed to the FE surface
+///     (FeSurfaceBoundary::hand_off_nodal_forces) and the FE side advances one
+///     step to t_{n+1} under it;
+///  3. the interface reads the new FE state.
+/// With FaceMotion::Interpolated the FE step comes first (under the previous
+/// window's average) and the DEM window sees the faces move linearly between
+/// the FE states at t_n and t_{n+1}: one FE step of load lag.
+/// The diagnostics report the interface work seen by both sides
+/// (interface_work_dem vs interface_work_fe); their difference is the energy
+/// the subcycling creates or destroys.
+
+#include <Eigen/Core>
+
+#include <string>
+#include <vector>
+
+#include "trackbed/coupling/fe_surface_boundary.hpp"
+
+namespace trackbed::coupling {
+
+/// A subdomain that advances in time by steps (the DEM or the FE side).
+class TimeSteppingSubdomain {
+ public:
+  virtual ~TimeSteppingSubdomain();
+  /// Name for logs.
+  [[nodiscard]] virtual std::string name() const = 0;
+  /// Current time of the subdomain [s].
+  [[nodiscard]] virtual double time() const = 0;
+  /// Advances one step of dt [s] (> 0).
+  virtual void advance(double dt) = 0;
+  /// Mechanical energy held by the subdomain now [J]: kinetic + stored elastic
+  /// + gravitational potential (dissipated energy excluded), for the coupled
+  /// energy balance; NaN (the default) if the subdomain does not book it.
+  [[nodiscard]] virtual double mechanical_energy() const;
+};
+
+/// Settings of the subcycling.
+struct SubcyclingOptions {
+  int substeps = 40;           ///< K: DEM steps per FE step (>= 1)
+  double dem_time_step = 0.0;  ///< dt of the DEM side [s] (> 0); the FE step is K dt
+};
+
+/// Diagnostics of one coupled step.
+struct CoupledStepReport {
+  double time = 0.0;          ///< time at the end of the step [s]
+  InterfaceTransfer applied;  ///< the averaged load the FE step carried
+  /// Work of that load on the FE surface during the FE step, sum F_i . du_i [J].
+  double fe_work = 0.0;
+  /// Work done by the spheres on the surface during this step's DEM sub-steps [J].
+  double dem_work = 0.0;
+};
+
+/// The subcycling driver (see the file comment for the order of operations).
+class SubcyclingDriver {
+ public:
+  /// Couples `dem` and `fe` through `interface`, whose surface must be the FE
+  /// side's coupled surface and which must be one of the DEM side's
+  /// boundaries. All three are kept by reference. Throws std::invalid_argument
+  /// for substeps < 1, dem_time_step <= 0, or subdomain/interface times that
+  /// do not agree.
+  SubcyclingDriver(TimeSteppingSubdomain& dem, TimeSteppingSubdomain& fe,
+                   FeSurfaceBoundary& interface, SubcyclingOptions options);
+
+  /// One FE step and its K DEM sub-steps; returns (and records) its diagnostics.
+  const CoupledStepReport& step();
+  /// Coupled steps until the time reaches `end` [s] (within rounding).
+  void run_until(double end);
+
+  /// Current (common) time [s].
+  [[nodiscard]] double time() const { return fe_.time(); }
+  /// The FE step K dt [s].
+  [[nodiscard]] double fe_time_step() const { return options_.substeps * options_.dem_time_step; }
+  /// The options.
+  [[nodiscard]] const SubcyclingOptions& options() const { return options_; }
+  /// Diagnostics of every coupled step so far.
+  [[nodiscard]] const std::vector<CoupledStepReport>& history() const { return history_; }
+  /// Total work done by the spheres on the surface, DEM view [J].
+  [[nodiscard]] double interface_work_dem() const { return work_dem_; }
+  /// Total work done by the interface loads on the FE side, FE view [J].
+  [[nodiscard]] double interface_work_fe() const { return work_fe_; }
+
+ private:
+  TimeSteppingSubdomain& dem_;
+  TimeSteppingSubdomain& fe_;
+  FeSurfaceBoundary& interface_;
+  SubcyclingOptions options_;
+  std::vector<CoupledStepReport> history_;
+  std::vector<Eigen::Vector3d> u_before_, u_after_;
+  double work_dem_ = 0.0, work_fe_ = 0.0;
+};
+
+}  // namespace trackbed::coupling

@@ -1,0 +1,86 @@
+#include "trackbed/coupling/subcycling.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace trackbed::coupling {
+
+TimeSteppingSubdomain::~TimeSteppingSubdomain() = default;
+
+double TimeSteppingSubdomain::mechanical_energy() const {
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+SubcyclingDriver::SubcyclingDriver(TimeSteppingSubdomain& dem, TimeSteppingSubdomain& fe,
+                                   FeSurfaceBoundary& interface, SubcyclingOptions options)
+    : dem_(dem), fe_(fe), interface_(interface), options_(options) {
+  if (options_.substeps < 1) {
+    throw std::invalid_argument(
+        fmt::format("SubcyclingDriver: substeps (DEM steps per FE step) must be >= 1, got {}",
+                    options_.substeps));
+  }
+  if (!(options_.dem_time_step > 0.0) || !std::isfinite(options_.dem_time_step)) {
+    throw std::invalid_argument(
+        fmt::format("SubcyclingDriver: dem_time_step must be a positive time step [s], got {}",
+                    options_.dem_time_step));
+  }
+  const double tol = 1e-9 * fe_time_step();
+  if (std::abs(dem_.time() - fe_.time()) > tol ||
+      std::abs(interface_.current_fe_time() - fe_.time()) > tol) {
+    throw std::invalid_argument(fmt::format(
+        "SubcyclingDriver: the times disagree: DEM '{}' at {} s, FE '{}' at {} s, interface "
+        "FE state at {} s; start all three at the same time (FeSurfaceBoundaryOptions::"
+        "initial_time)",
+        dem_.name(), dem_.time(), fe_.name(), fe_.time(), interface_.current_fe_time()));
+  }
+  const std::size_t n = interface_.surface().node_count();
+  u_before_.resize(n);
+  u_after_.resize(n);
+}
+
+const CoupledStepReport& SubcyclingDriver::step() {
+  CoupledStepReport report;
+  auto& surface = interface_.surface();
+  auto dem_window = [&] {
+    const double w0 = interface_.total_dem_work();
+    for (int k = 0; k < options_.substeps; ++k) dem_.advance(options_.dem_time_step);
+    report.dem_work = interface_.total_dem_work() - w0;
+  };
+  auto fe_step = [&] {
+    report.applied = interface_.hand_off_nodal_forces();
+    const auto applied = interface_.applied_nodal_forces();
+    surface.displacements(u_before_);
+    fe_.advance(fe_time_step());
+    surface.displacements(u_after_);
+    for (std::size_t i = 0; i < u_after_.size(); ++i) {
+      report.fe_work += applied[i].dot(u_after_[i] - u_before_[i]);
+    }
+    interface_.read_fe_state(fe_.time());
+  };
+  if (interface_.motion() == FaceMotion::Predicted) {
+    // DEM window [t_n, t_{n+1}] on the predicted faces, then the FE step under
+    // the average force of that same window.
+    dem_window();
+    fe_step();
+  } else {
+    // FE step under the previous window's average, then the DEM window on the
+    // faces interpolated between the FE states at t_n and t_{n+1}.
+    fe_step();
+    dem_window();
+  }
+  report.time = fe_.time();
+  work_fe_ += report.fe_work;
+  work_dem_ += report.dem_work;
+  history_.push_back(report);
+  return history_.back();
+}
+
+void SubcyclingDriver::run_until(double end) {
+  const double h = fe_time_step();
+  while (time() + 0.5 * h <= end) step();
+}
+
+}  // namespace trackbed::coupling
