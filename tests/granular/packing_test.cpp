@@ -1,0 +1,62 @@
+// Packed ballast layer: a small periodic box settles under gravity (issue 5 tests).
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "trackbed/granular/ballast_pack.hpp"
+#include "trackbed/granular/walls.hpp"
+
+using namespace trackbed::granular;
+
+TEST(Packing, SolidVolumeOfKnownSpheres) {
+  // Two disjoint spheres fully inside, one half inside the box top.
+  const std::vector<Eigen::Vector3d> c{{0.1, 0.1, 0.1}, {0.3, 0.1, 0.1}, {0.2, 0.3, 0.4}};
+  const std::vector<double> r{0.05, 0.05, 0.05};
+  const double v1 = 4.0 / 3.0 * std::numbers::pi * 0.05 * 0.05 * 0.05;
+  const double v = solid_volume_in_box(c, r, {0, 0, 0}, {0.4, 0.4, 0.4}, 0.002);
+  EXPECT_NEAR(v / (2.5 * v1), 1.0, 0.005);
+  // Periodic images: a sphere across the x side counts whole.
+  const std::vector<Eigen::Vector3d> c2{{0.01, 0.2, 0.2}};
+  const double vp = solid_volume_in_box(c2, r, {0, 0, 0}, {0.4, 0.4, 0.4}, 0.002, true, false);
+  EXPECT_NEAR(vp / v1, 1.0, 0.005);
+  const double vn = solid_volume_in_box(c2, r, {0, 0, 0}, {0.4, 0.4, 0.4}, 0.002, false, false);
+  EXPECT_LT(vn / v1, 0.7);
+  // The reference slice volume: (2.0 + 1.5) / 2 * 0.3 * 0.23 m^3.
+  EXPECT_NEAR(PackRegion::reference_slice().volume(), 0.12075, 1e-12);
+  EXPECT_TRUE(PackRegion::reference_slice().contains_xz(1.0, 0.29));
+  EXPECT_FALSE(PackRegion::reference_slice().contains_xz(0.1, 0.29));
+}
+
+// A periodic 0.1 m x 0.1 m box filled to 0.12 m: settles to rest on a plane
+// floor, which then carries exactly the weight (no side walls to take any).
+// The stone is softened (E = 2e7 Pa) to allow a 16x larger time step; the
+// statics tested here do not depend on E. "Slow": skipped under sanitizers.
+TEST(Packing, SlowSmallBoxSettlesFloorCarriesWeight) {
+  ClumpGenerationParams gp;
+  const TemplateLibrary lib =
+      generate_template_library(12, SieveGradation::en13450_31_5_50(), ShapeStatistics{}, gp, 3);
+  PackRegion region = PackRegion::box({0, 0, 0}, {0.1, 0.1, 0.12});
+  region.periodic_x = true;
+  region.periodic_y = true;
+  BallastPackParams p;
+  p.stone.youngs_modulus = 2e7;
+  p.stone.friction = 0.6;
+  p.boundary_material = p.stone;
+  p.trim = false;
+  p.overfill = 1.0;
+  p.seed = 9;
+  auto floor =
+      std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 1);
+  const BallastPack pack = pack_ballast(lib, SieveGradation::en13450_31_5_50(), region, floor, p);
+  const auto& r = pack.report;
+  EXPECT_TRUE(r.settled);
+  EXPECT_GT(r.clumps, 25);
+  // The force on the floor (from the stones) points down and equals the weight.
+  EXPECT_NEAR(-r.floor_reaction.z() / r.weight, 1.0, 0.005);
+  EXPECT_LT(std::abs(r.floor_reaction.x()) + std::abs(r.floor_reaction.y()), 0.005 * r.weight);
+  EXPECT_GT(r.porosity, 0.35);
+  EXPECT_LT(r.porosity, 0.50);
+  EXPECT_LT(r.max_overlap_ratio, 0.05);
+  EXPECT_GT(r.coordination_number, 3.0);
+  for (const auto& c : pack.clumps) EXPECT_GT(c.position.z(), 0.0);
+}
