@@ -14,6 +14,10 @@
 namespace trackbed::continuum {
 namespace {
 
+/// Colours with fewer elements run serially: a parallel region costs more than
+/// a few element kernels, above all on a loaded machine.
+constexpr std::ptrdiff_t kMinParallelElements = 16;
+
 using Mat3x20 = Eigen::Matrix<double, 3, 20>;
 using Mat6x60 = Eigen::Matrix<double, 6, 60>;
 using Mat60 = Eigen::Matrix<double, 60, 60>;
@@ -295,7 +299,7 @@ void Model::assemble_mass() {
   double* values = mass_.valuePtr();
   for (const auto& elems : colours_) {
     const auto count = static_cast<std::ptrdiff_t>(elems.size());
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (count >= kMinParallelElements)
     for (std::ptrdiff_t k = 0; k < count; ++k) {
       const auto e = elems[static_cast<std::size_t>(k)];
       const double rho =
@@ -324,7 +328,7 @@ const SparseMatrix& Model::elastic_stiffness() {
   double* values = elastic_.valuePtr();
   for (const auto& elems : colours_) {
     const auto count = static_cast<std::ptrdiff_t>(elems.size());
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (count >= kMinParallelElements)
     for (std::ptrdiff_t k = 0; k < count; ++k) {
       const auto e = elems[static_cast<std::size_t>(k)];
       const Mat3x20 x = element_coords(mesh_, e);
@@ -366,7 +370,7 @@ void Model::evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMat
   const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
   for (const auto& elems : colours_) {
     const auto count = static_cast<std::ptrdiff_t>(elems.size());
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (count >= kMinParallelElements)
     for (std::ptrdiff_t k = 0; k < count; ++k) {
       const auto e = elems[static_cast<std::size_t>(k)];
       const auto& conn = mesh_.elements[static_cast<std::size_t>(e)];

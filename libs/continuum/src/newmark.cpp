@@ -197,7 +197,7 @@ StepReport Newmark::step(double dt) {
     if (!std::isfinite(rn))
       throw std::runtime_error(fmt::format("Newmark: non-finite residual at t = {} s", t1));
     const double ref = std::max({f_alpha.norm(), inertia.norm(), fint_alpha.norm(), 1e-300});
-    const bool energy_ok = rep.energy_norms.empty() ||
+    const bool energy_ok = options_.newton.energy_tolerance <= 0.0 || rep.energy_norms.empty() ||
                            rep.energy_norms.back() <= options_.newton.energy_tolerance * energy0;
     if ((rn <= options_.newton.residual_tolerance * ref && (energy_ok || linear)) || rn == 0.0) {
       rep.converged = true;

@@ -95,7 +95,7 @@ bool StaticSolver::increment(const Eigen::VectorXd& f_target, const Eigen::Vecto
     report.residual_norms.push_back(rn);
     if (!std::isfinite(rn)) return false;
     const double ref = std::max({f_target.norm(), f_int.norm(), 1e-300});
-    const bool energy_ok = report.energy_norms.empty() ||
+    const bool energy_ok = options_.energy_tolerance <= 0.0 || report.energy_norms.empty() ||
                            report.energy_norms.back() <= options_.energy_tolerance * energy0;
     if (rn <= options_.residual_tolerance * ref && (energy_ok || rn == 0.0)) {
       report.converged = true;

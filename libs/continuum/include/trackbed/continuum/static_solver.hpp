@@ -17,7 +17,8 @@ struct NewtonOptions {
   /// Converged when ||r_free|| <= residual_tolerance * max(||f_ext_free||, ||reactions||,
   /// ||f_int||)
   double residual_tolerance = 1e-8;
-  /// ... and |du . r| <= energy_tolerance * (first iteration's |du . r|).
+  /// ... and |du . r| <= energy_tolerance * (first iteration's |du . r|); <= 0 disables
+  /// the energy check.
   double energy_tolerance = 1e-14;
   /// Modified Newton: reuse the elastic (initial-stiffness) factorisation in every
   /// iteration and step instead of refactorising the consistent tangent.
