@@ -67,6 +67,8 @@ struct ContactHistory {
   double damping_time = -1.0;
   /// Tangential stiffness of the previous step [N/m] (for energy bookkeeping).
   double tangential_stiffness = 0.0;
+  /// Normal damping force of the previous step [N] (for energy bookkeeping).
+  double damping_force = 0.0;
 };
 
 /// Geometry and kinematics of one contact, as the kernel needs them.
@@ -194,7 +196,11 @@ inline ContactForce contact_force(const PairConstants& p, const ContactGeometry&
   out.normal_force = fn;
   out.force = fn * g.normal;
   out.elastic_energy = Normal::energy(kn, xn, sqrt_xn);
-  out.dissipated = f_damp * rate * dt;
+  // Work of the damping force as velocity Verlet applies it: a force acts over the
+  // half steps on both sides of its evaluation, so each step books half of the last
+  // force and half of this one against this step's overlap rate.
+  out.dissipated = 0.5 * (h.damping_force + f_damp) * rate * dt;
+  h.damping_force = f_damp;
   if constexpr (Tangential::kActive) {
     // Rotate the spring into the current tangent plane, keeping its length.
     Eigen::Vector3d s = h.shear;
@@ -205,24 +211,30 @@ inline ContactForce contact_force(const PairConstants& p, const ContactGeometry&
       if (t2 > 0.0) s *= std::sqrt(s2 / t2);
     }
     const Eigen::Vector3d vt = g.velocity - vn * g.normal;
-    s += vt * dt;
+    const Eigen::Vector3d ds = vt * dt;
+    const double kt_old = h.tangential_stiffness;
+    const Eigen::Vector3d f_old = -kt_old * s;  // last step's force, in today's tangent plane
+    s += ds;
     const double kt = Normal::shear_stiffness(p, g.effective_radius, sqrt_xn);
-    // Energy created/removed by the stiffness change at fixed elongation (incremental law).
-    out.dissipated -= 0.5 * (kt - h.tangential_stiffness) * s2;
     Eigen::Vector3d ft = -kt * s;
     const double ft2 = ft.squaredNorm();
-    const double cap = p.friction * std::abs(fn);
+    const double cap = p.friction * fn;
     if (ft2 > cap * cap) {
-      const double scale = cap / std::sqrt(ft2);
-      const double e_before = 0.5 * kt * s.squaredNorm();
+      // Gross slip: rescale the spring so that |Fs| = mu Fn, eq. (3).
+      const double scale = ft2 > 0.0 ? cap / std::sqrt(ft2) : 0.0;
       s *= scale;
       ft *= scale;
-      out.dissipated += e_before * (1.0 - scale * scale);
     }
+    // Energy: the work the bodies did on the spring over the step (trapezoidal in the
+    // force, like the velocity-Verlet kicks) minus the change of its stored energy is
+    // what slip (and the incremental stiffness change) dissipated.
+    const double work_in = -0.5 * (f_old + ft).dot(ds);
+    const double u_old = 0.5 * kt_old * s2, u_new = 0.5 * kt * s.squaredNorm();
+    out.dissipated += work_in - (u_new - u_old);
     h.shear = s;
     h.tangential_stiffness = kt;
     out.force += ft;
-    out.elastic_energy += 0.5 * kt * s.squaredNorm();
+    out.elastic_energy += u_new;
   }
   return out;
 }

@@ -1,0 +1,154 @@
+// Engine-level checks: save/restore equivalence, settling column (weight, energy).
+#include "trackbed/granular/engine.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <memory>
+#include <random>
+#include <sstream>
+
+#include "trackbed/granular/walls.hpp"
+
+using namespace trackbed::granular;
+
+namespace {
+
+// Asymmetric 3-sphere clump (cannot roll), mass properties of its own (principal frame).
+ClumpTemplate three_sphere(double r, double density) {
+  const double m = 3 * 4.0 / 3.0 * 3.141592653589793 * r * r * r * density;
+  return ClumpTemplate::from_principal(
+      {Eigen::Vector3d(0.8 * r, -0.3 * r, 0), Eigen::Vector3d(-0.8 * r, -0.3 * r, 0),
+       Eigen::Vector3d(0, 0.6 * r, 0)},
+      {r, r, 0.8 * r}, m, Eigen::Vector3d(0.9, 1.2, 1.9) * m * r * r * 0.4);
+}
+
+// A column of clumps above a floor plane with two side planes in x.
+Engine make_column(int threads, int layers, std::shared_ptr<PlaneWall>* floor_out = nullptr,
+                   bool side_walls = true) {
+  EngineSettings s;
+  s.threads = threads;
+  Engine eng(s);
+  Material m;
+  m.restitution = 0.3;
+  m.friction = 0.5;
+  eng.add_material(m);
+  const double r = 0.01;
+  const int t = eng.add_template(three_sphere(r, m.density));
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < layers; ++k)
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        ClumpInit init;
+        init.position = Eigen::Vector3d(0.045 * (i - 1), 0.045 * (j - 1), 0.025 + 0.045 * k) +
+                        0.003 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+        init.orientation = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized();
+        init.velocity = 0.1 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+        eng.add_clump(t, init);
+      }
+  auto floor =
+      std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 0);
+  eng.add_boundary(floor);
+  if (side_walls) {
+    eng.add_boundary(std::make_shared<PlaneWall>("left", Eigen::Vector3d(-0.075, 0, 0),
+                                                 Eigen::Vector3d::UnitX(), 0));
+    TriangleMesh box;
+    box.add_box(Eigen::Vector3d(0.075, -0.2, -0.1), Eigen::Vector3d(0.2, 0.2, 0.5));
+    eng.add_boundary(std::make_shared<RigidWall>("right", box, 0));
+  }
+  if (floor_out) *floor_out = floor;
+  return eng;
+}
+
+bool bit_equal(std::span<const Eigen::Vector3d> a, std::span<const Eigen::Vector3d> b) {
+  return a.size() == b.size() &&
+         std::memcmp(a.data(), b.data(), a.size() * sizeof(Eigen::Vector3d)) == 0;
+}
+
+}  // namespace
+
+TEST(SaveRestore, ContinuationIsBitIdentical) {
+  for (int threads : {1, 2}) {
+    Engine a = make_column(threads, 4);
+    a.step(20000);
+    std::stringstream state;
+    a.save(state);
+    a.step(3000);
+
+    Engine b = make_column(threads, 4);
+    b.load(state);
+    EXPECT_EQ(b.step_count(), 20000);
+    b.step(3000);
+    EXPECT_TRUE(bit_equal(a.sphere_positions(), b.sphere_positions())) << "threads " << threads;
+    EXPECT_TRUE(bit_equal(a.clump_velocities(), b.clump_velocities())) << "threads " << threads;
+    EXPECT_EQ(a.time(), b.time());
+    EXPECT_EQ(a.energies().dissipated, b.energies().dissipated);
+    EXPECT_EQ(a.neighbor_stats().builds, b.neighbor_stats().builds);
+    EXPECT_GT(a.contacts().size(), 10u);  // histories were live across the save
+  }
+}
+
+TEST(SaveRestore, LoadRejectsDifferentSetup) {
+  Engine a = make_column(1, 2);
+  a.step(10);
+  std::stringstream state;
+  a.save(state);
+  Engine b = make_column(1, 3);
+  EXPECT_THROW(b.load(state), std::runtime_error);
+}
+
+TEST(SettlingColumn, ReachesRestWithFloorCarryingTheWeight) {
+  std::shared_ptr<PlaneWall> floor;
+  Engine eng = make_column(2, 4, &floor, /*side_walls=*/false);
+  eng.step(1);  // the clumps start apart: no elastic energy is missed at t = 0
+  const Energies e0 = eng.energies();
+  ASSERT_EQ(e0.elastic, 0.0);
+  double mass = 0.0;
+  for (std::size_t c = 0; c < eng.clump_count(); ++c)
+    mass += eng.clump_state(static_cast<int>(c)).mass;
+  const double weight = mass * 9.81;
+  double released = 0.0, kinetic = 0.0;
+  for (int k = 0; k < 40 && !(released > 0.0 && kinetic < 1e-5 * released); ++k) {
+    eng.step(5000);
+    const Energies e = eng.energies();
+    released =
+        e0.gravitational - e.gravitational + e0.kinetic_translational + e0.kinetic_rotational;
+    kinetic = e.kinetic_translational + e.kinetic_rotational;
+  }
+  ASSERT_GT(released, 0.0);
+  // At rest: kinetic energy a negligible fraction of what was released.
+  EXPECT_LT(kinetic, 1e-5 * released) << "t = " << eng.time();
+  // The floor carries the whole weight.
+  EXPECT_NEAR(-floor->force().z(), weight, 0.005 * weight);
+  // Energy balance: kinetic + gravitational + elastic + dissipated is conserved.
+  const double drift = eng.energies().balance() - e0.balance();
+  EXPECT_LT(std::abs(drift), 0.01 * released)
+      << "dissipated " << eng.energies().dissipated << " of " << released;
+  EXPECT_GT(eng.coordination_number(), 2.0);
+}
+
+TEST(EngineSetup, ClearErrors) {
+  Engine eng;
+  EXPECT_THROW(eng.add_template(ClumpTemplate::sphere(0.01, 2000.0)),
+               std::invalid_argument);  // no material
+  eng.add_material(Material{});
+  EXPECT_THROW(eng.add_clump(3, {}), std::invalid_argument);
+  ClumpTemplate bad = ClumpTemplate::sphere(0.01, 2000.0);
+  bad.principal_moments = Eigen::Vector3d(1, 1, 5);
+  EXPECT_THROW(eng.add_template(bad), std::invalid_argument);
+  EngineSettings s;
+  s.time_step_fraction = 2.0;
+  EXPECT_THROW(Engine{s}, std::invalid_argument);
+}
+
+TEST(EngineSetup, TimeStepFromEq7And8) {
+  Engine eng;
+  Material m;
+  eng.add_material(m);
+  eng.add_clump(eng.add_template(ClumpTemplate::sphere(0.0175, m.density)), {});
+  eng.add_clump(eng.add_template(ClumpTemplate::sphere(0.01, m.density)), {});
+  EXPECT_NEAR(eng.estimate_time_step(), 0.2 * rayleigh_time_step(m, 0.01), 1e-18);
+  eng.step();
+  EXPECT_DOUBLE_EQ(eng.time_step(), eng.estimate_time_step());
+}
