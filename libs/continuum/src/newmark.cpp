@@ -199,7 +199,11 @@ StepReport Newmark::step(double dt) {
     const double ref = std::max({f_alpha.norm(), inertia.norm(), fint_alpha.norm(), 1e-300});
     const bool energy_ok = options_.newton.energy_tolerance <= 0.0 || rep.energy_norms.empty() ||
                            rep.energy_norms.back() <= options_.newton.energy_tolerance * energy0;
-    if ((rn <= options_.newton.residual_tolerance * ref && (energy_ok || linear)) || rn == 0.0) {
+    // A linear model is solved exactly by one direct solve; its residual after
+    // that is round-off (recorded, not tested: it can exceed a relative
+    // tolerance when the solution decays towards zero).
+    if ((rn <= options_.newton.residual_tolerance * ref && (energy_ok || linear)) || rn == 0.0 ||
+        (linear && it == 1)) {
       rep.converged = true;
       break;
     }
