@@ -299,29 +299,44 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   const int n_pour =
       static_cast<int>(std::ceil(box_volume * (1.0 - params.porosity_guess) / mean_volume));
 
-  // 2. Placement without overlap: a cubic cell grid of size 2 R_max above the
-  //    floor; each clump's bounding sphere stays inside its cell (jitter within
-  //    the slack), random template and orientation.
-  const double cell = 2.0 * max_bound * 1.02;
-  const int nx = std::max(1, static_cast<int>(std::floor((ext.x1 - ext.x0) / cell)));
-  const int ny = std::max(1, static_cast<int>(std::floor(width / cell)));
-  const double cx = (ext.x1 - ext.x0) / nx, cy = width / ny;
+  // 2. Placement without overlap: ballistic deposition of bounding spheres.
+  //    Each clump gets a random template, orientation and (x, y); its centre
+  //    goes to the lowest height at which its bounding sphere clears the floor
+  //    level and every bounding sphere placed before (minimum image across
+  //    periodic sides). Compact (a few bed heights tall), so the pour is short.
   ShapeRandom rng(params.seed);
   std::vector<PackedClump> poured;
+  std::vector<double> bound;  // bounding radius of each poured clump
+  const double lx = ext.x1 - ext.x0;
+  const double gap = 0.02 * max_bound;  // clearance between bounding spheres [m]
+  double top = ext.z0;
   for (int k = 0; k < n_pour; ++k) {
-    const int layer = k / (nx * ny), in_layer = k % (nx * ny);
-    const int ix = in_layer % nx, iy = in_layer / nx;
     PackedClump c;
     c.template_id = static_cast<int>(rng.next() % library.shapes.size());
     const double rb = library.shapes[static_cast<std::size_t>(c.template_id)].bounding_radius();
-    const Eigen::Vector3d slack(0.5 * cx - rb, 0.5 * cy - rb, 0.5 * cell - rb);
-    c.position = Eigen::Vector3d(ext.x0 + (ix + 0.5) * cx, region.y_min + (iy + 0.5) * cy,
-                                 ext.z0 + (layer + 0.5) * cell + 0.01 * cell);
-    for (int a = 0; a < 3; ++a) c.position[a] += std::max(0.0, slack[a]) * rng.uniform(-1.0, 1.0);
+    auto coord = [&](double lo, double len, bool periodic) {
+      if (periodic) return lo + len * rng.uniform();
+      if (len <= 2.0 * rb) return lo + 0.5 * len;
+      return lo + rb + (len - 2.0 * rb) * rng.uniform();
+    };
+    const double x = coord(ext.x0, lx, region.periodic_x);
+    const double y = coord(region.y_min, width, region.periodic_y);
+    double z = ext.z0 + rb + gap;
+    for (std::size_t j = 0; j < poured.size(); ++j) {
+      double dx = x - poured[j].position.x(), dy = y - poured[j].position.y();
+      if (region.periodic_x) dx -= lx * std::round(dx / lx);
+      if (region.periodic_y) dy -= width * std::round(dy / width);
+      const double reach = rb + bound[j] + gap;
+      const double d2 = dx * dx + dy * dy;
+      if (d2 >= reach * reach) continue;
+      z = std::max(z, poured[j].position.z() + std::sqrt(reach * reach - d2));
+    }
+    c.position = Eigen::Vector3d(x, y, z);
     c.orientation = random_orientation(rng);
     poured.push_back(c);
+    bound.push_back(rb);
+    top = std::max(top, z + rb);
   }
-  const double top = ext.z0 + (n_pour / (nx * ny) + 1) * cell;
 
   double total_mass = 0.0;
   for (const auto& c : poured) total_mass += pack.templates[c.template_id].mass;
