@@ -29,7 +29,8 @@ struct MassProperties {
   /// sign convention: the largest-magnitude component of columns 0 and 1 is positive.
   Eigen::Matrix3d principal_axes = Eigen::Matrix3d::Identity();
   /// Error estimate of `volume` [m^3]: |V(n) - V(n/2)|, the change from halving
-  /// the resolution (conservative, since the error falls with n).
+  /// the resolution. An estimate, not a strict bound: on two overlapping spheres
+  /// it is 1-6x the true error, on a single sphere 0.45x (true 1.6e-4 relative).
   double volume_error = 0.0;
   /// Relative error estimate of the principal moments [-], same construction
   /// (max over the three moments of |I(n) - I(n/2)| / I(n)).
