@@ -22,13 +22,14 @@ env["TRACKBED_CALCULIX_CASE_DIR"] = work
 # Ours (Google Benchmark medians; also writes the decks and our displacements).
 out = subprocess.run(
     [bench, "--benchmark_filter=^CalculixCase", "--benchmark_repetitions=%d" % reps,
-     "--benchmark_report_aggregates_only=true", "--benchmark_format=json"],
+     "--benchmark_format=json"],
     env=env, check=True, capture_output=True, text=True).stdout
-ours = {}
+runs = {}
 for b in json.loads(out)["benchmarks"]:
-    if b.get("aggregate_name") == "median":
+    if b.get("run_type", "iteration") == "iteration":
         scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[b["time_unit"]]
-        ours[b["run_name"]] = b["real_time"] * scale
+        runs.setdefault(b.get("run_name", b["name"]), []).append(b["real_time"] * scale)
+ours = {name: statistics.median(t) for name, t in runs.items()}
 
 # CalculiX 2.20 wall times (whole runs: input, assembly, SPOOLES, output).
 def ccx_time(deck):
