@@ -1,10 +1,13 @@
 #include "trackbed/continuum/mesh_generator.hpp"
 
+#include "trackbed/continuum/mesh_io.hpp"
+
 #include "mesh_test_support.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -34,6 +37,16 @@ void expect_throw_mentioning(F&& f, const std::string& what) {
     f();
     ADD_FAILURE() << "expected std::invalid_argument mentioning '" << what << "'";
   } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+  }
+}
+
+template <class F>
+void expect_throw_mentioning_runtime(F&& f, const std::string& what) {
+  try {
+    f();
+    ADD_FAILURE() << "expected std::runtime_error mentioning '" << what << "'";
+  } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
   }
 }
@@ -271,4 +284,31 @@ TEST(MeshValidation, NamesTheOffendingEntity) {
     m.element_block[1] = 3;
     expect_throw_mentioning([&] { tc::validate_mesh(m); }, "element 1 has block 3");
   }
+}
+
+TEST(MeshIo, ReadAndWriteByExtension) {
+  const auto dir = std::filesystem::temp_directory_path() / "trackbed_mesh_io_test";
+  std::filesystem::create_directories(dir);
+  const tc::Mesh mesh = tc::make_track_substructure_mesh();
+  for (const char* ext : {".inp", ".msh"}) {
+    const auto p = dir / (std::string("track") + ext);
+    tc::write_mesh(mesh, p);
+    const tc::Mesh back = tc::read_mesh(p);
+    EXPECT_EQ(back.elements, mesh.elements) << ext;
+    EXPECT_EQ(back.face_sets, mesh.face_sets) << ext;
+    ASSERT_EQ(back.nodes.size(), mesh.nodes.size());
+    for (std::size_t i = 0; i < mesh.nodes.size(); ++i) ASSERT_EQ(back.nodes[i], mesh.nodes[i]);
+  }
+  tc::write_mesh(mesh, dir / "track.vtu");
+  EXPECT_TRUE(std::filesystem::exists(dir / "track.vtu"));
+  expect_throw_mentioning_runtime([&] { (void)tc::read_mesh(dir / "track.stl"); },
+                                  "unknown mesh format '.stl'");
+  // A mesh file that parses but is invalid (here: a node no element uses) is
+  // refused naming the file and the node.
+  tc::Mesh bad = mesh;
+  bad.nodes.emplace_back(9.0, 9.0, 9.0);
+  tc::write_mesh(bad, dir / "bad.inp");
+  expect_throw_mentioning_runtime([&] { (void)tc::read_mesh(dir / "bad.inp"); },
+                                  "bad.inp: mesh: node 6677 is used by no element");
+  std::filesystem::remove_all(dir);
 }

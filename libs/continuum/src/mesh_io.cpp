@@ -1,10 +1,16 @@
 // Mesh validation (declared in mesh.hpp) and format-independent mesh I/O.
+#include "trackbed/continuum/mesh_io.hpp"
+
+#include "trackbed/continuum/abaqus.hpp"
+#include "trackbed/continuum/gmsh.hpp"
 #include "trackbed/continuum/mesh.hpp"
+#include "trackbed/continuum/vtu.hpp"
 
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
@@ -178,6 +184,48 @@ void validate_mesh(const Mesh& mesh, const MeshValidationOptions& options) {
           name, *dup % 6, *dup / 6));
   }
   check_coincident_nodes(mesh, options.coincident_node_tolerance);
+}
+
+namespace {
+std::string lower_extension(const std::filesystem::path& p) {
+  std::string e = p.extension().string();
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+}  // namespace
+
+Mesh read_mesh(const std::filesystem::path& path) {
+  const std::string ext = lower_extension(path);
+  Mesh mesh;
+  if (ext == ".inp") {
+    mesh = read_abaqus_inp(path);
+  } else if (ext == ".msh") {
+    mesh = read_gmsh_msh(path);
+  } else {
+    throw std::runtime_error(fmt::format(
+        "{}: unknown mesh format '{}'; use an Abaqus/CalculiX .inp or a Gmsh .msh (4.1 ASCII)",
+        path.string(), ext));
+  }
+  try {
+    validate_mesh(mesh);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(fmt::format("{}: {}", path.string(), e.what()));
+  }
+  return mesh;
+}
+
+void write_mesh(const Mesh& mesh, const std::filesystem::path& path) {
+  const std::string ext = lower_extension(path);
+  if (ext == ".inp") {
+    write_abaqus_inp(mesh, path);
+  } else if (ext == ".msh") {
+    write_gmsh_msh(mesh, path);
+  } else if (ext == ".vtu") {
+    write_vtu(path, mesh);
+  } else {
+    throw std::runtime_error(
+        fmt::format("{}: unknown mesh format '{}'; write .inp, .msh or .vtu", path.string(), ext));
+  }
 }
 
 }  // namespace trackbed::continuum
