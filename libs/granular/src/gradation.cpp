@@ -114,10 +114,10 @@ Eigen::Vector3d ShapeStatistics::sample_dimensions(double sieve_size, ShapeRando
   }
   if (!(min_ratio > 0.0 && min_ratio < 1.0) || !(elongation_sd >= 0.0) || !(flatness_sd >= 0.0) ||
       !(elongation_mean > 0.0 && elongation_mean <= 1.0) ||
-      !(flatness_mean > 0.0 && flatness_mean <= 1.0)) {
+      !(flatness_mean > 0.0 && flatness_mean <= 1.0) || !(intermediate_per_sieve > 0.0)) {
     throw std::invalid_argument(
-        "ShapeStatistics: means must be in (0, 1], standard deviations >= 0 and min_ratio in "
-        "(0, 1)");
+        "ShapeStatistics: means must be in (0, 1], standard deviations >= 0, min_ratio in "
+        "(0, 1) and intermediate_per_sieve > 0");
   }
   // Truncated normal by rejection (the truncation removes little mass for the defaults).
   auto ratio = [&](double mean, double sd) {
@@ -130,7 +130,7 @@ Eigen::Vector3d ShapeStatistics::sample_dimensions(double sieve_size, ShapeRando
         "choose statistics inside that range",
         mean, sd, min_ratio));
   };
-  const double b = sieve_size;
+  const double b = intermediate_per_sieve * sieve_size;
   const double a = b / ratio(elongation_mean, elongation_sd);
   const double c = b * ratio(flatness_mean, flatness_sd);
   return {a, b, c};

@@ -77,6 +77,10 @@ struct ShapeStatistics {
   double flatness_mean = 0.68;    ///< mean of c/b [-]
   double flatness_sd = 0.10;      ///< standard deviation of c/b [-]
   double min_ratio = 0.45;        ///< lower truncation of both ratios [-], in (0, 1)
+  /// Intermediate size b per sieve size [-], > 0. 1 (default): b = sieve size.
+  /// Larger values calibrate to models with bigger stones per sieve size (see
+  /// docs/notes/clumps.md on the reference slice's clump count).
+  double intermediate_per_sieve = 1.0;
 
   /// Principal sizes (a, b, c) [m] for sieve size `sieve_size` [m].
   /// Throws std::invalid_argument for bad statistics.
