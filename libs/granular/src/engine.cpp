@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <istream>
@@ -87,7 +88,7 @@ struct Engine::Impl {
     std::vector<Eigen::Vector3d> force_on_boundary;
     std::vector<BoundaryKey> new_keys;
     std::vector<ContactHistory> new_hist;
-    std::vector<std::size_t> order;
+    std::vector<std::array<double, 3>> energy;  // elastic, dissipated, power per contact
   };
   std::vector<BoundaryState> bstate;
   // Per-thread force/torque buffers (thread 0 writes the engine arrays directly).
@@ -605,20 +606,27 @@ void Engine::compute_forces() {
     bs.force_on_boundary.resize(nb);
     const PairConstants* prow = pair_.data() + static_cast<std::size_t>(bnd.material());
     const std::size_t nm = materials_.size();
-    std::size_t o = 0;
+    for (std::size_t k = 0; k < nb; ++k)
+      if (bs.found[k].sphere < 0 || bs.found[k].sphere >= n)
+        throw std::runtime_error(fmt::format("boundary '{}' reported sphere {} of {}", bnd.name(),
+                                             bs.found[k].sphere, n));
+    bs.energy.resize(nb);
+    const std::int64_t nbi = static_cast<std::int64_t>(nb);
+    const int bteam = nb >= 512 ? m.team : 1;
+    // Forces per contact in parallel (histories found by binary search of last step's
+    // sorted keys); the sums onto spheres and energies follow serially, in order.
     dispatch_contact_model(settings_.contact, [&](auto normal, auto damping, auto tangential) {
       using N = decltype(normal);
       using D = decltype(damping);
       using T = decltype(tangential);
-      for (std::size_t k = 0; k < nb; ++k) {
-        const BoundaryContact& c = bs.found[k];
-        if (c.sphere < 0 || c.sphere >= n)
-          throw std::runtime_error(
-              fmt::format("boundary '{}' reported sphere {} of {}", bnd.name(), c.sphere, n));
+#pragma omp parallel for schedule(static) num_threads(bteam)
+      for (std::int64_t k = 0; k < nbi; ++k) {
+        const BoundaryContact& c = bs.found[static_cast<std::size_t>(k)];
         const BoundaryKey key{c.sphere, c.feature};
-        while (o < bs.keys.size() && bs.keys[o] < key) ++o;
-        ContactHistory h =
-            (o < bs.keys.size() && bs.keys[o] == key) ? bs.hist[o] : ContactHistory{};
+        const auto it = std::lower_bound(bs.keys.begin(), bs.keys.end(), key);
+        ContactHistory h = (it != bs.keys.end() && *it == key)
+                               ? bs.hist[static_cast<std::size_t>(it - bs.keys.begin())]
+                               : ContactHistory{};
         const auto i = static_cast<std::size_t>(c.sphere);
         ContactGeometry g;
         g.normal = c.normal;
@@ -629,16 +637,23 @@ void Engine::compute_forces() {
         g.effective_mass = sphere_mass_[i];
         const PairConstants& p = prow[static_cast<std::size_t>(sphere_material_[i]) * nm];
         const ContactForce cf = contact_force<N, D, T>(p, g, h, dt_);
-        sphere_f_[i] += cf.force;
-        sphere_t_[i] += arm.cross(cf.force);
-        bs.force_on_boundary[k] = -cf.force;
-        bs.new_keys[k] = key;
-        bs.new_hist[k] = h;
-        elastic += cf.elastic_energy;
-        dissipated += cf.dissipated;
-        boundary_power += cf.force.dot(c.velocity);
+        bs.force_on_boundary[static_cast<std::size_t>(k)] = -cf.force;
+        bs.new_keys[static_cast<std::size_t>(k)] = key;
+        bs.new_hist[static_cast<std::size_t>(k)] = h;
+        bs.energy[static_cast<std::size_t>(k)] = {cf.elastic_energy, cf.dissipated,
+                                                  cf.force.dot(c.velocity)};
       }
     });
+    for (std::size_t k = 0; k < nb; ++k) {
+      const BoundaryContact& c = bs.found[k];
+      const auto i = static_cast<std::size_t>(c.sphere);
+      const Eigen::Vector3d f = -bs.force_on_boundary[k];
+      sphere_f_[i] += f;
+      sphere_t_[i] += (c.point - sphere_x_[i]).cross(f);
+      elastic += bs.energy[k][0];
+      dissipated += bs.energy[k][1];
+      boundary_power += bs.energy[k][2];
+    }
     bs.keys.swap(bs.new_keys);
     bs.hist.swap(bs.new_hist);
     bnd.apply_contact_forces(bs.found, bs.force_on_boundary);
@@ -830,6 +845,46 @@ NeighborStats Engine::neighbor_stats() const {
       sphere_count() ? static_cast<double>(s.pairs) / static_cast<double>(sphere_count()) : 0.0;
   s.steps_since_build = impl_->steps_since_build;
   return s;
+}
+
+void Engine::evaluate_contact_forces() {
+  prepare();
+  if (impl_->need_build) {
+    update_spheres();
+    rebuild_neighbors();
+  }
+  compute_forces();
+}
+
+namespace {
+template <class T>
+std::size_t bytes(const std::vector<T>& v) {
+  return v.capacity() * sizeof(T);
+}
+}  // namespace
+
+std::size_t Engine::memory_bytes() const {
+  const Impl& m = *impl_;
+  std::size_t b = bytes(clump_x_) + bytes(clump_v_) + bytes(clump_l_) + bytes(clump_w_) +
+                  bytes(clump_f_) + bytes(clump_t_) + bytes(clump_q_) + bytes(clump_inertia_) +
+                  bytes(clump_fext_) + bytes(clump_text_) + bytes(clump_mask_) +
+                  bytes(clump_mass_) + bytes(clump_template_) + bytes(clump_first_sphere_) +
+                  bytes(clump_sphere_count_) + bytes(clump_lock_rotation_) +
+                  bytes(m.clump_isotropic);
+  b += bytes(sphere_x_) + bytes(sphere_v_) + bytes(sphere_w_) + bytes(sphere_local_) +
+       bytes(sphere_arm_) + bytes(sphere_f_) + bytes(sphere_t_) + bytes(sphere_radius_) +
+       bytes(sphere_mass_) + bytes(sphere_clump_) + bytes(sphere_material_);
+  b += m.nlist.offsets().size() * sizeof(std::int64_t) +
+       m.nlist.entries().size() * sizeof(NeighborList::Entry) +
+       m.nlist.build_positions().size() * sizeof(Eigen::Vector3d) +
+       2 * sphere_count() * sizeof(std::int32_t);
+  b += bytes(m.hist) + bytes(m.entry_force) + bytes(m.touching);
+  for (const auto& v : m.tforce) b += bytes(v);
+  for (const auto& v : m.ttorque) b += bytes(v);
+  for (const auto& bs : m.bstate)
+    b += bytes(bs.found) + bytes(bs.keys) + bytes(bs.hist) + bytes(bs.force_on_boundary) +
+         bytes(bs.new_keys) + bytes(bs.new_hist) + bytes(bs.energy);
+  return b;
 }
 
 void Engine::save(std::ostream& out) const {

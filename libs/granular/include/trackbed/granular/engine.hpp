@@ -179,6 +179,13 @@ class Engine {
   /// Neighbour-list statistics.
   [[nodiscard]] NeighborStats neighbor_stats() const;
 
+  /// Evaluates all contact forces at the current state without moving anything (for
+  /// kernel benchmarks and diagnostics). Like a step's force pass it advances the
+  /// tangential springs by the current relative velocity times dt.
+  void evaluate_contact_forces();
+  /// Heap memory held by the engine's state and work arrays [bytes] (capacities).
+  [[nodiscard]] std::size_t memory_bytes() const;
+
   /// Writes the complete dynamic state (clumps, contact histories, neighbour lists,
   /// boundary states, time, step, energy accumulators) in a binary format.
   void save(std::ostream& out) const;

@@ -1,0 +1,206 @@
+// Dense-pack DEM benchmarks of issue 3: BM_DensePackSpheres/<threads>,
+// BM_DensePackClumps/<threads> (counter sphere_steps_per_s), kernel passes on a
+// 10,000-sphere pack, cost-per-step scaling in N, and memory per sphere.
+// TRACKBED_BENCH_SMOKE=1 shrinks every problem so that a smoke run takes seconds.
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <string>
+
+#include "trackbed/granular/engine.hpp"
+#include "trackbed/granular/walls.hpp"
+
+using namespace trackbed::granular;
+
+namespace {
+
+bool smoke() {
+  const char* s = std::getenv("TRACKBED_BENCH_SMOKE");
+  return s != nullptr && std::string(s) != "0";
+}
+
+constexpr double kRadius = 0.0175, kPitch = 0.037, kBoxX = 0.23, kBoxY = 2.0, kDt = 1.343e-5;
+
+Material ballast_material() {
+  Material m;
+  m.density = 2545.0;
+  m.youngs_modulus = 5e9;
+  m.poisson_ratio = 0.22;
+  m.friction = 0.5;
+  m.restitution = 0.5;
+  return m;
+}
+
+EngineSettings pack_settings(int threads) {
+  EngineSettings s;
+  s.threads = threads;
+  s.time_step = kDt;
+  s.skin = 0.1 * 2.0 * kRadius;
+  // Hertz, mass-velocity damping calibrated to e = 0.5 (speed-independent, the
+  // coefficientRestitution form of LIGGGHTS' hertz model), Mindlin history friction.
+  s.contact.normal = NormalModel::Hertz;
+  s.contact.damping = DampingModel::MassVelocity;
+  s.contact.tangential = TangentialModel::CoulombHistory;
+  s.track_energy = false;
+  return s;
+}
+
+void add_box(Engine& eng) {
+  eng.add_boundary(
+      std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 0));
+  eng.add_boundary(
+      std::make_shared<PlaneWall>("x0", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX(), 0));
+  eng.add_boundary(std::make_shared<PlaneWall>("x1", Eigen::Vector3d(kBoxX, 0, 0),
+                                               -Eigen::Vector3d::UnitX(), 0));
+  eng.add_boundary(
+      std::make_shared<PlaneWall>("y0", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY(), 0));
+  eng.add_boundary(std::make_shared<PlaneWall>("y1", Eigen::Vector3d(0, kBoxY, 0),
+                                               -Eigen::Vector3d::UnitY(), 0));
+}
+
+// The issue's clump: 6 spheres of R at (+-0.0125,0,0), (0,+-0.009,0), (0,0,+-0.006);
+// principal moments of the union by a voxel count (overlaps counted once).
+ClumpTemplate six_sphere_clump(double density) {
+  std::vector<Eigen::Vector3d> p{{0.0125, 0, 0}, {-0.0125, 0, 0}, {0, 0.009, 0},
+                                 {0, -0.009, 0}, {0, 0, 0.006},   {0, 0, -0.006}};
+  std::vector<double> r(6, kRadius);
+  const int n = 80;
+  const double lo = -0.0125 - kRadius, h = 2 * (0.0125 + kRadius) / n;
+  double vol = 0.0;
+  Eigen::Vector3d second = Eigen::Vector3d::Zero();
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k) {
+        const Eigen::Vector3d x(lo + (i + 0.5) * h, lo + (j + 0.5) * h, lo + (k + 0.5) * h);
+        bool inside = false;
+        for (const auto& c : p) inside = inside || (x - c).squaredNorm() < kRadius * kRadius;
+        if (!inside) continue;
+        vol += h * h * h;
+        second += x.cwiseProduct(x) * h * h * h;
+      }
+  const double m = vol * density;
+  // Symmetric shape: principal axes are the coordinate axes, centre of mass at 0.
+  const Eigen::Vector3d moments(density * (second[1] + second[2]),
+                                density * (second[0] + second[2]),
+                                density * (second[0] + second[1]));
+  return ClumpTemplate::from_principal(p, r, m, moments);
+}
+
+struct PackSize {
+  int nx, ny, nz;
+  std::int64_t settle, timed;
+};
+
+// TRACKBED_BENCH_SETTLE / TRACKBED_BENCH_TIMED override the step counts (quick looks).
+std::int64_t env_steps(const char* name, std::int64_t fallback) {
+  const char* s = std::getenv(name);
+  return s != nullptr ? std::atoll(s) : fallback;
+}
+PackSize sphere_pack_size() {
+  PackSize p = smoke() ? PackSize{3, 6, 4, 200, 50} : PackSize{6, 52, 32, 30000, 10000};
+  p.settle = env_steps("TRACKBED_BENCH_SETTLE", p.settle);
+  p.timed = env_steps("TRACKBED_BENCH_TIMED", p.timed);
+  return p;
+}
+PackSize clump_pack_size() {
+  PackSize p = smoke() ? PackSize{2, 4, 3, 200, 50} : PackSize{4, 36, 12, 45000, 5000};
+  p.settle = env_steps("TRACKBED_BENCH_SETTLE", p.settle);
+  p.timed = env_steps("TRACKBED_BENCH_TIMED", p.timed);
+  return p;
+}
+
+// Builds the pack: spheres (or clumps) on a jittered lattice, small random velocities.
+Engine build_pack(bool clumps, int threads) {
+  Engine eng(pack_settings(threads));
+  const Material m = ballast_material();
+  eng.add_material(m);
+  const PackSize ps = clumps ? clump_pack_size() : sphere_pack_size();
+  const int tpl = eng.add_template(clumps ? six_sphere_clump(m.density)
+                                          : ClumpTemplate::sphere(kRadius, m.density));
+  std::mt19937_64 rng(2024);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  // Clumps are about 2 R + 0.025 m long: a wider lattice (1728 = 4 x 36 x 12 clumps).
+  const double pitch_xy = clumps ? 0.0575 : kPitch, pitch_z = clumps ? 0.062 : kPitch;
+  const double x0 = 0.5 * (kBoxX - (ps.nx - 1) * pitch_xy),
+               y0 = 0.5 * (kBoxY - (ps.ny - 1) * pitch_xy);
+  for (int k = 0; k < ps.nz; ++k)
+    for (int j = 0; j < ps.ny; ++j)
+      for (int i = 0; i < ps.nx; ++i) {
+        ClumpInit init;
+        init.position = Eigen::Vector3d(x0 + i * pitch_xy, y0 + j * pitch_xy,
+                                        (clumps ? 0.04 : kRadius + 0.001) + k * pitch_z) +
+                        0.0005 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+        init.velocity = 0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+        if (clumps)
+          init.orientation = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized();
+        eng.add_clump(tpl, init);
+      }
+  add_box(eng);
+  return eng;
+}
+
+// The settled pack, computed once per process and kept as a saved state.
+const std::string& settled_state(bool clumps) {
+  static std::map<bool, std::string> cache;
+  auto it = cache.find(clumps);
+  if (it != cache.end()) return it->second;
+  Engine eng = build_pack(clumps, 0);
+  eng.step(clumps ? clump_pack_size().settle : sphere_pack_size().settle);
+  std::ostringstream out;
+  eng.save(out);
+  return cache[clumps] = out.str();
+}
+
+void dense_pack(benchmark::State& state, bool clumps) {
+  const int threads = static_cast<int>(state.range(0));
+  const std::string& saved = settled_state(clumps);
+  const std::int64_t steps = clumps ? clump_pack_size().timed : sphere_pack_size().timed;
+  double coordination = 0.0, seconds = 0.0;
+  std::size_t spheres = 0;
+  std::int64_t iterations = 0;
+  for (auto _ : state) {
+    Engine eng = build_pack(clumps, threads);
+    std::istringstream in(saved);
+    eng.load(in);
+    eng.step(1);  // warm caches and thread buffers outside the timing
+    const auto t0 = std::chrono::steady_clock::now();
+    eng.step(steps);
+    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    state.SetIterationTime(dt);
+    seconds += dt;
+    ++iterations;
+    coordination =
+        static_cast<double>(eng.contacts().size()) / static_cast<double>(eng.sphere_count());
+    spheres = eng.sphere_count();
+  }
+  // Wall-clock throughput of the timed dense phase (not CPU time, which counts every thread).
+  state.counters["sphere_steps_per_s"] = static_cast<double>(spheres) * static_cast<double>(steps) *
+                                         static_cast<double>(iterations) / seconds;
+  state.counters["spheres"] = static_cast<double>(spheres);
+  state.counters["contacts_per_sphere"] = coordination;
+  state.counters["threads"] = threads;
+}
+
+void BM_DensePackSpheres(benchmark::State& state) { dense_pack(state, false); }
+void BM_DensePackClumps(benchmark::State& state) { dense_pack(state, true); }
+
+BENCHMARK(BM_DensePackSpheres)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseManualTime()
+    ->Iterations(1);
+BENCHMARK(BM_DensePackClumps)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseManualTime()
+    ->Iterations(1);
+
+}  // namespace
