@@ -1,3 +1,4 @@
+#include "model_kinds.hpp"
 #include "trackbed/app/simulation.hpp"
 
 #include <fmt/format.h>
@@ -6,16 +7,10 @@
 
 namespace trackbed::app {
 
-std::unique_ptr<Simulation> make_simulation(const Scenario& s, const SimulationContext&) {
-  throw std::runtime_error(fmt::format(
-      "scenario kind '{}' cannot run yet: the DEM engine and FE solver of trackbed are not "
-      "committed; `trackbed check` validates the scenario",
-      s.kind));
-}
-
-int run_clumps_command(int, int, std::uint64_t, const std::string&) {
-  throw std::runtime_error(
-      "trackbed clumps: the clump generator of trackbed::granular is not there yet");
+std::unique_ptr<Simulation> make_simulation(const Scenario& s, const SimulationContext& ctx) {
+  if (s.kind == "dem") return detail::make_dem_simulation(s, ctx);
+  if (s.kind == "fem") return detail::make_fem_simulation(s, ctx);
+  return detail::make_track_simulation(s, ctx);
 }
 
 }  // namespace trackbed::app

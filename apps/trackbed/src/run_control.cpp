@@ -170,7 +170,8 @@ void BlowupGuard::check(double time, double kinetic_energy, double work_bound, d
   if (work_bound > 0 && kinetic_energy > energy_growth * work_bound) {
     throw BlowupError(fmt::format(
         "blow-up at t = {:.6g} s: kinetic energy {:.3g} J exceeds {:.0f}x the work put in "
-        "({:.3g} J). Likely cause: the explicit step is unstable (lower time.dem_dt_factor) or "
+        "({:.3g} J). Likely cause: the explicit time step is unstable (lower time.dem_dt_factor) "
+        "or "
         "the FE/DEM subcycling feeds energy in (lower time.fe_dem_ratio)",
         time, kinetic_energy, energy_growth, work_bound));
   }

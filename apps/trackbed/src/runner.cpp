@@ -216,22 +216,23 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
                                  ? frames[static_cast<std::size_t>(loop.frame_index)]
                                  : INFINITY;
       const double t_cycle = loop.cycle < cycles ? (loop.cycle + 1) * period : INFINITY;
-      if (t_frame <= sim->time() + 1e-12) {
+      const double eps = 0.5 * sim->time_step() + 1e-12;
+      if (t_frame <= sim->time() + eps) {
         sim->write_frame(static_cast<int>(loop.frame_index));
         ++loop.frame_index;
         continue;
       }
       const double target = std::min({t_csv, t_frame, t_cycle, end});
-      if (sim->time() >= end - 1e-12 && t_frame > end + 1e-12) break;
-      if (target > sim->time() + 1e-12) sim->advance_to(target);
+      if (sim->time() >= end - eps && t_frame > end + 1e-12) break;
+      if (target > sim->time() + eps) sim->advance_to(target);
       sim->check_health();
       const double now = sim->time();
-      if (now >= t_cycle - 1e-12) {
+      if (now >= t_cycle - eps) {
         ++loop.cycle;
         sim->end_cycle(loop.cycle);
         spdlog::info("cycle {}/{} done at t = {:.4f} s", loop.cycle, cycles, now);
       }
-      if (now >= t_csv - 1e-12 || now >= end - 1e-12) {
+      if (now >= t_csv - eps || now >= end - eps) {
         sim->sample(row);
         csv.row(row);
         ++loop.csv_index;
@@ -243,7 +244,7 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
               now));
         }
         const double wall_since = std::chrono::duration<double>(Clock::now() - last_ckpt).count();
-        const bool stop_here = o.stop_at_time >= 0.0 && now >= o.stop_at_time - 1e-12;
+        const bool stop_here = o.stop_at_time >= 0.0 && now >= o.stop_at_time - eps;
         if (stop_requested() || stop_here) {
           save_checkpoint();
           spdlog::warn("stopped at t = {:.6g} s: checkpoint {} written; continue with --resume",

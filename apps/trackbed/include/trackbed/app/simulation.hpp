@@ -33,6 +33,8 @@ class Simulation {
   virtual void advance_to(double t) = 0;
   /// Current simulated time of the loaded stage [s].
   [[nodiscard]] virtual double time() const = 0;
+  /// Granularity of advance_to [s]: afterwards time() is within half of it of the target.
+  [[nodiscard]] virtual double time_step() const = 0;
   /// Names of the time-series columns (the first is "time_s").
   [[nodiscard]] virtual std::vector<std::string> columns() const = 0;
   /// Current values of those columns.

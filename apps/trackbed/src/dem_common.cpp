@@ -1,0 +1,95 @@
+#include "dem_common.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+
+namespace trackbed::app::detail {
+
+granular::Material dem_material(const Material& m) {
+  granular::Material g;
+  g.density = m.density;
+  g.youngs_modulus = m.young_modulus;
+  g.poisson_ratio = m.poisson_ratio;
+  g.friction = m.friction;
+  g.restitution = m.restitution;
+  return g;
+}
+
+granular::ContactModel dem_contact_model(const Scenario& s, const std::vector<std::string>& used) {
+  granular::ContactModel c;
+  if (used.empty()) return c;
+  const Material& first = s.material(used.front());
+  for (const auto& n : used) {
+    if (s.material(n).contact_law != first.contact_law) {
+      throw std::invalid_argument(fmt::format(
+          "materials '{}' ({}) and '{}' ({}) ask for different DEM contact laws; the engine uses "
+          "one law for all pairs: set the same contact_law in both",
+          first.name, first.contact_law, n, s.material(n).contact_law));
+    }
+  }
+  if (first.contact_law == "linear") {
+    c.normal = granular::NormalModel::Hooke;
+    c.damping = granular::DampingModel::MassVelocity;
+    c.normal_stiffness = first.normal_stiffness;
+    c.tangential_stiffness = first.shear_stiffness;
+  }
+  return c;
+}
+
+std::vector<Eigen::Vector3d> sphere_contact_forces(const granular::Engine& engine,
+                                                   const std::vector<granular::ContactRecord>& c) {
+  std::vector<Eigen::Vector3d> f(engine.sphere_count(), Eigen::Vector3d::Zero());
+  for (const auto& r : c) {
+    f[static_cast<std::size_t>(r.sphere_a)] += r.force;
+    if (r.sphere_b >= 0) f[static_cast<std::size_t>(r.sphere_b)] -= r.force;
+  }
+  return f;
+}
+
+double max_overlap_ratio(const granular::Engine& engine,
+                         const std::vector<granular::ContactRecord>& c) {
+  const auto radius = engine.sphere_radii();
+  double worst = 0.0;
+  for (const auto& r : c) {
+    double rmin = radius[static_cast<std::size_t>(r.sphere_a)];
+    if (r.sphere_b >= 0) rmin = std::min(rmin, radius[static_cast<std::size_t>(r.sphere_b)]);
+    worst = std::max(worst, r.overlap / rmin);
+  }
+  return worst;
+}
+
+void write_dem_frame(const granular::Engine& engine, const OutputControl& out,
+                     const std::filesystem::path& dir, int frame, double time,
+                     PvdCollection& particles, PvdCollection& chains) {
+  const auto contacts = engine.contacts();
+  auto has = [&](const char* f) {
+    return std::find(out.vtk_fields.begin(), out.vtk_fields.end(), f) != out.vtk_fields.end();
+  };
+  std::vector<Eigen::Vector3d> force;
+  if (has("force")) force = sphere_contact_forces(engine, contacts);
+  ParticleFrame pf;
+  pf.position = engine.sphere_positions();
+  if (has("radius")) pf.radius = engine.sphere_radii();
+  if (has("clump")) pf.clump = engine.sphere_clumps();
+  if (has("velocity")) pf.velocity = engine.sphere_velocities();
+  pf.force = force;
+  const std::string pname = fmt::format("particles_{:06d}.vtp", frame);
+  write_particles_vtp(dir / pname, pf);
+  particles.add(time, pname);
+  if (!out.force_chains) return;
+  std::vector<ChainSegment> seg;
+  const auto x = engine.sphere_positions();
+  for (const auto& r : contacts) {
+    const double fn = std::abs(r.force.dot(r.normal));
+    if (fn < out.force_threshold) continue;
+    const Eigen::Vector3d a = x[static_cast<std::size_t>(r.sphere_a)];
+    const Eigen::Vector3d b = r.sphere_b >= 0 ? x[static_cast<std::size_t>(r.sphere_b)] : r.point;
+    seg.push_back({a, b, fn});
+  }
+  const std::string cname = fmt::format("chains_{:06d}.vtp", frame);
+  write_force_chains_vtp(dir / cname, seg);
+  chains.add(time, cname);
+}
+
+}  // namespace trackbed::app::detail

@@ -1,0 +1,114 @@
+#pragma once
+// Helpers of the end-to-end tests: scenario files in a temporary folder, CSV reading.
+
+#include "trackbed/app/runner.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace trackbed::app::testing {
+
+/// A fresh folder under the system temp dir.
+inline std::filesystem::path fresh_dir(const std::string& name) {
+  const auto d = std::filesystem::temp_directory_path() / ("trackbed_it_" + name);
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+/// Reads a text file.
+inline std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// The example scenario text (examples/scenarios/NAME.toml).
+inline std::string example(const std::string& name) {
+  return read_file(std::filesystem::path(TRACKBED_SOURCE_DIR) / "examples" / "scenarios" /
+                   (name + ".toml"));
+}
+
+/// Replaces the first occurrence of `from` (which must exist).
+inline std::string replace(std::string s, const std::string& from, const std::string& to) {
+  const auto p = s.find(from);
+  EXPECT_NE(p, std::string::npos) << "missing: " << from;
+  if (p == std::string::npos) return s;
+  return s.replace(p, from.size(), to);
+}
+
+/// Writes `text` as dir/scenario.toml and loads it.
+inline Scenario write_scenario(const std::filesystem::path& dir, const std::string& text) {
+  const auto p = dir / "scenario.toml";
+  std::ofstream(p) << text;
+  return load_scenario(p);
+}
+
+/// A CSV file as columns by header name.
+struct Csv {
+  std::vector<std::string> header;
+  std::vector<std::vector<double>> rows;
+  [[nodiscard]] std::size_t col(const std::string& name) const {
+    for (std::size_t i = 0; i < header.size(); ++i) {
+      if (header[i] == name) return i;
+    }
+    ADD_FAILURE() << "no column " << name;
+    return 0;
+  }
+  [[nodiscard]] double last(const std::string& name) const { return rows.back()[col(name)]; }
+};
+
+inline Csv read_csv(const std::filesystem::path& p) {
+  Csv c;
+  std::ifstream in(p);
+  std::string line;
+  bool first = true;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    if (first) {
+      c.header = cells;
+      first = false;
+      continue;
+    }
+    std::vector<double> row;
+    for (const auto& x : cells) row.push_back(std::stod(x));
+    EXPECT_EQ(row.size(), c.header.size());
+    c.rows.push_back(std::move(row));
+  }
+  return c;
+}
+
+/// Checks a binary appended .vtp/.vtu: XML header, declared sizes consistent with the data.
+inline void expect_valid_vtk(const std::filesystem::path& p) {
+  const std::string s = read_file(p);
+  ASSERT_GT(s.size(), 100u) << p;
+  EXPECT_EQ(s.rfind("<?xml", 0), 0u) << p;
+  const auto a = s.find("<AppendedData encoding=\"raw\">");
+  ASSERT_NE(a, std::string::npos) << p;
+  std::size_t pos = s.find('_', a) + 1;
+  // Walk the UInt64-prefixed blocks; they must end exactly at the closing tag.
+  const std::size_t end = s.rfind("\n</AppendedData>");
+  int blocks = 0;
+  while (pos < end) {
+    std::uint64_t n = 0;
+    std::memcpy(&n, s.data() + pos, 8);
+    pos += 8 + n;
+    ++blocks;
+  }
+  EXPECT_EQ(pos, end) << p;
+  EXPECT_GE(blocks, 3) << p;
+  EXPECT_EQ(s.find("nan"), std::string::npos) << p;
+}
+
+}  // namespace trackbed::app::testing
