@@ -5,13 +5,15 @@
 #
 # Usage: benchmarks/peers/run_liggghts_compare.sh [BUILD_DIR] [options]
 #   BUILD_DIR          trackbed build folder holding bench_granular (default build/release;
-#                      relative paths are taken from the repository root)
+#                      relative paths are taken from the repository root; bench_granular is
+#                      rebuilt first when the folder is a configured CMake build)
 #   --reps N           repetitions of every case, medians reported (default 3)
 #   --smoke            tiny runs (LIGGGHTS 300 + 300 steps, TRACKBED_BENCH_SMOKE=1) to check
 #                      that everything runs; the figures then mean nothing
 #   --liggghts-only    skip bench_granular       --ours-only   skip LIGGGHTS
 #   --no-np2           skip the 2-process LIGGGHTS sphere runs
 #   --out DIR          where logs, bench JSON and summary.json go (default BUILD_DIR/peers)
+# Order: bench_granular (all repetitions), then LIGGGHTS interleaved case by case.
 # Cases (benchmarks/peers/liggghts/): in.dense_spheres (9,984 spheres, settle 30,000 steps,
 # time 10,000) and in.dense_clumps (1,728 six-sphere clumps, fix multisphere, settle 45,000,
 # time 5,000); one run takes about 1 min on this 2-core box. LIGGGHTS-PUBLIC's multisphere is
@@ -42,7 +44,7 @@ PY=/usr/bin/python3
 command -v liggghts >/dev/null || { echo "run_liggghts_compare: liggghts not on PATH after install-deps" >&2; exit 1; }
 mkdir -p "$out"
 out=$(cd "$out" && pwd)  # LIGGGHTS runs inside $out/work: every path below is absolute
-rm -f "$out"/liggghts_*.log "$out"/bench_granular.json
+rm -f "$out"/liggghts_*.log "$out"/liggghts_*.cpu "$out"/bench_granular.json
 
 if ((smoke)); then settle_s=300; timed_s=300; settle_c=300; timed_c=300; else
   settle_s=30000; timed_s=10000; settle_c=45000; timed_c=5000; fi
@@ -78,6 +80,27 @@ run_liggghts() {
   grep -a "^Loop time" "$log" | tail -1
 }
 
+# Ours first: one bench_granular process settles each pack once and times the repetitions;
+# the LIGGGHTS repetitions follow (a run cut short still leaves comparable logs).
+ours_arg=()
+if ((do_ours)); then
+  bench="$build/benchmarks/bench_granular"
+  if [[ -f "$build/CMakeCache.txt" ]]; then
+    cmake --build "$build" --target bench_granular  # a no-op when up to date
+  elif [[ ! -x "$bench" ]]; then
+    echo "run_liggghts_compare: no bench_granular in $build; configure it first:" >&2
+    echo "  cmake -S $root -B $build -G Ninja -DCMAKE_BUILD_TYPE=Release" >&2
+    exit 1
+  fi
+  smoke_env=(); ((smoke)) && smoke_env=(TRACKBED_BENCH_SMOKE=1)
+  echo "run_liggghts_compare: bench_granular BM_DensePack, $reps repetition(s) ..."
+  env "${smoke_env[@]}" "$bench" --benchmark_filter='BM_DensePack' --benchmark_format=json \
+      --benchmark_repetitions="$reps" --benchmark_out="$out/bench_granular.json" \
+      --benchmark_out_format=json >/dev/null
+  ours_arg=(--ours "$out/bench_granular.json")
+fi
+
+
 if ((do_lig)); then
   mkdir -p "$out/work"
   have_mpi=0; command -v mpirun >/dev/null && have_mpi=1
@@ -91,24 +114,5 @@ if ((do_lig)); then
   done
 fi
 
-ours_arg=()
-if ((do_ours)); then
-  bench="$build/benchmarks/bench_granular"
-  if [[ ! -x "$bench" ]]; then
-    if [[ -f "$build/CMakeCache.txt" ]]; then
-      cmake --build "$build" --target bench_granular
-    else
-      echo "run_liggghts_compare: no bench_granular in $build; configure it first:" >&2
-      echo "  cmake -S $root -B $build -G Ninja -DCMAKE_BUILD_TYPE=Release" >&2
-      exit 1
-    fi
-  fi
-  smoke_env=(); ((smoke)) && smoke_env=(TRACKBED_BENCH_SMOKE=1)
-  echo "run_liggghts_compare: bench_granular BM_DensePack, $reps repetition(s) ..."
-  env "${smoke_env[@]}" "$bench" --benchmark_filter='BM_DensePack' --benchmark_format=json \
-      --benchmark_repetitions="$reps" --benchmark_out="$out/bench_granular.json" \
-      --benchmark_out_format=json >/dev/null
-  ours_arg=(--ours "$out/bench_granular.json")
-fi
 
 "$PY" "$here/liggghts/compare.py" --logs "$out" "${ours_arg[@]}" --summary "$out/summary.json"

@@ -77,8 +77,15 @@ def collect_ours(path):
             continue
         if "sphere_steps_per_s" not in b:
             raise ValueError(f"{path}: {b['name']} has no user counter sphere_steps_per_s")
-        runs.setdefault((m[1].lower(), int(m[2])), []).append(float(b["sphere_steps_per_s"]))
+        key = (m[1].lower(), int(m[2]))
+        runs.setdefault(key, []).append(float(b["sphere_steps_per_s"]))
+        if "contacts_per_sphere" in b:
+            CONTACTS.setdefault(key, []).append(float(b["contacts_per_sphere"]))
     return runs, data.get("context", {})
+
+
+# contacts_per_sphere counters of our runs (contacts counted once, walls included).
+CONTACTS = {}
 
 
 def med(values):
@@ -134,11 +141,22 @@ def main():
                              med([r["coordination_start"] for r in lruns
                                   if r["coordination_start"] is not None]) if lruns else None})
 
-    print("\nLIGGGHTS contacts per sphere (coordination, sphere-sphere) at start/end of timed phase:")
+    print("\nThe packs: LIGGGHTS coordination Z (sphere-sphere contacts counted at both spheres,")
+    print("walls excluded) at start -> end of the timed phase, and Z/2; trackbed's counter")
+    print("contacts_per_sphere (every contact counted once, wall contacts included) at the end:")
     for r in rows:
-        if r["liggghts_coordination_end"] is not None and r["threads"] == r["liggghts_procs"]:
-            print(f"  {r['case']:8} np{r['liggghts_procs']}: {fmt(r['liggghts_coordination_start'], '.2f')}"
-                  f" -> {fmt(r['liggghts_coordination_end'], '.2f')}")
+        key = (r["case"], r["threads"])
+        lig_ok = r["liggghts_coordination_end"] is not None and r["threads"] == r["liggghts_procs"]
+        if not lig_ok and key not in CONTACTS:
+            continue
+        line = f"  {r['case']:8} {r['threads']}T:"
+        if lig_ok:
+            line += (f" LIGGGHTS np{r['liggghts_procs']} Z {fmt(r['liggghts_coordination_start'], '.2f')}"
+                     f" -> {fmt(r['liggghts_coordination_end'], '.2f')} (Z/2 "
+                     f"{fmt(r['liggghts_coordination_end'] / 2, '.2f')})")
+        if key in CONTACTS:
+            line += f"   trackbed {fmt(med(CONTACTS[key]), '.2f')}"
+        print(line)
 
     print("\nLIGGGHTS share of a core in the timed phase (CPU s / loop s; < 1: it waited for a core):")
     for case in ("spheres", "clumps"):

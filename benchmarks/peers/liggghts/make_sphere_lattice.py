@@ -3,9 +3,10 @@
 
 9,984 spheres of radius 0.0175 m (density 2545 kg/m^3) on a jittered simple-cubic
 lattice of 6 x 52 x 32 sites, pitch 0.037 m, centred in x and y in the
-0.23 m x 2.0 m box, first layer 2.5 mm above the floor; each centre is displaced by a
+0.23 m x 2.0 m box, first layer 1 mm above the floor; each centre is displaced by a
 uniform random jitter of +-0.5 mm per axis (lattice gap 2 mm, so no initial
-overlap) and each sphere gets a uniform random velocity of +-0.05 m/s per axis.
+overlap) and each sphere gets a uniform random velocity of +-0.01 m/s per axis
+(the set-up of bench_granular's BM_DensePackSpheres).
 Deterministic for a given --seed.
 
 Usage: make_sphere_lattice.py OUT.data [--seed N] [--jitter M] [--speed V] [--nz K]
@@ -17,7 +18,7 @@ p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 p.add_argument("out")
 p.add_argument("--seed", type=int, default=20261213)
 p.add_argument("--jitter", type=float, default=0.0005, help="m, per axis, uniform +-")
-p.add_argument("--speed", type=float, default=0.05, help="m/s, per axis, uniform +-")
+p.add_argument("--speed", type=float, default=0.01, help="m/s, per axis, uniform +-")
 p.add_argument("--nz", type=int, default=32, help="lattice layers (32 for the benchmark)")
 p.add_argument("--zhi", type=float, default=1.4, help="box top, m (open: no wall there)")
 a = p.parse_args()
@@ -27,7 +28,7 @@ pitch, radius, density = 0.037, 0.0175, 2545.0
 lx, ly = 0.23, 2.0
 x0 = 0.5 * (lx - (nx - 1) * pitch)
 y0 = 0.5 * (ly - (ny - 1) * pitch)
-z0 = radius + 0.0025
+z0 = radius + 0.001
 if z0 + (nz - 1) * pitch + radius + a.jitter >= a.zhi:
     raise SystemExit(f"make_sphere_lattice: --zhi {a.zhi} m is below the top layer; raise it")
 
