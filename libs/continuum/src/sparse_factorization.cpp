@@ -23,8 +23,14 @@ void eliminate_constraints(SparseMatrix& a, const std::vector<std::uint8_t>& con
 }
 
 struct SparseFactorization::Impl {
+  Impl() {
+    llt.cholmod().print = 0;  // failures are reported through info(), not stderr
+    ldlt.cholmod().print = 0;
+  }
   Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> llt;
   bool llt_analyzed = false;
+  Eigen::CholmodSimplicialLDLT<SparseMatrix, Eigen::Lower> ldlt;
+  bool ldlt_analyzed = false;
   Eigen::SparseLU<SparseMatrix, Eigen::COLAMDOrdering<int>> lu;
   bool lu_analyzed = false;
 };
@@ -44,7 +50,21 @@ void SparseFactorization::factorize(const SparseMatrix& a, bool symmetric) {
     }
     impl_->llt.factorize(a);
     if (impl_->llt.info() == Eigen::Success) {
+      kind_ = Kind::Cholesky;
       cholesky_used_ = true;
+      ready_ = true;
+      return;
+    }
+    // Semi-definite or mildly indefinite (a plastic tangent near a limit
+    // state): LDL^T handles negative and tiny pivots without pivoting.
+    if (!impl_->ldlt_analyzed) {
+      impl_->ldlt.analyzePattern(a);
+      impl_->ldlt_analyzed = true;
+    }
+    impl_->ldlt.factorize(a);
+    if (impl_->ldlt.info() == Eigen::Success) {
+      kind_ = Kind::Ldlt;
+      cholesky_used_ = false;
       ready_ = true;
       return;
     }
@@ -59,13 +79,21 @@ void SparseFactorization::factorize(const SparseMatrix& a, bool symmetric) {
         "SparseFactorization: the system matrix is singular ({}); check that the boundary "
         "conditions remove every rigid-body motion",
         impl_->lu.lastErrorMessage()));
+  kind_ = Kind::Lu;
   cholesky_used_ = false;
   ready_ = true;
 }
 
 Eigen::VectorXd SparseFactorization::solve(const Eigen::VectorXd& b) const {
   if (!ready_) throw std::logic_error("SparseFactorization::solve called before factorize");
-  if (cholesky_used_) return impl_->llt.solve(b);
+  switch (kind_) {
+    case Kind::Cholesky:
+      return impl_->llt.solve(b);
+    case Kind::Ldlt:
+      return impl_->ldlt.solve(b);
+    case Kind::Lu:
+      break;
+  }
   return impl_->lu.solve(b);
 }
 

@@ -3,7 +3,9 @@
 /// Sparse direct solution of the assembled FE systems (DESIGN.md §4): CHOLMOD's
 /// supernodal Cholesky (through Eigen::CholmodSupernodalLLT) for symmetric
 /// positive definite matrices, Eigen's SparseLU for non-symmetric ones
-/// (non-associated Drucker–Prager) or when Cholesky finds the matrix indefinite.
+/// (non-associated Drucker–Prager); when Cholesky finds a symmetric matrix not
+/// positive definite (a plastic tangent near a limit state), CHOLMOD's
+/// simplicial LDL^T is tried before SparseLU.
 /// The symbolic analysis is done once per pattern; `factorize` is called only
 /// when the matrix values changed, and `solve` reuses the factor.
 
@@ -28,7 +30,8 @@ class SparseFactorization {
 
   /// Factorises `a` (pattern analysed on the first call). With symmetric = true
   /// CHOLMOD Cholesky is tried first (lower triangle read); if it fails, or with
-  /// symmetric = false, SparseLU. Throws std::runtime_error if `a` is singular.
+  /// symmetric = false, SparseLU (LDL^T in between for symmetric matrices). Throws
+  /// std::runtime_error if `a` is singular.
   void factorize(const SparseMatrix& a, bool symmetric);
   /// Solves a x = b with the last factor.
   [[nodiscard]] Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
@@ -41,7 +44,9 @@ class SparseFactorization {
 
  private:
   struct Impl;
+  enum class Kind { Cholesky, Ldlt, Lu };
   std::unique_ptr<Impl> impl_;
+  Kind kind_ = Kind::Cholesky;
   bool ready_ = false;
   bool cholesky_used_ = false;
   long count_ = 0;

@@ -1,0 +1,163 @@
+// FE core kernels (issue 4): element stiffness, assembly of the reference mesh
+// (32x4x10-equivalent substructure: 1,280 hex20 / 6,677 nodes), CHOLMOD
+// factorisation + solve, one linear Newmark step with the reused factorisation,
+// one plastic (Drucker–Prager) Newmark step with full Newton.
+// TRACKBED_BENCH_SMOKE=1 shrinks every problem to a few elements.
+#include "trackbed/continuum/mesh_generator.hpp"
+#include "trackbed/continuum/model.hpp"
+#include "trackbed/continuum/newmark.hpp"
+#include "trackbed/continuum/sparse_factorization.hpp"
+#include "trackbed/continuum/static_solver.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <numbers>
+
+namespace tc = trackbed::continuum;
+
+namespace {
+
+bool smoke() { return std::getenv("TRACKBED_BENCH_SMOKE") != nullptr; }
+
+tc::TrackSubstructureSpec spec() {
+  tc::TrackSubstructureSpec s;  // default: 1,280 elements, 6,677 nodes
+  if (smoke()) {
+    s.nx_side = 1;
+    s.nx_embankment = 2;
+    s.ny = 1;
+    s.nz_foundation = 1;
+    s.nz_embankment = 1;
+  }
+  return s;
+}
+
+/// Reference materials (DESIGN.md §6): foundation elastic, embankment elastic
+/// or Drucker–Prager.
+tc::Model reference_model(bool plastic) {
+  const tc::Mesh mesh = tc::make_track_substructure_mesh(spec());
+  const double deg = std::numbers::pi / 180.0;
+  std::vector<tc::Region> regions(2);
+  regions[0] = {tc::LinearElastic{300e6, 0.3}, 27e3 / 9.81};
+  if (plastic)
+    regions[1] = {tc::DruckerPrager{25e6, 0.3, 10e3, 15 * deg, 15 * deg}, 20e3 / 9.81};
+  else
+    regions[1] = {tc::LinearElastic{25e6, 0.3}, 20e3 / 9.81};
+  tc::Model model(mesh, regions);
+  model.fix_node_set("x_min", {true, false, false});
+  model.fix_node_set("x_max", {true, false, false});
+  model.fix_node_set("y_min", {false, true, false});
+  model.fix_node_set("y_max", {false, true, false});
+  model.fix_node_set("bottom", {false, false, true});
+  return model;
+}
+
+void set_counters(benchmark::State& state, const tc::Model& model) {
+  state.counters["elements"] = static_cast<double>(model.mesh().elements.size());
+  state.counters["dofs"] = static_cast<double>(model.dof_count());
+}
+
+void FemElementStiffness(benchmark::State& state) {
+  tc::BoxMeshSpec b;
+  tc::Model model(tc::make_box_mesh(b), {tc::Region{tc::LinearElastic{25e6, 0.3}, 0.0}});
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count())), f;
+  tc::SparseMatrix k;
+  for (auto _ : state) {
+    model.evaluate(u, f, &k);
+    benchmark::DoNotOptimize(k.valuePtr());
+  }
+  state.counters["elements/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(FemElementStiffness)->Unit(benchmark::kMicrosecond);
+
+void FemAssemblyReference(benchmark::State& state) {
+  tc::Model model = reference_model(state.range(0) != 0);
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count())), f;
+  tc::SparseMatrix k;
+  for (auto _ : state) {
+    model.evaluate(u, f, &k);
+    benchmark::DoNotOptimize(k.valuePtr());
+  }
+  set_counters(state, model);
+  state.counters["elements/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * model.mesh().elements.size()),
+                         benchmark::Counter::kIsRate);
+}
+BENCHMARK(FemAssemblyReference)->Arg(0)->Arg(1)->ArgName("plastic")->Unit(benchmark::kMillisecond);
+
+void FemFactorizeSolveReference(benchmark::State& state) {
+  tc::Model model = reference_model(false);
+  tc::SparseMatrix k = model.elastic_stiffness();
+  tc::eliminate_constraints(k, model.constrained());
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
+  model.add_gravity({0, 0, -9.81}, f);
+  tc::SparseFactorization factor;
+  factor.factorize(k, true);  // symbolic analysis outside the loop (done once per pattern)
+  for (auto _ : state) {
+    factor.factorize(k, true);
+    Eigen::VectorXd x = factor.solve(f);
+    benchmark::DoNotOptimize(x.data());
+  }
+  set_counters(state, model);
+  state.counters["nnz"] = static_cast<double>(k.nonZeros());
+  if (!factor.is_cholesky()) state.SkipWithError("CHOLMOD Cholesky was not used");
+}
+BENCHMARK(FemFactorizeSolveReference)->Unit(benchmark::kMillisecond);
+
+void FemLinearStaticReference(benchmark::State& state) {
+  for (auto _ : state) {
+    tc::Model model = reference_model(false);  // pattern, colouring, mass
+    Eigen::VectorXd f = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
+    model.add_gravity({0, 0, -9.81}, f);
+    Eigen::VectorXd u = tc::solve_linear_static(model, f);
+    benchmark::DoNotOptimize(u.data());
+  }
+}
+BENCHMARK(FemLinearStaticReference)->Unit(benchmark::kMillisecond);
+
+/// Sleeper-like pressure on the embankment top, ramped in time.
+tc::Newmark::LoadFunction top_load(const tc::Model& model, double peak) {
+  Eigen::VectorXd top = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
+  model.add_face_pressure(model.face_set("embankment_top"), peak, top);
+  return [top](double t, Eigen::VectorXd& f) { f = std::min(1.0, t / 0.05) * top; };
+}
+
+void FemLinearNewmarkStep(benchmark::State& state) {
+  tc::Model model = reference_model(false);
+  tc::Newmark nm(model);
+  nm.set_load(top_load(model, 50e3));
+  nm.initialize();
+  const double dt = 1e-3;
+  nm.step(dt);  // factorises once
+  const long before = nm.factorizations();
+  for (auto _ : state) benchmark::DoNotOptimize(nm.step(dt).iterations);
+  if (nm.factorizations() != before) state.SkipWithError("the factorisation was not reused");
+  set_counters(state, model);
+  state.counters["steps/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(FemLinearNewmarkStep)->Unit(benchmark::kMillisecond);
+
+void FemPlasticNewmarkStep(benchmark::State& state) {
+  // Embankment in Drucker–Prager under a top pressure that yields it near the
+  // surface (cohesion 10 kPa, no geostatic stress): every step is a plastic
+  // Newton solve with consistent-tangent refactorisations.
+  tc::Model model = reference_model(true);
+  tc::Newmark nm(model);
+  nm.set_load(top_load(model, 60e3));
+  nm.initialize();
+  const double dt = 1e-3;
+  for (int i = 0; i < 5; ++i) nm.step(dt);
+  long iterations = 0;
+  for (auto _ : state) iterations += nm.step(dt).iterations;
+  int plastic = 0;
+  for (const auto& p : model.material_points()) plastic += p.mode != tc::YieldMode::Elastic;
+  set_counters(state, model);
+  state.counters["plastic_points"] = plastic;
+  state.counters["newton_its/step"] =
+      static_cast<double>(iterations) / static_cast<double>(std::max<long>(1, state.iterations()));
+}
+BENCHMARK(FemPlasticNewmarkStep)->Unit(benchmark::kMillisecond);
+
+}  // namespace
