@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <istream>
@@ -94,11 +95,22 @@ struct Engine::Impl {
   // Per-thread force/torque buffers (thread 0 writes the engine arrays directly).
   std::vector<std::vector<Eigen::Vector3d>> tforce, ttorque;
   std::vector<double> t_elastic, t_dissipated;
-  std::vector<std::uint8_t> clump_isotropic;
+  std::vector<std::uint8_t> clump_isotropic;              // I1 = I2 = I3
+  std::vector<std::uint8_t> clump_simple;                 // one sphere at the centre of mass
+  std::vector<double> clump_inv_mass, clump_inv_inertia;  // 1/m; 1/I (isotropic only)
   double elastic = 0.0, dissipated = 0.0, external_work = 0.0;
   std::int64_t steps_since_build = 0;
+  std::int64_t epoch = 0;  // SphereView::epoch of the current lists
   bool need_build = true;
 };
+
+namespace {
+// Process-wide source of fresh neighbour-list epochs (SphereView::epoch).
+std::int64_t next_epoch() {
+  static std::atomic<std::int64_t> counter{0};
+  return ++counter;
+}
+}  // namespace
 
 Engine::Engine(EngineSettings settings)
     : settings_(std::move(settings)), impl_(std::make_unique<Impl>()) {
@@ -187,6 +199,9 @@ int Engine::add_clump(int template_id, const ClumpInit& init) {
   clump_lock_rotation_.push_back(0);
   const double imax = t.principal_moments.maxCoeff(), imin = t.principal_moments.minCoeff();
   impl_->clump_isotropic.push_back(imax - imin <= 1e-12 * imax ? 1 : 0);
+  impl_->clump_simple.push_back(t.size() == 1 && t.positions[0].squaredNorm() == 0.0 ? 1 : 0);
+  impl_->clump_inv_mass.push_back(1.0 / t.mass);
+  impl_->clump_inv_inertia.push_back(1.0 / t.principal_moments[0]);
   for (std::size_t k = 0; k < t.size(); ++k) {
     const Eigen::Vector3d arm = q * t.positions[k];
     sphere_local_.push_back(t.positions[k]);
@@ -413,6 +428,7 @@ void Engine::rebuild_neighbors() {
   }
   m.steps_since_build = 0;
   m.need_build = false;
+  m.epoch = next_epoch();
 }
 
 void Engine::update_spheres() {
@@ -582,7 +598,7 @@ void Engine::compute_forces() {
   }
 
   // Boundaries: their narrow phase, then the same kernel with R_b = m_b = infinity.
-  const SphereView view{sphere_x_, sphere_v_, sphere_radius_};
+  const SphereView view{sphere_x_, sphere_v_, sphere_radius_, m.epoch, m.skin};
   double boundary_power = 0.0;
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];
@@ -678,48 +694,63 @@ void Engine::step(std::int64_t nsteps) {
     update_spheres();
     rebuild_neighbors();
   }
+  const std::uint8_t* simple = m.clump_simple.data();
+  const std::uint8_t* iso = m.clump_isotropic.data();
   for (std::int64_t s = 0; s < nsteps; ++s) {
-    // 1. Half kick with the last forces, drift, rotate (velocity Verlet / NO_SQUISH).
-    double ext_work = 0.0;
-#pragma omp parallel for schedule(static) num_threads(m.team) reduction(+ : ext_work)
+    // 1. Half kick with the last forces, drift, rotate (velocity Verlet / NO_SQUISH),
+    //    place the spheres and measure their displacement since the last list build.
+    const bool have_bp = m.nlist.build_positions().size() == sphere_count();
+    double ext_work = 0.0, maxd2 = have_bp ? 0.0 : std::numeric_limits<double>::infinity();
+    const auto* bpos = m.nlist.build_positions().data();
+#pragma omp parallel for schedule(static) num_threads(m.team) reduction(+ : ext_work) reduction(max : maxd2)
     for (std::int64_t c = 0; c < nc; ++c) {
-      const Eigen::Vector3d& mask = clump_mask_[c];
-      clump_v_[c] += (half / clump_mass_[c]) * clump_f_[c].cwiseProduct(mask);
-      const Eigen::Vector3d dx = dt * clump_v_[c];
-      clump_x_[c] += dx;
+      const Eigen::Vector3d mask = clump_mask_[c];
+      const double hinv = half * m.clump_inv_mass[c];
+      const Eigen::Vector3d v = clump_v_[c] + hinv * clump_f_[c].cwiseProduct(mask);
+      const Eigen::Vector3d dx = dt * v;
+      const Eigen::Vector3d x = clump_x_[c] + dx;
+      clump_v_[c] = v;
+      clump_x_[c] = x;
       if (energy) ext_work += clump_fext_[c].cwiseProduct(mask).dot(dx);
-      if (clump_lock_rotation_[c]) continue;
-      clump_l_[c] += half * clump_t_[c];
-      if (m.clump_isotropic[c]) {
-        // Isotropic body: omega = L / I; orientation by the Cayley map (second order).
-        const Eigen::Vector3d w = clump_l_[c] / clump_inertia_[c][0];
-        clump_w_[c] = w;
-        const Eigen::Vector3d h = (0.5 * dt) * w;
-        if (h.squaredNorm() > 0.0) {
-          Eigen::Quaterniond dq(1.0, h[0], h[1], h[2]);
-          dq.normalize();
-          clump_q_[c] = (dq * clump_q_[c]).normalized();
+      Eigen::Vector3d w = clump_w_[c];
+      if (!clump_lock_rotation_[c]) {
+        const Eigen::Vector3d l = clump_l_[c] + half * clump_t_[c];
+        clump_l_[c] = l;
+        if (iso[c]) {
+          // Isotropic body: omega = L / I; orientation by the Cayley map (second order).
+          w = l * m.clump_inv_inertia[c];
+          const Eigen::Vector3d h = (0.5 * dt) * w;
+          const Eigen::Quaterniond& q = clump_q_[c];
+          Eigen::Quaterniond qn(q.w() - h.dot(q.vec()), 0, 0, 0);
+          qn.vec() = q.w() * h + q.vec() + h.cross(q.vec());
+          clump_q_[c] = qn.normalized();
+        } else {
+          w = free_rotor_step(clump_q_[c], l, clump_inertia_[c], dt);
         }
-      } else {
-        clump_w_[c] = free_rotor_step(clump_q_[c], clump_l_[c], clump_inertia_[c], dt);
+        clump_w_[c] = w;
+      }
+      const auto s0 = static_cast<std::size_t>(clump_first_sphere_[c]);
+      if (simple[c]) {
+        sphere_x_[s0] = x;
+        sphere_v_[s0] = v;
+        sphere_w_[s0] = w;
+        if (have_bp) maxd2 = std::max(maxd2, (x - bpos[s0]).squaredNorm());
+        continue;
+      }
+      const Eigen::Matrix3d rot = clump_q_[c].toRotationMatrix();
+      const auto ns = static_cast<std::size_t>(clump_sphere_count_[c]);
+      for (std::size_t k = s0; k < s0 + ns; ++k) {
+        const Eigen::Vector3d arm = rot * sphere_local_[k];
+        sphere_arm_[k] = arm;
+        sphere_x_[k] = x + arm;
+        sphere_v_[k] = v + w.cross(arm);
+        sphere_w_[k] = w;
+        if (have_bp) maxd2 = std::max(maxd2, (sphere_x_[k] - bpos[k]).squaredNorm());
       }
     }
     if (energy) m.external_work += ext_work;
-    update_spheres();
     // 2. Rebuild the neighbour lists when a sphere moved more than half the skin.
-    {
-      const auto bp = m.nlist.build_positions();
-      const auto ns = static_cast<std::int64_t>(sphere_count());
-      double maxd2 = 0.0;
-      if (bp.size() == sphere_x_.size()) {
-#pragma omp parallel for schedule(static) num_threads(m.team) reduction(max : maxd2)
-        for (std::int64_t i = 0; i < ns; ++i)
-          maxd2 = std::max(maxd2, (sphere_x_[i] - bp[i]).squaredNorm());
-      } else {
-        maxd2 = std::numeric_limits<double>::infinity();
-      }
-      if (maxd2 > 0.25 * m.skin * m.skin) rebuild_neighbors();
-    }
+    if (maxd2 > 0.25 * m.skin * m.skin) rebuild_neighbors();
     ++m.steps_since_build;
     const double t_new = time_ + dt;
     for (auto& b : boundaries_) b->begin_step(t_new, dt);
@@ -730,22 +761,27 @@ void Engine::step(std::int64_t nsteps) {
 #pragma omp parallel for schedule(static) num_threads(m.team) reduction(+ : local_diss)
     for (std::int64_t c = 0; c < nc; ++c) {
       const auto s0 = static_cast<std::size_t>(clump_first_sphere_[c]);
-      const auto nsph = static_cast<std::size_t>(clump_sphere_count_[c]);
-      Eigen::Vector3d f = Eigen::Vector3d::Zero(), t = Eigen::Vector3d::Zero();
-      for (std::size_t k = s0; k < s0 + nsph; ++k) {
-        f += sphere_f_[k];
-        t += sphere_t_[k];
-        if (nsph > 1) t += sphere_arm_[k].cross(sphere_f_[k]);
+      Eigen::Vector3d f, t;
+      if (simple[c]) {
+        f = sphere_f_[s0];
+        t = sphere_t_[s0];
+      } else {
+        f.setZero();
+        t.setZero();
+        const auto nsph = static_cast<std::size_t>(clump_sphere_count_[c]);
+        for (std::size_t k = s0; k < s0 + nsph; ++k) {
+          f += sphere_f_[k];
+          t += sphere_t_[k] + sphere_arm_[k].cross(sphere_f_[k]);
+        }
       }
       f += clump_mass_[c] * gravity + clump_fext_[c];
       t += clump_text_[c];
       if (alpha > 0.0) {
         // Cundall local damping, per DOF, against the (half-step) velocity.
+        auto sgn = [](double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); };
         for (int a = 0; a < 3; ++a) {
-          const double fd = -alpha * std::abs(f[a]) *
-                            (clump_v_[c][a] > 0.0 ? 1.0 : (clump_v_[c][a] < 0.0 ? -1.0 : 0.0));
-          const double td = -alpha * std::abs(t[a]) *
-                            (clump_w_[c][a] > 0.0 ? 1.0 : (clump_w_[c][a] < 0.0 ? -1.0 : 0.0));
+          const double fd = -alpha * std::abs(f[a]) * sgn(clump_v_[c][a]);
+          const double td = -alpha * std::abs(t[a]) * sgn(clump_w_[c][a]);
           f[a] += fd;
           t[a] += td;
           local_diss -= (fd * clump_v_[c][a] * clump_mask_[c][a] +
@@ -755,12 +791,11 @@ void Engine::step(std::int64_t nsteps) {
       }
       clump_f_[c] = f;
       clump_t_[c] = t;
-      clump_v_[c] += (half / clump_mass_[c]) * f.cwiseProduct(clump_mask_[c]);
+      clump_v_[c] += (half * m.clump_inv_mass[c]) * f.cwiseProduct(clump_mask_[c]);
       if (!clump_lock_rotation_[c]) {
         clump_l_[c] += half * t;
-        clump_w_[c] = m.clump_isotropic[c]
-                          ? Eigen::Vector3d(clump_l_[c] / clump_inertia_[c][0])
-                          : angular_velocity(clump_q_[c], clump_l_[c], clump_inertia_[c]);
+        clump_w_[c] = iso[c] ? Eigen::Vector3d(clump_l_[c] * m.clump_inv_inertia[c])
+                             : angular_velocity(clump_q_[c], clump_l_[c], clump_inertia_[c]);
       }
     }
     if (energy) m.dissipated += local_diss;
@@ -870,7 +905,8 @@ std::size_t Engine::memory_bytes() const {
                   bytes(clump_fext_) + bytes(clump_text_) + bytes(clump_mask_) +
                   bytes(clump_mass_) + bytes(clump_template_) + bytes(clump_first_sphere_) +
                   bytes(clump_sphere_count_) + bytes(clump_lock_rotation_) +
-                  bytes(m.clump_isotropic);
+                  bytes(m.clump_isotropic) + bytes(m.clump_simple) + bytes(m.clump_inv_mass) +
+                  bytes(m.clump_inv_inertia);
   b += bytes(sphere_x_) + bytes(sphere_v_) + bytes(sphere_w_) + bytes(sphere_local_) +
        bytes(sphere_arm_) + bytes(sphere_f_) + bytes(sphere_t_) + bytes(sphere_radius_) +
        bytes(sphere_mass_) + bytes(sphere_clump_) + bytes(sphere_material_);

@@ -38,7 +38,7 @@ void PlaneWall::find_contacts(const SphereView& spheres, double range,
                               std::vector<BoundaryContact>& out) {
   const auto n = static_cast<std::int32_t>(spheres.position.size());
   const Eigen::Vector3d p = point_, nrm = normal_;
-  for (std::int32_t i = 0; i < n; ++i) {
+  auto test = [&](std::int32_t i) {
     const double dist = (spheres.position[i] - p).dot(nrm);
     const double gap = dist - spheres.radius[i];
     if (gap < range) {
@@ -51,7 +51,22 @@ void PlaneWall::find_contacts(const SphereView& spheres, double range,
       c.velocity = velocity_;
       out.push_back(c);
     }
+  };
+  const bool still = velocity_.squaredNorm() == 0.0 && spheres.epoch != 0;
+  if (!still) {
+    epoch_ = 0;
+    for (std::int32_t i = 0; i < n; ++i) test(i);
+    return;
   }
+  if (spheres.epoch != epoch_) {
+    // New epoch: keep the spheres that can reach the plane before the next one.
+    epoch_ = spheres.epoch;
+    candidates_.clear();
+    const double reach = std::max(range, 0.0) + spheres.skin;
+    for (std::int32_t i = 0; i < n; ++i)
+      if ((spheres.position[i] - p).dot(nrm) - spheres.radius[i] < reach) candidates_.push_back(i);
+  }
+  for (const std::int32_t i : candidates_) test(i);
 }
 
 void PlaneWall::apply_contact_forces(std::span<const BoundaryContact> contacts,
@@ -349,13 +364,28 @@ void RigidWall::find_contacts(const SphereView& spheres, double range,
   std::vector<Candidate> cand;
   std::vector<std::int32_t> accepted_tris;
   const auto n = static_cast<std::int32_t>(spheres.position.size());
-  for (std::int32_t i = 0; i < n; ++i) {
+  auto near_box = [&](std::int32_t i, double extra) {
+    const Eigen::Vector3d& x = spheres.position[i];
+    const double reach = spheres.radius[i] + std::max(range, 0.0) + extra;
+    return !(((x.array() + reach) < box_lower_.array()).any() ||
+             ((x.array() - reach) > box_upper_.array()).any());
+  };
+  const bool still = motion_ == Motion::Fixed && spheres.epoch != 0;
+  if (!still) {
+    epoch_ = 0;
+    candidates_.clear();
+    for (std::int32_t i = 0; i < n; ++i)
+      if (near_box(i, 0.0)) candidates_.push_back(i);
+  } else if (spheres.epoch != epoch_) {
+    epoch_ = spheres.epoch;
+    candidates_.clear();
+    for (std::int32_t i = 0; i < n; ++i)
+      if (near_box(i, spheres.skin)) candidates_.push_back(i);
+  }
+  for (const std::int32_t i : candidates_) {
     const Eigen::Vector3d& x = spheres.position[i];
     const double r = spheres.radius[i];
-    const double reach = r + std::max(range, 0.0);
-    if (((x.array() + reach) < box_lower_.array()).any() ||
-        ((x.array() - reach) > box_upper_.array()).any())
-      continue;
+    if (!near_box(i, 0.0)) continue;
     cand.clear();
     for (std::size_t t = 0; t < mesh_.triangles.size(); ++t) {
       const auto& tri = mesh_.triangles[t];

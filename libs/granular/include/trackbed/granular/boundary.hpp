@@ -24,6 +24,13 @@ struct SphereView {
   std::span<const Eigen::Vector3d> position;  ///< sphere centres [m]
   std::span<const Eigen::Vector3d> velocity;  ///< sphere centre velocities [m/s]
   std::span<const double> radius;             ///< sphere radii [m], > 0
+  /// Neighbour-list epoch: a fresh value (never reused within the process) each time
+  /// the engine rebuilds its lists or loads a state; 0 = unknown. While the epoch is
+  /// unchanged no sphere is farther than `skin` / 2 from where it was when the epoch
+  /// began, so a boundary that did not move may keep the spheres it found within
+  /// range + skin at that time as its only candidates.
+  std::int64_t epoch = 0;
+  double skin = 0.0;  ///< neighbour skin of the epoch [m]
 };
 
 /// One sphere–boundary contact as found by a boundary's narrow phase.

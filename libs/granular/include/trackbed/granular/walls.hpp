@@ -47,6 +47,8 @@ class PlaneWall final : public Boundary {
   Eigen::Vector3d point0_, point_, normal_, velocity_ = Eigen::Vector3d::Zero();
   int material_;
   Eigen::Vector3d force_ = Eigen::Vector3d::Zero(), moment_ = Eigen::Vector3d::Zero();
+  std::int64_t epoch_ = 0;                // epoch of the candidate list
+  std::vector<std::int32_t> candidates_;  // spheres within range + skin at the epoch's start
 };
 
 /// A triangle surface: vertices and counter-clockwise triangles (outward normal by
@@ -142,6 +144,8 @@ class RigidWall final : public Boundary {
   std::vector<Eigen::Vector3d> world_normals_;  // per triangle
   Eigen::Vector3d box_lower_, box_upper_;       // world AABB of the mesh
   Eigen::Vector3d force_ = Eigen::Vector3d::Zero(), moment_ = Eigen::Vector3d::Zero();
+  std::int64_t epoch_ = 0;                // epoch of the candidate list (fixed bodies only)
+  std::vector<std::int32_t> candidates_;  // spheres near the AABB at the epoch's start
 };
 
 }  // namespace trackbed::granular
