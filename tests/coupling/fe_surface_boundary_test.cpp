@@ -191,11 +191,45 @@ TEST(FeSurfaceBoundary, InterpolatesFaceMotionBetweenFeStates) {
   EXPECT_THROW(b.read_fe_state(t1), std::invalid_argument);
 }
 
-// Default motion: predicted forward from the latest FE state with its
+// Default motion: held at the latest FE state, at rest, until the next one
+// is read; the DEM-side work is the last step's nodal forces over the jump.
+TEST(FeSurfaceBoundary, HoldsFacesAtLatestFeState) {
+  PlateSurface plate(2, 2, 0.0, 0.0, 0.2, 0.2);
+  FeSurfaceBoundary b(plate);
+  Spheres sp;
+  sp.add({0.07, 0.11, 0.0175 - 1e-5}, 0.0175);
+  for (auto& v : plate.v()) v = Eigen::Vector3d(0.0, 0.0, -2.0);  // ignored: held
+  double work_ref = 0.0;
+  for (int k = 1; k <= 3; ++k) {
+    b.begin_step(k * 1e-6, 1e-6);
+    std::vector<BoundaryContact> out;
+    b.find_contacts(sp.view(), 0.0, out);
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_NEAR(out[0].gap, -1e-5, 1e-15);
+    EXPECT_EQ(out[0].velocity.norm(), 0.0);
+    const std::vector<Eigen::Vector3d> f = {Eigen::Vector3d(0.0, 0.0, -3.0 * k)};
+    b.apply_contact_forces(out, f);
+    b.end_step(k * 1e-6, 1e-6);
+  }
+  EXPECT_EQ(b.total_dem_work(), 0.0);
+  for (auto& u : plate.u()) u = Eigen::Vector3d(0.0, 0.0, -2e-6);
+  b.read_fe_state(3e-6);
+  work_ref = -9.0 * -2e-6;  // last step's force (sum of its nodal parts) times the jump
+  EXPECT_NEAR(b.total_dem_work(), work_ref, 1e-12 * work_ref);
+  b.begin_step(4e-6, 1e-6);
+  std::vector<BoundaryContact> out;
+  b.find_contacts(sp.view(), 0.0, out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_NEAR(out[0].gap, -1e-5 + 2e-6, 1e-15);
+}
+
+// Predicted motion: forward from the latest FE state with its
 // velocity and the finite-difference acceleration of the last two states.
 TEST(FeSurfaceBoundary, PredictsFaceMotionFromLatestFeState) {
   PlateSurface plate(2, 2, 0.0, 0.0, 0.2, 0.2);
-  FeSurfaceBoundary b(plate);
+  FeSurfaceBoundaryOptions opt;
+  opt.motion = trackbed::coupling::FaceMotion::Predicted;
+  FeSurfaceBoundary b(plate, opt);
   Spheres sp;
   sp.add({0.07, 0.11, 0.0175}, 0.0175);
   auto gap_at = [&](double t) {

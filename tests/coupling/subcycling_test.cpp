@@ -85,6 +85,14 @@ TEST(SubcyclingDriver, UndampedImpactConservesEnergyForK1AndK40) {
   // average, moves exactly the same way.
   const DropResult held = drop(40, dt, duration, trackbed::coupling::FeLoadSampling::HeldConstant);
   EXPECT_NEAR(held.max_energy_error, k40.max_energy_error, 1e-9);
+  // Faces held within the FE step (the default, robust on real FE blocks, see
+  // coupled_engines_test.cpp) are first order in dt_FE: on this bed of light,
+  // stiff nodes (period ~ the contact duration) they err far more.
+  const DropResult held_faces =
+      drop(40, dt, duration, trackbed::coupling::FeLoadSampling::Trapezoidal,
+           trackbed::coupling::FaceMotion::Held);
+  EXPECT_GT(held_faces.max_energy_error, k40.max_energy_error);
+  std::printf("stand-in bed, held faces K=40: %.3e\n", held_faces.max_energy_error);
   // The FE-leads variant (faces interpolated between FE states, load one FE
   // step late) pumps energy into stiff contacts with light nodes: K = 40 is
   // already far off. Kept as an option, not as the default, for this reason.
@@ -101,7 +109,7 @@ TEST(SubcyclingDriver, UndampedImpactConservesEnergyForK1AndK40) {
       lagged.max_energy_error);
 }
 
-// A damped sphere settles on the spring bed: the handed-off nodal forces sum
+// A damped (frictionless) sphere settles on the spring bed: the handed-off nodal forces sum
 // to its weight, the springs carry it, within 0.1%, wherever it sits.
 TEST(SubcyclingDriver, RestingSphereReactionEqualsWeight) {
   for (const auto& pos : {Eigen::Vector2d(0.041, 0.071), Eigen::Vector2d(0.0625, 0.06),
@@ -109,7 +117,9 @@ TEST(SubcyclingDriver, RestingSphereReactionEqualsWeight) {
     PlateSurface plate(2, 2, 0.0, 0.0, 0.125, 0.12);
     const double k = 1.0e6, m = 0.01;
     WinklerPlate fe(plate, m, k, 2.0 * std::sqrt(k * m));  // critically damped nodes
-    FeSurfaceBoundary iface(plate);
+    FeSurfaceBoundaryOptions opt;
+    opt.motion = trackbed::coupling::FaceMotion::Predicted;  // smooth bed: second order
+    FeSurfaceBoundary iface(plate, opt);
     HertzSphereDem dem(iface, kR, kMass, kKn, {pos.x(), pos.y(), kR}, Eigen::Vector3d::Zero(), 9.81,
                        50.0);
     SubcyclingDriver driver(dem, fe, iface, SubcyclingOptions{40, kContact / 500.0});
@@ -117,9 +127,10 @@ TEST(SubcyclingDriver, RestingSphereReactionEqualsWeight) {
     const double w = kMass * 9.81;
     const auto& last = driver.history().back();
     EXPECT_NEAR(last.applied.force.z(), -w, 1e-3 * w);
-    // The bed of independent springs tilts under an off-centre load by about
-    // u / face size ~ (w / 8k) / 0.06 m ~ 1e-6: the normal force tilts with it.
-    EXPECT_NEAR(last.applied.force.head<2>().norm(), 0.0, 2e-5 * w);
+    // The loaded face of independent springs deforms: its slope at the contact
+    // is ~ nodal displacement / half face ~ (w / 3k) / 0.03 m ~ 1e-5, and the
+    // normal force tilts with it.
+    EXPECT_NEAR(last.applied.force.head<2>().norm(), 0.0, 1e-4 * w);
     double spring = 0.0;
     for (const auto& u : plate.u()) spring += -k * u.z();
     EXPECT_NEAR(spring, w, 1e-3 * w);

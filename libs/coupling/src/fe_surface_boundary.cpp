@@ -20,6 +20,10 @@ namespace q8 = trackbed::continuum::quad8;
 /// sphere means faces far smaller than the spheres.
 constexpr int kMaxCandidates = 16;
 
+/// Two contacts of one sphere with the surface count separately only if their
+/// normals differ by more than this [rad] (15 degrees).
+constexpr double kMultiContactAngle = 15.0 * 3.14159265358979323846 / 180.0;
+
 struct Candidate {
   std::int32_t face;
   double s, t, gap;
@@ -74,6 +78,7 @@ FeSurfaceBoundary::FeSurfaceBoundary(continuum::CoupledSurface& surface,
   for (std::size_t i = 0; i < n; ++i) x_[i] = reference_[i] + u_cur_[i];
   impulse_.assign(n, Eigen::Vector3d::Zero());
   handed_.assign(n, Eigen::Vector3d::Zero());
+  step_nodal_.assign(n, Eigen::Vector3d::Zero());
   average_.assign(n, Eigen::Vector3d::Zero());
 
   margin_ = options_.margin;
@@ -113,23 +118,31 @@ void FeSurfaceBoundary::update_face_boxes() {
 
 void FeSurfaceBoundary::begin_step(double time, double dt) {
   dt_ = dt;
+  std::fill(step_nodal_.begin(), step_nodal_.end(), Eigen::Vector3d::Zero());
   step_force_.setZero();
   step_moment_.setZero();
   const std::size_t n = x_.size();
   const double span = t_cur_ - t_prev_;
-  if (options_.motion == FaceMotion::Predicted) {
+  if (options_.motion == FaceMotion::Held || options_.motion == FaceMotion::Predicted) {
     const double tau = time - t_cur_;
     if (tau < -1e-9 * std::max(span, dt)) {
       throw std::invalid_argument(fmt::format(
           "FeSurfaceBoundary::begin_step: DEM time {} s lies before the current FE state "
-          "({} s); with FaceMotion::Predicted the DEM runs ahead of the FE",
+          "({} s); with FaceMotion::Held or Predicted the DEM runs ahead of the FE",
           time, t_cur_));
     }
-    const double acc = span > 0.0 ? 1.0 / span : 0.0;  // finite-difference acceleration
-    for (std::size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d a = acc * (v_cur_[i] - v_prev_[i]);
-      x_[i] = reference_[i] + u_cur_[i] + tau * (v_cur_[i] + (0.5 * tau) * a);
-      v_[i] = v_cur_[i] + tau * a;
+    if (options_.motion == FaceMotion::Held) {
+      for (std::size_t i = 0; i < n; ++i) {
+        x_[i] = reference_[i] + u_cur_[i];
+        v_[i].setZero();
+      }
+    } else {
+      const double acc = span > 0.0 ? 1.0 / span : 0.0;  // finite-difference acceleration
+      for (std::size_t i = 0; i < n; ++i) {
+        const Eigen::Vector3d a = acc * (v_cur_[i] - v_prev_[i]);
+        x_[i] = reference_[i] + u_cur_[i] + tau * (v_cur_[i] + (0.5 * tau) * a);
+        v_[i] = v_cur_[i] + tau * a;
+      }
     }
   } else if (span > 0.0) {
     const double theta = (time - t_prev_) / span;
@@ -275,22 +288,29 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
   std::sort(cand.begin(), cand.begin() + nc, [](const Candidate& a, const Candidate& b) {
     return a.gap < b.gap || (a.gap == b.gap && a.face < b.face);
   });
-  // The nearest contact always counts; further ones only if they are interior
-  // and not the same point seen from a neighbouring face (shared edges/corners).
-  const double same = 1e-9 * std::max(r, cell_);
+  // The nearest contact always counts. A further one only if it is interior
+  // and its normal differs by more than kMultiContactAngle from every accepted
+  // one: then the surface has a real valley at the sphere's scale and the
+  // sphere touches both flanks. Nearly coplanar candidates (a shared edge or
+  // node, or the dimple a loaded node makes) are one Hertz contact, which would
+  // otherwise be counted once per face.
+  const double cos_limit = std::cos(kMultiContactAngle);
   std::array<int, kMaxCandidates> accepted{};
   int na = 0;
   for (int k = 0; k < nc; ++k) {
     if (na > 0) {
       if (!cand[k].inside) continue;
-      bool duplicate = false;
-      for (int a = 0; a < na && !duplicate; ++a) {
-        duplicate = (cand[accepted[a]].point - cand[k].point).norm() <= same;
+      bool distinct = true;
+      for (int a = 0; a < na && distinct; ++a) {
+        distinct = cand[accepted[a]].normal.dot(cand[k].normal) < cos_limit;
       }
-      if (duplicate) continue;
+      if (!distinct) continue;
     }
     accepted[na++] = k;
   }
+  // Output sorted by (sphere, feature): the nearest first (feature 0), then by face.
+  std::sort(accepted.begin() + 1, accepted.begin() + na,
+            [&](int x, int y) { return cand[x].face < cand[y].face; });
   for (int a = 0; a < na; ++a) {
     const Candidate& cd = cand[accepted[a]];
     const auto n = q8::shape(cd.s, cd.t);
@@ -307,7 +327,7 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
     bc.gap = cd.gap;
     bc.velocity = vel;
     buffer.contacts.push_back(bc);
-    buffer.records.push_back(Record{i, cd.face, cd.s, cd.t});
+    buffer.records.push_back(Record{i, bc.feature, cd.face, cd.s, cd.t});
   }
 }
 
@@ -369,25 +389,36 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
 
 void FeSurfaceBoundary::apply_contact_forces(std::span<const granular::BoundaryContact> contacts,
                                              std::span<const Eigen::Vector3d> force) {
-  if (contacts.size() != records_.size() || force.size() != contacts.size()) {
+  if (force.size() != contacts.size() || contacts.size() > records_.size()) {
     throw std::invalid_argument(fmt::format(
         "FeSurfaceBoundary::apply_contact_forces: got {} contacts and {} forces, but the last "
-        "find_contacts returned {} contacts; pass exactly those, in order",
+        "find_contacts returned {} contacts; pass those (or a subset of them), one force each",
         contacts.size(), force.size(), records_.size()));
   }
+  // The engine may drop contacts (no overlap) and reorder them by (sphere,
+  // feature); records_ is sorted by that key, so each contact is looked up.
   for (std::size_t k = 0; k < contacts.size(); ++k) {
-    const Record& rec = records_[k];
-    if (contacts[k].sphere != rec.sphere) {
+    const auto key = std::make_pair(contacts[k].sphere, contacts[k].feature);
+    const auto it =
+        std::lower_bound(records_.begin(), records_.end(), key,
+                         [](const Record& r, const std::pair<std::int32_t, std::int64_t>& kk) {
+                           return std::make_pair(r.sphere, r.feature) < kk;
+                         });
+    if (it == records_.end() || it->sphere != key.first || it->feature != key.second) {
       throw std::invalid_argument(fmt::format(
-          "FeSurfaceBoundary::apply_contact_forces: contact {} is for sphere {}, but the last "
-          "find_contacts returned sphere {} there; pass the contacts in their order",
-          k, contacts[k].sphere, rec.sphere));
+          "FeSurfaceBoundary::apply_contact_forces: contact {} (sphere {}, feature {}) was not "
+          "returned by the last find_contacts; pass the contacts it returned",
+          k, key.first, key.second));
     }
+    const Record& rec = *it;
     const Eigen::Vector3d& f = force[k];
     const auto n = q8::shape(rec.s, rec.t);
     const auto& nd = faces_[rec.face].nodes;
     // Eqs (12)-(18): F_i = N_i(s, t) F, accumulated as impulse over the window.
-    for (int m = 0; m < 8; ++m) impulse_[nd[m]] += (n[m] * dt_) * f;
+    for (int m = 0; m < 8; ++m) {
+      impulse_[nd[m]] += (n[m] * dt_) * f;
+      step_nodal_[nd[m]] += n[m] * f;
+    }
     const Eigen::Vector3d m = contacts[k].point.cross(f);
     step_force_ += f;
     step_moment_ += m;
@@ -412,6 +443,16 @@ void FeSurfaceBoundary::read_fe_state(double time) {
   v_prev_.swap(v_cur_);
   surface_.displacements(u_cur_);
   surface_.velocities(v_cur_);
+  if (options_.motion == FaceMotion::Held) {
+    // The faces jump to the new state under the forces of the last DEM step:
+    // that is the work the DEM sees done on the surface.
+    double work = 0.0;
+    for (std::size_t i = 0; i < u_cur_.size(); ++i) {
+      work += step_nodal_[i].dot(u_cur_[i] - u_prev_[i]);
+    }
+    window_dem_work_ += work;
+    total_dem_work_ += work;
+  }
   t_prev_ = t_cur_;
   t_cur_ = time;
 }

@@ -47,9 +47,10 @@ const CoupledStepReport& SubcyclingDriver::step() {
   auto dem_window = [&] {
     const double w0 = interface_.total_dem_work();
     for (int k = 0; k < options_.substeps; ++k) dem_.advance(options_.dem_time_step);
-    report.dem_work = interface_.total_dem_work() - w0;
+    report.dem_work += interface_.total_dem_work() - w0;
   };
   auto fe_step = [&] {
+    const double w0 = interface_.total_dem_work();
     report.applied = interface_.hand_off_nodal_forces();
     const auto applied = interface_.applied_nodal_forces();
     surface.displacements(u_before_);
@@ -59,8 +60,9 @@ const CoupledStepReport& SubcyclingDriver::step() {
       report.fe_work += applied[i].dot(u_after_[i] - u_before_[i]);
     }
     interface_.read_fe_state(fe_.time());
+    report.dem_work += interface_.total_dem_work() - w0;  // Held: the jump's work
   };
-  if (interface_.motion() == FaceMotion::Predicted) {
+  if (interface_.motion() != FaceMotion::Interpolated) {
     // DEM window [t_n, t_{n+1}] on the predicted faces, then the FE step under
     // the average force of that same window.
     dem_window();

@@ -6,7 +6,7 @@
 ///
 /// Motion. The boundary holds two FE states of the surface nodes, the previous
 /// one (time t_a) and the current one (t_b); FaceMotion says how the DEM sees
-/// the faces between FE steps: predicted forward from t_b (default), or, with
+/// the faces between FE steps: held at t_b (default), predicted forward, or, with
 /// FaceMotion::Interpolated, at x_i(t) = X_i + u_i(t_a) + theta (u_i(t_b) -
 /// u_i(t_a)), theta = (t - t_a)/(t_b - t_a), with the surface velocity the
 /// derivative of that motion (= (v_a + v_b)/2 for Newmark's average-acceleration
@@ -19,8 +19,10 @@
 /// on the deformed face (quad8_closest_point: Newton on the closest-point
 /// conditions, which is the mapping of eqs 19–22 generalised to a sphere centre
 /// off the surface); gap = signed distance - radius, normal = outward face
-/// normal, surface velocity = sum N_i v_i. A sphere above an edge shared by two
-/// faces gets one contact, not two.
+/// normal, surface velocity = sum N_i v_i. A sphere gets one contact per
+/// flank of the surface it touches: candidates from neighbouring faces whose
+/// normals are within 15 degrees of the nearest one's (a shared edge or node,
+/// the dimple of a loaded node) are the same Hertz contact and are dropped.
 ///
 /// Contact law (the engine computes it): the face is the second body of
 /// infinite radius, so R* = sphere radius in eqs (5)–(6); it contributes the
@@ -54,12 +56,21 @@ namespace trackbed::coupling {
 
 /// How the DEM sub-steps see the faces move within an FE step.
 enum class FaceMotion {
+  /// DEM leads: the DEM window after the FE state at t_b sees the faces held at
+  /// that state (surface velocity zero); they move to the next state when it is
+  /// read. The FE step then carries the average force of exactly the window it
+  /// spans (no lag). The default: robust also when the FE's undamped
+  /// high-frequency modes make its nodal velocities alternate (point-like loads
+  /// at nodes under Newmark's average-acceleration rule), which spoils any
+  /// velocity-based prediction. The DEM-side interface work is that of the
+  /// last DEM step's nodal forces over each jump.
+  Held,
   /// DEM leads: from the latest FE state (t_b) the faces are predicted forward,
   /// x_i(t) = X_i + u_i + tau v_i + tau^2 a_i / 2, tau = t - t_b, with a_i the
   /// finite-difference acceleration (v_i(t_b) - v_i(t_a))/(t_b - t_a) of the last
-  /// two FE states (zero before there are two). The FE step then carries the
-  /// average force of exactly the window it spans: no lag, local interface
-  /// work error O(dt_FE^3). The default.
+  /// two FE states (zero before there are two). Smooth surface motion for the
+  /// DEM, but unstable where the FE's high modes are excited and undamped
+  /// (a stone resting on a node: see the tests).
   Predicted,
   /// FE leads: the DEM window [t_a, t_b] sees the faces move linearly between
   /// two computed FE states; the FE step to t_b carried the forces of the
@@ -87,7 +98,7 @@ enum class FeLoadSampling {
 /// Settings of an FeSurfaceBoundary.
 struct FeSurfaceBoundaryOptions {
   /// Motion of the faces within an FE step (see FaceMotion).
-  FaceMotion motion = FaceMotion::Predicted;
+  FaceMotion motion = FaceMotion::Held;
   /// How the FE side integrates the passed forces over its step (see FeLoadSampling).
   FeLoadSampling fe_load = FeLoadSampling::Trapezoidal;
   std::string name = "fe_surface";  ///< name in logs and results
@@ -115,7 +126,8 @@ struct InterfaceTransfer {
   /// (equal to that of the nodal forces at the positions they were mapped on).
   Eigen::Vector3d moment = Eigen::Vector3d::Zero();
   /// Work done by the spheres on the surface over the window, along the motion
-  /// the DEM saw: sum F . v_surface dt [J].
+  /// the DEM saw: sum F . v_surface dt, plus for FaceMotion::Held the last DEM
+  /// step's nodal forces times the jump to the new FE state [J].
   double dem_work = 0.0;
 };
 
@@ -147,8 +159,9 @@ class FeSurfaceBoundary final : public granular::Boundary {
   void find_contacts(const granular::SphereView& spheres, double range,
                      std::vector<granular::BoundaryContact>& out) override;
   /// Accumulates the nodal impulses N_i F dt of every contact (dt of the last
-  /// begin_step). Throws std::invalid_argument if the contacts are not those of
-  /// the last find_contacts.
+  /// begin_step). The contacts may be any subset of those of the last
+  /// find_contacts, in any order (they are matched by sphere and feature);
+  /// throws std::invalid_argument for one that was not returned.
   void apply_contact_forces(std::span<const granular::BoundaryContact> contacts,
                             std::span<const Eigen::Vector3d> force) override;
   void end_step(double time, double dt) override;
@@ -193,6 +206,7 @@ class FeSurfaceBoundary final : public granular::Boundary {
  private:
   struct Record {  // per returned contact: where it sits on which face
     std::int32_t sphere;
+    std::int64_t feature;
     std::int32_t face;
     double s, t;
   };
@@ -231,9 +245,10 @@ class FeSurfaceBoundary final : public granular::Boundary {
   std::size_t records_offset_ = 0;
 
   // Accumulators of the running window.
-  std::vector<Eigen::Vector3d> impulse_;  // sum N_i F dt per node [N s]
-  std::vector<Eigen::Vector3d> handed_;   // forces passed by the last hand-off [N]
-  std::vector<Eigen::Vector3d> average_;  // F_avg of the last hand-off [N]
+  std::vector<Eigen::Vector3d> impulse_;     // sum N_i F dt per node [N s]
+  std::vector<Eigen::Vector3d> handed_;      // forces passed by the last hand-off [N]
+  std::vector<Eigen::Vector3d> step_nodal_;  // nodal forces of the last DEM step [N]
+  std::vector<Eigen::Vector3d> average_;     // F_avg of the last hand-off [N]
   double window_ = 0.0;
   Eigen::Vector3d force_impulse_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d moment_impulse_ = Eigen::Vector3d::Zero();

@@ -5,11 +5,10 @@
 /// so that any DEM or FE code can sit on either side.
 ///
 /// One coupled step from t_n to t_{n+1} = t_n + K dt, with the default
-/// FaceMotion::Predicted of the interface:
+/// FaceMotion::Held of the interface (or Predicted):
 ///  1. the DEM side advances K steps of dt through [t_n, t_{n+1}], seeing the
-///     faces predicted forward from the FE state at t_n (position, velocity and
-///     finite-difference acceleration), the interface accumulating the nodal
-///     impulses N_i F dt;
+///     faces at the FE state of t_n (or predicted forward from it), the
+///     interface accumulating the nodal impulses N_i F dt;
 ///  2. their impulse average is handed to the FE surface
 ///     (FeSurfaceBoundary::hand_off_nodal_forces) and the FE side advances one
 ///     step to t_{n+1} under it;
