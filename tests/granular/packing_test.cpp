@@ -45,6 +45,9 @@ TEST(Packing, SlowSmallBoxSettlesFloorCarriesWeight) {
   p.trim = false;
   p.overfill = 1.0;
   p.seed = 9;
+  // Stricter than the default 1e-6, so that the residual elastic vibration
+  // (M a) is well below the 0.5 % asserted on the floor reaction.
+  p.settle_energy_fraction = 1e-7;
   auto floor =
       std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 1);
   const BallastPack pack = pack_ballast(lib, SieveGradation::en13450_31_5_50(), region, floor, p);
@@ -59,4 +62,32 @@ TEST(Packing, SlowSmallBoxSettlesFloorCarriesWeight) {
   EXPECT_LT(r.max_overlap_ratio, 0.05);
   EXPECT_GT(r.coordination_number, 3.0);
   for (const auto& c : pack.clumps) EXPECT_GT(c.position.z(), 0.0);
+}
+
+// Vibration compaction (container-frame pseudo-force): afterwards the bed is
+// at rest again, the pseudo-force is gone (floor carries exactly the weight)
+// and the bed is not looser than before.
+TEST(Packing, SlowVibrationCompactionEndsAtRest) {
+  const TemplateLibrary lib = generate_template_library(
+      8, SieveGradation::en13450_31_5_50(), ShapeStatistics{}, ClumpGenerationParams{}, 4);
+  PackRegion region = PackRegion::box({0, 0, 0}, {0.12, 0.12, 0.08});
+  region.periodic_x = true;
+  BallastPackParams p;
+  p.stone.youngs_modulus = 2e7;
+  p.boundary_material = p.stone;
+  p.trim = false;
+  p.overfill = 1.0;
+  p.vibration_time = 0.15;
+  p.vibration_frequency = 35.0;
+  p.vibration_acceleration = 0.8;
+  p.settle_energy_fraction = 1e-7;
+  auto floor =
+      std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 1);
+  const BallastPack pack = pack_ballast(lib, SieveGradation::en13450_31_5_50(), region, floor, p);
+  const auto& r = pack.report;
+  EXPECT_TRUE(r.settled);
+  EXPECT_NEAR(-r.floor_reaction.z() / r.weight, 1.0, 0.005);
+  EXPECT_GT(r.porosity, 0.35);
+  EXPECT_LT(r.porosity, 0.50);
+  EXPECT_LT(r.porosity, r.porosity_before_vibration + 0.01);
 }

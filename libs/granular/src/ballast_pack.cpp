@@ -261,6 +261,33 @@ bool settle(Engine& e, double min_time, double energy_scale, const BallastPackPa
   return false;
 }
 
+// Porosity of the interior slab: from one stone diameter above the floor to
+// one below the highest clump centre, over the profile's top width.
+double interior_porosity(const Engine& e, const PackRegion& region, const Extent& ext,
+                         double mean_diameter) {
+  const auto xs = e.sphere_positions();
+  const auto rs = e.sphere_radii();
+  const double h = 0.1 * mean_diameter;
+  double zc_max = ext.z0;
+  for (std::size_t c = 0; c < e.clump_count(); ++c)
+    zc_max = std::max(zc_max, e.clump_positions()[c].z());
+  const double z_lo = ext.z0 + mean_diameter, z_hi = zc_max - mean_diameter;
+  double tx0 = ext.x1, tx1 = ext.x0;
+  for (const auto& p : region.profile)
+    if (p.y() >= ext.z1 - 1e-12) {
+      tx0 = std::min(tx0, p.x());
+      tx1 = std::max(tx1, p.x());
+    }
+  if (region.periodic_x) {
+    tx0 = ext.x0;
+    tx1 = ext.x1;
+  }
+  if (!(z_hi > z_lo && tx1 > tx0)) return 0.0;
+  const Eigen::Vector3d lo(tx0, region.y_min, z_lo), hi(tx1, region.y_max, z_hi);
+  const double v = solid_volume_in_box(xs, rs, lo, hi, h, region.periodic_x, region.periodic_y);
+  return 1.0 - v / ((hi - lo).prod());
+}
+
 }  // namespace
 
 BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& target,
@@ -355,6 +382,30 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   // The top layer falls to the floor in about sqrt(2 H / (g (1 - damping))).
   const double fall = std::sqrt(2.0 * (top - ext.z0) / (g * (1.0 - params.local_damping)));
   bool settled = settle(e1, fall, total_mass * g * mean_diameter, params);
+
+  if (params.vibration_time > 0.0) {
+    // Container frame: pseudo-force -m a(t), a(t) = A g sin(2 pi f t) z, updated
+    // 32 times per period; then settle again with the pseudo-force removed.
+    rep.porosity_before_vibration = interior_porosity(e1, region, ext, mean_diameter);
+    const double period = 1.0 / params.vibration_frequency;
+    const auto chunk = std::max<std::int64_t>(1, std::llround(period / 32.0 / e1.time_step()));
+    const double t_start = e1.time();
+    while (e1.time() - t_start < params.vibration_time) {
+      const double t = e1.time() - t_start + 0.5 * chunk * e1.time_step();
+      const double a = params.vibration_acceleration * g *
+                       std::sin(2.0 * std::numbers::pi * params.vibration_frequency * t);
+      for (std::size_t c = 0; c < e1.clump_count(); ++c) {
+        const double m = pack.templates[e1.clump_state(static_cast<int>(c)).template_id].mass;
+        e1.set_external_load(static_cast<int>(c), Eigen::Vector3d(0.0, 0.0, -m * a),
+                             Eigen::Vector3d::Zero());
+      }
+      e1.step(chunk);
+    }
+    for (std::size_t c = 0; c < e1.clump_count(); ++c)
+      e1.set_external_load(static_cast<int>(c), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    settled =
+        settle(e1, 10.0 * params.check_interval, total_mass * g * mean_diameter, params) && settled;
+  }
   rep.simulated_time += e1.time();
   rep.steps += e1.step_count();
   rep.time_step = e1.time_step();
@@ -418,26 +469,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   const auto rs = e.sphere_radii();
   const double h = 0.1 * mean_diameter;
   rep.profile_porosity = 1.0 - solid_volume_in_region(xs, rs, region, h) / region.volume();
-  // Interior slab over the profile's top width.
-  double zc_max = ext.z0;
-  for (const auto& c : pack.clumps) zc_max = std::max(zc_max, c.position.z());
-  const double z_lo = ext.z0 + mean_diameter, z_hi = zc_max - mean_diameter;
-  double tx0 = ext.x1, tx1 = ext.x0;
-  for (const auto& p : region.profile)
-    if (p.y() >= ext.z1 - 1e-12) {
-      tx0 = std::min(tx0, p.x());
-      tx1 = std::max(tx1, p.x());
-    }
-  if (region.periodic_x) {
-    tx0 = ext.x0;
-    tx1 = ext.x1;
-  }
-  if (z_hi > z_lo && tx1 > tx0) {
-    const Eigen::Vector3d lo(tx0, region.y_min, z_lo), hi(tx1, region.y_max, z_hi);
-    const double v = solid_volume_in_box(xs, rs, lo, hi, h, region.periodic_x && tx0 == ext.x0,
-                                         region.periodic_y);
-    rep.porosity = 1.0 - v / ((hi - lo).prod());
-  }
+  rep.porosity = interior_porosity(e, region, ext, mean_diameter);
   spdlog::info(
       "pack_ballast: {} clumps ({} spheres, {:.2f} kg), porosity {:.3f} (profile {:.3f}), "
       "coordination {:.2f}, {} steps, settled {}",

@@ -70,6 +70,15 @@ struct BallastPackParams {
   int threads = 0;                       ///< OpenMP threads for the engine (0 = all)
   /// Trim to the profile and settle again (false: keep the poured box as is).
   bool trim = true;
+  /// Optional vibration compaction after the first settle, before trimming:
+  /// the container (floor and walls) shaken vertically at `vibration_frequency`
+  /// with peak acceleration `vibration_acceleration` x 9.81 m/s^2 for
+  /// `vibration_time` s, applied exactly as the inertial pseudo-force
+  /// -m a_container(t) on every clump in the container's frame (so the
+  /// boundaries stay put). 0 s (default) = no vibration.
+  double vibration_time = 0.0;
+  double vibration_frequency = 35.0;    ///< [Hz] (ballast stabilisers run at ~30-35 Hz)
+  double vibration_acceleration = 0.8;  ///< peak acceleration / g [-]
 };
 
 /// One clump of the packed layer.
@@ -96,12 +105,13 @@ struct BallastPackReport {
   std::vector<double> target_passing;  ///< target curve at the same sieves [-]
   Eigen::Vector3d floor_reaction = Eigen::Vector3d::Zero();  ///< force on the supplied boundary [N]
   double weight = 0.0;                                       ///< M |g| [N]
-  double max_overlap_ratio = 0.0;  ///< max sphere-sphere overlap / smaller radius [-]
-  int poured_clumps = 0;           ///< clumps poured before trimming [-]
-  bool settled = false;            ///< the KE criterion was met in every settle phase
-  double simulated_time = 0.0;     ///< total simulated time [s]
-  std::int64_t steps = 0;          ///< total DEM steps [-]
-  double time_step = 0.0;          ///< DEM time step [s]
+  double max_overlap_ratio = 0.0;          ///< max sphere-sphere overlap / smaller radius [-]
+  int poured_clumps = 0;                   ///< clumps poured before trimming [-]
+  bool settled = false;                    ///< the KE criterion was met in every settle phase
+  double porosity_before_vibration = 0.0;  ///< interior-slab porosity before vibration [-]
+  double simulated_time = 0.0;             ///< total simulated time [s]
+  std::int64_t steps = 0;                  ///< total DEM steps [-]
+  double time_step = 0.0;                  ///< DEM time step [s]
 };
 
 /// The result: templates, clumps and the report.
