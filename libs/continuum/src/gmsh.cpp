@@ -250,7 +250,6 @@ Mesh parse_gmsh_msh(std::istream& in, const std::string& source_name) {
         (void)ts.integer("a node block entity tag");
         const long long parametric = ts.integer("the parametric flag");
         const long long n = ts.integer("the number of nodes in the block");
-        const std::size_t first = node_tags.size();
         for (long long i = 0; i < n; ++i) node_tags.push_back(ts.integer("a node tag"));
         for (long long i = 0; i < n; ++i) {
           Eigen::Vector3d x;
@@ -259,7 +258,6 @@ Mesh parse_gmsh_msh(std::istream& in, const std::string& source_name) {
             for (int a = 0; a < dim; ++a) (void)ts.real("a parametric coordinate");
           node_coords.push_back(x);
         }
-        (void)first;
       }
       if (static_cast<long long>(node_tags.size()) != nnodes)
         ts.fail(fmt::format("$Nodes announced {} nodes but its blocks hold {}", nnodes,
