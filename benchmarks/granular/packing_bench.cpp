@@ -1,6 +1,8 @@
 // Pour and settle of the reference ballast slice (DESIGN.md §6; issue 5
 // benchmarks). Full mode: the 2.0/1.5 m x 0.3 m trapezoid, 0.23 m periodic
-// slice, real stone (E = 5e9 Pa), 100 templates. Smoke mode
+// slice, 100 templates, stone softened to E = 2e7 Pa (eq. (7): a 16x larger
+// time step than E = 5e9 Pa, so a pour fits a benchmark run; the step count
+// at the real stiffness is 16x larger). Smoke mode
 // (TRACKBED_BENCH_SMOKE set): a 0.1 m periodic box of soft stones.
 // Rerun: OMP_NUM_THREADS=2 build/<dir>/benchmarks/bench_granular --benchmark_filter=Pack
 #include <benchmark/benchmark.h>
@@ -27,11 +29,11 @@ void BM_PackReferenceSlice(benchmark::State& state) {
   BallastPackParams p;
   if (tiny) {
     region.periodic_x = true;
-    p.stone.youngs_modulus = 2e7;
     p.trim = false;
     p.overfill = 1.0;
     p.max_settle_time = 0.3;
   }
+  p.stone.youngs_modulus = 2e7;
   p.boundary_material = p.stone;
   p.threads = static_cast<int>(state.range(0));
   BallastPackReport rep;

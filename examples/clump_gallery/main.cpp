@@ -3,6 +3,12 @@
 // writes them for ParaView and prints the quality table.
 //
 //   clump_gallery [count=12] [spheres=6] [out_dir=.] [seed=1]
+//   clump_gallery --slice [out_dir=.] [youngs_modulus=2e7]
+//
+// --slice packs the reference ballast slice of DESIGN.md §6 (100 templates,
+// EN 13450 31.5/50, periodic y, plane floor at z = 0; a soft stone by default
+// so that it runs in minutes) and writes ballast_slice_spheres.txt
+// ("x y z r clump" per sphere) for tools/plot_clumps.py, plus the report.
 //
 // Output: clump_spheres.vtp (sphere centres as points with "radius" and
 // "clump" arrays: in ParaView use the Glyph filter, sphere glyph, scale by
@@ -15,7 +21,11 @@
 #include <cstdlib>
 #include <string>
 
+#include <memory>
+
+#include "trackbed/granular/ballast_pack.hpp"
 #include "trackbed/granular/template_library.hpp"
+#include "trackbed/granular/walls.hpp"
 
 using namespace trackbed::granular;
 
@@ -93,9 +103,47 @@ void write_polyhedra(const std::string& path, const TemplateLibrary& lib) {
   out.print("</DataArray>\n</Polys>\n</Piece>\n</PolyData>\n</VTKFile>\n");
 }
 
+int pack_slice(const std::string& dir, double youngs_modulus) {
+  const SieveGradation grading = SieveGradation::en13450_31_5_50();
+  const TemplateLibrary lib =
+      generate_template_library(100, grading, ShapeStatistics{}, ClumpGenerationParams{}, 1);
+  BallastPackParams p;
+  p.stone.youngs_modulus = youngs_modulus;
+  p.boundary_material = p.stone;
+  auto floor =
+      std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 1);
+  const BallastPack pack = pack_ballast(lib, grading, PackRegion::reference_slice(), floor, p);
+  const auto& r = pack.report;
+  fmt::print(
+      "reference slice: {} clumps, {} spheres ({:.2f} per clump), {:.1f} kg, porosity {:.3f} "
+      "(inside the profile {:.3f}), coordination {:.2f}\n"
+      "poured {}, settled {}, {:.3f} s simulated in {} steps of {:.3g} s, floor reaction / "
+      "weight {:.4f}, max overlap / radius {:.4f}\n",
+      r.clumps, r.spheres, static_cast<double>(r.spheres) / r.clumps, r.mass, r.porosity,
+      r.profile_porosity, r.coordination_number, r.poured_clumps, r.settled, r.simulated_time,
+      r.steps, r.time_step, -r.floor_reaction.z() / r.weight, r.max_overlap_ratio);
+  for (std::size_t k = 0; k < r.sieve.size(); ++k)
+    fmt::print("sieve {:5.1f} mm: passing {:5.1f} % (target {:5.1f} %)\n", 1e3 * r.sieve[k],
+               100.0 * r.passing[k], 100.0 * r.target_passing[k]);
+  auto out = fmt::output_file(dir + "/ballast_slice_spheres.txt");
+  for (std::size_t c = 0; c < pack.clumps.size(); ++c) {
+    const auto& pc = pack.clumps[c];
+    const auto& t = pack.templates[static_cast<std::size_t>(pc.template_id)];
+    for (std::size_t s = 0; s < t.size(); ++s) {
+      const Eigen::Vector3d x = pc.position + pc.orientation * t.positions[s];
+      out.print("{} {} {} {} {}\n", x.x(), x.y(), x.z(), t.radii[s], c);
+    }
+  }
+  fmt::print("wrote {}/ballast_slice_spheres.txt\n", dir);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "--slice") {
+    return pack_slice(argc > 2 ? argv[2] : ".", argc > 3 ? std::atof(argv[3]) : 2e7);
+  }
   const int count = argc > 1 ? std::atoi(argv[1]) : 12;
   const int spheres = argc > 2 ? std::atoi(argv[2]) : 6;
   const std::string dir = argc > 3 ? argv[3] : ".";
