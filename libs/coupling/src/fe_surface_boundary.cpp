@@ -352,9 +352,22 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
   const double reach = r_max + range;
   if (!grid_valid_ || reach > built_reach_) rebuild_grid(reach);
 
-  // Contiguous chunks per thread, concatenated in thread order: the output is
-  // in sphere order whatever the thread count.
-  const int threads = n >= 4096 ? std::max(1, omp_get_max_threads()) : 1;
+  // Serial pre-pass: the spheres whose centre lies in a grid cell holding
+  // faces (in a ballast bed, the bottom layer only). Then the narrow phase
+  // over those, in contiguous chunks per thread concatenated in thread order:
+  // the output is in sphere order whatever the thread count.
+  near_.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d rel = (spheres.position[i] - grid_origin_) / cell_;
+    if ((rel.array() < 0.0).any() || (rel.array() >= dims_.cast<double>().array()).any()) continue;
+    const std::size_t cell =
+        (static_cast<std::size_t>(rel.z()) * dims_.y() + static_cast<std::size_t>(rel.y())) *
+            dims_.x() +
+        static_cast<std::size_t>(rel.x());
+    if (cell_start_[cell + 1] > cell_start_[cell]) near_.push_back(static_cast<std::int32_t>(i));
+  }
+  const std::size_t nn = near_.size();
+  const int threads = nn >= 2048 ? std::max(1, omp_get_max_threads()) : 1;
   if (buffers_.size() < static_cast<std::size_t>(threads)) buffers_.resize(threads);
   for (int t = 0; t < threads; ++t) {
     buffers_[t].contacts.clear();
@@ -366,12 +379,11 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
   {
     const int t = omp_get_thread_num();
     const int nt = omp_get_num_threads();
-    const std::size_t begin = n * t / nt, end = n * (t + 1) / nt;
+    const std::size_t begin = nn * t / nt, end = nn * (t + 1) / nt;
     ThreadBuffer& buffer = buffers_[t];
     try {
-      for (std::size_t i = begin; i < end; ++i) {
-        contacts_of_sphere(static_cast<std::int32_t>(i), spheres, range, buffer);
-      }
+      for (std::size_t k = begin; k < end; ++k)
+        contacts_of_sphere(near_[k], spheres, range, buffer);
     } catch (...) {
       buffer.error = std::current_exception();
     }

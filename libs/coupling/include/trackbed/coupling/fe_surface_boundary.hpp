@@ -241,7 +241,8 @@ class FeSurfaceBoundary final : public granular::Boundary {
   bool grid_valid_ = false;
 
   std::vector<ThreadBuffer> buffers_;
-  std::vector<Record> records_;  // of the last find_contacts, in output order
+  std::vector<std::int32_t> near_;  // spheres in grid cells that hold faces
+  std::vector<Record> records_;     // of the last find_contacts, in output order
   std::size_t records_offset_ = 0;
 
   // Accumulators of the running window.

@@ -1,0 +1,194 @@
+// Cost of the ballast–embankment interface on the reference slice (DESIGN.md
+// §6, issue 6): the FE face set's broad phase, narrow phase and nodal-force
+// accumulation per DEM step as a share of the DEM step, and the FE step
+// amortised over its K = 40 DEM steps as a share of the coupled step.
+//
+// Setup: the reference substructure mesh (1,280 hex20 / 6,677 nodes, the
+// embankment Drucker–Prager, the foundation linear elastic, Newmark), its
+// "embankment_top" face set coupled; 10,080 spheres of radius 12.5 mm on a
+// slightly overlapping cubic lattice over the 2.0 m x 0.23 m embankment top
+// (the reference ballast's sphere count and layer volume), the bottom layer
+// resting on the faces. With TRACKBED_BENCH_SMOKE set: a 4 x 2 x 2 box and
+// 8 x 4 x 3 spheres.
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <numbers>
+
+#include "trackbed/continuum/face_set_surface.hpp"
+#include "trackbed/continuum/mesh_generator.hpp"
+#include "trackbed/continuum/model.hpp"
+#include "trackbed/continuum/newmark.hpp"
+#include "trackbed/coupling/fe_surface_boundary.hpp"
+#include "trackbed/coupling/subcycling.hpp"
+#include "trackbed/coupling/subdomains.hpp"
+#include "trackbed/granular/engine.hpp"
+
+namespace {
+
+namespace cn = trackbed::continuum;
+namespace gr = trackbed::granular;
+namespace cp = trackbed::coupling;
+using Clock = std::chrono::steady_clock;
+
+bool smoke() { return std::getenv("TRACKBED_BENCH_SMOKE") != nullptr; }
+
+/// Forwards to the FE face set and times every call the engine makes on it.
+class TimedBoundary final : public gr::Boundary {
+ public:
+  explicit TimedBoundary(std::shared_ptr<cp::FeSurfaceBoundary> inner) : inner_(std::move(inner)) {}
+  [[nodiscard]] std::string name() const override { return inner_->name(); }
+  [[nodiscard]] int material() const override { return inner_->material(); }
+  void begin_step(double time, double dt) override {
+    const auto t0 = Clock::now();
+    inner_->begin_step(time, dt);
+    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+  }
+  void find_contacts(const gr::SphereView& spheres, double range,
+                     std::vector<gr::BoundaryContact>& out) override {
+    const auto t0 = Clock::now();
+    inner_->find_contacts(spheres, range, out);
+    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+  }
+  void apply_contact_forces(std::span<const gr::BoundaryContact> contacts,
+                            std::span<const Eigen::Vector3d> force) override {
+    const auto t0 = Clock::now();
+    inner_->apply_contact_forces(contacts, force);
+    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+  }
+  void end_step(double time, double dt) override { inner_->end_step(time, dt); }
+  [[nodiscard]] Eigen::Vector3d force() const override { return inner_->force(); }
+  [[nodiscard]] Eigen::Vector3d moment() const override { return inner_->moment(); }
+  double seconds = 0.0;
+
+ private:
+  std::shared_ptr<cp::FeSurfaceBoundary> inner_;
+};
+
+void BM_ReferenceSliceInterface(benchmark::State& state) {
+  const bool small = smoke();
+  // ---- FE side ----
+  cn::Mesh mesh;
+  std::string top = "embankment_top";
+  std::vector<cn::Region> regions;
+  double z_top = 1.0, x0 = 1.0, lx = 2.0, ly = 0.23;
+  if (small) {
+    cn::BoxMeshSpec spec;
+    spec.lengths = Eigen::Vector3d(0.4, 0.2, 0.2);
+    spec.nx = 4;
+    spec.ny = 2;
+    spec.nz = 2;
+    mesh = cn::make_box_mesh(spec);
+    top = "z_max";
+    regions = {{cn::LinearElastic{25e6, 0.3}, 2000.0}};
+    z_top = 0.2, x0 = 0.0, lx = 0.4, ly = 0.2;
+  } else {
+    mesh = cn::make_track_substructure_mesh();
+    cn::DruckerPrager dp;
+    dp.youngs_modulus = 25e6;
+    dp.poisson_ratio = 0.3;
+    dp.cohesion = 10e3;
+    dp.friction_angle = 15.0 * std::numbers::pi / 180.0;
+    // Arg 0: the reference embankment (Drucker-Prager, Newton in each FE step);
+    // arg 1: linear elastic (one solve per FE step with the reused factor).
+    if (state.range(0) == 0) {
+      regions = {{cn::LinearElastic{300e6, 0.3}, 2700.0}, {dp, 2000.0}};
+    } else {
+      regions = {{cn::LinearElastic{300e6, 0.3}, 2700.0}, {cn::LinearElastic{25e6, 0.3}, 2000.0}};
+    }
+  }
+  cn::Model model(std::move(mesh), regions);
+  if (small) {
+    model.fix_node_set("z_min", {true, true, true});
+  } else {
+    model.fix_node_set("x_min", {true, false, false});
+    model.fix_node_set("x_max", {true, false, false});
+    model.fix_node_set("y_min", {false, true, false});
+    model.fix_node_set("y_max", {false, true, false});
+    model.fix_node_set("bottom", {false, false, true});
+  }
+  cn::DynamicOptions fopt;
+  fopt.newton.modified = true;            // reuse the elastic factorisation (DESIGN.md §4)
+  fopt.newton.residual_tolerance = 1e-6;  // modified Newton converges linearly
+  fopt.newton.max_iterations = 60;
+  cn::Newmark solver(model, fopt);
+  solver.initialize(0.0);
+  cn::FaceSetSurface surface(solver, top);
+
+  // ---- DEM side ----
+  gr::EngineSettings settings;
+  settings.threads = 0;
+  gr::Engine engine(settings);
+  const int mat = engine.add_material(gr::Material{});
+  gr::Material face_material;
+  face_material.youngs_modulus = 25e6;
+  face_material.poisson_ratio = 0.3;
+  const int fmat = engine.add_material(face_material);
+  const double r = 0.0125, spacing = 0.0249;
+  const int tmpl = engine.add_template(gr::ClumpTemplate::sphere(r, 2545.0, mat));
+  const int nx = small ? 8 : 80, ny = small ? 4 : 9, nz = small ? 3 : 14;
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        gr::ClumpInit init;
+        init.position = Eigen::Vector3d(x0 + lx * (i + 0.5) / nx, ly * (j + 0.5) / ny,
+                                        z_top + r - 2e-5 + spacing * k);
+        engine.add_clump(tmpl, init);
+      }
+  cp::FeSurfaceBoundaryOptions bopt;
+  bopt.material = fmat;
+  auto iface = std::make_shared<cp::FeSurfaceBoundary>(surface, bopt);
+  auto timed = std::make_shared<TimedBoundary>(iface);
+  engine.add_boundary(timed);
+  const double dt = engine.estimate_time_step();
+  engine.set_time_step(dt);
+  cp::GranularSubdomain dem(engine);
+  cp::NewmarkSubdomain fe(solver);
+  constexpr int kSubsteps = 40;
+  // Warm-up coupled step outside the timing: neighbour lists, broad phase, and
+  // the FE factorisation (reused afterwards).
+  for (int k = 0; k < kSubsteps; ++k) dem.advance(dt);
+  iface->hand_off_nodal_forces();
+  fe.advance(kSubsteps * dt);
+  iface->read_fe_state(fe.time());
+  timed->seconds = 0.0;
+
+  double dem_seconds = 0.0, fe_seconds = 0.0;
+  std::int64_t dem_steps = 0, fe_steps = 0;
+  for (auto _ : state) {
+    // One coupled step (DESIGN.md §5): K DEM steps, hand-off, FE step, read back.
+    const auto t0 = Clock::now();
+    for (int k = 0; k < kSubsteps; ++k) dem.advance(dt);
+    const auto t1 = Clock::now();
+    iface->hand_off_nodal_forces();
+    fe.advance(kSubsteps * dt);
+    iface->read_fe_state(fe.time());
+    const auto t2 = Clock::now();
+    dem_seconds += std::chrono::duration<double>(t1 - t0).count();
+    fe_seconds += std::chrono::duration<double>(t2 - t1).count();
+    dem_steps += kSubsteps;
+    ++fe_steps;
+  }
+  const double dem_step = dem_seconds / static_cast<double>(dem_steps);
+  const double iface_step = timed->seconds / static_cast<double>(dem_steps);
+  const double fe_step = fe_seconds / static_cast<double>(fe_steps);
+  state.counters["spheres"] = static_cast<double>(engine.sphere_count());
+  state.counters["faces"] = static_cast<double>(surface.faces().size());
+  state.counters["contacts"] = static_cast<double>(iface->stats().contacts);
+  state.counters["dem_step_ms"] = 1e3 * dem_step;
+  state.counters["interface_ms_per_dem_step"] = 1e3 * iface_step;
+  state.counters["fe_step_ms"] = 1e3 * fe_step;
+  state.counters["interface_share_of_dem_step"] = iface_step / dem_step;
+  state.counters["fe_share_of_coupled_step"] = fe_step / (kSubsteps * dem_step + fe_step);
+}
+BENCHMARK(BM_ReferenceSliceInterface)
+    ->ArgName("linear_fe")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
+
+}  // namespace
