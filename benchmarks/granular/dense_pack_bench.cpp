@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <ctime>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <random>
@@ -19,6 +21,14 @@
 using namespace trackbed::granular;
 
 namespace {
+
+// Process CPU time [s] (all threads): on a shared, oversubscribed box the wall time
+// overstates the cost, so the CPU-time throughput is reported beside it.
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 bool smoke() {
   const char* s = std::getenv("TRACKBED_BENCH_SMOKE");
@@ -145,15 +155,30 @@ Engine build_pack(bool clumps, int threads) {
   return eng;
 }
 
-// The settled pack, computed once per process and kept as a saved state.
+// The settled pack, computed once per process and kept as a saved state. With
+// TRACKBED_BENCH_STATE_DIR set, it is also kept in (and reused from) a file there.
 const std::string& settled_state(bool clumps) {
   static std::map<bool, std::string> cache;
   auto it = cache.find(clumps);
   if (it != cache.end()) return it->second;
+  const PackSize ps = clumps ? clump_pack_size() : sphere_pack_size();
+  std::string file;
+  if (const char* dir = std::getenv("TRACKBED_BENCH_STATE_DIR"); dir != nullptr && !smoke())
+    file = std::string(dir) + "/dem_settled_" + (clumps ? "clumps_" : "spheres_") +
+           std::to_string(ps.settle) + ".bin";
+  if (!file.empty()) {
+    std::ifstream in(file, std::ios::binary);
+    if (in) {
+      std::ostringstream buf;
+      buf << in.rdbuf();
+      return cache[clumps] = buf.str();
+    }
+  }
   Engine eng = build_pack(clumps, 0);
-  eng.step(clumps ? clump_pack_size().settle : sphere_pack_size().settle);
+  eng.step(ps.settle);
   std::ostringstream out;
   eng.save(out);
+  if (!file.empty()) std::ofstream(file, std::ios::binary) << out.str();
   return cache[clumps] = out.str();
 }
 
@@ -161,7 +186,7 @@ void dense_pack(benchmark::State& state, bool clumps) {
   const int threads = static_cast<int>(state.range(0));
   const std::string& saved = settled_state(clumps);
   const std::int64_t steps = clumps ? clump_pack_size().timed : sphere_pack_size().timed;
-  double coordination = 0.0, seconds = 0.0;
+  double coordination = 0.0, seconds = 0.0, cpu_seconds = 0.0;
   std::size_t spheres = 0;
   std::int64_t iterations = 0;
   for (auto _ : state) {
@@ -170,7 +195,9 @@ void dense_pack(benchmark::State& state, bool clumps) {
     eng.load(in);
     eng.step(1);  // warm caches and thread buffers outside the timing
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = process_cpu_seconds();
     eng.step(steps);
+    cpu_seconds += process_cpu_seconds() - c0;
     const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     state.SetIterationTime(dt);
     seconds += dt;
@@ -182,6 +209,10 @@ void dense_pack(benchmark::State& state, bool clumps) {
   // Wall-clock throughput of the timed dense phase (not CPU time, which counts every thread).
   state.counters["sphere_steps_per_s"] = static_cast<double>(spheres) * static_cast<double>(steps) *
                                          static_cast<double>(iterations) / seconds;
+  // Per CPU-second of all threads: equals the wall rate on an idle machine at 1 thread.
+  state.counters["sphere_steps_per_cpu_s"] = static_cast<double>(spheres) *
+                                             static_cast<double>(steps) *
+                                             static_cast<double>(iterations) / cpu_seconds;
   state.counters["spheres"] = static_cast<double>(spheres);
   state.counters["contacts_per_sphere"] = coordination;
   state.counters["threads"] = threads;

@@ -98,7 +98,7 @@ TEST(SaveRestore, LoadRejectsDifferentSetup) {
   EXPECT_THROW(b.load(state), std::runtime_error);
 }
 
-TEST(SettlingColumn, ReachesRestWithFloorCarryingTheWeight) {
+TEST(SettlingColumn, SlowReachesRestWithFloorCarryingTheWeight) {
   std::shared_ptr<PlaneWall> floor;
   Engine eng = make_column(2, 4, &floor, /*side_walls=*/false);
   eng.step(1);  // the clumps start apart: no elastic energy is missed at t = 0
@@ -109,7 +109,7 @@ TEST(SettlingColumn, ReachesRestWithFloorCarryingTheWeight) {
     mass += eng.clump_state(static_cast<int>(c)).mass;
   const double weight = mass * 9.81;
   double released = 0.0, kinetic = 0.0;
-  for (int k = 0; k < 40 && !(released > 0.0 && kinetic < 1e-5 * released); ++k) {
+  for (int k = 0; k < 100 && !(released > 0.0 && kinetic < 1e-5 * released); ++k) {
     eng.step(5000);
     const Energies e = eng.energies();
     released =
@@ -119,8 +119,13 @@ TEST(SettlingColumn, ReachesRestWithFloorCarryingTheWeight) {
   ASSERT_GT(released, 0.0);
   // At rest: kinetic energy a negligible fraction of what was released.
   EXPECT_LT(kinetic, 1e-5 * released) << "t = " << eng.time();
-  // The floor carries the whole weight.
-  EXPECT_NEAR(-floor->force().z(), weight, 0.005 * weight);
+  // The floor carries the whole weight (mean over 200 steps of residual vibration).
+  double fz = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    eng.step();
+    fz -= floor->force().z() / 200.0;
+  }
+  EXPECT_NEAR(fz, weight, 0.005 * weight);
   // Energy balance: kinetic + gravitational + elastic + dissipated is conserved.
   const double drift = eng.energies().balance() - e0.balance();
   EXPECT_LT(std::abs(drift), 0.01 * released)

@@ -78,9 +78,10 @@ struct Engine::Impl {
                  // than it saves
   double skin = 0.0;
   NeighborList nlist;
-  std::vector<ContactHistory> hist;          // per neighbour entry
-  std::vector<Eigen::Vector3d> entry_force;  // force on i of the last pass (touching entries)
-  std::vector<std::uint8_t> touching;        // per neighbour entry
+  std::vector<ContactHistory> hist;              // per neighbour entry
+  std::vector<Eigen::Vector3d> entry_force;      // force on i of the last pass (touching entries)
+  std::vector<std::uint8_t> touching;            // per neighbour entry
+  std::vector<std::array<double, 2>> pair_geom;  // per neighbour entry: sqrt(R*), m*
   // Boundary contacts of the last pass, per boundary (sorted by key), with histories.
   struct BoundaryState {
     std::vector<BoundaryContact> found;
@@ -429,6 +430,25 @@ void Engine::rebuild_neighbors() {
   m.steps_since_build = 0;
   m.need_build = false;
   m.epoch = next_epoch();
+  compute_pair_geometry();
+}
+
+void Engine::compute_pair_geometry() {
+  // Per-pair constants of the listed pairs, computed once per build: sqrt(R*) for
+  // eqs. (5)-(6) and m* (clump masses) for the damping.
+  Impl& m = *impl_;
+  const auto off = m.nlist.offsets();
+  const auto ent = m.nlist.entries();
+  m.pair_geom.resize(ent.size());
+  const auto n = static_cast<std::int64_t>(off.size()) - 1;
+#pragma omp parallel for schedule(static) num_threads(m.team)
+  for (std::int64_t i = 0; i < n; ++i)
+    for (std::int64_t e = off[i]; e < off[i + 1]; ++e) {
+      const auto j = static_cast<std::size_t>(ent[e].j);
+      const double ri = sphere_radius_[i], rj = sphere_radius_[j];
+      const double mi = sphere_mass_[i], mj = sphere_mass_[j];
+      m.pair_geom[e] = {std::sqrt(ri * rj / (ri + rj)), mi * mj / (mi + mj)};
+    }
 }
 
 void Engine::update_spheres() {
@@ -472,6 +492,7 @@ struct PairLoopData {
   ContactHistory* hist;
   Eigen::Vector3d* entry_force;
   std::uint8_t* touching;
+  const std::array<double, 2>* geom;  // per entry: sqrt(R*), m*
   const PairConstants* pair;
   std::size_t nmat;
   double dt;
@@ -501,13 +522,14 @@ void pair_loop(const PairLoopData& d, Eigen::Vector3d* f, Eigen::Vector3d* tq, s
       }
       const double dist = std::sqrt(dist2);
       ContactGeometry g;
-      g.normal = dx / dist;
+      g.normal = dx * (1.0 / dist);
       g.overlap = rsum - dist;
       const Eigen::Vector3d arm_i = -(ri - 0.5 * g.overlap) * g.normal;
       const Eigen::Vector3d arm_j = (d.r[j] - 0.5 * g.overlap) * g.normal;
       g.velocity = (d.v[i] + d.w[i].cross(arm_i)) - (d.v[j] + d.w[j].cross(arm_j));
-      g.effective_radius = ri * d.r[j] / rsum;
-      g.effective_mass = d.m[i] * d.m[j] / (d.m[i] + d.m[j]);
+      g.sqrt_effective_radius = d.geom[e][0];
+      g.effective_radius = g.sqrt_effective_radius * g.sqrt_effective_radius;
+      g.effective_mass = d.geom[e][1];
       const ContactForce cf = contact_force<N, D, T>(prow[d.mat[j]], g, d.hist[e], d.dt);
       fi += cf.force;
       ti += arm_i.cross(cf.force);
@@ -545,6 +567,7 @@ void Engine::compute_forces() {
                  m.hist.data(),
                  m.entry_force.data(),
                  m.touching.data(),
+                 m.pair_geom.data(),
                  pair_.data(),
                  materials_.size(),
                  dt_,
@@ -650,6 +673,7 @@ void Engine::compute_forces() {
         const Eigen::Vector3d arm = c.point - sphere_x_[i];
         g.velocity = sphere_v_[i] + sphere_w_[i].cross(arm) - c.velocity;
         g.effective_radius = sphere_radius_[i];
+        g.sqrt_effective_radius = std::sqrt(sphere_radius_[i]);
         g.effective_mass = sphere_mass_[i];
         const PairConstants& p = prow[static_cast<std::size_t>(sphere_material_[i]) * nm];
         const ContactForce cf = contact_force<N, D, T>(p, g, h, dt_);
@@ -914,7 +938,7 @@ std::size_t Engine::memory_bytes() const {
        m.nlist.entries().size() * sizeof(NeighborList::Entry) +
        m.nlist.build_positions().size() * sizeof(Eigen::Vector3d) +
        2 * sphere_count() * sizeof(std::int32_t);
-  b += bytes(m.hist) + bytes(m.entry_force) + bytes(m.touching);
+  b += bytes(m.hist) + bytes(m.entry_force) + bytes(m.touching) + bytes(m.pair_geom);
   for (const auto& v : m.tforce) b += bytes(v);
   for (const auto& v : m.ttorque) b += bytes(v);
   for (const auto& bs : m.bstate)
@@ -1033,6 +1057,7 @@ void Engine::load(std::istream& in) {
   read_vec_expect(in, m.entry_force, ent.size(), "contact forces");
   read_vec_expect(in, m.touching, ent.size(), "contact flags");
   m.nlist.assign(std::move(off), std::move(ent), std::move(bp), builds, skin, settings_.periodic);
+  compute_pair_geometry();
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];
     read_vec(in, bs.found, "boundary contacts");

@@ -73,11 +73,12 @@ struct ContactHistory {
 
 /// Geometry and kinematics of one contact, as the kernel needs them.
 struct ContactGeometry {
-  Eigen::Vector3d normal;    ///< unit normal from body j to body i [-]
-  double overlap;            ///< xn > 0 [m]
-  Eigen::Vector3d velocity;  ///< relative velocity v_i - v_j at the contact point [m/s]
-  double effective_radius;   ///< R* [m]
-  double effective_mass;     ///< m* [kg]
+  Eigen::Vector3d normal;        ///< unit normal from body j to body i [-]
+  double overlap;                ///< xn > 0 [m]
+  Eigen::Vector3d velocity;      ///< relative velocity v_i - v_j at the contact point [m/s]
+  double effective_radius;       ///< R* [m]
+  double sqrt_effective_radius;  ///< sqrt(R*) [m^0.5], precomputed per pair (eqs. (5)-(6))
+  double effective_mass;         ///< m* [kg]
 };
 
 /// What the kernel returns: the force on body i (body j gets the opposite), and
@@ -91,9 +92,9 @@ struct ContactForce {
 
 /// Hertz normal part, eqs. (1), (5), (6).
 struct HertzNormal {
-  /// Kn = (4/3) E* sqrt(R*) [N/m^1.5].
-  static double stiffness(const PairConstants& p, double r_eff) {
-    return (4.0 / 3.0) * p.effective_modulus * std::sqrt(r_eff);
+  /// Kn = (4/3) E* sqrt(R*) [N/m^1.5], given sqrt(R*).
+  static double stiffness(const PairConstants& p, double sqrt_r_eff) {
+    return (4.0 / 3.0) * p.effective_modulus * sqrt_r_eff;
   }
   /// Elastic force Kn xn^(3/2) [N]; sets `k_tangent` = dF/dxn = (3/2) Kn xn^(1/2).
   static double force(double kn, double xn, double sqrt_xn, double& k_tangent) {
@@ -104,9 +105,9 @@ struct HertzNormal {
   static double energy(double kn, double xn, double sqrt_xn) {
     return 0.4 * kn * xn * xn * sqrt_xn;
   }
-  /// Mindlin tangential stiffness 8 G* sqrt(R* xn) [N/m], eqs. (2), (6).
-  static double shear_stiffness(const PairConstants& p, double r_eff, double sqrt_xn) {
-    return 8.0 * p.effective_shear * std::sqrt(r_eff) * sqrt_xn;
+  /// Mindlin tangential stiffness 8 G* sqrt(R* xn) [N/m], eqs. (2), (6), given sqrt(R*).
+  static double shear_stiffness(const PairConstants& p, double sqrt_r_eff, double sqrt_xn) {
+    return 8.0 * p.effective_shear * sqrt_r_eff * sqrt_xn;
   }
 };
 
@@ -183,7 +184,7 @@ inline ContactForce contact_force(const PairConstants& p, const ContactGeometry&
   ContactForce out;
   const double xn = g.overlap;
   const double sqrt_xn = std::sqrt(xn);
-  const double kn = Normal::stiffness(p, g.effective_radius);
+  const double kn = Normal::stiffness(p, g.sqrt_effective_radius);
   double k_tangent = 0.0;
   const double f_elastic = Normal::force(kn, xn, sqrt_xn, k_tangent);
   const double vn = g.velocity.dot(g.normal);  // < 0 while approaching
@@ -215,7 +216,7 @@ inline ContactForce contact_force(const PairConstants& p, const ContactGeometry&
     const double kt_old = h.tangential_stiffness;
     const Eigen::Vector3d f_old = -kt_old * s;  // last step's force, in today's tangent plane
     s += ds;
-    const double kt = Normal::shear_stiffness(p, g.effective_radius, sqrt_xn);
+    const double kt = Normal::shear_stiffness(p, g.sqrt_effective_radius, sqrt_xn);
     Eigen::Vector3d ft = -kt * s;
     const double ft2 = ft.squaredNorm();
     const double cap = p.friction * fn;

@@ -201,6 +201,7 @@ class Engine {
   void update_spheres();
   void compute_forces();
   void rebuild_neighbors();
+  void compute_pair_geometry();
 
   EngineSettings settings_;
   std::vector<Material> materials_;
