@@ -45,19 +45,31 @@ std::string describe_scenario(const Scenario& s) {
     const double bt = s.number("geometry.ballast_top_width");
     const double h = s.number("geometry.ballast_height");
     const double w = s.number("geometry.slice_width");
-    const double d = s.number("ballast.mean_sphere_diameter");
     const double n = static_cast<double>(s.integer("ballast.spheres_per_clump"));
-    // Clump volume of N overlapping spheres of diameter d, about N/2 solid spheres
-    // (the reference: 10,098 spheres of 0.035 m fill 0.2 m^3 at porosity ~0.4).
+    // Median sieve size d50 of the grading: stones of b = d50 with the mean
+    // shape ratios, at the packer's porosity guess of 0.42.
+    const auto* grad = s.table.at_path("ballast.gradation").as_array();
+    double d50 = 0.04, prev_s = 0, prev_p = 0;
+    for (auto&& row : *grad) {
+      const double sz = row.as_array()->get(0)->value<double>().value() * 1e-3;
+      const double ps = row.as_array()->get(1)->value<double>().value();
+      if (ps >= 50.0 && prev_p < 50.0) {
+        d50 = prev_s + (sz - prev_s) * (50.0 - prev_p) / std::max(1e-12, ps - prev_p);
+      }
+      prev_s = sz;
+      prev_p = ps;
+    }
+    const double a = d50 / s.number("ballast.elongation"), c = d50 * s.number("ballast.flatness");
+    const double stone = std::numbers::pi / 6.0 * a * d50 * c;
     const double layer = 0.5 * (bb + bt) * h * w;
-    double clumps = static_cast<double>(s.integer("ballast.clump_count"));
-    if (clumps == 0)
-      clumps = std::round(layer * 0.6 / (n * 0.5 * std::numbers::pi * d * d * d / 6.0));
+    const double clumps = std::round(layer * 0.58 / stone);
     spheres = clumps * n;
-    r_min = 0.25 * d;
+    // Sphere radius of the growth lattice, D = (1/4) cbrt(abc/N), grown about 2x.
+    r_min = 0.25 * std::cbrt(a * d50 * c / n);
     dem_mat = &s.material(s.string("ballast.material"));
-    t += fmt::format("ballast: {:.4g} m^3 layer, about {:.0f} clumps x {:.0f} spheres (d = {} m)\n",
-                     layer, clumps, n, d);
+    t += fmt::format(
+        "ballast: {:.4g} m^3 layer, d50 {:.1f} mm, about {:.0f} clumps x {:.0f} spheres\n", layer,
+        d50 * 1e3, clumps, n);
     t += fmt::format("observation points: {}\n", s.observation_points.size());
   } else if (s.kind == "dem") {
     if (const auto* a = s.table.at_path("dem.sphere").as_array()) {

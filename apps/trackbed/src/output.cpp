@@ -104,6 +104,7 @@ void write_summary_json(const std::filesystem::path& dir, const RunSummary& s) {
   j += fmt::format("  \"status\": \"{}\",\n  \"notes\": \"{}\",\n", json_escape(s.status),
                    json_escape(s.notes));
   j += fmt::format("  \"cycles\": {},\n", s.cycles);
+  j += fmt::format("  \"load_period_s\": {},\n", json_num(s.load_period_s));
   j += fmt::format("  \"sleeper_settlement_m\": {},\n", json_array(s.sleeper_settlement_m));
   j += fmt::format("  \"embankment_settlement_m\": {},\n", json_array(s.embankment_settlement_m));
   j += fmt::format("  \"foundation_settlement_m\": {},\n", json_array(s.foundation_settlement_m));

@@ -191,6 +191,7 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
         loop.wall_before + std::chrono::duration<double>(Clock::now() - start).count();
     summary.status = status;
     summary.cycles = loop.cycle;
+    summary.load_period_s = s.load ? s.load->period() : 0.0;
     summary.wall_time_s = wall;
     summary.wall_time_per_cycle_s = loop.cycle > 0 ? wall / loop.cycle : 0.0;
     summary.sphere_steps_per_s = wall > 0 ? sim->sphere_steps() / wall : 0.0;

@@ -146,9 +146,6 @@ std::shared_ptr<const TableSpec> build_schema() {
       "Ballast stones: clump templates (DESIGN.md §3.1) and the packed layer.",
       {integer("template_count", "number of distinct clump shapes", 40, 1, 100000),
        integer("spheres_per_clump", "target spheres per clump N", 6, 1, 200),
-       num("mean_sphere_diameter", "m", "mean sphere diameter of the clumps", 0.035, 0.0, 1.0,
-           true),
-       integer("clump_count", "clumps to place (0: fill the layer)", 0, 0, 1e8),
        rows("gradation", "mm, %",
             "sieve table [sieve size mm, percent passing], ascending (EN 13450 grading 31.5/50 "
             "within 22.4–63 mm)",

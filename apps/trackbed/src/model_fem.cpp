@@ -1,0 +1,203 @@
+// The FEM-only model from primitives ([fem] of a scenario of kind "fem"): a
+// structured hex20 block, rollers on the sides, the bottom held, optional
+// self-weight (geostatic start), the load history as a uniform pressure on a
+// patch of the top face, Newmark dynamics; point probes as CSV.
+#include "model_kinds.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <trackbed/continuum/mesh_generator.hpp>
+#include <trackbed/continuum/model.hpp>
+#include <trackbed/continuum/newmark.hpp>
+#include <trackbed/continuum/static_solver.hpp>
+#include <trackbed/continuum/vtu.hpp>
+
+#include <cmath>
+#include <sstream>
+
+namespace trackbed::app::detail {
+
+namespace {
+
+namespace c = trackbed::continuum;
+
+c::Material fe_material_of(const Material& m) {
+  if (m.model == "drucker_prager") {
+    c::DruckerPrager dp;
+    dp.youngs_modulus = m.young_modulus;
+    dp.poisson_ratio = m.poisson_ratio;
+    dp.cohesion = m.cohesion;
+    dp.friction_angle = m.friction_angle;
+    dp.dilation_angle = m.dilation_angle;
+    return dp;
+  }
+  return c::LinearElastic{m.young_modulus, m.poisson_ratio};
+}
+
+class FemSimulation final : public Simulation {
+ public:
+  FemSimulation(const Scenario& s, const SimulationContext& ctx)
+      : s_(s), ctx_(ctx), pvd_(ctx.out_dir / "substructure.pvd") {}
+
+  void prepare(ProgressLine&) override {
+    c::BoxMeshSpec spec;
+    spec.lengths = {s_.number("fem.block.size[0]"), s_.number("fem.block.size[1]"),
+                    s_.number("fem.block.size[2]")};
+    spec.nx = static_cast<int>(s_.number("fem.block.elements[0]"));
+    spec.ny = static_cast<int>(s_.number("fem.block.elements[1]"));
+    spec.nz = static_cast<int>(s_.number("fem.block.elements[2]"));
+    spec.block_name = "block";
+    const Material& m = s_.material(s_.string("fem.block.material"));
+    model_ = std::make_unique<c::Model>(c::make_box_mesh(spec),
+                                        std::vector<c::Region>{{fe_material_of(m), m.density}});
+    auto bc = [&](const std::string& key, const std::vector<std::string>& sets, int axis) {
+      const std::string kind = s_.string(key);
+      if (kind == "free") return;
+      std::array<bool, 3> comp{false, false, false};
+      if (kind == "fixed") comp = {true, true, true};
+      comp[static_cast<std::size_t>(axis)] = true;
+      for (const auto& set : sets) model_->fix_node_set(set, comp);
+    };
+    bc("boundary.x_faces", {"x_min", "x_max"}, 0);
+    bc("boundary.y_faces", {"y_min", "y_max"}, 1);
+    bc("boundary.bottom", {"z_min"}, 2);
+    fg_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model_->dof_count()));
+    if (s_.boolean("fem.gravity")) {
+      fg_ = c::geostatic_initialize(*model_, Eigen::Vector3d(0, 0, -9.81), 2);
+    }
+    // The loaded patch of the top face (all of it when the patch is empty).
+    const double x0 = s_.number("fem.load_patch[0]"), x1 = s_.number("fem.load_patch[1]");
+    const double y0 = s_.number("fem.load_patch[2]"), y1 = s_.number("fem.load_patch[3]");
+    const bool all = x1 <= x0 || y1 <= y0;
+    for (const auto& f : model_->face_set("z_max")) {
+      Eigen::Vector3d ctr = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 4; ++k) {
+        const auto node =
+            model_->mesh().elements[static_cast<std::size_t>(f.element)][static_cast<std::size_t>(
+                c::kHex20FaceNodes[static_cast<std::size_t>(f.face)][static_cast<std::size_t>(k)])];
+        ctr += 0.25 * model_->mesh().nodes[static_cast<std::size_t>(node)];
+      }
+      if (all || (ctr.x() > x0 && ctr.x() < x1 && ctr.y() > y0 && ctr.y() < y1))
+        patch_.push_back(f);
+    }
+    if (patch_.empty()) {
+      throw std::invalid_argument(
+          "fem.load_patch contains no face centre of the top face; widen the patch or refine the "
+          "mesh");
+    }
+    area_ = model_->face_area(patch_);
+    unit_ = Eigen::VectorXd::Zero(fg_.size());
+    model_->add_face_pressure(patch_, 1.0 / area_, unit_);  // a 1 N resultant
+    c::DynamicOptions opt;
+    opt.damping.mass = s_.number("fem.rayleigh_alpha");
+    opt.damping.stiffness = s_.number("fem.rayleigh_beta");
+    newmark_ = std::make_unique<c::Newmark>(*model_, opt);
+    const Eigen::VectorXd fg = fg_, unit = unit_;
+    std::shared_ptr<const LoadHistory> load = s_.load;
+    newmark_->set_load([fg, unit, load](double t, Eigen::VectorXd& f) {
+      f += fg;
+      if (load) f += load->force(t) * unit;
+    });
+    newmark_->initialize(0.0);
+    dt_ = s_.number("time.dt");
+    if (const auto* pr = s_.table.at_path("fem.probe").as_array()) {
+      for (std::size_t i = 0; i < pr->size(); ++i) {
+        const std::string p = fmt::format("fem.probe[{}]", i);
+        const Eigen::Vector3d x(s_.number(p + ".point[0]"), s_.number(p + ".point[1]"),
+                                s_.number(p + ".point[2]"));
+        if (!model_->locate(x)) {
+          throw std::invalid_argument(fmt::format("{}.point lies outside the block", p));
+        }
+        probes_.emplace_back(s_.string(p + ".name"), x);
+      }
+    }
+    spdlog::info("FEM model: {} hex20 elements, {} nodes, loaded patch {:.4g} m^2, dt {:.4g} s",
+                 model_->mesh().elements.size(), model_->node_count(), area_, dt_);
+  }
+
+  void advance_to(double t) override {
+    while (newmark_->time() < t - 0.5 * dt_) newmark_->step(dt_);
+  }
+  [[nodiscard]] double time() const override { return newmark_->time(); }
+  [[nodiscard]] double time_step() const override { return dt_; }
+
+  [[nodiscard]] std::vector<std::string> columns() const override {
+    std::vector<std::string> c{"time_s", "load_n", "reaction_z_n"};
+    for (const auto& [name, x] : probes_) {
+      for (const char* a : {"ux_m", "uy_m", "uz_m", "sxx_pa", "syy_pa", "szz_pa"}) {
+        c.push_back(name + "_" + a);
+      }
+    }
+    return c;
+  }
+  void sample(std::vector<double>& row) const override {
+    row.clear();
+    const Eigen::VectorXd r = newmark_->reactions();
+    double rz = 0.0;
+    for (Eigen::Index i = 2; i < r.size(); i += 3) rz += r[i];
+    row.insert(row.end(), {time(), s_.load ? s_.load->force(time()) : 0.0, rz});
+    newmark_->update_material_points();
+    for (const auto& [name, x] : probes_) {
+      const auto p = model_->probe(x, newmark_->displacement());
+      row.insert(row.end(), {p.displacement.x(), p.displacement.y(), p.displacement.z(),
+                             p.stress[0], p.stress[1], p.stress[2]});
+    }
+  }
+  void write_frame(int frame) override {
+    newmark_->update_material_points();
+    std::vector<c::VtuField> pd;
+    pd.push_back(c::vector_field_from_dofs("displacement", newmark_->displacement()));
+    pd.push_back(c::symmetric_tensor_field("stress", model_->nodal_stress()));
+    pd.push_back(c::scalar_field("eq_plastic_strain", model_->nodal_eq_plastic_strain()));
+    const std::string name = fmt::format("substructure_{:06d}.vtu", frame);
+    c::write_vtu(ctx_.out_dir / name, model_->mesh(), pd);
+    pvd_.add(time(), name);
+  }
+  void check_health() const override {
+    if (!newmark_->displacement().allFinite()) {
+      throw BlowupError(fmt::format(
+          "blow-up at t = {:.6g} s: the FE displacement is not finite. Likely cause: a material "
+          "or load out of range; check [materials] and the load",
+          time()));
+    }
+  }
+  void save(Checkpoint& ck) const override {
+    std::ostringstream os(std::ios::binary);
+    newmark_->write(os);
+    ck.sections["fe"] = os.str();
+  }
+  void load(const Checkpoint& ck) override {
+    std::istringstream is(ck.section("fe"), std::ios::binary);
+    newmark_->read(is);
+  }
+  void end_cycle(int) override {}
+  void summarize(RunSummary& sum) const override {
+    sum.elements = model_->mesh().elements.size();
+    sum.fe_steps = static_cast<std::uint64_t>(std::llround(time() / dt_));
+    newmark_->update_material_points();
+    double smax = 0.0;
+    for (const auto& p : model_->material_points()) smax = std::max(smax, std::abs(p.stress[2]));
+    sum.max_stress_pa = {{"block (vertical)", smax}};
+    sum.files.emplace_back("block (ParaView)", "substructure.pvd");
+  }
+  [[nodiscard]] std::string stage() const override { return "fem"; }
+
+ private:
+  const Scenario& s_;
+  SimulationContext ctx_;
+  c::PvdCollection pvd_;
+  std::unique_ptr<c::Model> model_;
+  std::unique_ptr<c::Newmark> newmark_;
+  Eigen::VectorXd fg_, unit_;
+  std::vector<c::FaceRef> patch_;
+  double area_ = 1.0, dt_ = 1e-3;
+  std::vector<std::pair<std::string, Eigen::Vector3d>> probes_;
+};
+
+}  // namespace
+
+std::unique_ptr<Simulation> make_fem_simulation(const Scenario& s, const SimulationContext& ctx) {
+  return std::make_unique<FemSimulation>(s, ctx);
+}
+
+}  // namespace trackbed::app::detail

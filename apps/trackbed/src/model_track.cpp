@@ -1,0 +1,610 @@
+// The coupled ballasted-track model of DESIGN.md §6: clump templates, the FE
+// substructure with its geostatic state, the ballast poured and settled on
+// the embankment (cached), the sleeper seated, then the cyclic load, with the
+// DEM and FE sides subcycled through the coupling library (DESIGN.md §5).
+#include "dem_common.hpp"
+#include "model_kinds.hpp"
+#include "trackbed/app/track_mesh.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <trackbed/continuum/face_set_surface.hpp>
+#include <trackbed/continuum/hex20.hpp>
+#include <trackbed/continuum/model.hpp>
+#include <trackbed/continuum/newmark.hpp>
+#include <trackbed/continuum/static_solver.hpp>
+#include <trackbed/continuum/vtu.hpp>
+#include <trackbed/coupling/fe_surface_boundary.hpp>
+#include <trackbed/coupling/subcycling.hpp>
+#include <trackbed/granular/ballast_pack.hpp>
+#include <trackbed/granular/gradation.hpp>
+#include <trackbed/granular/template_library.hpp>
+#include <trackbed/granular/walls.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace trackbed::app::detail {
+
+namespace {
+
+namespace g = trackbed::granular;
+namespace c = trackbed::continuum;
+namespace cp = trackbed::coupling;
+constexpr double kG = 9.81;
+
+/// The DEM engine as a subdomain of the subcycling driver.
+class DemSide final : public cp::TimeSteppingSubdomain {
+ public:
+  explicit DemSide(g::Engine& e) : e_(e) {}
+  [[nodiscard]] std::string name() const override { return "dem"; }
+  [[nodiscard]] double time() const override { return e_.time(); }
+  void advance(double) override { e_.step(1); }
+
+ private:
+  g::Engine& e_;
+};
+
+/// The Newmark solver as a subdomain of the subcycling driver.
+class FeSide final : public cp::TimeSteppingSubdomain {
+ public:
+  explicit FeSide(c::Newmark& n) : n_(n) {}
+  [[nodiscard]] std::string name() const override { return "fe"; }
+  [[nodiscard]] double time() const override { return n_.time(); }
+  void advance(double dt) override { n_.step(dt); }
+
+ private:
+  c::Newmark& n_;
+};
+
+c::Material fe_material(const Material& m) {
+  if (m.model == "drucker_prager") {
+    c::DruckerPrager dp;
+    dp.youngs_modulus = m.young_modulus;
+    dp.poisson_ratio = m.poisson_ratio;
+    dp.cohesion = m.cohesion;
+    dp.friction_angle = m.friction_angle;
+    dp.dilation_angle = m.dilation_angle;
+    return dp;
+  }
+  return c::LinearElastic{m.young_modulus, m.poisson_ratio};
+}
+
+/// A point of the FE mesh located once (element, natural coordinates).
+struct Located {
+  std::int32_t element = -1;
+  Eigen::Vector3d natural = Eigen::Vector3d::Zero();
+};
+
+class TrackSimulation final : public Simulation {
+ public:
+  TrackSimulation(const Scenario& s, const SimulationContext& ctx)
+      : s_(s),
+        ctx_(ctx),
+        particles_pvd_(ctx.out_dir / "particles.pvd"),
+        chains_pvd_(ctx.out_dir / "force_chains.pvd"),
+        fe_pvd_(ctx.out_dir / "substructure.pvd") {}
+
+  void prepare(ProgressLine& progress) override {
+    build_templates(progress);
+    build_fe(progress);
+    pack(progress);
+    build_coupled();
+    seat(progress);
+  }
+
+  void advance_to(double t) override {
+    const double target = t_load0_ + t;
+    while (driver_->time() < target - 0.5 * driver_->fe_time_step()) {
+      driver_->step();
+      if (stop_requested()) break;
+    }
+  }
+  [[nodiscard]] double time() const override { return newmark_->time() - t_load0_; }
+  [[nodiscard]] double time_step() const override { return driver_->fe_time_step(); }
+
+  [[nodiscard]] std::vector<std::string> columns() const override {
+    std::vector<std::string> c{"time_s",
+                               "load_n",
+                               "sleeper_settlement_m",
+                               "sleeper_velocity_m_s",
+                               "sleeper_contact_force_n",
+                               "interface_force_z_n",
+                               "kinetic_energy_j",
+                               "contacts",
+                               "coordination_number",
+                               "fe_reaction_z_n"};
+    for (std::size_t i = 0; i < obs_.size(); ++i) {
+      c.push_back(fmt::format("{}{}_settlement_m", i < 6 ? "embankment" : "foundation", i % 6 + 1));
+    }
+    return c;
+  }
+
+  void sample(std::vector<double>& row) const override {
+    row.clear();
+    const auto e = engine_.energies();
+    const auto contacts = engine_.contacts();
+    const double load = s_.load->force(std::max(0.0, time()));
+    const auto& pose = sleeper_->pose();
+    const Eigen::VectorXd r = newmark_->reactions();
+    double rz = 0.0;
+    for (Eigen::Index i = 2; i < r.size(); i += 3) rz += r[i];
+    row.insert(
+        row.end(),
+        {time(), load, sleeper_z0_ - pose.position.z(), -pose.velocity.z(), -sleeper_->force().z(),
+         interface_->force().z(), e.kinetic_translational + e.kinetic_rotational,
+         static_cast<double>(contacts.size()), engine_.coordination_number(), rz});
+    const Eigen::VectorXd& u = newmark_->displacement();
+    const auto& mesh = model_->mesh();
+    for (const auto& p : obs_) {
+      const auto n = c::hex20::shape(p.natural.x(), p.natural.y(), p.natural.z());
+      double uz = 0.0;
+      for (int k = 0; k < 20; ++k) {
+        uz +=
+            n[static_cast<std::size_t>(k)] *
+            u[3 * mesh.elements[static_cast<std::size_t>(p.element)][static_cast<std::size_t>(k)] +
+              2];
+      }
+      row.push_back(-uz);
+    }
+  }
+
+  void write_frame(int frame) override {
+    write_dem_frame(engine_, s_.output, ctx_.out_dir, frame, time(), particles_pvd_, chains_pvd_);
+    newmark_->update_material_points();
+    const auto& mesh = model_->mesh();
+    std::vector<c::VtuField> pd;
+    pd.push_back(c::vector_field_from_dofs("displacement", newmark_->displacement()));
+    const auto stress = model_->nodal_stress();
+    pd.push_back(c::symmetric_tensor_field("stress", stress));
+    const auto eps = model_->nodal_eq_plastic_strain();
+    pd.push_back(c::scalar_field("eq_plastic_strain", eps));
+    const std::string name = fmt::format("substructure_{:06d}.vtu", frame);
+    c::write_vtu(ctx_.out_dir / name, mesh, pd);
+    fe_pvd_.add(time(), name);
+    // Side-view force chains and substructure fields for the figures, as CSV.
+    std::ofstream chains(ctx_.out_dir / fmt::format("chains_{:06d}.csv", frame));
+    chains << "xa,za,xb,zb,force_n\n";
+    const auto x = engine_.sphere_positions();
+    for (const auto& ct : engine_.contacts()) {
+      const double fn = std::abs(ct.force.dot(ct.normal));
+      if (fn < s_.output.force_threshold) continue;
+      const Eigen::Vector3d a = x[static_cast<std::size_t>(ct.sphere_a)];
+      const Eigen::Vector3d b =
+          ct.sphere_b >= 0 ? x[static_cast<std::size_t>(ct.sphere_b)] : ct.point;
+      chains << fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", a.x(), a.z(), b.x(), b.z(), fn);
+    }
+    std::ofstream fe(ctx_.out_dir / fmt::format("substructure_{:06d}.csv", frame));
+    fe << "x,z,szz_pa,szz_change_pa,eq_plastic_strain\n";
+    const auto& pts = model_->material_points();
+    for (std::size_t q = 0; q < pts.size(); ++q) {
+      if (std::abs(gauss_xyz_[q].y() - mid_y_) > gauss_band_) continue;
+      fe << fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", gauss_xyz_[q].x(),
+                        gauss_xyz_[q].z(), pts[q].stress[2], pts[q].stress[2] - geo_szz_[q],
+                        pts[q].eq_plastic_strain);
+    }
+    frame_times_.push_back(time());
+    track_stress();
+  }
+
+  void check_health() const override {
+    const auto e = engine_.energies();
+    const double ke = e.kinetic_translational + e.kinetic_rotational;
+    bool finite = std::isfinite(ke) && newmark_->displacement().allFinite() &&
+                  sleeper_->pose().position.allFinite();
+    // Work bound: the pack's potential energy scale plus the work the load can do.
+    const double bound = pack_mass_ * kG * 0.5 + load_work_bound_;
+    BlowupGuard guard;
+    guard.max_overlap_ratio = 0.25;
+    guard.check(time(), ke, bound, max_overlap_ratio(engine_, engine_.contacts()), finite);
+  }
+
+  void save(Checkpoint& ck) const override {
+    std::ostringstream dem(std::ios::binary), fe(std::ios::binary);
+    engine_.save(dem);
+    newmark_->write(fe);
+    ck.sections["dem"] = dem.str();
+    ck.sections["fe"] = fe.str();
+    ByteWriter w;
+    w.put_vector(per_cycle_sleeper_);
+    w.put_vector(per_cycle_emb_);
+    w.put_vector(per_cycle_fdn_);
+    w.put(max_ballast_);
+    w.put(max_emb_);
+    w.put(max_fdn_);
+    ck.sections["track"] = w.bytes();
+  }
+  void load(const Checkpoint& ck) override {
+    std::istringstream dem(ck.section("dem"), std::ios::binary),
+        fe(ck.section("fe"), std::ios::binary);
+    engine_.load(dem);
+    newmark_->read(fe);
+    // The interface reads the restored FE state (its sub-step window starts empty).
+    interface_->read_fe_state(newmark_->time());
+    ByteReader r(ck.section("track"));
+    per_cycle_sleeper_ = r.get_vector<double>();
+    per_cycle_emb_ = r.get_vector<double>();
+    per_cycle_fdn_ = r.get_vector<double>();
+    max_ballast_ = r.get<double>();
+    max_emb_ = r.get<double>();
+    max_fdn_ = r.get<double>();
+    particles_pvd_.reload_until(time() + 1e-9);
+    chains_pvd_.reload_until(time() + 1e-9);
+  }
+
+  void end_cycle(int) override {
+    std::vector<double> row;
+    sample(row);
+    per_cycle_sleeper_.push_back(row[2]);
+    double emb = 0.0, fdn = 0.0;
+    for (std::size_t i = 0; i < obs_.size(); ++i) (i < 6 ? emb : fdn) += row[10 + i] / 6.0;
+    per_cycle_emb_.push_back(emb);
+    per_cycle_fdn_.push_back(fdn);
+    track_stress();
+  }
+
+  void summarize(RunSummary& sum) const override {
+    sum.spheres = engine_.sphere_count();
+    sum.clumps = engine_.clump_count();
+    sum.elements = model_->mesh().elements.size();
+    sum.dem_steps = static_cast<std::uint64_t>(engine_.step_count());
+    sum.fe_steps = driver_->history().size();
+    sum.dem_dt_s = engine_.time_step();
+    sum.sleeper_settlement_m = per_cycle_sleeper_;
+    sum.embankment_settlement_m = per_cycle_emb_;
+    sum.foundation_settlement_m = per_cycle_fdn_;
+    sum.max_stress_pa = {{"ballast (mean under the sleeper)", max_ballast_},
+                         {"embankment (vertical, traffic part)", max_emb_},
+                         {"foundation (vertical, traffic part)", max_fdn_}};
+    double vol = 0.0, depth = 0.0;
+    const auto& pts = model_->material_points();
+    for (std::size_t q = 0; q < pts.size(); ++q) {
+      if (pts[q].eq_plastic_strain > 0.0) {
+        vol += gauss_volume_[q];
+        depth = std::max(depth, emb_top_z_ - gauss_xyz_[q].z());
+      }
+    }
+    sum.plastic_zone_volume_m3 = vol;
+    sum.plastic_zone_depth_m = depth;
+    sum.notes = notes_;
+    sum.files.emplace_back("particles (ParaView)", "particles.pvd");
+    sum.files.emplace_back("force chains (ParaView)", "force_chains.pvd");
+    sum.files.emplace_back("substructure (ParaView)", "substructure.pvd");
+  }
+  [[nodiscard]] double sphere_steps() const override {
+    return static_cast<double>(engine_.step_count() - steps_before_load_) *
+           static_cast<double>(engine_.sphere_count());
+  }
+  [[nodiscard]] std::string stage() const override { return "cyclic load"; }
+
+ private:
+  std::string cache_key(const std::string& what, const std::string& text) const {
+    return fmt::format("{}_{:08x}", what, crc32(text));
+  }
+
+  g::SieveGradation gradation() const {
+    std::vector<double> sieve, passing;
+    for (auto&& row : *s_.table.at_path("ballast.gradation").as_array()) {
+      const auto* r = row.as_array();
+      sieve.push_back(r->get(0)->value<double>().value() * 1e-3);
+      passing.push_back(r->get(1)->value<double>().value() / 100.0);
+    }
+    return g::SieveGradation("scenario", sieve, passing);
+  }
+
+  void build_templates(ProgressLine&) {
+    std::ostringstream key;
+    key << s_.integer("ballast.template_count") << ' ' << s_.integer("ballast.spheres_per_clump")
+        << ' ' << s_.number("ballast.elongation") << ' ' << s_.number("ballast.flatness") << ' '
+        << s_.seed;
+    const g::SieveGradation grading = gradation();
+    for (double v : grading.sieve()) key << ' ' << v;
+    for (double v : grading.passing()) key << ' ' << v;
+    const auto path = ctx_.cache_dir / (cache_key("templates", key.str()) + ".txt");
+    if (s_.boolean("ballast.cache") && std::filesystem::exists(path)) {
+      library_ = g::TemplateLibrary::load(path.string());
+      spdlog::info("stage templates: {} clump shapes from the cache {}", library_.shapes.size(),
+                   path.string());
+      return;
+    }
+    g::ClumpGenerationParams params;
+    params.growth.target_spheres = static_cast<int>(s_.integer("ballast.spheres_per_clump"));
+    g::ShapeStatistics stats;
+    stats.elongation_mean = s_.number("ballast.elongation");
+    stats.flatness_mean = s_.number("ballast.flatness");
+    library_ = g::generate_template_library(static_cast<int>(s_.integer("ballast.template_count")),
+                                            gradation(), stats, params, s_.seed);
+    library_.save(path.string());
+    spdlog::info(
+        "stage templates: generated {} clump shapes ({:.2f} spheres each, mean sphere "
+        "diameter {:.4f} m), cached in {}",
+        library_.shapes.size(), library_.mean_spheres(), library_.mean_sphere_diameter(),
+        path.string());
+  }
+
+  void build_fe(ProgressLine&) {
+    c::Mesh mesh = build_track_mesh(s_);
+    std::vector<c::Region> regions(mesh.block_names.size());
+    for (std::size_t b = 0; b < mesh.block_names.size(); ++b) {
+      const Material& m = s_.material(mesh.block_names[b]);
+      regions[b] = c::Region{fe_material(m), m.density};
+    }
+    model_ = std::make_unique<c::Model>(std::move(mesh), regions);
+    auto bc = [&](const std::string& key, const std::vector<std::string>& sets, int axis) {
+      const std::string kind = s_.string(key);
+      if (kind == "free") return;
+      std::array<bool, 3> comp{false, false, false};
+      if (kind == "fixed") comp = {true, true, true};
+      comp[static_cast<std::size_t>(axis)] = true;
+      for (const auto& set : sets) model_->fix_node_set(set, comp);
+    };
+    bc("boundary.x_faces", {"x_min", "x_max"}, 0);
+    bc("boundary.y_faces", {"y_min", "y_max"}, 1);
+    bc("boundary.bottom", {"bottom"}, 2);
+    gravity_ = c::geostatic_initialize(*model_, Eigen::Vector3d(0, 0, -kG), 2);
+    geo_szz_.clear();
+    for (const auto& p : model_->material_points()) geo_szz_.push_back(p.stress[2]);
+    gauss_xyz_ = model_->gauss_point_positions();
+    // Gauss weights x |J| would be exact; the mean element volume / points is enough
+    // for the reported plastic-zone volume.
+    const double vol_total = [&] {
+      double v = 0.0;
+      const double fl = s_.number("geometry.foundation_length"),
+                   fh = s_.number("geometry.foundation_height");
+      const double eb = s_.number("geometry.embankment_bottom_width"),
+                   et = s_.number("geometry.embankment_top_width"),
+                   eh = s_.number("geometry.embankment_height");
+      v = (fl * fh + 0.5 * (eb + et) * eh) * s_.number("geometry.slice_width");
+      return v;
+    }();
+    gauss_volume_.assign(gauss_xyz_.size(), vol_total / static_cast<double>(gauss_xyz_.size()));
+    mid_y_ = 0.5 * s_.number("geometry.slice_width");
+    gauss_band_ = 0.5 * s_.number("geometry.slice_width");
+    emb_block_ = static_cast<int>(std::find(model_->mesh().block_names.begin(),
+                                            model_->mesh().block_names.end(), "embankment") -
+                                  model_->mesh().block_names.begin());
+    emb_top_z_ = s_.number("geometry.foundation_height") + s_.number("geometry.embankment_height");
+    c::DynamicOptions opt;
+    opt.newton.modified = true;  // reuse the elastic factorisation (one per step size)
+    newmark_ = std::make_unique<c::Newmark>(*model_, opt);
+    const Eigen::VectorXd fg = gravity_;
+    newmark_->set_load([fg](double, Eigen::VectorXd& f) { f += fg; });
+    newmark_->initialize(0.0);
+    surface_ = std::make_unique<c::FaceSetSurface>(*newmark_, "embankment_top");
+    for (const auto& p : s_.observation_points) {
+      const auto loc = model_->locate(p);
+      if (!loc) {
+        throw std::invalid_argument(fmt::format(
+            "observation point ({}, {}, {}) m lies outside the FE mesh; fix [observation]", p.x(),
+            p.y(), p.z()));
+      }
+      obs_.push_back({loc->first, loc->second});
+    }
+    spdlog::info("stage FE: {} hex20 elements, {} nodes, geostatic state set",
+                 model_->mesh().elements.size(), model_->node_count());
+  }
+
+  g::BallastPackParams pack_params() const {
+    g::BallastPackParams p;
+    p.stone = dem_material(s_.material(s_.string("ballast.material")));
+    p.boundary_material = dem_material(s_.material("embankment"));
+    p.local_damping = s_.number("ballast.local_damping");
+    p.max_settle_time = std::max(0.05, s_.number("ballast.settle_duration"));
+    p.time_step_fraction = s_.time.dem_dt_factor;
+    p.seed = s_.seed;
+    p.threads = ctx_.threads;
+    return p;
+  }
+
+  g::PackRegion region() const {
+    const double fl = s_.number("geometry.foundation_length");
+    const double bb = s_.number("geometry.ballast_bottom_width");
+    auto r = g::PackRegion::trapezoid(
+        0.5 * (fl - bb), emb_top_z_, bb, s_.number("geometry.ballast_top_width"),
+        s_.number("geometry.ballast_height"), 0.0, s_.number("geometry.slice_width"));
+    r.periodic_y = false;
+    return r;
+  }
+
+  void pack(ProgressLine&) {
+    std::ostringstream key;
+    for (const auto& sh : library_.shapes) key << sh.volume << ' ';
+    const auto pp = pack_params();
+    key << pp.local_damping << ' ' << pp.max_settle_time << ' ' << pp.seed << ' '
+        << pp.stone.friction << ' ' << pp.stone.youngs_modulus << ' ' << emb_top_z_ << ' '
+        << region().volume();
+    const auto path = ctx_.cache_dir / (cache_key("pack", key.str()) + ".bin");
+    if (s_.boolean("ballast.cache") && std::filesystem::exists(path)) {
+      std::ifstream in(path, std::ios::binary);
+      std::stringstream ss;
+      ss << in.rdbuf();
+      const std::string bytes = ss.str();
+      ByteReader r(bytes);
+      const auto n = r.get<std::uint64_t>();
+      clumps_.resize(n);
+      for (auto& cl : clumps_) {
+        cl.template_id = r.get<int>();
+        for (int k = 0; k < 3; ++k) cl.position[k] = r.get<double>();
+        cl.orientation.coeffs() =
+            Eigen::Vector4d(r.get<double>(), r.get<double>(), r.get<double>(), r.get<double>());
+      }
+      spdlog::info("stage pour and settle: {} clumps from the cache {}", clumps_.size(),
+                   path.string());
+      return;
+    }
+    spdlog::info("stage pour and settle: packing the ballast layer (this is cached)");
+    auto floor = std::make_shared<g::PlaneWall>(
+        "embankment_top_plane", Eigen::Vector3d(0, 0, emb_top_z_), Eigen::Vector3d::UnitZ(), 1);
+    const g::BallastPack pk = g::pack_ballast(library_, gradation(), region(), floor, pp);
+    clumps_ = pk.clumps;
+    const auto& rep = pk.report;
+    spdlog::info(
+        "packed: {} clumps, {} spheres, {:.1f} kg, porosity {:.3f}, coordination {:.2f}, "
+        "settled {}",
+        rep.clumps, rep.spheres, rep.mass, rep.porosity, rep.coordination_number,
+        rep.settled ? "yes" : "no (max_settle_time reached)");
+    if (!rep.settled)
+      notes_ += "pour: the settling criterion was not met within ballast.settle_duration; ";
+    ByteWriter w;
+    w.put<std::uint64_t>(clumps_.size());
+    for (const auto& cl : clumps_) {
+      w.put<int>(cl.template_id);
+      for (int k = 0; k < 3; ++k) w.put<double>(cl.position[k]);
+      for (int k = 0; k < 4; ++k) w.put<double>(cl.orientation.coeffs()[k]);
+    }
+    write_file_atomic(path, w.bytes());
+  }
+
+  void build_coupled() {
+    g::EngineSettings es;
+    es.contact =
+        dem_contact_model(s_, {s_.string("ballast.material"), s_.string("sleeper.material")});
+    es.time_step_fraction = s_.time.dem_dt_factor;
+    es.threads = ctx_.threads;
+    engine_ = g::Engine(es);
+    const Material& bm = s_.material(s_.string("ballast.material"));
+    const int m_ballast = engine_.add_material(dem_material(bm));
+    const int m_emb = engine_.add_material(dem_material(s_.material("embankment")));
+    const int m_sleeper =
+        engine_.add_material(dem_material(s_.material(s_.string("sleeper.material"))));
+    g::Material wall = dem_material(bm);
+    wall.friction = 0.0;  // y-faces of the slice: rollers (DESIGN.md §6)
+    const int m_wall = engine_.add_material(wall);
+    (void)m_ballast;
+    for (const auto& sh : library_.shapes)
+      engine_.add_template(g::to_clump_template(sh, bm.density, 0));
+    pack_mass_ = 0.0;
+    for (const auto& cl : clumps_) {
+      g::ClumpInit init;
+      init.position = cl.position;
+      init.orientation = cl.orientation;
+      engine_.add_clump(cl.template_id, init);
+      pack_mass_ += engine_.clump_template(cl.template_id).mass;
+    }
+    cp::FeSurfaceBoundaryOptions fo;
+    fo.name = "embankment_top";
+    fo.material = m_emb;
+    fo.initial_time = newmark_->time();
+    interface_ = std::make_shared<cp::FeSurfaceBoundary>(*surface_, fo);
+    engine_.add_boundary(interface_);
+    const double w = s_.number("geometry.slice_width");
+    engine_.add_boundary(std::make_shared<g::PlaneWall>("y_min", Eigen::Vector3d(0, 0, 0),
+                                                        Eigen::Vector3d::UnitY(), m_wall));
+    engine_.add_boundary(std::make_shared<g::PlaneWall>("y_max", Eigen::Vector3d(0, w, 0),
+                                                        -Eigen::Vector3d::UnitY(), m_wall));
+    // The sleeper: a free rigid box on the ballast top, centred in x.
+    const double L = s_.number("sleeper.length"), W = s_.number("sleeper.width"),
+                 H = s_.number("sleeper.height");
+    const double xc = 0.5 * s_.number("geometry.foundation_length");
+    double top = emb_top_z_;
+    const auto x = engine_.sphere_positions();
+    const auto r = engine_.sphere_radii();
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      if (std::abs(x[i].x() - xc) <= 0.5 * L) top = std::max(top, x[i].z() + r[i]);
+    }
+    g::TriangleMesh box;
+    box.add_box(Eigen::Vector3d(-0.5 * L, -0.5 * W, -0.5 * H),
+                Eigen::Vector3d(0.5 * L, 0.5 * W, 0.5 * H));
+    g::RigidPose pose;
+    pose.position = Eigen::Vector3d(xc, 0.5 * w, top + 0.5 * H + 1e-3);
+    sleeper_ = std::make_shared<g::RigidWall>("sleeper", box, m_sleeper, pose);
+    const double ms = s_.material(s_.string("sleeper.material")).density * L * W * H;
+    sleeper_->set_free(ms,
+                       Eigen::Vector3d(ms * (W * W + H * H) / 12, ms * (L * L + H * H) / 12,
+                                       ms * (L * L + W * W) / 12),
+                       Eigen::Vector3d(0, 0, -kG));
+    if (s_.boolean("sleeper.vertical_only"))
+      sleeper_->set_constraints(Eigen::Vector3d(0, 0, 1), true);
+    std::shared_ptr<const LoadHistory> load = s_.load;
+    const double* t0 = &t_load0_;
+    sleeper_->set_load([load, t0](double t) {
+      return Eigen::Vector3d(0, 0, -load->force(std::max(0.0, t - *t0)));
+    });
+    engine_.add_boundary(sleeper_);
+    footprint_ = L * W;
+    const double dt = engine_.estimate_time_step();
+    engine_.set_time_step(dt);
+    cp::SubcyclingOptions so;
+    so.substeps = s_.time.fe_dem_ratio;
+    so.dem_time_step = dt;
+    dem_side_ = std::make_unique<DemSide>(engine_);
+    fe_side_ = std::make_unique<FeSide>(*newmark_);
+    driver_ = std::make_unique<cp::SubcyclingDriver>(*dem_side_, *fe_side_, *interface_, so);
+    // Work the load can do: peak force over a generous settlement of one stone size.
+    double fmax = 0.0;
+    for (int i = 0; i <= 1000; ++i)
+      fmax = std::max(fmax, std::abs(load->force(load->period() * i / 1000.0)));
+    load_work_bound_ = (fmax + ms * kG) * 0.05;
+    spdlog::info(
+        "stage coupled model: {} clumps / {} spheres on {} FE faces, DEM dt {:.4g} s, FE dt {:.4g} "
+        "s",
+        engine_.clump_count(), engine_.sphere_count(), surface_->faces().size(), dt,
+        driver_->fe_time_step());
+  }
+
+  void seat(ProgressLine& progress) {
+    const double seat = s_.time.seat_duration;
+    t_load0_ = 1e300;  // during seating the sleeper carries the load's value at t = 0
+    const double end = seat;
+    while (driver_->time() < end - 0.5 * driver_->fe_time_step()) {
+      driver_->step();
+      progress.update("seat sleeper", driver_->time(), end, 0, s_.time.cycles, 0.0);
+      if (stop_requested()) throw std::runtime_error("interrupted while seating the sleeper");
+    }
+    t_load0_ = driver_->time();
+    sleeper_z0_ = sleeper_->pose().position.z();
+    steps_before_load_ = engine_.step_count();
+    spdlog::info("stage seat sleeper: {:.3f} s, sleeper at z = {:.4f} m", seat, sleeper_z0_);
+  }
+
+  void track_stress() {
+    max_ballast_ = std::max(max_ballast_, std::abs(sleeper_->force().z()) / footprint_);
+    const auto& pts = model_->material_points();
+    const int gp = model_->gauss_points_per_element();
+    const auto& blocks = model_->mesh().element_block;
+    for (std::size_t q = 0; q < pts.size(); ++q) {
+      const double d = std::abs(pts[q].stress[2] - geo_szz_[q]);
+      if (blocks[q / static_cast<std::size_t>(gp)] == emb_block_) {
+        max_emb_ = std::max(max_emb_, d);
+      } else {
+        max_fdn_ = std::max(max_fdn_, d);
+      }
+    }
+  }
+
+  const Scenario& s_;
+  SimulationContext ctx_;
+  PvdCollection particles_pvd_, chains_pvd_;
+  c::PvdCollection fe_pvd_;
+  g::TemplateLibrary library_;
+  std::vector<g::PackedClump> clumps_;
+  std::unique_ptr<c::Model> model_;
+  std::unique_ptr<c::Newmark> newmark_;
+  std::unique_ptr<c::FaceSetSurface> surface_;
+  Eigen::VectorXd gravity_;
+  std::vector<double> geo_szz_, gauss_volume_;
+  std::vector<Eigen::Vector3d> gauss_xyz_;
+  std::vector<Located> obs_;
+  g::Engine engine_;
+  std::shared_ptr<cp::FeSurfaceBoundary> interface_;
+  std::shared_ptr<g::RigidWall> sleeper_;
+  std::unique_ptr<DemSide> dem_side_;
+  std::unique_ptr<FeSide> fe_side_;
+  std::unique_ptr<cp::SubcyclingDriver> driver_;
+  double t_load0_ = 0.0, sleeper_z0_ = 0.0, footprint_ = 1.0, pack_mass_ = 0.0;
+  double load_work_bound_ = 0.0, emb_top_z_ = 0.0, mid_y_ = 0.0, gauss_band_ = 0.0;
+  int emb_block_ = 1;
+  std::int64_t steps_before_load_ = 0;
+  std::vector<double> per_cycle_sleeper_, per_cycle_emb_, per_cycle_fdn_, frame_times_;
+  double max_ballast_ = 0.0, max_emb_ = 0.0, max_fdn_ = 0.0;
+  std::string notes_;
+};
+
+}  // namespace
+
+std::unique_ptr<Simulation> make_track_simulation(const Scenario& s, const SimulationContext& ctx) {
+  return std::make_unique<TrackSimulation>(s, ctx);
+}
+
+}  // namespace trackbed::app::detail
