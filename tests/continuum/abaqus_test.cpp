@@ -3,6 +3,7 @@
 #include "trackbed/continuum/mesh_generator.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -115,7 +116,8 @@ TEST(AbaqusInp, ReadsAHandWrittenDeck) {
 }
 
 TEST(AbaqusInp, IncludeIsRelativeToTheIncludingFile) {
-  const auto dir = std::filesystem::temp_directory_path() / "trackbed_abaqus_include_test";
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("trackbed_abaqus_include_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir / "sub");
   {
     std::ofstream(dir / "sub" / "mesh.inp") << two_element_deck();

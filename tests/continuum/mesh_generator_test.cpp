@@ -5,6 +5,7 @@
 #include "mesh_test_support.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -287,7 +288,8 @@ TEST(MeshValidation, NamesTheOffendingEntity) {
 }
 
 TEST(MeshIo, ReadAndWriteByExtension) {
-  const auto dir = std::filesystem::temp_directory_path() / "trackbed_mesh_io_test";
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("trackbed_mesh_io_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const tc::Mesh mesh = tc::make_track_substructure_mesh();
   for (const char* ext : {".inp", ".msh"}) {

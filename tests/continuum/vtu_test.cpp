@@ -4,6 +4,7 @@
 #include "trackbed/continuum/mesh_generator.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -49,7 +50,8 @@ bool python_vtk_available() {
 }
 
 fs::path scratch_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("trackbed_" + name);
+  const fs::path d =
+      fs::temp_directory_path() / ("trackbed_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
