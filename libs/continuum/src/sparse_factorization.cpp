@@ -27,9 +27,9 @@ struct SparseFactorization::Impl {
     llt.cholmod().print = 0;  // failures are reported through info(), not stderr
     ldlt.cholmod().print = 0;
   }
-  Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> llt;
+  Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Upper> llt;
   bool llt_analyzed = false;
-  Eigen::CholmodSimplicialLDLT<SparseMatrix, Eigen::Lower> ldlt;
+  Eigen::CholmodSimplicialLDLT<SparseMatrix, Eigen::Upper> ldlt;
   bool ldlt_analyzed = false;
   Eigen::SparseLU<SparseMatrix, Eigen::COLAMDOrdering<int>> lu;
   bool lu_analyzed = false;

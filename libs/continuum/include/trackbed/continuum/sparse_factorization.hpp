@@ -29,7 +29,7 @@ class SparseFactorization {
   SparseFactorization& operator=(SparseFactorization&&) noexcept;
 
   /// Factorises `a` (pattern analysed on the first call). With symmetric = true
-  /// CHOLMOD Cholesky is tried first (lower triangle read); if it fails, or with
+  /// CHOLMOD Cholesky is tried first (upper triangle read); if it fails, or with
   /// symmetric = false, SparseLU (LDL^T in between for symmetric matrices). Throws
   /// std::runtime_error if `a` is singular.
   void factorize(const SparseMatrix& a, bool symmetric);
