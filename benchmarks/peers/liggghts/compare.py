@@ -60,7 +60,10 @@ def collect_liggghts(logdir):
         m = LOGNAME.search(path)
         if not m:
             continue
-        runs.setdefault((m[1], int(m[2])), []).append(parse_liggghts_log(path))
+        try:
+            runs.setdefault((m[1], int(m[2])), []).append(parse_liggghts_log(path))
+        except ValueError as e:  # a run cut short (or failed): say so, use the others
+            print(f"compare.py: skipped {e}", file=sys.stderr)
     return runs
 
 
