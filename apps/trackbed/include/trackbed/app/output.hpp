@@ -44,6 +44,7 @@ struct RunSummary {
   std::string status = "completed";             ///< completed, interrupted, blow-up, partial
   std::string notes;                            ///< what the run could and could not do
   int cycles = 0;                               ///< load cycles completed
+  double load_period_s = 0.0;                   ///< duration of one load cycle [s] (0: no load)
   std::vector<double> sleeper_settlement_m;     ///< sleeper settlement at the end of each cycle [m]
   std::vector<double> embankment_settlement_m;  ///< mean embankment-top settlement per cycle [m]
   std::vector<double> foundation_settlement_m;  ///< mean foundation-top settlement per cycle [m]
