@@ -253,13 +253,13 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
   std::array<Candidate, kMaxCandidates> cand;
   int nc = 0;
   Quad8Nodes xn;
-  for (std::int32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
-    const std::int32_t f = cell_faces_[k];
-    if (box_distance(c, box_min_[f], box_max_[f]) > r + range) continue;
-    const auto& nd = faces_[f].nodes;
-    for (int m = 0; m < 8; ++m) xn[m] = x_[nd[m]];
-    ++buffer.tests;
-    const Quad8ClosestPoint cp = quad8_closest_point(xn, c, options_.newton);
+  // Pass 1: faces the centre projects into (no edge search). Pass 2, only if
+  // none did: the full closest point (edges and corners) of the faces in range.
+  std::array<std::int32_t, kMaxCandidates> outside{};
+  int no = 0;
+  Quad8NewtonOptions interior = options_.newton;
+  interior.interior_only = true;
+  auto consider = [&](std::int32_t f, const Quad8ClosestPoint& cp) {
     const Eigen::Vector3d d = c - cp.point;
     const double sd = d.dot(cp.normal);
     Eigen::Vector3d normal = cp.normal;
@@ -267,15 +267,15 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
     if (!cp.inside) {
       // Closest point on an edge or corner: only from the front side; the
       // contact normal runs from that point to the centre.
-      if (!(sd > 0.0)) continue;
+      if (!(sd > 0.0)) return;
       dist = d.norm();
       normal = d / dist;
     }
     // A centre more than a radius behind the surface has passed through it:
     // that is no contact with this face (it may be one with the far side).
-    if (dist < -r) continue;
+    if (dist < -r) return;
     const double gap = dist - r;
-    if (gap > range) continue;
+    if (gap > range) return;
     if (nc == kMaxCandidates) {
       throw std::runtime_error(fmt::format(
           "FeSurfaceBoundary '{}': more than {} faces within range of sphere {} (radius {} m); "
@@ -283,6 +283,32 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
           options_.name, kMaxCandidates, i, r));
     }
     cand[nc++] = Candidate{f, cp.s, cp.t, gap, cp.point, normal, cp.inside};
+  };
+  for (std::int32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
+    const std::int32_t f = cell_faces_[k];
+    if (box_distance(c, box_min_[f], box_max_[f]) > r + range) continue;
+    const auto& nd = faces_[f].nodes;
+    for (int m = 0; m < 8; ++m) xn[m] = x_[nd[m]];
+    ++buffer.tests;
+    const Quad8ClosestPoint cp = quad8_closest_point(xn, c, interior);
+    if (cp.inside) {
+      consider(f, cp);
+    } else if (no < kMaxCandidates) {
+      outside[no++] = f;
+    } else {
+      throw std::runtime_error(fmt::format(
+          "FeSurfaceBoundary '{}': more than {} faces within range of sphere {} (radius {} m); "
+          "the faces are far smaller than the spheres, use a coarser face set",
+          options_.name, kMaxCandidates, i, r));
+    }
+  }
+  if (nc == 0) {
+    for (int k = 0; k < no; ++k) {
+      const std::int32_t f = outside[k];
+      const auto& nd = faces_[f].nodes;
+      for (int m = 0; m < 8; ++m) xn[m] = x_[nd[m]];
+      consider(f, quad8_closest_point(xn, c, options_.newton));
+    }
   }
   if (nc == 0) return;
   std::sort(cand.begin(), cand.begin() + nc, [](const Candidate& a, const Candidate& b) {

@@ -233,6 +233,12 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
         "distorted or folded",
         options.max_iterations, p.x(), p.y(), p.z(), s, t));
   }
+  if (options.interior_only) {
+    r.s = s;
+    r.t = t;
+    r.inside = false;
+    return r;
+  }
 
   // Phase 2: the point projects outside the face: the closest point lies on
   // an edge. Each edge is the quadratic x(u) = xm + u (xb - xa)/2 + u^2

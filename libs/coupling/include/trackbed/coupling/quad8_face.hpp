@@ -39,6 +39,12 @@ struct Quad8NewtonOptions {
   double inside_tolerance = 1e-10;
   /// Iteration limit; exceeding it throws (the face is folded or degenerate).
   int max_iterations = 50;
+  /// quad8_closest_point only: when the point projects outside the face, return
+  /// at once with inside == false and (s, t) the outside stationary point,
+  /// without the edge search (point and normal are then not set). A caller that
+  /// needs edge contacts only when no face holds the point inside saves the
+  /// edge search for all the others.
+  bool interior_only = false;
 };
 
 /// Result of the in-plane inverse mapping, eqs (19)–(22).
