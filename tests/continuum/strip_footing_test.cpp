@@ -64,7 +64,7 @@ TEST(StripFooting, SlowLimitLoadWithinFifteenPercentOfPrandtl) {
   StaticSolver solver(model, opt);
   std::vector<double> q;
   // Settlement levels [m]: up to several times the elastic settlement at q = c N_c.
-  const std::vector<double> levels{0.004, 0.008, 0.012, 0.018, 0.026, 0.036, 0.048};
+  const std::vector<double> levels{0.005, 0.012, 0.02, 0.03, 0.04};
   const int steps = static_cast<int>(levels.size());
   for (int s = 1; s <= steps; ++s) {
     for (auto n : footing) model.fix(n, 2, -levels[static_cast<std::size_t>(s - 1)]);

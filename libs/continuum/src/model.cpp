@@ -109,8 +109,11 @@ void element_kernel(const Law& law, const RuleTable<NG>& rule, const Mat3x20& x,
       if (fe) fe->noalias() += b.transpose() * (out[q].stress * wdet);
     }
     if (ke) {
-      db.noalias() = d * b;
-      ke->noalias() += b.transpose() * (db * wdet);
+      // lazyProduct: coefficient-based fixed-size products. The default GEMM
+      // path would be OpenMP-parallelised by Eigen inside this already
+      // parallel element loop (a barrier per Gauss point).
+      db.noalias() = (d * wdet).lazyProduct(b);
+      ke->noalias() += b.transpose().lazyProduct(db);
     }
   }
 }

@@ -4,6 +4,8 @@
 #include <Eigen/CholmodSupport>
 #include <Eigen/SparseLU>
 
+#include <omp.h>
+
 #include <stdexcept>
 
 namespace trackbed::continuum {
@@ -21,6 +23,33 @@ void eliminate_constraints(SparseMatrix& a, const std::vector<std::uint8_t>& con
     }
   }
 }
+
+namespace {
+/// Below this many unknowns the BLAS calls inside CHOLMOD run on one thread: an
+/// OpenMP-threaded BLAS (Debian's openblas-openmp reads omp_get_max_threads()
+/// at every call) spends far more in barriers than in the small dense kernels
+/// of a small factor, above all on a loaded machine (measured: a 1,300-unknown
+/// plastic problem 14 s serial vs. 580 s with 2 threads at load 20).
+constexpr Eigen::Index kSerialBlasBelow = 15000;
+
+/// Scoped omp_set_num_threads(1) for small systems.
+class SerialBlasScope {
+ public:
+  explicit SerialBlasScope(Eigen::Index n)
+      : saved_(omp_get_max_threads()), active_(n < kSerialBlasBelow) {
+    if (active_) omp_set_num_threads(1);
+  }
+  ~SerialBlasScope() {
+    if (active_) omp_set_num_threads(saved_);
+  }
+  SerialBlasScope(const SerialBlasScope&) = delete;
+  SerialBlasScope& operator=(const SerialBlasScope&) = delete;
+
+ private:
+  int saved_;
+  bool active_;
+};
+}  // namespace
 
 struct SparseFactorization::Impl {
   Impl() {
@@ -43,6 +72,7 @@ SparseFactorization& SparseFactorization::operator=(SparseFactorization&&) noexc
 void SparseFactorization::factorize(const SparseMatrix& a, bool symmetric) {
   ready_ = false;
   ++count_;
+  const SerialBlasScope serial(a.rows());
   if (symmetric) {
     if (!impl_->llt_analyzed) {
       impl_->llt.analyzePattern(a);
@@ -86,6 +116,7 @@ void SparseFactorization::factorize(const SparseMatrix& a, bool symmetric) {
 
 Eigen::VectorXd SparseFactorization::solve(const Eigen::VectorXd& b) const {
   if (!ready_) throw std::logic_error("SparseFactorization::solve called before factorize");
+  const SerialBlasScope serial(b.size());
   switch (kind_) {
     case Kind::Cholesky:
       return impl_->llt.solve(b);
