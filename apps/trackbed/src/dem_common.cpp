@@ -51,9 +51,12 @@ double max_overlap_ratio(const granular::Engine& engine,
                          const std::vector<granular::ContactRecord>& c) {
   const auto radius = engine.sphere_radii();
   double worst = 0.0;
+  // Sphere-sphere contacts only: the indentation into a soft boundary (the FE
+  // embankment face) is the contact law's local compliance, not a blow-up.
   for (const auto& r : c) {
-    double rmin = radius[static_cast<std::size_t>(r.sphere_a)];
-    if (r.sphere_b >= 0) rmin = std::min(rmin, radius[static_cast<std::size_t>(r.sphere_b)]);
+    if (r.sphere_b < 0) continue;
+    const double rmin = std::min(radius[static_cast<std::size_t>(r.sphere_a)],
+                                 radius[static_cast<std::size_t>(r.sphere_b)]);
     worst = std::max(worst, r.overlap / rmin);
   }
   return worst;

@@ -24,7 +24,7 @@ granular::ContactModel dem_contact_model(const Scenario& s, const std::vector<st
 std::vector<Eigen::Vector3d> sphere_contact_forces(const granular::Engine& engine,
                                                    const std::vector<granular::ContactRecord>& c);
 
-/// Largest sphere-sphere overlap over the smaller radius [-].
+/// Largest sphere-sphere overlap over the smaller radius [-] (boundary contacts excluded).
 double max_overlap_ratio(const granular::Engine& engine,
                          const std::vector<granular::ContactRecord>& c);
 
