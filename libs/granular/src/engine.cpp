@@ -351,6 +351,15 @@ void Engine::prepare() {
         p.damping_ratio = c;
       }
     }
+  // Drop the push_back growth slack of the state arrays (memory per sphere).
+  for (auto* v : {&clump_x_, &clump_v_, &clump_l_, &clump_w_, &clump_f_, &clump_t_, &clump_inertia_,
+                  &clump_fext_, &clump_text_, &clump_mask_, &sphere_x_, &sphere_v_, &sphere_w_,
+                  &sphere_local_, &sphere_arm_, &sphere_f_, &sphere_t_})
+    v->shrink_to_fit();
+  clump_q_.shrink_to_fit();
+  for (auto* v : {&clump_mass_, &sphere_radius_, &sphere_mass_, &impl_->clump_inv_mass,
+                  &impl_->clump_inv_inertia})
+    v->shrink_to_fit();
   if (dt_ <= 0.0) dt_ = estimate_time_step();
   if (impl_->skin <= 0.0) {
     if (settings_.skin > 0.0) {
