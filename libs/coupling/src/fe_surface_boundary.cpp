@@ -100,6 +100,8 @@ void FeSurfaceBoundary::update_face_boxes() {
   // 0 <= N_m <= 1 in the face, so box(corners) + sum |d_m| bounds the surface.
   box_min_.resize(faces_.size());
   box_max_.resize(faces_.size());
+  face_normal_.resize(faces_.size());
+  face_slack_.resize(faces_.size());
   for (std::size_t f = 0; f < faces_.size(); ++f) {
     const auto& nd = faces_[f].nodes;
     Eigen::Vector3d lo = x_[nd[0]], hi = x_[nd[0]];
@@ -113,6 +115,9 @@ void FeSurfaceBoundary::update_face_boxes() {
     }
     box_min_[f] = lo.array() - bulge;
     box_max_[f] = hi.array() + bulge;
+    face_normal_[f] = (x_[nd[2]] - x_[nd[0]]).cross(x_[nd[3]] - x_[nd[1]]);
+    face_slack_[f] =
+        bulge + 0.05 * std::max((x_[nd[2]] - x_[nd[0]]).norm(), (x_[nd[3]] - x_[nd[1]]).norm());
   }
 }
 
@@ -290,6 +295,32 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
     const auto& nd = faces_[f].nodes;
     for (int m = 0; m < 8; ++m) xn[m] = x_[nd[m]];
     ++buffer.tests;
+    // Cheap screen: the centre, projected along the corner-plane normal, lies
+    // clearly outside the corner quad (by more than the bulge of the curved
+    // face plus 5% of its size): it cannot project into the face.
+    bool maybe_inside = true;
+    {
+      const Eigen::Vector3d& nf = face_normal_[f];
+      const double nn = nf.norm();
+      for (int e = 0; e < 4 && maybe_inside; ++e) {
+        const Eigen::Vector3d& a = xn[e];
+        const Eigen::Vector3d& b = xn[(e + 1) % 4];
+        const Eigen::Vector3d ab = b - a;
+        // Signed distance of the centre from edge a-b within the plane, inwards > 0.
+        const double side = nf.cross(ab).dot(c - a) / (nn * ab.norm());
+        maybe_inside = side >= -face_slack_[f];
+      }
+    }
+    if (!maybe_inside) {
+      if (no == kMaxCandidates) {
+        throw std::runtime_error(fmt::format(
+            "FeSurfaceBoundary '{}': more than {} faces within range of sphere {} (radius {} "
+            "m); the faces are far smaller than the spheres, use a coarser face set",
+            options_.name, kMaxCandidates, i, r));
+      }
+      outside[no++] = f;
+      continue;
+    }
     const Quad8ClosestPoint cp = quad8_closest_point(xn, c, interior);
     if (cp.inside) {
       consider(f, cp);

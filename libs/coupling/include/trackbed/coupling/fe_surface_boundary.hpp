@@ -232,6 +232,8 @@ class FeSurfaceBoundary final : public granular::Boundary {
   // Face boxes of the current geometry (rigorous bounds of the curved faces).
   std::vector<Eigen::Vector3d> box_min_, box_max_;
   std::vector<Eigen::Vector3d> built_min_, built_max_;  // the boxes at the last grid build
+  std::vector<Eigen::Vector3d> face_normal_;  // (x2 - x0) x (x3 - x1): corner-plane normal
+  std::vector<double> face_slack_;            // in-plane screen tolerance [m]
   // Uniform grid, CSR: faces of cell c are cell_faces_[cell_start_[c] .. cell_start_[c+1]).
   Eigen::Vector3d grid_origin_ = Eigen::Vector3d::Zero();
   double cell_ = 1.0;
