@@ -117,16 +117,16 @@ void FemLinearStaticReference(benchmark::State& state) {
 BENCHMARK(FemLinearStaticReference)->Unit(benchmark::kMillisecond);
 
 /// Sleeper-like pressure on the embankment top, ramped in time.
-tc::Newmark::LoadFunction top_load(const tc::Model& model, double peak) {
+tc::Newmark::LoadFunction top_load(const tc::Model& model, double peak, double ramp) {
   Eigen::VectorXd top = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
   model.add_face_pressure(model.face_set("embankment_top"), peak, top);
-  return [top](double t, Eigen::VectorXd& f) { f = std::min(1.0, t / 0.05) * top; };
+  return [top, ramp](double t, Eigen::VectorXd& f) { f = std::min(1.0, t / ramp) * top; };
 }
 
 void FemLinearNewmarkStep(benchmark::State& state) {
   tc::Model model = reference_model(false);
   tc::Newmark nm(model);
-  nm.set_load(top_load(model, 50e3));
+  nm.set_load(top_load(model, 50e3, 0.05));
   nm.initialize();
   const double dt = 1e-3;
   nm.step(dt);  // factorises once
@@ -140,12 +140,12 @@ void FemLinearNewmarkStep(benchmark::State& state) {
 BENCHMARK(FemLinearNewmarkStep)->Unit(benchmark::kMillisecond);
 
 void FemPlasticNewmarkStep(benchmark::State& state) {
-  // Embankment in Drucker–Prager under a top pressure that yields it near the
-  // surface (cohesion 10 kPa, no geostatic stress): every step is a plastic
+  // Embankment in Drucker–Prager under a 150 kPa top pressure (reached after the
+  // 5 warm-up steps) that yields it (cohesion 10 kPa, no geostatic stress): every step is a plastic
   // Newton solve with consistent-tangent refactorisations.
   tc::Model model = reference_model(true);
   tc::Newmark nm(model);
-  nm.set_load(top_load(model, 60e3));
+  nm.set_load(top_load(model, 150e3, 0.005));
   nm.initialize();
   const double dt = 1e-3;
   for (int i = 0; i < 5; ++i) nm.step(dt);

@@ -28,9 +28,10 @@ namespace {
 /// Below this many unknowns the BLAS calls inside CHOLMOD run on one thread: an
 /// OpenMP-threaded BLAS (Debian's openblas-openmp reads omp_get_max_threads()
 /// at every call) spends far more in barriers than in the small dense kernels
-/// of a small factor, above all on a loaded machine (measured: a 1,300-unknown
+/// of a factor up to the reference mesh (20,031 unknowns), above all on a loaded
+/// machine (measured: a 1,300-unknown
 /// plastic problem 14 s serial vs. 580 s with 2 threads at load 20).
-constexpr Eigen::Index kSerialBlasBelow = 15000;
+constexpr Eigen::Index kSerialBlasBelow = 200000;
 
 /// Scoped omp_set_num_threads(1) for small systems.
 class SerialBlasScope {
