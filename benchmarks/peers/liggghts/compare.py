@@ -189,7 +189,7 @@ def main():
               + (f"   LIGGGHTS np1->np2 {lspeed:.2f}x" if lspeed else ""))
     if context:
         print(f"\ntrackbed run: {context.get('date', '?')} on {context.get('host_name', '?')}, "
-              f"{context.get('num_cpus', '?')} CPUs, library build {context.get('library_build_type', '?')}")
+              f"{context.get('num_cpus', '?')} CPUs (Google Benchmark library itself built as {context.get('library_build_type', '?')})")
     if a.summary:
         with open(a.summary, "w") as f:
             json.dump({"rows": rows, "targets": verdict, "context": context}, f, indent=1)
