@@ -61,7 +61,7 @@ TEST(DemRun, SettledBoxCarriesItsWeightOnTheFloor) {
 }
 
 TEST(DemRun, ResumedRunEqualsUninterruptedRunBitForBit) {
-  const std::string text = replace(example("box_settle"), "duration = 1.5", "duration = 0.3");
+  const std::string text = replace(example("box_settle"), "duration = 3.0", "duration = 0.3");
   const auto dir = fresh_dir("restart");
   const Scenario s = write_scenario(dir, text);
   RunOptions o;
@@ -89,7 +89,7 @@ TEST(DemRun, ResumedRunEqualsUninterruptedRunBitForBit) {
 TEST(DemRun, ResumeRefusesAnotherScenario) {
   const auto dir = fresh_dir("resume_other");
   const Scenario s =
-      write_scenario(dir, replace(example("box_settle"), "duration = 1.5", "duration = 0.05"));
+      write_scenario(dir, replace(example("box_settle"), "duration = 3.0", "duration = 0.05"));
   RunOptions o;
   o.quiet = true;
   o.figures = false;
@@ -97,7 +97,7 @@ TEST(DemRun, ResumeRefusesAnotherScenario) {
   RunSummary sum;
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
   const Scenario other =
-      write_scenario(dir, replace(example("box_settle"), "duration = 1.5", "duration = 0.06"));
+      write_scenario(dir, replace(example("box_settle"), "duration = 3.0", "duration = 0.06"));
   o.resume = true;
   try {
     (void)run_scenario(other, o, sum);

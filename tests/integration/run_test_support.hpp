@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -97,16 +98,18 @@ inline void expect_valid_vtk(const std::filesystem::path& p) {
   const auto a = s.find("<AppendedData encoding=\"raw\">");
   ASSERT_NE(a, std::string::npos) << p;
   std::size_t pos = s.find('_', a) + 1;
-  // Walk the UInt64-prefixed blocks; they must end exactly at the closing tag.
-  const std::size_t end = s.rfind("\n</AppendedData>");
+  // Walk the UInt64-prefixed blocks; only whitespace may follow the last one.
+  const std::size_t end = s.rfind("</AppendedData>");
+  ASSERT_NE(end, std::string::npos) << p;
   int blocks = 0;
-  while (pos < end) {
+  while (pos + 8 <= end) {
     std::uint64_t n = 0;
     std::memcpy(&n, s.data() + pos, 8);
+    if (pos + 8 + n > end) break;
     pos += 8 + n;
     ++blocks;
   }
-  EXPECT_EQ(pos, end) << p;
+  EXPECT_EQ(s.substr(pos, end - pos).find_first_not_of(" \n\r\t"), std::string::npos) << p;
   EXPECT_GE(blocks, 3) << p;
   EXPECT_EQ(s.find("nan"), std::string::npos) << p;
 }
