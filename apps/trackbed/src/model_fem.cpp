@@ -2,6 +2,7 @@
 // structured hex20 block, rollers on the sides, the bottom held, optional
 // self-weight (geostatic start), the load history as a uniform pressure on a
 // patch of the top face, Newmark dynamics; point probes as CSV.
+#include "fe_material.hpp"
 #include "model_kinds.hpp"
 
 #include <fmt/format.h>
@@ -21,19 +22,6 @@ namespace {
 
 namespace c = trackbed::continuum;
 
-c::Material fe_material_of(const Material& m) {
-  if (m.model == "drucker_prager") {
-    c::DruckerPrager dp;
-    dp.youngs_modulus = m.young_modulus;
-    dp.poisson_ratio = m.poisson_ratio;
-    dp.cohesion = m.cohesion;
-    dp.friction_angle = m.friction_angle;
-    dp.dilation_angle = m.dilation_angle;
-    return dp;
-  }
-  return c::LinearElastic{m.young_modulus, m.poisson_ratio};
-}
-
 class FemSimulation final : public Simulation {
  public:
   FemSimulation(const Scenario& s, const SimulationContext& ctx)
@@ -49,7 +37,7 @@ class FemSimulation final : public Simulation {
     spec.block_name = "block";
     const Material& m = s_.material(s_.string("fem.block.material"));
     model_ = std::make_unique<c::Model>(c::make_box_mesh(spec),
-                                        std::vector<c::Region>{{fe_material_of(m), m.density}});
+                                        std::vector<c::Region>{{fe_material(m), m.density}});
     auto bc = [&](const std::string& key, const std::vector<std::string>& sets, int axis) {
       const std::string kind = s_.string(key);
       if (kind == "free") return;

@@ -3,6 +3,7 @@
 // the embankment (cached), the sleeper seated, then the cyclic load, with the
 // DEM and FE sides subcycled through the coupling library (DESIGN.md §5).
 #include "dem_common.hpp"
+#include "fe_material.hpp"
 #include "model_kinds.hpp"
 #include "trackbed/app/track_mesh.hpp"
 
@@ -57,19 +58,6 @@ class FeSide final : public cp::TimeSteppingSubdomain {
  private:
   c::Newmark& n_;
 };
-
-c::Material fe_material(const Material& m) {
-  if (m.model == "drucker_prager") {
-    c::DruckerPrager dp;
-    dp.youngs_modulus = m.young_modulus;
-    dp.poisson_ratio = m.poisson_ratio;
-    dp.cohesion = m.cohesion;
-    dp.friction_angle = m.friction_angle;
-    dp.dilation_angle = m.dilation_angle;
-    return dp;
-  }
-  return c::LinearElastic{m.young_modulus, m.poisson_ratio};
-}
 
 /// A point of the FE mesh located once (element, natural coordinates).
 struct Located {
