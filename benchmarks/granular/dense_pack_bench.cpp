@@ -119,11 +119,16 @@ PackSize sphere_pack_size() {
   return p;
 }
 PackSize clump_pack_size() {
-  PackSize p = smoke() ? PackSize{2, 4, 3, 200, 50} : PackSize{4, 36, 12, 45000, 5000};
+  // 1728 = 3 x 32 x 18 clumps, every one inside its own bounding-sphere cell (no
+  // initial overlap with a neighbour or a wall, whatever its orientation).
+  PackSize p = smoke() ? PackSize{2, 4, 3, 200, 50} : PackSize{3, 32, 18, 45000, 5000};
   p.settle = env_steps("TRACKBED_BENCH_SETTLE", p.settle);
   p.timed = env_steps("TRACKBED_BENCH_TIMED", p.timed);
   return p;
 }
+
+// Bounding radius of the clump: 0.0125 + R [m].
+constexpr double kClumpReach = 0.0125 + kRadius;
 
 // Builds the pack: spheres (or clumps) on a jittered lattice, small random velocities.
 Engine build_pack(bool clumps, int threads) {
@@ -135,17 +140,25 @@ Engine build_pack(bool clumps, int threads) {
                                           : ClumpTemplate::sphere(kRadius, m.density));
   std::mt19937_64 rng(2024);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  // Clumps are about 2 R + 0.025 m long: a wider lattice (1728 = 4 x 36 x 12 clumps).
-  const double pitch_xy = clumps ? 0.0575 : kPitch, pitch_z = clumps ? 0.062 : kPitch;
-  const double x0 = 0.5 * (kBoxX - (ps.nx - 1) * pitch_xy),
-               y0 = 0.5 * (kBoxY - (ps.ny - 1) * pitch_xy);
+  constexpr double kJitter = 0.0005;
+  // Spheres: the pitch 0.037 m lattice, first layer 1 mm above the floor.
+  // Clumps (randomly oriented): cells of 2 (reach + 1.25 mm) so that no two clumps and
+  // no clump and wall overlap at the start (an initial overlap of a stiff E = 5e9 Pa
+  // contact throws the clumps out of the open-topped box and the pack never settles);
+  // along x the 3 clumps are spread over the box width.
+  const double gap = kClumpReach + 0.001 + kJitter;  // clearance of a clump centre
+  const double pitch_x = clumps ? (kBoxX - 2.0 * gap) / std::max(1, ps.nx - 1) : kPitch;
+  const double pitch_y = clumps ? 2.0 * (kClumpReach + 0.00125) : kPitch;
+  const double pitch_z = pitch_y;
+  const double x0 = 0.5 * (kBoxX - (ps.nx - 1) * pitch_x),
+               y0 = 0.5 * (kBoxY - (ps.ny - 1) * pitch_y);
+  const double z0 = clumps ? gap : kRadius + 0.001;
   for (int k = 0; k < ps.nz; ++k)
     for (int j = 0; j < ps.ny; ++j)
       for (int i = 0; i < ps.nx; ++i) {
         ClumpInit init;
-        init.position = Eigen::Vector3d(x0 + i * pitch_xy, y0 + j * pitch_xy,
-                                        (clumps ? 0.04 : kRadius + 0.001) + k * pitch_z) +
-                        0.0005 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+        init.position = Eigen::Vector3d(x0 + i * pitch_x, y0 + j * pitch_y, z0 + k * pitch_z) +
+                        kJitter * Eigen::Vector3d(u(rng), u(rng), u(rng));
         init.velocity = 0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng));
         if (clumps)
           init.orientation = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized();
@@ -164,7 +177,7 @@ const std::string& settled_state(bool clumps) {
   const PackSize ps = clumps ? clump_pack_size() : sphere_pack_size();
   std::string file;
   if (const char* dir = std::getenv("TRACKBED_BENCH_STATE_DIR"); dir != nullptr && !smoke())
-    file = std::string(dir) + "/dem_settled_" + (clumps ? "clumps_" : "spheres_") +
+    file = std::string(dir) + "/dem_settled_v2_" + (clumps ? "clumps_" : "spheres_") +
            std::to_string(ps.settle) + ".bin";
   if (!file.empty()) {
     std::ifstream in(file, std::ios::binary);
@@ -186,7 +199,7 @@ void dense_pack(benchmark::State& state, bool clumps) {
   const int threads = static_cast<int>(state.range(0));
   const std::string& saved = settled_state(clumps);
   const std::int64_t steps = clumps ? clump_pack_size().timed : sphere_pack_size().timed;
-  double coordination = 0.0, seconds = 0.0, cpu_seconds = 0.0;
+  double coordination = 0.0, kinetic = 0.0, seconds = 0.0, cpu_seconds = 0.0;
   std::size_t spheres = 0;
   std::int64_t iterations = 0;
   for (auto _ : state) {
@@ -205,6 +218,8 @@ void dense_pack(benchmark::State& state, bool clumps) {
     coordination =
         static_cast<double>(eng.contacts().size()) / static_cast<double>(eng.sphere_count());
     spheres = eng.sphere_count();
+    const Energies e = eng.energies();
+    kinetic = e.kinetic_translational + e.kinetic_rotational;
   }
   // Wall-clock throughput of the timed dense phase (not CPU time, which counts every thread).
   state.counters["sphere_steps_per_s"] = static_cast<double>(spheres) * static_cast<double>(steps) *
@@ -216,6 +231,9 @@ void dense_pack(benchmark::State& state, bool clumps) {
   state.counters["spheres"] = static_cast<double>(spheres);
   state.counters["contacts_per_sphere"] = coordination;
   state.counters["threads"] = threads;
+  // Kinetic energy at the end of the timed phase [J]: small against the pack's
+  // potential energy when the pack is settled.
+  state.counters["kinetic_energy_J"] = kinetic;
 }
 
 void BM_DensePackSpheres(benchmark::State& state) { dense_pack(state, false); }
