@@ -19,7 +19,6 @@ namespace {
 constexpr std::ptrdiff_t kMinParallelElements = 16;
 
 using Mat3x20 = Eigen::Matrix<double, 3, 20>;
-using Mat6x60 = Eigen::Matrix<double, 6, 60>;
 using Mat60 = Eigen::Matrix<double, 60, 60>;
 using Vec60 = Eigen::Matrix<double, 60, 1>;
 
@@ -66,55 +65,139 @@ inline double physical_derivatives(const Mat3x20& dn, const Mat3x20& x, Mat3x20&
   return det;
 }
 
-/// Strain-displacement matrix for engineering strain [xx, yy, zz, xy, yz, xz].
-inline void strain_matrix(const Mat3x20& d, Mat6x60& b) {
-  b.setZero();
-  for (int i = 0; i < 20; ++i) {
-    const int c = 3 * i;
-    b(0, c) = d(0, i);
-    b(1, c + 1) = d(1, i);
-    b(2, c + 2) = d(2, i);
-    b(3, c) = d(1, i);
-    b(3, c + 1) = d(0, i);
-    b(4, c + 1) = d(2, i);
-    b(4, c + 2) = d(1, i);
-    b(5, c) = d(2, i);
-    b(5, c + 2) = d(0, i);
+/// Lame constants (lambda, mu) [Pa] of an isotropic law.
+template <class Law>
+inline std::pair<double, double> lame(const Law& law) {
+  const double e = law.youngs_modulus, nu = law.poisson_ratio;
+  return {e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), e / (2.0 * (1.0 + nu))};
+}
+
+/// Whether the tangent of the last update at a point is the elastic one.
+inline bool elastic_tangent(const LinearElastic&, const MaterialPoint&) { return true; }
+inline bool elastic_tangent(const DruckerPrager&, const MaterialPoint& p) {
+  return p.mode == YieldMode::Elastic;
+}
+
+/// Engineering strain [xx, yy, zz, xy, yz, xz] of the element displacement ue
+/// at a point with physical shape derivatives g (3x20): eps = B ue, from the
+/// displacement gradient H_ik = sum_a u_ai g_ka.
+inline Voigt point_strain(const Mat3x20& g, const Vec60& ue) {
+  const Eigen::Map<const Mat3x20> u(ue.data());
+  const Eigen::Matrix3d h = u.lazyProduct(g.transpose());
+  Voigt eps;
+  eps << h(0, 0), h(1, 1), h(2, 2), h(0, 1) + h(1, 0), h(1, 2) + h(2, 1), h(0, 2) + h(2, 0);
+  return eps;
+}
+
+/// fe += B^T sigma w: the nodal force of node a is sigma (tensor) g_a w.
+inline void add_point_force(const Mat3x20& g, const Voigt& sigma, double w, Vec60& fe) {
+  Eigen::Matrix3d s;
+  s << sigma[0], sigma[3], sigma[5], sigma[3], sigma[1], sigma[4], sigma[5], sigma[4], sigma[2];
+  Eigen::Map<Mat3x20> f(fe.data());
+  f.noalias() += (s * w).lazyProduct(g);
+}
+
+/// ke += B^T D B for one point with a general (possibly non-symmetric) tangent
+/// d (already multiplied by the quadrature weight). B's sparsity is used: each
+/// column of B holds 3 nonzeros, so DB costs 54 and a column of K 180 products
+/// per node.
+inline void add_point_tangent(const Mat3x20& g, const Tangent& d, Mat60& ke) {
+  Eigen::Matrix<double, 6, 60> db;
+  for (int b = 0; b < 20; ++b) {
+    const double x = g(0, b), y = g(1, b), z = g(2, b);
+    db.col(3 * b) = d.col(0) * x + d.col(3) * y + d.col(5) * z;
+    db.col(3 * b + 1) = d.col(1) * y + d.col(3) * x + d.col(4) * z;
+    db.col(3 * b + 2) = d.col(2) * z + d.col(4) * y + d.col(5) * x;
   }
+  for (int c = 0; c < 60; ++c) {
+    const double d0 = db(0, c), d1 = db(1, c), d2 = db(2, c), d3 = db(3, c), d4 = db(4, c),
+                 d5 = db(5, c);
+    double* k = ke.col(c).data();
+    for (int a = 0; a < 20; ++a) {
+      const double x = g(0, a), y = g(1, a), z = g(2, a);
+      k[3 * a] += x * d0 + y * d3 + z * d5;
+      k[3 * a + 1] += y * d1 + x * d3 + z * d4;
+      k[3 * a + 2] += z * d2 + y * d4 + x * d5;
+    }
+  }
+}
+
+/// ke += sum_q w_q B_q^T De B_q for the points with the isotropic elastic
+/// tangent (w_q = 0 for the others), in closed form:
+///   K_ab,ij = lambda H_ij(a,b) + mu H_ji(a,b) + mu delta_ij sum_k H_kk(a,b),
+///   H_ij(a,b) = sum_q w_q g_ia(q) g_jb(q),
+/// six 20x20 products over the points instead of 27 products B^T (D B) of
+/// 60x6x60 (about 10x fewer operations).
+template <int NG>
+inline void add_isotropic_tangent(const Eigen::Matrix<double, NG, 20>& gx,
+                                  const Eigen::Matrix<double, NG, 20>& gy,
+                                  const Eigen::Matrix<double, NG, 20>& gz,
+                                  const Eigen::Matrix<double, NG, 1>& w, double lambda, double mu,
+                                  Mat60& ke) {
+  using M20 = Eigen::Matrix<double, 20, 20>;
+  const Eigen::Matrix<double, NG, 20> wx = w.asDiagonal() * gx, wy = w.asDiagonal() * gy,
+                                      wz = w.asDiagonal() * gz;
+  const M20 hxx = gx.transpose().lazyProduct(wx), hyy = gy.transpose().lazyProduct(wy),
+            hzz = gz.transpose().lazyProduct(wz), hxy = gx.transpose().lazyProduct(wy),
+            hyz = gy.transpose().lazyProduct(wz), hxz = gx.transpose().lazyProduct(wz);
+  for (int b = 0; b < 20; ++b)
+    for (int a = 0; a < 20; ++a) {
+      const double tr = mu * (hxx(a, b) + hyy(a, b) + hzz(a, b));
+      const int r = 3 * a, c = 3 * b;
+      ke(r, c) += (lambda + mu) * hxx(a, b) + tr;
+      ke(r + 1, c + 1) += (lambda + mu) * hyy(a, b) + tr;
+      ke(r + 2, c + 2) += (lambda + mu) * hzz(a, b) + tr;
+      ke(r, c + 1) += lambda * hxy(a, b) + mu * hxy(b, a);
+      ke(r + 1, c) += lambda * hxy(b, a) + mu * hxy(a, b);
+      ke(r + 1, c + 2) += lambda * hyz(a, b) + mu * hyz(b, a);
+      ke(r + 2, c + 1) += lambda * hyz(b, a) + mu * hyz(a, b);
+      ke(r, c + 2) += lambda * hxz(a, b) + mu * hxz(b, a);
+      ke(r + 2, c) += lambda * hxz(b, a) + mu * hxz(a, b);
+    }
 }
 
 /// Per-element work: trial states from committed ones, internal force and
 /// (optionally) tangent. Templated on the material: no dispatch inside the
 /// Gauss loop. With `elastic` the material is not updated and De is used.
+/// Points whose tangent is the elastic one (all of a LinearElastic element,
+/// the elastic points of a Drucker–Prager element) enter the stiffness through
+/// the closed form of add_isotropic_tangent, the others through B^T D B.
 template <class Law, std::size_t NG>
 void element_kernel(const Law& law, const RuleTable<NG>& rule, const Mat3x20& x, const Vec60& ue,
                     const MaterialPoint* old, MaterialPoint* out, Vec60* fe, Mat60* ke,
                     bool elastic) {
+  constexpr int kNG = static_cast<int>(NG);
   Mat3x20 dndx;
-  Mat6x60 b;
   Tangent d;
-  Eigen::Matrix<double, 6, 60> db;
-  const Tangent de = law.elasticity();
+  Eigen::Matrix<double, kNG, 20> gx, gy, gz;
+  Eigen::Matrix<double, kNG, 1> wiso;
+  bool any_iso = false;
   if (fe) fe->setZero();
   if (ke) ke->setZero();
   for (std::size_t q = 0; q < NG; ++q) {
     const double det = physical_derivatives(rule.dn[q], x, dndx);
     const double wdet = rule.w[q] * det;
-    strain_matrix(dndx, b);
-    if (elastic) {
-      d = de;
-    } else {
-      const Voigt eps = b * ue;
-      law.update(eps, old[q], out[q], d);
-      if (fe) fe->noalias() += b.transpose() * (out[q].stress * wdet);
+    if (!elastic) {
+      law.update(point_strain(dndx, ue), old[q], out[q], d);
+      if (fe) add_point_force(dndx, out[q].stress, wdet, *fe);
     }
     if (ke) {
-      // lazyProduct: coefficient-based fixed-size products. The default GEMM
-      // path would be OpenMP-parallelised by Eigen inside this already
-      // parallel element loop (a barrier per Gauss point).
-      db.noalias() = (d * wdet).lazyProduct(b);
-      ke->noalias() += b.transpose().lazyProduct(db);
+      const auto qi = static_cast<Eigen::Index>(q);
+      gx.row(qi) = dndx.row(0);
+      gy.row(qi) = dndx.row(1);
+      gz.row(qi) = dndx.row(2);
+      if (elastic || elastic_tangent(law, out[q])) {
+        wiso[qi] = wdet;
+        any_iso = true;
+      } else {
+        wiso[qi] = 0.0;
+        add_point_tangent(dndx, d * wdet, *ke);
+      }
     }
+  }
+  if (ke && any_iso) {
+    const auto [lambda, mu] = lame(law);
+    add_isotropic_tangent<kNG>(gx, gy, gz, wiso, lambda, mu, *ke);
   }
 }
 
@@ -161,7 +244,6 @@ Model::Model(Mesh mesh, std::vector<Region> regions, ModelOptions options)
   constrained_.assign(3 * nn, 0);
   prescribed_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(3 * nn));
   build_pattern();
-  assemble_mass();
   committed_.assign(ne * static_cast<std::size_t>(gauss_per_element_), MaterialPoint{});
   trial_ = committed_;
 }
@@ -296,7 +378,12 @@ void Model::build_pattern() {
   }
 }
 
-void Model::assemble_mass() {
+const SparseMatrix& Model::mass() const {
+  if (!mass_ready_) assemble_mass();
+  return mass_;
+}
+
+void Model::assemble_mass() const {
   mass_ = pattern_;
   const auto& t = table27();
   double* values = mass_.valuePtr();
@@ -321,6 +408,7 @@ void Model::assemble_mass() {
           for (int c = 0; c < 3; ++c) values[sc[(3 * b + c) * 60 + 3 * a + c]] += m(a, b);
     }
   }
+  mass_ready_ = true;
 }
 
 const SparseMatrix& Model::elastic_stiffness() {

@@ -117,8 +117,9 @@ class Model {
   // ---- assembly --------------------------------------------------------------
   /// The sparse pattern of the 3N x 3N system (values zero), computed once.
   [[nodiscard]] const SparseMatrix& pattern() const { return pattern_; }
-  /// Consistent mass matrix [kg] on the pattern (assembled once).
-  [[nodiscard]] const SparseMatrix& mass() const { return mass_; }
+  /// Consistent mass matrix [kg] on the pattern (assembled once, on first use:
+  /// a static analysis never needs it).
+  [[nodiscard]] const SparseMatrix& mass() const;
   /// Elastic (initial) stiffness [N/m] on the pattern (assembled once, lazily).
   [[nodiscard]] const SparseMatrix& elastic_stiffness();
   /// Evaluates the trial material state for total displacement u (from the
@@ -163,7 +164,7 @@ class Model {
  private:
   void check_geometry() const;
   void build_pattern();
-  void assemble_mass();
+  void assemble_mass() const;
   template <class Visitor>
   void for_each_face_gauss_point(std::span<const FaceRef> faces, Visitor&& visit) const;
 
@@ -175,7 +176,9 @@ class Model {
   bool symmetric_ = true;
   std::vector<std::uint8_t> constrained_;
   Eigen::VectorXd prescribed_;
-  SparseMatrix pattern_, mass_, elastic_;
+  SparseMatrix pattern_, elastic_;
+  mutable SparseMatrix mass_;  ///< lazily assembled by mass()
+  mutable bool mass_ready_ = false;
   bool elastic_ready_ = false;
   std::vector<std::int32_t> scatter_;               ///< 3600 value indices per element
   std::vector<std::vector<std::int32_t>> colours_;  ///< elements per colour
