@@ -3,11 +3,12 @@
 // writes them for ParaView and prints the quality table.
 //
 //   clump_gallery [count=12] [spheres=6] [out_dir=.] [seed=1]
-//   clump_gallery --slice [out_dir=.] [youngs_modulus=2e7]
+//   clump_gallery --slice [out_dir=.] [youngs_modulus=5e9] [threads=0]
 //
 // --slice packs the reference ballast slice of DESIGN.md §6 (100 templates,
-// EN 13450 31.5/50, periodic y, plane floor at z = 0; a soft stone by default
-// so that it runs in minutes) and writes ballast_slice_spheres.txt
+// EN 13450 31.5/50 with the reference-model size calibration
+// ShapeStatistics::reference_model(), periodic y, plane floor at z = 0, the
+// real stone E = 5e9 Pa by default) and writes ballast_slice_spheres.txt
 // ("x y z r clump" per sphere) for tools/plot_clumps.py, plus the report.
 //
 // Output: clump_spheres.vtp (sphere centres as points with "radius" and
@@ -17,8 +18,12 @@
 // out on a grid, 0.1 m apart, each in its principal frame.
 #include <fmt/format.h>
 #include <fmt/os.h>
+#include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdlib>
+#include <ctime>
 #include <string>
 
 #include <memory>
@@ -103,16 +108,42 @@ void write_polyhedra(const std::string& path, const TemplateLibrary& lib) {
   out.print("</DataArray>\n</Polys>\n</Piece>\n</PolyData>\n</VTKFile>\n");
 }
 
-int pack_slice(const std::string& dir, double youngs_modulus) {
+void print_library_statistics(const TemplateLibrary& lib) {
+  double volume = 0.0, ratio = 0.0, protrusion = 0.0, d_min = 1e9;
+  for (const auto& s : lib.shapes) {
+    volume += s.volume;
+    ratio += s.quality.volume_ratio;
+    protrusion = std::max(protrusion, s.quality.relative_protrusion);
+    for (double r : s.radius) d_min = std::min(d_min, 2.0 * r);
+  }
+  const auto k = static_cast<double>(lib.shapes.size());
+  fmt::print(
+      "{} templates: {:.2f} spheres per clump, mean sphere diameter {:.1f} mm (smallest {:.1f} "
+      "mm), mean clump volume {:.3e} m^3, mean clump/polyhedron volume {:.3f}, largest "
+      "protrusion / c {:.1e}\n",
+      lib.shapes.size(), lib.mean_spheres(), 1e3 * lib.mean_sphere_diameter(), 1e3 * d_min,
+      volume / k, ratio / k, protrusion);
+}
+
+int pack_slice(const std::string& dir, double youngs_modulus, int threads) {
   const SieveGradation grading = SieveGradation::en13450_31_5_50();
-  const TemplateLibrary lib =
-      generate_template_library(100, grading, ShapeStatistics{}, ClumpGenerationParams{}, 1);
+  const TemplateLibrary lib = generate_template_library(
+      100, grading, ShapeStatistics::reference_model(), ClumpGenerationParams{}, 1);
+  print_library_statistics(lib);
+  spdlog::set_level(spdlog::level::debug);  // pour progress every 0.1 s simulated
   BallastPackParams p;
   p.stone.youngs_modulus = youngs_modulus;
   p.boundary_material = p.stone;
+  p.threads = threads;
   auto floor =
       std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 1);
+  const auto wall0 = std::chrono::steady_clock::now();
+  const std::clock_t cpu0 = std::clock();
   const BallastPack pack = pack_ballast(lib, grading, PackRegion::reference_slice(), floor, p);
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  const double cpu = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
+  fmt::print("pour + settle: {:.1f} s wall, {:.1f} s CPU (all threads)\n", wall, cpu);
   const auto& r = pack.report;
   fmt::print(
       "reference slice: {} clumps, {} spheres ({:.2f} per clump), {:.1f} kg, porosity {:.3f} "
@@ -142,7 +173,8 @@ int pack_slice(const std::string& dir, double youngs_modulus) {
 
 int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "--slice") {
-    return pack_slice(argc > 2 ? argv[2] : ".", argc > 3 ? std::atof(argv[3]) : 2e7);
+    return pack_slice(argc > 2 ? argv[2] : ".", argc > 3 ? std::atof(argv[3]) : 5e9,
+                      argc > 4 ? std::atoi(argv[4]) : 0);
   }
   const int count = argc > 1 ? std::atoi(argv[1]) : 12;
   const int spheres = argc > 2 ? std::atoi(argv[2]) : 6;
@@ -173,8 +205,7 @@ int main(int argc, char** argv) {
         q.spheres, q.volume_ratio, 1e3 * q.max_protrusion, q.dropped_spheres,
         100.0 * q.dropped_volume_fraction, q.converged ? "yes" : "no");
   }
-  fmt::print("mean spheres per clump {:.2f}, mean sphere diameter {:.1f} mm\n", lib.mean_spheres(),
-             1e3 * lib.mean_sphere_diameter());
+  print_library_statistics(lib);
   write_spheres(dir + "/clump_spheres.vtp", lib);
   write_polyhedra(dir + "/clump_polyhedra.vtp", lib);
   lib.save(dir + "/clump_library.txt");

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "trackbed/granular/clump_shape.hpp"
@@ -30,11 +31,35 @@ TEST(SphereGrowth, EverySphereInsideThePolyhedron) {
   }
 }
 
+// With a protrusion tolerance t (fraction of c) the spheres reach out to t c
+// beyond the faces and no further, and the clump grows.
+TEST(SphereGrowth, ProtrusionStaysWithinTolerance) {
+  for (int seed = 0; seed < 6; ++seed) {
+    ShapeRandom rng(ShapeRandom::child_seed(6, seed));
+    const ConvexPolyhedron poly =
+        random_convex_polyhedron(kDims.x(), kDims.y(), kDims.z(), {}, rng);
+    SphereGrowthParams p;
+    const GrownSpheres inside = grow_spheres(poly, kDims, p);
+    p.protrusion_tolerance = 0.05;
+    const GrownSpheres out = grow_spheres(poly, kDims, p);
+    const double t = 0.05 * kDims.z();
+    double worst = 0.0;
+    for (std::size_t i = 0; i < out.centre.size(); ++i)
+      worst = std::max(worst, poly.protrusion(out.centre[i], out.radius[i]));
+    EXPECT_LE(worst, t * (1.0 + 1e-9));
+    EXPECT_GT(worst, 0.9 * t);  // the spheres do use the tolerance
+    const double v_in = sphere_union_mass_properties(inside.centre, inside.radius, 1.0).volume;
+    const double v_out = sphere_union_mass_properties(out.centre, out.radius, 1.0).volume;
+    EXPECT_GT(v_out, v_in);
+  }
+}
+
 // Documented lower bounds of the volume ratio (clump / polyhedron); the
-// measured minima over 20 stones were 0.53, 0.61 and 0.70, the means 0.62,
-// 0.68 and 0.76 (docs/notes/clumps.md).
+// measured minima over 20 stones were 0.61, 0.69 and 0.77, the means 0.66,
+// 0.74 and 0.81 (spacing 0.45, 24-point hulls; docs/notes/clumps.md). The
+// first version (spacing 0.6, 14-point hulls) had minima 0.53, 0.61, 0.70.
 TEST(SphereGrowth, VolumeRatioAboveDocumentedBound) {
-  const std::pair<int, double> cases[] = {{6, 0.50}, {10, 0.58}, {20, 0.66}};
+  const std::pair<int, double> cases[] = {{6, 0.58}, {10, 0.66}, {20, 0.75}};
   for (const auto& [n, bound] : cases) {
     double sum = 0.0;
     for (int seed = 0; seed < 8; ++seed) {
@@ -115,5 +140,8 @@ TEST(SphereGrowth, RejectsBadParams) {
   EXPECT_THROW(grow_spheres(poly, kDims, p), std::invalid_argument);
   p = {};
   p.spacing = 1.5;
+  EXPECT_THROW(grow_spheres(poly, kDims, p), std::invalid_argument);
+  p = {};
+  p.protrusion_tolerance = -0.01;
   EXPECT_THROW(grow_spheres(poly, kDims, p), std::invalid_argument);
 }

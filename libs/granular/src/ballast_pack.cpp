@@ -251,8 +251,14 @@ Engine make_engine(const BallastPack& pack, const PackRegion& region, const Exte
 bool settle(Engine& e, double min_time, double energy_scale, const BallastPackParams& p) {
   const double t0 = e.time();
   const auto chunk = std::max<std::int64_t>(1, std::llround(p.check_interval / e.time_step()));
-  while (e.time() - t0 < p.max_settle_time) {
+  for (int check = 1; e.time() - t0 < p.max_settle_time; ++check) {
     e.step(chunk);
+    // Progress of long pours (once per 20 checks, outside the step loop).
+    if (check % 20 == 0) {
+      const Energies en = e.energies();
+      spdlog::debug("pack_ballast: t = {:.3f} s, kinetic energy / (M g d) = {:.3e}", e.time(),
+                    (en.kinetic_translational + en.kinetic_rotational) / energy_scale);
+    }
     if (e.time() - t0 < min_time) continue;
     const Energies en = e.energies();
     if (en.kinetic_translational + en.kinetic_rotational < p.settle_energy_fraction * energy_scale)

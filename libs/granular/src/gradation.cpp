@@ -107,6 +107,12 @@ std::vector<double> passing_by_mass(std::span<const double> sieves, std::span<co
   return out;
 }
 
+ShapeStatistics ShapeStatistics::reference_model() {
+  ShapeStatistics s;
+  s.intermediate_per_sieve = 1.5;
+  return s;
+}
+
 Eigen::Vector3d ShapeStatistics::sample_dimensions(double sieve_size, ShapeRandom& rng) const {
   if (!(sieve_size > 0.0)) {
     throw std::invalid_argument(

@@ -26,6 +26,8 @@ void validate(const SphereGrowthParams& p) {
   if (p.max_cycles < 1) bad("max_cycles", p.max_cycles, ">= 1");
   if (!(p.min_radius_fraction >= 0.0 && p.min_radius_fraction < 1.0))
     bad("min_radius_fraction", p.min_radius_fraction, "[0, 1)");
+  if (!(p.protrusion_tolerance >= 0.0 && p.protrusion_tolerance <= 0.25))
+    bad("protrusion_tolerance", p.protrusion_tolerance, "[0, 0.25]");
 }
 
 // Lattice sites inside `poly` for spacing h, centred on `centre`.
@@ -92,8 +94,10 @@ GrownSpheres grow_spheres(const ConvexPolyhedron& poly, const Eigen::Vector3d& d
   const std::size_t n = best.size();
   std::vector<Eigen::Vector3d> x = best;
   std::vector<double> r(n);
+  // Allowed protrusion t [m] beyond a face (0: strictly inside).
+  const double t_out = params.protrusion_tolerance * dims.minCoeff();
   for (std::size_t i = 0; i < n; ++i) {
-    r[i] = std::min(0.5 * out.seed_diameter, 0.999 * poly.inscribed_radius(x[i]));
+    r[i] = std::min(0.5 * out.seed_diameter, 0.999 * poly.inscribed_radius(x[i]) + t_out);
   }
 
   // 2. Damped cycling.
@@ -107,6 +111,8 @@ GrownSpheres grow_spheres(const ConvexPolyhedron& poly, const Eigen::Vector3d& d
   // relaxation together leaves the fixed point unchanged but removes the
   // limit cycles a sphere wedged in a corner can otherwise enter.
   constexpr int kDampingPeriod = 50;
+  constexpr int kAnnealStart = 4000;
+  constexpr int kAnnealPeriod = 1000;
   double step = 1.0;
   std::vector<Eigen::Vector3d> x_period = x;
   double path = 0.0;
@@ -115,6 +121,12 @@ GrownSpheres grow_spheres(const ConvexPolyhedron& poly, const Eigen::Vector3d& d
       double net = 0.0;
       for (std::size_t i = 0; i < n; ++i) net += (x[i] - x_period[i]).norm();
       if (path > 4.0 * net && step > 1.0 / 1024.0) step *= 0.5;
+      // Annealing: a stone whose equilibria form a continuous family (two
+      // spheres sliding along a shared edge) drifts slowly without
+      // oscillating; halving the step every kAnnealPeriod cycles after the
+      // first kAnnealStart makes the cycle a contraction so it always meets the
+      // criterion, moving the drift by less than 2 x its rate x kAnnealPeriod.
+      if (cycle > kAnnealStart && cycle % kAnnealPeriod == 0) step *= 0.5;
       x_period = x;
       path = 0.0;
     }
@@ -124,7 +136,7 @@ GrownSpheres grow_spheres(const ConvexPolyhedron& poly, const Eigen::Vector3d& d
       rt[i] = (1.0 + params.growth) * r[i];
       Eigen::Vector3d push = Eigen::Vector3d::Zero();
       for (const auto& f : faces) {
-        const double v = f.normal.dot(x[i]) + rt[i] - f.offset;
+        const double v = f.normal.dot(x[i]) + rt[i] - f.offset - t_out;
         if (v > 0.0) push -= (face_push * v) * f.normal;
       }
       dx[i] = push;
@@ -145,7 +157,7 @@ GrownSpheres grow_spheres(const ConvexPolyhedron& poly, const Eigen::Vector3d& d
     double rsum = 0.0, max_dr = 0.0, max_dx = 0.0;
     for (std::size_t i = 0; i < n; ++i) {
       x[i] += dx[i];
-      const double rn = std::max(0.0, std::min(rt[i], poly.inscribed_radius(x[i])));
+      const double rn = std::max(0.0, std::min(rt[i], poly.inscribed_radius(x[i]) + t_out));
       max_dr = std::max(max_dr, std::abs(rn - r[i]));
       max_dx = std::max(max_dx, dx[i].norm());
       path += dx[i].norm();

@@ -82,6 +82,17 @@ struct ShapeStatistics {
   /// docs/notes/clumps.md on the reference slice's clump count).
   double intermediate_per_sieve = 1.0;
 
+  /// The statistics calibrated to the reference model's counts (DESIGN.md
+  /// §3.1/§6: 1,727 clumps, 10,098 spheres in the 0.121 m^3 slice, i.e. a
+  /// mean solid volume of about 4e-5 m^3 per stone at porosity 0.42-0.45):
+  /// the default ratios with intermediate_per_sieve = 1.5. Why: drawn by
+  /// number from EN 13450 31.5/50 with b = sieve size, the stones average
+  /// 1.2e-5 m^3 (6-sphere clumps, 24-point hulls), which would put ~5,700
+  /// clumps in the slice; the reference's stones are 1.5x larger linearly
+  /// (3.4x in volume). The sieve sizes and the achieved gradation curve
+  /// stay those of the named grading (nominal sizes).
+  static ShapeStatistics reference_model();
+
   /// Principal sizes (a, b, c) [m] for sieve size `sieve_size` [m].
   /// Throws std::invalid_argument for bad statistics.
   [[nodiscard]] Eigen::Vector3d sample_dimensions(double sieve_size, ShapeRandom& rng) const;

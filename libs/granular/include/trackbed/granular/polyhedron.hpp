@@ -70,9 +70,12 @@ class ConvexPolyhedron {
 /// Controls of the random polyhedron: hull of points on or near an ellipsoid.
 struct PolyhedronShapeParams {
   /// Number of random points whose hull gives the stone; in general position
-  /// the hull has 2 * points - 4 triangular faces. Default 14 (24 faces), a
-  /// typical facet count for crushed ballast.
-  int points = 14;
+  /// the hull has 2 * points - 4 triangular faces. Default 24 (44 faces, many
+  /// in nearly coplanar pairs): the mean volume is 0.41 a b c (14 points gave
+  /// 0.35 a b c, a pointed, nearly octahedral stone; an ellipsoid is 0.52),
+  /// closer to blocky crushed rock, and 6 spheres fill it better (mean
+  /// clump/polyhedron volume 0.64 against 0.60, docs/notes/clumps.md).
+  int points = 24;
   /// Points lie at a radial fraction uniform in [1 - radial_noise, 1] of the
   /// ellipsoid surface [-]; 0 puts them on the ellipsoid. Must be in [0, 0.9].
   double radial_noise = 0.15;

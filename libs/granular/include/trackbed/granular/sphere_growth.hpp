@@ -46,10 +46,12 @@ struct SphereGrowthParams {
   double face_push = 0.5;  ///< fraction of a face violation removed per cycle [-], (0, 1]
   double relaxation =
       0.25;  ///< fraction of a pair's excess overlap removed per cycle [-], (0, 0.5]
-  /// Minimum centre distance / (r_i + r_j) [-], in [0, 1). Default 0.6: in a scan of
-  /// 0.3..0.85 over 20 stones each for N = 6, 10, 20 it converged every time and its
-  /// volume ratio was within 1 % of the best value.
-  double spacing = 0.6;
+  /// Minimum centre distance / (r_i + r_j) [-], in [0, 1). Default 0.45: over
+  /// 40 stones of the EN 13450 31.5/50 grading (N = 6) it gives the same
+  /// volume ratio as 0.6 (0.644 vs 0.645) with 10 % larger spheres (mean
+  /// diameter 0.51 b vs 0.46 b) and a narrower radius spread; 0.3 lets the
+  /// spheres crowd onto the stone's medial axis and the ratio falls to 0.60.
+  double spacing = 0.45;
   double tolerance = 1e-6;  ///< convergence threshold relative to the mean radius [-]
   int settled_cycles = 20;  ///< consecutive quiet cycles needed [-]
   int max_cycles = 20000;   ///< hard limit on cycles [-]
@@ -57,6 +59,11 @@ struct SphereGrowthParams {
   /// growth [-]; default 0.4: below that a sphere adds typically < 2 % of the
   /// volume but would cut the stable time step, eq. (7), by more than half.
   double min_radius_fraction = 0.4;
+  /// How far a sphere may poke out beyond a face, as a fraction of the
+  /// smallest polyhedron size c [-], in [0, 0.25]. The faces push (step 2b)
+  /// and the radius clamp (step 2d) act on n.x + r - d - t, t = this * c.
+  /// 0 keeps every sphere strictly inside.
+  double protrusion_tolerance = 0.0;
 };
 
 /// Outcome of growing spheres in one polyhedron.
