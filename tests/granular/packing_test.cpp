@@ -27,7 +27,8 @@ TEST(Packing, SolidVolumeOfKnownSpheres) {
   EXPECT_FALSE(PackRegion::reference_slice().contains_xz(0.1, 0.29));
 }
 
-// A periodic 0.1 m x 0.1 m box filled to 0.12 m: settles to rest on a plane
+// A periodic 0.13 m x 0.13 m box filled to 0.12 m (a periodic side must hold
+// three neighbour cells of 2 r_max + skin, ~0.042 m for these stones): settles to rest on a plane
 // floor, which then carries exactly the weight (no side walls to take any).
 // The stone is softened (E = 2e7 Pa) to allow a 16x larger time step; the
 // statics tested here do not depend on E. "Slow": skipped under sanitizers.
@@ -35,7 +36,7 @@ TEST(Packing, SlowSmallBoxSettlesFloorCarriesWeight) {
   ClumpGenerationParams gp;
   const TemplateLibrary lib =
       generate_template_library(12, SieveGradation::en13450_31_5_50(), ShapeStatistics{}, gp, 3);
-  PackRegion region = PackRegion::box({0, 0, 0}, {0.1, 0.1, 0.12});
+  PackRegion region = PackRegion::box({0, 0, 0}, {0.13, 0.13, 0.12});
   region.periodic_x = true;
   region.periodic_y = true;
   BallastPackParams p;
@@ -70,7 +71,7 @@ TEST(Packing, SlowSmallBoxSettlesFloorCarriesWeight) {
 TEST(Packing, SlowVibrationCompactionEndsAtRest) {
   const TemplateLibrary lib = generate_template_library(
       8, SieveGradation::en13450_31_5_50(), ShapeStatistics{}, ClumpGenerationParams{}, 4);
-  PackRegion region = PackRegion::box({0, 0, 0}, {0.12, 0.12, 0.08});
+  PackRegion region = PackRegion::box({0, 0, 0}, {0.13, 0.13, 0.08});
   region.periodic_x = true;
   BallastPackParams p;
   p.stone.youngs_modulus = 2e7;
