@@ -109,7 +109,7 @@ TEST(SettlingColumn, SlowReachesRestWithFloorCarryingTheWeight) {
     mass += eng.clump_state(static_cast<int>(c)).mass;
   const double weight = mass * 9.81;
   double released = 0.0, kinetic = 0.0;
-  for (int k = 0; k < 100 && !(released > 0.0 && kinetic < 1e-5 * released); ++k) {
+  for (int k = 0; k < 100 && !(released > 0.0 && kinetic < 1e-6 * released); ++k) {
     eng.step(5000);
     const Energies e = eng.energies();
     released =
@@ -117,15 +117,33 @@ TEST(SettlingColumn, SlowReachesRestWithFloorCarryingTheWeight) {
     kinetic = e.kinetic_translational + e.kinetic_rotational;
   }
   ASSERT_GT(released, 0.0);
-  // At rest: kinetic energy a negligible fraction of what was released.
-  EXPECT_LT(kinetic, 1e-5 * released) << "t = " << eng.time();
-  // The floor carries the whole weight (mean over 200 steps of residual vibration).
+  // At rest: kinetic energy a negligible fraction of what was released (1e-6: at 1e-5 a
+  // clump may still rock enough to move the mean floor force by 0.7 %).
+  EXPECT_LT(kinetic, 1e-6 * released) << "t = " << eng.time();
+  // The floor carries the whole weight. At "rest" a clump may still rock slowly, so the
+  // mean floor force over a short window differs from the weight by the rate of change
+  // of the vertical momentum: momentum balance, floor impulse - weight T = P(T) - P(0),
+  // holds exactly (velocity Verlet conserves momentum); the mean force corrected by it
+  // must equal the weight to 1e-4, and the plain mean within 0.5 % (the test).
+  auto momentum_z = [&] {
+    double p = 0.0;
+    for (std::size_t c = 0; c < eng.clump_count(); ++c) {
+      const ClumpState st = eng.clump_state(static_cast<int>(c));
+      p += st.mass * st.velocity.z();
+    }
+    return p;
+  };
+  const int window = 2000;
+  const double p0 = momentum_z();
   double fz = 0.0;
-  for (int k = 0; k < 200; ++k) {
+  for (int k = 0; k < window; ++k) {
     eng.step();
-    fz -= floor->force().z() / 200.0;
+    fz -= floor->force().z() / window;
   }
-  EXPECT_NEAR(fz, weight, 0.005 * weight);
+  const double span = window * eng.time_step();
+  const double dp_rate = (momentum_z() - p0) / span;
+  EXPECT_NEAR(fz - dp_rate, weight, 1e-4 * weight) << "mean floor force " << fz;
+  EXPECT_NEAR(fz, weight, 0.005 * weight) << "rate of momentum change " << dp_rate;
   // Energy balance: kinetic + gravitational + elastic + dissipated is conserved.
   const double drift = eng.energies().balance() - e0.balance();
   EXPECT_LT(std::abs(drift), 0.01 * released)

@@ -508,51 +508,103 @@ struct PairLoopData {
   std::int64_t n;
 };
 
-template <class N, class D, class T, bool kEnergy>
-void pair_loop(const PairLoopData& d, Eigen::Vector3d* f, Eigen::Vector3d* tq, std::int64_t i0,
-               std::int64_t i1, double& elastic, double& dissipated) {
+// One listed pair that touches, found by the first pass of pair_loop.
+struct PairHit {
+  Eigen::Vector3d dx;  // x_i - x_j (image-shifted) [m]
+  double dist2;        // |dx|^2 [m^2]
+  std::int64_t e;      // neighbour entry
+  std::int64_t i;      // sphere owning the entry
+};
+
+// Pairs found per batch: the first pass fills a batch (cheap distance test, no
+// unpredictable branch: a hit is stored and the count advanced by 0 or 1), the
+// second pass runs the contact law on the hits only. 6 KiB of stack, L1-resident.
+constexpr std::int64_t kPairBatch = 128;
+
+template <class N, class D, class T, bool kEnergy, bool kPeriodic>
+void pair_loop(const PairLoopData& d, Eigen::Vector3d* __restrict f, Eigen::Vector3d* __restrict tq,
+               std::int64_t i0, std::int64_t i1, double& elastic, double& dissipated) {
+  // Local restrict copies: stores through the history and force arrays cannot then
+  // force reloads of the pointers themselves.
+  const Eigen::Vector3d* __restrict x = d.x;
+  const Eigen::Vector3d* __restrict v = d.v;
+  const Eigen::Vector3d* __restrict w = d.w;
+  const double* __restrict r = d.r;
+  const std::int32_t* __restrict mat = d.mat;
+  const std::int64_t* __restrict off = d.off;
+  const NeighborList::Entry* __restrict ent = d.ent;
+  const Eigen::Vector3d* __restrict shift = d.shift;
+  ContactHistory* __restrict hist = d.hist;
+  Eigen::Vector3d* __restrict entry_force = d.entry_force;
+  std::uint8_t* __restrict touching = d.touching;
+  const std::array<double, 2>* __restrict geom = d.geom;
+  const PairConstants* __restrict pair = d.pair;
+  const std::size_t nmat = d.nmat;
+  const double dt = d.dt;
   double el = 0.0, di = 0.0;
-  for (std::int64_t i = i0; i < i1; ++i) {
-    const Eigen::Vector3d xi = d.x[i];
-    const double ri = d.r[i];
-    const PairConstants* prow = d.pair + static_cast<std::size_t>(d.mat[i]) * d.nmat;
-    Eigen::Vector3d fi = Eigen::Vector3d::Zero(), ti = Eigen::Vector3d::Zero();
-    for (std::int64_t e = d.off[i]; e < d.off[i + 1]; ++e) {
-      const std::int32_t j = d.ent[e].j;
-      const Eigen::Vector3d dx = xi - (d.x[j] + d.shift[d.ent[e].image]);
-      const double rsum = ri + d.r[j];
-      const double dist2 = dx.squaredNorm();
-      if (dist2 >= rsum * rsum) {
-        if (d.touching[e]) {
-          d.touching[e] = 0;
-          d.hist[e] = ContactHistory{};
-        }
-        continue;
+  PairHit hits[kPairBatch];
+  std::int64_t i = i0, e = i0 < i1 ? off[i0] : 0;
+  while (i < i1) {
+    // Pass 1: distance test of the next entries, touching ones into the batch.
+    std::int64_t cnt = 0;
+    while (i < i1 && cnt < kPairBatch) {
+      const std::int64_t e_end = std::min(off[i + 1], e + (kPairBatch - cnt));
+      const Eigen::Vector3d xi = x[i];
+      const double ri = r[i];
+      for (; e < e_end; ++e) {
+        const std::int32_t j = ent[e].j;
+        Eigen::Vector3d dx;
+        if constexpr (kPeriodic)
+          dx = xi - (x[j] + shift[ent[e].image]);
+        else
+          dx = xi - x[j];
+        const double rsum = ri + r[j];
+        const double dist2 = dx.squaredNorm();
+        const bool touch = dist2 < rsum * rsum;
+        if (touching[e] && !touch) hist[e] = ContactHistory{};  // contact ended
+        touching[e] = touch ? 1 : 0;
+        PairHit& h = hits[cnt];
+        h.dx = dx;
+        h.dist2 = dist2;
+        h.e = e;
+        h.i = i;
+        cnt += touch ? 1 : 0;
       }
-      const double dist = std::sqrt(dist2);
+      if (e == off[i + 1])
+        ++i;
+      else
+        break;  // batch full inside sphere i's entries
+    }
+    // Pass 2: the contact law on the touching pairs (DESIGN.md eqs. (1)-(6)).
+    for (std::int64_t k = 0; k < cnt; ++k) {
+      const PairHit& h = hits[k];
+      const std::int64_t ii = h.i, ee = h.e;
+      const std::int32_t j = ent[ee].j;
+      const double ri = r[ii], rj = r[j];
+      const double rsum = ri + rj;
+      const double dist = std::sqrt(h.dist2);
       ContactGeometry g;
-      g.normal = dx * (1.0 / dist);
+      g.normal = h.dx * (1.0 / dist);
       g.overlap = rsum - dist;
       const Eigen::Vector3d arm_i = -(ri - 0.5 * g.overlap) * g.normal;
-      const Eigen::Vector3d arm_j = (d.r[j] - 0.5 * g.overlap) * g.normal;
-      g.velocity = (d.v[i] + d.w[i].cross(arm_i)) - (d.v[j] + d.w[j].cross(arm_j));
-      g.sqrt_effective_radius = d.geom[e][0];
+      const Eigen::Vector3d arm_j = (rj - 0.5 * g.overlap) * g.normal;
+      g.velocity = (v[ii] + w[ii].cross(arm_i)) - (v[j] + w[j].cross(arm_j));
+      g.sqrt_effective_radius = geom[ee][0];
       g.effective_radius = g.sqrt_effective_radius * g.sqrt_effective_radius;
-      g.effective_mass = d.geom[e][1];
-      const ContactForce cf = contact_force<N, D, T>(prow[d.mat[j]], g, d.hist[e], d.dt);
-      fi += cf.force;
-      ti += arm_i.cross(cf.force);
+      g.effective_mass = geom[ee][1];
+      const PairConstants& p =
+          pair[static_cast<std::size_t>(mat[ii]) * nmat + static_cast<std::size_t>(mat[j])];
+      const ContactForce cf = contact_force<N, D, T>(p, g, hist[ee], dt);
+      f[ii] += cf.force;
+      tq[ii] += arm_i.cross(cf.force);
       f[j] -= cf.force;
       tq[j] -= arm_j.cross(cf.force);
-      d.entry_force[e] = cf.force;
-      d.touching[e] = 1;
+      entry_force[ee] = cf.force;
       if constexpr (kEnergy) {
         el += cf.elastic_energy;
         di += cf.dissipated;
       }
     }
-    f[i] += fi;
-    tq[i] += ti;
   }
   elastic += el;
   dissipated += di;
@@ -582,6 +634,7 @@ void Engine::compute_forces() {
                  dt_,
                  n};
   const bool energy = settings_.track_energy;
+  const bool periodic = settings_.periodic.any();
   dispatch_contact_model(settings_.contact, [&](auto normal, auto damping, auto tangential) {
     using N = decltype(normal);
     using D = decltype(damping);
@@ -604,12 +657,19 @@ void Engine::compute_forces() {
         return static_cast<std::int64_t>(std::lower_bound(d.off, d.off + n, target) - d.off);
       };
       const std::int64_t i0 = split(t), i1 = t + 1 == tn ? n : split(t + 1);
-      if (energy)
-        pair_loop<N, D, T, true>(d, f, tq, i0, i1, m.t_elastic[static_cast<std::size_t>(t)],
-                                 m.t_dissipated[static_cast<std::size_t>(t)]);
-      else
-        pair_loop<N, D, T, false>(d, f, tq, i0, i1, m.t_elastic[static_cast<std::size_t>(t)],
-                                  m.t_dissipated[static_cast<std::size_t>(t)]);
+      double& el = m.t_elastic[static_cast<std::size_t>(t)];
+      double& di = m.t_dissipated[static_cast<std::size_t>(t)];
+      if (periodic) {
+        if (energy)
+          pair_loop<N, D, T, true, true>(d, f, tq, i0, i1, el, di);
+        else
+          pair_loop<N, D, T, false, true>(d, f, tq, i0, i1, el, di);
+      } else {
+        if (energy)
+          pair_loop<N, D, T, true, false>(d, f, tq, i0, i1, el, di);
+        else
+          pair_loop<N, D, T, false, false>(d, f, tq, i0, i1, el, di);
+      }
 #pragma omp barrier
       // Reduce the thread buffers in fixed thread order (deterministic).
       if (tn > 1) {

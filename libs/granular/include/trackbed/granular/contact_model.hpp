@@ -178,9 +178,11 @@ struct CoulombHistoryTangential {
 /// Tangential parts. The tangential spring is first rotated into the current
 /// tangent plane (magnitude kept), then incremented by v_t dt, then capped at
 /// mu |Fn| by rescaling (the energy released is booked as dissipated).
+/// Always inlined: the force loops then keep the geometry in registers.
 template <class Normal, class Damping, class Tangential>
-inline ContactForce contact_force(const PairConstants& p, const ContactGeometry& g,
-                                  ContactHistory& h, double dt) {
+[[gnu::always_inline]] inline ContactForce contact_force(const PairConstants& p,
+                                                         const ContactGeometry& g,
+                                                         ContactHistory& h, double dt) {
   ContactForce out;
   const double xn = g.overlap;
   const double sqrt_xn = std::sqrt(xn);
