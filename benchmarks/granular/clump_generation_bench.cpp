@@ -15,17 +15,18 @@ namespace {
 
 bool smoke() { return std::getenv("TRACKBED_BENCH_SMOKE") != nullptr; }
 
-// 100 templates from the EN 13450 31.5/50 grading, ~6 spheres each; the
-// argument is the OpenMP thread count.
+// 100 templates from the EN 13450 31.5/50 grading with the reference-model
+// sizes (the slice's library), ~6 spheres each; the argument is the OpenMP
+// thread count. CPU time is the process CPU time of all threads.
 void BM_ClumpGeneration100Templates(benchmark::State& state) {
   const int count = smoke() ? 4 : 100;
   const int saved = omp_get_max_threads();
   omp_set_num_threads(static_cast<int>(state.range(0)));
   std::uint64_t seed = 1;
   for (auto _ : state) {
-    const TemplateLibrary lib =
-        generate_template_library(count, SieveGradation::en13450_31_5_50(), ShapeStatistics{},
-                                  ClumpGenerationParams{}, seed++);
+    const TemplateLibrary lib = generate_template_library(count, SieveGradation::en13450_31_5_50(),
+                                                          ShapeStatistics::reference_model(),
+                                                          ClumpGenerationParams{}, seed++);
     benchmark::DoNotOptimize(lib.shapes.data());
   }
   omp_set_num_threads(saved);
@@ -33,7 +34,12 @@ void BM_ClumpGeneration100Templates(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(count) * static_cast<double>(state.iterations()),
                          benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_ClumpGeneration100Templates)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ClumpGeneration100Templates)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime();
 
 // Mass properties alone: one 20-sphere clump at the default resolution.
 void BM_SphereUnionMassProperties(benchmark::State& state) {
