@@ -1,7 +1,9 @@
 // Packed ballast layer: a small periodic box settles under gravity (issue 5 tests).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
+#include <vector>
 
 #include "trackbed/granular/ballast_pack.hpp"
 #include "trackbed/granular/walls.hpp"
@@ -25,6 +27,75 @@ TEST(Packing, SolidVolumeOfKnownSpheres) {
   EXPECT_NEAR(PackRegion::reference_slice().volume(), 0.12075, 1e-12);
   EXPECT_TRUE(PackRegion::reference_slice().contains_xz(1.0, 0.29));
   EXPECT_FALSE(PackRegion::reference_slice().contains_xz(0.1, 0.29));
+}
+
+// Trimming to the reference trapezoid (bottom 2.0 m, top 1.5 m centred, height
+// 0.3 m): a grid of clump centres is kept exactly where the closed form
+// z0 <= z <= z0 + 0.3 and |x - 1| <= 1 - 0.25 z / 0.3 holds, in input order.
+TEST(Packing, TrimToTrapezoidKeepsExactlyTheCentresInsideTheProfile) {
+  const PackRegion region = PackRegion::reference_slice();
+  std::vector<PackedClump> grid;
+  for (int i = 0; i < 221; ++i)
+    for (int k = 0; k < 41; ++k) {
+      PackedClump c;
+      c.template_id = i * 41 + k;
+      // Offsets of 0.37 of a step keep every point off the profile's edges.
+      c.position =
+          Eigen::Vector3d(-0.1 + 0.01 * (i + 0.37), 0.05 + 0.001 * k, -0.05 + 0.01 * (k + 0.37));
+      c.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * k, Eigen::Vector3d::UnitX()));
+      grid.push_back(c);
+    }
+  const auto inside = [](const Eigen::Vector3d& x) {
+    return x.z() >= 0.0 && x.z() <= 0.3 && std::abs(x.x() - 1.0) <= 1.0 - 0.25 * x.z() / 0.3;
+  };
+  const std::vector<PackedClump> kept = trim_to_profile(grid, region);
+  std::size_t expected = 0;
+  for (const auto& c : grid) expected += inside(c.position) ? 1 : 0;
+  ASSERT_EQ(kept.size(), expected);
+  // The trapezoid's area over the grid's cell area, to one cell per edge crossing.
+  EXPECT_NEAR(static_cast<double>(expected), 0.525 / (0.01 * 0.01), 2.0 * (2.0 + 1.5 + 0.8) / 0.01);
+  int last = -1;
+  for (const auto& c : kept) {
+    EXPECT_TRUE(inside(c.position));
+    EXPECT_GT(c.template_id, last);  // input order kept
+    last = c.template_id;
+    const auto& g = grid[static_cast<std::size_t>(c.template_id)];
+    EXPECT_EQ(c.position, g.position);
+    EXPECT_EQ(c.orientation.coeffs(), g.orientation.coeffs());
+  }
+}
+
+// A small trapezoid pile (bottom 0.25 m, top 0.15 m, height 0.05 m, periodic
+// y): poured in the walled box, trimmed to the profile, settled again without
+// x-walls. At rest the floor alone carries the pile: vertical reaction = weight
+// and no net horizontal force (nothing else can balance one), within 0.5 %.
+TEST(Packing, SlowTrapezoidPileTrimmedSettlesOnTheFloor) {
+  const TemplateLibrary lib = generate_template_library(
+      10, SieveGradation::en13450_31_5_50(), ShapeStatistics{}, ClumpGenerationParams{}, 7);
+  PackRegion region = PackRegion::trapezoid(0.0, 0.0, 0.25, 0.15, 0.05, 0.0, 0.13);
+  BallastPackParams p;
+  p.stone.youngs_modulus = 2e7;
+  p.stone.friction = 0.6;
+  p.boundary_material = p.stone;
+  p.settle_energy_fraction = 1e-7;
+  p.seed = 5;
+  auto floor =
+      std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 1);
+  const BallastPack pack = pack_ballast(lib, SieveGradation::en13450_31_5_50(), region, floor, p);
+  const auto& r = pack.report;
+  EXPECT_TRUE(r.settled);
+  EXPECT_LT(r.clumps, r.poured_clumps);  // the shoulders were cut away
+  EXPECT_GT(r.clumps, 10);
+  EXPECT_NEAR(-r.floor_reaction.z() / r.weight, 1.0, 0.005);
+  EXPECT_LT(std::abs(r.floor_reaction.x()) + std::abs(r.floor_reaction.y()), 0.005 * r.weight);
+  double mass = 0.0;
+  for (const auto& c : pack.clumps) {
+    mass += pack.templates[static_cast<std::size_t>(c.template_id)].mass;
+    EXPECT_GT(c.position.z(), 0.0);
+    EXPECT_LT(c.position.z(), 0.05);  // nothing climbs above the trimmed top
+  }
+  EXPECT_NEAR(mass, r.mass, 1e-9 * r.mass);
+  EXPECT_LT(r.max_overlap_ratio, 0.05);
 }
 
 // A periodic 0.13 m x 0.13 m box filled to 0.12 m (a periodic side must hold

@@ -188,6 +188,15 @@ double solid_volume_in_region(std::span<const Eigen::Vector3d> centres,
 
 // ------------------------------------------------------------- packing
 
+std::vector<PackedClump> trim_to_profile(std::span<const PackedClump> clumps,
+                                         const PackRegion& region) {
+  region.validate();
+  std::vector<PackedClump> kept;
+  for (const auto& c : clumps)
+    if (region.contains_xz(c.position.x(), c.position.z())) kept.push_back(c);
+  return kept;
+}
+
 namespace {
 
 Eigen::Quaterniond random_orientation(ShapeRandom& rng) {
@@ -419,9 +428,9 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   std::vector<PackedClump> kept;
   for (std::size_t c = 0; c < e1.clump_count(); ++c) {
     const ClumpState st = e1.clump_state(static_cast<int>(c));
-    PackedClump pc{st.template_id, st.position, st.orientation};
-    if (!params.trim || region.contains_xz(st.position.x(), st.position.z())) kept.push_back(pc);
+    kept.push_back({st.template_id, st.position, st.orientation});
   }
+  if (params.trim) kept = trim_to_profile(kept, region);
   std::unique_ptr<Engine> final_engine;
   if (params.trim) {
     // 4. Trim to the profile (clumps whose centre is outside are removed), then

@@ -19,6 +19,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "trackbed/granular/boundary.hpp"
@@ -130,6 +131,12 @@ struct BallastPack {
 BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& target,
                          const PackRegion& region, std::shared_ptr<Boundary> floor,
                          const BallastPackParams& params);
+
+/// The trimming step of pack_ballast: the clumps whose centre of mass lies
+/// inside the region's x-z profile (contains_xz), in their input order. y is
+/// not tested (the slice spans the region's width, periodic or walled).
+std::vector<PackedClump> trim_to_profile(std::span<const PackedClump> clumps,
+                                         const PackRegion& region);
 
 /// Solid volume [m^3] of the union of spheres (overlaps counted once)
 /// inside the box [lo, hi], by column integration with column size h [m]
