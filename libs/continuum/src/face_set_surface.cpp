@@ -74,4 +74,12 @@ void FaceSetSurface::set_nodal_forces(std::span<const Eigen::Vector3d> force) {
   }
 }
 
+void FaceSetSurface::restore_nodal_forces(std::span<const Eigen::Vector3d> force) {
+  if (force.size() != nodes_.size())
+    throw std::invalid_argument(
+        fmt::format("FaceSetSurface::restore_nodal_forces: {} forces for {} surface nodes",
+                    force.size(), nodes_.size()));
+  last_.assign(force.begin(), force.end());
+}
+
 }  // namespace trackbed::continuum

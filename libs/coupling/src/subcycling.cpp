@@ -3,7 +3,10 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <cstring>
+#include <istream>
 #include <limits>
+#include <ostream>
 #include <stdexcept>
 
 namespace trackbed::coupling {
@@ -78,6 +81,41 @@ const CoupledStepReport& SubcyclingDriver::step() {
   work_dem_ += report.dem_work;
   history_.push_back(report);
   return history_.back();
+}
+
+namespace {
+constexpr char kDriverMagic[8] = {'T', 'B', 'S', 'U', 'B', 'C', '0', '1'};
+}  // namespace
+
+void SubcyclingDriver::save(std::ostream& out) const {
+  out.write(kDriverMagic, sizeof kDriverMagic);
+  out.write(reinterpret_cast<const char*>(&work_dem_), sizeof work_dem_);
+  out.write(reinterpret_cast<const char*>(&work_fe_), sizeof work_fe_);
+  const auto n = static_cast<std::uint64_t>(history_.size());
+  out.write(reinterpret_cast<const char*>(&n), sizeof n);
+  out.write(reinterpret_cast<const char*>(history_.data()),
+            static_cast<std::streamsize>(n * sizeof(CoupledStepReport)));
+}
+
+void SubcyclingDriver::load(std::istream& in) {
+  char magic[sizeof kDriverMagic];
+  in.read(magic, sizeof magic);
+  if (!in || std::memcmp(magic, kDriverMagic, sizeof magic) != 0) {
+    throw std::runtime_error(
+        "SubcyclingDriver::load: not a subcycling-driver state (bad magic); the checkpoint "
+        "belongs to another model");
+  }
+  in.read(reinterpret_cast<char*>(&work_dem_), sizeof work_dem_);
+  in.read(reinterpret_cast<char*>(&work_fe_), sizeof work_fe_);
+  std::uint64_t n = 0;
+  in.read(reinterpret_cast<char*>(&n), sizeof n);
+  if (!in || n > (std::uint64_t{1} << 40)) {
+    throw std::runtime_error("SubcyclingDriver::load: truncated state");
+  }
+  history_.resize(n);
+  in.read(reinterpret_cast<char*>(history_.data()),
+          static_cast<std::streamsize>(n * sizeof(CoupledStepReport)));
+  if (!in) throw std::runtime_error("SubcyclingDriver::load: truncated state");
 }
 
 void SubcyclingDriver::run_until(double end) {

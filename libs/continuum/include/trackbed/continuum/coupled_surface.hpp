@@ -43,6 +43,13 @@ class CoupledSurface {
   /// External nodal forces [N] on the surface nodes, held constant over the
   /// next FE step; replaces the previous set. Size node_count().
   virtual void set_nodal_forces(std::span<const Eigen::Vector3d> force) = 0;
+  /// Declares `force` [N] as the nodal forces the FE side already carries from
+  /// an earlier set_nodal_forces, without applying them again: after a restart
+  /// the FE solver's restored state holds them, and the next set_nodal_forces
+  /// must replace, not add to, them. Size node_count(). The default does
+  /// nothing (for surfaces whose set_nodal_forces does not depend on the
+  /// previous set).
+  virtual void restore_nodal_forces(std::span<const Eigen::Vector3d> force);
 };
 
 }  // namespace trackbed::continuum

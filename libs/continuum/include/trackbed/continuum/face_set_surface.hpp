@@ -33,6 +33,10 @@ class FaceSetSurface final : public CoupledSurface {
   /// entries of the extra force are left alone. Throws std::invalid_argument on
   /// a size mismatch.
   void set_nodal_forces(std::span<const Eigen::Vector3d> force) override;
+  /// Records `force` as this surface's contribution already in the solver's
+  /// extra force (restored from a saved state); throws std::invalid_argument on
+  /// a size mismatch.
+  void restore_nodal_forces(std::span<const Eigen::Vector3d> force) override;
 
  private:
   Newmark& solver_;

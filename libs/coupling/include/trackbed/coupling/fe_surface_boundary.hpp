@@ -167,6 +167,16 @@ class FeSurfaceBoundary final : public granular::Boundary {
   void end_step(double time, double dt) override;
   [[nodiscard]] Eigen::Vector3d force() const override { return step_force_; }
   [[nodiscard]] Eigen::Vector3d moment() const override { return step_moment_; }
+  /// Writes the interface state that a continuation needs (both FE states of
+  /// the surface nodes and their times, the running window's impulses and
+  /// work, the last hand-off, the broad-phase build boxes, statistics), so
+  /// that a run saved with the engine (granular::Engine::save, which calls
+  /// this) and the FE solver continues bit-identically. Binary, this
+  /// machine's byte order.
+  void save_state(std::ostream& out) const override;
+  /// Restores what save_state wrote. Throws std::runtime_error for a truncated
+  /// stream, a different magic, or a surface with another node or face count.
+  void load_state(std::istream& in) override;
 
   // ---- the FE side ---------------------------------------------------------
   /// Reads the surface's displacements and velocities at FE time `time` [s]:

@@ -21,6 +21,7 @@
 /// the subcycling creates or destroys.
 
 #include <Eigen/Core>
+#include <iosfwd>
 
 #include <string>
 #include <vector>
@@ -89,6 +90,14 @@ class SubcyclingDriver {
   [[nodiscard]] double interface_work_dem() const { return work_dem_; }
   /// Total work done by the interface loads on the FE side, FE view [J].
   [[nodiscard]] double interface_work_fe() const { return work_fe_; }
+  /// Writes the driver's own state (the interface work totals and the step
+  /// history). The subdomains and the interface save their own state
+  /// (granular::Engine::save includes the FeSurfaceBoundary's, the FE solver
+  /// writes its own); together they continue a coupled run bit-identically.
+  void save(std::ostream& out) const;
+  /// Restores what save() wrote; throws std::runtime_error for a bad or
+  /// truncated stream.
+  void load(std::istream& in);
 
  private:
   TimeSteppingSubdomain& dem_;
