@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <numbers>
@@ -317,19 +318,23 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
         "pack_ballast: the floor uses material index {}; use 0 (stone) or 1 (boundary_material)",
         floor->material()));
   }
+  if (!(params.pour_youngs_modulus >= 0.0)) {
+    throw std::invalid_argument(fmt::format(
+        "pack_ballast: pour_youngs_modulus = {} Pa; use 0 (real stiffness) or a positive modulus",
+        params.pour_youngs_modulus));
+  }
   if (!(params.overfill >= 1.0) || !(params.porosity_guess > 0.0 && params.porosity_guess < 1.0)) {
     throw std::invalid_argument("pack_ballast: overfill must be >= 1 and porosity_guess in (0, 1)");
   }
   region.validate();
   const Extent ext = extent_of(region);
   BallastPack pack;
-  double mean_volume = 0.0, max_bound = 0.0, mean_diameter = 0.0;
+  double mean_volume = 0.0, mean_diameter = 0.0;
   for (const auto& s : library.shapes) {
     pack.templates.push_back(to_clump_template(s, params.stone.density, 0));
     pack.template_sieve.push_back(s.sieve_size);
     mean_volume += s.volume;
     mean_diameter += s.equivalent_diameter();
-    max_bound = std::max(max_bound, s.bounding_radius());
   }
   mean_volume /= static_cast<double>(library.shapes.size());
   mean_diameter /= static_cast<double>(library.shapes.size());
@@ -341,43 +346,106 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   const int n_pour =
       static_cast<int>(std::ceil(box_volume * (1.0 - params.porosity_guess) / mean_volume));
 
-  // 2. Placement without overlap: ballistic deposition of bounding spheres.
-  //    Each clump gets a random template, orientation and (x, y); its centre
-  //    goes to the lowest height at which its bounding sphere clears the floor
-  //    level and every bounding sphere placed before (minimum image across
-  //    periodic sides). Compact (a few bed heights tall), so the pour is short.
+  // 2. Placement without overlap: ballistic deposition of the clumps' own
+  //    spheres. Each clump gets a random template, orientation and (x, y)
+  //    (its spheres inside the x-walls / y-walls); it is dropped vertically
+  //    from above and stops at the first height where one of its spheres
+  //    comes within `gap` of a sphere placed before (minimum image across
+  //    periodic sides) or of the floor level: for spheres i (offset o_i) and
+  //    j (centre p_j) at horizontal distance d < reach = r_i + r_j + gap the
+  //    drop stops at z = p_j.z - o_i.z + sqrt(reach^2 - d^2). The deposit is
+  //    as dense as sequential deposition without rolling (solid fraction
+  //    ~0.3), against ~0.08 when the elongated stones' bounding spheres are
+  //    stacked instead, so the pour falls ~4x less far.
   ShapeRandom rng(params.seed);
   std::vector<PackedClump> poured;
-  std::vector<double> bound;  // bounding radius of each poured clump
   const double lx = ext.x1 - ext.x0;
-  const double gap = 0.02 * max_bound;  // clearance between bounding spheres [m]
+  double r_max = 0.0;
+  for (const auto& t : pack.templates)
+    for (double r : t.radii) r_max = std::max(r_max, r);
+  const double gap = 0.02 * r_max;  // clearance between spheres [m]
+  // Placed spheres binned on an x-y grid of cells >= the largest reach.
+  const double cell = 2.0 * r_max + gap;
+  const int ncx = std::max(1, static_cast<int>(std::floor(lx / cell)));
+  const int ncy = std::max(1, static_cast<int>(std::floor(width / cell)));
+  const double hx = lx / ncx, hy = width / ncy;
+  std::vector<std::vector<Eigen::Vector4d>> bins(static_cast<std::size_t>(ncx) * ncy);
+  auto bin_of = [&](double v, double lo, double h, int n) {
+    return std::clamp(static_cast<int>(std::floor((v - lo) / h)), 0, n - 1);
+  };
+  // The distinct bins next to bin b (itself included) along an axis of n
+  // bins; -1 marks an unused entry.
+  auto neighbour_bins = [](int b, int n, bool periodic) {
+    std::array<int, 3> out{-1, -1, -1};
+    int k = 0;
+    for (int i = b - 1; i <= b + 1; ++i) {
+      int w = i;
+      if (periodic) {
+        w = (i % n + n) % n;
+      } else if (i < 0 || i >= n) {
+        continue;
+      }
+      if (std::find(out.begin(), out.begin() + k, w) == out.begin() + k) out[k++] = w;
+    }
+    return out;
+  };
+  std::vector<Eigen::Vector3d> offset;
   double top = ext.z0;
   for (int k = 0; k < n_pour; ++k) {
     PackedClump c;
     c.template_id = static_cast<int>(rng.next() % library.shapes.size());
-    const double rb = library.shapes[static_cast<std::size_t>(c.template_id)].bounding_radius();
-    auto coord = [&](double lo, double len, bool periodic) {
-      if (periodic) return lo + len * rng.uniform();
-      if (len <= 2.0 * rb) return lo + 0.5 * len;
-      return lo + rb + (len - 2.0 * rb) * rng.uniform();
+    const ClumpTemplate& t = pack.templates[static_cast<std::size_t>(c.template_id)];
+    c.orientation = random_orientation(rng);
+    offset.clear();
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::Vector3d hi = -lo;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      offset.push_back(c.orientation * t.positions[i]);
+      lo = lo.cwiseMin(offset.back() - Eigen::Vector3d::Constant(t.radii[i]));
+      hi = hi.cwiseMax(offset.back() + Eigen::Vector3d::Constant(t.radii[i]));
+    }
+    // Centre range that keeps every sphere inside [a, b] (periodic: anywhere).
+    auto coord = [&](double a, double b, double slo, double shi, bool periodic) {
+      if (periodic) return a + (b - a) * rng.uniform();
+      const double c0 = a - slo, c1 = b - shi;
+      if (c1 <= c0) return 0.5 * (c0 + c1);
+      return c0 + (c1 - c0) * rng.uniform();
     };
-    const double x = coord(ext.x0, lx, region.periodic_x);
-    const double y = coord(region.y_min, width, region.periodic_y);
-    double z = ext.z0 + rb + gap;
-    for (std::size_t j = 0; j < poured.size(); ++j) {
-      double dx = x - poured[j].position.x(), dy = y - poured[j].position.y();
-      if (region.periodic_x) dx -= lx * std::round(dx / lx);
-      if (region.periodic_y) dy -= width * std::round(dy / width);
-      const double reach = rb + bound[j] + gap;
-      const double d2 = dx * dx + dy * dy;
-      if (d2 >= reach * reach) continue;
-      z = std::max(z, poured[j].position.z() + std::sqrt(reach * reach - d2));
+    const double x = coord(ext.x0, ext.x1, lo.x(), hi.x(), region.periodic_x);
+    const double y = coord(region.y_min, region.y_max, lo.y(), hi.y(), region.periodic_y);
+    double z = ext.z0 + gap - lo.z();
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      const double sx = x + offset[i].x(), sy = y + offset[i].y();
+      const int bx = bin_of(sx, ext.x0, hx, ncx), by = bin_of(sy, region.y_min, hy, ncy);
+      const auto bx_list = neighbour_bins(bx, ncx, region.periodic_x);
+      const auto by_list = neighbour_bins(by, ncy, region.periodic_y);
+      for (int wx : bx_list) {
+        if (wx < 0) continue;
+        for (int wy : by_list) {
+          if (wy < 0) continue;
+          for (const auto& q : bins[static_cast<std::size_t>(wx) * ncy + wy]) {
+            double dx = sx - q.x(), dy = sy - q.y();
+            if (region.periodic_x) dx -= lx * std::round(dx / lx);
+            if (region.periodic_y) dy -= width * std::round(dy / width);
+            const double reach = t.radii[i] + q.w() + gap;
+            const double d2 = dx * dx + dy * dy;
+            if (d2 >= reach * reach) continue;
+            z = std::max(z, q.z() - offset[i].z() + std::sqrt(reach * reach - d2));
+          }
+        }
+      }
     }
     c.position = Eigen::Vector3d(x, y, z);
-    c.orientation = random_orientation(rng);
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      Eigen::Vector3d p = c.position + offset[i];
+      if (region.periodic_x) p.x() -= lx * std::floor((p.x() - ext.x0) / lx);
+      if (region.periodic_y) p.y() -= width * std::floor((p.y() - region.y_min) / width);
+      bins[static_cast<std::size_t>(bin_of(p.x(), ext.x0, hx, ncx)) * ncy +
+           static_cast<std::size_t>(bin_of(p.y(), region.y_min, hy, ncy))]
+          .emplace_back(p.x(), p.y(), p.z(), t.radii[i]);
+    }
     poured.push_back(c);
-    bound.push_back(rb);
-    top = std::max(top, z + rb);
+    top = std::max(top, z + hi.z());
   }
 
   double total_mass = 0.0;
@@ -385,8 +453,16 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   BallastPackReport& rep = pack.report;
   rep.poured_clumps = n_pour;
 
-  // 3. Pour and settle (walls on non-periodic sides).
-  Engine e1 = make_engine(pack, region, ext, top, params, floor, true);
+  // 3. Pour and settle (walls on non-periodic sides), with the softened
+  //    stone in the two-stiffness pour.
+  const bool soft_pour = params.pour_youngs_modulus > 0.0;
+  BallastPackParams pour_params = params;
+  if (soft_pour) {
+    const double factor = params.pour_youngs_modulus / params.stone.youngs_modulus;
+    pour_params.stone.youngs_modulus = params.pour_youngs_modulus;
+    pour_params.boundary_material.youngs_modulus *= factor;
+  }
+  Engine e1 = make_engine(pack, region, ext, top, pour_params, floor, true);
   for (const auto& c : poured) {
     ClumpInit init;
     init.position = c.position;
@@ -424,6 +500,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   rep.simulated_time += e1.time();
   rep.steps += e1.step_count();
   rep.time_step = e1.time_step();
+  rep.pour_time_step = e1.time_step();
 
   std::vector<PackedClump> kept;
   for (std::size_t c = 0; c < e1.clump_count(); ++c) {
@@ -432,11 +509,12 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   }
   if (params.trim) kept = trim_to_profile(kept, region);
   std::unique_ptr<Engine> final_engine;
-  if (params.trim) {
+  if (params.trim || soft_pour) {
     // 4. Trim to the profile (clumps whose centre is outside are removed), then
-    //    settle again without the x-walls (the shoulders find their own slope).
-    auto e2 = std::make_unique<Engine>(make_engine(pack, region, ext, top, params, floor, false));
-    e2->set_time_step(e1.time_step());
+    //    settle again without the x-walls (the shoulders find their own slope);
+    //    untrimmed after a soft pour: settle again at the real stiffness in the box.
+    auto e2 =
+        std::make_unique<Engine>(make_engine(pack, region, ext, top, params, floor, !params.trim));
     total_mass = 0.0;
     for (const auto& c : kept) {
       ClumpInit init;
@@ -445,6 +523,10 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
       e2->add_clump(c.template_id, init);
       total_mass += pack.templates[c.template_id].mass;
     }
+    // Same step as the pour (the trimmed set's smallest sphere may be larger),
+    // or the real stiffness' own estimate after a soft pour.
+    e2->set_time_step(soft_pour ? e2->estimate_time_step() : e1.time_step());
+    rep.time_step = e2->time_step();
     settled = settle(*e2, 10.0 * params.check_interval, total_mass * g * mean_diameter, params) &&
               settled;
     rep.simulated_time += e2->time();

@@ -80,6 +80,13 @@ struct BallastPackParams {
   double vibration_time = 0.0;
   double vibration_frequency = 35.0;    ///< [Hz] (ballast stabilisers run at ~30-35 Hz)
   double vibration_acceleration = 0.8;  ///< peak acceleration / g [-]
+  /// Two-stiffness pour: if > 0, the pour, first settle and vibration use this
+  /// Young's modulus [Pa] for the stone and the boundary material scaled by
+  /// the same factor (eq. (7): a sqrt(E / pour E) larger time step); the
+  /// final settle (after trimming, or of the untrimmed bed) then runs at the
+  /// real stiffness, so the reported state is in equilibrium with `stone`.
+  /// 0 (default): the real stiffness throughout.
+  double pour_youngs_modulus = 0.0;
 };
 
 /// One clump of the packed layer.
@@ -112,7 +119,8 @@ struct BallastPackReport {
   double porosity_before_vibration = 0.0;  ///< interior-slab porosity before vibration [-]
   double simulated_time = 0.0;             ///< total simulated time [s]
   std::int64_t steps = 0;                  ///< total DEM steps [-]
-  double time_step = 0.0;                  ///< DEM time step [s]
+  double time_step = 0.0;                  ///< DEM time step of the final settle [s]
+  double pour_time_step = 0.0;             ///< DEM time step of the pour [s]
 };
 
 /// The result: templates, clumps and the report.
