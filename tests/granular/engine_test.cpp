@@ -175,3 +175,66 @@ TEST(EngineSetup, TimeStepFromEq7And8) {
   eng.step();
   EXPECT_DOUBLE_EQ(eng.time_step(), eng.estimate_time_step());
 }
+
+namespace {
+
+// A dense periodic lattice of 2,744 (> 2,048: the engine runs it in parallel) slightly
+// overlapping spheres under no gravity, with random velocities, so that every sphere
+// has live contacts and the force pass is split into per-thread parts.
+Engine make_lattice(int threads) {
+  EngineSettings s;
+  s.threads = threads;
+  s.gravity.setZero();
+  s.contact.damping = DampingModel::MassVelocity;
+  const int n = 14;
+  const double r = 0.01, pitch = 0.0198;
+  s.periodic.periodic = {true, true, false};
+  s.periodic.upper = Eigen::Vector3d(n * pitch, n * pitch, 1.0);
+  Engine eng(s);
+  Material m;
+  m.restitution = 0.5;
+  eng.add_material(m);
+  const int t = eng.add_template(ClumpTemplate::sphere(r, m.density));
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        ClumpInit init;
+        init.position = Eigen::Vector3d((i + 0.5) * pitch, (j + 0.5) * pitch, 0.1 + k * pitch) +
+                        1e-4 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+        init.velocity = 0.05 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+        eng.add_clump(t, init);
+      }
+  eng.add_boundary(std::make_shared<PlaneWall>("floor", Eigen::Vector3d(0, 0, 0.1 - pitch),
+                                               Eigen::Vector3d::UnitZ(), 0));
+  return eng;
+}
+
+}  // namespace
+
+TEST(ParallelForcePass, DeterministicAndEqualToSerialUpToRounding) {
+  Engine a = make_lattice(2);
+  a.step(60);
+  std::stringstream state;
+  a.save(state);
+  a.step(60);
+  // Same thread count, continued from the saved state: bit-identical.
+  Engine b = make_lattice(2);
+  b.load(state);
+  b.step(60);
+  EXPECT_TRUE(bit_equal(a.sphere_positions(), b.sphere_positions()));
+  EXPECT_TRUE(bit_equal(a.clump_velocities(), b.clump_velocities()));
+  // One thread sums the same contact forces in another order: the trajectories agree to
+  // rounding (a wrong partition, a lost or doubled spill would give O(1) differences).
+  Engine c = make_lattice(1);
+  c.step(120);
+  ASSERT_GT(a.contacts().size(), 2 * a.sphere_count());
+  double dv = 0.0, vmax = 0.0;
+  for (std::size_t k = 0; k < a.clump_count(); ++k) {
+    dv = std::max(dv, (a.clump_velocities()[k] - c.clump_velocities()[k]).norm());
+    vmax = std::max(vmax, c.clump_velocities()[k].norm());
+  }
+  EXPECT_LT(dv, 1e-9 * vmax) << "max velocity " << vmax;
+  EXPECT_EQ(a.contacts().size(), c.contacts().size());
+}

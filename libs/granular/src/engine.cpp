@@ -91,11 +91,16 @@ struct Engine::Impl {
     std::vector<BoundaryKey> new_keys;
     std::vector<ContactHistory> new_hist;
     std::vector<std::array<double, 3>> energy;  // elastic, dissipated, power per contact
+    std::vector<std::int64_t> source;           // per contact: index into keys/hist, or -1
   };
   std::vector<BoundaryState> bstate;
-  // Per-thread force/torque buffers (thread 0 writes the engine arrays directly).
+  // Force-pass parts (one per thread of the team): part t owns spheres
+  // [part[t], part[t+1]) and writes their forces directly; its partners beyond go to its
+  // spill buffers tforce[t], ttorque[t] (index j - part[t+1]). Set at each list build.
+  std::vector<std::int64_t> part{0, 0};
   std::vector<std::vector<Eigen::Vector3d>> tforce, ttorque;
   std::vector<double> t_elastic, t_dissipated;
+  std::vector<double> t_work;  // per thread: external work, local-damping dissipation
   std::vector<std::uint8_t> clump_isotropic;              // I1 = I2 = I3
   std::vector<std::uint8_t> clump_simple;                 // one sphere at the centre of mass
   std::vector<double> clump_inv_mass, clump_inv_inertia;  // 1/m; 1/I (isotropic only)
@@ -376,10 +381,6 @@ void Engine::prepare() {
   const int nt = impl_->team;
   impl_->tforce.resize(static_cast<std::size_t>(nt));
   impl_->ttorque.resize(static_cast<std::size_t>(nt));
-  for (int t = 1; t < nt; ++t) {
-    impl_->tforce[static_cast<std::size_t>(t)].assign(sphere_count(), Eigen::Vector3d::Zero());
-    impl_->ttorque[static_cast<std::size_t>(t)].assign(sphere_count(), Eigen::Vector3d::Zero());
-  }
   impl_->t_elastic.assign(static_cast<std::size_t>(nt), 0.0);
   impl_->t_dissipated.assign(static_cast<std::size_t>(nt), 0.0);
   prepared_ = true;
@@ -450,6 +451,26 @@ void Engine::compute_pair_geometry() {
   const auto ent = m.nlist.entries();
   m.pair_geom.resize(ent.size());
   const auto n = static_cast<std::int64_t>(off.size()) - 1;
+  // Parts of the force pass, balanced by entries (not spheres), and their spill lengths.
+  const int nt = m.team;
+  m.part.assign(static_cast<std::size_t>(nt) + 1, n);
+  m.part[0] = 0;
+  const std::int64_t total = off[static_cast<std::size_t>(n)];
+  for (int t = 1; t < nt; ++t)
+    m.part[static_cast<std::size_t>(t)] = static_cast<std::int64_t>(
+        std::lower_bound(off.begin(), off.end() - 1, total * t / nt) - off.begin());
+  m.tforce.resize(static_cast<std::size_t>(nt));
+  m.ttorque.resize(static_cast<std::size_t>(nt));
+  for (int t = 0; t < nt; ++t) {
+    const auto tt = static_cast<std::size_t>(t);
+    std::int64_t jmax = -1;
+    for (std::int64_t e = off[static_cast<std::size_t>(m.part[tt])];
+         e < off[static_cast<std::size_t>(m.part[tt + 1])]; ++e)
+      jmax = std::max<std::int64_t>(jmax, ent[static_cast<std::size_t>(e)].j);
+    const auto len = static_cast<std::size_t>(std::max<std::int64_t>(0, jmax + 1 - m.part[tt + 1]));
+    m.tforce[tt].assign(len, Eigen::Vector3d::Zero());
+    m.ttorque[tt].assign(len, Eigen::Vector3d::Zero());
+  }
 #pragma omp parallel for schedule(static) num_threads(m.team)
   for (std::int64_t i = 0; i < n; ++i)
     for (std::int64_t e = off[i]; e < off[i + 1]; ++e) {
@@ -523,7 +544,11 @@ constexpr std::int64_t kPairBatch = 128;
 
 template <class N, class D, class T, bool kEnergy, bool kPeriodic>
 void pair_loop(const PairLoopData& d, Eigen::Vector3d* __restrict f, Eigen::Vector3d* __restrict tq,
+               Eigen::Vector3d* __restrict f_spill, Eigen::Vector3d* __restrict t_spill,
                std::int64_t i0, std::int64_t i1, double& elastic, double& dissipated) {
+  // Spheres [i0, i1) are this part's own: their forces go to f, tq directly (no other
+  // part writes there); a partner j >= i1 (half lists: j > i) goes to the part's spill
+  // buffers, indexed j - i1, added in part order after all parts finished.
   // Local restrict copies: stores through the history and force arrays cannot then
   // force reloads of the pointers themselves.
   const Eigen::Vector3d* __restrict x = d.x;
@@ -597,8 +622,13 @@ void pair_loop(const PairLoopData& d, Eigen::Vector3d* __restrict f, Eigen::Vect
       const ContactForce cf = contact_force<N, D, T>(p, g, hist[ee], dt);
       f[ii] += cf.force;
       tq[ii] += arm_i.cross(cf.force);
-      f[j] -= cf.force;
-      tq[j] -= arm_j.cross(cf.force);
+      if (j < i1) {
+        f[j] -= cf.force;
+        tq[j] -= arm_j.cross(cf.force);
+      } else {
+        f_spill[j - i1] -= cf.force;
+        t_spill[j - i1] -= arm_j.cross(cf.force);
+      }
       entry_force[ee] = cf.force;
       if constexpr (kEnergy) {
         el += cf.elastic_energy;
@@ -635,63 +665,11 @@ void Engine::compute_forces() {
                  n};
   const bool energy = settings_.track_energy;
   const bool periodic = settings_.periodic.any();
-  dispatch_contact_model(settings_.contact, [&](auto normal, auto damping, auto tangential) {
-    using N = decltype(normal);
-    using D = decltype(damping);
-    using T = decltype(tangential);
-#pragma omp parallel num_threads(nt)
-    {
-      const int t = omp_get_thread_num();
-      const int tn = omp_get_num_threads();
-      Eigen::Vector3d* f = t == 0 ? sphere_f_.data() : m.tforce[static_cast<std::size_t>(t)].data();
-      Eigen::Vector3d* tq =
-          t == 0 ? sphere_t_.data() : m.ttorque[static_cast<std::size_t>(t)].data();
-      std::fill(f, f + n, Eigen::Vector3d::Zero());
-      std::fill(tq, tq + n, Eigen::Vector3d::Zero());
-      m.t_elastic[static_cast<std::size_t>(t)] = 0.0;
-      m.t_dissipated[static_cast<std::size_t>(t)] = 0.0;
-      // Balance the half lists by entries, not spheres: split at entry offsets.
-      const std::int64_t total = d.off[n];
-      auto split = [&](int k) {
-        const std::int64_t target = total * k / tn;
-        return static_cast<std::int64_t>(std::lower_bound(d.off, d.off + n, target) - d.off);
-      };
-      const std::int64_t i0 = split(t), i1 = t + 1 == tn ? n : split(t + 1);
-      double& el = m.t_elastic[static_cast<std::size_t>(t)];
-      double& di = m.t_dissipated[static_cast<std::size_t>(t)];
-      if (periodic) {
-        if (energy)
-          pair_loop<N, D, T, true, true>(d, f, tq, i0, i1, el, di);
-        else
-          pair_loop<N, D, T, false, true>(d, f, tq, i0, i1, el, di);
-      } else {
-        if (energy)
-          pair_loop<N, D, T, true, false>(d, f, tq, i0, i1, el, di);
-        else
-          pair_loop<N, D, T, false, false>(d, f, tq, i0, i1, el, di);
-      }
-#pragma omp barrier
-      // Reduce the thread buffers in fixed thread order (deterministic).
-      if (tn > 1) {
-#pragma omp for schedule(static)
-        for (std::int64_t i = 0; i < n; ++i) {
-          for (int k = 1; k < tn; ++k) {
-            sphere_f_[i] += m.tforce[static_cast<std::size_t>(k)][i];
-            sphere_t_[i] += m.ttorque[static_cast<std::size_t>(k)][i];
-          }
-        }
-      }
-    }
-  });
-  double elastic = 0.0, dissipated = 0.0;
-  for (int t = 0; t < nt; ++t) {
-    elastic += m.t_elastic[static_cast<std::size_t>(t)];
-    dissipated += m.t_dissipated[static_cast<std::size_t>(t)];
-  }
 
-  // Boundaries: their narrow phase, then the same kernel with R_b = m_b = infinity.
+  // 1. Boundaries' narrow phases (one virtual call each, serial: a boundary may run its
+  //    own parallel search), sorted by key, histories matched by a merge with the last
+  //    step's sorted keys.
   const SphereView view{sphere_x_, sphere_v_, sphere_radius_, m.epoch, m.skin};
-  double boundary_power = 0.0;
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];
     Boundary& bnd = *boundaries_[b];
@@ -712,47 +690,107 @@ void Engine::compute_forces() {
     bs.new_keys.resize(nb);
     bs.new_hist.resize(nb);
     bs.force_on_boundary.resize(nb);
-    const PairConstants* prow = pair_.data() + static_cast<std::size_t>(bnd.material());
-    const std::size_t nm = materials_.size();
-    for (std::size_t k = 0; k < nb; ++k)
-      if (bs.found[k].sphere < 0 || bs.found[k].sphere >= n)
-        throw std::runtime_error(fmt::format("boundary '{}' reported sphere {} of {}", bnd.name(),
-                                             bs.found[k].sphere, n));
     bs.energy.resize(nb);
-    const std::int64_t nbi = static_cast<std::int64_t>(nb);
-    const int bteam = nb >= 512 ? m.team : 1;
-    // Forces per contact in parallel (histories found by binary search of last step's
-    // sorted keys); the sums onto spheres and energies follow serially, in order.
-    dispatch_contact_model(settings_.contact, [&](auto normal, auto damping, auto tangential) {
-      using N = decltype(normal);
-      using D = decltype(damping);
-      using T = decltype(tangential);
-#pragma omp parallel for schedule(static) num_threads(bteam)
-      for (std::int64_t k = 0; k < nbi; ++k) {
-        const BoundaryContact& c = bs.found[static_cast<std::size_t>(k)];
-        const BoundaryKey key{c.sphere, c.feature};
-        const auto it = std::lower_bound(bs.keys.begin(), bs.keys.end(), key);
-        ContactHistory h = (it != bs.keys.end() && *it == key)
-                               ? bs.hist[static_cast<std::size_t>(it - bs.keys.begin())]
-                               : ContactHistory{};
-        const auto i = static_cast<std::size_t>(c.sphere);
-        ContactGeometry g;
-        g.normal = c.normal;
-        g.overlap = -c.gap;
-        const Eigen::Vector3d arm = c.point - sphere_x_[i];
-        g.velocity = sphere_v_[i] + sphere_w_[i].cross(arm) - c.velocity;
-        g.effective_radius = sphere_radius_[i];
-        g.sqrt_effective_radius = std::sqrt(sphere_radius_[i]);
-        g.effective_mass = sphere_mass_[i];
-        const PairConstants& p = prow[static_cast<std::size_t>(sphere_material_[i]) * nm];
-        const ContactForce cf = contact_force<N, D, T>(p, g, h, dt_);
-        bs.force_on_boundary[static_cast<std::size_t>(k)] = -cf.force;
-        bs.new_keys[static_cast<std::size_t>(k)] = key;
-        bs.new_hist[static_cast<std::size_t>(k)] = h;
-        bs.energy[static_cast<std::size_t>(k)] = {cf.elastic_energy, cf.dissipated,
-                                                  cf.force.dot(c.velocity)};
+    bs.source.resize(nb);
+    std::size_t o = 0;
+    for (std::size_t k = 0; k < nb; ++k) {
+      const BoundaryContact& c = bs.found[k];
+      if (c.sphere < 0 || c.sphere >= n)
+        throw std::runtime_error(
+            fmt::format("boundary '{}' reported sphere {} of {}", bnd.name(), c.sphere, n));
+      const BoundaryKey key{c.sphere, c.feature};
+      while (o < bs.keys.size() && bs.keys[o] < key) ++o;
+      bs.source[k] = o < bs.keys.size() && bs.keys[o] == key ? static_cast<std::int64_t>(o) : -1;
+      bs.new_keys[k] = key;
+    }
+  }
+  const std::size_t nm = materials_.size();
+
+  // 2. One parallel region: the sphere-sphere parts (fixed per list build, balanced by
+  //    entries; each zeroes and fills its own sphere range and its spill), then the
+  //    sphere-boundary contacts (same kernel with R_b = m_b = infinity), split statically.
+  dispatch_contact_model(settings_.contact, [&](auto normal, auto damping, auto tangential) {
+    using N = decltype(normal);
+    using D = decltype(damping);
+    using T = decltype(tangential);
+#pragma omp parallel num_threads(nt)
+    {
+      const int tn = omp_get_num_threads();
+      for (int t = omp_get_thread_num(); t < nt; t += tn) {
+        const auto tt = static_cast<std::size_t>(t);
+        const std::int64_t i0 = m.part[tt], i1 = m.part[tt + 1];
+        std::fill(sphere_f_.data() + i0, sphere_f_.data() + i1, Eigen::Vector3d::Zero());
+        std::fill(sphere_t_.data() + i0, sphere_t_.data() + i1, Eigen::Vector3d::Zero());
+        std::fill(m.tforce[tt].begin(), m.tforce[tt].end(), Eigen::Vector3d::Zero());
+        std::fill(m.ttorque[tt].begin(), m.ttorque[tt].end(), Eigen::Vector3d::Zero());
+        double& el = m.t_elastic[tt];
+        double& di = m.t_dissipated[tt];
+        el = 0.0;
+        di = 0.0;
+        Eigen::Vector3d* f = sphere_f_.data();
+        Eigen::Vector3d* tq = sphere_t_.data();
+        Eigen::Vector3d* fs = m.tforce[tt].data();
+        Eigen::Vector3d* ts = m.ttorque[tt].data();
+        if (periodic) {
+          if (energy)
+            pair_loop<N, D, T, true, true>(d, f, tq, fs, ts, i0, i1, el, di);
+          else
+            pair_loop<N, D, T, false, true>(d, f, tq, fs, ts, i0, i1, el, di);
+        } else {
+          if (energy)
+            pair_loop<N, D, T, true, false>(d, f, tq, fs, ts, i0, i1, el, di);
+          else
+            pair_loop<N, D, T, false, false>(d, f, tq, fs, ts, i0, i1, el, di);
+        }
       }
-    });
+      for (std::size_t b = 0; b < boundaries_.size(); ++b) {
+        auto& bs = m.bstate[b];
+        const PairConstants* prow =
+            pair_.data() + static_cast<std::size_t>(boundaries_[b]->material());
+        const auto nbi = static_cast<std::int64_t>(bs.found.size());
+#pragma omp for schedule(static) nowait
+        for (std::int64_t k = 0; k < nbi; ++k) {
+          const auto kk = static_cast<std::size_t>(k);
+          const BoundaryContact& c = bs.found[kk];
+          const std::int64_t src = bs.source[kk];
+          ContactHistory h = src >= 0 ? bs.hist[static_cast<std::size_t>(src)] : ContactHistory{};
+          const auto i = static_cast<std::size_t>(c.sphere);
+          ContactGeometry g;
+          g.normal = c.normal;
+          g.overlap = -c.gap;
+          const Eigen::Vector3d arm = c.point - sphere_x_[i];
+          g.velocity = sphere_v_[i] + sphere_w_[i].cross(arm) - c.velocity;
+          g.effective_radius = sphere_radius_[i];
+          g.sqrt_effective_radius = std::sqrt(sphere_radius_[i]);
+          g.effective_mass = sphere_mass_[i];
+          const PairConstants& p = prow[static_cast<std::size_t>(sphere_material_[i]) * nm];
+          const ContactForce cf = contact_force<N, D, T>(p, g, h, dt_);
+          bs.force_on_boundary[kk] = -cf.force;
+          bs.new_hist[kk] = h;
+          bs.energy[kk] = {cf.elastic_energy, cf.dissipated, cf.force.dot(c.velocity)};
+        }
+      }
+    }
+  });
+
+  // 3. Serial sums in fixed order (deterministic for a fixed thread count): the spills
+  //    in part order, then the boundary forces in boundary and contact order.
+  double elastic = 0.0, dissipated = 0.0;
+  for (int t = 0; t < nt; ++t) {
+    const auto tt = static_cast<std::size_t>(t);
+    elastic += m.t_elastic[tt];
+    dissipated += m.t_dissipated[tt];
+    const std::int64_t base = m.part[tt + 1];
+    const auto len = static_cast<std::int64_t>(m.tforce[tt].size());
+    for (std::int64_t k = 0; k < len; ++k) {
+      sphere_f_[base + k] += m.tforce[tt][k];
+      sphere_t_[base + k] += m.ttorque[tt][k];
+    }
+  }
+  double boundary_power = 0.0;
+  for (std::size_t b = 0; b < boundaries_.size(); ++b) {
+    auto& bs = m.bstate[b];
+    const std::size_t nb = bs.found.size();
     for (std::size_t k = 0; k < nb; ++k) {
       const BoundaryContact& c = bs.found[k];
       const auto i = static_cast<std::size_t>(c.sphere);
@@ -765,7 +803,7 @@ void Engine::compute_forces() {
     }
     bs.keys.swap(bs.new_keys);
     bs.hist.swap(bs.new_hist);
-    bnd.apply_contact_forces(bs.found, bs.force_on_boundary);
+    boundaries_[b]->apply_contact_forces(bs.found, bs.force_on_boundary);
   }
   m.elastic = elastic;
   if (energy) {
@@ -787,61 +825,131 @@ void Engine::step(std::int64_t nsteps) {
     update_spheres();
     rebuild_neighbors();
   }
+  if (nsteps == 0) return;
   const std::uint8_t* simple = m.clump_simple.data();
   const std::uint8_t* iso = m.clump_isotropic.data();
-  for (std::int64_t s = 0; s < nsteps; ++s) {
-    // 1. Half kick with the last forces, drift, rotate (velocity Verlet / NO_SQUISH),
-    //    place the spheres and measure their displacement since the last list build.
+  const int team = m.team;
+  m.t_work.assign(2 * static_cast<std::size_t>(team), 0.0);
+  // One pass over the clumps per step (velocity Verlet / NO_SQUISH, DESIGN.md §3.5):
+  //   finish step s-1 (clump resultants of its forces, gravity, loads, local damping;
+  //   second half kick), then start step s (first half kick with the same resultant,
+  //   drift, rotate, place the spheres, largest displacement since the list build).
+  // Per clump the operations are those of two separate passes in the same order; fusing
+  // them saves one parallel region (a synchronisation) per step. `finish` / `start`
+  // select the halves (the first step only starts, the last one only finishes).
+  auto clump_pass = [&](bool finish, bool start) {
     const bool have_bp = m.nlist.build_positions().size() == sphere_count();
-    double ext_work = 0.0, maxd2 = have_bp ? 0.0 : std::numeric_limits<double>::infinity();
     const auto* bpos = m.nlist.build_positions().data();
-#pragma omp parallel for schedule(static) num_threads(m.team) reduction(+ : ext_work) reduction(max : maxd2)
-    for (std::int64_t c = 0; c < nc; ++c) {
-      const Eigen::Vector3d mask = clump_mask_[c];
-      const double hinv = half * m.clump_inv_mass[c];
-      const Eigen::Vector3d v = clump_v_[c] + hinv * clump_f_[c].cwiseProduct(mask);
-      const Eigen::Vector3d dx = dt * v;
-      const Eigen::Vector3d x = clump_x_[c] + dx;
-      clump_v_[c] = v;
-      clump_x_[c] = x;
-      if (energy) ext_work += clump_fext_[c].cwiseProduct(mask).dot(dx);
-      Eigen::Vector3d w = clump_w_[c];
-      if (!clump_lock_rotation_[c]) {
-        const Eigen::Vector3d l = clump_l_[c] + half * clump_t_[c];
-        clump_l_[c] = l;
-        if (iso[c]) {
-          // Isotropic body: omega = L / I; orientation by the Cayley map (second order).
-          w = l * m.clump_inv_inertia[c];
-          const Eigen::Vector3d h = (0.5 * dt) * w;
-          const Eigen::Quaterniond& q = clump_q_[c];
-          Eigen::Quaterniond qn(q.w() - h.dot(q.vec()), 0, 0, 0);
-          qn.vec() = q.w() * h + q.vec() + h.cross(q.vec());
-          clump_q_[c] = qn.normalized();
-        } else {
-          w = free_rotor_step(clump_q_[c], l, clump_inertia_[c], dt);
+    double maxd2 = have_bp ? 0.0 : std::numeric_limits<double>::infinity();
+    double* work = m.t_work.data();
+#pragma omp parallel num_threads(team) reduction(max : maxd2)
+    {
+      double ext_work = 0.0, local_diss = 0.0;
+#pragma omp for schedule(static) nowait
+      for (std::int64_t c = 0; c < nc; ++c) {
+        const auto s0 = static_cast<std::size_t>(clump_first_sphere_[c]);
+        if (finish) {
+          Eigen::Vector3d f, t;
+          if (simple[c]) {
+            f = sphere_f_[s0];
+            t = sphere_t_[s0];
+          } else {
+            f.setZero();
+            t.setZero();
+            const auto nsph = static_cast<std::size_t>(clump_sphere_count_[c]);
+            for (std::size_t k = s0; k < s0 + nsph; ++k) {
+              f += sphere_f_[k];
+              t += sphere_t_[k] + sphere_arm_[k].cross(sphere_f_[k]);
+            }
+          }
+          f += clump_mass_[c] * gravity + clump_fext_[c];
+          t += clump_text_[c];
+          if (alpha > 0.0) {
+            // Cundall local damping, per DOF, against the (half-step) velocity.
+            auto sgn = [](double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); };
+            for (int a = 0; a < 3; ++a) {
+              const double fd = -alpha * std::abs(f[a]) * sgn(clump_v_[c][a]);
+              const double td = -alpha * std::abs(t[a]) * sgn(clump_w_[c][a]);
+              f[a] += fd;
+              t[a] += td;
+              local_diss -= (fd * clump_v_[c][a] * clump_mask_[c][a] +
+                             (clump_lock_rotation_[c] ? 0.0 : td * clump_w_[c][a])) *
+                            dt;
+            }
+          }
+          clump_f_[c] = f;
+          clump_t_[c] = t;
+          clump_v_[c] += (half * m.clump_inv_mass[c]) * f.cwiseProduct(clump_mask_[c]);
+          if (!clump_lock_rotation_[c]) {
+            clump_l_[c] += half * t;
+            clump_w_[c] = iso[c] ? Eigen::Vector3d(clump_l_[c] * m.clump_inv_inertia[c])
+                                 : angular_velocity(clump_q_[c], clump_l_[c], clump_inertia_[c]);
+          }
         }
-        clump_w_[c] = w;
+        if (!start) continue;
+        const Eigen::Vector3d mask = clump_mask_[c];
+        const double hinv = half * m.clump_inv_mass[c];
+        const Eigen::Vector3d v = clump_v_[c] + hinv * clump_f_[c].cwiseProduct(mask);
+        const Eigen::Vector3d dx = dt * v;
+        const Eigen::Vector3d x = clump_x_[c] + dx;
+        clump_v_[c] = v;
+        clump_x_[c] = x;
+        if (energy) ext_work += clump_fext_[c].cwiseProduct(mask).dot(dx);
+        Eigen::Vector3d w = clump_w_[c];
+        if (!clump_lock_rotation_[c]) {
+          const Eigen::Vector3d l = clump_l_[c] + half * clump_t_[c];
+          clump_l_[c] = l;
+          if (iso[c]) {
+            // Isotropic body: omega = L / I; orientation by the Cayley map (second order).
+            w = l * m.clump_inv_inertia[c];
+            const Eigen::Vector3d h = (0.5 * dt) * w;
+            const Eigen::Quaterniond& q = clump_q_[c];
+            Eigen::Quaterniond qn(q.w() - h.dot(q.vec()), 0, 0, 0);
+            qn.vec() = q.w() * h + q.vec() + h.cross(q.vec());
+            clump_q_[c] = qn.normalized();
+          } else {
+            w = free_rotor_step(clump_q_[c], l, clump_inertia_[c], dt);
+          }
+          clump_w_[c] = w;
+        }
+        if (simple[c]) {
+          sphere_x_[s0] = x;
+          sphere_v_[s0] = v;
+          sphere_w_[s0] = w;
+          if (have_bp) maxd2 = std::max(maxd2, (x - bpos[s0]).squaredNorm());
+          continue;
+        }
+        const Eigen::Matrix3d rot = clump_q_[c].toRotationMatrix();
+        const auto ns = static_cast<std::size_t>(clump_sphere_count_[c]);
+        for (std::size_t k = s0; k < s0 + ns; ++k) {
+          const Eigen::Vector3d arm = rot * sphere_local_[k];
+          sphere_arm_[k] = arm;
+          sphere_x_[k] = x + arm;
+          sphere_v_[k] = v + w.cross(arm);
+          sphere_w_[k] = w;
+          if (have_bp) maxd2 = std::max(maxd2, (sphere_x_[k] - bpos[k]).squaredNorm());
+        }
       }
-      const auto s0 = static_cast<std::size_t>(clump_first_sphere_[c]);
-      if (simple[c]) {
-        sphere_x_[s0] = x;
-        sphere_v_[s0] = v;
-        sphere_w_[s0] = w;
-        if (have_bp) maxd2 = std::max(maxd2, (x - bpos[s0]).squaredNorm());
-        continue;
-      }
-      const Eigen::Matrix3d rot = clump_q_[c].toRotationMatrix();
-      const auto ns = static_cast<std::size_t>(clump_sphere_count_[c]);
-      for (std::size_t k = s0; k < s0 + ns; ++k) {
-        const Eigen::Vector3d arm = rot * sphere_local_[k];
-        sphere_arm_[k] = arm;
-        sphere_x_[k] = x + arm;
-        sphere_v_[k] = v + w.cross(arm);
-        sphere_w_[k] = w;
-        if (have_bp) maxd2 = std::max(maxd2, (sphere_x_[k] - bpos[k]).squaredNorm());
-      }
+      const auto tid = static_cast<std::size_t>(omp_get_thread_num());
+      work[2 * tid] = ext_work;
+      work[2 * tid + 1] = local_diss;
     }
-    if (energy) m.external_work += ext_work;
+    // Energy partials in thread order (deterministic for a fixed thread count).
+    if (energy)
+      for (int t = 0; t < team; ++t) {
+        m.external_work += m.t_work[2 * static_cast<std::size_t>(t)];
+        m.dissipated += m.t_work[2 * static_cast<std::size_t>(t) + 1];
+        m.t_work[2 * static_cast<std::size_t>(t)] = 0.0;
+        m.t_work[2 * static_cast<std::size_t>(t) + 1] = 0.0;
+      }
+    return maxd2;
+  };
+  for (std::int64_t s = 0; s < nsteps; ++s) {
+    // 1. (Finish the last step and) half kick, drift, rotate, place the spheres.
+    const double maxd2 = clump_pass(s > 0, true);
+    if (s > 0) {
+      for (auto& b : boundaries_) b->end_step(time_, dt);
+    }
     // 2. Rebuild the neighbour lists when a sphere moved more than half the skin.
     if (maxd2 > 0.25 * m.skin * m.skin) rebuild_neighbors();
     ++m.steps_since_build;
@@ -849,53 +957,12 @@ void Engine::step(std::int64_t nsteps) {
     for (auto& b : boundaries_) b->begin_step(t_new, dt);
     // 3. Forces at the new positions.
     compute_forces();
-    // 4. Clump resultants, gravity, external loads, local damping; second half kick.
-    double local_diss = 0.0;
-#pragma omp parallel for schedule(static) num_threads(m.team) reduction(+ : local_diss)
-    for (std::int64_t c = 0; c < nc; ++c) {
-      const auto s0 = static_cast<std::size_t>(clump_first_sphere_[c]);
-      Eigen::Vector3d f, t;
-      if (simple[c]) {
-        f = sphere_f_[s0];
-        t = sphere_t_[s0];
-      } else {
-        f.setZero();
-        t.setZero();
-        const auto nsph = static_cast<std::size_t>(clump_sphere_count_[c]);
-        for (std::size_t k = s0; k < s0 + nsph; ++k) {
-          f += sphere_f_[k];
-          t += sphere_t_[k] + sphere_arm_[k].cross(sphere_f_[k]);
-        }
-      }
-      f += clump_mass_[c] * gravity + clump_fext_[c];
-      t += clump_text_[c];
-      if (alpha > 0.0) {
-        // Cundall local damping, per DOF, against the (half-step) velocity.
-        auto sgn = [](double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); };
-        for (int a = 0; a < 3; ++a) {
-          const double fd = -alpha * std::abs(f[a]) * sgn(clump_v_[c][a]);
-          const double td = -alpha * std::abs(t[a]) * sgn(clump_w_[c][a]);
-          f[a] += fd;
-          t[a] += td;
-          local_diss -= (fd * clump_v_[c][a] * clump_mask_[c][a] +
-                         (clump_lock_rotation_[c] ? 0.0 : td * clump_w_[c][a])) *
-                        dt;
-        }
-      }
-      clump_f_[c] = f;
-      clump_t_[c] = t;
-      clump_v_[c] += (half * m.clump_inv_mass[c]) * f.cwiseProduct(clump_mask_[c]);
-      if (!clump_lock_rotation_[c]) {
-        clump_l_[c] += half * t;
-        clump_w_[c] = iso[c] ? Eigen::Vector3d(clump_l_[c] * m.clump_inv_inertia[c])
-                             : angular_velocity(clump_q_[c], clump_l_[c], clump_inertia_[c]);
-      }
-    }
-    if (energy) m.dissipated += local_diss;
-    for (auto& b : boundaries_) b->end_step(t_new, dt);
     time_ = t_new;
     ++step_;
   }
+  // 4. Finish the last step: resultants and second half kick.
+  clump_pass(true, false);
+  for (auto& b : boundaries_) b->end_step(time_, dt);
 }
 
 ClumpState Engine::clump_state(int clump) const {
@@ -1012,7 +1079,7 @@ std::size_t Engine::memory_bytes() const {
   for (const auto& v : m.ttorque) b += bytes(v);
   for (const auto& bs : m.bstate)
     b += bytes(bs.found) + bytes(bs.keys) + bytes(bs.hist) + bytes(bs.force_on_boundary) +
-         bytes(bs.new_keys) + bytes(bs.new_hist) + bytes(bs.energy);
+         bytes(bs.new_keys) + bytes(bs.new_hist) + bytes(bs.energy) + bytes(bs.source);
   return b;
 }
 
