@@ -31,7 +31,9 @@ inline Eigen::Vector3d free_rotor_step(Eigen::Quaterniond& q, const Eigen::Vecto
     dq.vec()[axis] = s;
     q = q * dq;
     const int a = (axis + 1) % 3, b = (axis + 2) % 3;
-    const double ct = std::cos(theta), st = std::sin(theta);
+    // Double-angle identities: one sin/cos pair per sub-rotation instead of two (the
+    // rotation of pi is the same exact rotation; only the rounding differs).
+    const double ct = 1.0 - 2.0 * s * s, st = 2.0 * s * c;
     const double pa = pi[a], pb = pi[b];
     pi[a] = ct * pa + st * pb;
     pi[b] = -st * pa + ct * pb;
