@@ -86,24 +86,48 @@ void FemAssemblyReference(benchmark::State& state) {
 }
 BENCHMARK(FemAssemblyReference)->Arg(0)->Arg(1)->ArgName("plastic")->Unit(benchmark::kMillisecond);
 
+/// Numeric CHOLMOD factorisation + solve of the free-DOF block of the reference
+/// stiffness (symbolic analysis once, outside the loop); arg = FillOrdering.
 void FemFactorizeSolveReference(benchmark::State& state) {
   tc::Model model = reference_model(false);
-  tc::SparseMatrix k = model.elastic_stiffness();
-  tc::eliminate_constraints(k, model.constrained());
+  const tc::SparseMatrix& k = model.elastic_stiffness();
   Eigen::VectorXd f = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
   model.add_gravity({0, 0, -9.81}, f);
-  tc::SparseFactorization factor;
-  factor.factorize(k, true);  // symbolic analysis outside the loop (done once per pattern)
+  tc::SparseFactorization factor(static_cast<tc::FillOrdering>(state.range(0)));
+  factor.factorize(k, model.constrained(), true);  // symbolic analysis (once per pattern)
   for (auto _ : state) {
-    factor.factorize(k, true);
+    factor.factorize(k, model.constrained(), true);
     Eigen::VectorXd x = factor.solve(f);
     benchmark::DoNotOptimize(x.data());
   }
   set_counters(state, model);
-  state.counters["nnz"] = static_cast<double>(k.nonZeros());
+  state.counters["free_dofs"] = static_cast<double>(factor.factor_size());
+  state.counters["nnz_L"] = factor.factor_nonzeros();
+  state.counters["GFlop"] = factor.factor_flops() * 1e-9;
   if (!factor.is_cholesky()) state.SkipWithError("CHOLMOD Cholesky was not used");
 }
-BENCHMARK(FemFactorizeSolveReference)->Unit(benchmark::kMillisecond);
+BENCHMARK(FemFactorizeSolveReference)
+    ->DenseRange(0, 4)
+    ->ArgName("ordering")
+    ->Unit(benchmark::kMillisecond);
+
+/// Symbolic analysis + numeric factorisation of the free-DOF block (what a
+/// linear static solve pays once); arg = FillOrdering (0 automatic, 1 AMD,
+/// 2 METIS, 3 NESDIS).
+void FemAnalyzeFactorizeReference(benchmark::State& state) {
+  tc::Model model = reference_model(false);
+  const tc::SparseMatrix& k = model.elastic_stiffness();
+  for (auto _ : state) {
+    tc::SparseFactorization factor(static_cast<tc::FillOrdering>(state.range(0)));
+    factor.factorize(k, model.constrained(), true);
+    benchmark::DoNotOptimize(factor.ready());
+  }
+  set_counters(state, model);
+}
+BENCHMARK(FemAnalyzeFactorizeReference)
+    ->DenseRange(0, 4)
+    ->ArgName("ordering")
+    ->Unit(benchmark::kMillisecond);
 
 void FemLinearStaticReference(benchmark::State& state) {
   for (auto _ : state) {

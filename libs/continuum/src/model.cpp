@@ -3,6 +3,8 @@
 #include "trackbed/continuum/hex20.hpp"
 #include "trackbed/continuum/quad8.hpp"
 
+#include "huge_pages.hpp"
+
 #include <fmt/format.h>
 #include <Eigen/Dense>
 
@@ -324,6 +326,7 @@ void Model::build_pattern() {
     throw std::invalid_argument("Model: the stiffness pattern exceeds 2^31 nonzeros");
   pattern_.resize(ndof, ndof);
   pattern_.resizeNonZeros(static_cast<Eigen::Index>(nnz));
+  detail::advise_huge_pages(pattern_);
   std::copy(outer.begin(), outer.end(), pattern_.outerIndexPtr());
   for (std::size_t n = 0; n < nn; ++n)
     for (std::size_t c = 0; c < 3; ++c) {
@@ -332,25 +335,20 @@ void Model::build_pattern() {
         for (int r = 0; r < 3; ++r) rows[3 * k + static_cast<std::size_t>(r)] = 3 * adj[n][k] + r;
     }
   std::fill(pattern_.valuePtr(), pattern_.valuePtr() + nnz, 0.0);
-  // Scatter map: element-local (row, col) of the column-major 60x60 block -> value index.
-  scatter_.resize(ne * 3600);
+  // Block scatter map: for element node pair (a, b), the offset 3k of node a's
+  // rows inside the columns of node b (k = position of a in adj[b]). 400 ints
+  // per element instead of 3600 value indices.
+  scatter_.resize(ne * 400);
 #pragma omp parallel for schedule(static)
   for (std::size_t e = 0; e < ne; ++e) {
     const auto& conn = mesh_.elements[e];
     for (int bj = 0; bj < 20; ++bj) {
-      const auto nb = static_cast<std::size_t>(conn[static_cast<std::size_t>(bj)]);
-      const auto& col_nodes = adj[nb];
+      const auto& col_nodes = adj[static_cast<std::size_t>(conn[static_cast<std::size_t>(bj)])];
       for (int ai = 0; ai < 20; ++ai) {
         const auto na = conn[static_cast<std::size_t>(ai)];
         const auto k = static_cast<int>(std::lower_bound(col_nodes.begin(), col_nodes.end(), na) -
                                         col_nodes.begin());
-        for (int cb = 0; cb < 3; ++cb) {
-          const int base = outer[3 * nb + static_cast<std::size_t>(cb)] + 3 * k;
-          for (int ca = 0; ca < 3; ++ca) {
-            const int local = (3 * bj + cb) * 60 + (3 * ai + ca);
-            scatter_[e * 3600 + static_cast<std::size_t>(local)] = base + ca;
-          }
-        }
+        scatter_[e * 400 + static_cast<std::size_t>(bj * 20 + ai)] = 3 * k;
       }
     }
   }
@@ -378,13 +376,31 @@ void Model::build_pattern() {
   }
 }
 
+void Model::scatter_add(const Eigen::Matrix<double, 60, 60>& ke, std::int32_t e,
+                        double* values) const {
+  const std::int32_t* sc = scatter_.data() + static_cast<std::size_t>(e) * 400;
+  const int* outer = pattern_.outerIndexPtr();
+  const auto& conn = mesh_.elements[static_cast<std::size_t>(e)];
+  for (int b = 0; b < 20; ++b)
+    for (int cb = 0; cb < 3; ++cb) {
+      const int start = outer[3 * conn[static_cast<std::size_t>(b)] + cb];
+      const double* kc = ke.col(3 * b + cb).data();
+      for (int a = 0; a < 20; ++a) {
+        double* v = values + start + sc[20 * b + a];
+        v[0] += kc[3 * a];
+        v[1] += kc[3 * a + 1];
+        v[2] += kc[3 * a + 2];
+      }
+    }
+}
+
 const SparseMatrix& Model::mass() const {
   if (!mass_ready_) assemble_mass();
   return mass_;
 }
 
 void Model::assemble_mass() const {
-  mass_ = pattern_;
+  detail::zero_like(pattern_, mass_);
   const auto& t = table27();
   double* values = mass_.valuePtr();
   for (const auto& elems : colours_) {
@@ -402,10 +418,14 @@ void Model::assemble_mass() const {
         const double det = (t.dn[q] * x.transpose()).determinant();
         m.noalias() += t.n[q] * t.n[q].transpose() * (rho * t.w[q] * det);
       }
-      const std::int32_t* sc = scatter_.data() + static_cast<std::size_t>(e) * 3600;
+      const std::int32_t* sc = scatter_.data() + static_cast<std::size_t>(e) * 400;
+      const int* outer = mass_.outerIndexPtr();
+      const auto& conn = mesh_.elements[static_cast<std::size_t>(e)];
       for (int b = 0; b < 20; ++b)
-        for (int a = 0; a < 20; ++a)
-          for (int c = 0; c < 3; ++c) values[sc[(3 * b + c) * 60 + 3 * a + c]] += m(a, b);
+        for (int c = 0; c < 3; ++c) {
+          const int start = outer[3 * conn[static_cast<std::size_t>(b)] + c] + c;
+          for (int a = 0; a < 20; ++a) values[start + sc[20 * b + a]] += m(a, b);
+        }
     }
   }
   mass_ready_ = true;
@@ -413,7 +433,7 @@ void Model::assemble_mass() const {
 
 const SparseMatrix& Model::elastic_stiffness() {
   if (elastic_ready_) return elastic_;
-  elastic_ = pattern_;
+  detail::zero_like(pattern_, elastic_);
   Eigen::VectorXd dummy;
   const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
   double* values = elastic_.valuePtr();
@@ -437,9 +457,7 @@ const SparseMatrix& Model::elastic_stiffness() {
               element_kernel(l, table8(), x, ue, old, nullptr, nullptr, &ke, true);
           },
           law);
-      const std::int32_t* sc = scatter_.data() + static_cast<std::size_t>(e) * 3600;
-      const double* kd = ke.data();
-      for (int j = 0; j < 3600; ++j) values[sc[j]] += kd[j];
+      scatter_add(ke, e, values);
     }
   }
   elastic_ready_ = true;
@@ -454,7 +472,8 @@ void Model::evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMat
   f_int.setZero(ndof);
   double* values = nullptr;
   if (tangent) {
-    if (tangent->nonZeros() != pattern_.nonZeros() || tangent->rows() != ndof) *tangent = pattern_;
+    if (tangent->nonZeros() != pattern_.nonZeros() || tangent->rows() != ndof)
+      detail::zero_like(pattern_, *tangent);
     std::fill(tangent->valuePtr(), tangent->valuePtr() + tangent->nonZeros(), 0.0);
     values = tangent->valuePtr();
   }
@@ -490,9 +509,7 @@ void Model::evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMat
         f_int.segment<3>(3 * static_cast<Eigen::Index>(conn[static_cast<std::size_t>(i)])) +=
             fe.segment<3>(3 * i);
       if (kp) {
-        const std::int32_t* sc = scatter_.data() + static_cast<std::size_t>(e) * 3600;
-        const double* kd = ke.data();
-        for (int j = 0; j < 3600; ++j) values[sc[j]] += kd[j];
+        scatter_add(ke, e, values);
       }
     }
   }

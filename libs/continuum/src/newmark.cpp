@@ -1,5 +1,7 @@
 #include "trackbed/continuum/newmark.hpp"
 
+#include "huge_pages.hpp"
+
 #include <fmt/format.h>
 
 #include <cmath>
@@ -19,7 +21,7 @@ void zero_constrained(Eigen::VectorXd& r, const std::vector<std::uint8_t>& c) {
 /// out = a * A + b * B on the common pattern (values only).
 void combine(const SparseMatrix& a_mat, double a, const SparseMatrix& b_mat, double b,
              SparseMatrix& out) {
-  if (out.nonZeros() != a_mat.nonZeros()) out = a_mat;
+  if (out.nonZeros() != a_mat.nonZeros()) detail::zero_like(a_mat, out);
   const double* av = a_mat.valuePtr();
   const double* bv = b_mat.valuePtr();
   double* ov = out.valuePtr();
@@ -124,11 +126,9 @@ void Newmark::initialize(double t0, const Eigen::VectorXd& u0, const Eigen::Vect
   zero_constrained(rhs, c);
   state_.a = Eigen::VectorXd::Zero(n);
   if (rhs.norm() > 0.0) {
-    SparseMatrix m = model_.mass();
-    eliminate_constraints(m, c);
     SparseFactorization mf;
     try {
-      mf.factorize(m, true);
+      mf.factorize(model_.mass(), c, true);
     } catch (const std::runtime_error&) {
       throw std::runtime_error(
           "Newmark::initialize: the mass matrix is singular (a region with zero density?); the "
@@ -171,8 +171,7 @@ StepReport Newmark::step(double dt) {
   if (modified && factor_dt_ != dt) {
     SparseMatrix j;
     combine(m, cm, k0, ck0 + (1.0 - af), j);
-    eliminate_constraints(j, c);
-    factor_.factorize(j, true);
+    factor_.factorize(j, c, true);
     factor_dt_ = dt;
   }
   SparseMatrix kt, j;
@@ -217,8 +216,7 @@ StepReport Newmark::step(double dt) {
       const double* kv = kt.valuePtr();
       double* jv = j.valuePtr();
       for (Eigen::Index i = 0; i < j.nonZeros(); ++i) jv[i] += (1.0 - af) * kv[i];
-      eliminate_constraints(j, c);
-      factor_.factorize(j, model_.symmetric());
+      factor_.factorize(j, c, model_.symmetric());
       factor_dt_ = -1.0;  // the reused factor is gone
     }
     const Eigen::VectorXd du = factor_.solve(r);

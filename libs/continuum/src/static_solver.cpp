@@ -38,14 +38,16 @@ Eigen::VectorXd solve_linear_static(Model& model, const Eigen::VectorXd& f_ext) 
   model.evaluate(u, f_int, nullptr);
   Eigen::VectorXd r = f_ext - f_int;
   zero_constrained(r, c);
-  SparseMatrix k = model.elastic_stiffness();
-  eliminate_constraints(k, c);
+  // Only the free-DOF block is factorised (no copy, no identity rows).
+  const SparseMatrix& k = model.elastic_stiffness();
   SparseFactorization factor;
-  factor.factorize(k, true);
+  factor.factorize(k, c, true);
   const Eigen::VectorXd du = factor.solve(r);
   // A semi-definite matrix (missing constraints) may pass Cholesky with tiny
-  // pivots: check the solution.
-  const double err = (k * du - r).norm();
+  // pivots: check the solution on the free rows.
+  Eigen::VectorXd check = k * du - r;
+  zero_constrained(check, c);
+  const double err = check.norm();
   if (!(err <= 1e-6 * std::max(r.norm(), 1e-300)) && r.norm() > 0.0)
     throw std::runtime_error(fmt::format(
         "solve_linear_static: the stiffness matrix is singular (relative residual {:.3g}); "
@@ -104,13 +106,10 @@ bool StaticSolver::increment(const Eigen::VectorXd& f_target, const Eigen::Vecto
     if (it >= options_.max_iterations) return false;
     try {
       if (use_tangent) {
-        eliminate_constraints(k, c);
-        factor_.factorize(k, model_.symmetric());
+        factor_.factorize(k, c, model_.symmetric());
         elastic_factor_ready_ = false;
       } else if (!elastic_factor_ready_) {
-        SparseMatrix k0 = model_.elastic_stiffness();
-        eliminate_constraints(k0, c);
-        factor_.factorize(k0, true);
+        factor_.factorize(model_.elastic_stiffness(), c, true);
         elastic_factor_ready_ = true;
       }
     } catch (const std::runtime_error& e) {

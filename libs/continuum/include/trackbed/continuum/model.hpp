@@ -165,6 +165,8 @@ class Model {
   void check_geometry() const;
   void build_pattern();
   void assemble_mass() const;
+  /// values[pattern index] += ke for element e (block scatter map).
+  void scatter_add(const Eigen::Matrix<double, 60, 60>& ke, std::int32_t e, double* values) const;
   template <class Visitor>
   void for_each_face_gauss_point(std::span<const FaceRef> faces, Visitor&& visit) const;
 
@@ -180,7 +182,9 @@ class Model {
   mutable SparseMatrix mass_;  ///< lazily assembled by mass()
   mutable bool mass_ready_ = false;
   bool elastic_ready_ = false;
-  std::vector<std::int32_t> scatter_;               ///< 3600 value indices per element
+  /// Per element and node pair (a, b) (index 20 b + a): offset 3k of node a's
+  /// rows inside node b's pattern columns.
+  std::vector<std::int32_t> scatter_;
   std::vector<std::vector<std::int32_t>> colours_;  ///< elements per colour
   std::vector<MaterialPoint> committed_, trial_;
 };
