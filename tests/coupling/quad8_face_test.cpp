@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <stdexcept>
 
@@ -106,6 +107,36 @@ TEST(Quad8ClosestPoint, RecoversPointsOnAndAboveDistortedCurvedFace) {
       }
     }
   }
+}
+
+// Warm started from a nearby solution (last step's, for a sphere that moved a
+// little), the closest point is the same to 1e-12 in one or two iterations
+// fewer; started far off (the opposite corner) it is still found.
+TEST(Quad8ClosestPoint, WarmStartGivesTheSamePointInFewerIterations) {
+  const Quad8Nodes x = distorted_face(0.4);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int cold_iterations = 0, warm_iterations = 0;
+  for (int k = 0; k < 200; ++k) {
+    const double s = 0.95 * u(rng), t = 0.95 * u(rng);
+    const Eigen::Vector3d p = trackbed::coupling::quad8_point(x, s, t) +
+                              0.0175 * trackbed::coupling::quad8_normal(x, s, t);
+    const auto cold = trackbed::coupling::quad8_closest_point(x, p);
+    const auto warm = trackbed::coupling::quad8_closest_point(
+        x, p, {}, Eigen::Vector2d(s + 0.01 * u(rng), t + 0.01 * u(rng)));
+    const auto far = trackbed::coupling::quad8_closest_point(
+        x, p, {}, Eigen::Vector2d(s > 0 ? -1.0 : 1.0, t > 0 ? -1.0 : 1.0));
+    for (const auto* r : {&warm, &far}) {
+      EXPECT_NEAR(r->s, s, 1e-12);
+      EXPECT_NEAR(r->t, t, 1e-12);
+      EXPECT_TRUE(r->inside);
+    }
+    cold_iterations += cold.iterations;
+    warm_iterations += warm.iterations;
+  }
+  EXPECT_LT(warm_iterations, cold_iterations);
+  std::printf("closest point, 200 points: %d Newton iterations cold, %d warm\n", cold_iterations,
+              warm_iterations);
 }
 
 // The vertical projection of eqs (19)-(22) differs from the closest point on

@@ -194,6 +194,9 @@ class TrackSimulation final : public Simulation {
     newmark_->write(fe);
     ck.sections["dem"] = dem.str();
     ck.sections["fe"] = fe.str();
+    std::ostringstream drv(std::ios::binary);
+    driver_->save(drv);
+    ck.sections["coupling"] = drv.str();
     ByteWriter w;
     w.put_vector(per_cycle_sleeper_);
     w.put_vector(per_cycle_emb_);
@@ -206,10 +209,12 @@ class TrackSimulation final : public Simulation {
   void load(const Checkpoint& ck) override {
     std::istringstream dem(ck.section("dem"), std::ios::binary),
         fe(ck.section("fe"), std::ios::binary);
+    // The engine restores its boundaries too, the FE-surface interface included
+    // (both FE states, the running window, the last hand-off).
     engine_.load(dem);
     newmark_->read(fe);
-    // The interface reads the restored FE state (its sub-step window starts empty).
-    interface_->read_fe_state(newmark_->time());
+    std::istringstream drv(ck.section("coupling"), std::ios::binary);
+    driver_->load(drv);
     ByteReader r(ck.section("track"));
     per_cycle_sleeper_ = r.get_vector<double>();
     per_cycle_emb_ = r.get_vector<double>();

@@ -278,7 +278,7 @@ void FeSurfaceBoundary::rebuild_grid(double reach) {
 }
 
 void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::SphereView& spheres,
-                                           double range, ThreadBuffer& buffer) const {
+                                           double range, ThreadBuffer& buffer) {
   const Eigen::Vector3d& c = spheres.position[i];
   const double r = spheres.radius[i];
   const Eigen::Vector3d rel = (c - grid_origin_) / cell_;
@@ -295,6 +295,7 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
   // none did: the full closest point (edges and corners) of the faces in range.
   std::array<std::int32_t, kMaxCandidates> outside{};
   int no = 0;
+  bool any_inside = false;  // some face holds the centre's foot point (in range or not)
   Quad8NewtonOptions interior = options_.newton;
   interior.interior_only = true;
   auto consider = [&](std::int32_t f, const Quad8ClosestPoint& cp) {
@@ -354,8 +355,14 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
       outside[no++] = f;
       continue;
     }
-    const Quad8ClosestPoint cp = quad8_closest_point(xn, c, interior);
+    // Warm start from this sphere's last contact on the same face.
+    const auto si = static_cast<std::size_t>(i);
+    const Quad8ClosestPoint cp =
+        warm_face_[si] == f
+            ? quad8_closest_point(xn, c, interior, Eigen::Vector2d(warm_s_[si], warm_t_[si]))
+            : quad8_closest_point(xn, c, interior);
     if (cp.inside) {
+      any_inside = true;
       consider(f, cp);
     } else if (no < kMaxCandidates) {
       outside[no++] = f;
@@ -366,7 +373,7 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
           options_.name, kMaxCandidates, i, r));
     }
   }
-  if (nc == 0) {
+  if (!any_inside) {
     for (int k = 0; k < no; ++k) {
       const std::int32_t f = outside[k];
       const auto& nd = faces_[f].nodes;
@@ -374,7 +381,10 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
       consider(f, quad8_closest_point(xn, c, options_.newton));
     }
   }
-  if (nc == 0) return;
+  if (nc == 0) {
+    warm_face_[static_cast<std::size_t>(i)] = -1;
+    return;
+  }
   std::sort(cand.begin(), cand.begin() + nc, [](const Candidate& a, const Candidate& b) {
     return a.gap < b.gap || (a.gap == b.gap && a.face < b.face);
   });
@@ -401,6 +411,13 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
   // Output sorted by (sphere, feature): the nearest first (feature 0), then by face.
   std::sort(accepted.begin() + 1, accepted.begin() + na,
             [&](int x, int y) { return cand[x].face < cand[y].face; });
+  {
+    const Candidate& nearest = cand[accepted[0]];
+    const auto si = static_cast<std::size_t>(i);
+    warm_face_[si] = nearest.inside ? nearest.face : -1;
+    warm_s_[si] = nearest.s;
+    warm_t_[si] = nearest.t;
+  }
   for (int a = 0; a < na; ++a) {
     const Candidate& cd = cand[accepted[a]];
     const auto n = q8::shape(cd.s, cd.t);
@@ -441,6 +458,11 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
   for (const double r : spheres.radius) r_max = std::max(r_max, r);
   const double reach = r_max + range;
   if (!grid_valid_ || reach > built_reach_) rebuild_grid(reach);
+  if (warm_face_.size() != n) {
+    warm_face_.assign(n, -1);
+    warm_s_.assign(n, 0.0);
+    warm_t_.assign(n, 0.0);
+  }
 
   // Serial pre-pass: the spheres whose centre lies in a grid cell holding
   // faces (in a ballast bed, the bottom layer only). Then the narrow phase
@@ -551,6 +573,13 @@ void FeSurfaceBoundary::save_state(std::ostream& out) const {
   put(out, step_force_);
   put(out, step_moment_);
   put(out, stats_);
+  put(out, static_cast<std::uint64_t>(warm_face_.size()));
+  out.write(reinterpret_cast<const char*>(warm_face_.data()),
+            static_cast<std::streamsize>(warm_face_.size() * sizeof(std::int32_t)));
+  out.write(reinterpret_cast<const char*>(warm_s_.data()),
+            static_cast<std::streamsize>(warm_s_.size() * sizeof(double)));
+  out.write(reinterpret_cast<const char*>(warm_t_.data()),
+            static_cast<std::streamsize>(warm_t_.size() * sizeof(double)));
   const std::uint8_t valid = grid_valid_ ? 1 : 0;
   put(out, valid);
   put(out, built_reach_);
@@ -592,6 +621,21 @@ void FeSurfaceBoundary::load_state(std::istream& in) {
   get(in, step_moment_);
   FeSurfaceStats stats;
   get(in, stats);
+  std::uint64_t nw = 0;
+  get(in, nw);
+  if (!in || nw > (std::uint64_t{1} << 32)) {
+    throw std::runtime_error(
+        fmt::format("FeSurfaceBoundary '{}': truncated saved state", options_.name));
+  }
+  warm_face_.resize(nw);
+  warm_s_.resize(nw);
+  warm_t_.resize(nw);
+  in.read(reinterpret_cast<char*>(warm_face_.data()),
+          static_cast<std::streamsize>(nw * sizeof(std::int32_t)));
+  in.read(reinterpret_cast<char*>(warm_s_.data()),
+          static_cast<std::streamsize>(nw * sizeof(double)));
+  in.read(reinterpret_cast<char*>(warm_t_.data()),
+          static_cast<std::streamsize>(nw * sizeof(double)));
   std::uint8_t valid = 0;
   get(in, valid);
   double reach = -1.0;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include "trackbed/continuum/quad8.hpp"
@@ -129,6 +130,12 @@ Quad8InverseXY quad8_inverse_xy(const Quad8Nodes& x, double px, double py,
 
 Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d& p,
                                       const Quad8NewtonOptions& options) {
+  return quad8_closest_point(x, p, options, std::nullopt);
+}
+
+Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d& p,
+                                      const Quad8NewtonOptions& options,
+                                      std::optional<Eigen::Vector2d> start) {
   const double h = face_size(x);
   if (!(h > 0.0) || !std::isfinite(h)) {
     throw std::runtime_error(
@@ -142,9 +149,13 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
   // point just outside the face converges to its stationary point there and is
   // recognised as outside; far outside, the iterate sticks to the enlarged box.
   constexpr double kL = 1.5;
-  // Start: affine map at the centre, x ~ x0 + xs s + xt t, least squares for (s, t).
   double s = 0.0, t = 0.0;
-  {
+  if (start) {
+    // Warm start (e.g. the last step's solution for the same sphere and face).
+    s = std::clamp(start->x(), -kL, kL);
+    t = std::clamp(start->y(), -kL, kL);
+  } else {
+    // Affine map at the centre, x ~ x0 + xs s + xt t, least squares for (s, t).
     const Frame f = frame(x, 0.0, 0.0);
     const Eigen::Vector3d d = p - f.x;
     const double a = f.xs.squaredNorm(), b = f.xs.dot(f.xt), c = f.xt.squaredNorm();
@@ -161,61 +172,81 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
   }
 
   Quad8ClosestPoint r;
-  bool converged = false;
-  int at_enlarged_bound = 0;
-  for (int it = 0; it < options.max_iterations; ++it) {
-    const Frame f = frame(x, s, t);
-    const SecondDerivatives dd = shape_second_derivatives(s, t);
-    Eigen::Vector3d xss = Eigen::Vector3d::Zero(), xst = Eigen::Vector3d::Zero(),
-                    xtt = Eigen::Vector3d::Zero();
-    for (int i = 0; i < 8; ++i) {
-      xss += dd.ss[i] * x[i];
-      xst += dd.st[i] * x[i];
-      xtt += dd.tt[i] * x[i];
+  // Newton from (s, t) with at most `iterations` steps; true when converged.
+  auto newton = [&](int iterations) {
+    int at_enlarged_bound = 0;
+    for (int it = 0; it < iterations; ++it) {
+      const Frame f = frame(x, s, t);
+      const SecondDerivatives dd = shape_second_derivatives(s, t);
+      Eigen::Vector3d xss = Eigen::Vector3d::Zero(), xst = Eigen::Vector3d::Zero(),
+                      xtt = Eigen::Vector3d::Zero();
+      for (int i = 0; i < 8; ++i) {
+        xss += dd.ss[i] * x[i];
+        xst += dd.st[i] * x[i];
+        xtt += dd.tt[i] * x[i];
+      }
+      const Eigen::Vector3d res = f.x - p;
+      const double gs = res.dot(f.xs), gt = res.dot(f.xt);
+      // First fundamental form (Gauss-Newton part) and full Hessian of |x - p|^2 / 2.
+      const double g11 = f.xs.squaredNorm(), g12 = f.xs.dot(f.xt), g22 = f.xt.squaredNorm();
+      double h11 = g11 + res.dot(xss), h12 = g12 + res.dot(xst), h22 = g22 + res.dot(xtt);
+      if (!(h11 > 0.0 && h22 > 0.0 && h11 * h22 - h12 * h12 > 1e-12 * g11 * g22)) {
+        h11 = g11;  // curvature terms make it indefinite: fall back to Gauss-Newton
+        h12 = g12;
+        h22 = g22;
+      }
+      const double det = h11 * h22 - h12 * h12;
+      if (!(det > 0.0)) return false;  // singular metric (folded extrapolation)
+      double ds = -(h22 * gs - h12 * gt) / det;
+      double dt = -(h11 * gt - h12 * gs) / det;
+      // Backtracking on the squared distance guards the far field only: below
+      // 1e-6 in (s, t) the Newton step is trusted, since the change of |x - p|^2
+      // is then of the order of its rounding error.
+      const double newton_step = std::max(std::abs(ds), std::abs(dt));
+      double sn = std::clamp(s + ds, -kL, kL), tn = std::clamp(t + dt, -kL, kL);
+      if (newton_step > 1e-6) {
+        const double phi0 = res.squaredNorm();
+        for (int k = 0; k < 40 && squared_distance(x, p, sn, tn) > phi0; ++k) {
+          ds *= 0.5;
+          dt *= 0.5;
+          sn = std::clamp(s + ds, -kL, kL);
+          tn = std::clamp(t + dt, -kL, kL);
+        }
+      }
+      const double step = std::max(std::abs(sn - s), std::abs(tn - t));
+      s = sn;
+      t = tn;
+      ++r.iterations;
+      // Rounding floor of the step: the residual x - p carries an error of a
+      // few ulps of the coordinates, i.e. |p| eps / |dx/ds| in (s, t).
+      const double floor = 32.0 * std::numeric_limits<double>::epsilon() *
+                           (p.lpNorm<Eigen::Infinity>() + h) / std::sqrt(std::min(g11, g22));
+      const double tol = std::max(options.step_tolerance, floor);
+      if (step <= tol || newton_step <= tol) return true;
+      at_enlarged_bound = (std::abs(s) >= kL || std::abs(t) >= kL) ? at_enlarged_bound + 1 : 0;
+      if (at_enlarged_bound >= 3) return false;  // far outside: the edges decide
     }
-    const Eigen::Vector3d res = f.x - p;
-    const double gs = res.dot(f.xs), gt = res.dot(f.xt);
-    // First fundamental form (Gauss-Newton part) and full Hessian of |x - p|^2 / 2.
-    const double g11 = f.xs.squaredNorm(), g12 = f.xs.dot(f.xt), g22 = f.xt.squaredNorm();
-    double h11 = g11 + res.dot(xss), h12 = g12 + res.dot(xst), h22 = g22 + res.dot(xtt);
-    if (!(h11 > 0.0 && h22 > 0.0 && h11 * h22 - h12 * h12 > 1e-12 * g11 * g22)) {
-      h11 = g11;  // curvature terms make it indefinite: fall back to Gauss-Newton
-      h12 = g12;
-      h22 = g22;
-    }
-    const double det = h11 * h22 - h12 * h12;
-    if (!(det > 0.0)) break;  // singular metric (folded extrapolation): treat as outside
-    double ds = -(h22 * gs - h12 * gt) / det;
-    double dt = -(h11 * gt - h12 * gs) / det;
-    // Backtracking on the squared distance guards the far field only: below
-    // 1e-6 in (s, t) the Newton step is trusted, since the change of |x - p|^2
-    // is then of the order of its rounding error.
-    const double newton_step = std::max(std::abs(ds), std::abs(dt));
-    double sn = std::clamp(s + ds, -kL, kL), tn = std::clamp(t + dt, -kL, kL);
-    if (newton_step > 1e-6) {
-      const double phi0 = res.squaredNorm();
-      for (int k = 0; k < 40 && squared_distance(x, p, sn, tn) > phi0; ++k) {
-        ds *= 0.5;
-        dt *= 0.5;
-        sn = std::clamp(s + ds, -kL, kL);
-        tn = std::clamp(t + dt, -kL, kL);
+    return false;
+  };
+  bool converged = newton(options.max_iterations);
+  if (!converged && std::abs(s) < 1.0 && std::abs(t) < 1.0) {
+    // A slow or cycling Newton (a strongly curved or dimpled face, a point far
+    // from it against its curvature radius): restart from the nearest of a
+    // 9 x 9 sample of the face, where the distance function is convex near its
+    // minimum, with twice the iterations.
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 9; ++i) {
+      for (int j = 0; j < 9; ++j) {
+        const double si = -1.0 + 0.25 * i, tj = -1.0 + 0.25 * j;
+        const double d2 = squared_distance(x, p, si, tj);
+        if (d2 < best) {
+          best = d2;
+          s = si;
+          t = tj;
+        }
       }
     }
-    const double step = std::max(std::abs(sn - s), std::abs(tn - t));
-    s = sn;
-    t = tn;
-    r.iterations = it + 1;
-    // Rounding floor of the step: the residual x - p carries an error of a
-    // few ulps of the coordinates, i.e. |p| eps / |dx/ds| in (s, t).
-    const double floor = 32.0 * std::numeric_limits<double>::epsilon() *
-                         (p.lpNorm<Eigen::Infinity>() + h) / std::sqrt(std::min(g11, g22));
-    const double tol = std::max(options.step_tolerance, floor);
-    if (step <= tol || newton_step <= tol) {
-      converged = true;
-      break;
-    }
-    at_enlarged_bound = (std::abs(s) >= kL || std::abs(t) >= kL) ? at_enlarged_bound + 1 : 0;
-    if (at_enlarged_bound >= 3) break;  // far outside: the edges decide
+    converged = newton(2 * options.max_iterations);
   }
   const double itol = options.inside_tolerance;
   if (converged && std::abs(s) <= 1.0 + itol && std::abs(t) <= 1.0 + itol) {
@@ -228,10 +259,11 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
   }
   if (!converged && std::abs(s) < 1.0 && std::abs(t) < 1.0) {
     throw std::runtime_error(fmt::format(
-        "quad8_closest_point: Newton did not converge in {} iterations for the point "
-        "({}, {}, {}) (last iterate s = {}, t = {}, inside the face); the face is strongly "
-        "distorted or folded",
-        options.max_iterations, p.x(), p.y(), p.z(), s, t));
+        "quad8_closest_point: Newton did not converge in {} iterations (and {} more from the "
+        "nearest of 81 face samples) for the point ({}, {}, {}) (last iterate s = {}, t = {}, "
+        "inside the face); the face is strongly distorted or folded: refine the FE mesh at "
+        "the coupled surface",
+        options.max_iterations, 2 * options.max_iterations, p.x(), p.y(), p.z(), s, t));
   }
   if (options.interior_only) {
     r.s = s;

@@ -229,7 +229,7 @@ class FeSurfaceBoundary final : public granular::Boundary {
   void update_face_boxes();
   void rebuild_grid(double reach);
   void contacts_of_sphere(std::int32_t i, const granular::SphereView& spheres, double range,
-                          ThreadBuffer& buffer) const;
+                          ThreadBuffer& buffer);
 
   continuum::CoupledSurface& surface_;
   FeSurfaceBoundaryOptions options_;
@@ -255,6 +255,10 @@ class FeSurfaceBoundary final : public granular::Boundary {
   std::vector<ThreadBuffer> buffers_;
   std::vector<std::int32_t> near_;  // spheres in grid cells that hold faces
   std::vector<Record> records_;     // of the last find_contacts, in output order
+  // Per sphere: the face and (s, t) of its nearest interior contact of the
+  // last narrow phase (-1: none), the warm start of the next closest-point solve.
+  std::vector<std::int32_t> warm_face_;
+  std::vector<double> warm_s_, warm_t_;
   std::size_t records_offset_ = 0;
 
   // Accumulators of the running window.

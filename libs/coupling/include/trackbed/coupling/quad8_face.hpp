@@ -14,6 +14,7 @@
 /// Everything here is allocation-free and non-virtual: it runs per contact.
 
 #include <Eigen/Core>
+#include <optional>
 
 #include <array>
 
@@ -103,6 +104,14 @@ struct Quad8ClosestPoint {
 ///         Newton does not converge within options.max_iterations.
 [[nodiscard]] Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d& p,
                                                     const Quad8NewtonOptions& options = {});
+/// The same, with Newton started at `start` = (s0, t0) instead of the affine
+/// start when given (a warm start, e.g. last step's solution for the same
+/// sphere and face: one or two iterations then). When Newton does not converge
+/// inside the face, it restarts from the nearest of a 9 x 9 sample of the face
+/// before it throws.
+[[nodiscard]] Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d& p,
+                                                    const Quad8NewtonOptions& options,
+                                                    std::optional<Eigen::Vector2d> start);
 
 /// Equivalent nodal forces of a point force (DESIGN.md eqs 12–18, virtual work):
 /// F_i = N8_i(s, t) F_con on the 8 face nodes [N] (= N20_i(xi, eta, 1) F_con; the
