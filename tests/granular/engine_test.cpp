@@ -238,3 +238,37 @@ TEST(ParallelForcePass, DeterministicAndEqualToSerialUpToRounding) {
   EXPECT_LT(dv, 1e-9 * vmax) << "max velocity " << vmax;
   EXPECT_EQ(a.contacts().size(), c.contacts().size());
 }
+
+// load() starts a fresh neighbour epoch: a static plane that kept its candidate list
+// from the engine's state before load() (here: no sphere near it) must search again,
+// or the loaded sphere resting on it falls through.
+TEST(SaveRestore, LoadedContactsWithStaticPlanesAreFound) {
+  auto make = [](double z, std::shared_ptr<PlaneWall>* floor) {
+    EngineSettings s;
+    s.threads = 1;
+    Engine eng(s);
+    Material m;
+    m.restitution = 0.3;
+    eng.add_material(m);
+    ClumpInit init;
+    init.position = Eigen::Vector3d(0, 0, z);
+    eng.add_clump(eng.add_template(ClumpTemplate::sphere(0.01, m.density)), init);
+    *floor =
+        std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 0);
+    eng.add_boundary(*floor);
+    return eng;
+  };
+  std::shared_ptr<PlaneWall> floor_a, floor_b;
+  Engine resting = make(0.01, &floor_a);
+  resting.step(20000);  // settles on the floor
+  const double weight = resting.clump_state(0).mass * 9.81;
+  ASSERT_NEAR(-floor_a->force().z(), weight, 1e-3 * weight);
+  std::stringstream state;
+  resting.save(state);
+  Engine far = make(1.0, &floor_b);
+  far.step(10);  // the plane's candidates of this epoch: none
+  far.load(state);
+  far.step(2000);
+  EXPECT_NEAR(-floor_b->force().z(), weight, 1e-3 * weight);
+  EXPECT_GT(far.clump_state(0).position.z(), 0.009);
+}

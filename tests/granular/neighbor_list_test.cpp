@@ -80,6 +80,24 @@ TEST(NeighborList, IndependentOfThreadCount) {
   }
 }
 
+TEST(NeighborList, EqualsBruteForceInATwoCellPeriodicBox) {
+  // x period 0.14 m with cells of 2 r_max + skin ~ 0.064 m: 2 cells along x, where the
+  // stencil meets the other cell through both of its images.
+  Cloud c = random_cloud(400, 5u);
+  PeriodicBox box;
+  box.periodic = {true, false, true};
+  box.upper = Eigen::Vector3d(0.14, 1.0, 1.0);
+  for (auto& x : c.x) x.x() *= 0.14;
+  const double skin = 0.004;
+  NeighborList nl;
+  nl.build(c.x, c.r, c.clump, skin, box, 1);
+  const auto brute = brute_force_pairs(c.x, c.r, c.clump, skin, box);
+  const std::set<std::pair<std::int32_t, std::int32_t>> expect(brute.begin(), brute.end());
+  EXPECT_EQ(listed_within(nl, c, skin), expect);
+  EXPECT_EQ(nl.entries().size(), expect.size());
+  EXPECT_GT(expect.size(), 100u);
+}
+
 TEST(NeighborList, RejectsTooSmallPeriodicBox) {
   const Cloud c = random_cloud(10, 1u);
   PeriodicBox box;

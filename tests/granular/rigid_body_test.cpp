@@ -38,8 +38,8 @@ TEST(FreeRotation, AsymmetricClumpConservesEnergyAndAngularMomentum) {
     max_ke = std::max(max_ke, std::abs(eng.energies().kinetic_rotational / ke0 - 1.0));
     max_l = std::max(max_l, std::abs(st.angular_momentum.norm() / l0 - 1.0));
   }
-  EXPECT_LT(max_ke, 1e-6);
-  EXPECT_LT(max_l, 1e-6);
+  EXPECT_LT(max_ke, 1e-6) << "max |L| drift " << max_l;
+  EXPECT_LT(max_l, 1e-6) << "max KE drift " << max_ke;
   // The motion really tumbles: the body-frame angular velocity changed a lot.
   const auto st = eng.clump_state(0);
   const Eigen::Vector3d wb = st.orientation.conjugate() * st.angular_velocity;

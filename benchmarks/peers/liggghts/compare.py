@@ -84,11 +84,15 @@ def collect_ours(path):
         runs.setdefault(key, []).append(float(b["sphere_steps_per_s"]))
         if "contacts_per_sphere" in b:
             CONTACTS.setdefault(key, []).append(float(b["contacts_per_sphere"]))
+        if "sphere_steps_per_cpu_s" in b:
+            OURS_CPU.setdefault(key, []).append(float(b["sphere_steps_per_cpu_s"]))
     return runs, data.get("context", {})
 
 
 # contacts_per_sphere counters of our runs (contacts counted once, walls included).
 CONTACTS = {}
+# sphere_steps_per_cpu_s counters of our runs (process CPU time of the timed phase).
+OURS_CPU = {}
 
 
 def med(values):
@@ -166,6 +170,16 @@ def main():
         shares = [r["cpu_s"] / r["loop_s"] for r in lig.get((case, 1), []) if r["cpu_s"]]
         if shares:
             print(f"  {case:8} np1: median {med(shares):.2f} [{min(shares):.2f}..{max(shares):.2f}]")
+
+    # Per CPU-second (both serial): robust against waiting for a core on a shared box,
+    # though CPU time also grows under load (shared caches).
+    print("\nPer CPU-second of the timed phase, 1 thread / 1 process (sphere-steps per CPU-s):")
+    for case in ("spheres", "clumps"):
+        lc = [r["atoms"] * r["steps"] / r["cpu_s"] for r in lig.get((case, 1), []) if r["cpu_s"]]
+        oc = OURS_CPU.get((case, 1), [])
+        ratio = med(oc) / med(lc) if (lc and oc) else None
+        print(f"  {case:8} LIGGGHTS {fmt(med(lc))}   trackbed {fmt(med(oc))}   "
+              f"ours/LIG {fmt(ratio, '.2f')}")
 
     print("\nTargets (issue 3): ours/LIGGGHTS >= 1.5 on 1 thread; ours 1 -> 2 threads >= 1.8x")
     verdict = {}

@@ -1193,6 +1193,8 @@ void Engine::load(std::istream& in) {
   read_vec_expect(in, m.entry_force, ent.size(), "contact forces");
   read_vec_expect(in, m.touching, ent.size(), "contact flags");
   m.nlist.assign(std::move(off), std::move(ent), std::move(bp), builds, skin, settings_.periodic);
+  // A fresh epoch: boundaries must not keep candidate lists of the state before load().
+  m.epoch = next_epoch();
   compute_pair_geometry();
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];

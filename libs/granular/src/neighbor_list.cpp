@@ -93,11 +93,13 @@ void NeighborList::build(std::span<const Eigen::Vector3d> position, std::span<co
       if (box.periodic[a]) {
         origin[a] = box.lower[a];
         nc[a] = static_cast<int>(std::floor(len[a] / cell));
-        if (nc[a] < 3)
+        // Two cells suffice: the stencil then visits the other cell twice, with the two
+        // shifts, and since the box is at least twice the largest cut-off at most one image
+        // of a sphere lies within it (minimum image unique).
+        if (nc[a] < 2)
           throw std::invalid_argument(
-              fmt::format("NeighborList: periodic axis {} is {} m long, shorter than 3 cells of {} "
-                          "m (2 r_max + "
-                          "skin); enlarge the periodic box",
+              fmt::format("NeighborList: periodic axis {} is {} m long, shorter than 2 cells of {} "
+                          "m (2 r_max + skin); enlarge the periodic box",
                           a, len[a], cell));
         csize[a] = len[a] / nc[a];
       } else {
