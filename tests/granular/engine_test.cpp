@@ -272,3 +272,67 @@ TEST(SaveRestore, LoadedContactsWithStaticPlanesAreFound) {
   EXPECT_NEAR(-floor_b->force().z(), weight, 1e-3 * weight);
   EXPECT_GT(far.clump_state(0).position.z(), 0.009);
 }
+
+// The app's DEM box_settle scenario on the engine alone: 112 soft spheres (E = 50 MPa)
+// on a jittered lattice collapse into a 0.2 m x 0.2 m box with frictionless side walls,
+// Cundall local damping 0.3. Regression test for a kinetic-energy burst (~5 J) reported
+// near t = 2.4 s: the pack must stay at rest (no sphere spinning or flying up) and the
+// floor must carry the weight.
+TEST(BoxSettle, SlowPackStaysAtRestAndFloorCarriesWeight) {
+  EngineSettings es;
+  es.local_damping = 0.3;
+  es.threads = 1;
+  Engine eng(es);
+  Material soft;
+  soft.density = 2545;
+  soft.youngs_modulus = 5e7;
+  soft.poisson_ratio = 0.22;
+  soft.friction = 0.5;
+  soft.restitution = 0.3;
+  Material wall = soft;
+  wall.friction = 0.0;
+  eng.add_material(soft);
+  eng.add_material(wall);
+  const double r = 0.02, pitch = 2 * r * 1.05, jit = 0.02 * r;
+  const int tid = eng.add_template(ClumpTemplate::sphere(r, soft.density, 0));
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int iz = 0; iz < 7; ++iz)
+    for (int iy = 0; iy < 4; ++iy)
+      for (int ix = 0; ix < 4; ++ix) {
+        ClumpInit init;
+        init.position =
+            Eigen::Vector3d::Constant(r) + Eigen::Vector3d(ix * pitch, iy * pitch, iz * pitch);
+        for (int k = 0; k < 3; ++k) init.position[k] += jit * u(rng);
+        eng.add_clump(tid, init);
+      }
+  auto floor =
+      std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 0);
+  eng.add_boundary(floor);
+  const double side = 0.2;
+  eng.add_boundary(
+      std::make_shared<PlaneWall>("x0", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX(), 1));
+  eng.add_boundary(
+      std::make_shared<PlaneWall>("x1", Eigen::Vector3d(side, 0, 0), -Eigen::Vector3d::UnitX(), 1));
+  eng.add_boundary(
+      std::make_shared<PlaneWall>("y0", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY(), 1));
+  eng.add_boundary(
+      std::make_shared<PlaneWall>("y1", Eigen::Vector3d(0, side, 0), -Eigen::Vector3d::UnitY(), 1));
+  const double weight = 112 * 4.0 / 3.0 * M_PI * r * r * r * soft.density * 9.81;
+  const double dt = eng.time_step();
+  double ke_late = 0.0, w_late = 0.0, floor_dev = 0.0;
+  while (eng.time() < 3.0) {
+    eng.step(static_cast<std::int64_t>(std::llround(0.01 / dt)));
+    const Energies e = eng.energies();
+    if (eng.time() > 2.5) {
+      ke_late = std::max(ke_late, e.kinetic_translational + e.kinetic_rotational);
+      for (std::size_t c = 0; c < eng.clump_count(); ++c)
+        w_late = std::max(w_late, eng.clump_state(static_cast<int>(c)).angular_velocity.norm());
+      floor_dev = std::max(floor_dev, std::abs(-floor->force().z() - weight));
+    }
+  }
+  // A burst of 5 J is 1e9 times these bounds; at rest the pack holds ~1e-12 J.
+  EXPECT_LT(ke_late, 1e-6) << "J, after t = 2.5 s";
+  EXPECT_LT(w_late, 1e-2) << "rad/s, largest sphere spin after t = 2.5 s";
+  EXPECT_LT(floor_dev, 1e-4 * weight) << "N, floor force minus weight " << weight << " N";
+}
