@@ -11,6 +11,7 @@
 #include <limits>
 #include <ostream>
 #include <stdexcept>
+#include <type_traits>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -542,7 +543,7 @@ struct PairHit {
 // second pass runs the contact law on the hits only. 6 KiB of stack, L1-resident.
 constexpr std::int64_t kPairBatch = 128;
 
-template <class N, class D, class T, bool kEnergy, bool kPeriodic>
+template <class N, class D, class T, bool kEnergy, bool kPeriodic, bool kOneMaterial>
 void pair_loop(const PairLoopData& d, Eigen::Vector3d* __restrict f, Eigen::Vector3d* __restrict tq,
                Eigen::Vector3d* __restrict f_spill, Eigen::Vector3d* __restrict t_spill,
                std::int64_t i0, std::int64_t i1, double& elastic, double& dissipated) {
@@ -565,6 +566,7 @@ void pair_loop(const PairLoopData& d, Eigen::Vector3d* __restrict f, Eigen::Vect
   const std::array<double, 2>* __restrict geom = d.geom;
   const PairConstants* __restrict pair = d.pair;
   const std::size_t nmat = d.nmat;
+  const PairConstants p0 = pair[0];
   const double dt = d.dt;
   double el = 0.0, di = 0.0;
   PairHit hits[kPairBatch];
@@ -617,8 +619,12 @@ void pair_loop(const PairLoopData& d, Eigen::Vector3d* __restrict f, Eigen::Vect
       g.sqrt_effective_radius = geom[ee][0];
       g.effective_radius = g.sqrt_effective_radius * g.sqrt_effective_radius;
       g.effective_mass = geom[ee][1];
+      // One material (the common case): its constants stay in registers, no per-contact
+      // material lookups.
       const PairConstants& p =
-          pair[static_cast<std::size_t>(mat[ii]) * nmat + static_cast<std::size_t>(mat[j])];
+          kOneMaterial
+              ? p0
+              : pair[static_cast<std::size_t>(mat[ii]) * nmat + static_cast<std::size_t>(mat[j])];
       const ContactForce cf = contact_force<N, D, T>(p, g, hist[ee], dt);
       f[ii] += cf.force;
       tq[ii] += arm_i.cross(cf.force);
@@ -665,6 +671,7 @@ void Engine::compute_forces() {
                  n};
   const bool energy = settings_.track_energy;
   const bool periodic = settings_.periodic.any();
+  const bool one_material = materials_.size() == 1;
 
   // 1. Boundaries' narrow phases (one virtual call each, serial: a boundary may run its
   //    own parallel search), sorted by key, histories matched by a merge with the last
@@ -731,17 +738,26 @@ void Engine::compute_forces() {
         Eigen::Vector3d* tq = sphere_t_.data();
         Eigen::Vector3d* fs = m.tforce[tt].data();
         Eigen::Vector3d* ts = m.ttorque[tt].data();
-        if (periodic) {
-          if (energy)
-            pair_loop<N, D, T, true, true>(d, f, tq, fs, ts, i0, i1, el, di);
+        auto run = [&](auto energy_c, auto periodic_c, auto one_c) {
+          pair_loop<N, D, T, decltype(energy_c)::value, decltype(periodic_c)::value,
+                    decltype(one_c)::value>(d, f, tq, fs, ts, i0, i1, el, di);
+        };
+        auto with_one = [&](auto e, auto per) {
+          if (one_material)
+            run(e, per, std::true_type{});
           else
-            pair_loop<N, D, T, false, true>(d, f, tq, fs, ts, i0, i1, el, di);
-        } else {
-          if (energy)
-            pair_loop<N, D, T, true, false>(d, f, tq, fs, ts, i0, i1, el, di);
+            run(e, per, std::false_type{});
+        };
+        auto with_periodic = [&](auto e) {
+          if (periodic)
+            with_one(e, std::true_type{});
           else
-            pair_loop<N, D, T, false, false>(d, f, tq, fs, ts, i0, i1, el, di);
-        }
+            with_one(e, std::false_type{});
+        };
+        if (energy)
+          with_periodic(std::true_type{});
+        else
+          with_periodic(std::false_type{});
       }
       for (std::size_t b = 0; b < boundaries_.size(); ++b) {
         auto& bs = m.bstate[b];
