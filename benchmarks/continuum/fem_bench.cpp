@@ -11,6 +11,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <numbers>
 
@@ -183,5 +185,49 @@ void FemPlasticNewmarkStep(benchmark::State& state) {
       static_cast<double>(iterations) / static_cast<double>(std::max<long>(1, state.iterations()));
 }
 BENCHMARK(FemPlasticNewmarkStep)->Unit(benchmark::kMillisecond);
+
+/// The coupled track model's case: geostatic self-weight stresses first, then
+/// a crest pressure of arg kPa (ramped over 5 steps, then held) on the
+/// Drucker–Prager embankment over the elastic foundation, modified Newton with
+/// the reused elastic factorisation (tangent switch on), relative tolerance
+/// 1e-8. Arg 30: few points yield (the common case); 150: the embankment
+/// yields widely.
+void FemPlasticNewmarkStepModified(benchmark::State& state) {
+  tc::Model model = reference_model(true);
+  const Eigen::VectorXd gravity = tc::geostatic_initialize(model, {0, 0, -9.81});
+  Eigen::VectorXd top = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
+  model.add_face_pressure(model.face_set("embankment_top"),
+                          1e3 * static_cast<double>(state.range(0)), top);
+  tc::DynamicOptions opt;
+  opt.newton.modified = true;
+  opt.newton.max_iterations = 60;
+  tc::Newmark nm(model, opt);
+  nm.set_load([&](double t, Eigen::VectorXd& f) { f = gravity + std::min(1.0, t / 0.005) * top; });
+  nm.initialize();
+  const double dt = 1e-3;
+  for (int i = 0; i < 6; ++i) nm.step(dt);
+  long iterations = 0, tangent = 0;
+  for (auto _ : state) {
+    const auto rep = nm.step(dt);
+    iterations += rep.iterations;
+    tangent += rep.tangent_iterations;
+    if (std::getenv("TRACKBED_FEM_PRINT_RESIDUALS")) {
+      for (const double r : rep.residual_norms) std::fprintf(stderr, " %.3e", r);
+      std::fprintf(stderr, "  (%d tangent)\n", rep.tangent_iterations);
+    }
+  }
+  int plastic = 0;
+  for (const auto& p : model.material_points()) plastic += p.eq_plastic_strain > 0.0;
+  set_counters(state, model);
+  const double n = static_cast<double>(std::max<long>(1, state.iterations()));
+  state.counters["yielded_points"] = plastic;
+  state.counters["newton_its/step"] = static_cast<double>(iterations) / n;
+  state.counters["tangent_its/step"] = static_cast<double>(tangent) / n;
+}
+BENCHMARK(FemPlasticNewmarkStepModified)
+    ->Arg(30)
+    ->Arg(150)
+    ->ArgName("kPa")
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace

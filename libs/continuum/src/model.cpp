@@ -61,9 +61,9 @@ Mat3x20 element_coords(const Mesh& mesh, std::int32_t e) {
 
 /// Jacobian J_kj = dx_j / dxi_k = dN (3x20) * X^T; returns dN/dx (3x20) and det J.
 inline double physical_derivatives(const Mat3x20& dn, const Mat3x20& x, Mat3x20& dndx) {
-  const Eigen::Matrix3d j = dn * x.transpose();
+  const Eigen::Matrix3d j = dn.lazyProduct(x.transpose());
   const double det = j.determinant();
-  dndx = j.inverse() * dn;
+  dndx.noalias() = j.inverse().lazyProduct(dn);
   return det;
 }
 
@@ -237,6 +237,10 @@ Model::Model(Mesh mesh, std::vector<Region> regions, ModelOptions options)
       throw std::invalid_argument(fmt::format(
           "Model: region {} density must be >= 0 kg/m^3, got {}", r, regions_[r].density));
     linear_ = linear_ && continuum::is_linear(regions_[r].material);
+    if (continuum::is_linear(regions_[r].material) &&
+        std::find(mesh_.element_block.begin(), mesh_.element_block.end(),
+                  static_cast<std::int32_t>(r)) != mesh_.element_block.end())
+      has_linear_blocks_ = true;
     symmetric_ = symmetric_ && symmetric_tangent(regions_[r].material);
   }
   if (!(options_.min_jacobian_ratio >= 0.0 && options_.min_jacobian_ratio < 1.0))
@@ -276,7 +280,7 @@ void Model::check_geometry() const {
     double dmin = std::numeric_limits<double>::max(), dmax = 0.0;
     std::size_t qmin = 0;
     for (std::size_t q = 0; q < samples.size(); ++q) {
-      const double det = (samples[q] * x.transpose()).determinant();
+      const double det = Eigen::Matrix3d(samples[q].lazyProduct(x.transpose())).determinant();
       dmax = std::max(dmax, det);
       if (det < dmin || std::isnan(det)) {
         dmin = det;
@@ -415,7 +419,7 @@ void Model::assemble_mass() const {
       const Mat3x20 x = element_coords(mesh_, e);
       Eigen::Matrix<double, 20, 20> m = Eigen::Matrix<double, 20, 20>::Zero();
       for (std::size_t q = 0; q < 27; ++q) {
-        const double det = (t.dn[q] * x.transpose()).determinant();
+        const double det = Eigen::Matrix3d(t.dn[q].lazyProduct(x.transpose())).determinant();
         m.noalias() += t.n[q] * t.n[q].transpose() * (rho * t.w[q] * det);
       }
       const std::int32_t* sc = scatter_.data() + static_cast<std::size_t>(e) * 400;
@@ -465,6 +469,13 @@ const SparseMatrix& Model::elastic_stiffness() {
 }
 
 void Model::evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMatrix* tangent) {
+  materialize_linear_points();
+  evaluate_elements(colours_, u, f_int, tangent, true);
+}
+
+void Model::evaluate_elements(const std::vector<std::vector<std::int32_t>>& colours,
+                              const Eigen::VectorXd& u, Eigen::VectorXd& f_int,
+                              SparseMatrix* tangent, bool zero_tangent) const {
   const auto ndof = static_cast<Eigen::Index>(dof_count());
   if (u.size() != ndof)
     throw std::invalid_argument(
@@ -474,11 +485,12 @@ void Model::evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMat
   if (tangent) {
     if (tangent->nonZeros() != pattern_.nonZeros() || tangent->rows() != ndof)
       detail::zero_like(pattern_, *tangent);
-    std::fill(tangent->valuePtr(), tangent->valuePtr() + tangent->nonZeros(), 0.0);
+    else if (zero_tangent)
+      std::fill(tangent->valuePtr(), tangent->valuePtr() + tangent->nonZeros(), 0.0);
     values = tangent->valuePtr();
   }
   const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
-  for (const auto& elems : colours_) {
+  for (const auto& elems : colours) {
     const auto count = static_cast<std::ptrdiff_t>(elems.size());
 #pragma omp parallel for schedule(static) if (count >= kMinParallelElements)
     for (std::ptrdiff_t k = 0; k < count; ++k) {
@@ -508,14 +520,125 @@ void Model::evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMat
       for (int i = 0; i < 20; ++i)
         f_int.segment<3>(3 * static_cast<Eigen::Index>(conn[static_cast<std::size_t>(i)])) +=
             fe.segment<3>(3 * i);
-      if (kp) {
-        scatter_add(ke, e, values);
-      }
+      if (kp) scatter_add(ke, e, values);
     }
   }
 }
 
+void Model::build_linear_split() {
+  if (split_ready_) return;
+  std::vector<std::vector<std::int32_t>> lin, nl;
+  for (const auto& elems : colours_) {
+    lin.emplace_back();
+    nl.emplace_back();
+    for (const auto e : elems)
+      (continuum::is_linear(
+           regions_[static_cast<std::size_t>(mesh_.element_block[static_cast<std::size_t>(e)])]
+               .material)
+           ? lin.back()
+           : nl.back())
+          .push_back(e);
+  }
+  for (auto* v : {&lin, &nl})
+    v->erase(std::remove_if(v->begin(), v->end(), [](const auto& c) { return c.empty(); }),
+             v->end());
+  linear_colours_ = std::move(lin);
+  nonlinear_colours_ = std::move(nl);
+  // K of the linear elements on the full pattern (the start of every tangent),
+  // and compressed for the matrix-vector product of their internal force.
+  detail::zero_like(pattern_, linear_k_);
+  const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
+  double* values = linear_k_.valuePtr();
+  for (const auto& elems : linear_colours_) {
+    const auto count = static_cast<std::ptrdiff_t>(elems.size());
+#pragma omp parallel for schedule(static) if (count >= kMinParallelElements)
+    for (std::ptrdiff_t k = 0; k < count; ++k) {
+      const auto e = elems[static_cast<std::size_t>(k)];
+      const Mat3x20 x = element_coords(mesh_, e);
+      const Vec60 ue = Vec60::Zero();
+      Mat60 ke;
+      const auto& law =
+          regions_[static_cast<std::size_t>(mesh_.element_block[static_cast<std::size_t>(e)])]
+              .material;
+      std::visit(
+          [&](const auto& l) {
+            if (ng == 27)
+              element_kernel(l, table27(), x, ue, nullptr, nullptr, nullptr, &ke, true);
+            else
+              element_kernel(l, table8(), x, ue, nullptr, nullptr, nullptr, &ke, true);
+          },
+          law);
+      scatter_add(ke, e, values);
+    }
+  }
+  // Drop the columns/rows that only nonlinear elements touch (exact zeros).
+  std::vector<std::uint8_t> touched(node_count(), 0);
+  for (const auto& elems : linear_colours_)
+    for (const auto e : elems)
+      for (const auto n : mesh_.elements[static_cast<std::size_t>(e)])
+        touched[static_cast<std::size_t>(n)] = 1;
+  linear_k_compressed_ = linear_k_;
+  linear_k_compressed_.prune([&](Eigen::Index r, Eigen::Index c, double) {
+    return touched[static_cast<std::size_t>(r / 3)] && touched[static_cast<std::size_t>(c / 3)];
+  });
+  split_ready_ = true;
+}
+
+const SparseMatrix& Model::linear_stiffness() {
+  build_linear_split();
+  return linear_k_;
+}
+
+const SparseMatrix& Model::linear_stiffness_compressed() {
+  build_linear_split();
+  return linear_k_compressed_;
+}
+
+void Model::evaluate_linear(const Eigen::VectorXd& u, Eigen::VectorXd& f_lin) {
+  build_linear_split();
+  materialize_linear_points();
+  evaluate_elements(linear_colours_, u, f_lin, nullptr, true);
+}
+
+void Model::evaluate_nonlinear(const Eigen::VectorXd& u, Eigen::VectorXd& f_nl,
+                               SparseMatrix* tangent) {
+  build_linear_split();
+  if (tangent) {
+    if (tangent->nonZeros() != linear_k_.nonZeros() || tangent->rows() != linear_k_.rows())
+      detail::zero_like(pattern_, *tangent);
+    std::copy(linear_k_.valuePtr(), linear_k_.valuePtr() + linear_k_.nonZeros(),
+              tangent->valuePtr());
+  }
+  evaluate_elements(nonlinear_colours_, u, f_nl, tangent, false);
+}
+
+void Model::defer_linear_points(const Eigen::VectorXd& u) {
+  if (u.size() != static_cast<Eigen::Index>(dof_count()))
+    throw std::invalid_argument("Model::defer_linear_points: u must have dof_count() entries");
+  build_linear_split();
+  deferred_u_ = u;
+  deferred_ = !linear_colours_.empty();
+}
+
+void Model::materialize_linear_points() const {
+  if (!deferred_) return;
+  deferred_ = false;
+  // The linear elements' states at deferred_u_ from their committed ones
+  // (exact for linear elasticity whatever committed state they start from).
+  Eigen::VectorXd f;
+  evaluate_elements(linear_colours_, deferred_u_, f, nullptr, true);
+  const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
+  for (const auto& elems : linear_colours_)
+    for (const auto e : elems) {
+      const std::size_t b = static_cast<std::size_t>(e) * ng;
+      std::copy(trial_.begin() + static_cast<std::ptrdiff_t>(b),
+                trial_.begin() + static_cast<std::ptrdiff_t>(b + ng),
+                committed_.begin() + static_cast<std::ptrdiff_t>(b));
+    }
+}
+
 void Model::reset_strains_keep_stress() {
+  materialize_linear_points();
   for (auto* v : {&committed_, &trial_})
     for (auto& p : *v) {
       p.strain.setZero();
@@ -526,6 +649,7 @@ void Model::reset_strains_keep_stress() {
 }
 
 void Model::set_initial_stress(const Voigt& stress, int block) {
+  materialize_linear_points();
   const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
   for (std::size_t e = 0; e < mesh_.elements.size(); ++e) {
     if (block >= 0 && mesh_.element_block[e] != block) continue;
@@ -603,7 +727,8 @@ void Model::add_gravity(const Eigen::Vector3d& g, Eigen::VectorXd& f) const {
     const Mat3x20 x = element_coords(mesh_, static_cast<std::int32_t>(e));
     Eigen::Matrix<double, 20, 1> w = Eigen::Matrix<double, 20, 1>::Zero();
     for (std::size_t q = 0; q < 27; ++q)
-      w += t.n[q] * (rho * t.w[q] * (t.dn[q] * x.transpose()).determinant());
+      w += t.n[q] *
+           (rho * t.w[q] * Eigen::Matrix3d(t.dn[q].lazyProduct(x.transpose())).determinant());
     for (int i = 0; i < 20; ++i)
       f.segment<3>(3 * static_cast<Eigen::Index>(mesh_.elements[e][static_cast<std::size_t>(i)])) +=
           w[i] * g;
@@ -753,13 +878,13 @@ std::vector<T> recover(const Mesh& mesh, const std::vector<MaterialPoint>& pts, 
 
 std::vector<Voigt> Model::nodal_stress() const {
   return recover<Voigt>(
-      mesh_, committed_, gauss_per_element_, [](const MaterialPoint& p) { return p.stress; },
+      mesh_, material_points(), gauss_per_element_, [](const MaterialPoint& p) { return p.stress; },
       Voigt::Zero());
 }
 
 std::vector<double> Model::nodal_eq_plastic_strain() const {
   return recover<double>(
-      mesh_, committed_, gauss_per_element_,
+      mesh_, material_points(), gauss_per_element_,
       [](const MaterialPoint& p) { return p.eq_plastic_strain; }, 0.0);
 }
 

@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <istream>
@@ -115,10 +116,17 @@ void Newmark::initialize(double t0, const Eigen::VectorXd& u0, const Eigen::Vect
       state_.v[static_cast<Eigen::Index>(i)] = 0.0;
     }
   (void)model_.elastic_stiffness();  // assemble once (damping, linear steps)
-  model_.evaluate(state_.u, state_.f_int, nullptr);
-  model_.commit();
   state_.linear_u = state_.u;
-  state_.linear_f = state_.f_int;
+  if (split()) {
+    Eigen::VectorXd f_nl;
+    model_.evaluate_linear(state_.u, state_.linear_f);
+    model_.evaluate_nonlinear(state_.u, f_nl, nullptr);
+    state_.f_int = state_.linear_f + f_nl;
+  } else {
+    model_.evaluate(state_.u, state_.f_int, nullptr);
+    state_.linear_f = state_.f_int;
+  }
+  model_.commit();
   external(t0, state_.f_ext);
   Eigen::VectorXd cv;
   damping_times(state_.v, cv);
@@ -138,6 +146,22 @@ void Newmark::initialize(double t0, const Eigen::VectorXd& u0, const Eigen::Vect
   }
   factor_dt_ = -1.0;
   initialized_ = true;
+}
+
+bool Newmark::split() const {
+  return options_.split_linear && !model_.is_linear() && model_.has_linear_blocks();
+}
+
+void Newmark::internal_force(const Eigen::VectorXd& u, Eigen::VectorXd& f, SparseMatrix* kt) {
+  if (model_.is_linear()) {
+    f = state_.linear_f + model_.elastic_stiffness() * (u - state_.linear_u);
+  } else if (split()) {
+    model_.evaluate_nonlinear(u, f, kt);
+    f.noalias() += model_.linear_stiffness_compressed() * (u - state_.linear_u);
+    f += state_.linear_f;
+  } else {
+    model_.evaluate(u, f, kt);
+  }
 }
 
 StepReport Newmark::step(double dt) {
@@ -177,15 +201,20 @@ StepReport Newmark::step(double dt) {
   SparseMatrix kt, j;
   StepReport rep;
   rep.load_factor = t1;
-  double energy0 = 0.0;
+  double energy0 = 0.0, rn_prev = 0.0;
+  // Full Newton: the tangent in every iteration. Modified Newton: the reused
+  // elastic factor, until its linear rate predicts too many iterations.
+  bool tangent = !modified;
+  const int switch_after = options_.newton.tangent_switch_iterations;
+  // Broyden history (Kelley, Iterative Methods for Linear and Nonlinear
+  // Equations, SIAM 1995, §7.3 brsol, full steps): the steps s_k and |s_k|^2.
+  const bool broyden = modified && !linear && options_.newton.broyden;
+  std::vector<Eigen::VectorXd> steps;
+  std::vector<double> step_norms2;
   for (int it = 0;; ++it) {
     a1 = c0 * (u - un - dt * vn) - (0.5 / beta - 1.0) * an;
     v1 = vn + dt * ((1.0 - gamma) * an + gamma * a1);
-    if (linear) {
-      f_int = state_.linear_f + k0 * (u - state_.linear_u);
-    } else {
-      model_.evaluate(u, f_int, modified ? nullptr : &kt);
-    }
+    internal_force(u, f_int, tangent && !linear ? &kt : nullptr);
     damping_times((1.0 - af) * v1 + af * vn, cv);
     const Eigen::VectorXd inertia = m * ((1.0 - am) * a1 + am * an);
     const Eigen::VectorXd fint_alpha = (1.0 - af) * f_int + af * state_.f_int;
@@ -196,13 +225,13 @@ StepReport Newmark::step(double dt) {
     if (!std::isfinite(rn))
       throw std::runtime_error(fmt::format("Newmark: non-finite residual at t = {} s", t1));
     const double ref = std::max({f_alpha.norm(), inertia.norm(), fint_alpha.norm(), 1e-300});
+    const double tol = options_.newton.residual_tolerance * ref;
     const bool energy_ok = options_.newton.energy_tolerance <= 0.0 || rep.energy_norms.empty() ||
                            rep.energy_norms.back() <= options_.newton.energy_tolerance * energy0;
     // A linear model is solved exactly by one direct solve; its residual after
     // that is round-off (recorded, not tested: it can exceed a relative
     // tolerance when the solution decays towards zero).
-    if ((rn <= options_.newton.residual_tolerance * ref && (energy_ok || linear)) || rn == 0.0 ||
-        (linear && it == 1)) {
+    if ((rn <= tol && (energy_ok || linear)) || rn == 0.0 || (linear && it == 1)) {
       rep.converged = true;
       break;
     }
@@ -211,22 +240,66 @@ StepReport Newmark::step(double dt) {
           "Newmark: Newton did not converge at t = {} s in {} iterations (residual {:.3e} N, "
           "reference {:.3e} N); reduce dt or raise NewtonOptions::max_iterations",
           t1, it, rn, ref));
-    if (!modified) {
+    if (modified && !linear && !tangent && switch_after > 0 && it >= (broyden ? 3 : 2)) {
+      // Linear convergence at rate q = r_k / r_{k-1}: about
+      // log(tol / r_k) / log(q) more iterations.
+      const double q = rn / rn_prev;
+      const bool slow = q >= 1.0 || (rn > tol && std::log(tol / rn) / std::log(q) > switch_after);
+      if (slow) {
+        tangent = true;
+        internal_force(u, f_int, &kt);  // same trial state, now with its tangent
+      }
+    }
+    rn_prev = rn;
+    SparseFactorization* solver = &factor_;
+    if (tangent && !linear) {
       combine(m, cm, k0, ck0, j);
       const double* kv = kt.valuePtr();
       double* jv = j.valuePtr();
       for (Eigen::Index i = 0; i < j.nonZeros(); ++i) jv[i] += (1.0 - af) * kv[i];
-      factor_.factorize(j, c, model_.symmetric());
-      factor_dt_ = -1.0;  // the reused factor is gone
+      if (modified) {
+        tangent_factor_.factorize(j, c, model_.symmetric());
+        solver = &tangent_factor_;
+      } else {
+        factor_.factorize(j, c, model_.symmetric());
+        factor_dt_ = -1.0;  // the reused factor is gone
+      }
+      ++rep.tangent_iterations;
     }
-    const Eigen::VectorXd du = factor_.solve(r);
+    Eigen::VectorXd du = solver->solve(r);
+    if (broyden && !tangent) {
+      // du = -B0^-1 F (F = -r); the inverse of the Broyden-updated matrix
+      // applied to F through the stored steps.
+      if (static_cast<int>(steps.size()) >= std::max(1, options_.newton.broyden_memory)) {
+        steps.clear();
+        step_norms2.clear();
+      }
+      const std::size_t n = steps.size();
+      if (n > 0) {
+        for (std::size_t k = 0; k + 1 < n; ++k)
+          du += steps[k + 1] * (steps[k].dot(du) / step_norms2[k]);
+        const double denom = 1.0 - steps[n - 1].dot(du) / step_norms2[n - 1];
+        if (std::abs(denom) > 1e-8) {
+          du /= denom;
+        } else {  // degenerate update: restart from the plain direction
+          du = solver->solve(r);
+          steps.clear();
+          step_norms2.clear();
+        }
+      }
+      steps.push_back(du);
+      step_norms2.push_back(du.squaredNorm());
+    }
     u += du;
     const double energy = std::abs(du.dot(r));
     if (rep.energy_norms.empty()) energy0 = energy;
     rep.energy_norms.push_back(energy);
     rep.iterations = it + 1;
   }
-  if (!linear) model_.commit();
+  if (!linear) {
+    model_.commit();
+    if (split()) model_.defer_linear_points(u);
+  }
   state_.u = u;
   state_.v = v1;
   state_.a = a1;

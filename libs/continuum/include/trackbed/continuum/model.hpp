@@ -80,6 +80,8 @@ class Model {
   [[nodiscard]] int gauss_points_per_element() const { return gauss_per_element_; }
   /// True if every region is linear elastic.
   [[nodiscard]] bool is_linear() const { return linear_; }
+  /// True if some element has a linear-elastic material.
+  [[nodiscard]] bool has_linear_blocks() const { return has_linear_blocks_; }
   /// True if every region's tangent is symmetric.
   [[nodiscard]] bool symmetric() const { return symmetric_; }
 
@@ -127,6 +129,30 @@ class Model {
   /// if `tangent` is non-null, the consistent tangent stiffness on the pattern.
   /// OpenMP over element colours (race-free, deterministic).
   void evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMatrix* tangent);
+
+  // ---- split evaluation (linear-elastic blocks by a matrix-vector product) --
+  /// Stiffness [N/m] of the linear-elastic elements only, on the pattern
+  /// (assembled once, lazily). Their internal force is linear in u, so solvers
+  /// may evaluate it as f(u_ref) + K_lin (u - u_ref) without the Gauss loop.
+  [[nodiscard]] const SparseMatrix& linear_stiffness();
+  /// The same with only the structurally nonzero entries (rows and columns of
+  /// nodes of linear elements): the operand of the matrix-vector product.
+  [[nodiscard]] const SparseMatrix& linear_stiffness_compressed();
+  /// Internal force [N] of the linear-elastic elements only; updates their
+  /// trial Gauss-point states (full Gauss loop over those elements).
+  void evaluate_linear(const Eigen::VectorXd& u, Eigen::VectorXd& f_lin);
+  /// Internal force [N] of the nonlinear-material elements only (their trial
+  /// states updated, the linear elements' left alone) and, if `tangent` is
+  /// non-null, the consistent tangent of the WHOLE model, K_lin +
+  /// K_nonlinear(u), on the pattern. evaluate_linear + evaluate_nonlinear give
+  /// evaluate() to round-off.
+  void evaluate_nonlinear(const Eigen::VectorXd& u, Eigen::VectorXd& f_nl, SparseMatrix* tangent);
+  /// Records that the committed state of the linear-elastic elements is the one
+  /// at displacement u [m] (a solver that used evaluate_nonlinear commits this
+  /// way); their Gauss-point states are computed when next read
+  /// (material_points(), nodal_stress(), evaluate(), ...).
+  void defer_linear_points(const Eigen::VectorXd& u);
+
   /// Makes the trial state the committed one (end of a converged step).
   void commit() { committed_ = trial_; }
   /// Discards the trial state (step cut-back).
@@ -140,9 +166,17 @@ class Model {
 
   // ---- state and output ----------------------------------------------------
   /// Committed Gauss-point states, element-major (element * gauss_points_per_element() + q).
-  [[nodiscard]] const std::vector<MaterialPoint>& material_points() const { return committed_; }
+  /// (Deferred linear-element states, see defer_linear_points(), are computed
+  /// first: the call is not thread-safe.)
+  [[nodiscard]] const std::vector<MaterialPoint>& material_points() const {
+    materialize_linear_points();
+    return committed_;
+  }
   /// Mutable committed states (restore of a saved state).
-  [[nodiscard]] std::vector<MaterialPoint>& material_points_mutable() { return committed_; }
+  [[nodiscard]] std::vector<MaterialPoint>& material_points_mutable() {
+    materialize_linear_points();
+    return committed_;
+  }
   /// Physical coordinates of every Gauss point (same order as material_points()).
   [[nodiscard]] std::vector<Eigen::Vector3d> gauss_point_positions() const;
   /// Nodal recovery of the committed Gauss-point stress [Pa]: per element a
@@ -165,6 +199,11 @@ class Model {
   void check_geometry() const;
   void build_pattern();
   void assemble_mass() const;
+  void evaluate_elements(const std::vector<std::vector<std::int32_t>>& colours,
+                         const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMatrix* tangent,
+                         bool zero_tangent) const;
+  void build_linear_split();
+  void materialize_linear_points() const;
   /// values[pattern index] += ke for element e (block scatter map).
   void scatter_add(const Eigen::Matrix<double, 60, 60>& ke, std::int32_t e, double* values) const;
   template <class Visitor>
@@ -176,6 +215,7 @@ class Model {
   int gauss_per_element_ = 27;
   bool linear_ = true;
   bool symmetric_ = true;
+  bool has_linear_blocks_ = false;
   std::vector<std::uint8_t> constrained_;
   Eigen::VectorXd prescribed_;
   SparseMatrix pattern_, elastic_;
@@ -185,8 +225,13 @@ class Model {
   /// Per element and node pair (a, b) (index 20 b + a): offset 3k of node a's
   /// rows inside node b's pattern columns.
   std::vector<std::int32_t> scatter_;
-  std::vector<std::vector<std::int32_t>> colours_;  ///< elements per colour
-  std::vector<MaterialPoint> committed_, trial_;
+  std::vector<std::vector<std::int32_t>> colours_;        ///< elements per colour
+  mutable std::vector<MaterialPoint> committed_, trial_;  ///< mutable: deferred linear states
+  bool split_ready_ = false;
+  std::vector<std::vector<std::int32_t>> linear_colours_, nonlinear_colours_;
+  SparseMatrix linear_k_, linear_k_compressed_;
+  mutable Eigen::VectorXd deferred_u_;
+  mutable bool deferred_ = false;
 };
 
 }  // namespace trackbed::continuum

@@ -61,6 +61,12 @@ struct DynamicOptions {
   NewmarkScheme scheme = NewmarkScheme::average_acceleration();  ///< time integrator
   RayleighDamping damping;                                       ///< damping
   NewtonOptions newton;                                          ///< Newton controls
+  /// Models with both linear-elastic and nonlinear blocks: the linear blocks'
+  /// internal force is f_lin(u_0) + K_lin (u - u_0) (one sparse matrix-vector
+  /// product) and only the nonlinear elements run the Gauss-point loop; their
+  /// Gauss-point states are computed when read (Model::defer_linear_points).
+  /// Equal to the full evaluation to round-off (tested to 1e-12).
+  bool split_linear = true;
 };
 
 /// Full dynamic solver state (save / restore is bit-exact).
@@ -71,7 +77,9 @@ struct DynamicState {
   Eigen::VectorXd f_ext, f_int;  ///< external / internal force at t [N]
   Eigen::VectorXd extra_force;   ///< coupling force for the next step [N]
   /// Linear models: f_int(u) = linear_f + K_0 (u - linear_u), the reference
-  /// point of the matrix-vector evaluation of the internal force.
+  /// point of the matrix-vector evaluation of the internal force; split
+  /// (mixed) models: the same for the linear blocks' part (linear_f = their
+  /// internal force at linear_u).
   Eigen::VectorXd linear_u, linear_f;
   std::vector<MaterialPoint> points;  ///< committed Gauss-point states
 };
@@ -116,7 +124,9 @@ class Newmark {
   /// The options.
   [[nodiscard]] const DynamicOptions& options() const { return options_; }
   /// Number of numeric factorisations so far.
-  [[nodiscard]] long factorizations() const { return factor_.factorizations(); }
+  [[nodiscard]] long factorizations() const {
+    return factor_.factorizations() + tangent_factor_.factorizations();
+  }
 
   /// Linear models skip the element loop in steps (f_int = K_0 u by sparse
   /// matrix-vector product); this brings the model's Gauss-point states up to
@@ -140,8 +150,12 @@ class Newmark {
   LoadFunction load_;
   Eigen::VectorXd extra_;
   DynamicState state_;
+  /// f_int(u) into f (and the tangent if kt): linear, split or full evaluation.
+  void internal_force(const Eigen::VectorXd& u, Eigen::VectorXd& f, SparseMatrix* kt);
+  [[nodiscard]] bool split() const;
   SparseFactorization factor_;
-  double factor_dt_ = -1.0;  ///< dt of the reused (linear/modified) factor
+  SparseFactorization tangent_factor_;  ///< modified Newton after a switch to the tangent
+  double factor_dt_ = -1.0;             ///< dt of the reused (linear/modified) factor
   bool initialized_ = false;
 };
 

@@ -24,6 +24,22 @@ struct NewtonOptions {
   /// iteration and step instead of refactorising the consistent tangent.
   bool modified = false;
   int max_cutbacks = 6;  ///< halvings of a load increment before giving up
+  /// Modified Newton in Newmark steps: when the observed linear rate
+  /// r_k / r_{k-1} predicts more than this many further iterations to reach the
+  /// tolerance (or the residual grows), the step switches to the consistent
+  /// tangent (full Newton, refactorised each iteration) for its remaining
+  /// iterations; the elastic factorisation is kept for the next steps. <= 0:
+  /// pure modified Newton. (A tangent factorisation of the reference mesh
+  /// costs about as much as 10 modified iterations.)
+  int tangent_switch_iterations = 10;
+  /// Modified Newton in Newmark steps: accelerate the iterations with the
+  /// reused elastic factor by Broyden's rank-one updates of the inverse Jacobian
+  /// (Kelley's brsol: the elastic factor is the initial matrix, the update
+  /// needs only the stored steps): superlinear instead of linear convergence
+  /// at one solve and a few vector operations per iteration; restarted after
+  /// `broyden_memory` updates. false: plain modified Newton.
+  bool broyden = true;
+  int broyden_memory = 20;  ///< stored steps before a restart (>= 1)
 };
 
 /// Convergence record of one load step / time step.
@@ -33,6 +49,9 @@ struct StepReport {
   bool converged = false;              ///< convergence reached
   std::vector<double> residual_norms;  ///< ||r_free|| before each iteration [N]
   std::vector<double> energy_norms;    ///< |du . r| of each iteration [J]
+  /// Iterations that used a consistent-tangent factorisation (full Newton, or
+  /// modified Newton after its switch).
+  int tangent_iterations = 0;
 };
 
 /// Linear static solve of a linear model: K u = f with the model's constraints
