@@ -277,3 +277,53 @@ TEST(FreeDofFactorization, MatchesSymmetricEliminationForEveryOrdering) {
   const Eigen::VectorXd x2 = reference2.solve(b2);
   EXPECT_LT((f.solve(b2) - x2).norm(), 1e-12 * x2.norm());
 }
+
+TEST(ExtraForce, HeldConstantEqualsAConstantLoadFromTheStart) {
+  // A linear column at rest; the force F on its top is (a) a load present
+  // from t = 0 (M a0 = F), (b) an extra force set before the first step and
+  // held constant (acceleration jump M^-1 F at t = 0): the same motion; (c) the
+  // default end-of-step sampling ramps it over the first step instead.
+  auto make = [] {
+    Model m(box_mesh(1, 1, 4, 0.5, 0.5, 4.0), {Region{LinearElastic{30e6, 0.0}, 2000.0}});
+    m.fix_node_set("zmin", {true, true, true});
+    m.fix_node_set("xmin", {true, false, false});
+    m.fix_node_set("xmax", {true, false, false});
+    m.fix_node_set("ymin", {false, true, false});
+    m.fix_node_set("ymax", {false, true, false});
+    return m;
+  };
+  Model ma = make(), mb = make(), mc = make();
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(ma.dof_count()));
+  ma.add_face_pressure(ma.face_set("zmax"), 1e5, f);
+  Newmark a(ma);
+  a.set_load([f](double, Eigen::VectorXd& out) { out = f; });
+  a.initialize();
+  DynamicOptions held;
+  held.extra_force_sampling = ExtraForceSampling::HeldConstant;
+  Newmark b(mb, held), c(mc);
+  b.initialize();
+  c.initialize();
+  for (int s = 0; s < 30; ++s) {
+    b.set_extra_force(f);
+    c.set_extra_force(f);
+    a.step(2e-4);
+    b.step(2e-4);
+    c.step(2e-4);
+    EXPECT_LT((a.displacement() - b.displacement()).norm(), 1e-10 * a.displacement().norm()) << s;
+    EXPECT_LT((a.velocity() - b.velocity()).norm(), 1e-10 * a.velocity().norm()) << s;
+  }
+  // The ramp of the default: half the first step's impulse is missing.
+  EXPECT_GT((a.displacement() - c.displacement()).norm(), 1e-3 * a.displacement().norm());
+  // Save/restore keeps the held force's bookkeeping: continuing is identical.
+  std::stringstream buf;
+  b.write(buf);
+  Model md = make();
+  Newmark d(md, held);
+  d.read(buf);
+  Eigen::VectorXd f2 = 0.5 * f;
+  b.set_extra_force(f2);
+  d.set_extra_force(f2);
+  b.step(2e-4);
+  d.step(2e-4);
+  EXPECT_TRUE((b.displacement().array() == d.displacement().array()).all());
+}

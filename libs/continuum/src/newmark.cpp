@@ -130,6 +130,8 @@ void Newmark::initialize(double t0, const Eigen::VectorXd& u0, const Eigen::Vect
   external(t0, state_.f_ext);
   Eigen::VectorXd cv;
   damping_times(state_.v, cv);
+  state_.extra_applied = extra_;
+  mass_factor_ = SparseFactorization();  // the constraints may have changed
   Eigen::VectorXd rhs = state_.f_ext + extra_ - cv - state_.f_int;
   zero_constrained(rhs, c);
   state_.a = Eigen::VectorXd::Zero(n);
@@ -184,6 +186,26 @@ StepReport Newmark::step(double dt) {
 
   Eigen::VectorXd f1;
   external(t1, f1);
+  if (options_.extra_force_sampling == ExtraForceSampling::HeldConstant) {
+    // The extra force changes at t_n: the acceleration there jumps so that the
+    // balance at t_n holds with the new force, M (a_n' - a_n) = f_new - f_old.
+    if (state_.extra_applied.size() != extra_.size()) state_.extra_applied = extra_;
+    Eigen::VectorXd jump = extra_ - state_.extra_applied;
+    zero_constrained(jump, c);
+    if (jump.cwiseAbs().maxCoeff() > 0.0) {
+      if (!mass_factor_.ready()) {
+        try {
+          mass_factor_.factorize(model_.mass(), c, true);
+        } catch (const std::runtime_error&) {
+          throw std::runtime_error(
+              "Newmark::step: the mass matrix is singular (a region with zero density?); "
+              "ExtraForceSampling::HeldConstant needs a positive definite mass");
+        }
+      }
+      state_.a += mass_factor_.solve(jump);
+    }
+    state_.extra_applied = extra_;
+  }
   const Eigen::VectorXd f_alpha = (1.0 - af) * f1 + af * state_.f_ext + extra_;
   const Eigen::VectorXd& un = state_.u;
   const Eigen::VectorXd& vn = state_.v;
@@ -305,6 +327,7 @@ StepReport Newmark::step(double dt) {
   state_.a = a1;
   state_.f_ext = f1;
   state_.f_int = f_int;
+  state_.extra_applied = extra_;
   state_.time = t1;
   ++state_.step;
   return rep;
@@ -334,12 +357,14 @@ void Newmark::restore(const DynamicState& s) {
   const auto n = extra_.size();
   if (s.u.size() != n || s.v.size() != n || s.a.size() != n || s.f_ext.size() != n ||
       s.f_int.size() != n || s.extra_force.size() != n || s.linear_u.size() != n ||
-      s.linear_f.size() != n || s.points.size() != model_.material_points().size())
+      s.linear_f.size() != n || (s.extra_applied.size() != 0 && s.extra_applied.size() != n) ||
+      s.points.size() != model_.material_points().size())
     throw std::invalid_argument(
         "Newmark::restore: the saved state does not belong to a model of this size");
   state_ = s;
   state_.points.clear();
   extra_ = s.extra_force;
+  if (state_.extra_applied.size() == 0) state_.extra_applied = extra_;
   model_.material_points_mutable() = s.points;
   model_.revert();
   (void)model_.elastic_stiffness();
@@ -348,7 +373,8 @@ void Newmark::restore(const DynamicState& s) {
 }
 
 namespace {
-constexpr char kMagic[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '1'};
+constexpr char kMagic[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '2'};
+constexpr char kMagicV1[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '1'};  // without extra_applied
 
 void put(std::ostream& o, const void* p, std::size_t n) {
   o.write(static_cast<const char*>(p), static_cast<std::streamsize>(n));
@@ -381,6 +407,7 @@ void Newmark::write(std::ostream& out) const {
   for (const auto* v :
        {&s.u, &s.v, &s.a, &s.f_ext, &s.f_int, &s.extra_force, &s.linear_u, &s.linear_f})
     put_vec(out, *v);
+  put_vec(out, s.extra_applied.size() ? s.extra_applied : s.extra_force);
   const std::int64_t np = static_cast<std::int64_t>(s.points.size());
   put(out, &np, sizeof np);
   for (const auto& p : s.points) {
@@ -397,7 +424,8 @@ void Newmark::write(std::ostream& out) const {
 void Newmark::read(std::istream& in) {
   char magic[8];
   get(in, magic, sizeof magic);
-  if (std::memcmp(magic, kMagic, sizeof magic) != 0)
+  const bool v1 = std::memcmp(magic, kMagicV1, sizeof magic) == 0;
+  if (!v1 && std::memcmp(magic, kMagic, sizeof magic) != 0)
     throw std::runtime_error("Newmark::read: not a trackbed FE state (bad magic)");
   DynamicState s;
   get(in, &s.time, sizeof s.time);
@@ -405,6 +433,7 @@ void Newmark::read(std::istream& in) {
   const auto n = static_cast<std::int64_t>(extra_.size());
   for (auto* v : {&s.u, &s.v, &s.a, &s.f_ext, &s.f_int, &s.extra_force, &s.linear_u, &s.linear_f})
     get_vec(in, *v, n);
+  if (!v1) get_vec(in, s.extra_applied, n);
   std::int64_t np = 0;
   get(in, &np, sizeof np);
   if (np != static_cast<std::int64_t>(model_.material_points().size()))

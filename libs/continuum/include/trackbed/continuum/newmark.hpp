@@ -56,6 +56,19 @@ struct RayleighDamping {
   double stiffness = 0.0;  ///< coefficient of K_0 [s]
 };
 
+/// How a step integrates the extra (coupling) force set before it.
+enum class ExtraForceSampling {
+  /// In the balance at t_{n+1} only (the default): with the trapezoidal rule
+  /// the step's impulse is dt (f_n + f_{n+1}) / 2, a ramp from the previous
+  /// step's extra force (coupling::FeLoadSampling::Trapezoidal).
+  EndOfStep,
+  /// Held constant over the step: the acceleration at t_n jumps by
+  /// M^-1 (f_new - f_old) (the mass factorised once and reused, one extra solve
+  /// per step whose force changed), so the step's impulse is dt f_new
+  /// (coupling::FeLoadSampling::HeldConstant).
+  HeldConstant,
+};
+
 /// Options of the dynamic solver.
 struct DynamicOptions {
   NewmarkScheme scheme = NewmarkScheme::average_acceleration();  ///< time integrator
@@ -67,6 +80,8 @@ struct DynamicOptions {
   /// Gauss-point states are computed when read (Model::defer_linear_points).
   /// Equal to the full evaluation to round-off (tested to 1e-12).
   bool split_linear = true;
+  /// How set_extra_force() forces enter a step (see ExtraForceSampling).
+  ExtraForceSampling extra_force_sampling = ExtraForceSampling::EndOfStep;
 };
 
 /// Full dynamic solver state (save / restore is bit-exact).
@@ -76,6 +91,9 @@ struct DynamicState {
   Eigen::VectorXd u, v, a;       ///< displacement [m], velocity [m/s], acceleration [m/s^2]
   Eigen::VectorXd f_ext, f_int;  ///< external / internal force at t [N]
   Eigen::VectorXd extra_force;   ///< coupling force for the next step [N]
+  /// Extra force in the balance of the acceleration a at t [N]
+  /// (ExtraForceSampling::HeldConstant bookkeeping; empty = extra_force).
+  Eigen::VectorXd extra_applied;
   /// Linear models: f_int(u) = linear_f + K_0 (u - linear_u), the reference
   /// point of the matrix-vector evaluation of the internal force; split
   /// (mixed) models: the same for the linear blocks' part (linear_f = their
@@ -155,6 +173,7 @@ class Newmark {
   [[nodiscard]] bool split() const;
   SparseFactorization factor_;
   SparseFactorization tangent_factor_;  ///< modified Newton after a switch to the tangent
+  SparseFactorization mass_factor_;     ///< M (free DOFs), for HeldConstant extra forces
   double factor_dt_ = -1.0;             ///< dt of the reused (linear/modified) factor
   bool initialized_ = false;
 };
