@@ -29,6 +29,8 @@ int run_cli(int argc, char** argv) {
   run->add_flag("--resume", run_opts.resume, "continue from the last checkpoint in --out");
   run->add_flag(
       "--no-figures", [&](std::int64_t) { run_opts.figures = false; }, "skip the PNG figures");
+  run->add_option("--cache", run_opts.cache_dir,
+                  "cache folder of the templates and settled packs (default: <out>/cache)");
   run->add_option("--stop-at", run_opts.stop_at_time,
                   "stop with a checkpoint at this simulated time [s] (testing restarts)");
 

@@ -59,13 +59,16 @@ std::string describe_scenario(const Scenario& s) {
       prev_s = sz;
       prev_p = ps;
     }
-    const double a = d50 / s.number("ballast.elongation"), c = d50 * s.number("ballast.flatness");
-    const double stone = std::numbers::pi / 6.0 * a * d50 * c;
+    const double b = d50 * s.number("ballast.size_factor");
+    const double a = b / s.number("ballast.elongation"), c = b * s.number("ballast.flatness");
+    // Solid volume of a grown clump: about 0.2 a b c (24-point hull ~0.41 abc,
+    // filled to ~0.64 by the grown spheres, smaller stones drawn more often).
+    const double stone = 0.2 * a * b * c;
     const double layer = 0.5 * (bb + bt) * h * w;
     const double clumps = std::round(layer * 0.58 / stone);
     spheres = clumps * n;
     // Sphere radius of the growth lattice, D = (1/4) cbrt(abc/N), grown about 2x.
-    r_min = 0.25 * std::cbrt(a * d50 * c / n);
+    r_min = 0.25 * std::cbrt(a * b * c / n);
     dem_mat = &s.material(s.string("ballast.material"));
     t += fmt::format(
         "ballast: {:.4g} m^3 layer, d50 {:.1f} mm, about {:.0f} clumps x {:.0f} spheres\n", layer,

@@ -239,6 +239,9 @@ class DemSimulation final : public Simulation {
   void summarize(RunSummary& sum) const override {
     sum.spheres = engine_.sphere_count();
     sum.clumps = engine_.clump_count();
+    sum.dem_mass_kg = 0.0;
+    for (std::size_t c = 0; c < engine_.clump_count(); ++c)
+      sum.dem_mass_kg += engine_.clump_state(static_cast<int>(c)).mass;
     sum.dem_steps = static_cast<std::uint64_t>(engine_.step_count());
     sum.dem_dt_s = dt_;
     sum.files.emplace_back("particles (ParaView)", "particles.pvd");

@@ -240,6 +240,7 @@ class TrackSimulation final : public Simulation {
   void summarize(RunSummary& sum) const override {
     sum.spheres = engine_.sphere_count();
     sum.clumps = engine_.clump_count();
+    sum.dem_mass_kg = pack_mass_;
     sum.elements = model_->mesh().elements.size();
     sum.dem_steps = static_cast<std::uint64_t>(engine_.step_count());
     sum.fe_steps = driver_->history().size();
@@ -260,7 +261,14 @@ class TrackSimulation final : public Simulation {
     }
     sum.plastic_zone_volume_m3 = vol;
     sum.plastic_zone_depth_m = depth;
-    sum.notes = notes_;
+    std::string notes = notes_;
+    if (interface_ && interface_->stats().unconverged > 0) {
+      notes += fmt::format(
+          "interface: {} sphere-face closest-point solves did not converge (faces folded by "
+          "large FE deformation; those contacts used the nearest point found); ",
+          interface_->stats().unconverged);
+    }
+    sum.notes = notes;
     sum.files.emplace_back("particles (ParaView)", "particles.pvd");
     sum.files.emplace_back("force chains (ParaView)", "force_chains.pvd");
     sum.files.emplace_back("substructure (ParaView)", "substructure.pvd");
@@ -290,7 +298,7 @@ class TrackSimulation final : public Simulation {
     std::ostringstream key;
     key << s_.integer("ballast.template_count") << ' ' << s_.integer("ballast.spheres_per_clump")
         << ' ' << s_.number("ballast.elongation") << ' ' << s_.number("ballast.flatness") << ' '
-        << s_.seed;
+        << s_.number("ballast.size_factor") << ' ' << s_.seed;
     const g::SieveGradation grading = gradation();
     for (double v : grading.sieve()) key << ' ' << v;
     for (double v : grading.passing()) key << ' ' << v;
@@ -306,6 +314,7 @@ class TrackSimulation final : public Simulation {
     g::ShapeStatistics stats;
     stats.elongation_mean = s_.number("ballast.elongation");
     stats.flatness_mean = s_.number("ballast.flatness");
+    stats.intermediate_per_sieve = s_.number("ballast.size_factor");
     library_ = g::generate_template_library(static_cast<int>(s_.integer("ballast.template_count")),
                                             gradation(), stats, params, s_.seed);
     library_.save(path.string());
@@ -360,6 +369,12 @@ class TrackSimulation final : public Simulation {
     emb_top_z_ = s_.number("geometry.foundation_height") + s_.number("geometry.embankment_height");
     c::DynamicOptions opt;
     opt.newton.modified = true;  // reuse the elastic factorisation (one per step size)
+    // The FE load is the DEM's sub-step average, noisy at the 1e-3 level: a
+    // residual of 1e-6 of the force scale is accurate far beyond it, and spares
+    // the modified Newton's slow linear tail on yielding steps.
+    opt.newton.residual_tolerance = 1e-6;
+    opt.newton.energy_tolerance = 1e-12;
+    opt.newton.max_iterations = 60;
     newmark_ = std::make_unique<c::Newmark>(*model_, opt);
     const Eigen::VectorXd fg = gravity_;
     newmark_->set_load([fg](double, Eigen::VectorXd& f) { f += fg; });
@@ -384,6 +399,7 @@ class TrackSimulation final : public Simulation {
     p.boundary_material = dem_material(s_.material("embankment"));
     p.local_damping = s_.number("ballast.local_damping");
     p.max_settle_time = std::max(0.05, s_.number("ballast.settle_duration"));
+    p.vibration_time = s_.number("ballast.vibration_duration");
     p.time_step_fraction = s_.time.dem_dt_factor;
     p.seed = s_.seed;
     p.threads = ctx_.threads;
@@ -404,9 +420,9 @@ class TrackSimulation final : public Simulation {
     std::ostringstream key;
     for (const auto& sh : library_.shapes) key << sh.volume << ' ';
     const auto pp = pack_params();
-    key << pp.local_damping << ' ' << pp.max_settle_time << ' ' << pp.seed << ' '
-        << pp.stone.friction << ' ' << pp.stone.youngs_modulus << ' ' << emb_top_z_ << ' '
-        << region().volume();
+    key << pp.local_damping << ' ' << pp.max_settle_time << ' ' << pp.vibration_time << ' '
+        << pp.seed << ' ' << pp.stone.friction << ' ' << pp.stone.youngs_modulus << ' '
+        << emb_top_z_ << ' ' << region().volume();
     const auto path = ctx_.cache_dir / (cache_key("pack", key.str()) + ".bin");
     if (s_.boolean("ballast.cache") && std::filesystem::exists(path)) {
       std::ifstream in(path, std::ios::binary);

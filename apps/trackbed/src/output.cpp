@@ -122,6 +122,7 @@ void write_summary_json(const std::filesystem::path& dir, const RunSummary& s) {
   j += fmt::format("  \"threads\": {},\n", s.threads);
   j += fmt::format("  \"spheres\": {},\n  \"clumps\": {},\n  \"elements\": {},\n", s.spheres,
                    s.clumps, s.elements);
+  j += fmt::format("  \"dem_mass_kg\": {},\n", json_num(s.dem_mass_kg));
   j += fmt::format("  \"dem_steps\": {},\n  \"fe_steps\": {},\n  \"dem_dt_s\": {},\n", s.dem_steps,
                    s.fe_steps, json_num(s.dem_dt_s));
   j += "  \"files\": {";

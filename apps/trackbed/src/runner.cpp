@@ -110,7 +110,7 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
                TRACKBED_VERSION, s.name, s.kind, s.file.string(), threads, out.string());
   if (s.load) spdlog::info("load: {}", s.load->describe());
 
-  SimulationContext ctx{out, out / "cache", threads};
+  SimulationContext ctx{out, o.cache_dir.empty() ? out / "cache" : o.cache_dir, threads};
   fs::create_directories(ctx.cache_dir);
   std::unique_ptr<Simulation> sim = make_simulation(s, ctx);
   ProgressLine progress(isatty(STDERR_FILENO) != 0 && !o.quiet);
@@ -273,6 +273,18 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
     summary.notes = e.what();
     finish("blow-up");
     return kRunBlowup;
+  } catch (const std::exception& e) {
+    // A solver failure mid-run (e.g. the FE Newton did not converge): keep
+    // what was computed (time series, frames, the last checkpoint) and say so.
+    csv.flush();
+    spdlog::error("{}", e.what());
+    spdlog::error(
+        "the run stopped at t = {:.6g} s; the outputs so far and the last checkpoint "
+        "({}) are kept",
+        sim->time(), ckpt_path.string());
+    summary.notes = e.what();
+    finish("failed");
+    return kRunFailed;
   }
   finish("completed");
   // Figures (issue 7 item 7) with Debian's matplotlib.

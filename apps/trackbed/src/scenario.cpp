@@ -154,8 +154,16 @@ std::shared_ptr<const TableSpec> build_schema() {
             2),
        num("elongation", "-", "mean intermediate/long axis ratio b/a", 0.7, 0.1, 1.0),
        num("flatness", "-", "mean short/intermediate axis ratio c/b", 0.7, 0.1, 1.0),
+       num("size_factor", "-",
+           "intermediate stone size b per sieve size (1: b = sieve size; the reference model's "
+           "1,727 clumps need 1.5, see docs/notes/clumps.md)",
+           1.0, 0.2, 5.0),
        num("settle_duration", "s", "settling time under gravity after pouring", 0.5, 0.0, 100.0),
        num("local_damping", "-", "Cundall local damping during pour and settle", 0.3, 0.0, 0.99),
+       num("vibration_duration", "s",
+           "vibration compaction of the poured bed (35 Hz, 0.8 g, as ballast stabilisers do) "
+           "before trimming; 0: none",
+           0.0, 0.0, 10.0),
        boolean("cache", "reuse a settled pack from the cache folder when inputs are unchanged",
                true),
        str("material", "material name of the stones", std::string("ballast"))});

@@ -298,6 +298,9 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
   bool any_inside = false;  // some face holds the centre's foot point (in range or not)
   Quad8NewtonOptions interior = options_.newton;
   interior.interior_only = true;
+  // A face folded by large FE deformation must not stop the run: its contact
+  // then uses the nearest point Newton found, and the event is counted.
+  interior.throw_on_failure = false;
   auto consider = [&](std::int32_t f, const Quad8ClosestPoint& cp) {
     const Eigen::Vector3d d = c - cp.point;
     const double sd = d.dot(cp.normal);
@@ -361,6 +364,7 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
         warm_face_[si] == f
             ? quad8_closest_point(xn, c, interior, Eigen::Vector2d(warm_s_[si], warm_t_[si]))
             : quad8_closest_point(xn, c, interior);
+    if (!cp.converged) ++buffer.unconverged;
     if (cp.inside) {
       any_inside = true;
       consider(f, cp);
@@ -378,7 +382,11 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
       const std::int32_t f = outside[k];
       const auto& nd = faces_[f].nodes;
       for (int m = 0; m < 8; ++m) xn[m] = x_[nd[m]];
-      consider(f, quad8_closest_point(xn, c, options_.newton));
+      Quad8NewtonOptions full = options_.newton;
+      full.throw_on_failure = false;
+      const Quad8ClosestPoint cp = quad8_closest_point(xn, c, full);
+      if (!cp.converged) ++buffer.unconverged;
+      consider(f, cp);
     }
   }
   if (nc == 0) {
@@ -485,6 +493,7 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
     buffers_[t].contacts.clear();
     buffers_[t].records.clear();
     buffers_[t].tests = 0;
+    buffers_[t].unconverged = 0;
     buffers_[t].error = nullptr;
   }
 #pragma omp parallel num_threads(threads) if (threads > 1)
@@ -507,6 +516,7 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
     out.insert(out.end(), buffers_[t].contacts.begin(), buffers_[t].contacts.end());
     records_.insert(records_.end(), buffers_[t].records.begin(), buffers_[t].records.end());
     stats_.narrow_phase_tests += buffers_[t].tests;
+    stats_.unconverged += buffers_[t].unconverged;
   }
   stats_.contacts = static_cast<std::int64_t>(records_.size());
 }

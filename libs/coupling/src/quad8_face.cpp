@@ -189,6 +189,7 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
       const double gs = res.dot(f.xs), gt = res.dot(f.xt);
       // First fundamental form (Gauss-Newton part) and full Hessian of |x - p|^2 / 2.
       const double g11 = f.xs.squaredNorm(), g12 = f.xs.dot(f.xt), g22 = f.xt.squaredNorm();
+
       double h11 = g11 + res.dot(xss), h12 = g12 + res.dot(xst), h22 = g22 + res.dot(xtt);
       if (!(h11 > 0.0 && h22 > 0.0 && h11 * h22 - h12 * h12 > 1e-12 * g11 * g22)) {
         h11 = g11;  // curvature terms make it indefinite: fall back to Gauss-Newton
@@ -247,6 +248,15 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
       }
     }
     converged = newton(2 * options.max_iterations);
+    if (!converged && std::abs(s) < 1.0 && std::abs(t) < 1.0) {
+      // Far from a curved face Newton's tail can be linear and slow: accept a
+      // stationary point where x - p is normal to the surface within 1e-9 rad
+      // (the closest point is then fixed to ~1e-9 of the distance).
+      const Frame f = frame(x, s, t);
+      const Eigen::Vector3d res = f.x - p;
+      converged = std::max(std::abs(res.dot(f.xs)) / f.xs.norm(),
+                           std::abs(res.dot(f.xt)) / f.xt.norm()) <= 1e-9 * res.norm();
+    }
   }
   const double itol = options.inside_tolerance;
   if (converged && std::abs(s) <= 1.0 + itol && std::abs(t) <= 1.0 + itol) {
@@ -255,6 +265,15 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
     r.point = quad8_point(x, r.s, r.t);
     r.normal = quad8_normal(x, r.s, r.t);
     r.inside = true;
+    return r;
+  }
+  if (!converged && std::abs(s) < 1.0 && std::abs(t) < 1.0 && !options.throw_on_failure) {
+    r.s = s;
+    r.t = t;
+    r.point = quad8_point(x, s, t);
+    r.normal = quad8_normal(x, s, t);
+    r.inside = true;
+    r.converged = false;
     return r;
   }
   if (!converged && std::abs(s) < 1.0 && std::abs(t) < 1.0) {

@@ -57,6 +57,7 @@ struct RunSummary {
   int threads = 1;                      ///< OpenMP threads
   std::uint64_t spheres = 0;            ///< spheres in the model
   std::uint64_t clumps = 0;             ///< clumps in the model
+  double dem_mass_kg = 0.0;             ///< mass of the DEM particles (the ballast) [kg]
   std::uint64_t elements = 0;           ///< FE elements
   std::uint64_t dem_steps = 0;          ///< DEM steps taken
   std::uint64_t fe_steps = 0;           ///< FE steps taken

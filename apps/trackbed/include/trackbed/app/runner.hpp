@@ -21,6 +21,9 @@ struct RunOptions {
   /// simulated time [s]; < 0: never. Used by the restart-equivalence test.
   double stop_at_time = -1.0;
   bool figures = true;  ///< allow the PNG step (also needs output.figures)
+  /// Cache of the expensive stages (templates, settled packs); empty: out_dir/cache.
+  /// Runs of the same model may share one.
+  std::filesystem::path cache_dir;
 };
 
 /// Exit codes of a run.

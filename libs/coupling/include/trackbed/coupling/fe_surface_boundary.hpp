@@ -136,6 +136,10 @@ struct FeSurfaceStats {
   std::int64_t rebuilds = 0;            ///< grid builds so far
   std::int64_t narrow_phase_tests = 0;  ///< sphere-face closest-point solves in the last call
   std::int64_t contacts = 0;            ///< contacts returned by the last find_contacts
+  /// Closest-point solves since construction that did not converge (folded
+  /// faces); their contacts used the nearest point found. Nonzero: refine the
+  /// FE mesh at the surface or reduce the load.
+  std::int64_t unconverged = 0;
 };
 
 /// The FE face set as a granular::Boundary (see the file comment).
@@ -224,6 +228,7 @@ class FeSurfaceBoundary final : public granular::Boundary {
     std::vector<granular::BoundaryContact> contacts;
     std::vector<Record> records;
     std::int64_t tests = 0;
+    std::int64_t unconverged = 0;
     std::exception_ptr error;
   };
   void update_face_boxes();

@@ -46,6 +46,10 @@ struct Quad8NewtonOptions {
   /// needs edge contacts only when no face holds the point inside saves the
   /// edge search for all the others.
   bool interior_only = false;
+  /// quad8_closest_point only: when Newton does not converge inside the face
+  /// (a folded or strongly dimpled face), return the nearest point found with
+  /// converged == false instead of throwing.
+  bool throw_on_failure = true;
 };
 
 /// Result of the in-plane inverse mapping, eqs (19)–(22).
@@ -80,6 +84,9 @@ struct Quad8ClosestPoint {
   /// point lies on an edge or corner, i.e. the point projects outside the face.
   bool inside = false;
   int iterations = 0;  ///< Newton iterations used
+  /// False only with Quad8NewtonOptions::throw_on_failure == false, when Newton
+  /// did not converge: (s, t) is then the nearest point found, not exact.
+  bool converged = true;
 };
 
 /// Closest point on the curved face of a point p, by Newton's method on the

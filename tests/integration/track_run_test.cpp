@@ -1,0 +1,124 @@
+// End to end: the coupled track model on a tiny scenario (issue 7): the
+// sleeper settles and keeps settling over the cycles, the support carries the
+// weights plus the load, every output is there, readable and finite, and a
+// run stopped and resumed equals the uninterrupted one byte for byte.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <regex>
+#include <string>
+
+#include "run_test_support.hpp"
+
+namespace trackbed::app::testing {
+namespace {
+
+constexpr double kG = 9.81;
+
+std::string tiny_track() {
+  return read_file(std::filesystem::path(TRACKBED_SOURCE_DIR) / "tests" / "integration" /
+                   "tiny_track.toml");
+}
+
+/// Files a .pvd collection names, relative to its folder.
+std::vector<std::string> pvd_files(const std::filesystem::path& pvd) {
+  std::vector<std::string> out;
+  const std::string text = read_file(pvd);
+  const std::regex file_re("file=\"([^\"]+)\"");
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), file_re);
+       it != std::sregex_iterator(); ++it) {
+    out.push_back((*it)[1].str());
+  }
+  return out;
+}
+
+TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
+  const auto dir = fresh_dir("tiny_track");
+  const Scenario s = write_scenario(dir, tiny_track());
+  RunOptions o;
+  o.quiet = true;
+  o.figures = false;
+  o.threads = 2;
+  o.cache_dir = dir / "cache";  // the split run reuses the pour
+  o.out_dir = dir / "straight";
+  RunSummary sum;
+  ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
+
+  // Settlement: positive and growing over the cycles; the substructure settles
+  // far less than the sleeper on the ballast.
+  ASSERT_EQ(sum.cycles, 2);
+  ASSERT_EQ(sum.sleeper_settlement_m.size(), 2u);
+  EXPECT_GT(sum.sleeper_settlement_m[0], 0.0);
+  EXPECT_GE(sum.sleeper_settlement_m[1], sum.sleeper_settlement_m[0]);
+  EXPECT_GT(sum.embankment_settlement_m[1], 0.0);
+  EXPECT_LT(sum.embankment_settlement_m[1], sum.sleeper_settlement_m[1]);
+  EXPECT_LT(std::abs(sum.foundation_settlement_m[1]), sum.embankment_settlement_m[1]);
+  EXPECT_GT(sum.dem_mass_kg, 0.5);
+
+  // Every row finite; the time averages over the two cycles balance (the
+  // momentum of the sleeper and the ballast is the same small value at both
+  // ends, so the average inertia force vanishes): FE support reaction = FE
+  // weight + ballast weight + sleeper weight + mean load; the force the
+  // ballast puts on the embankment = ballast + sleeper weight + mean load.
+  const Csv c = read_csv(o.out_dir / "timeseries.csv");
+  ASSERT_GT(c.rows.size(), 50u);
+  for (const auto& r : c.rows) {
+    for (double v : r) ASSERT_TRUE(std::isfinite(v));
+  }
+  double reaction = 0.0, interface = 0.0, load = 0.0;
+  int n = 0;
+  for (const auto& r : c.rows) {
+    if (r[c.col("time_s")] < 0.0) continue;
+    reaction += r[c.col("fe_reaction_z_n")];
+    interface += r[c.col("interface_force_z_n")];
+    load += r[c.col("load_n")];
+    ++n;
+  }
+  reaction /= n;
+  interface /= n;
+  load /= n;
+  // tiny_track.toml: foundation 1.0 x 0.2 m, embankment trapezoid 0.8/0.6 x 0.1 m,
+  // slice 0.12 m, unit weights 27 and 20 kN/m^3; sleeper 0.3 x 0.12 x 0.1 m concrete.
+  const double fe_weight = (1.0 * 0.2 * 27e3 + 0.5 * (0.8 + 0.6) * 0.1 * 20e3) * 0.12;
+  const double sleeper_weight = 2400.0 * 0.3 * 0.12 * 0.1 * kG;
+  const double dem_load = sum.dem_mass_kg * kG + sleeper_weight + load;
+  EXPECT_NEAR(load, 2.5e3, 0.02 * 2.5e3);  // the haversine's mean
+  EXPECT_NEAR(-interface, dem_load, 0.02 * dem_load);
+  EXPECT_NEAR(reaction, fe_weight + dem_load, 0.02 * (fe_weight + dem_load));
+
+  // Outputs present and readable: the summary without NaN, each ParaView
+  // collection naming existing VTK XML files.
+  for (const char* f : {"timeseries.csv", "summary.json", "summary.txt", "run.log", "particles.pvd",
+                        "force_chains.pvd", "substructure.pvd"}) {
+    EXPECT_TRUE(std::filesystem::exists(o.out_dir / f)) << f;
+  }
+  const std::string json = read_file(o.out_dir / "summary.json");
+  EXPECT_EQ(json.find("nan"), std::string::npos) << json;
+  EXPECT_EQ(json.find("null"), std::string::npos) << json;
+  for (const char* pvd : {"particles.pvd", "force_chains.pvd", "substructure.pvd"}) {
+    const auto files = pvd_files(o.out_dir / pvd);
+    EXPECT_GE(files.size(), 4u) << pvd;  // frames at the load extremes of each cycle
+    for (const auto& f : files) {
+      const std::string text = read_file(o.out_dir / f);
+      EXPECT_EQ(text.rfind("<?xml", 0), 0u) << f;
+      EXPECT_NE(text.find("<VTKFile"), std::string::npos) << f;
+    }
+  }
+
+  // Restart equivalence: stopped in the first cycle, resumed, equal to the
+  // uninterrupted run byte for byte.
+  o.out_dir = dir / "split";
+  o.stop_at_time = 0.06;
+  ASSERT_EQ(run_scenario(s, o, sum), kRunInterrupted);
+  o.stop_at_time = -1.0;
+  o.resume = true;
+  ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
+  const std::string a = read_file(dir / "straight" / "timeseries.csv");
+  const std::string b = read_file(dir / "split" / "timeseries.csv");
+  EXPECT_GT(a.size(), 1000u);
+  EXPECT_EQ(a, b);
+}
+
+}  // namespace
+}  // namespace trackbed::app::testing
