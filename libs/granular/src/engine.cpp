@@ -898,8 +898,11 @@ void Engine::step(std::int64_t nsteps) {
           clump_v_[c] += (half * m.clump_inv_mass[c]) * f.cwiseProduct(clump_mask_[c]);
           if (!clump_lock_rotation_[c]) {
             clump_l_[c] += half * t;
-            clump_w_[c] = iso[c] ? Eigen::Vector3d(clump_l_[c] * m.clump_inv_inertia[c])
-                                 : angular_velocity(clump_q_[c], clump_l_[c], clump_inertia_[c]);
+            // The end-of-step spin; when the next step starts in this pass, its rotor
+            // step overwrites it before anything reads it, so it is skipped there.
+            if (!start)
+              clump_w_[c] = iso[c] ? Eigen::Vector3d(clump_l_[c] * m.clump_inv_inertia[c])
+                                   : angular_velocity(clump_q_[c], clump_l_[c], clump_inertia_[c]);
           }
         }
         if (!start) continue;
