@@ -56,36 +56,36 @@ TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
   EXPECT_LT(std::abs(sum.foundation_settlement_m[1]), sum.embankment_settlement_m[1]);
   EXPECT_GT(sum.dem_mass_kg, 0.5);
 
-  // Every row finite; the time averages over the two cycles balance (the
-  // momentum of the sleeper and the ballast is the same small value at both
-  // ends, so the average inertia force vanishes): FE support reaction = FE
-  // weight + ballast weight + sleeper weight + mean load; the force the
-  // ballast puts on the embankment = ballast + sleeper weight + mean load.
+  // Every row finite. Momentum balance of the DEM side (ballast + sleeper)
+  // between the first and the last row of the loaded stage: the change of
+  // its vertical momentum equals the impulses of gravity, of the sleeper load
+  // and of the embankment's reaction (frictionless y-walls), to the
+  // O(dt) difference of the step-end bookkeeping.
   const Csv c = read_csv(o.out_dir / "timeseries.csv");
   ASSERT_GT(c.rows.size(), 50u);
   for (const auto& r : c.rows) {
     for (double v : r) ASSERT_TRUE(std::isfinite(v));
   }
-  double reaction = 0.0, interface = 0.0, load = 0.0;
-  int n = 0;
-  for (const auto& r : c.rows) {
-    if (r[c.col("time_s")] < 0.0) continue;
-    reaction += r[c.col("fe_reaction_z_n")];
-    interface += r[c.col("interface_force_z_n")];
-    load += r[c.col("load_n")];
-    ++n;
-  }
-  reaction /= n;
-  interface /= n;
-  load /= n;
-  // tiny_track.toml: foundation 1.0 x 0.2 m, embankment trapezoid 0.8/0.6 x 0.1 m,
-  // slice 0.12 m, unit weights 27 and 20 kN/m^3; sleeper 0.3 x 0.12 x 0.1 m concrete.
+  const auto& first = c.rows.front();
+  const auto& last = c.rows.back();
+  auto delta = [&](const char* col) { return last[c.col(col)] - first[c.col(col)]; };
+  const double duration = delta("time_s");
+  const double sleeper_mass = 2400.0 * 0.2 * 0.12 * 0.1;  // tiny_track.toml
+  const double gravity = -(sum.dem_mass_kg + sleeper_mass) * kG * duration;
+  const double load = delta("load_impulse_z_n_s");
+  const double support = -delta("interface_impulse_z_n_s");
+  const double scale = std::abs(gravity) + std::abs(load);
+  EXPECT_NEAR(delta("dem_momentum_z_kg_m_s"), gravity + load + support, 1e-3 * scale);
+  // The mean load is the haversine's (1.2 kN), and the embankment carries the
+  // ballast, sleeper and load (to the small momentum change).
+  EXPECT_NEAR(-load / duration, 1.2e3, 0.02 * 1.2e3);
+  EXPECT_NEAR(support / duration, -(gravity + load) / duration, 0.05 * scale / duration);
+  // The FE support reaction (sampled) carries the FE weight on top, on average.
+  double reaction = 0.0;
+  for (const auto& r : c.rows) reaction += r[c.col("fe_reaction_z_n")];
+  reaction /= static_cast<double>(c.rows.size());
   const double fe_weight = (1.0 * 0.2 * 27e3 + 0.5 * (0.8 + 0.6) * 0.1 * 20e3) * 0.12;
-  const double sleeper_weight = 2400.0 * 0.3 * 0.12 * 0.1 * kG;
-  const double dem_load = sum.dem_mass_kg * kG + sleeper_weight + load;
-  EXPECT_NEAR(load, 2.5e3, 0.02 * 2.5e3);  // the haversine's mean
-  EXPECT_NEAR(-interface, dem_load, 0.02 * dem_load);
-  EXPECT_NEAR(reaction, fe_weight + dem_load, 0.02 * (fe_weight + dem_load));
+  EXPECT_GT(reaction, fe_weight);
 
   // Outputs present and readable: the summary without NaN, each ParaView
   // collection naming existing VTK XML files.

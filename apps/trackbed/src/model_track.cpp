@@ -24,6 +24,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 namespace trackbed::app::detail {
@@ -38,13 +39,22 @@ constexpr double kG = 9.81;
 /// The DEM engine as a subdomain of the subcycling driver.
 class DemSide final : public cp::TimeSteppingSubdomain {
  public:
-  explicit DemSide(g::Engine& e) : e_(e) {}
+  /// `load_z(t)`: the vertical load on the sleeper at DEM time t [N], whose
+  /// impulse is booked per step (as the engine applies it, at t_n + dt).
+  DemSide(g::Engine& e, std::function<double(double)> load_z) : e_(e), load_z_(std::move(load_z)) {}
   [[nodiscard]] std::string name() const override { return "dem"; }
   [[nodiscard]] double time() const override { return e_.time(); }
-  void advance(double) override { e_.step(1); }
+  void advance(double dt) override {
+    e_.step(1);
+    load_impulse_z_ += load_z_(e_.time()) * dt;
+  }
+  /// Impulse of the sleeper load since the start [N s].
+  [[nodiscard]] double load_impulse_z() const { return load_impulse_z_; }
+  double load_impulse_z_ = 0.0;
 
  private:
   g::Engine& e_;
+  std::function<double(double)> load_z_;
 };
 
 /// The Newmark solver as a subdomain of the subcycling driver.
@@ -85,7 +95,8 @@ class TrackSimulation final : public Simulation {
   void advance_to(double t) override {
     const double target = t_load0_ + t;
     while (driver_->time() < target - 0.5 * driver_->fe_time_step()) {
-      driver_->step();
+      const auto& rep = driver_->step();
+      interface_impulse_z_ += rep.applied.force.z() * rep.applied.window;
       if (stop_requested()) break;
     }
   }
@@ -106,6 +117,8 @@ class TrackSimulation final : public Simulation {
     for (std::size_t i = 0; i < obs_.size(); ++i) {
       c.push_back(fmt::format("{}{}_settlement_m", i < 6 ? "embankment" : "foundation", i % 6 + 1));
     }
+    // Last, so that the observation columns stay at 10..21 (end_cycle reads them).
+    c.insert(c.end(), {"interface_impulse_z_n_s", "load_impulse_z_n_s", "dem_momentum_z_kg_m_s"});
     return c;
   }
 
@@ -136,6 +149,14 @@ class TrackSimulation final : public Simulation {
       }
       row.push_back(-uz);
     }
+    // Momentum bookkeeping of the DEM side (ballast + sleeper): between two
+    // rows, the change of its vertical momentum equals the impulse of gravity,
+    // of the sleeper load and of the embankment's reaction (the y-walls are
+    // frictionless): the end-to-end test checks it.
+    double pz = sleeper_mass_ * pose.velocity.z();
+    const auto cv = engine_.clump_velocities();
+    for (std::size_t k = 0; k < cv.size(); ++k) pz += clump_mass_[k] * cv[k].z();
+    row.insert(row.end(), {interface_impulse_z_, dem_side_->load_impulse_z(), pz});
   }
 
   void write_frame(int frame) override {
@@ -204,6 +225,8 @@ class TrackSimulation final : public Simulation {
     w.put(max_ballast_);
     w.put(max_emb_);
     w.put(max_fdn_);
+    w.put(interface_impulse_z_);
+    w.put(dem_side_->load_impulse_z_);
     ck.sections["track"] = w.bytes();
   }
   void load(const Checkpoint& ck) override {
@@ -222,6 +245,8 @@ class TrackSimulation final : public Simulation {
     max_ballast_ = r.get<double>();
     max_emb_ = r.get<double>();
     max_fdn_ = r.get<double>();
+    interface_impulse_z_ = r.get<double>();
+    dem_side_->load_impulse_z_ = r.get<double>();
     particles_pvd_.reload_until(time() + 1e-9);
     chains_pvd_.reload_until(time() + 1e-9);
   }
@@ -369,6 +394,11 @@ class TrackSimulation final : public Simulation {
     emb_top_z_ = s_.number("geometry.foundation_height") + s_.number("geometry.embankment_height");
     c::DynamicOptions opt;
     opt.newton.modified = true;  // reuse the elastic factorisation (one per step size)
+    // The DEM window's average force acts over the whole FE step (impulse
+    // preserving, DESIGN.md §5); with the end-of-step sampling the coupling
+    // would pass 2 F_avg - f_n, whose values alternate about F_avg and bias any
+    // sampled reaction.
+    opt.extra_force_sampling = c::ExtraForceSampling::HeldConstant;
     // The FE load is the DEM's sub-step average, noisy at the 1e-3 level: a
     // residual of 1e-6 of the force scale is accurate far beyond it, and spares
     // the modified Newton's slow linear tail on yielding steps.
@@ -435,8 +465,9 @@ class TrackSimulation final : public Simulation {
       for (auto& cl : clumps_) {
         cl.template_id = r.get<int>();
         for (int k = 0; k < 3; ++k) cl.position[k] = r.get<double>();
-        cl.orientation.coeffs() =
-            Eigen::Vector4d(r.get<double>(), r.get<double>(), r.get<double>(), r.get<double>());
+        // One read per statement: the order of evaluation of function
+        // arguments is unspecified (GCC reads them right to left).
+        for (int k = 0; k < 4; ++k) cl.orientation.coeffs()[k] = r.get<double>();
       }
       spdlog::info("stage pour and settle: {} clumps from the cache {}", clumps_.size(),
                    path.string());
@@ -490,10 +521,12 @@ class TrackSimulation final : public Simulation {
       init.orientation = cl.orientation;
       engine_.add_clump(cl.template_id, init);
       pack_mass_ += engine_.clump_template(cl.template_id).mass;
+      clump_mass_.push_back(engine_.clump_template(cl.template_id).mass);
     }
     cp::FeSurfaceBoundaryOptions fo;
     fo.name = "embankment_top";
     fo.material = m_emb;
+    fo.fe_load = cp::FeLoadSampling::HeldConstant;  // matches the Newmark option above
     fo.initial_time = newmark_->time();
     interface_ = std::make_shared<cp::FeSurfaceBoundary>(*surface_, fo);
     engine_.add_boundary(interface_);
@@ -519,6 +552,7 @@ class TrackSimulation final : public Simulation {
     pose.position = Eigen::Vector3d(xc, 0.5 * w, top + 0.5 * H + 1e-3);
     sleeper_ = std::make_shared<g::RigidWall>("sleeper", box, m_sleeper, pose);
     const double ms = s_.material(s_.string("sleeper.material")).density * L * W * H;
+    sleeper_mass_ = ms;
     sleeper_->set_free(ms,
                        Eigen::Vector3d(ms * (W * W + H * H) / 12, ms * (L * L + H * H) / 12,
                                        ms * (L * L + W * W) / 12),
@@ -537,7 +571,8 @@ class TrackSimulation final : public Simulation {
     cp::SubcyclingOptions so;
     so.substeps = s_.time.fe_dem_ratio;
     so.dem_time_step = dt;
-    dem_side_ = std::make_unique<DemSide>(engine_);
+    dem_side_ = std::make_unique<DemSide>(
+        engine_, [load, t0](double t) { return -load->force(std::max(0.0, t - *t0)); });
     fe_side_ = std::make_unique<FeSide>(*newmark_);
     driver_ = std::make_unique<cp::SubcyclingDriver>(*dem_side_, *fe_side_, *interface_, so);
     // Work the load can do: peak force over a generous settlement of one stone size.
@@ -602,6 +637,8 @@ class TrackSimulation final : public Simulation {
   std::unique_ptr<FeSide> fe_side_;
   std::unique_ptr<cp::SubcyclingDriver> driver_;
   double t_load0_ = 0.0, sleeper_z0_ = 0.0, footprint_ = 1.0, pack_mass_ = 0.0;
+  double sleeper_mass_ = 0.0, interface_impulse_z_ = 0.0;
+  std::vector<double> clump_mass_;
   double load_work_bound_ = 0.0, emb_top_z_ = 0.0, mid_y_ = 0.0, gauss_band_ = 0.0;
   int emb_block_ = 1;
   std::int64_t steps_before_load_ = 0;
