@@ -301,6 +301,9 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
   // A face folded by large FE deformation must not stop the run: its contact
   // then uses the nearest point Newton found, and the event is counted.
   interior.throw_on_failure = false;
+  // Warm-started Newton converges in a few iterations; a face where it does
+  // not is folded, and 20 (+ 40 after the sampled restart) bound the cost.
+  interior.max_iterations = std::min(interior.max_iterations, 20);
   auto consider = [&](std::int32_t f, const Quad8ClosestPoint& cp) {
     const Eigen::Vector3d d = c - cp.point;
     const double sd = d.dot(cp.normal);
