@@ -190,3 +190,13 @@ TEST(ScenarioSchema, ReadmeIsTheGeneratedReference) {
   EXPECT_NE(ss.str().find(scenario_reference_markdown()), std::string::npos)
       << "scenarios/README.md is out of date: regenerate its reference part with `trackbed schema`";
 }
+
+namespace {
+// The shipped presets are valid scenarios (the quickstart runs one).
+TEST(ScenarioSchema, ShippedPresetsValidate) {
+  for (const char* name : {"quick_track", "paper_track"}) {
+    const std::string path = std::string(TRACKBED_SOURCE_DIR) + "/scenarios/" + name + ".toml";
+    EXPECT_NO_THROW((void)load_scenario(path)) << path;
+  }
+}
+}  // namespace
