@@ -190,8 +190,8 @@ BENCHMARK(FemPlasticNewmarkStep)->Unit(benchmark::kMillisecond);
 /// a crest pressure of arg kPa (ramped over 5 steps, then held) on the
 /// Drucker–Prager embankment over the elastic foundation, modified Newton with
 /// the reused elastic factorisation (tangent switch on), relative tolerance
-/// 1e-8. Arg 30: few points yield (the common case); 150: the embankment
-/// yields widely.
+/// 1e-8. Arg 5: (almost) elastic; 30: a few thousand points have yielded and
+/// some keep yielding; 150: the embankment yields throughout.
 void FemPlasticNewmarkStepModified(benchmark::State& state) {
   tc::Model model = reference_model(true);
   const Eigen::VectorXd gravity = tc::geostatic_initialize(model, {0, 0, -9.81});
@@ -225,6 +225,7 @@ void FemPlasticNewmarkStepModified(benchmark::State& state) {
   state.counters["tangent_its/step"] = static_cast<double>(tangent) / n;
 }
 BENCHMARK(FemPlasticNewmarkStepModified)
+    ->Arg(5)
     ->Arg(30)
     ->Arg(150)
     ->ArgName("kPa")

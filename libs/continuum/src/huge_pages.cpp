@@ -44,7 +44,17 @@ void* huge_realloc(void* old, std::size_t bytes) {
 
 }  // namespace
 
+namespace {
+/// TRACKBED_NO_HUGE_PAGES=1 in the environment turns the advice off (for
+/// measurements, or a kernel where compaction stalls hurt more than faults).
+bool huge_pages_enabled() {
+  static const bool enabled = std::getenv("TRACKBED_NO_HUGE_PAGES") == nullptr;
+  return enabled;
+}
+}  // namespace
+
 void advise_huge_pages(void* p, std::size_t bytes) noexcept {
+  if (!huge_pages_enabled()) return;
 #ifdef MADV_HUGEPAGE
   const auto begin = reinterpret_cast<std::uintptr_t>(p);
   const std::uintptr_t first = (begin + kHugePage - 1) / kHugePage * kHugePage;

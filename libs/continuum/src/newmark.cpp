@@ -248,8 +248,14 @@ StepReport Newmark::step(double dt) {
       throw std::runtime_error(fmt::format("Newmark: non-finite residual at t = {} s", t1));
     const double ref = std::max({f_alpha.norm(), inertia.norm(), fint_alpha.norm(), 1e-300});
     const double tol = options_.newton.residual_tolerance * ref;
-    const bool energy_ok = options_.newton.energy_tolerance <= 0.0 || rep.energy_norms.empty() ||
-                           rep.energy_norms.back() <= options_.newton.energy_tolerance * energy0;
+    // Energy criterion |du_k . r_k| <= etol |du_0 . r_0|. The energy of the
+    // correction the current residual would give scales as (r / r_0)^2 times
+    // the first one, so a residual below sqrt(etol) r_0 satisfies it without
+    // that extra iteration (an elastic step then converges after one solve).
+    const double etol = options_.newton.energy_tolerance;
+    const bool energy_ok = etol <= 0.0 || rep.energy_norms.empty() ||
+                           rep.energy_norms.back() <= etol * energy0 ||
+                           rn <= std::sqrt(etol) * rep.residual_norms.front();
     // A linear model is solved exactly by one direct solve; its residual after
     // that is round-off (recorded, not tested: it can exceed a relative
     // tolerance when the solution decays towards zero).
