@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <ctime>
 #include <random>
 #include <string>
 
@@ -13,6 +14,13 @@
 using namespace trackbed::granular;
 
 namespace {
+
+// Process CPU time [s] (all threads): on a shared box the wall time overstates the cost.
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 bool smoke() {
   const char* s = std::getenv("TRACKBED_BENCH_SMOKE");
@@ -102,11 +110,13 @@ void BM_DenseStepScaling(benchmark::State& state) {
   Engine eng = lattice_pack(n, static_cast<int>(state.range(1)));
   eng.step(2);
   const std::int64_t steps = smoke() ? 2 : std::max<std::int64_t>(5, 2000000 / n);
-  double seconds = 0.0;
+  double seconds = 0.0, cpu = 0.0;
   std::int64_t iters = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = process_cpu_seconds();
     eng.step(steps);
+    cpu += process_cpu_seconds() - c0;
     const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     state.SetIterationTime(dt);
     seconds += dt;
@@ -116,6 +126,8 @@ void BM_DenseStepScaling(benchmark::State& state) {
                               static_cast<double>(iters);
   state.counters["spheres"] = static_cast<double>(eng.sphere_count());
   state.counters["ns_per_sphere_step"] = 1e9 * seconds / sphere_steps;
+  // CPU ns of all threads per sphere-step (= the wall figure x threads on an idle box).
+  state.counters["cpu_ns_per_sphere_step"] = 1e9 * cpu / sphere_steps;
   state.counters["sphere_steps_per_s"] = sphere_steps / seconds;
   state.counters["bytes_per_sphere"] =
       static_cast<double>(eng.memory_bytes()) / static_cast<double>(eng.sphere_count());
