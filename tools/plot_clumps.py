@@ -2,13 +2,14 @@
 """Pictures of trackbed ballast clumps (run with Debian's /usr/bin/python3 + python3-matplotlib).
 
   /usr/bin/python3 tools/plot_clumps.py gallery clump_library.txt docs/clump_gallery.png
-  /usr/bin/python3 tools/plot_clumps.py slice slice_spheres.txt docs/ballast_slice.png
+  /usr/bin/python3 tools/plot_clumps.py slice slice_spheres.txt docs/ballast_slice.png [note]
 
 gallery: reads the template library text format (trackbed-clump-library 1) and
 draws each stone's spheres inside its polyhedron (wireframe).
 slice: reads lines "x y z r clump" of a packed layer and draws the section
 y = mid-width (circles where the plane cuts the spheres), coloured by clump,
-with the reference trapezoid outline.
+with the reference trapezoid outline; the optional note (e.g. the stone's E)
+is added to the title.
 """
 import sys
 
@@ -73,7 +74,7 @@ def gallery(lib_path, out):
     fig.savefig(out, dpi=110)
 
 
-def slice_plot(path, out):
+def slice_plot(path, out, note=""):
     d = np.loadtxt(path)
     x, y, z, r, c = d[:, 0], d[:, 1], d[:, 2], d[:, 3], d[:, 4].astype(int)
     ymid = 0.5 * (y.min() + y.max())
@@ -97,12 +98,16 @@ def slice_plot(path, out):
     axes[0].legend(loc="upper right", fontsize=8)
     n_clumps = len(np.unique(c))
     axes[0].set_title(f"settled ballast slice: {n_clumps} clumps, {len(x)} spheres; section at "
-                      f"y = {ymid:.3f} m (bottom: detail of the left shoulder)")
+                      f"y = {ymid:.3f} m (bottom: detail of the left shoulder)"
+                      + (f"\n{note}" if note else ""))
     fig.tight_layout()
     fig.savefig(out, dpi=110)
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 4 or sys.argv[1] not in ("gallery", "slice"):
+    if len(sys.argv) not in (4, 5) or sys.argv[1] not in ("gallery", "slice"):
         sys.exit(__doc__)
-    (gallery if sys.argv[1] == "gallery" else slice_plot)(sys.argv[2], sys.argv[3])
+    if sys.argv[1] == "gallery":
+        gallery(sys.argv[2], sys.argv[3])
+    else:
+        slice_plot(*sys.argv[2:])

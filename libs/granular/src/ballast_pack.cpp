@@ -264,10 +264,26 @@ bool settle(Engine& e, double min_time, double energy_scale, const BallastPackPa
   for (int check = 1; e.time() - t0 < p.max_settle_time; ++check) {
     e.step(chunk);
     // Progress of long pours (once per 20 checks, outside the step loop).
-    if (check % 20 == 0) {
+    if (check % 20 == 0 && spdlog::should_log(spdlog::level::debug)) {
       const Energies en = e.energies();
-      spdlog::debug("pack_ballast: t = {:.3f} s, kinetic energy / (M g d) = {:.3e}", e.time(),
-                    (en.kinetic_translational + en.kinetic_rotational) / energy_scale);
+      // The fastest clump and the share of the kinetic energy that rotation
+      // holds tell rattlers and spinning stones from a bed still compacting.
+      double v_max = 0.0, w_max = 0.0, z_at = 0.0;
+      for (std::size_t c = 0; c < e.clump_count(); ++c) {
+        const ClumpState st = e.clump_state(static_cast<int>(c));
+        if (st.velocity.norm() > v_max) {
+          v_max = st.velocity.norm();
+          z_at = st.position.z();
+        }
+        w_max = std::max(w_max, st.angular_velocity.norm());
+      }
+      spdlog::debug(
+          "pack_ballast: t = {:.3f} s, kinetic energy / (M g d) = {:.3e} (rotational {:.0f} %), "
+          "fastest clump {:.3g} m/s at z = {:.3f} m, fastest spin {:.3g} rad/s",
+          e.time(), (en.kinetic_translational + en.kinetic_rotational) / energy_scale,
+          100.0 * en.kinetic_rotational /
+              std::max(1e-300, en.kinetic_translational + en.kinetic_rotational),
+          v_max, z_at, w_max);
     }
     if (e.time() - t0 < min_time) continue;
     const Energies en = e.energies();
