@@ -925,7 +925,10 @@ void Engine::step(std::int64_t nsteps) {
             const Eigen::Quaterniond& q = clump_q_[c];
             Eigen::Quaterniond qn(q.w() - h.dot(q.vec()), 0, 0, 0);
             qn.vec() = q.w() * h + q.vec() + h.cross(q.vec());
-            clump_q_[c] = qn.normalized();
+            // A one-sphere clump needs no orientation in this pass: its normalisation
+            // (sqrt, divisions) is left to the tight loop below, where the independent
+            // divisions pipeline; others need it now for their sphere arms.
+            clump_q_[c] = simple[c] ? qn : qn.normalized();
           } else {
             w = free_rotor_step(clump_q_[c], l, clump_inertia_[c], dt);
           }
@@ -948,6 +951,13 @@ void Engine::step(std::int64_t nsteps) {
           sphere_w_[k] = w;
           if (have_bp) maxd2 = std::max(maxd2, (sphere_x_[k] - bpos[k]).squaredNorm());
         }
+      }
+      if (start) {
+        // Same static schedule and trip count as above: each thread normalises the
+        // quaternions it left, no synchronisation needed.
+#pragma omp for schedule(static) nowait
+        for (std::int64_t c = 0; c < nc; ++c)
+          if (simple[c] && iso[c] && !clump_lock_rotation_[c]) clump_q_[c].normalize();
       }
       const auto tid = static_cast<std::size_t>(omp_get_thread_num());
       work[2 * tid] = ext_work;
