@@ -323,7 +323,8 @@ class TrackSimulation final : public Simulation {
     std::ostringstream key;
     key << s_.integer("ballast.template_count") << ' ' << s_.integer("ballast.spheres_per_clump")
         << ' ' << s_.number("ballast.elongation") << ' ' << s_.number("ballast.flatness") << ' '
-        << s_.number("ballast.size_factor") << ' ' << s_.seed;
+        << s_.number("ballast.size_factor") << ' ' << s_.seed
+        << " growth-2";  // the generator's version: new shapes never reuse old caches
     const g::SieveGradation grading = gradation();
     for (double v : grading.sieve()) key << ' ' << v;
     for (double v : grading.passing()) key << ' ' << v;

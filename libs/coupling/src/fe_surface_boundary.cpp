@@ -34,10 +34,10 @@ struct Candidate {
   bool inside;
 };
 
-double box_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& lo,
-                    const Eigen::Vector3d& hi) noexcept {
+double box_distance2(const Eigen::Vector3d& p, const Eigen::Vector3d& lo,
+                     const Eigen::Vector3d& hi) noexcept {
   const Eigen::Vector3d d = (lo - p).cwiseMax(p - hi).cwiseMax(0.0);
-  return d.norm();
+  return d.squaredNorm();
 }
 
 constexpr char kStateMagic[8] = {'T', 'B', 'F', 'E', 'S', 'B', '0', '1'};
@@ -135,6 +135,7 @@ void FeSurfaceBoundary::update_face_boxes() {
   box_max_.resize(faces_.size());
   face_normal_.resize(faces_.size());
   face_slack_.resize(faces_.size());
+  edge_normal_.resize(4 * faces_.size());
   for (std::size_t f = 0; f < faces_.size(); ++f) {
     const auto& nd = faces_[f].nodes;
     Eigen::Vector3d lo = x_[nd[0]], hi = x_[nd[0]];
@@ -149,6 +150,13 @@ void FeSurfaceBoundary::update_face_boxes() {
     box_min_[f] = lo.array() - bulge;
     box_max_[f] = hi.array() + bulge;
     face_normal_[f] = (x_[nd[2]] - x_[nd[0]]).cross(x_[nd[3]] - x_[nd[1]]);
+    // Unit in-plane inward normals of the corner quad's edges, for the screen
+    // in contacts_of_sphere: side = n_e . (c - x_e).
+    const Eigen::Vector3d nf = face_normal_[f];
+    for (int e = 0; e < 4; ++e) {
+      const Eigen::Vector3d ab = x_[nd[(e + 1) % 4]] - x_[nd[e]];
+      edge_normal_[4 * f + static_cast<std::size_t>(e)] = nf.cross(ab) / (nf.norm() * ab.norm());
+    }
     face_slack_[f] =
         bulge + 0.05 * std::max((x_[nd[2]] - x_[nd[0]]).norm(), (x_[nd[3]] - x_[nd[1]]).norm());
   }
@@ -331,7 +339,7 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
   };
   for (std::int32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
     const std::int32_t f = cell_faces_[k];
-    if (box_distance(c, box_min_[f], box_max_[f]) > r + range) continue;
+    if (box_distance2(c, box_min_[f], box_max_[f]) > (r + range) * (r + range)) continue;
     const auto& nd = faces_[f].nodes;
     for (int m = 0; m < 8; ++m) xn[m] = x_[nd[m]];
     ++buffer.tests;
@@ -339,17 +347,12 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
     // clearly outside the corner quad (by more than the bulge of the curved
     // face plus 5% of its size): it cannot project into the face.
     bool maybe_inside = true;
-    {
-      const Eigen::Vector3d& nf = face_normal_[f];
-      const double nn = nf.norm();
-      for (int e = 0; e < 4 && maybe_inside; ++e) {
-        const Eigen::Vector3d& a = xn[e];
-        const Eigen::Vector3d& b = xn[(e + 1) % 4];
-        const Eigen::Vector3d ab = b - a;
-        // Signed distance of the centre from edge a-b within the plane, inwards > 0.
-        const double side = nf.cross(ab).dot(c - a) / (nn * ab.norm());
-        maybe_inside = side >= -face_slack_[f];
-      }
+    for (int e = 0; e < 4 && maybe_inside; ++e) {
+      // Signed distance of the centre from edge e within the plane, inwards > 0.
+      const double side =
+          edge_normal_[4 * static_cast<std::size_t>(f) + static_cast<std::size_t>(e)].dot(c -
+                                                                                          xn[e]);
+      maybe_inside = side >= -face_slack_[f];
     }
     if (!maybe_inside) {
       if (no == kMaxCandidates) {
@@ -392,10 +395,9 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
       consider(f, cp);
     }
   }
-  if (nc == 0) {
-    warm_face_[static_cast<std::size_t>(i)] = -1;
-    return;
-  }
+  // No contact: the warm start stays as it was (a sphere's warm state must
+  // not depend on whether it was visited, see find_contacts' cached list).
+  if (nc == 0) return;
   std::sort(cand.begin(), cand.begin() + nc, [](const Candidate& a, const Candidate& b) {
     return a.gap < b.gap || (a.gap == b.gap && a.face < b.face);
   });
@@ -467,7 +469,11 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
   if (n == 0) return;
   double r_max = 0.0;
   for (const double r : spheres.radius) r_max = std::max(r_max, r);
-  const double reach = r_max + range;
+  // With a neighbour epoch, the grid reaches half a skin farther, so that the
+  // spheres found near faces at the epoch's start stay a superset of those in
+  // range until the epoch ends (no sphere moves more than skin / 2 in it).
+  const bool epoch_known = spheres.epoch != 0 && spheres.skin > 0.0;
+  const double reach = r_max + range + (epoch_known ? 0.5 * spheres.skin : 0.0);
   if (!grid_valid_ || reach > built_reach_) rebuild_grid(reach);
   if (warm_face_.size() != n) {
     warm_face_.assign(n, -1);
@@ -479,8 +485,15 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
   // faces (in a ballast bed, the bottom layer only). Then the narrow phase
   // over those, in contiguous chunks per thread concatenated in thread order:
   // the output is in sphere order whatever the thread count.
-  near_.clear();
-  for (std::size_t i = 0; i < n; ++i) {
+  const bool reuse_near = epoch_known && spheres.epoch == near_epoch_ &&
+                          near_grid_version_ == stats_.rebuilds && near_count_ == n;
+  if (!reuse_near) {
+    near_epoch_ = epoch_known ? spheres.epoch : 0;
+    near_grid_version_ = stats_.rebuilds;
+    near_count_ = n;
+    near_.clear();
+  }
+  for (std::size_t i = 0; i < n && !reuse_near; ++i) {
     const Eigen::Vector3d rel = (spheres.position[i] - grid_origin_) / cell_;
     if ((rel.array() < 0.0).any() || (rel.array() >= dims_.cast<double>().array()).any()) continue;
     const std::size_t cell =
@@ -667,6 +680,7 @@ void FeSurfaceBoundary::load_state(std::istream& in) {
   }
   update_face_boxes();  // the boxes of the restored geometry x_
   stats_ = stats;
+  near_epoch_ = 0;  // the candidate list is rebuilt at the next find_contacts
   // The restored FE state already carries the last hand-off's forces.
   surface_.restore_nodal_forces(handed_);
 }

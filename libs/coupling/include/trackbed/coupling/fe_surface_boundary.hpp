@@ -249,6 +249,7 @@ class FeSurfaceBoundary final : public granular::Boundary {
   std::vector<Eigen::Vector3d> built_min_, built_max_;  // the boxes at the last grid build
   std::vector<Eigen::Vector3d> face_normal_;  // (x2 - x0) x (x3 - x1): corner-plane normal
   std::vector<double> face_slack_;            // in-plane screen tolerance [m]
+  std::vector<Eigen::Vector3d> edge_normal_;  // 4 per face: unit in-plane inward edge normals
   // Uniform grid, CSR: faces of cell c are cell_faces_[cell_start_[c] .. cell_start_[c+1]).
   Eigen::Vector3d grid_origin_ = Eigen::Vector3d::Zero();
   double cell_ = 1.0;
@@ -259,7 +260,10 @@ class FeSurfaceBoundary final : public granular::Boundary {
 
   std::vector<ThreadBuffer> buffers_;
   std::vector<std::int32_t> near_;  // spheres in grid cells that hold faces
-  std::vector<Record> records_;     // of the last find_contacts, in output order
+  // near_ is kept while the engine's neighbour epoch and the grid are unchanged.
+  std::int64_t near_epoch_ = 0, near_grid_version_ = -1;
+  std::size_t near_count_ = 0;
+  std::vector<Record> records_;  // of the last find_contacts, in output order
   // Per sphere: the face and (s, t) of its nearest interior contact of the
   // last narrow phase (-1: none), the warm start of the next closest-point solve.
   std::vector<std::int32_t> warm_face_;
