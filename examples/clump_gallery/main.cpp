@@ -24,6 +24,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <ctime>
+#include <filesystem>
 #include <string>
 
 #include <memory>
@@ -126,6 +127,9 @@ void print_library_statistics(const TemplateLibrary& lib) {
 }
 
 int pack_slice(const std::string& dir, double youngs_modulus, int threads) {
+  // Created first: the pour takes minutes, and its result must not be lost to
+  // a missing output folder.
+  std::filesystem::create_directories(dir);
   const SieveGradation grading = SieveGradation::en13450_31_5_50();
   const TemplateLibrary lib = generate_template_library(
       100, grading, ShapeStatistics::reference_model(), ClumpGenerationParams{}, 1);
@@ -184,6 +188,7 @@ int main(int argc, char** argv) {
     fmt::print(stderr, "usage: clump_gallery [count>=1] [spheres>=1] [out_dir] [seed]\n");
     return 2;
   }
+  std::filesystem::create_directories(dir);
   ClumpGenerationParams params;
   params.growth.target_spheres = spheres;
   const SieveGradation grading = SieveGradation::en13450_31_5_50();
