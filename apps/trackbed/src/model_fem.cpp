@@ -38,17 +38,7 @@ class FemSimulation final : public Simulation {
     const Material& m = s_.material(s_.string("fem.block.material"));
     model_ = std::make_unique<c::Model>(c::make_box_mesh(spec),
                                         std::vector<c::Region>{{fe_material(m), m.density}});
-    auto bc = [&](const std::string& key, const std::vector<std::string>& sets, int axis) {
-      const std::string kind = s_.string(key);
-      if (kind == "free") return;
-      std::array<bool, 3> comp{false, false, false};
-      if (kind == "fixed") comp = {true, true, true};
-      comp[static_cast<std::size_t>(axis)] = true;
-      for (const auto& set : sets) model_->fix_node_set(set, comp);
-    };
-    bc("boundary.x_faces", {"x_min", "x_max"}, 0);
-    bc("boundary.y_faces", {"y_min", "y_max"}, 1);
-    bc("boundary.bottom", {"z_min"}, 2);
+    apply_boundary_conditions(s_, *model_, "z_min");
     fg_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model_->dof_count()));
     if (s_.boolean("fem.gravity")) {
       fg_ = c::geostatic_initialize(*model_, Eigen::Vector3d(0, 0, -9.81), 2);

@@ -359,17 +359,7 @@ class TrackSimulation final : public Simulation {
       regions[b] = c::Region{fe_material(m), m.density};
     }
     model_ = std::make_unique<c::Model>(std::move(mesh), regions);
-    auto bc = [&](const std::string& key, const std::vector<std::string>& sets, int axis) {
-      const std::string kind = s_.string(key);
-      if (kind == "free") return;
-      std::array<bool, 3> comp{false, false, false};
-      if (kind == "fixed") comp = {true, true, true};
-      comp[static_cast<std::size_t>(axis)] = true;
-      for (const auto& set : sets) model_->fix_node_set(set, comp);
-    };
-    bc("boundary.x_faces", {"x_min", "x_max"}, 0);
-    bc("boundary.y_faces", {"y_min", "y_max"}, 1);
-    bc("boundary.bottom", {"bottom"}, 2);
+    apply_boundary_conditions(s_, *model_, "bottom");
     gravity_ = c::geostatic_initialize(*model_, Eigen::Vector3d(0, 0, -kG), 2);
     geo_szz_.clear();
     for (const auto& p : model_->material_points()) geo_szz_.push_back(p.stress[2]);
