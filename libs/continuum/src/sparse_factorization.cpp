@@ -37,21 +37,34 @@ namespace {
 /// plastic problem 14 s serial vs. 580 s with 2 threads at load 20).
 constexpr Eigen::Index kSerialBlasBelow = 200000;
 
-/// Scoped omp_set_num_threads(1) for small systems.
+/// Scoped serial OpenMP for small systems: omp_set_num_threads(1) for the
+/// BLAS, and no active parallel level at all, because CHOLMOD 3's own copy and
+/// clear loops ask for a fixed num_threads(4) (CHOLMOD_OMP_NUM_THREADS) that
+/// omp_set_num_threads cannot lower. On 2 cores those 4-thread regions cost a
+/// quarter of the reference factorisation in futex wake-ups (perf, 1 thread).
 class SerialBlasScope {
  public:
   explicit SerialBlasScope(Eigen::Index n)
-      : saved_(omp_get_max_threads()), active_(n < kSerialBlasBelow) {
-    if (active_) omp_set_num_threads(1);
+      : saved_threads_(omp_get_max_threads()),
+        saved_levels_(omp_get_max_active_levels()),
+        active_(n < kSerialBlasBelow) {
+    if (active_) {
+      omp_set_num_threads(1);
+      omp_set_max_active_levels(0);
+    }
   }
   ~SerialBlasScope() {
-    if (active_) omp_set_num_threads(saved_);
+    if (active_) {
+      omp_set_max_active_levels(saved_levels_);
+      omp_set_num_threads(saved_threads_);
+    }
   }
   SerialBlasScope(const SerialBlasScope&) = delete;
   SerialBlasScope& operator=(const SerialBlasScope&) = delete;
 
  private:
-  int saved_;
+  int saved_threads_;
+  int saved_levels_;
   bool active_;
 };
 /// The free-DOF block of a full-size matrix: its pattern (upper triangle only,
