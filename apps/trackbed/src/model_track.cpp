@@ -22,6 +22,7 @@
 #include <trackbed/granular/template_library.hpp>
 #include <trackbed/granular/walls.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -45,12 +46,16 @@ class DemSide final : public cp::TimeSteppingSubdomain {
   [[nodiscard]] std::string name() const override { return "dem"; }
   [[nodiscard]] double time() const override { return e_.time(); }
   void advance(double dt) override {
+    const auto t0 = std::chrono::steady_clock::now();
     e_.step(1);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     load_impulse_z_ += load_z_(e_.time()) * dt;
   }
   /// Impulse of the sleeper load since the start [N s].
   [[nodiscard]] double load_impulse_z() const { return load_impulse_z_; }
   double load_impulse_z_ = 0.0;
+  /// Wall time in DEM steps (the FE interface included) since construction [s].
+  double seconds = 0.0;
 
  private:
   g::Engine& e_;
@@ -63,7 +68,13 @@ class FeSide final : public cp::TimeSteppingSubdomain {
   explicit FeSide(c::Newmark& n) : n_(n) {}
   [[nodiscard]] std::string name() const override { return "fe"; }
   [[nodiscard]] double time() const override { return n_.time(); }
-  void advance(double dt) override { n_.step(dt); }
+  void advance(double dt) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    n_.step(dt);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  /// Wall time in Newmark steps since construction [s].
+  double seconds = 0.0;
 
  private:
   c::Newmark& n_;
@@ -270,6 +281,8 @@ class TrackSimulation final : public Simulation {
     sum.dem_steps = static_cast<std::uint64_t>(engine_.step_count());
     sum.fe_steps = driver_->history().size();
     sum.dem_dt_s = engine_.time_step();
+    sum.time_split_s = {{"dem (with the FE interface)", dem_side_->seconds},
+                        {"fe", fe_side_->seconds}};
     sum.sleeper_settlement_m = per_cycle_sleeper_;
     sum.embankment_settlement_m = per_cycle_emb_;
     sum.foundation_settlement_m = per_cycle_fdn_;
@@ -588,6 +601,7 @@ class TrackSimulation final : public Simulation {
       if (stop_requested()) throw std::runtime_error("interrupted while seating the sleeper");
     }
     t_load0_ = driver_->time();
+    dem_side_->seconds = fe_side_->seconds = 0.0;  // the split covers the loaded stage only
     sleeper_z0_ = sleeper_->pose().position.z();
     steps_before_load_ = engine_.step_count();
     spdlog::info("stage seat sleeper: {:.3f} s, sleeper at z = {:.4f} m", seat, sleeper_z0_);

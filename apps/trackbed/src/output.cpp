@@ -118,6 +118,7 @@ void write_summary_json(const std::filesystem::path& dir, const RunSummary& s) {
   j += fmt::format("  \"plastic_zone_volume_m3\": {},\n", json_num(s.plastic_zone_volume_m3));
   j += fmt::format("  \"wall_time_s\": {},\n", json_num(s.wall_time_s));
   j += fmt::format("  \"wall_time_per_cycle_s\": {},\n", json_num(s.wall_time_per_cycle_s));
+  j += fmt::format("  \"prepare_time_s\": {},\n", json_num(s.prepare_time_s));
   j += fmt::format("  \"sphere_steps_per_s\": {},\n", json_num(s.sphere_steps_per_s));
   j += fmt::format("  \"threads\": {},\n", s.threads);
   j += fmt::format("  \"spheres\": {},\n  \"clumps\": {},\n  \"elements\": {},\n", s.spheres,
@@ -125,6 +126,12 @@ void write_summary_json(const std::filesystem::path& dir, const RunSummary& s) {
   j += fmt::format("  \"dem_mass_kg\": {},\n", json_num(s.dem_mass_kg));
   j += fmt::format("  \"dem_steps\": {},\n  \"fe_steps\": {},\n  \"dem_dt_s\": {},\n", s.dem_steps,
                    s.fe_steps, json_num(s.dem_dt_s));
+  j += "  \"time_split_s\": {";
+  for (std::size_t i = 0; i < s.time_split_s.size(); ++i) {
+    j += fmt::format("{}\"{}\": {}", i ? ", " : "", json_escape(s.time_split_s[i].first),
+                     json_num(s.time_split_s[i].second));
+  }
+  j += "},\n";
   j += "  \"files\": {";
   for (std::size_t i = 0; i < s.files.size(); ++i) {
     j += fmt::format("{}\"{}\": \"{}\"", i ? ", " : "", json_escape(s.files[i].first),
@@ -160,10 +167,16 @@ std::string write_summary_text(const std::filesystem::path& dir, const RunSummar
     t += fmt::format("plastic zone: {:.4g} m^3, down to {:.3f} m below the embankment top\n",
                      s.plastic_zone_volume_m3, s.plastic_zone_depth_m);
   }
-  t += fmt::format("wall time: {:.1f} s ({:.1f} s per cycle) on {} thread(s)\n", s.wall_time_s,
-                   s.wall_time_per_cycle_s, s.threads);
+  t += fmt::format(
+      "wall time: {:.1f} s on {} thread(s): preparation {:.1f} s, then {:.1f} s per load cycle\n",
+      s.wall_time_s, s.threads, s.prepare_time_s, s.wall_time_per_cycle_s);
   t += fmt::format("throughput: {:.3g} sphere-steps/s ({} DEM steps, {} FE steps)\n",
                    s.sphere_steps_per_s, s.dem_steps, s.fe_steps);
+  if (!s.time_split_s.empty()) {
+    t += "loaded stage by part:";
+    for (const auto& [part, sec] : s.time_split_s) t += fmt::format(" {} {:.1f} s,", part, sec);
+    t.back() = '\n';
+  }
   for (const auto& [what, file] : s.files) t += fmt::format("  {:<24} {}\n", what, file);
   write_file_atomic(dir / "summary.txt", t);
   return t;

@@ -143,6 +143,9 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
     spdlog::info("resumed from {} at t = {:.6g} s (cycle {})", ckpt_path.string(), sim->time(),
                  loop.cycle);
   }
+  const auto loaded_start = Clock::now();
+  const int first_cycle = loop.cycle;
+  summary.prepare_time_s = std::chrono::duration<double>(loaded_start - start).count();
 
   const double end = s.time.duration;
   const double dt_csv = s.output.csv_interval;
@@ -193,7 +196,9 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
     summary.cycles = loop.cycle;
     summary.load_period_s = s.load ? s.load->period() : 0.0;
     summary.wall_time_s = wall;
-    summary.wall_time_per_cycle_s = loop.cycle > 0 ? wall / loop.cycle : 0.0;
+    const double loaded = std::chrono::duration<double>(Clock::now() - loaded_start).count();
+    summary.wall_time_per_cycle_s =
+        loop.cycle > first_cycle ? loaded / (loop.cycle - first_cycle) : 0.0;
     summary.sphere_steps_per_s = wall > 0 ? sim->sphere_steps() / wall : 0.0;
     summary.files.emplace_back("time series", "timeseries.csv");
     summary.files.emplace_back("log", "run.log");

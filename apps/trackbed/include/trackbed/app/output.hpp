@@ -53,15 +53,25 @@ struct RunSummary {
   double plastic_zone_volume_m3 = 0.0;  ///< volume of yielded Gauss points [m^3]
   double wall_time_s = 0.0;             ///< wall time of the run [s]
   double sphere_steps_per_s = 0.0;      ///< DEM throughput [sphere-steps/s]
-  double wall_time_per_cycle_s = 0.0;   ///< wall time per load cycle [s]
-  int threads = 1;                      ///< OpenMP threads
-  std::uint64_t spheres = 0;            ///< spheres in the model
-  std::uint64_t clumps = 0;             ///< clumps in the model
-  double dem_mass_kg = 0.0;             ///< mass of the DEM particles (the ballast) [kg]
-  std::uint64_t elements = 0;           ///< FE elements
-  std::uint64_t dem_steps = 0;          ///< DEM steps taken
-  std::uint64_t fe_steps = 0;           ///< FE steps taken
-  double dem_dt_s = 0.0;                ///< DEM step [s]
+  /// Wall time per load cycle of the loaded stage, the preparation stages
+  /// (templates, mesh, pour, seating) excluded [s]; a resumed run counts the
+  /// cycles of its own segment.
+  double wall_time_per_cycle_s = 0.0;
+  /// Wall time of the preparation stages of this run segment (templates, FE
+  /// mesh and geostatic state, pour and settle or its cache, seating) [s].
+  double prepare_time_s = 0.0;
+  int threads = 1;              ///< OpenMP threads
+  std::uint64_t spheres = 0;    ///< spheres in the model
+  std::uint64_t clumps = 0;     ///< clumps in the model
+  double dem_mass_kg = 0.0;     ///< mass of the DEM particles (the ballast) [kg]
+  std::uint64_t elements = 0;   ///< FE elements
+  std::uint64_t dem_steps = 0;  ///< DEM steps taken
+  std::uint64_t fe_steps = 0;   ///< FE steps taken
+  double dem_dt_s = 0.0;        ///< DEM step [s]
+  /// Wall time of the loaded stage by part (e.g. "dem" with its boundaries and
+  /// the FE interface, "fe" the Newmark steps) [s]; a resumed run counts from
+  /// its restart. Empty for models without such parts.
+  std::vector<std::pair<std::string, double>> time_split_s;
   std::vector<std::pair<std::string, std::string>> files;  ///< (what, relative path) written
 };
 
