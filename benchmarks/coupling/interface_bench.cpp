@@ -157,7 +157,7 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   timed->seconds = 0.0;
 
   double dem_seconds = 0.0, fe_seconds = 0.0;
-  std::int64_t dem_steps = 0, fe_steps = 0;
+  std::int64_t dem_steps = 0, fe_steps = 0, newton = 0, tangent = 0;
   for (auto _ : state) {
     // One coupled step (DESIGN.md §5): K DEM steps, hand-off, FE step, read back.
     const auto t0 = Clock::now();
@@ -166,6 +166,8 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
     iface->hand_off_nodal_forces();
     fe.advance(kSubsteps * dt);
     iface->read_fe_state(fe.time());
+    newton += fe.last_report().iterations;
+    tangent += fe.last_report().tangent_iterations;
     const auto t2 = Clock::now();
     dem_seconds += std::chrono::duration<double>(t1 - t0).count();
     fe_seconds += std::chrono::duration<double>(t2 - t1).count();
@@ -181,6 +183,10 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   state.counters["dem_step_ms"] = 1e3 * dem_step;
   state.counters["interface_ms_per_dem_step"] = 1e3 * iface_step;
   state.counters["fe_step_ms"] = 1e3 * fe_step;
+  state.counters["newton_per_fe_step"] =
+      static_cast<double>(newton) / static_cast<double>(fe_steps);
+  state.counters["tangent_per_fe_step"] =
+      static_cast<double>(tangent) / static_cast<double>(fe_steps);
   state.counters["interface_share_of_dem_step"] = iface_step / dem_step;
   state.counters["fe_share_of_coupled_step"] = fe_step / (kSubsteps * dem_step + fe_step);
 }

@@ -272,7 +272,16 @@ StepReport Newmark::step(double dt) {
       // Linear convergence at rate q = r_k / r_{k-1}: about
       // log(tol / r_k) / log(q) more iterations.
       const double q = rn / rn_prev;
-      const bool slow = q >= 1.0 || (rn > tol && std::log(tol / rn) / std::log(q) > switch_after);
+      // A non-symmetric tangent (non-associated plasticity) is factorised by
+      // SparseLU, which costs far more than the switch's rule of thumb (a
+      // Cholesky of the tangent ~ 10 modified iterations): measured on the
+      // reference mesh 2-3 s against 11 ms per modified iteration. There the
+      // switch waits until the modified iterations diverge or would run out of
+      // max_iterations.
+      const double budget = model_.symmetric()
+                                ? static_cast<double>(switch_after)
+                                : static_cast<double>(options_.newton.max_iterations - it);
+      const bool slow = q >= 1.0 || (rn > tol && std::log(tol / rn) / std::log(q) > budget);
       if (slow) {
         tangent = true;
         internal_force(u, f_int, &kt);  // same trial state, now with its tangent

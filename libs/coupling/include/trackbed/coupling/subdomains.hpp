@@ -41,7 +41,9 @@ class NewmarkSubdomain final : public TimeSteppingSubdomain {
   [[nodiscard]] std::string name() const override { return "continuum"; }
   [[nodiscard]] double time() const override { return solver_.time(); }
   /// One Newmark step of dt [s]; throws what Newmark::step throws.
-  void advance(double dt) override { solver_.step(dt); }
+  void advance(double dt) override { last_ = solver_.step(dt); }
+  /// Convergence record of the last advance (Newton and tangent iterations).
+  [[nodiscard]] const continuum::StepReport& last_report() const { return last_; }
   /// Kinetic energy v^T M v / 2 plus the elastic strain energy u^T K_0 u / 2 [J]
   /// (exact for linear elastic models; other external loads' potentials excluded).
   [[nodiscard]] double mechanical_energy() const override;
@@ -50,6 +52,7 @@ class NewmarkSubdomain final : public TimeSteppingSubdomain {
 
  private:
   continuum::Newmark& solver_;
+  continuum::StepReport last_;
 };
 
 }  // namespace trackbed::coupling
