@@ -11,11 +11,7 @@ using namespace trackbed::app::testing;
 TEST(DemRun, SphereImpactReboundsAtRestitutionTimesImpactSpeed) {
   const auto dir = fresh_dir("impact");
   const Scenario s = write_scenario(dir, example("sphere_impact"));
-  RunOptions o;
-  o.out_dir = dir / "out";
-  o.quiet = true;
-  o.figures = false;
-  o.threads = 1;
+  RunOptions o = test_options(dir / "out", 1);
   RunSummary sum;
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
   const Csv c = read_csv(o.out_dir / "timeseries.csv");
@@ -45,10 +41,7 @@ TEST(DemRun, SphereImpactReboundsAtRestitutionTimesImpactSpeed) {
 TEST(DemRun, SettledBoxCarriesItsWeightOnTheFloor) {
   const auto dir = fresh_dir("box");
   const Scenario s = write_scenario(dir, example("box_settle"));
-  RunOptions o;
-  o.out_dir = dir / "out";
-  o.quiet = true;
-  o.figures = false;
+  RunOptions o = test_options(dir / "out");
   RunSummary sum;
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
   const Csv c = read_csv(o.out_dir / "timeseries.csv");
@@ -64,20 +57,10 @@ TEST(DemRun, ResumedRunEqualsUninterruptedRunBitForBit) {
   const std::string text = replace(example("box_settle"), "duration = 3.0", "duration = 0.3");
   const auto dir = fresh_dir("restart");
   const Scenario s = write_scenario(dir, text);
-  RunOptions o;
-  o.quiet = true;
-  o.figures = false;
-  o.threads = 2;
+  const RunOptions o = test_options(dir / "straight", 2);
   RunSummary sum;
-  o.out_dir = dir / "straight";
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
-  o.out_dir = dir / "split";
-  o.stop_at_time = 0.13;
-  ASSERT_EQ(run_scenario(s, o, sum), kRunInterrupted);
-  EXPECT_EQ(sum.status, "interrupted");
-  o.stop_at_time = -1.0;
-  o.resume = true;
-  ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
+  run_interrupted_then_resumed(s, o, dir / "split", 0.13);
   const std::string a = read_file(dir / "straight" / "timeseries.csv");
   const std::string b = read_file(dir / "split" / "timeseries.csv");
   EXPECT_GT(a.size(), 1000u);
@@ -90,10 +73,7 @@ TEST(DemRun, ResumeRefusesAnotherScenario) {
   const auto dir = fresh_dir("resume_other");
   const Scenario s =
       write_scenario(dir, replace(example("box_settle"), "duration = 3.0", "duration = 0.05"));
-  RunOptions o;
-  o.quiet = true;
-  o.figures = false;
-  o.out_dir = dir / "out";
+  RunOptions o = test_options(dir / "out");
   RunSummary sum;
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
   const Scenario other =
@@ -112,10 +92,7 @@ TEST(DemRun, TooLargeTimeStepIsStoppedAsBlowUpWithCauseAndFix) {
   // 40x the stable step of eq. (7)-(8).
   const Scenario s =
       write_scenario(dir, replace(example("sphere_impact"), "dem_dt_factor = 0.2", "dt = 5.0e-4"));
-  RunOptions o;
-  o.out_dir = dir / "out";
-  o.quiet = true;
-  o.figures = false;
+  RunOptions o = test_options(dir / "out");
   RunSummary sum;
   EXPECT_EQ(run_scenario(s, o, sum), kRunBlowup);
   EXPECT_EQ(sum.status, "blow-up");

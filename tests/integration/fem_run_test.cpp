@@ -8,10 +8,7 @@ using namespace trackbed::app::testing;
 TEST(FemRun, ConfinedColumnSettlesByPressureTimesHeightOverConstrainedModulus) {
   const auto dir = fresh_dir("fem_column");
   const Scenario s = write_scenario(dir, example("fem_column"));
-  RunOptions o;
-  o.out_dir = dir / "out";
-  o.quiet = true;
-  o.figures = false;
+  RunOptions o = test_options(dir / "out");
   RunSummary sum;
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
   const Csv c = read_csv(o.out_dir / "timeseries.csv");

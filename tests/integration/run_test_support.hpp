@@ -53,6 +53,32 @@ inline Scenario write_scenario(const std::filesystem::path& dir, const std::stri
   return load_scenario(p);
 }
 
+/// Run options of a test: results in `out`, no console output, no figures,
+/// `threads` OpenMP threads (0: the default).
+inline RunOptions test_options(const std::filesystem::path& out, int threads = 0) {
+  RunOptions o;
+  o.out_dir = out;
+  o.quiet = true;
+  o.figures = false;
+  o.threads = threads;
+  return o;
+}
+
+/// Runs `s` with `o` into `out` twice over: stopped at simulated time `stop_at`
+/// [s] (expects the interruption), then resumed to the end (expects completion).
+inline void run_interrupted_then_resumed(const Scenario& s, RunOptions o,
+                                         const std::filesystem::path& out, double stop_at) {
+  RunSummary sum;
+  o.out_dir = out;
+  o.stop_at_time = stop_at;
+  o.resume = false;
+  ASSERT_EQ(run_scenario(s, o, sum), kRunInterrupted);
+  EXPECT_EQ(sum.status, "interrupted");
+  o.stop_at_time = -1.0;
+  o.resume = true;
+  ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
+}
+
 /// A CSV file as columns by header name.
 struct Csv {
   std::vector<std::string> header;

@@ -36,12 +36,8 @@ std::vector<std::string> pvd_files(const std::filesystem::path& pvd) {
 TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
   const auto dir = fresh_dir("tiny_track");
   const Scenario s = write_scenario(dir, tiny_track());
-  RunOptions o;
-  o.quiet = true;
-  o.figures = false;
-  o.threads = 2;
+  RunOptions o = test_options(dir / "straight", 2);
   o.cache_dir = dir / "cache";  // the split run reuses the pour
-  o.out_dir = dir / "straight";
   RunSummary sum;
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
 
@@ -108,12 +104,7 @@ TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
 
   // Restart equivalence: stopped in the first cycle, resumed, equal to the
   // uninterrupted run byte for byte.
-  o.out_dir = dir / "split";
-  o.stop_at_time = 0.06;
-  ASSERT_EQ(run_scenario(s, o, sum), kRunInterrupted);
-  o.stop_at_time = -1.0;
-  o.resume = true;
-  ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
+  run_interrupted_then_resumed(s, o, dir / "split", 0.06);
   const std::string a = read_file(dir / "straight" / "timeseries.csv");
   const std::string b = read_file(dir / "split" / "timeseries.csv");
   EXPECT_GT(a.size(), 1000u);
