@@ -12,6 +12,8 @@
 // 8 x 4 x 3 spheres.
 #include <benchmark/benchmark.h>
 
+#include <time.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -34,6 +36,15 @@ namespace gr = trackbed::granular;
 namespace cp = trackbed::coupling;
 using Clock = std::chrono::steady_clock;
 
+/// CPU time of the whole process (all threads) [s]: on a loaded machine the
+/// steadier measure of the work done (OMP_WAIT_POLICY=passive, so that idle
+/// OpenMP workers do not spin).
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 bool smoke() { return std::getenv("TRACKBED_BENCH_SMOKE") != nullptr; }
 
 /// Forwards to the FE face set and times every call the engine makes on it.
@@ -44,25 +55,32 @@ class TimedBoundary final : public gr::Boundary {
   [[nodiscard]] int material() const override { return inner_->material(); }
   void begin_step(double time, double dt) override {
     const auto t0 = Clock::now();
+    const double c0 = process_cpu_seconds();
     inner_->begin_step(time, dt);
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    cpu_seconds += process_cpu_seconds() - c0;
   }
   void find_contacts(const gr::SphereView& spheres, double range,
                      std::vector<gr::BoundaryContact>& out) override {
     const auto t0 = Clock::now();
+    const double c0 = process_cpu_seconds();
     inner_->find_contacts(spheres, range, out);
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    cpu_seconds += process_cpu_seconds() - c0;
   }
   void apply_contact_forces(std::span<const gr::BoundaryContact> contacts,
                             std::span<const Eigen::Vector3d> force) override {
     const auto t0 = Clock::now();
+    const double c0 = process_cpu_seconds();
     inner_->apply_contact_forces(contacts, force);
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    cpu_seconds += process_cpu_seconds() - c0;
   }
   void end_step(double time, double dt) override { inner_->end_step(time, dt); }
   [[nodiscard]] Eigen::Vector3d force() const override { return inner_->force(); }
   [[nodiscard]] Eigen::Vector3d moment() const override { return inner_->moment(); }
-  double seconds = 0.0;
+  double seconds = 0.0;      ///< wall time in the interface [s]
+  double cpu_seconds = 0.0;  ///< process CPU time in the interface [s]
 
  private:
   std::shared_ptr<cp::FeSurfaceBoundary> inner_;
@@ -155,20 +173,26 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   fe.advance(kSubsteps * dt);
   iface->read_fe_state(fe.time());
   timed->seconds = 0.0;
+  timed->cpu_seconds = 0.0;
 
-  double dem_seconds = 0.0, fe_seconds = 0.0;
+  double dem_seconds = 0.0, fe_seconds = 0.0, dem_cpu = 0.0, fe_cpu = 0.0;
   std::int64_t dem_steps = 0, fe_steps = 0, newton = 0, tangent = 0;
   for (auto _ : state) {
     // One coupled step (DESIGN.md §5): K DEM steps, hand-off, FE step, read back.
     const auto t0 = Clock::now();
+    const double c0 = process_cpu_seconds();
     for (int k = 0; k < kSubsteps; ++k) dem.advance(dt);
     const auto t1 = Clock::now();
+    const double c1 = process_cpu_seconds();
     iface->hand_off_nodal_forces();
     fe.advance(kSubsteps * dt);
     iface->read_fe_state(fe.time());
     newton += fe.last_report().iterations;
     tangent += fe.last_report().tangent_iterations;
     const auto t2 = Clock::now();
+    const double c2 = process_cpu_seconds();
+    dem_cpu += c1 - c0;
+    fe_cpu += c2 - c1;
     dem_seconds += std::chrono::duration<double>(t1 - t0).count();
     fe_seconds += std::chrono::duration<double>(t2 - t1).count();
     dem_steps += kSubsteps;
@@ -180,6 +204,7 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   state.counters["spheres"] = static_cast<double>(engine.sphere_count());
   state.counters["faces"] = static_cast<double>(surface.faces().size());
   state.counters["contacts"] = static_cast<double>(iface->stats().contacts);
+  state.counters["candidate_spheres"] = static_cast<double>(iface->candidate_spheres());
   state.counters["dem_step_ms"] = 1e3 * dem_step;
   state.counters["interface_ms_per_dem_step"] = 1e3 * iface_step;
   state.counters["fe_step_ms"] = 1e3 * fe_step;
@@ -189,6 +214,16 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
       static_cast<double>(tangent) / static_cast<double>(fe_steps);
   state.counters["interface_share_of_dem_step"] = iface_step / dem_step;
   state.counters["fe_share_of_coupled_step"] = fe_step / (kSubsteps * dem_step + fe_step);
+  // The same from process CPU time (all threads): steadier on a loaded machine.
+  const double dem_step_cpu = dem_cpu / static_cast<double>(dem_steps);
+  const double iface_step_cpu = timed->cpu_seconds / static_cast<double>(dem_steps);
+  const double fe_step_cpu = fe_cpu / static_cast<double>(fe_steps);
+  state.counters["cpu_dem_step_ms"] = 1e3 * dem_step_cpu;
+  state.counters["cpu_interface_ms_per_dem_step"] = 1e3 * iface_step_cpu;
+  state.counters["cpu_fe_step_ms"] = 1e3 * fe_step_cpu;
+  state.counters["cpu_interface_share_of_dem_step"] = iface_step_cpu / dem_step_cpu;
+  state.counters["cpu_fe_share_of_coupled_step"] =
+      fe_step_cpu / (kSubsteps * dem_step_cpu + fe_step_cpu);
 }
 BENCHMARK(BM_ReferenceSliceInterface)
     ->ArgName("linear_fe")

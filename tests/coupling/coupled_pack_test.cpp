@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <memory>
 #include <numbers>
@@ -194,11 +195,14 @@ struct Coupled {
   std::unique_ptr<cp::NewmarkSubdomain> fe_side;
   std::unique_ptr<cp::SubcyclingDriver> driver;
 
-  Coupled(const Bed& bed, const Box& b, double block_e, const gr::Material& face)
+  Coupled(const Bed& bed, const Box& b, double block_e, const gr::Material& face,
+          bool epoch_gap_filter = true, double margin = 0.0)
       : block(b, 4, block_e, 300.0) {
     add_materials(engine, face);
     cp::FeSurfaceBoundaryOptions bo;
     bo.material = 1;
+    bo.epoch_gap_filter = epoch_gap_filter;
+    bo.margin = margin;
     iface = std::make_shared<cp::FeSurfaceBoundary>(*block.surface, bo);
     engine.add_boundary(iface);
     add_side_walls(engine, b);
@@ -379,6 +383,64 @@ TEST(CoupledPack, SlowSleeperOnStiffBlockSettlesLikeRigidPlane) {
 template <class T>
 bool bit_equal(std::span<const T> a, std::span<const T> b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+
+/// A dilute cloud of 24 stones above the block, which falls onto it.
+Bed falling_cloud() {
+  Bed bed;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 0; k < 24; ++k) {
+    BedStone c;
+    c.position = Eigen::Vector3d(0.03 + 0.19 * (0.5 + 0.5 * u(rng)),
+                                 0.03 + 0.19 * (0.5 + 0.5 * u(rng)), 0.03 + 0.04 * k / 3.0);
+    c.orientation =
+        Eigen::Quaterniond(Eigen::Vector4d(u(rng), u(rng), u(rng), u(rng)).normalized());
+    bed.push_back(c);
+  }
+  return bed;
+}
+
+// The epoch gap filter of the FE-surface boundary skips spheres exactly: a
+// coupled run (stones falling onto a moving FE block, contacts made and lost,
+// several neighbour epochs and broad-phase rebuilds) gives bit-identical
+// results with and without it, while the filter tests far fewer spheres.
+TEST(CoupledPack, EpochGapFilterIsExact) {
+  const Box box;
+  const Bed bed = falling_cloud();
+  gr::Material face = stone();
+  face.youngs_modulus = 5e7;
+  // A broad-phase margin of 2 micrometres: the block's deflection rebuilds the
+  // grid (and restarts the filter's epoch list) many times.
+  Coupled on(bed, box, 5e7, face, true, 2e-6), off(bed, box, 5e7, face, false, 2e-6);
+  on.start();
+  off.start();
+  std::size_t tested_on = 0, tested_off = 0;
+  std::int64_t contacts = 0;
+  for (int k = 0; k < 300; ++k) {
+    on.driver->step();
+    off.driver->step();
+    tested_on += on.iface->candidate_spheres();
+    tested_off += off.iface->candidate_spheres();
+    contacts += on.iface->stats().contacts;
+    ASSERT_EQ(on.iface->stats().contacts, off.iface->stats().contacts) << "step " << k;
+  }
+  EXPECT_GT(contacts, 0);
+  EXPECT_GT(on.iface->stats().rebuilds, 10);
+  EXPECT_EQ(on.iface->stats().rebuilds, off.iface->stats().rebuilds);
+  EXPECT_LT(tested_on, tested_off / 2);
+  EXPECT_TRUE(bit_equal(on.engine.sphere_positions(), off.engine.sphere_positions()));
+  EXPECT_TRUE(bit_equal(on.engine.sphere_velocities(), off.engine.sphere_velocities()));
+  const Eigen::VectorXd& ua = on.block.solver->displacement();
+  const Eigen::VectorXd& ub = off.block.solver->displacement();
+  EXPECT_EQ(std::memcmp(ua.data(), ub.data(), sizeof(double) * ua.size()), 0);
+  EXPECT_EQ(on.driver->interface_work_dem(), off.driver->interface_work_dem());
+  EXPECT_TRUE(bit_equal(on.iface->handed_off_nodal_forces(), off.iface->handed_off_nodal_forces()));
+  std::printf(
+      "spheres tested per step: %.1f with the epoch gap filter, %.1f without; %lld grid "
+      "builds\n",
+      static_cast<double>(tested_on) / 300.0, static_cast<double>(tested_off) / 300.0,
+      static_cast<long long>(on.iface->stats().rebuilds));
 }
 
 // A coupled run saved half-way (engine with the FE-surface boundary, FE

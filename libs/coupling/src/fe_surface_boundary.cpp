@@ -136,8 +136,12 @@ void FeSurfaceBoundary::update_face_boxes() {
   face_normal_.resize(faces_.size());
   face_slack_.resize(faces_.size());
   edge_normal_.resize(4 * faces_.size());
+  face_poly_.resize(faces_.size());
   for (std::size_t f = 0; f < faces_.size(); ++f) {
     const auto& nd = faces_[f].nodes;
+    Quad8Nodes xn;
+    for (int m = 0; m < 8; ++m) xn[m] = x_[nd[m]];
+    face_poly_[f] = quad8_polynomial(xn);
     Eigen::Vector3d lo = x_[nd[0]], hi = x_[nd[0]];
     for (int k = 1; k < 4; ++k) {
       lo = lo.cwiseMin(x_[nd[k]]);
@@ -298,7 +302,6 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
       static_cast<std::size_t>(fl.x());
   std::array<Candidate, kMaxCandidates> cand;
   int nc = 0;
-  Quad8Nodes xn;
   // Pass 1: faces the centre projects into (no edge search). Pass 2, only if
   // none did: the full closest point (edges and corners) of the faces in range.
   std::array<std::int32_t, kMaxCandidates> outside{};
@@ -340,8 +343,7 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
   for (std::int32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
     const std::int32_t f = cell_faces_[k];
     if (box_distance2(c, box_min_[f], box_max_[f]) > (r + range) * (r + range)) continue;
-    const auto& nd = faces_[f].nodes;
-    for (int m = 0; m < 8; ++m) xn[m] = x_[nd[m]];
+    const Quad8Polynomial& face = face_poly_[f];
     ++buffer.tests;
     // Cheap screen: the centre, projected along the corner-plane normal, lies
     // clearly outside the corner quad (by more than the bulge of the curved
@@ -350,8 +352,8 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
     for (int e = 0; e < 4 && maybe_inside; ++e) {
       // Signed distance of the centre from edge e within the plane, inwards > 0.
       const double side =
-          edge_normal_[4 * static_cast<std::size_t>(f) + static_cast<std::size_t>(e)].dot(c -
-                                                                                          xn[e]);
+          edge_normal_[4 * static_cast<std::size_t>(f) + static_cast<std::size_t>(e)].dot(
+              c - face.nodes[e]);
       maybe_inside = side >= -face_slack_[f];
     }
     if (!maybe_inside) {
@@ -368,8 +370,8 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
     const auto si = static_cast<std::size_t>(i);
     const Quad8ClosestPoint cp =
         warm_face_[si] == f
-            ? quad8_closest_point(xn, c, interior, Eigen::Vector2d(warm_s_[si], warm_t_[si]))
-            : quad8_closest_point(xn, c, interior);
+            ? quad8_closest_point(face, c, interior, Eigen::Vector2d(warm_s_[si], warm_t_[si]))
+            : quad8_closest_point(face, c, interior, std::nullopt);
     if (!cp.converged) ++buffer.unconverged;
     if (cp.inside) {
       any_inside = true;
@@ -386,11 +388,9 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
   if (!any_inside) {
     for (int k = 0; k < no; ++k) {
       const std::int32_t f = outside[k];
-      const auto& nd = faces_[f].nodes;
-      for (int m = 0; m < 8; ++m) xn[m] = x_[nd[m]];
       Quad8NewtonOptions full = options_.newton;
       full.throw_on_failure = false;
-      const Quad8ClosestPoint cp = quad8_closest_point(xn, c, full);
+      const Quad8ClosestPoint cp = quad8_closest_point(face_poly_[f], c, full, std::nullopt);
       if (!cp.converged) ++buffer.unconverged;
       consider(f, cp);
     }
@@ -486,21 +486,44 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
   // over those, in contiguous chunks per thread concatenated in thread order:
   // the output is in sphere order whatever the thread count.
   const bool reuse_near = epoch_known && spheres.epoch == near_epoch_ &&
-                          near_grid_version_ == stats_.rebuilds && near_count_ == n;
+                          near_grid_version_ == stats_.rebuilds && near_count_ == n &&
+                          r_max <= near_r_max_ && range <= near_range_;
   if (!reuse_near) {
     near_epoch_ = epoch_known ? spheres.epoch : 0;
     near_grid_version_ = stats_.rebuilds;
     near_count_ = n;
+    near_r_max_ = r_max;
+    near_range_ = range;
     near_.clear();
   }
+  // Gap bound of the epoch (exact skip): until the epoch or the grid changes,
+  // a sphere is within skin / 2 of its centre c0 now, and every face box within
+  // its box at the grid build grown by the margin (else begin_step invalidates
+  // the grid). A sphere whose c0 lies farther than r_max + range + skin / 2
+  // from all those grown boxes therefore fails the box test of
+  // contacts_of_sphere for every face at every step of the epoch: it is not
+  // listed. Without a known epoch each call lists the cell test only.
+  const bool gap_filter = epoch_known && options_.epoch_gap_filter;
+  const double keep = r_max + range + 0.5 * (epoch_known ? spheres.skin : 0.0);
   for (std::size_t i = 0; i < n && !reuse_near; ++i) {
-    const Eigen::Vector3d rel = (spheres.position[i] - grid_origin_) / cell_;
+    const Eigen::Vector3d& c = spheres.position[i];
+    const Eigen::Vector3d rel = (c - grid_origin_) / cell_;
     if ((rel.array() < 0.0).any() || (rel.array() >= dims_.cast<double>().array()).any()) continue;
     const std::size_t cell =
         (static_cast<std::size_t>(rel.z()) * dims_.y() + static_cast<std::size_t>(rel.y())) *
             dims_.x() +
         static_cast<std::size_t>(rel.x());
-    if (cell_start_[cell + 1] > cell_start_[cell]) near_.push_back(static_cast<std::int32_t>(i));
+    bool near = cell_start_[cell + 1] > cell_start_[cell];
+    if (near && gap_filter) {
+      near = false;
+      for (std::int32_t k = cell_start_[cell]; k < cell_start_[cell + 1] && !near; ++k) {
+        const std::int32_t f = cell_faces_[k];
+        const Eigen::Vector3d lo = built_min_[f].array() - margin_;
+        const Eigen::Vector3d hi = built_max_[f].array() + margin_;
+        near = box_distance2(c, lo, hi) <= keep * keep;
+      }
+    }
+    if (near) near_.push_back(static_cast<std::int32_t>(i));
   }
   const std::size_t nn = near_.size();
   const int threads = nn >= 2048 ? std::max(1, omp_get_max_threads()) : 1;

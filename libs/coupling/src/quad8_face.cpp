@@ -16,37 +16,6 @@ namespace {
 
 namespace q8 = trackbed::continuum::quad8;
 
-/// Second derivatives of the quad8 shape functions: d2N/ds2, d2N/dsdt, d2N/dt2.
-/// Corners: N = (1/4)(1+si s)(1+ti t)(si s+ti t-1) gives Nss = (1+ti t)/2,
-/// Ntt = (1+si s)/2, Nst = si ti (2 si s + 2 ti t + 1)/4 (si^2 = ti^2 = 1).
-/// Mid-sides (si = 0): Nss = -(1+ti t), Nst = -ti s, Ntt = 0; (ti = 0): the mirror.
-struct SecondDerivatives {
-  std::array<double, 8> ss{}, st{}, tt{};
-};
-
-SecondDerivatives shape_second_derivatives(double s, double t) noexcept {
-  SecondDerivatives d;
-  for (int i = 0; i < 4; ++i) {
-    const double si = q8::kNodeCoords[i][0], ti = q8::kNodeCoords[i][1];
-    d.ss[i] = 0.5 * (1.0 + ti * t);
-    d.tt[i] = 0.5 * (1.0 + si * s);
-    d.st[i] = 0.25 * si * ti * (2.0 * si * s + 2.0 * ti * t + 1.0);
-  }
-  for (int i = 4; i < 8; ++i) {
-    const double si = q8::kNodeCoords[i][0], ti = q8::kNodeCoords[i][1];
-    if (si == 0.0) {
-      d.ss[i] = -(1.0 + ti * t);
-      d.st[i] = -ti * s;
-      d.tt[i] = 0.0;
-    } else {
-      d.ss[i] = 0.0;
-      d.st[i] = -si * t;
-      d.tt[i] = -(1.0 + si * s);
-    }
-  }
-  return d;
-}
-
 /// x, dx/ds, dx/dt at (s, t).
 struct Frame {
   Eigen::Vector3d x, xs, xt;
@@ -70,12 +39,75 @@ double face_size(const Quad8Nodes& x) noexcept {
   return std::max((x[2] - x[0]).norm(), (x[3] - x[1]).norm());
 }
 
-double squared_distance(const Quad8Nodes& x, const Eigen::Vector3d& p, double s,
-                        double t) noexcept {
-  return (quad8_point(x, s, t) - p).squaredNorm();
+/// x and its first and second derivatives at (s, t) from the monomial form.
+struct PolyFrame {
+  Eigen::Vector3d x, xs, xt, xss, xst, xtt;
+};
+
+PolyFrame poly_frame(const Quad8Polynomial& f, double s, double t) noexcept {
+  const auto& c = f.c;
+  const double st = s * t, ss = s * s, tt = t * t;
+  PolyFrame r;
+  r.x = c[0] + s * c[1] + t * c[2] + ss * c[3] + st * c[4] + tt * c[5] + (ss * t) * c[6] +
+        (s * tt) * c[7];
+  r.xs = c[1] + (2.0 * s) * c[3] + t * c[4] + (2.0 * st) * c[6] + tt * c[7];
+  r.xt = c[2] + s * c[4] + (2.0 * t) * c[5] + ss * c[6] + (2.0 * st) * c[7];
+  r.xss = 2.0 * c[3] + (2.0 * t) * c[6];
+  r.xst = c[4] + (2.0 * s) * c[6] + (2.0 * t) * c[7];
+  r.xtt = 2.0 * c[5] + (2.0 * s) * c[7];
+  return r;
+}
+
+Eigen::Vector3d poly_point(const Quad8Polynomial& f, double s, double t) noexcept {
+  const auto& c = f.c;
+  return c[0] + s * c[1] + t * c[2] + (s * s) * c[3] + (s * t) * c[4] + (t * t) * c[5] +
+         (s * s * t) * c[6] + (s * t * t) * c[7];
+}
+
+Eigen::Vector3d poly_normal(const Quad8Polynomial& f, double s, double t) noexcept {
+  const PolyFrame fr = poly_frame(f, s, t);
+  const Eigen::Vector3d n = fr.xs.cross(fr.xt);
+  const double len = n.norm();
+  if (!(len > 1e-14 * f.size * f.size)) return Eigen::Vector3d::Zero();
+  return n / len;
 }
 
 }  // namespace
+
+Quad8Polynomial quad8_polynomial(const Quad8Nodes& x) noexcept {
+  // Expanded quad8 functions: corner (si, ti): (-1 + s^2 + t^2 + si ti s t +
+  // ti s^2 t + si s t^2) / 4; mid-side (0, ti): (1 + ti t - s^2 - ti s^2 t) / 2;
+  // mid-side (si, 0): (1 + si s - t^2 - si s t^2) / 2.
+  Quad8Polynomial f;
+  for (auto& c : f.c) c.setZero();
+  for (int i = 0; i < 4; ++i) {
+    const double si = q8::kNodeCoords[i][0], ti = q8::kNodeCoords[i][1];
+    const Eigen::Vector3d q = 0.25 * x[i];
+    f.c[0] -= q;
+    f.c[3] += q;
+    f.c[5] += q;
+    f.c[4] += (si * ti) * q;
+    f.c[6] += ti * q;
+    f.c[7] += si * q;
+  }
+  for (int i = 4; i < 8; ++i) {
+    const double si = q8::kNodeCoords[i][0], ti = q8::kNodeCoords[i][1];
+    const Eigen::Vector3d h = 0.5 * x[i];
+    f.c[0] += h;
+    if (si == 0.0) {
+      f.c[2] += ti * h;
+      f.c[3] -= h;
+      f.c[6] -= ti * h;
+    } else {
+      f.c[1] += si * h;
+      f.c[5] -= h;
+      f.c[7] -= si * h;
+    }
+  }
+  f.nodes = x;
+  f.size = face_size(x);
+  return f;
+}
 
 Eigen::Vector3d quad8_point(const Quad8Nodes& x, double s, double t) noexcept {
   const auto n = q8::shape(s, t);
@@ -136,7 +168,14 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
 Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d& p,
                                       const Quad8NewtonOptions& options,
                                       std::optional<Eigen::Vector2d> start) {
-  const double h = face_size(x);
+  return quad8_closest_point(quad8_polynomial(x), p, options, start);
+}
+
+Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::Vector3d& p,
+                                      const Quad8NewtonOptions& options,
+                                      std::optional<Eigen::Vector2d> start) {
+  const Quad8Nodes& x = face.nodes;
+  const double h = face.size;
   if (!(h > 0.0) || !std::isfinite(h)) {
     throw std::runtime_error(
         "quad8_closest_point: degenerate face (coincident or non-finite corner nodes); "
@@ -156,9 +195,10 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
     t = std::clamp(start->y(), -kL, kL);
   } else {
     // Affine map at the centre, x ~ x0 + xs s + xt t, least squares for (s, t).
-    const Frame f = frame(x, 0.0, 0.0);
-    const Eigen::Vector3d d = p - f.x;
-    const double a = f.xs.squaredNorm(), b = f.xs.dot(f.xt), c = f.xt.squaredNorm();
+    const Eigen::Vector3d& fxs = face.c[1];
+    const Eigen::Vector3d& fxt = face.c[2];
+    const Eigen::Vector3d d = p - face.c[0];
+    const double a = fxs.squaredNorm(), b = fxs.dot(fxt), c = fxt.squaredNorm();
     const double det = a * c - b * b;
     if (!(det > 1e-20 * h2 * h2)) {
       throw std::runtime_error(fmt::format(
@@ -166,7 +206,7 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
           "|xs x xt|^2 = {:.3e} m^4 for a face of size {:.3e} m); check the face's node order",
           det, h));
     }
-    const double gs = f.xs.dot(d), gt = f.xt.dot(d);
+    const double gs = fxs.dot(d), gt = fxt.dot(d);
     s = std::clamp((c * gs - b * gt) / det, -kL, kL);
     t = std::clamp((a * gt - b * gs) / det, -kL, kL);
   }
@@ -176,15 +216,8 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
   auto newton = [&](int iterations) {
     int at_enlarged_bound = 0;
     for (int it = 0; it < iterations; ++it) {
-      const Frame f = frame(x, s, t);
-      const SecondDerivatives dd = shape_second_derivatives(s, t);
-      Eigen::Vector3d xss = Eigen::Vector3d::Zero(), xst = Eigen::Vector3d::Zero(),
-                      xtt = Eigen::Vector3d::Zero();
-      for (int i = 0; i < 8; ++i) {
-        xss += dd.ss[i] * x[i];
-        xst += dd.st[i] * x[i];
-        xtt += dd.tt[i] * x[i];
-      }
+      const PolyFrame f = poly_frame(face, s, t);
+      const Eigen::Vector3d &xss = f.xss, &xst = f.xst, &xtt = f.xtt;
       const Eigen::Vector3d res = f.x - p;
       const double gs = res.dot(f.xs), gt = res.dot(f.xt);
       // First fundamental form (Gauss-Newton part) and full Hessian of |x - p|^2 / 2.
@@ -207,7 +240,7 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
       double sn = std::clamp(s + ds, -kL, kL), tn = std::clamp(t + dt, -kL, kL);
       if (newton_step > 1e-6) {
         const double phi0 = res.squaredNorm();
-        for (int k = 0; k < 40 && squared_distance(x, p, sn, tn) > phi0; ++k) {
+        for (int k = 0; k < 40 && (poly_point(face, sn, tn) - p).squaredNorm() > phi0; ++k) {
           ds *= 0.5;
           dt *= 0.5;
           sn = std::clamp(s + ds, -kL, kL);
@@ -239,7 +272,7 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
     for (int i = 0; i < 9; ++i) {
       for (int j = 0; j < 9; ++j) {
         const double si = -1.0 + 0.25 * i, tj = -1.0 + 0.25 * j;
-        const double d2 = squared_distance(x, p, si, tj);
+        const double d2 = (poly_point(face, si, tj) - p).squaredNorm();
         if (d2 < best) {
           best = d2;
           s = si;
@@ -252,7 +285,7 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
       // Far from a curved face Newton's tail can be linear and slow: accept a
       // stationary point where x - p is normal to the surface within 1e-9 rad
       // (the closest point is then fixed to ~1e-9 of the distance).
-      const Frame f = frame(x, s, t);
+      const PolyFrame f = poly_frame(face, s, t);
       const Eigen::Vector3d res = f.x - p;
       converged = std::max(std::abs(res.dot(f.xs)) / f.xs.norm(),
                            std::abs(res.dot(f.xt)) / f.xt.norm()) <= 1e-9 * res.norm();
@@ -262,16 +295,16 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
   if (converged && std::abs(s) <= 1.0 + itol && std::abs(t) <= 1.0 + itol) {
     r.s = std::clamp(s, -1.0, 1.0);
     r.t = std::clamp(t, -1.0, 1.0);
-    r.point = quad8_point(x, r.s, r.t);
-    r.normal = quad8_normal(x, r.s, r.t);
+    r.point = poly_point(face, r.s, r.t);
+    r.normal = poly_normal(face, r.s, r.t);
     r.inside = true;
     return r;
   }
   if (!converged && std::abs(s) < 1.0 && std::abs(t) < 1.0 && !options.throw_on_failure) {
     r.s = s;
     r.t = t;
-    r.point = quad8_point(x, s, t);
-    r.normal = quad8_normal(x, s, t);
+    r.point = poly_point(face, s, t);
+    r.normal = poly_normal(face, s, t);
     r.inside = true;
     r.converged = false;
     return r;
@@ -304,7 +337,26 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
   static constexpr Edge kEdges[4] = {
       {0, 1, 4, true, -1.0}, {1, 2, 5, false, 1.0}, {3, 2, 6, true, 1.0}, {0, 3, 7, false, -1.0}};
   double best = std::numeric_limits<double>::infinity();
+  // The corners first: their distance bounds the answer, and an edge whose
+  // bounding box lies farther cannot hold a nearer point, so its cubic is not
+  // solved (exact pruning: x(u) = chord(u) - (1 - u^2) C lies in the box of
+  // its corners extended by -C).
+  for (int k = 0; k < 4; ++k) {
+    const double d2 = (x[k] - p).squaredNorm();
+    if (d2 < best) {
+      best = d2;
+      r.s = q8::kNodeCoords[k][0];
+      r.t = q8::kNodeCoords[k][1];
+    }
+  }
   for (const Edge& e : kEdges) {
+    {
+      const Eigen::Vector3d off = x[e.m] - 0.5 * (x[e.a] + x[e.b]);  // = -C
+      const Eigen::Vector3d lo = x[e.a].cwiseMin(x[e.b]) + off.cwiseMin(0.0);
+      const Eigen::Vector3d hi = x[e.a].cwiseMax(x[e.b]) + off.cwiseMax(0.0);
+      const Eigen::Vector3d d = (lo - p).cwiseMax(p - hi).cwiseMax(0.0);
+      if (d.squaredNorm() >= best) continue;
+    }
     const Eigen::Vector3d A = x[e.m] - p;
     const Eigen::Vector3d B = 0.5 * (x[e.b] - x[e.a]);
     const Eigen::Vector3d C = 0.5 * (x[e.a] + x[e.b]) - x[e.m];
@@ -346,20 +398,31 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
       double lo = brk[k], hi = brk[k + 1];
       double glo = g(lo), ghi = g(hi);
       if (!(glo < 0.0 && ghi > 0.0)) continue;  // a minimum of |x - p|^2 needs g: - to +
-      for (int it = 0; it < 200 && hi - lo > 1e-16; ++it) {  // bisection: robust, exact
-        const double mid = 0.5 * (lo + hi);
-        const double gm = g(mid);
-        if (gm < 0.0) {
-          lo = mid;
+      // g is monotone increasing on [lo, hi] (no root of g' inside): Newton
+      // safeguarded by the bracket (a bisection step whenever Newton leaves
+      // it) converges to the root to rounding in a few steps, where plain
+      // bisection needs ~55.
+      double u = 0.5 * (lo + hi);
+      for (int it = 0; it < 200 && hi - lo > 1e-16; ++it) {
+        const double gu = g(u);
+        if (gu == 0.0) break;
+        if (gu < 0.0) {
+          lo = u;
         } else {
-          hi = mid;
+          hi = u;
         }
+        const double dg = c1 + u * (2.0 * c2 + 3.0 * c3 * u);
+        double un = (dg > 0.0) ? u - gu / dg : 0.5 * (lo + hi);
+        if (!(un > lo && un < hi)) un = 0.5 * (lo + hi);
+        const bool done = std::abs(un - u) <= 4.0 * std::numeric_limits<double>::epsilon();
+        u = un;
+        if (done) break;
       }
-      consider(0.5 * (lo + hi));
+      consider(u);
     }
   }
-  r.point = quad8_point(x, r.s, r.t);
-  r.normal = quad8_normal(x, r.s, r.t);
+  r.point = poly_point(face, r.s, r.t);
+  r.normal = poly_normal(face, r.s, r.t);
   r.inside = false;
   return r;
 }

@@ -115,6 +115,12 @@ struct FeSurfaceBoundaryOptions {
   double initial_time = 0.0;
   /// Newton tolerances of the narrow phase.
   Quad8NewtonOptions newton;
+  /// With a known neighbour epoch (granular::SphereView::epoch), list for the
+  /// epoch only the spheres that can come within range of a face box before it
+  /// ends (the sphere within skin / 2, the faces within the broad-phase margin):
+  /// an exact skip of the far ones (the same contacts as without it). false:
+  /// every sphere in a grid cell holding faces is tested at every step.
+  bool epoch_gap_filter = true;
 };
 
 /// What one hand-off passed to the FE side (impulse averages over the window).
@@ -216,6 +222,9 @@ class FeSurfaceBoundary final : public granular::Boundary {
   [[nodiscard]] double total_dem_work() const { return total_dem_work_; }
   /// Broad-phase statistics.
   [[nodiscard]] const FeSurfaceStats& stats() const { return stats_; }
+  /// Spheres the last find_contacts ran the narrow phase for (those listed for
+  /// the neighbour epoch, see FeSurfaceBoundaryOptions::epoch_gap_filter).
+  [[nodiscard]] std::size_t candidate_spheres() const { return near_.size(); }
 
  private:
   struct Record {  // per returned contact: where it sits on which face
@@ -250,6 +259,7 @@ class FeSurfaceBoundary final : public granular::Boundary {
   std::vector<Eigen::Vector3d> face_normal_;  // (x2 - x0) x (x3 - x1): corner-plane normal
   std::vector<double> face_slack_;            // in-plane screen tolerance [m]
   std::vector<Eigen::Vector3d> edge_normal_;  // 4 per face: unit in-plane inward edge normals
+  std::vector<Quad8Polynomial> face_poly_;    // monomial form of each face (narrow phase)
   // Uniform grid, CSR: faces of cell c are cell_faces_[cell_start_[c] .. cell_start_[c+1]).
   Eigen::Vector3d grid_origin_ = Eigen::Vector3d::Zero();
   double cell_ = 1.0;
@@ -263,7 +273,8 @@ class FeSurfaceBoundary final : public granular::Boundary {
   // near_ is kept while the engine's neighbour epoch and the grid are unchanged.
   std::int64_t near_epoch_ = 0, near_grid_version_ = -1;
   std::size_t near_count_ = 0;
-  std::vector<Record> records_;  // of the last find_contacts, in output order
+  double near_r_max_ = 0.0, near_range_ = 0.0;  // r_max and range near_ was listed for
+  std::vector<Record> records_;                 // of the last find_contacts, in output order
   // Per sphere: the face and (s, t) of its nearest interior contact of the
   // last narrow phase (-1: none), the warm start of the next closest-point solve.
   std::vector<std::int32_t> warm_face_;

@@ -120,6 +120,28 @@ struct Quad8ClosestPoint {
                                                     const Quad8NewtonOptions& options,
                                                     std::optional<Eigen::Vector2d> start);
 
+/// Monomial form of a face's map, x(s, t) = sum_k c_k m_k(s, t) with the
+/// serendipity basis m = (1, s, t, s^2, s t, t^2, s^2 t, s t^2) [m]: the same
+/// surface as sum N8_i x_i, evaluated with its derivatives in a few dozen
+/// multiply-adds (the narrow phase's inner loop). Keeps the nodes for the edge
+/// search.
+struct Quad8Polynomial {
+  std::array<Eigen::Vector3d, 8> c;  ///< coefficients of the monomials m_k [m]
+  Quad8Nodes nodes;                  ///< the nodes it was built from [m]
+  double size = 0.0;                 ///< largest corner-to-corner diagonal [m]
+};
+
+/// The monomial form of the face with nodes `x` (exact: the quad8 functions
+/// expanded).
+[[nodiscard]] Quad8Polynomial quad8_polynomial(const Quad8Nodes& x) noexcept;
+
+/// quad8_closest_point on a face given in monomial form (the same algorithm
+/// and results to round-off; cheaper when one face serves many points).
+[[nodiscard]] Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face,
+                                                    const Eigen::Vector3d& p,
+                                                    const Quad8NewtonOptions& options,
+                                                    std::optional<Eigen::Vector2d> start);
+
 /// Equivalent nodal forces of a point force (DESIGN.md eqs 12–18, virtual work):
 /// F_i = N8_i(s, t) F_con on the 8 face nodes [N] (= N20_i(xi, eta, 1) F_con; the
 /// other twelve nodes of the hex20 get nothing). Their sum is F_con for any
