@@ -17,10 +17,14 @@ option(TRACKBED_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(TRACKBED_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(TRACKBED_BUILD_APPS "Build the trackbed command-line program" ON)
 option(TRACKBED_BUILD_EXAMPLES "Build the examples" ON)
+# -march=native for the DEM library (cmake/TrackbedNativeArch.cmake); turn it OFF when
+# the binaries are built for other machines (packages).
+option(TRACKBED_NATIVE_ARCH "Compile trackbed::granular for the build machine's CPU (-march=native)" ON)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(TrackbedDependencies)
 include(TrackbedWarnings)
+include(TrackbedNativeArch)
 include(GNUInstallDirs)
 
 find_program(CCACHE_PROGRAM ccache)
@@ -29,6 +33,7 @@ if(CCACHE_PROGRAM)
 endif()
 
 add_subdirectory(libs/granular)
+trackbed_native_arch(trackbed_granular)
 add_subdirectory(libs/continuum)
 add_subdirectory(libs/coupling)
 if(TRACKBED_BUILD_APPS)

@@ -530,18 +530,47 @@ struct PairLoopData {
   std::int64_t n;
 };
 
-// One listed pair that touches, found by the first pass of pair_loop.
-struct PairHit {
-  Eigen::Vector3d dx;  // x_i - x_j (image-shifted) [m]
-  double dist2;        // |dx|^2 [m^2]
-  std::int64_t e;      // neighbour entry
-  std::int64_t i;      // sphere owning the entry
-};
-
 // Pairs found per batch: the first pass fills a batch (cheap distance test, no
-// unpredictable branch: a hit is stored and the count advanced by 0 or 1), the
-// second pass runs the contact law on the hits only. 6 KiB of stack, L1-resident.
-constexpr std::int64_t kPairBatch = 128;
+// unpredictable branch: a hit is stored and the count advanced by 0 or 1); with one
+// material a gather pass copies the touching pairs' data into structure-of-arrays
+// form, a packed pass runs the whole contact law over them (contact_force_plain:
+// branch-free, so it vectorises; square roots and divisions go packed), and a last
+// pass adds the forces and writes the histories in entry order. About 24 KiB of
+// stack, L1-resident.
+constexpr std::int64_t kPairBatchSize = 64;
+
+// The packed contact law pays where vectors hold 4 or more doubles (AVX2, AVX-512:
+// TRACKBED_NATIVE_ARCH on such a CPU, about 1.4x on the dense sphere pack); with the
+// 2-wide x86-64 baseline the gather and scatter cost more than it saves, and the
+// per-pair scalar law is kept.
+#if defined(__AVX2__) || defined(__AVX512F__)
+constexpr bool kPackedContactLaw = true;
+#else
+constexpr bool kPackedContactLaw = false;
+#endif
+
+// One batch of touching pairs in structure-of-arrays form.
+struct PairBatch {
+  // Pass 1: the distance test.
+  double dx[kPairBatchSize], dy[kPairBatchSize], dz[kPairBatchSize];  // x_i - x_j [m]
+  double dist2[kPairBatchSize];                                       // |dx|^2 [m^2]
+  double rsum[kPairBatchSize];                                        // r_i + r_j [m]
+  std::int64_t e[kPairBatchSize];                                     // neighbour entry
+  std::int64_t i[kPairBatchSize];                                     // owning sphere
+  // Gather pass: the touching pairs' data.
+  double ri[kPairBatchSize], rj[kPairBatchSize];                              // radii [m]
+  double sqrt_r[kPairBatchSize], m_eff[kPairBatchSize];                       // sqrt(R*), m*
+  double vx[kPairBatchSize], vy[kPairBatchSize], vz[kPairBatchSize];          // v_i - v_j [m/s]
+  double wix[kPairBatchSize], wiy[kPairBatchSize], wiz[kPairBatchSize];       // w_i [rad/s]
+  double wjx[kPairBatchSize], wjy[kPairBatchSize], wjz[kPairBatchSize];       // w_j [rad/s]
+  double sx[kPairBatchSize], sy[kPairBatchSize], sz[kPairBatchSize];          // spring (in/out)
+  double h_time[kPairBatchSize], h_kt[kPairBatchSize], h_fd[kPairBatchSize];  // history (in/out)
+  // Packed pass: results.
+  double fx[kPairBatchSize], fy[kPairBatchSize], fz[kPairBatchSize];  // force on i [N]
+  double tx[kPairBatchSize], ty[kPairBatchSize], tz[kPairBatchSize];  // n x F [N]
+  double ai[kPairBatchSize], aj[kPairBatchSize];                      // lever lengths r - xn/2 [m]
+  double el[kPairBatchSize], di[kPairBatchSize];                      // energies [J]
+};
 
 template <class N, class D, class T, bool kEnergy, bool kPeriodic, bool kOneMaterial>
 void pair_loop(const PairLoopData& d, Eigen::Vector3d* __restrict f, Eigen::Vector3d* __restrict tq,
@@ -569,13 +598,13 @@ void pair_loop(const PairLoopData& d, Eigen::Vector3d* __restrict f, Eigen::Vect
   const PairConstants p0 = pair[0];
   const double dt = d.dt;
   double el = 0.0, di = 0.0;
-  PairHit hits[kPairBatch];
+  PairBatch hb;
   std::int64_t i = i0, e = i0 < i1 ? off[i0] : 0;
   while (i < i1) {
     // Pass 1: distance test of the next entries, touching ones into the batch.
     std::int64_t cnt = 0;
-    while (i < i1 && cnt < kPairBatch) {
-      const std::int64_t e_end = std::min(off[i + 1], e + (kPairBatch - cnt));
+    while (i < i1 && cnt < kPairBatchSize) {
+      const std::int64_t e_end = std::min(off[i + 1], e + (kPairBatchSize - cnt));
       const Eigen::Vector3d xi = x[i];
       const double ri = r[i];
       for (; e < e_end; ++e) {
@@ -590,11 +619,13 @@ void pair_loop(const PairLoopData& d, Eigen::Vector3d* __restrict f, Eigen::Vect
         const bool touch = dist2 < rsum * rsum;
         if (touching[e] && !touch) hist[e] = ContactHistory{};  // contact ended
         touching[e] = touch ? 1 : 0;
-        PairHit& h = hits[cnt];
-        h.dx = dx;
-        h.dist2 = dist2;
-        h.e = e;
-        h.i = i;
+        hb.dx[cnt] = dx.x();
+        hb.dy[cnt] = dx.y();
+        hb.dz[cnt] = dx.z();
+        hb.dist2[cnt] = dist2;
+        hb.rsum[cnt] = rsum;
+        hb.e[cnt] = e;
+        hb.i[cnt] = i;
         cnt += touch ? 1 : 0;
       }
       if (e == off[i + 1])
@@ -602,25 +633,112 @@ void pair_loop(const PairLoopData& d, Eigen::Vector3d* __restrict f, Eigen::Vect
       else
         break;  // batch full inside sphere i's entries
     }
-    // Pass 2: the contact law on the touching pairs (DESIGN.md eqs. (1)-(6)).
+    if constexpr (kOneMaterial && kPackedContactLaw) {
+      // Gather: the touching pairs' radii, velocities, spins and histories.
+      for (std::int64_t k = 0; k < cnt; ++k) {
+        const std::int64_t ii = hb.i[k], ee = hb.e[k];
+        const std::int32_t j = ent[ee].j;
+        hb.ri[k] = r[ii];
+        hb.rj[k] = r[j];
+        hb.sqrt_r[k] = geom[ee][0];
+        hb.m_eff[k] = geom[ee][1];
+        const Eigen::Vector3d dv = v[ii] - v[j];
+        hb.vx[k] = dv.x();
+        hb.vy[k] = dv.y();
+        hb.vz[k] = dv.z();
+        hb.wix[k] = w[ii].x();
+        hb.wiy[k] = w[ii].y();
+        hb.wiz[k] = w[ii].z();
+        hb.wjx[k] = w[j].x();
+        hb.wjy[k] = w[j].y();
+        hb.wjz[k] = w[j].z();
+        const ContactHistory& h = hist[ee];
+        hb.sx[k] = h.shear.x();
+        hb.sy[k] = h.shear.y();
+        hb.sz[k] = h.shear.z();
+        hb.h_time[k] = h.damping_time;
+        hb.h_kt[k] = h.tangential_stiffness;
+        hb.h_fd[k] = h.damping_force;
+      }
+      // Packed: geometry, contact-point velocity and the contact law (DESIGN.md eqs.
+      // (1)-(6)); the torques follow from n x F (arm_i = -a_i n, arm_j = a_j n).
+      for (std::int64_t k = 0; k < cnt; ++k) {
+        const double dist = std::sqrt(hb.dist2[k]);
+        const double inv = 1.0 / dist;
+        const PlainVector n{hb.dx[k] * inv, hb.dy[k] * inv, hb.dz[k] * inv};
+        const double xn = hb.rsum[k] - dist;
+        const double a_i = hb.ri[k] - 0.5 * xn, a_j = hb.rj[k] - 0.5 * xn;
+        // v_i + w_i x (-a_i n) - v_j - w_j x (a_j n) = dv - (a_i w_i + a_j w_j) x n.
+        const double ux = a_i * hb.wix[k] + a_j * hb.wjx[k];
+        const double uy = a_i * hb.wiy[k] + a_j * hb.wjy[k];
+        const double uz = a_i * hb.wiz[k] + a_j * hb.wjz[k];
+        const PlainVector vel{hb.vx[k] - (uy * n.z - uz * n.y), hb.vy[k] - (uz * n.x - ux * n.z),
+                              hb.vz[k] - (ux * n.y - uy * n.x)};
+        const NormalPart np = normal_part<N, D>(p0, xn, hb.sqrt_r[k], hb.m_eff[k]);
+        PlainHistory h{{hb.sx[k], hb.sy[k], hb.sz[k]}, hb.h_time[k], hb.h_kt[k], hb.h_fd[k]};
+        const PlainForce cf =
+            contact_force_plain<N, D, T>(p0, n, xn, vel, hb.sqrt_r[k], hb.m_eff[k], np, h, dt);
+        hb.sx[k] = h.shear.x;
+        hb.sy[k] = h.shear.y;
+        hb.sz[k] = h.shear.z;
+        hb.h_time[k] = h.damping_time;
+        hb.h_kt[k] = h.tangential_stiffness;
+        hb.h_fd[k] = h.damping_force;
+        hb.fx[k] = cf.force.x;
+        hb.fy[k] = cf.force.y;
+        hb.fz[k] = cf.force.z;
+        hb.tx[k] = n.y * cf.force.z - n.z * cf.force.y;
+        hb.ty[k] = n.z * cf.force.x - n.x * cf.force.z;
+        hb.tz[k] = n.x * cf.force.y - n.y * cf.force.x;
+        hb.ai[k] = a_i;
+        hb.aj[k] = a_j;
+        hb.el[k] = cf.elastic_energy;
+        hb.di[k] = cf.dissipated;
+      }
+      // Scatter in entry order: forces, torques (arm x F = -a_i n x F, a_j n x F),
+      // histories, entry forces, energies.
+      for (std::int64_t k = 0; k < cnt; ++k) {
+        const std::int64_t ii = hb.i[k], ee = hb.e[k];
+        const std::int32_t j = ent[ee].j;
+        const Eigen::Vector3d fo(hb.fx[k], hb.fy[k], hb.fz[k]);
+        const Eigen::Vector3d nf(hb.tx[k], hb.ty[k], hb.tz[k]);
+        f[ii] += fo;
+        tq[ii] -= hb.ai[k] * nf;
+        if (j < i1) {
+          f[j] -= fo;
+          tq[j] -= hb.aj[k] * nf;
+        } else {
+          f_spill[j - i1] -= fo;
+          t_spill[j - i1] -= hb.aj[k] * nf;
+        }
+        ContactHistory& h = hist[ee];
+        h.shear = Eigen::Vector3d(hb.sx[k], hb.sy[k], hb.sz[k]);
+        h.damping_time = hb.h_time[k];
+        h.tangential_stiffness = hb.h_kt[k];
+        h.damping_force = hb.h_fd[k];
+        entry_force[ee] = fo;
+        if constexpr (kEnergy) {
+          el += hb.el[k];
+          di += hb.di[k];
+        }
+      }
+      continue;
+    }
+    // The contact law per touching pair (several materials: with its pair constants).
     for (std::int64_t k = 0; k < cnt; ++k) {
-      const PairHit& h = hits[k];
-      const std::int64_t ii = h.i, ee = h.e;
+      const std::int64_t ii = hb.i[k], ee = hb.e[k];
       const std::int32_t j = ent[ee].j;
       const double ri = r[ii], rj = r[j];
-      const double rsum = ri + rj;
-      const double dist = std::sqrt(h.dist2);
+      const double dist = std::sqrt(hb.dist2[k]);
       ContactGeometry g;
-      g.normal = h.dx * (1.0 / dist);
-      g.overlap = rsum - dist;
+      g.normal = Eigen::Vector3d(hb.dx[k], hb.dy[k], hb.dz[k]) * (1.0 / dist);
+      g.overlap = hb.rsum[k] - dist;
       const Eigen::Vector3d arm_i = -(ri - 0.5 * g.overlap) * g.normal;
       const Eigen::Vector3d arm_j = (rj - 0.5 * g.overlap) * g.normal;
       g.velocity = (v[ii] + w[ii].cross(arm_i)) - (v[j] + w[j].cross(arm_j));
       g.sqrt_effective_radius = geom[ee][0];
       g.effective_radius = g.sqrt_effective_radius * g.sqrt_effective_radius;
       g.effective_mass = geom[ee][1];
-      // One material (the common case): its constants stay in registers, no per-contact
-      // material lookups.
       const PairConstants& p =
           kOneMaterial
               ? p0

@@ -130,6 +130,7 @@ struct HookeNormal {
 
 /// No normal damping.
 struct NoDamping {
+  static constexpr bool kStateless = true;  ///< coefficient independent of the history
   /// Damping coefficient [N s/m].
   static double coefficient(const PairConstants&, ContactHistory&, double, double, double) {
     return 0.0;
@@ -138,6 +139,7 @@ struct NoDamping {
 
 /// Viscoelastic damping Fd = A k dxn/dt (eq. (1) for Hertz).
 struct ViscoelasticDamping {
+  static constexpr bool kStateless = false;  ///< A is calibrated into the history at first touch
   /// Damping coefficient A k [N s/m]; calibrates A at first touch when the pair has none.
   static double coefficient(const PairConstants& p, ContactHistory& h, double kn, double k_tangent,
                             double m_eff) {
@@ -157,6 +159,7 @@ struct ViscoelasticDamping {
 
 /// Mass-velocity damping Fd = 2 zeta sqrt(k m*) dxn/dt.
 struct MassVelocityDamping {
+  static constexpr bool kStateless = true;  ///< coefficient independent of the history
   /// Damping coefficient [N s/m].
   static double coefficient(const PairConstants& p, ContactHistory&, double, double k_tangent,
                             double m_eff) {
@@ -173,6 +176,161 @@ struct CoulombHistoryTangential {
   static constexpr bool kActive = true;  ///< tangential force computed
 };
 
+/// The normal part of one contact that does not depend on its history: what a
+/// force loop may compute for a whole batch of contacts at once (packed square
+/// roots), before the per-contact remainder of contact_force.
+struct NormalPart {
+  double sqrt_overlap;  ///< xn^(1/2) [m^0.5]
+  double stiffness;     ///< Kn (Hertz) [N/m^1.5] or kn (Hooke) [N/m]
+  double elastic;       ///< elastic normal force [N]
+  double tangent;       ///< k = dFn/dxn [N/m]
+  double damping;       ///< damping coefficient [N s/m] (only if the damping is stateless)
+};
+
+/// The history-free normal part for overlap xn: xn^(1/2), stiffness, elastic force,
+/// tangent stiffness and, where `Damping::kStateless`, the damping coefficient.
+/// Always inlined, branch-free: a loop of it over a batch vectorises.
+template <class Normal, class Damping>
+[[gnu::always_inline]] inline NormalPart normal_part(const PairConstants& p, double xn,
+                                                     double sqrt_effective_radius,
+                                                     double effective_mass) {
+  NormalPart out;
+  out.sqrt_overlap = std::sqrt(xn);
+  out.stiffness = Normal::stiffness(p, sqrt_effective_radius);
+  out.elastic = Normal::force(out.stiffness, xn, out.sqrt_overlap, out.tangent);
+  if constexpr (Damping::kStateless) {
+    ContactHistory unused;
+    out.damping = Damping::coefficient(p, unused, out.stiffness, out.tangent, effective_mass);
+  } else {
+    out.damping = 0.0;
+  }
+  return out;
+}
+
+/// A 3-vector of plain doubles (the plain-data form of the kernel).
+struct PlainVector {
+  double x, y, z;  ///< components
+};
+/// The plain-data form of ContactHistory (same meaning and units).
+struct PlainHistory {
+  PlainVector shear;            ///< tangential spring elongation xs [m]
+  double damping_time;          ///< per-contact A [s], < 0 = unset (Viscoelastic)
+  double tangential_stiffness;  ///< kt of the previous step [N/m]
+  double damping_force;         ///< normal damping force of the previous step [N]
+};
+/// The plain-data form of ContactForce (same meaning and units).
+struct PlainForce {
+  PlainVector force;      ///< total force on i [N]
+  double normal_force;    ///< signed normal force [N]
+  double elastic_energy;  ///< stored energy after the step [J]
+  double dissipated;      ///< energy dissipated in this step [J]
+};
+
+/// The contact law in plain doubles, without branches (selects only), for the
+/// normal `n` (unit, from j to i), overlap `xn` with its history-free normal part
+/// `np`, relative contact-point velocity `vel` (v_i - v_j), sqrt(R*) and m*: a
+/// force loop over structure-of-arrays batches of contacts vectorises over it.
+/// The Eigen form contact_force() below is this function; see there for the steps.
+template <class Normal, class Damping, class Tangential>
+[[gnu::always_inline]] inline PlainForce contact_force_plain(const PairConstants& p, PlainVector n,
+                                                             double xn, PlainVector vel,
+                                                             double sqrt_r_eff, double m_eff,
+                                                             const NormalPart& np, PlainHistory& h,
+                                                             double dt) {
+  PlainForce out;
+  const double sqrt_xn = np.sqrt_overlap;
+  const double kn = np.stiffness;
+  const double f_elastic = np.elastic;
+  const double vn = vel.x * n.x + vel.y * n.y + vel.z * n.z;  // < 0 while approaching
+  const double rate = -vn;                                    // dxn/dt
+  double c;
+  if constexpr (Damping::kStateless) {
+    c = np.damping;
+  } else {
+    ContactHistory tmp;
+    tmp.damping_time = h.damping_time;
+    c = Damping::coefficient(p, tmp, kn, np.tangent, m_eff);
+    h.damping_time = tmp.damping_time;
+  }
+  // No attraction: the total normal force is clipped at zero (the spheres then
+  // separate freely); the calibrations in material.hpp assume the same.
+  const double fn = std::max(0.0, f_elastic + c * rate);
+  const double f_damp = fn - f_elastic;
+  out.normal_force = fn;
+  out.force = {fn * n.x, fn * n.y, fn * n.z};
+  out.elastic_energy = Normal::energy(kn, xn, sqrt_xn);
+  // Work of the damping force as velocity Verlet applies it: a force acts over the
+  // half steps on both sides of its evaluation, so each step books half of the last
+  // force and half of this one against this step's overlap rate.
+  out.dissipated = 0.5 * (h.damping_force + f_damp) * rate * dt;
+  h.damping_force = f_damp;
+  if constexpr (Tangential::kActive) {
+    // Rotate the spring into the current tangent plane, keeping its length (a zero
+    // spring stays zero; one along n is only projected).
+    PlainVector s = h.shear;
+    const double s2 = s.x * s.x + s.y * s.y + s.z * s.z;
+    const double sn = s.x * n.x + s.y * n.y + s.z * n.z;
+    s = {s.x - sn * n.x, s.y - sn * n.y, s.z - sn * n.z};
+    const double t2 = s.x * s.x + s.y * s.y + s.z * s.z;
+    const double keep = std::sqrt(t2 > 0.0 ? s2 / t2 : 1.0);
+    s = {s.x * keep, s.y * keep, s.z * keep};
+    const PlainVector ds = {(vel.x - vn * n.x) * dt, (vel.y - vn * n.y) * dt,
+                            (vel.z - vn * n.z) * dt};
+    const double kt_old = h.tangential_stiffness;
+    // Last step's force, in today's tangent plane.
+    const PlainVector f_old = {-kt_old * s.x, -kt_old * s.y, -kt_old * s.z};
+    s = {s.x + ds.x, s.y + ds.y, s.z + ds.z};
+    const double kt = Normal::shear_stiffness(p, sqrt_r_eff, sqrt_xn);
+    PlainVector ft = {-kt * s.x, -kt * s.y, -kt * s.z};
+    const double ft2 = ft.x * ft.x + ft.y * ft.y + ft.z * ft.z;
+    const double cap = p.friction * fn;
+    // Gross slip: rescale the spring so that |Fs| = mu Fn, eq. (3) (ft2 > cap^2 >= 0).
+    const double scale = ft2 > cap * cap ? cap / std::sqrt(ft2 > 0.0 ? ft2 : 1.0) : 1.0;
+    s = {s.x * scale, s.y * scale, s.z * scale};
+    ft = {ft.x * scale, ft.y * scale, ft.z * scale};
+    // Energy: the work the bodies did on the spring over the step (trapezoidal in the
+    // force, like the velocity-Verlet kicks) minus the change of its stored energy is
+    // what slip (and the incremental stiffness change) dissipated.
+    const double work_in =
+        -0.5 * ((f_old.x + ft.x) * ds.x + (f_old.y + ft.y) * ds.y + (f_old.z + ft.z) * ds.z);
+    const double u_old = 0.5 * kt_old * s2;
+    const double u_new = 0.5 * kt * (s.x * s.x + s.y * s.y + s.z * s.z);
+    out.dissipated += work_in - (u_new - u_old);
+    h.shear = s;
+    h.tangential_stiffness = kt;
+    out.force = {out.force.x + ft.x, out.force.y + ft.y, out.force.z + ft.z};
+    out.elastic_energy += u_new;
+  }
+  return out;
+}
+
+/// contact_force given the contact's history-free normal part `np` (from
+/// normal_part<Normal, Damping> for g.overlap): the same result.
+template <class Normal, class Damping, class Tangential>
+[[gnu::always_inline]] inline ContactForce contact_force(const PairConstants& p,
+                                                         const ContactGeometry& g,
+                                                         ContactHistory& h, double dt,
+                                                         const NormalPart& np) {
+  PlainHistory ph{{h.shear.x(), h.shear.y(), h.shear.z()},
+                  h.damping_time,
+                  h.tangential_stiffness,
+                  h.damping_force};
+  const PlainForce pf = contact_force_plain<Normal, Damping, Tangential>(
+      p, {g.normal.x(), g.normal.y(), g.normal.z()}, g.overlap,
+      {g.velocity.x(), g.velocity.y(), g.velocity.z()}, g.sqrt_effective_radius, g.effective_mass,
+      np, ph, dt);
+  h.shear = Eigen::Vector3d(ph.shear.x, ph.shear.y, ph.shear.z);
+  h.damping_time = ph.damping_time;
+  h.tangential_stiffness = ph.tangential_stiffness;
+  h.damping_force = ph.damping_force;
+  ContactForce out;
+  out.force = Eigen::Vector3d(pf.force.x, pf.force.y, pf.force.z);
+  out.normal_force = pf.normal_force;
+  out.elastic_energy = pf.elastic_energy;
+  out.dissipated = pf.dissipated;
+  return out;
+}
+
 /// The contact kernel: force on body i for one contact of overlap xn > 0 over a
 /// step dt, updating the tangential history. Composed of Normal, Damping and
 /// Tangential parts. The tangential spring is first rotated into the current
@@ -183,63 +341,9 @@ template <class Normal, class Damping, class Tangential>
 [[gnu::always_inline]] inline ContactForce contact_force(const PairConstants& p,
                                                          const ContactGeometry& g,
                                                          ContactHistory& h, double dt) {
-  ContactForce out;
-  const double xn = g.overlap;
-  const double sqrt_xn = std::sqrt(xn);
-  const double kn = Normal::stiffness(p, g.sqrt_effective_radius);
-  double k_tangent = 0.0;
-  const double f_elastic = Normal::force(kn, xn, sqrt_xn, k_tangent);
-  const double vn = g.velocity.dot(g.normal);  // < 0 while approaching
-  const double rate = -vn;                     // dxn/dt
-  const double c = Damping::coefficient(p, h, kn, k_tangent, g.effective_mass);
-  // No attraction: the total normal force is clipped at zero (the spheres then
-  // separate freely); the calibrations in material.hpp assume the same.
-  const double fn = std::max(0.0, f_elastic + c * rate);
-  const double f_damp = fn - f_elastic;
-  out.normal_force = fn;
-  out.force = fn * g.normal;
-  out.elastic_energy = Normal::energy(kn, xn, sqrt_xn);
-  // Work of the damping force as velocity Verlet applies it: a force acts over the
-  // half steps on both sides of its evaluation, so each step books half of the last
-  // force and half of this one against this step's overlap rate.
-  out.dissipated = 0.5 * (h.damping_force + f_damp) * rate * dt;
-  h.damping_force = f_damp;
-  if constexpr (Tangential::kActive) {
-    // Rotate the spring into the current tangent plane, keeping its length.
-    Eigen::Vector3d s = h.shear;
-    const double s2 = s.squaredNorm();
-    if (s2 > 0.0) {
-      s -= s.dot(g.normal) * g.normal;
-      const double t2 = s.squaredNorm();
-      if (t2 > 0.0) s *= std::sqrt(s2 / t2);
-    }
-    const Eigen::Vector3d vt = g.velocity - vn * g.normal;
-    const Eigen::Vector3d ds = vt * dt;
-    const double kt_old = h.tangential_stiffness;
-    const Eigen::Vector3d f_old = -kt_old * s;  // last step's force, in today's tangent plane
-    s += ds;
-    const double kt = Normal::shear_stiffness(p, g.sqrt_effective_radius, sqrt_xn);
-    Eigen::Vector3d ft = -kt * s;
-    const double ft2 = ft.squaredNorm();
-    const double cap = p.friction * fn;
-    if (ft2 > cap * cap) {
-      // Gross slip: rescale the spring so that |Fs| = mu Fn, eq. (3).
-      const double scale = ft2 > 0.0 ? cap / std::sqrt(ft2) : 0.0;
-      s *= scale;
-      ft *= scale;
-    }
-    // Energy: the work the bodies did on the spring over the step (trapezoidal in the
-    // force, like the velocity-Verlet kicks) minus the change of its stored energy is
-    // what slip (and the incremental stiffness change) dissipated.
-    const double work_in = -0.5 * (f_old + ft).dot(ds);
-    const double u_old = 0.5 * kt_old * s2, u_new = 0.5 * kt * s.squaredNorm();
-    out.dissipated += work_in - (u_new - u_old);
-    h.shear = s;
-    h.tangential_stiffness = kt;
-    out.force += ft;
-    out.elastic_energy += u_new;
-  }
-  return out;
+  return contact_force<Normal, Damping, Tangential>(
+      p, g, h, dt,
+      normal_part<Normal, Damping>(p, g.overlap, g.sqrt_effective_radius, g.effective_mass));
 }
 
 /// Calls f(Normal{}, Damping{}, Tangential{}) with the parts that `model` selects,
