@@ -23,6 +23,9 @@ namespace q8 = trackbed::continuum::quad8;
 /// sphere means faces far smaller than the spheres.
 constexpr int kMaxCandidates = 16;
 
+/// Spheres of a narrow phase from which it runs on all OpenMP threads.
+constexpr std::size_t kParallelSpheres = 256;
+
 /// Two contacts of one sphere with the surface count separately only if their
 /// normals differ by more than this [rad] (15 degrees).
 constexpr double kMultiContactAngle = 15.0 * 3.14159265358979323846 / 180.0;
@@ -182,9 +185,15 @@ void FeSurfaceBoundary::begin_step(double time, double dt) {
           time, t_cur_));
     }
     if (options_.motion == FaceMotion::Held) {
-      for (std::size_t i = 0; i < n; ++i) {
-        x_[i] = reference_[i] + u_cur_[i];
-        v_[i].setZero();
+      // Held faces change only when an FE state is read: the 40 DEM steps of
+      // a window reuse the geometry (and the face boxes) of the first.
+      if (!held_geometry_) {
+        for (std::size_t i = 0; i < n; ++i) {
+          x_[i] = reference_[i] + u_cur_[i];
+          v_[i].setZero();
+        }
+        update_face_boxes();
+        held_geometry_ = true;
       }
     } else {
       const double acc = span > 0.0 ? 1.0 / span : 0.0;  // finite-difference acceleration
@@ -221,7 +230,7 @@ void FeSurfaceBoundary::begin_step(double time, double dt) {
       v_[i] = v_cur_[i];
     }
   }
-  update_face_boxes();
+  if (options_.motion != FaceMotion::Held) update_face_boxes();
   if (grid_valid_) {
     // Rebuild when a face left its built box grown by the margin.
     for (std::size_t f = 0; f < faces_.size() && grid_valid_; ++f) {
@@ -407,7 +416,7 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
   // sphere touches both flanks. Nearly coplanar candidates (a shared edge or
   // node, or the dimple a loaded node makes) are one Hertz contact, which would
   // otherwise be counted once per face.
-  const double cos_limit = std::cos(kMultiContactAngle);
+  static const double cos_limit = std::cos(kMultiContactAngle);
   std::array<int, kMaxCandidates> accepted{};
   int na = 0;
   for (int k = 0; k < nc; ++k) {
@@ -526,7 +535,9 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
     if (near) near_.push_back(static_cast<std::int32_t>(i));
   }
   const std::size_t nn = near_.size();
-  const int threads = nn >= 2048 ? std::max(1, omp_get_max_threads()) : 1;
+  // A sphere's narrow phase costs ~0.2 us (a warm-started Newton or two): from
+  // a few hundred spheres on, the split over the threads beats the fork.
+  const int threads = nn >= kParallelSpheres ? std::max(1, omp_get_max_threads()) : 1;
   if (buffers_.size() < static_cast<std::size_t>(threads)) buffers_.resize(threads);
   for (int t = 0; t < threads; ++t) {
     buffers_[t].contacts.clear();
@@ -570,19 +581,27 @@ void FeSurfaceBoundary::apply_contact_forces(std::span<const granular::BoundaryC
   }
   // The engine may drop contacts (no overlap) and reorder them by (sphere,
   // feature); records_ is sorted by that key, so each contact is looked up.
+  // The engine passes them in that order (a subset): the record after the
+  // last match is tried first, the binary search only when it does not match.
+  auto next = records_.begin();
   for (std::size_t k = 0; k < contacts.size(); ++k) {
     const auto key = std::make_pair(contacts[k].sphere, contacts[k].feature);
-    const auto it =
-        std::lower_bound(records_.begin(), records_.end(), key,
-                         [](const Record& r, const std::pair<std::int32_t, std::int64_t>& kk) {
-                           return std::make_pair(r.sphere, r.feature) < kk;
-                         });
+    auto it = next;
+    while (it != records_.end() && std::make_pair(it->sphere, it->feature) < key && it - next < 4)
+      ++it;
+    if (it == records_.end() || it->sphere != key.first || it->feature != key.second) {
+      it = std::lower_bound(records_.begin(), records_.end(), key,
+                            [](const Record& r, const std::pair<std::int32_t, std::int64_t>& kk) {
+                              return std::make_pair(r.sphere, r.feature) < kk;
+                            });
+    }
     if (it == records_.end() || it->sphere != key.first || it->feature != key.second) {
       throw std::invalid_argument(fmt::format(
           "FeSurfaceBoundary::apply_contact_forces: contact {} (sphere {}, feature {}) was not "
           "returned by the last find_contacts; pass the contacts it returned",
           k, key.first, key.second));
     }
+    next = it + 1;
     const Record& rec = *it;
     const Eigen::Vector3d& f = force[k];
     const auto n = q8::shape(rec.s, rec.t);
@@ -702,6 +721,7 @@ void FeSurfaceBoundary::load_state(std::istream& in) {
         fmt::format("FeSurfaceBoundary '{}': truncated saved state", options_.name));
   }
   update_face_boxes();  // the boxes of the restored geometry x_
+  held_geometry_ = false;
   stats_ = stats;
   near_epoch_ = 0;  // the candidate list is rebuilt at the next find_contacts
   // The restored FE state already carries the last hand-off's forces.
@@ -717,6 +737,7 @@ void FeSurfaceBoundary::read_fe_state(double time) {
   }
   u_prev_.swap(u_cur_);
   v_prev_.swap(v_cur_);
+  held_geometry_ = false;
   surface_.displacements(u_cur_);
   surface_.velocities(v_cur_);
   if (options_.motion == FaceMotion::Held) {
