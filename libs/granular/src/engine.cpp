@@ -452,14 +452,43 @@ void Engine::compute_pair_geometry() {
   const auto ent = m.nlist.entries();
   m.pair_geom.resize(ent.size());
   const auto n = static_cast<std::int64_t>(off.size()) - 1;
-  // Parts of the force pass, balanced by entries (not spheres), and their spill lengths.
+  // Per-pair constants, and each sphere's share of the force-pass cost: one unit per
+  // entry (distance test) plus kHitCost per entry touching at the build positions
+  // (the contact law). From the saved build positions, so that a loaded state gets
+  // the same parts (and the same summation order) as the run that saved it.
+  constexpr std::int64_t kHitCost = 3;
+  const auto bpos = m.nlist.build_positions();
+  const bool have_bp = bpos.size() == static_cast<std::size_t>(n);
+  const bool periodic = settings_.periodic.any();
+  const auto& shifts = m.nlist.shifts();
+  std::vector<std::int64_t> cost(static_cast<std::size_t>(n) + 1, 0);
+#pragma omp parallel for schedule(static) num_threads(m.team)
+  for (std::int64_t i = 0; i < n; ++i) {
+    std::int64_t c = 0;
+    for (std::int64_t e = off[i]; e < off[i + 1]; ++e) {
+      const auto j = static_cast<std::size_t>(ent[e].j);
+      const double ri = sphere_radius_[i], rj = sphere_radius_[j];
+      const double mi = sphere_mass_[i], mj = sphere_mass_[j];
+      m.pair_geom[e] = {std::sqrt(ri * rj / (ri + rj)), mi * mj / (mi + mj)};
+      c += 1;
+      if (have_bp) {
+        Eigen::Vector3d dx = bpos[i] - bpos[j];
+        if (periodic) dx -= shifts[ent[e].image];
+        c += dx.squaredNorm() < (ri + rj) * (ri + rj) ? kHitCost : 0;
+      }
+    }
+    cost[static_cast<std::size_t>(i) + 1] = c;
+  }
+  for (std::int64_t i = 0; i < n; ++i)
+    cost[static_cast<std::size_t>(i) + 1] += cost[static_cast<std::size_t>(i)];
+  // Parts of the force pass, balanced by that cost, and their spill lengths.
   const int nt = m.team;
   m.part.assign(static_cast<std::size_t>(nt) + 1, n);
   m.part[0] = 0;
-  const std::int64_t total = off[static_cast<std::size_t>(n)];
+  const std::int64_t total = cost[static_cast<std::size_t>(n)];
   for (int t = 1; t < nt; ++t)
     m.part[static_cast<std::size_t>(t)] = static_cast<std::int64_t>(
-        std::lower_bound(off.begin(), off.end() - 1, total * t / nt) - off.begin());
+        std::lower_bound(cost.begin(), cost.end() - 1, total * t / nt) - cost.begin());
   m.tforce.resize(static_cast<std::size_t>(nt));
   m.ttorque.resize(static_cast<std::size_t>(nt));
   for (int t = 0; t < nt; ++t) {
@@ -472,14 +501,6 @@ void Engine::compute_pair_geometry() {
     m.tforce[tt].assign(len, Eigen::Vector3d::Zero());
     m.ttorque[tt].assign(len, Eigen::Vector3d::Zero());
   }
-#pragma omp parallel for schedule(static) num_threads(m.team)
-  for (std::int64_t i = 0; i < n; ++i)
-    for (std::int64_t e = off[i]; e < off[i + 1]; ++e) {
-      const auto j = static_cast<std::size_t>(ent[e].j);
-      const double ri = sphere_radius_[i], rj = sphere_radius_[j];
-      const double mi = sphere_mass_[i], mj = sphere_mass_[j];
-      m.pair_geom[e] = {std::sqrt(ri * rj / (ri + rj)), mi * mj / (mi + mj)};
-    }
 }
 
 void Engine::update_spheres() {
@@ -904,37 +925,59 @@ void Engine::compute_forces() {
           bs.energy[kk] = {cf.elastic_energy, cf.dissipated, cf.force.dot(c.velocity)};
         }
       }
+      // 3. Sums onto the spheres, each part by its own thread after all contacts are
+      //    done: per sphere, the spills of the parts before it in part order, then the
+      //    boundary forces in boundary and contact order (the order of a serial sum:
+      //    deterministic for a fixed thread count).
+#pragma omp barrier
+      for (int t = omp_get_thread_num(); t < nt; t += tn) {
+        const auto tt = static_cast<std::size_t>(t);
+        const std::int64_t i0 = m.part[tt], i1 = m.part[tt + 1];
+        for (int u = 0; u < t; ++u) {
+          const auto uu = static_cast<std::size_t>(u);
+          const std::int64_t base = m.part[uu + 1];
+          const std::int64_t k0 = std::max<std::int64_t>(0, i0 - base);
+          const std::int64_t k1 =
+              std::min<std::int64_t>(static_cast<std::int64_t>(m.tforce[uu].size()), i1 - base);
+          for (std::int64_t k = k0; k < k1; ++k) {
+            sphere_f_[base + k] += m.tforce[uu][k];
+            sphere_t_[base + k] += m.ttorque[uu][k];
+          }
+        }
+        for (std::size_t b = 0; b < boundaries_.size(); ++b) {
+          const auto& bs = m.bstate[b];
+          // Contacts are sorted by sphere: this part's are one run.
+          const auto first = std::lower_bound(
+              bs.found.begin(), bs.found.end(), i0,
+              [](const BoundaryContact& c, std::int64_t s) { return c.sphere < s; });
+          for (auto it = first; it != bs.found.end() && it->sphere < i1; ++it) {
+            const auto k = static_cast<std::size_t>(it - bs.found.begin());
+            const auto i = static_cast<std::size_t>(it->sphere);
+            const Eigen::Vector3d f = -bs.force_on_boundary[k];
+            sphere_f_[i] += f;
+            sphere_t_[i] += (it->point - sphere_x_[i]).cross(f);
+          }
+        }
+      }
     }
   });
 
-  // 3. Serial sums in fixed order (deterministic for a fixed thread count): the spills
-  //    in part order, then the boundary forces in boundary and contact order.
+  // 4. Energy partials in part, boundary and contact order; histories and the
+  //    boundaries' reactions.
   double elastic = 0.0, dissipated = 0.0;
   for (int t = 0; t < nt; ++t) {
-    const auto tt = static_cast<std::size_t>(t);
-    elastic += m.t_elastic[tt];
-    dissipated += m.t_dissipated[tt];
-    const std::int64_t base = m.part[tt + 1];
-    const auto len = static_cast<std::int64_t>(m.tforce[tt].size());
-    for (std::int64_t k = 0; k < len; ++k) {
-      sphere_f_[base + k] += m.tforce[tt][k];
-      sphere_t_[base + k] += m.ttorque[tt][k];
-    }
+    elastic += m.t_elastic[static_cast<std::size_t>(t)];
+    dissipated += m.t_dissipated[static_cast<std::size_t>(t)];
   }
   double boundary_power = 0.0;
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];
-    const std::size_t nb = bs.found.size();
-    for (std::size_t k = 0; k < nb; ++k) {
-      const BoundaryContact& c = bs.found[k];
-      const auto i = static_cast<std::size_t>(c.sphere);
-      const Eigen::Vector3d f = -bs.force_on_boundary[k];
-      sphere_f_[i] += f;
-      sphere_t_[i] += (c.point - sphere_x_[i]).cross(f);
-      elastic += bs.energy[k][0];
-      dissipated += bs.energy[k][1];
-      boundary_power += bs.energy[k][2];
-    }
+    if (energy)
+      for (const auto& en : bs.energy) {
+        elastic += en[0];
+        dissipated += en[1];
+        boundary_power += en[2];
+      }
     bs.keys.swap(bs.new_keys);
     bs.hist.swap(bs.new_hist);
     boundaries_[b]->apply_contact_forces(bs.found, bs.force_on_boundary);
