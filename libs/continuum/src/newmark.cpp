@@ -233,10 +233,28 @@ StepReport Newmark::step(double dt) {
   const bool broyden = modified && !linear && options_.newton.broyden;
   std::vector<Eigen::VectorXd> steps;
   std::vector<double> step_norms2;
+  // A linear model's internal force at the start u = u_n (prescribed values
+  // unchanged) is the stored f_int(u_n) itself (the same matrix-vector formula
+  // gave it), so the first residual needs no product with K_0.
+  bool start_is_un = linear && state_.f_int.size() == un.size();
+  for (std::size_t i = 0; i < c.size() && start_is_un; ++i)
+    if (c[i]) start_is_un = u[static_cast<Eigen::Index>(i)] == un[static_cast<Eigen::Index>(i)];
   for (int it = 0;; ++it) {
     a1 = c0 * (u - un - dt * vn) - (0.5 / beta - 1.0) * an;
     v1 = vn + dt * ((1.0 - gamma) * an + gamma * a1);
-    internal_force(u, f_int, tangent && !linear ? &kt : nullptr);
+    if (linear && it == 1) {
+      // One direct solve is exact for a linear model: its residual now is
+      // round-off, so only the internal force of the new state is evaluated
+      // (no inertia, damping and residual products).
+      internal_force(u, f_int, nullptr);
+      rep.converged = true;
+      break;
+    }
+    if (linear && it == 0 && start_is_un) {
+      f_int = state_.f_int;
+    } else {
+      internal_force(u, f_int, tangent && !linear ? &kt : nullptr);
+    }
     damping_times((1.0 - af) * v1 + af * vn, cv);
     const Eigen::VectorXd inertia = m * ((1.0 - am) * a1 + am * an);
     const Eigen::VectorXd fint_alpha = (1.0 - af) * f_int + af * state_.f_int;
@@ -256,10 +274,8 @@ StepReport Newmark::step(double dt) {
     const bool energy_ok = etol <= 0.0 || rep.energy_norms.empty() ||
                            rep.energy_norms.back() <= etol * energy0 ||
                            rn <= std::sqrt(etol) * rep.residual_norms.front();
-    // A linear model is solved exactly by one direct solve; its residual after
-    // that is round-off (recorded, not tested: it can exceed a relative
-    // tolerance when the solution decays towards zero).
-    if ((rn <= tol && (energy_ok || linear)) || rn == 0.0 || (linear && it == 1)) {
+    // (A linear model stops above, after its one direct solve.)
+    if ((rn <= tol && (energy_ok || linear)) || rn == 0.0) {
       rep.converged = true;
       break;
     }
