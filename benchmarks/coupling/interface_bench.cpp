@@ -8,7 +8,7 @@
 // "embankment_top" face set coupled; 10,080 spheres of radius 12.5 mm on a
 // slightly overlapping cubic lattice over the 2.0 m x 0.23 m embankment top
 // (the reference ballast's sphere count and layer volume), the bottom layer
-// resting on the faces. With TRACKBED_BENCH_SMOKE set: a 4 x 2 x 2 box and
+// resting on the faces (arg resting: see below). With TRACKBED_BENCH_SMOKE set: a 4 x 2 x 2 box and
 // 8 x 4 x 3 spheres.
 #include <benchmark/benchmark.h>
 
@@ -145,7 +145,14 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   face_material.youngs_modulus = 25e6;
   face_material.poisson_ratio = 0.3;
   const int fmat = engine.add_material(face_material);
-  const double r = 0.0125, spacing = 0.0249;
+  // Arg 1 (resting) = 0: the lattice overlaps by 0.1 mm (sphere-sphere) and
+  // 20 um (faces): contact forces of ~300 N, a hundred times the bed's weight,
+  // so the layer springs apart and hammers the faces (a heavy, yielding load
+  // on the embankment). 1: overlaps of 2 um, contact forces of the order of
+  // the column weight above (~1 N): a bed resting on the embankment.
+  const bool resting = !small && state.range(1) == 1;
+  const double r = 0.0125, spacing = resting ? 2.0 * r - 2e-6 : 0.0249;
+  const double face_overlap = resting ? 2e-6 : 2e-5;
   const int tmpl = engine.add_template(gr::ClumpTemplate::sphere(r, 2545.0, mat));
   const int nx = small ? 8 : 80, ny = small ? 4 : 9, nz = small ? 3 : 14;
   for (int k = 0; k < nz; ++k)
@@ -153,7 +160,7 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
       for (int i = 0; i < nx; ++i) {
         gr::ClumpInit init;
         init.position = Eigen::Vector3d(x0 + lx * (i + 0.5) / nx, ly * (j + 0.5) / ny,
-                                        z_top + r - 2e-5 + spacing * k);
+                                        z_top + r - face_overlap + spacing * k);
         engine.add_clump(tmpl, init);
       }
   cp::FeSurfaceBoundaryOptions bopt;
@@ -226,9 +233,11 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
       fe_step_cpu / (kSubsteps * dem_step_cpu + fe_step_cpu);
 }
 BENCHMARK(BM_ReferenceSliceInterface)
-    ->ArgName("linear_fe")
-    ->Arg(0)
-    ->Arg(1)
+    ->ArgNames({"linear_fe", "resting"})
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({0, 1})
+    ->Args({1, 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 
