@@ -1084,12 +1084,20 @@ void Engine::step(std::int64_t nsteps) {
             w = l * m.clump_inv_inertia[c];
             const Eigen::Vector3d h = (0.5 * dt) * w;
             const Eigen::Quaterniond& q = clump_q_[c];
-            Eigen::Quaterniond qn(q.w() - h.dot(q.vec()), 0, 0, 0);
-            qn.vec() = q.w() * h + q.vec() + h.cross(q.vec());
+            const double qw = q.w() - h.dot(q.vec());
+            const Eigen::Vector3d qv = q.w() * h + q.vec() + h.cross(q.vec());
             // A one-sphere clump needs no orientation in this pass: its normalisation
             // (sqrt, divisions) is left to the tight loop below, where the independent
-            // divisions pipeline; others need it now for their sphere arms.
-            clump_q_[c] = simple[c] ? qn : qn.normalized();
+            // divisions pipeline; others need it now for their sphere arms. The
+            // coefficients are stored one by one: a quaternion assembled on the stack
+            // and copied as one 32-byte load stalled on store forwarding (a fifth of the
+            // sphere pack's clump pass, perf).
+            const double nq = simple[c] ? 1.0 : std::sqrt(qw * qw + qv.squaredNorm());
+            auto& qc = clump_q_[c].coeffs();  // x, y, z, w
+            qc[0] = qv.x() / nq;
+            qc[1] = qv.y() / nq;
+            qc[2] = qv.z() / nq;
+            qc[3] = qw / nq;
           } else {
             w = free_rotor_step(clump_q_[c], l, clump_inertia_[c], dt);
           }
