@@ -1092,12 +1092,19 @@ void Engine::step(std::int64_t nsteps) {
             // coefficients are stored one by one: a quaternion assembled on the stack
             // and copied as one 32-byte load stalled on store forwarding (a fifth of the
             // sphere pack's clump pass, perf).
-            const double nq = simple[c] ? 1.0 : std::sqrt(qw * qw + qv.squaredNorm());
             auto& qc = clump_q_[c].coeffs();  // x, y, z, w
-            qc[0] = qv.x() / nq;
-            qc[1] = qv.y() / nq;
-            qc[2] = qv.z() / nq;
-            qc[3] = qw / nq;
+            if (simple[c]) {
+              qc[0] = qv.x();
+              qc[1] = qv.y();
+              qc[2] = qv.z();
+              qc[3] = qw;
+            } else {
+              const double nq = std::sqrt(qw * qw + qv.squaredNorm());
+              qc[0] = qv.x() / nq;
+              qc[1] = qv.y() / nq;
+              qc[2] = qv.z() / nq;
+              qc[3] = qw / nq;
+            }
           } else {
             w = free_rotor_step(clump_q_[c], l, clump_inertia_[c], dt);
           }
