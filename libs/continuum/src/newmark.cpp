@@ -233,10 +233,13 @@ StepReport Newmark::step(double dt) {
   const bool broyden = modified && !linear && options_.newton.broyden;
   std::vector<Eigen::VectorXd> steps;
   std::vector<double> step_norms2;
-  // A linear model's internal force at the start u = u_n (prescribed values
-  // unchanged) is the stored f_int(u_n) itself (the same matrix-vector formula
-  // gave it), so the first residual needs no product with K_0.
-  bool start_is_un = linear && state_.f_int.size() == un.size();
+  // The internal force at the start u = u_n (prescribed values unchanged) is
+  // the stored f_int(u_n) of the last converged state: a linear model's first
+  // residual then needs no product with K_0, and a modified-Newton step of a
+  // nonlinear one no element evaluation (its Gauss points' trial states are
+  // the committed ones until the first correction is evaluated).
+  bool start_is_un = (linear || modified) && state_.f_int.size() == un.size();
+  bool evaluated = false;  // some element evaluation set the Gauss points' trial states
   for (std::size_t i = 0; i < c.size() && start_is_un; ++i)
     if (c[i]) start_is_un = u[static_cast<Eigen::Index>(i)] == un[static_cast<Eigen::Index>(i)];
   for (int it = 0;; ++it) {
@@ -250,10 +253,11 @@ StepReport Newmark::step(double dt) {
       rep.converged = true;
       break;
     }
-    if (linear && it == 0 && start_is_un) {
+    if (it == 0 && start_is_un && (linear || !tangent)) {
       f_int = state_.f_int;
     } else {
       internal_force(u, f_int, tangent && !linear ? &kt : nullptr);
+      evaluated = true;
     }
     damping_times((1.0 - af) * v1 + af * vn, cv);
     const Eigen::VectorXd inertia = m * ((1.0 - am) * a1 + am * an);
@@ -350,7 +354,12 @@ StepReport Newmark::step(double dt) {
     rep.iterations = it + 1;
   }
   if (!linear) {
-    model_.commit();
+    // Converged at u_n without an evaluation: the state is the committed one.
+    if (evaluated) {
+      model_.commit();
+    } else {
+      model_.revert();
+    }
     if (split()) model_.defer_linear_points(u);
   }
   state_.u = u;
