@@ -442,10 +442,13 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
   }
   for (int a = 0; a < na; ++a) {
     const Candidate& cd = cand[accepted[a]];
-    const auto n = q8::shape(cd.s, cd.t);
-    const auto& nd = faces_[cd.face].nodes;
+    // Held faces are at rest once begin_step has placed them (v_ = 0).
     Eigen::Vector3d vel = Eigen::Vector3d::Zero();
-    for (int m = 0; m < 8; ++m) vel += n[m] * v_[nd[m]];
+    if (!(options_.motion == FaceMotion::Held && held_geometry_)) {
+      const auto n = q8::shape(cd.s, cd.t);
+      const auto& nd = faces_[cd.face].nodes;
+      for (int m = 0; m < 8; ++m) vel += n[m] * v_[nd[m]];
+    }
     granular::BoundaryContact bc;
     bc.sphere = i;
     // The nearest contact of a sphere keeps one history key across face
