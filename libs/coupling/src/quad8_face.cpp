@@ -213,10 +213,18 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::
 
   Quad8ClosestPoint r;
   // Newton from (s, t) with at most `iterations` steps; true when converged.
+  // Tangents of the last frame Newton evaluated: at convergence they are those
+  // at the solution to within the last step (<= the tolerance in (s, t)), so the
+  // normal needs no further evaluation.
+  Eigen::Vector3d last_xs = Eigen::Vector3d::Zero(), last_xt = Eigen::Vector3d::Zero();
+  bool have_last = false;
   auto newton = [&](int iterations) {
     int at_enlarged_bound = 0;
     for (int it = 0; it < iterations; ++it) {
       const PolyFrame f = poly_frame(face, s, t);
+      last_xs = f.xs;
+      last_xt = f.xt;
+      have_last = true;
       const Eigen::Vector3d &xss = f.xss, &xst = f.xst, &xtt = f.xtt;
       const Eigen::Vector3d res = f.x - p;
       const double gs = res.dot(f.xs), gt = res.dot(f.xt);
@@ -286,6 +294,8 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::
       // stationary point where x - p is normal to the surface within 1e-9 rad
       // (the closest point is then fixed to ~1e-9 of the distance).
       const PolyFrame f = poly_frame(face, s, t);
+      last_xs = f.xs;
+      last_xt = f.xt;
       const Eigen::Vector3d res = f.x - p;
       converged = std::max(std::abs(res.dot(f.xs)) / f.xs.norm(),
                            std::abs(res.dot(f.xt)) / f.xt.norm()) <= 1e-9 * res.norm();
@@ -296,7 +306,13 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::
     r.s = std::clamp(s, -1.0, 1.0);
     r.t = std::clamp(t, -1.0, 1.0);
     r.point = poly_point(face, r.s, r.t);
-    r.normal = poly_normal(face, r.s, r.t);
+    const Eigen::Vector3d n = last_xs.cross(last_xt);
+    const double len = n.norm();
+    if (have_last && r.s == s && r.t == t && len > 1e-14 * h2) {
+      r.normal = n / len;
+    } else {
+      r.normal = poly_normal(face, r.s, r.t);
+    }
     r.inside = true;
     return r;
   }
