@@ -147,13 +147,13 @@ std::shared_ptr<const TableSpec> build_schema() {
       {integer("template_count", "number of distinct clump shapes", 40, 1, 100000),
        integer("spheres_per_clump", "target spheres per clump N", 6, 1, 200),
        rows("gradation", "mm, %",
-            "sieve table [sieve size mm, percent passing], ascending (EN 13450 grading 31.5/50 "
-            "within 22.4–63 mm)",
+            "sieve table [sieve size mm, percent passing], ascending (default: the midpoints of "
+            "the EN 13450 31.5/50 bands, as granular::SieveGradation::en13450_31_5_50())",
             std::vector<std::vector<double>>{
-                {22.4, 0.0}, {31.5, 3.0}, {40.0, 40.0}, {50.0, 85.0}, {63.0, 100.0}},
+                {22.4, 0.0}, {31.5, 13.0}, {40.0, 47.5}, {50.0, 84.5}, {63.0, 100.0}},
             2),
-       num("elongation", "-", "mean intermediate/long axis ratio b/a", 0.7, 0.1, 1.0),
-       num("flatness", "-", "mean short/intermediate axis ratio c/b", 0.7, 0.1, 1.0),
+       num("elongation", "-", "mean intermediate/long axis ratio b/a", 0.72, 0.1, 1.0),
+       num("flatness", "-", "mean short/intermediate axis ratio c/b", 0.68, 0.1, 1.0),
        num("size_factor", "-",
            "intermediate stone size b per sieve size (1: b = sieve size; the reference model's "
            "1,727 clumps need 1.5, see docs/notes/clumps.md)",
