@@ -72,9 +72,9 @@ TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
   const double support = -delta("interface_impulse_z_n_s");
   const double scale = std::abs(gravity) + std::abs(load);
   EXPECT_NEAR(delta("dem_momentum_z_kg_m_s"), gravity + load + support, 1e-3 * scale);
-  // The mean load is the haversine's (1.2 kN), and the embankment carries the
+  // The mean load is the haversine's (0.6 kN), and the embankment carries the
   // ballast, sleeper and load (to the small momentum change).
-  EXPECT_NEAR(-load / duration, 1.2e3, 0.02 * 1.2e3);
+  EXPECT_NEAR(-load / duration, 0.6e3, 0.02 * 0.6e3);
   EXPECT_NEAR(support / duration, -(gravity + load) / duration, 0.05 * scale / duration);
   // The FE support reaction (sampled) carries the FE weight on top, on average.
   double reaction = 0.0;
