@@ -336,3 +336,66 @@ TEST(BoxSettle, SlowPackStaysAtRestAndFloorCarriesWeight) {
   EXPECT_LT(w_late, 1e-2) << "rad/s, largest sphere spin after t = 2.5 s";
   EXPECT_LT(floor_dev, 1e-4 * weight) << "N, floor force minus weight " << weight << " N";
 }
+
+// The one-material pair loop runs the packed contact law (contact_force_plain over
+// structure-of-arrays batches, its own contact-point velocity and torque algebra); a
+// second, identical material sends every pair through the per-pair Eigen kernel. Both
+// must give the same motion up to rounding: 216 spheres pressed into each other
+// (small initial overlaps, friction, spin) on a floor, 300 steps.
+TEST(PackedContactLaw, EqualsPerPairKernelUpToRounding) {
+  auto run = [](bool two_materials) {
+    EngineSettings es;
+    es.threads = 1;
+    es.contact.damping = DampingModel::MassVelocity;
+    Engine eng(es);
+    Material m;
+    m.density = 2545;
+    m.youngs_modulus = 5e7;
+    m.poisson_ratio = 0.22;
+    m.friction = 0.5;
+    m.restitution = 0.5;
+    eng.add_material(m);
+    if (two_materials) eng.add_material(m);
+    const double r = 0.01, pitch = 1.99 * r;
+    const int tid = eng.add_template(ClumpTemplate::sphere(r, m.density, 0));
+    const int tid2 = two_materials ? eng.add_template(ClumpTemplate::sphere(r, m.density, 1)) : tid;
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    int k = 0;
+    for (int iz = 0; iz < 6; ++iz)
+      for (int iy = 0; iy < 6; ++iy)
+        for (int ix = 0; ix < 6; ++ix, ++k) {
+          ClumpInit init;
+          init.position = Eigen::Vector3d(ix * pitch, iy * pitch, r + iz * pitch) +
+                          0.004 * r * Eigen::Vector3d(u(rng), u(rng), u(rng));
+          init.velocity = 0.05 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+          init.angular_velocity = 5.0 * Eigen::Vector3d(u(rng), u(rng), u(rng));
+          eng.add_clump(k % 2 ? tid2 : tid, init);
+        }
+    eng.add_boundary(
+        std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 0));
+    eng.step(300);
+    std::vector<double> state;
+    for (std::size_t c = 0; c < eng.clump_count(); ++c) {
+      const ClumpState s = eng.clump_state(static_cast<int>(c));
+      for (int a = 0; a < 3; ++a) {
+        state.push_back(s.velocity[a]);
+        state.push_back(s.angular_velocity[a] * r);
+      }
+    }
+    return std::make_pair(state, eng.contacts().size());
+  };
+  const auto [packed, n_packed] = run(false);
+  const auto [scalar, n_scalar] = run(true);
+  ASSERT_EQ(packed.size(), scalar.size());
+  EXPECT_EQ(n_packed, n_scalar);
+  EXPECT_GT(n_packed, 100u);  // still in contact at the end (125 measured)
+  double vmax = 0.0, dmax = 0.0;
+  for (std::size_t k = 0; k < packed.size(); ++k) {
+    vmax = std::max(vmax, std::abs(packed[k]));
+    dmax = std::max(dmax, std::abs(packed[k] - scalar[k]));
+  }
+  EXPECT_GT(vmax, 1e-3);  // the pack really moves
+  // Measured 1.0e-14 of 0.19 m/s.
+  EXPECT_LT(dmax, 1e-9 * vmax) << "largest velocity difference, m/s (largest " << vmax << ")";
+}
