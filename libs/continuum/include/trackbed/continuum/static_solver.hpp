@@ -29,8 +29,11 @@ struct NewtonOptions {
   /// tolerance (or the residual grows), the step switches to the consistent
   /// tangent (full Newton, refactorised each iteration) for its remaining
   /// iterations; the elastic factorisation is kept for the next steps. <= 0:
-  /// pure modified Newton. (A tangent factorisation of the reference mesh
-  /// costs about as much as 10 modified iterations.)
+  /// pure modified Newton. A symmetric tangent (associated flow) is factorised
+  /// by CHOLMOD and costs about 10 modified iterations on the reference mesh;
+  /// a non-symmetric one (Drucker–Prager with psi != phi) needs an LU costing
+  /// ~200, so the switch to it is taken only when the modified iterations
+  /// diverge or would run out of max_iterations.
   int tangent_switch_iterations = 10;
   /// Modified Newton in Newmark steps: accelerate the iterations with the
   /// reused elastic factor by Broyden's rank-one updates of the inverse Jacobian
