@@ -91,13 +91,21 @@ def main(out):
         pair = chains[-2:] if len(chains) >= 2 else chains
         data = [read_csv(p) for p in pair]
         data.sort(key=lambda d: sum(d["force_n"]))
-        fig, axes = plt.subplots(len(data), 1, figsize=(8, 3.2 * len(data)), squeeze=False)
+        # Panel height from the layer's aspect ratio (a ballast layer is ~7x
+        # wider than high), so that the equal-aspect plots fill the figure.
+        xs = [v for d in data for v in d["xa"] + d["xb"]] or [0.0, 1.0]
+        zs = [v for d in data for v in d["za"] + d["zb"]] or [0.0, 1.0]
+        aspect = (max(zs) - min(zs)) / max(max(xs) - min(xs), 1e-9)
+        panel = min(max(9.0 * aspect, 1.0), 6.0) + 1.0
+        fig, axes = plt.subplots(len(data), 1, figsize=(10, panel * len(data)), squeeze=False)
         fmax = max(max(d["force_n"], default=1.0) for d in data) or 1.0
         for ax, d, title in zip(axes[:, 0], data, ("minimum load", "maximum load")):
             segs = [((xa, za), (xb, zb)) for xa, za, xb, zb in zip(d["xa"], d["za"], d["xb"], d["zb"])]
             widths = [0.2 + 3.0 * f / fmax for f in d["force_n"]]
             ax.add_collection(LineCollection(segs, linewidths=widths, colors="k"))
-            ax.autoscale()
+            pad = 0.02 * (max(xs) - min(xs))
+            ax.set_xlim(min(xs) - pad, max(xs) + pad)  # the same frame in both panels
+            ax.set_ylim(min(zs) - pad, max(zs) + pad)
             ax.set_aspect("equal")
             ax.set_xlabel("x [m]")
             ax.set_ylabel("z [m]")
