@@ -96,7 +96,7 @@ def main(out):
         xs = [v for d in data for v in d["xa"] + d["xb"]] or [0.0, 1.0]
         zs = [v for d in data for v in d["za"] + d["zb"]] or [0.0, 1.0]
         aspect = (max(zs) - min(zs)) / max(max(xs) - min(xs), 1e-9)
-        panel = min(max(9.0 * aspect, 1.0), 6.0) + 1.0
+        panel = min(max(9.0 * aspect, 1.0), 6.0) + 1.5
         fig, axes = plt.subplots(len(data), 1, figsize=(10, panel * len(data)), squeeze=False)
         fmax = max(max(d["force_n"], default=1.0) for d in data) or 1.0
         for ax, d, title in zip(axes[:, 0], data, ("minimum load", "maximum load")):
