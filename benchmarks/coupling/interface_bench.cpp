@@ -47,6 +47,14 @@ double process_cpu_seconds() {
 
 bool smoke() { return std::getenv("TRACKBED_BENCH_SMOKE") != nullptr; }
 
+/// Timed coupled steps per run: 3, or TRACKBED_BENCH_COUPLED_STEPS (e.g. 100
+/// for a perf profile in which the timed loop outweighs the setup).
+int coupled_steps() {
+  const char* s = std::getenv("TRACKBED_BENCH_COUPLED_STEPS");
+  const int n = s != nullptr ? std::atoi(s) : 0;
+  return n > 0 ? n : 3;
+}
+
 /// Forwards to the FE face set and times every call the engine makes on it.
 class TimedBoundary final : public gr::Boundary {
  public:
@@ -239,6 +247,6 @@ BENCHMARK(BM_ReferenceSliceInterface)
     ->Args({0, 1})
     ->Args({1, 1})
     ->Unit(benchmark::kMillisecond)
-    ->Iterations(3);
+    ->Iterations(coupled_steps());
 
 }  // namespace

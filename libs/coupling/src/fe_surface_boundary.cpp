@@ -298,17 +298,13 @@ void FeSurfaceBoundary::rebuild_grid(double reach) {
   ++stats_.rebuilds;
 }
 
-void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::SphereView& spheres,
-                                           double range, ThreadBuffer& buffer) {
+void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const std::int32_t* faces,
+                                           const std::int32_t* faces_end,
+                                           const granular::SphereView& spheres, double range,
+                                           std::vector<granular::BoundaryContact>& contacts,
+                                           std::vector<Record>& records, ThreadBuffer& buffer) {
   const Eigen::Vector3d& c = spheres.position[i];
   const double r = spheres.radius[i];
-  const Eigen::Vector3d rel = (c - grid_origin_) / cell_;
-  const Eigen::Vector3d fl = rel.array().floor();
-  if ((fl.array() < 0.0).any() || (fl.array() >= dims_.cast<double>().array()).any()) return;
-  const std::size_t cell =
-      (static_cast<std::size_t>(fl.z()) * dims_.y() + static_cast<std::size_t>(fl.y())) *
-          dims_.x() +
-      static_cast<std::size_t>(fl.x());
   std::array<Candidate, kMaxCandidates> cand;
   int nc = 0;
   // Pass 1: faces the centre projects into (no edge search). Pass 2, only if
@@ -349,8 +345,8 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
     }
     cand[nc++] = Candidate{f, cp.s, cp.t, gap, cp.point, normal, cp.inside};
   };
-  for (std::int32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
-    const std::int32_t f = cell_faces_[k];
+  for (const std::int32_t* fp = faces; fp != faces_end; ++fp) {
+    const std::int32_t f = *fp;
     if (box_distance2(c, box_min_[f], box_max_[f]) > (r + range) * (r + range)) continue;
     const Quad8Polynomial& face = face_poly_[f];
     ++buffer.tests;
@@ -458,8 +454,8 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const granular::Spher
     bc.normal = cd.normal;
     bc.gap = cd.gap;
     bc.velocity = vel;
-    buffer.contacts.push_back(bc);
-    buffer.records.push_back(Record{i, bc.feature, cd.face, cd.s, cd.t});
+    contacts.push_back(bc);
+    records.push_back(Record{i, bc.feature, cd.face, cd.s, cd.t});
   }
 }
 
@@ -479,8 +475,18 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
   stats_.narrow_phase_tests = 0;
   stats_.contacts = 0;
   if (n == 0) return;
+  // Four running maxima (independent dependency chains, vectorisable): this
+  // scan of all radii is serial work of every step.
   double r_max = 0.0;
-  for (const double r : spheres.radius) r_max = std::max(r_max, r);
+  {
+    std::array<double, 4> m{0.0, 0.0, 0.0, 0.0};
+    const double* rad = spheres.radius.data();
+    std::size_t k = 0;
+    for (; k + 4 <= n; k += 4)
+      for (int j = 0; j < 4; ++j) m[j] = rad[k + j] > m[j] ? rad[k + j] : m[j];
+    for (; k < n; ++k) m[0] = rad[k] > m[0] ? rad[k] : m[0];
+    r_max = std::max(std::max(m[0], m[1]), std::max(m[2], m[3]));
+  }
   // With a neighbour epoch, the grid reaches half a skin farther, so that the
   // spheres found near faces at the epoch's start stay a superset of those in
   // range until the epoch ends (no sphere moves more than skin / 2 in it).
@@ -507,6 +513,8 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
     near_r_max_ = r_max;
     near_range_ = range;
     near_.clear();
+    near_faces_.clear();
+    near_face_start_.assign(1, 0);
   }
   // Gap bound of the epoch (exact skip): until the epoch or the grid changes,
   // a sphere is within skin / 2 of its centre c0 now, and every face box within
@@ -527,16 +535,26 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
         static_cast<std::size_t>(rel.x());
     bool near = cell_start_[cell + 1] > cell_start_[cell];
     if (near && gap_filter) {
-      near = false;
-      for (std::int32_t k = cell_start_[cell]; k < cell_start_[cell + 1] && !near; ++k) {
+      // The same bound per face: the faces listed here are all that the sphere
+      // can reach in the epoch (from whichever cell it is in then: the grid
+      // registers a face in every cell within reach + margin of its build box).
+      const std::size_t first = near_faces_.size();
+      for (std::int32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
         const std::int32_t f = cell_faces_[k];
         const Eigen::Vector3d lo = built_min_[f].array() - margin_;
         const Eigen::Vector3d hi = built_max_[f].array() + margin_;
-        near = box_distance2(c, lo, hi) <= keep * keep;
+        if (box_distance2(c, lo, hi) <= keep * keep) near_faces_.push_back(f);
       }
+      near = near_faces_.size() > first;
+      if (near) near_face_start_.push_back(static_cast<std::int32_t>(near_faces_.size()));
     }
     if (near) near_.push_back(static_cast<std::int32_t>(i));
   }
+  // Per-sphere face lists of the epoch (with the gap filter), else the faces of
+  // the cell the sphere is in now.
+  const bool listed_faces =
+      near_face_start_.size() == near_.size() + 1 && !near_.empty() &&
+      near_face_start_.back() == static_cast<std::int32_t>(near_faces_.size());
   const std::size_t nn = near_.size();
   // A sphere's narrow phase costs ~0.2 us (a warm-started Newton or two): from
   // a few hundred spheres on, the split over the threads beats the fork.
@@ -549,15 +567,37 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
     buffers_[t].unconverged = 0;
     buffers_[t].error = nullptr;
   }
+  const std::int32_t* const cell_faces = cell_faces_.data();
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
     const int t = omp_get_thread_num();
     const int nt = omp_get_num_threads();
     const std::size_t begin = nn * t / nt, end = nn * (t + 1) / nt;
     ThreadBuffer& buffer = buffers_[t];
+    // The first chunk goes straight to the output (it comes first in it); the
+    // others are appended after the region in thread order.
+    auto& contacts = t == 0 ? out : buffer.contacts;
+    auto& records = t == 0 ? records_ : buffer.records;
     try {
-      for (std::size_t k = begin; k < end; ++k)
-        contacts_of_sphere(near_[k], spheres, range, buffer);
+      for (std::size_t k = begin; k < end; ++k) {
+        const std::int32_t i = near_[k];
+        if (listed_faces) {
+          contacts_of_sphere(i, near_faces_.data() + near_face_start_[k],
+                             near_faces_.data() + near_face_start_[k + 1], spheres, range, contacts,
+                             records, buffer);
+          continue;
+        }
+        const Eigen::Vector3d rel = (spheres.position[i] - grid_origin_) / cell_;
+        const Eigen::Vector3d fl = rel.array().floor();
+        if ((fl.array() < 0.0).any() || (fl.array() >= dims_.cast<double>().array()).any())
+          continue;
+        const std::size_t cell =
+            (static_cast<std::size_t>(fl.z()) * dims_.y() + static_cast<std::size_t>(fl.y())) *
+                dims_.x() +
+            static_cast<std::size_t>(fl.x());
+        contacts_of_sphere(i, cell_faces + cell_start_[cell], cell_faces + cell_start_[cell + 1],
+                           spheres, range, contacts, records, buffer);
+      }
     } catch (...) {
       buffer.error = std::current_exception();
     }
@@ -566,8 +606,10 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
     if (buffers_[t].error) std::rethrow_exception(buffers_[t].error);
   }
   for (int t = 0; t < threads; ++t) {
-    out.insert(out.end(), buffers_[t].contacts.begin(), buffers_[t].contacts.end());
-    records_.insert(records_.end(), buffers_[t].records.begin(), buffers_[t].records.end());
+    if (t > 0) {
+      out.insert(out.end(), buffers_[t].contacts.begin(), buffers_[t].contacts.end());
+      records_.insert(records_.end(), buffers_[t].records.begin(), buffers_[t].records.end());
+    }
     stats_.narrow_phase_tests += buffers_[t].tests;
     stats_.unconverged += buffers_[t].unconverged;
   }
@@ -586,6 +628,8 @@ void FeSurfaceBoundary::apply_contact_forces(std::span<const granular::BoundaryC
   // feature); records_ is sorted by that key, so each contact is looked up.
   // The engine passes them in that order (a subset): the record after the
   // last match is tried first, the binary search only when it does not match.
+  call_nodal_.assign(step_nodal_.size(), Eigen::Vector3d::Zero());
+  Eigen::Vector3d call_force = Eigen::Vector3d::Zero(), call_moment = Eigen::Vector3d::Zero();
   auto next = records_.begin();
   for (std::size_t k = 0; k < contacts.size(); ++k) {
     const auto key = std::make_pair(contacts[k].sphere, contacts[k].feature);
@@ -609,20 +653,25 @@ void FeSurfaceBoundary::apply_contact_forces(std::span<const granular::BoundaryC
     const Eigen::Vector3d& f = force[k];
     const auto n = q8::shape(rec.s, rec.t);
     const auto& nd = faces_[rec.face].nodes;
-    // Eqs (12)-(18): F_i = N_i(s, t) F, accumulated as impulse over the window.
-    for (int m = 0; m < 8; ++m) {
-      impulse_[nd[m]] += (n[m] * dt_) * f;
-      step_nodal_[nd[m]] += n[m] * f;
-    }
-    const Eigen::Vector3d m = contacts[k].point.cross(f);
-    step_force_ += f;
-    step_moment_ += m;
-    force_impulse_ += dt_ * f;
-    moment_impulse_ += dt_ * m;
+    // Eqs (12)-(18): F_i = N_i(s, t) F, summed over this call's contacts in
+    // contact order.
+    for (int m = 0; m < 8; ++m) call_nodal_[nd[m]] += n[m] * f;
+    call_force += f;
+    call_moment += contacts[k].point.cross(f);
     const double work = f.dot(contacts[k].velocity) * dt_;
     window_dem_work_ += work;
     total_dem_work_ += work;
   }
+  // The window's impulses take the call's sums times dt: one multiply per node
+  // instead of one per contact and node.
+  for (std::size_t i = 0; i < call_nodal_.size(); ++i) {
+    step_nodal_[i] += call_nodal_[i];
+    impulse_[i] += dt_ * call_nodal_[i];
+  }
+  step_force_ += call_force;
+  step_moment_ += call_moment;
+  force_impulse_ += dt_ * call_force;
+  moment_impulse_ += dt_ * call_moment;
 }
 
 void FeSurfaceBoundary::end_step(double /*time*/, double dt) { window_ += dt; }

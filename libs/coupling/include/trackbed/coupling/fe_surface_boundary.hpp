@@ -242,8 +242,12 @@ class FeSurfaceBoundary final : public granular::Boundary {
   };
   void update_face_boxes();
   void rebuild_grid(double reach);
-  void contacts_of_sphere(std::int32_t i, const granular::SphereView& spheres, double range,
-                          ThreadBuffer& buffer);
+  // The narrow phase of sphere i against the faces [faces, faces_end) (ascending
+  // face index), appending to contacts / records; counters go to `buffer`.
+  void contacts_of_sphere(std::int32_t i, const std::int32_t* faces, const std::int32_t* faces_end,
+                          const granular::SphereView& spheres, double range,
+                          std::vector<granular::BoundaryContact>& contacts,
+                          std::vector<Record>& records, ThreadBuffer& buffer);
 
   continuum::CoupledSurface& surface_;
   FeSurfaceBoundaryOptions options_;
@@ -271,6 +275,11 @@ class FeSurfaceBoundary final : public granular::Boundary {
 
   std::vector<ThreadBuffer> buffers_;
   std::vector<std::int32_t> near_;  // spheres in grid cells that hold faces
+  // With the epoch gap filter: per listed sphere near_[k], the faces of its cell
+  // whose grown build box lies within reach at the epoch's start (CSR,
+  // near_faces_[near_face_start_[k] .. near_face_start_[k + 1]), ascending):
+  // a superset of the faces it can reach in the epoch. Empty without the filter.
+  std::vector<std::int32_t> near_face_start_, near_faces_;
   // near_ is kept while the engine's neighbour epoch and the grid are unchanged.
   std::int64_t near_epoch_ = 0, near_grid_version_ = -1;
   std::size_t near_count_ = 0;
@@ -286,6 +295,7 @@ class FeSurfaceBoundary final : public granular::Boundary {
   std::vector<Eigen::Vector3d> impulse_;     // sum N_i F dt per node [N s]
   std::vector<Eigen::Vector3d> handed_;      // forces passed by the last hand-off [N]
   std::vector<Eigen::Vector3d> step_nodal_;  // nodal forces of the last DEM step [N]
+  std::vector<Eigen::Vector3d> call_nodal_;  // scratch: nodal forces of one apply call [N]
   std::vector<Eigen::Vector3d> average_;     // F_avg of the last hand-off [N]
   double window_ = 0.0;
   Eigen::Vector3d force_impulse_ = Eigen::Vector3d::Zero();
