@@ -139,6 +139,51 @@ TEST(Quad8ClosestPoint, WarmStartGivesTheSamePointInFewerIterations) {
               warm_iterations);
 }
 
+// The quadratic-estimate stop (Quad8NewtonOptions::quadratic_estimate) gives
+// the point of the plain step test: warm starts 1e-9 .. 1e-3 (in s, t) from
+// the solution on the distorted, curved, tilted face, centres on the face and
+// 17.5 mm above it: (s, t) within 2e-13 of the plain result and 1e-12 of the
+// truth, point within 1e-14 m, normal within 1e-13, never more frames, and a
+// warm start within 1e-7 takes one frame where the plain test takes two (at
+// 1e-6 this strongly distorted face needs the second frame).
+TEST(Quad8ClosestPoint, QuadraticEstimateStopGivesThePlainTestsPoint) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  trackbed::coupling::Quad8NewtonOptions plain;
+  plain.quadratic_estimate = false;
+  int fast_iterations = 0, plain_iterations = 0, near_fast = 0, near_count = 0;
+  for (const double tilt : {0.0, 0.4, 1.1}) {
+    const Quad8Nodes x = distorted_face(tilt);
+    for (int k = 0; k < 300; ++k) {
+      const double s = 0.95 * u(rng), t = 0.95 * u(rng);
+      const double h = (k % 2 == 0) ? 0.0 : 0.0175;
+      const Eigen::Vector3d p =
+          trackbed::coupling::quad8_point(x, s, t) + h * trackbed::coupling::quad8_normal(x, s, t);
+      const double off = std::pow(10.0, -9.0 + 6.0 * (k % 7) / 6.0);
+      const Eigen::Vector2d start(s + off * u(rng), t + off * u(rng));
+      const auto fast = trackbed::coupling::quad8_closest_point(x, p, {}, start);
+      const auto ref = trackbed::coupling::quad8_closest_point(x, p, plain, start);
+      ASSERT_TRUE(fast.inside && ref.inside);
+      EXPECT_NEAR(fast.s, ref.s, 2e-13) << "tilt " << tilt << " offset " << off;
+      EXPECT_NEAR(fast.t, ref.t, 2e-13) << "tilt " << tilt << " offset " << off;
+      EXPECT_NEAR(fast.s, s, 1e-12);
+      EXPECT_NEAR(fast.t, t, 1e-12);
+      EXPECT_LE((fast.point - ref.point).norm(), 1e-14);  // 2e-13 |dx/ds|, |dx/ds| < 0.05 m
+      EXPECT_LE((fast.normal - ref.normal).norm(), 1e-13);
+      EXPECT_LE(fast.iterations, ref.iterations);
+      fast_iterations += fast.iterations;
+      plain_iterations += ref.iterations;
+      if (off <= 1e-7) {
+        ++near_count;
+        near_fast += fast.iterations == 1 && ref.iterations >= 2 ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_EQ(near_fast, near_count);
+  std::printf("closest point, 900 warm starts: %d Newton iterations with the estimate, %d plain\n",
+              fast_iterations, plain_iterations);
+}
+
 // The vertical projection of eqs (19)-(22) differs from the closest point on
 // a tilted face, by about R sin(tilt) in plan: the reason the sphere contact
 // uses the closest-point conditions.

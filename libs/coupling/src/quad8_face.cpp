@@ -232,10 +232,12 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::
       const double g11 = f.xs.squaredNorm(), g12 = f.xs.dot(f.xt), g22 = f.xt.squaredNorm();
 
       double h11 = g11 + res.dot(xss), h12 = g12 + res.dot(xst), h22 = g22 + res.dot(xtt);
+      bool full_hessian = true;
       if (!(h11 > 0.0 && h22 > 0.0 && h11 * h22 - h12 * h12 > 1e-12 * g11 * g22)) {
         h11 = g11;  // curvature terms make it indefinite: fall back to Gauss-Newton
         h12 = g12;
         h22 = g22;
+        full_hessian = false;
       }
       const double det = h11 * h22 - h12 * h12;
       if (!(det > 0.0)) return false;  // singular metric (folded extrapolation)
@@ -256,14 +258,49 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::
         }
       }
       const double step = std::max(std::abs(sn - s), std::abs(tn - t));
-      s = sn;
-      t = tn;
-      ++r.iterations;
       // Rounding floor of the step: the residual x - p carries an error of a
       // few ulps of the coordinates, i.e. |p| eps / |dx/ds| in (s, t).
       const double floor = 32.0 * std::numeric_limits<double>::epsilon() *
                            (p.lpNorm<Eigen::Infinity>() + h) / std::sqrt(std::min(g11, g22));
       const double tol = std::max(options.step_tolerance, floor);
+      if (options.quadratic_estimate && full_hessian && newton_step <= 1e-4 && sn == s + ds &&
+          tn == t + dt) {
+        // Newton's local error estimate: after the full step d = (ds, dt) the
+        // residual of the conditions F = ((x - p).xs, (x - p).xt) is
+        // F''(d, d) / 2 to third order, so the next step would be
+        // |H^-1 F''(d, d)| / 2 <= |H^-1|_inf max_i M_i |d|_inf^2 / 2, with M_i
+        // the sums of |d2 F_i / du_j du_k| from the exact second derivatives of
+        // the quad8 polynomial at the iterate (x_sss = x_ttt = 0,
+        // x_sst = 2 c6, x_stt = 2 c7). When four times that is below the
+        // tolerance, the iterate after this step is what the plain test would
+        // accept one frame later (the warm-started solve of a sphere that
+        // moved a little: one frame instead of two).
+        const double a = f.xs.dot(xss), b = f.xs.dot(xst), c = f.xs.dot(xtt);
+        const double d = f.xt.dot(xss), e = f.xt.dot(xst), g = f.xt.dot(xtt);
+        const double q6 = 2.0 * res.dot(face.c[6]), q7 = 2.0 * res.dot(face.c[7]);
+        const double f1st = std::abs(2.0 * b + d + q6), f1tt = std::abs(2.0 * e + c + q7);
+        const double m1 = 3.0 * std::abs(a) + 2.0 * f1st + f1tt;
+        const double m2 = f1st + 2.0 * f1tt + 3.0 * std::abs(g);
+        const double det_h = h11 * h22 - h12 * h12;
+        const double inv_norm =
+            std::max(std::abs(h22) + std::abs(h12), std::abs(h12) + std::abs(h11)) / det_h;
+        const double next = 0.5 * inv_norm * std::max(m1, m2) * newton_step * newton_step;
+        if (4.0 * next <= tol) {
+          // Exact tangents at the new iterate from this frame (x is cubic):
+          // the normal is then that of the accepted point.
+          last_xs =
+              f.xs + ds * xss + dt * xst + (2.0 * ds * dt) * face.c[6] + (dt * dt) * face.c[7];
+          last_xt =
+              f.xt + ds * xst + dt * xtt + (ds * ds) * face.c[6] + (2.0 * ds * dt) * face.c[7];
+          s = sn;
+          t = tn;
+          ++r.iterations;
+          return true;
+        }
+      }
+      s = sn;
+      t = tn;
+      ++r.iterations;
       if (step <= tol || newton_step <= tol) return true;
       at_enlarged_bound = (std::abs(s) >= kL || std::abs(t) >= kL) ? at_enlarged_bound + 1 : 0;
       if (at_enlarged_bound >= 3) return false;  // far outside: the edges decide

@@ -50,6 +50,13 @@ struct Quad8NewtonOptions {
   /// (a folded or strongly dimpled face), return the nearest point found with
   /// converged == false instead of throwing.
   bool throw_on_failure = true;
+  /// quad8_closest_point only: also stop when Newton's quadratic error
+  /// estimate of the next step (from the exact second derivatives of the
+  /// closest-point conditions at the iterate, safety factor 4) is below
+  /// step_tolerance after a full Newton step below 1e-4: one frame fewer per
+  /// converged solve (a warm start near the solution then takes one step).
+  /// false: stop only on a step below step_tolerance (the plain test).
+  bool quadratic_estimate = true;
 };
 
 /// Result of the in-plane inverse mapping, eqs (19)–(22).
