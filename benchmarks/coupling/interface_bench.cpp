@@ -11,9 +11,11 @@
 // resting on the faces (arg resting: see below). With TRACKBED_BENCH_SMOKE set: a 4 x 2 x 2 box and
 // 8 x 4 x 3 spheres.
 #include <benchmark/benchmark.h>
+#include <omp.h>
 
 #include <time.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -27,7 +29,9 @@
 #include "trackbed/coupling/fe_surface_boundary.hpp"
 #include "trackbed/coupling/subcycling.hpp"
 #include "trackbed/coupling/subdomains.hpp"
+#include "trackbed/granular/contact_model.hpp"
 #include "trackbed/granular/engine.hpp"
+#include "trackbed/granular/material.hpp"
 
 namespace {
 
@@ -55,44 +59,139 @@ int coupled_steps() {
   return n > 0 ? n : 3;
 }
 
-/// Forwards to the FE face set and times every call the engine makes on it.
+/// Cost of the timing probe itself: reading the process CPU clock is a system
+/// call (~0.3-2 us, more than the steady clock's ~50 ns), made twice per timed
+/// boundary call, three calls per DEM step. Measured once (median of 1001 empty
+/// probes) and taken off the interface and DEM-step figures.
+struct ProbeCost {
+  double wall = 0.0;  ///< wall time of one empty probe, all four clock reads [s]
+  double cpu = 0.0;   ///< CPU time an empty probe reports between its CPU reads [s]
+};
+
+ProbeCost measure_probe_cost() {
+  std::vector<double> wall, cpu;
+  for (int k = 0; k < 1001; ++k) {
+    const auto w0 = Clock::now();
+    const double c0 = process_cpu_seconds();
+    const auto t0 = Clock::now();
+    const auto t1 = Clock::now();
+    const double c1 = process_cpu_seconds();
+    const auto w1 = Clock::now();
+    benchmark::DoNotOptimize(t1 - t0);
+    wall.push_back(std::chrono::duration<double>(w1 - w0).count());
+    cpu.push_back(c1 - c0);
+  }
+  std::nth_element(wall.begin(), wall.begin() + 500, wall.end());
+  std::nth_element(cpu.begin(), cpu.begin() + 500, cpu.end());
+  return {wall[500], cpu[500]};
+}
+
+/// Forwards to the FE face set and times every call the engine makes on it:
+/// the CPU reads outside the wall reads, so that the wall interval holds only
+/// the call; the CPU interval holds the call plus what an empty probe reports
+/// (subtracted at the end).
 class TimedBoundary final : public gr::Boundary {
  public:
   explicit TimedBoundary(std::shared_ptr<cp::FeSurfaceBoundary> inner) : inner_(std::move(inner)) {}
   [[nodiscard]] std::string name() const override { return inner_->name(); }
   [[nodiscard]] int material() const override { return inner_->material(); }
   void begin_step(double time, double dt) override {
-    const auto t0 = Clock::now();
-    const double c0 = process_cpu_seconds();
-    inner_->begin_step(time, dt);
-    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-    cpu_seconds += process_cpu_seconds() - c0;
+    timed([&] { inner_->begin_step(time, dt); });
   }
   void find_contacts(const gr::SphereView& spheres, double range,
                      std::vector<gr::BoundaryContact>& out) override {
-    const auto t0 = Clock::now();
-    const double c0 = process_cpu_seconds();
-    inner_->find_contacts(spheres, range, out);
-    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-    cpu_seconds += process_cpu_seconds() - c0;
+    timed([&] { inner_->find_contacts(spheres, range, out); });
   }
   void apply_contact_forces(std::span<const gr::BoundaryContact> contacts,
                             std::span<const Eigen::Vector3d> force) override {
-    const auto t0 = Clock::now();
-    const double c0 = process_cpu_seconds();
-    inner_->apply_contact_forces(contacts, force);
-    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-    cpu_seconds += process_cpu_seconds() - c0;
+    timed([&] { inner_->apply_contact_forces(contacts, force); });
   }
   void end_step(double time, double dt) override { inner_->end_step(time, dt); }
   [[nodiscard]] Eigen::Vector3d force() const override { return inner_->force(); }
   [[nodiscard]] Eigen::Vector3d moment() const override { return inner_->moment(); }
-  double seconds = 0.0;      ///< wall time in the interface [s]
-  double cpu_seconds = 0.0;  ///< process CPU time in the interface [s]
+  double seconds = 0.0;      ///< wall time in the interface calls [s]
+  double cpu_seconds = 0.0;  ///< process CPU time in them, probe cost included [s]
+  std::int64_t calls = 0;    ///< timed calls
 
  private:
+  template <class F>
+  void timed(F&& f) {
+    const double c0 = process_cpu_seconds();
+    const auto t0 = Clock::now();
+    f();
+    const auto t1 = Clock::now();
+    const double c1 = process_cpu_seconds();
+    seconds += std::chrono::duration<double>(t1 - t0).count();
+    cpu_seconds += c1 - c0;
+    ++calls;
+  }
   std::shared_ptr<cp::FeSurfaceBoundary> inner_;
 };
+
+/// The sphere–face contact law of one DEM step, which the engine evaluates
+/// inside its force region (not in a boundary call, so TimedBoundary cannot
+/// see it): the engine's loop body over the step's FE-face contacts (history
+/// copy, relative velocity at the contact point, the Hertz / viscoelastic /
+/// Coulomb kernel of the benchmark's contact model, force and history
+/// stores), replayed serially over the contacts of the last step. Returns the
+/// median wall time of one pass [s] (serial: its CPU time).
+double contact_law_seconds(const gr::Engine& engine, int face_material, double dt) {
+  std::vector<gr::ContactRecord> records;
+  for (const auto& r : engine.contacts())
+    if (r.boundary >= 0) records.push_back(r);
+  const std::size_t n = records.size();
+  if (n == 0) return 0.0;
+  const int sphere_material = engine.sphere_materials()[0];
+  const gr::PairMaterial pm =
+      gr::mix(engine.material(sphere_material), engine.material(face_material));
+  gr::PairConstants p;
+  p.effective_modulus = pm.effective_modulus;
+  p.effective_shear = pm.effective_shear;
+  p.friction = pm.friction;
+  p.damping_time = pm.damping_time;
+  p.hertz_damping_number = gr::hertz_damping_number(pm.restitution);
+  p.reference_impact_speed = engine.settings().contact.reference_impact_speed;
+  std::vector<Eigen::Vector3d> x(n), v(n), w(n), force(n);
+  std::vector<double> radius(n), mass(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const gr::ClumpState st = engine.clump_state(records[k].sphere_a);  // one-sphere clumps
+    x[k] = st.position;
+    v[k] = st.velocity;
+    w[k] = st.angular_velocity;
+    radius[k] = engine.sphere_radii()[static_cast<std::size_t>(records[k].sphere_a)];
+    mass[k] = st.mass;
+  }
+  std::vector<gr::ContactHistory> hist(n), new_hist(n);
+  auto pass = [&] {
+    for (std::size_t k = 0; k < n; ++k) {
+      gr::ContactHistory h = hist[k];
+      gr::ContactGeometry g;
+      g.normal = records[k].normal;
+      g.overlap = records[k].overlap;
+      const Eigen::Vector3d arm = records[k].point - x[k];
+      g.velocity = v[k] + w[k].cross(arm);  // held faces: at rest
+      g.effective_radius = radius[k];
+      g.sqrt_effective_radius = std::sqrt(radius[k]);
+      g.effective_mass = mass[k];
+      const gr::ContactForce cf =
+          gr::contact_force<gr::HertzNormal, gr::ViscoelasticDamping, gr::CoulombHistoryTangential>(
+              p, g, h, dt);
+      force[k] = -cf.force;
+      new_hist[k] = h;
+    }
+  };
+  pass();  // first touch: calibrates the per-contact damping times
+  hist = new_hist;
+  std::vector<double> times;
+  for (int r = 0; r < 41; ++r) {
+    const auto t0 = Clock::now();
+    pass();
+    times.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+    benchmark::DoNotOptimize(force.data());
+  }
+  std::nth_element(times.begin(), times.begin() + 20, times.end());
+  return times[20];
+}
 
 void BM_ReferenceSliceInterface(benchmark::State& state) {
   const bool small = smoke();
@@ -189,6 +288,8 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   iface->read_fe_state(fe.time());
   timed->seconds = 0.0;
   timed->cpu_seconds = 0.0;
+  timed->calls = 0;
+  const ProbeCost probe = measure_probe_cost();
 
   double dem_seconds = 0.0, fe_seconds = 0.0, dem_cpu = 0.0, fe_cpu = 0.0;
   std::int64_t dem_steps = 0, fe_steps = 0, newton = 0, tangent = 0;
@@ -213,8 +314,18 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
     dem_steps += kSubsteps;
     ++fe_steps;
   }
-  const double dem_step = dem_seconds / static_cast<double>(dem_steps);
-  const double iface_step = timed->seconds / static_cast<double>(dem_steps);
+  // What the issue counts as the interface: the boundary calls (broad phase,
+  // narrow phase, nodal-force accumulation) and the sphere–face contact law,
+  // the latter from a serial replay (its share of the engine's force region:
+  // the replay's time over the threads for wall, the replay's time for CPU).
+  // The probe's own cost comes off the calls and the DEM step.
+  const auto steps = static_cast<double>(dem_steps);
+  const double calls_per_step = static_cast<double>(timed->calls) / steps;
+  const double law = contact_law_seconds(engine, fmat, dt);
+  const double threads = std::max(1, omp_get_max_threads());
+  const double dem_step = dem_seconds / steps - calls_per_step * probe.wall;
+  const double calls_step = timed->seconds / steps;
+  const double iface_step = calls_step + law / threads;
   const double fe_step = fe_seconds / static_cast<double>(fe_steps);
   state.counters["spheres"] = static_cast<double>(engine.sphere_count());
   state.counters["faces"] = static_cast<double>(surface.faces().size());
@@ -222,6 +333,8 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   state.counters["candidate_spheres"] = static_cast<double>(iface->candidate_spheres());
   state.counters["dem_step_ms"] = 1e3 * dem_step;
   state.counters["interface_ms_per_dem_step"] = 1e3 * iface_step;
+  state.counters["interface_calls_ms_per_dem_step"] = 1e3 * calls_step;
+  state.counters["contact_law_serial_ms_per_dem_step"] = 1e3 * law;
   state.counters["fe_step_ms"] = 1e3 * fe_step;
   state.counters["newton_per_fe_step"] =
       static_cast<double>(newton) / static_cast<double>(fe_steps);
@@ -230,11 +343,14 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   state.counters["interface_share_of_dem_step"] = iface_step / dem_step;
   state.counters["fe_share_of_coupled_step"] = fe_step / (kSubsteps * dem_step + fe_step);
   // The same from process CPU time (all threads): steadier on a loaded machine.
-  const double dem_step_cpu = dem_cpu / static_cast<double>(dem_steps);
-  const double iface_step_cpu = timed->cpu_seconds / static_cast<double>(dem_steps);
+  const double dem_step_cpu = dem_cpu / steps - calls_per_step * probe.wall;
+  const double calls_step_cpu = timed->cpu_seconds / steps - calls_per_step * probe.cpu;
+  const double iface_step_cpu = calls_step_cpu + law;
   const double fe_step_cpu = fe_cpu / static_cast<double>(fe_steps);
   state.counters["cpu_dem_step_ms"] = 1e3 * dem_step_cpu;
   state.counters["cpu_interface_ms_per_dem_step"] = 1e3 * iface_step_cpu;
+  state.counters["cpu_interface_calls_ms_per_dem_step"] = 1e3 * calls_step_cpu;
+  state.counters["probe_us"] = 1e6 * probe.wall;
   state.counters["cpu_fe_step_ms"] = 1e3 * fe_step_cpu;
   state.counters["cpu_interface_share_of_dem_step"] = iface_step_cpu / dem_step_cpu;
   state.counters["cpu_fe_share_of_coupled_step"] =
