@@ -3,6 +3,7 @@
 #include "trackbed/coupling/fe_surface_boundary.hpp"
 
 #include <gtest/gtest.h>
+#include <omp.h>
 #include <Eigen/Geometry>
 
 #include <cmath>
@@ -160,6 +161,81 @@ TEST(FeSurfaceBoundary, BroadPhaseMatchesBruteForceOnCurvedMovingSurface) {
 }
 
 // Motion between FE states is linear in time; the surface velocity is its derivative.
+// The narrow phase on 1 and on 2 threads (1,500 spheres: above the parallel
+// threshold), with a neighbour epoch (the per-sphere face lists of the epoch)
+// over 30 steps in which the spheres drift by up to 0.8 mm (within skin / 2),
+// and without one (the faces of the sphere's grid cell): bit-identical
+// contacts, and the same forces give bit-identical nodal forces and impulses.
+TEST(FeSurfaceBoundary, ContactsAndNodalForcesIndependentOfThreadCount) {
+  auto height = [](double x, double y) { return 0.02 * std::sin(6.0 * x) * std::cos(5.0 * y); };
+  std::vector<std::vector<BoundaryContact>> contacts[2][2];
+  std::vector<Eigen::Vector3d> nodal[2][2];
+  const int saved = omp_get_max_threads();
+  for (int epoch = 0; epoch < 2; ++epoch) {
+    for (int threads = 1; threads <= 2; ++threads) {
+      omp_set_num_threads(threads);
+      PlateSurface plate(16, 6, 0.0, 0.0, 1.0, 0.36, height);
+      FeSurfaceBoundary b(plate);
+      std::mt19937 rng(21);
+      std::uniform_real_distribution<double> ux(-0.05, 1.05), uy(-0.05, 0.41), uz(-0.01, 0.01),
+          ur(0.01, 0.025), uv(-1.0, 1.0);
+      Spheres sp;
+      for (int k = 0; k < 1500; ++k) {
+        const double x = ux(rng), y = uy(rng), r = ur(rng);
+        sp.add({x, y, height(x, y) + r + uz(rng)}, r);
+      }
+      std::vector<Eigen::Vector3d> drift(sp.x.size());
+      for (auto& d : drift) d = Eigen::Vector3d(uv(rng), uv(rng), uv(rng)) * 1.5e-5;
+      for (int step = 0; step < 30; ++step) {
+        for (std::size_t i = 0; i < sp.x.size(); ++i) sp.x[i] += drift[i];
+        b.begin_step(1e-6 * (step + 1), 1e-6);
+        SphereView view = sp.view();
+        if (epoch == 1) {
+          view.epoch = 7;
+          view.skin = 0.002;
+        }
+        std::vector<BoundaryContact> out;
+        b.find_contacts(view, 0.0005, out);
+        std::vector<Eigen::Vector3d> f(out.size());
+        for (std::size_t k = 0; k < out.size(); ++k)
+          f[k] = -(100.0 + out[k].gap * 1e4) * out[k].normal + Eigen::Vector3d(0.3, -0.2, 0.0);
+        b.apply_contact_forces(out, f);
+        b.end_step(1e-6 * (step + 1), 1e-6);
+        contacts[epoch][threads - 1].push_back(std::move(out));
+      }
+      EXPECT_GT(contacts[epoch][threads - 1].back().size(), 200u);
+      EXPECT_GE(b.candidate_spheres(), 256u);  // the parallel narrow phase runs
+      nodal[epoch][threads - 1] = b.averaged_nodal_forces();
+      const auto step_nodal = b.force();
+      nodal[epoch][threads - 1].push_back(step_nodal);
+    }
+    const auto& c1 = contacts[epoch][0];
+    const auto& c2 = contacts[epoch][1];
+    ASSERT_EQ(c1.size(), c2.size());
+    for (std::size_t st = 0; st < c1.size(); ++st) {
+      ASSERT_EQ(c1[st].size(), c2[st].size()) << "step " << st;
+      for (std::size_t k = 0; k < c1[st].size(); ++k) {
+        const auto& a = c1[st][k];
+        const auto& c = c2[st][k];
+        EXPECT_TRUE(a.sphere == c.sphere && a.feature == c.feature && a.gap == c.gap &&
+                    a.point == c.point && a.normal == c.normal && a.velocity == c.velocity)
+            << "step " << st << " contact " << k << " epoch " << epoch;
+      }
+    }
+    ASSERT_EQ(nodal[epoch][0].size(), nodal[epoch][1].size());
+    for (std::size_t i = 0; i < nodal[epoch][0].size(); ++i)
+      EXPECT_TRUE(nodal[epoch][0][i] == nodal[epoch][1][i]) << "node " << i;
+  }
+  // With and without the epoch lists: the same contacts (the lists are exact).
+  for (std::size_t st = 0; st < contacts[0][0].size(); ++st) {
+    ASSERT_EQ(contacts[0][0][st].size(), contacts[1][0][st].size());
+    for (std::size_t k = 0; k < contacts[0][0][st].size(); ++k)
+      EXPECT_TRUE(contacts[0][0][st][k].point == contacts[1][0][st][k].point &&
+                  contacts[0][0][st][k].gap == contacts[1][0][st][k].gap);
+  }
+  omp_set_num_threads(saved);
+}
+
 TEST(FeSurfaceBoundary, InterpolatesFaceMotionBetweenFeStates) {
   PlateSurface plate(2, 2, 0.0, 0.0, 0.2, 0.2);
   FeSurfaceBoundaryOptions opt;
