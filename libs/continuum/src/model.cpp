@@ -144,11 +144,18 @@ inline void add_isotropic_tangent(const Eigen::Matrix<double, NG, 20>& gx,
             hyz = gy.transpose().lazyProduct(wz), hxz = gx.transpose().lazyProduct(wz);
   for (int b = 0; b < 20; ++b)
     for (int a = 0; a < 20; ++a) {
-      const double tr = mu * (hxx(a, b) + hyy(a, b) + hzz(a, b));
+      // H_xx, H_yy, H_zz are symmetric in (a, b) up to rounding only (the
+      // products g_a (w g_b) and g_b (w g_a) round differently): their upper
+      // triangle is used for both halves, so that K_e, and the assembled K_0 and
+      // K_lin, are exactly symmetric (SymmetricProduct relies on A = A^T). The
+      // mixed terms lambda H_xy(a,b) + mu H_xy(b,a) are symmetric as written.
+      const int lo = std::min(a, b), hi = std::max(a, b);
+      const double sxx = hxx(lo, hi), syy = hyy(lo, hi), szz = hzz(lo, hi);
+      const double tr = mu * (sxx + syy + szz);
       const int r = 3 * a, c = 3 * b;
-      ke(r, c) += (lambda + mu) * hxx(a, b) + tr;
-      ke(r + 1, c + 1) += (lambda + mu) * hyy(a, b) + tr;
-      ke(r + 2, c + 2) += (lambda + mu) * hzz(a, b) + tr;
+      ke(r, c) += (lambda + mu) * sxx + tr;
+      ke(r + 1, c + 1) += (lambda + mu) * syy + tr;
+      ke(r + 2, c + 2) += (lambda + mu) * szz + tr;
       ke(r, c + 1) += lambda * hxy(a, b) + mu * hxy(b, a);
       ke(r + 1, c) += lambda * hxy(b, a) + mu * hxy(a, b);
       ke(r + 1, c + 2) += lambda * hyz(a, b) + mu * hyz(b, a);

@@ -93,11 +93,25 @@ void Newmark::external(double t, Eigen::VectorXd& f) const {
     throw std::invalid_argument("Newmark: the load function changed the size of f");
 }
 
+const SymmetricProduct& Newmark::product(SymmetricProduct& p, const SparseMatrix& a) {
+  // The model's matrices are assembled once and never move or change: bound
+  // (and checked for exact symmetry) on first use.
+  if (p.matrix() != &a) p = SymmetricProduct(a);
+  return p;
+}
+
 void Newmark::damping_times(const Eigen::VectorXd& v, Eigen::VectorXd& out) const {
   out.setZero(v.size());
-  if (options_.damping.mass != 0.0) out.noalias() += options_.damping.mass * (model_.mass() * v);
-  if (options_.damping.stiffness != 0.0)
-    out.noalias() += options_.damping.stiffness * (model_.elastic_stiffness() * v);
+  if (options_.damping.mass == 0.0 && options_.damping.stiffness == 0.0) return;
+  Eigen::VectorXd t;
+  if (options_.damping.mass != 0.0) {
+    product(mass_product_, model_.mass()).apply(v, t);
+    out.noalias() += options_.damping.mass * t;
+  }
+  if (options_.damping.stiffness != 0.0) {
+    product(stiffness_product_, model_.elastic_stiffness()).apply(v, t);
+    out.noalias() += options_.damping.stiffness * t;
+  }
 }
 
 void Newmark::initialize(double t0, const Eigen::VectorXd& u0, const Eigen::VectorXd& v0) {
@@ -156,10 +170,13 @@ bool Newmark::split() const {
 
 void Newmark::internal_force(const Eigen::VectorXd& u, Eigen::VectorXd& f, SparseMatrix* kt) {
   if (model_.is_linear()) {
-    f = state_.linear_f + model_.elastic_stiffness() * (u - state_.linear_u);
+    product(stiffness_product_, model_.elastic_stiffness()).apply(u - state_.linear_u, f);
+    f += state_.linear_f;
   } else if (split()) {
     model_.evaluate_nonlinear(u, f, kt);
-    f.noalias() += model_.linear_stiffness_compressed() * (u - state_.linear_u);
+    Eigen::VectorXd kd;
+    product(linear_product_, model_.linear_stiffness_compressed()).apply(u - state_.linear_u, kd);
+    f += kd;
     f += state_.linear_f;
   } else {
     model_.evaluate(u, f, kt);
@@ -260,7 +277,7 @@ StepReport Newmark::step(double dt) {
       evaluated = true;
     }
     damping_times((1.0 - af) * v1 + af * vn, cv);
-    const Eigen::VectorXd inertia = m * ((1.0 - am) * a1 + am * an);
+    const Eigen::VectorXd inertia = product(mass_product_, m) * ((1.0 - am) * a1 + am * an);
     const Eigen::VectorXd fint_alpha = (1.0 - af) * f_int + af * state_.f_int;
     r = f_alpha - inertia - cv - fint_alpha;
     zero_constrained(r, c);
@@ -376,7 +393,8 @@ StepReport Newmark::step(double dt) {
 Eigen::VectorXd Newmark::reactions() const {
   Eigen::VectorXd cv;
   damping_times(state_.v, cv);
-  return model_.mass() * state_.a + cv + state_.f_int - state_.f_ext - extra_;
+  return product(mass_product_, model_.mass()) * state_.a + cv + state_.f_int - state_.f_ext -
+         extra_;
 }
 
 void Newmark::update_material_points() {

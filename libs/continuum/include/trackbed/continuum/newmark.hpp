@@ -18,6 +18,7 @@
 #include "trackbed/continuum/model.hpp"
 #include "trackbed/continuum/sparse_factorization.hpp"
 #include "trackbed/continuum/static_solver.hpp"
+#include "trackbed/continuum/symmetric_product.hpp"
 
 #include <functional>
 #include <iosfwd>
@@ -174,7 +175,11 @@ class Newmark {
   SparseFactorization factor_;
   SparseFactorization tangent_factor_;  ///< modified Newton after a switch to the tangent
   SparseFactorization mass_factor_;     ///< M (free DOFs), for HeldConstant extra forces
-  double factor_dt_ = -1.0;             ///< dt of the reused (linear/modified) factor
+  /// Parallel products with M, K_0 and the linear blocks' K (bound on first use).
+  mutable SymmetricProduct mass_product_, stiffness_product_, linear_product_;
+  /// `p` bound to `a` (rebound if it holds another matrix).
+  static const SymmetricProduct& product(SymmetricProduct& p, const SparseMatrix& a);
+  double factor_dt_ = -1.0;  ///< dt of the reused (linear/modified) factor
   bool initialized_ = false;
 };
 
