@@ -113,6 +113,26 @@ BENCHMARK(FemFactorizeSolveReference)
     ->ArgName("ordering")
     ->Unit(benchmark::kMillisecond);
 
+/// One forward/back substitution with the reference stiffness's free-DOF
+/// factor: arg 0 = CHOLMOD's serial cholmod_solve (solve_serial), 1 = the
+/// two-way supernodal solve (solve).
+void FemSolveReference(benchmark::State& state) {
+  tc::Model model = reference_model(false);
+  const tc::SparseMatrix& k = model.elastic_stiffness();
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
+  model.add_gravity({0, 0, -9.81}, f);
+  tc::SparseFactorization factor;
+  factor.factorize(k, model.constrained(), true);
+  const bool two_way = state.range(0) != 0;
+  for (auto _ : state) {
+    Eigen::VectorXd x = two_way ? factor.solve(f) : factor.solve_serial(f);
+    benchmark::DoNotOptimize(x.data());
+  }
+  set_counters(state, model);
+  state.counters["two_way"] = two_way && factor.two_way_solve();
+}
+BENCHMARK(FemSolveReference)->Arg(0)->Arg(1)->ArgName("two_way")->Unit(benchmark::kMillisecond);
+
 /// Symbolic analysis + numeric factorisation of the free-DOF block (what a
 /// linear static solve pays once); arg = FillOrdering (0 automatic, 1 AMD,
 /// 2 METIS, 3 NESDIS).

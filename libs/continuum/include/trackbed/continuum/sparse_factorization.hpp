@@ -65,8 +65,16 @@ class SparseFactorization {
   /// std::runtime_error if the free block is singular.
   void factorize(const SparseMatrix& a, const std::vector<std::uint8_t>& constrained,
                  bool symmetric);
-  /// Solves a x = b with the last factor.
+  /// Solves a x = b with the last factor. A Cholesky factor whose supernodal
+  /// elimination tree splits well is substituted on up to two OpenMP threads
+  /// (two_way_solve(); the result does not depend on the thread count and
+  /// equals solve_serial() to rounding); otherwise CHOLMOD's solve.
   [[nodiscard]] Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
+  /// The same with CHOLMOD's serial substitution (cholmod_solve) for a
+  /// Cholesky factor: the reference of the two-way solve.
+  [[nodiscard]] Eigen::VectorXd solve_serial(const Eigen::VectorXd& b) const;
+  /// True if solve() uses the two-way supernodal substitution.
+  [[nodiscard]] bool two_way_solve() const;
   /// True once a factor is available.
   [[nodiscard]] bool ready() const { return ready_; }
   /// True if the last factor is CHOLMOD's Cholesky (else SparseLU).
@@ -83,6 +91,7 @@ class SparseFactorization {
  private:
   struct Impl;
   enum class Kind { Cholesky, Ldlt, Lu };
+  [[nodiscard]] Eigen::VectorXd solve(const Eigen::VectorXd& b, bool two_way) const;
   std::unique_ptr<Impl> impl_;
   Kind kind_ = Kind::Cholesky;
   bool ready_ = false;
