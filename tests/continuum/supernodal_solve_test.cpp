@@ -1,8 +1,9 @@
 // The two-way supernodal substitution of SparseFactorization::solve against
 // CHOLMOD's serial cholmod_solve (solve_serial) on the same factor: the
-// reference mesh's Newmark matrix (free DOFs, node METIS) and small box
-// meshes; bit-identical results for 1 and 2 threads; the residual of the
-// solution; the fallback where the tree does not split.
+// reference mesh's Newmark matrix (free DOFs, node METIS) and a small box
+// mesh: 1e-12 relative, repeatable bit for bit on 2 threads, cholmod_solve
+// itself on 1 thread; the residual of the solution; the fallback where the
+// tree does not split.
 #include "fem_box_mesh.hpp"
 
 #include "trackbed/continuum/mesh_generator.hpp"
@@ -50,16 +51,22 @@ double compare(tc::Model& model, const char* name, bool expect_two_way) {
   tc::SparseFactorization f;
   f.factorize(j, model.constrained(), true);
   EXPECT_TRUE(f.is_cholesky()) << name;
-  EXPECT_EQ(f.two_way_solve(), expect_two_way) << name;
   Eigen::VectorXd b = random_vector(j.cols(), 11);
   const int saved = omp_get_max_threads();
   omp_set_num_threads(2);
+  EXPECT_EQ(f.two_way_solve(), expect_two_way) << name;
   const Eigen::VectorXd x2 = f.solve(b);
+  const Eigen::VectorXd x2_again = f.solve(b);
   omp_set_num_threads(1);
+  EXPECT_FALSE(f.two_way_solve()) << name;
   const Eigen::VectorXd x1 = f.solve(b);
-  omp_set_num_threads(saved);
   const Eigen::VectorXd ref = f.solve_serial(b);
-  EXPECT_TRUE(same_bits(x1, x2)) << name << ": 1 and 2 threads differ";
+  omp_set_num_threads(2);
+  const Eigen::VectorXd ref2 = f.solve_serial(b);
+  omp_set_num_threads(saved);
+  EXPECT_TRUE(same_bits(x2, x2_again)) << name << ": two runs on 2 threads differ";
+  EXPECT_TRUE(same_bits(x1, ref)) << name << ": 1 thread is not cholmod_solve";
+  EXPECT_TRUE(same_bits(ref, ref2)) << name;
   const double diff = (x2 - ref).norm() / ref.norm();
   EXPECT_LT(diff, 1e-12) << name;
   // Constrained DOFs keep b; the free block's residual J_ff x_f - b_f is
@@ -130,7 +137,10 @@ TEST(SupernodalSolve, TinyProblemFallsBackToCholmod) {
   const tc::SparseMatrix j = newmark_matrix(model);
   tc::SparseFactorization f;
   f.factorize(j, model.constrained(), true);
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(2);
   EXPECT_FALSE(f.two_way_solve());
   const Eigen::VectorXd b = random_vector(j.cols(), 5);
   EXPECT_TRUE(same_bits(f.solve(b), f.solve_serial(b)));
+  omp_set_num_threads(saved);
 }

@@ -433,14 +433,15 @@ Eigen::VectorXd SparseFactorization::solve_serial(const Eigen::VectorXd& b) cons
 }
 
 bool SparseFactorization::two_way_solve() const {
-  return ready_ && kind_ == Kind::Cholesky && impl_->schedule() != nullptr;
+  return ready_ && kind_ == Kind::Cholesky && omp_get_max_threads() >= 2 && !omp_in_parallel() &&
+         impl_->schedule() != nullptr;
 }
 
 Eigen::VectorXd SparseFactorization::solve(const Eigen::VectorXd& b, bool two_way) const {
   if (!ready_) throw std::logic_error("SparseFactorization::solve called before factorize");
   Impl& m = *impl_;
-  if (two_way && kind_ == Kind::Cholesky) {
-    if (const detail::SupernodalSolve* plan = m.schedule()) {
+  if (two_way && two_way_solve()) {
+    if (const detail::SupernodalSolve* plan = m.schedule(); plan != nullptr) {
       // Two-way supernodal substitution (supernodal_solve.hpp): x = P^T
       // L^-T L^-1 P b, as cholmod_solve(CHOLMOD_A) computes it (to rounding).
       const cholmod_factor& l = *m.llt.factor();

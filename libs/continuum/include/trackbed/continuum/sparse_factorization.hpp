@@ -65,15 +65,18 @@ class SparseFactorization {
   /// std::runtime_error if the free block is singular.
   void factorize(const SparseMatrix& a, const std::vector<std::uint8_t>& constrained,
                  bool symmetric);
-  /// Solves a x = b with the last factor. A Cholesky factor whose supernodal
-  /// elimination tree splits well is substituted on up to two OpenMP threads
-  /// (two_way_solve(); the result does not depend on the thread count and
-  /// equals solve_serial() to rounding); otherwise CHOLMOD's solve.
+  /// Solves a x = b with the last factor. With two or more OpenMP threads
+  /// (outside a parallel region), a Cholesky factor whose supernodal
+  /// elimination tree splits well is substituted on two threads
+  /// (two_way_solve(); equal to solve_serial() to rounding, deterministic);
+  /// otherwise, and on one thread, by CHOLMOD's own solve (1 thread: the
+  /// two-way schedule measured ~5 % slower there).
   [[nodiscard]] Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
   /// The same with CHOLMOD's serial substitution (cholmod_solve) for a
   /// Cholesky factor: the reference of the two-way solve.
   [[nodiscard]] Eigen::VectorXd solve_serial(const Eigen::VectorXd& b) const;
-  /// True if solve() uses the two-way supernodal substitution.
+  /// True if solve() now (with the current OpenMP thread count) uses the
+  /// two-way supernodal substitution.
   [[nodiscard]] bool two_way_solve() const;
   /// True once a factor is available.
   [[nodiscard]] bool ready() const { return ready_; }
