@@ -123,13 +123,21 @@ ProgressLine::ProgressLine(bool tty, double min_interval_s)
 void ProgressLine::update(const std::string& stage, double sim_time, double end_time, int cycle,
                           int cycles, double steps_per_s) {
   const auto now = std::chrono::steady_clock::now();
+  // The ETA extrapolates the current stage's own pace: a new stage (or a
+  // clock that went back) restarts the reference, so that a long pour does
+  // not count against the loaded stage.
+  if (stage != stage_ || sim_time < stage_t0_) {
+    stage_ = stage;
+    stage_t0_ = sim_time;
+    start_ = now;
+  }
   const double since = std::chrono::duration<double>(now - last_).count();
   if (since < (tty_ ? 0.2 : min_interval_)) return;
   last_ = now;
   const double elapsed = std::chrono::duration<double>(now - start_).count();
   std::string eta = "-";
-  if (end_time > 0 && sim_time > 0 && sim_time < end_time) {
-    const double rem = elapsed * (end_time - sim_time) / sim_time;
+  if (end_time > 0 && sim_time > stage_t0_ && sim_time < end_time && elapsed > 0) {
+    const double rem = elapsed * (end_time - sim_time) / (sim_time - stage_t0_);
     eta = fmt::format("{:02d}:{:02d}:{:02d}", static_cast<int>(rem / 3600),
                       static_cast<int>(std::fmod(rem / 60, 60)),
                       static_cast<int>(std::fmod(rem, 60)));

@@ -144,6 +144,7 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
                  loop.cycle);
   }
   const auto loaded_start = Clock::now();
+  const double sphere_steps_at_start = sim->sphere_steps();  // of this process's loaded stage
   const int first_cycle = loop.cycle;
   summary.prepare_time_s = std::chrono::duration<double>(loaded_start - start).count();
 
@@ -265,8 +266,8 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
       }
       progress.update(
           sim->stage(), now, end, loop.cycle, cycles,
-          sim->sphere_steps() /
-              std::max(1e-9, std::chrono::duration<double>(Clock::now() - start).count()));
+          (sim->sphere_steps() - sphere_steps_at_start) /
+              std::max(1e-9, std::chrono::duration<double>(Clock::now() - loaded_start).count()));
     }
     csv.flush();
     save_checkpoint();

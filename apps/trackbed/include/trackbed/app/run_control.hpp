@@ -126,6 +126,8 @@ class ProgressLine {
   /// `tty`: use carriage returns; `min_interval_s`: plain-line spacing.
   explicit ProgressLine(bool tty, double min_interval_s = 5.0);
   /// Reports progress; cheap when called often (prints at most ~5 times per second).
+  /// `sim_time`, `end_time` [s]; `steps_per_s`: sphere-steps per wall second of the
+  /// stage. The ETA extrapolates the pace since the stage's first call.
   void update(const std::string& stage, double sim_time, double end_time, int cycle, int cycles,
               double steps_per_s);
   /// Ends the line (newline on a terminal).
@@ -134,7 +136,9 @@ class ProgressLine {
  private:
   bool tty_;
   double min_interval_;
-  std::chrono::steady_clock::time_point start_, last_;
+  std::chrono::steady_clock::time_point start_, last_;  ///< stage start, last print
+  std::string stage_;                                   ///< stage of the last print
+  double stage_t0_ = 0.0;  ///< simulated time at the stage's first print [s]
   bool printed_ = false;
 };
 
