@@ -1,7 +1,8 @@
 // SymmetricProduct (parallel node-block gather y = A^T x = A x) against Eigen's
 // serial scatter product A * x on the reference mesh's mass, elastic stiffness
 // and linear-block stiffness; exact symmetry of the assembled matrices;
-// bit-identical results for 1 and 2 threads; fallback for a non-symmetric matrix.
+// bit-identical results for 2 and 3 threads, Eigen's own product on 1;
+// fallback for a non-symmetric matrix.
 #include "trackbed/continuum/symmetric_product.hpp"
 #include "trackbed/continuum/mesh_generator.hpp"
 #include "trackbed/continuum/model.hpp"
@@ -47,15 +48,20 @@ void check_against_eigen(const tc::SparseMatrix& a, const char* name) {
   const Eigen::VectorXd y1 = p * x;
   omp_set_num_threads(2);
   const Eigen::VectorXd y2 = p * x;
+  const Eigen::VectorXd y2_again = p * x;
+  omp_set_num_threads(3);  // another partition of the columns
+  const Eigen::VectorXd y3 = p * x;
   omp_set_num_threads(saved);
   const double scale = ref.cwiseAbs().maxCoeff();
   ASSERT_GT(scale, 0.0);
   const double err = (y2 - ref).cwiseAbs().maxCoeff() / scale;
   EXPECT_LT(err, 1e-14) << name;
-  // The row sums' order does not depend on the thread count.
-  EXPECT_EQ(0,
-            std::memcmp(y1.data(), y2.data(), sizeof(double) * static_cast<std::size_t>(y1.size())))
-      << name;
+  const auto bytes = sizeof(double) * static_cast<std::size_t>(y1.size());
+  // One thread: Eigen's own product, bit for bit.
+  EXPECT_EQ(0, std::memcmp(y1.data(), ref.data(), bytes)) << name;
+  // Two or more: the row sums' order does not depend on the partition.
+  EXPECT_EQ(0, std::memcmp(y2.data(), y2_again.data(), bytes)) << name;
+  EXPECT_EQ(0, std::memcmp(y2.data(), y3.data(), bytes)) << name;
   // Timing (printed, not asserted): Eigen's serial product vs the gather.
   auto time = [&](auto&& f) {
     double best = 1e300;

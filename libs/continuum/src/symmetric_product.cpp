@@ -113,7 +113,9 @@ void SymmetricProduct::apply(const Eigen::VectorXd& x, Eigen::VectorXd& y) const
   if (x.size() != a.cols())
     throw std::invalid_argument(fmt::format(
         "SymmetricProduct::apply: x has {} entries, the matrix {} columns", x.size(), a.cols()));
-  if (!gather_) {
+  const Eigen::Index nnz = a.nonZeros();
+  // One thread: Eigen's scatter product is ~15 % faster than the gather.
+  if (!gather_ || nnz < kParallelNonzeros || omp_in_parallel() || omp_get_max_threads() < 2) {
     y.noalias() = a * x;
     return;
   }
@@ -122,8 +124,7 @@ void SymmetricProduct::apply(const Eigen::VectorXd& x, Eigen::VectorXd& y) const
   const int* outer = a.outerIndexPtr();
   const double* xp = x.data();
   double* yp = y.data();
-  const Eigen::Index nnz = a.nonZeros();
-#pragma omp parallel if (nnz >= kParallelNonzeros)
+#pragma omp parallel
   {
     // Node ranges of about equal nonzeros (the sums do not depend on them).
     const auto t = static_cast<Eigen::Index>(omp_get_thread_num());

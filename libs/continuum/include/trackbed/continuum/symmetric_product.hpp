@@ -11,7 +11,11 @@
 ///
 /// Each y_j is summed in a fixed order (the column's row order) whatever the
 /// thread count or partition, so results are bit-identical for any number of
-/// OpenMP threads (they differ from Eigen's scatter product by rounding only).
+/// two or more OpenMP threads (they differ from Eigen's scatter product by
+/// rounding only). With one thread available (one OpenMP thread, or a call
+/// from inside a parallel region) apply() is Eigen's product: on one core the
+/// gather measured 1.62 ms against Eigen's 1.39 ms for the reference mass
+/// matrix (2.9M nonzeros), 0.66-0.76 ms on two.
 
 #include "trackbed/continuum/model.hpp"
 
@@ -37,7 +41,8 @@ class SymmetricProduct {
   [[nodiscard]] bool gather() const { return gather_; }
 
   /// y = A x (y resized; x and y must not alias). OpenMP over node columns
-  /// split by nonzeros (matrices of >= 30,000 nonzeros); throws
+  /// split by nonzeros (matrices of >= 30,000 nonzeros, two or more threads
+  /// available; else Eigen's serial product); throws
   /// std::logic_error if unbound, std::invalid_argument on a size mismatch.
   void apply(const Eigen::VectorXd& x, Eigen::VectorXd& y) const;
   /// A x as a new vector.
