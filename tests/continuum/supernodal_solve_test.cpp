@@ -6,6 +6,7 @@
 // tree does not split.
 #include "fem_box_mesh.hpp"
 
+#include "random_vector.hpp"
 #include "trackbed/continuum/mesh_generator.hpp"
 #include "trackbed/continuum/model.hpp"
 #include "trackbed/continuum/sparse_factorization.hpp"
@@ -22,13 +23,7 @@ namespace tc = trackbed::continuum;
 
 namespace {
 
-Eigen::VectorXd random_vector(Eigen::Index n, unsigned seed) {
-  std::mt19937 gen(seed);
-  std::uniform_real_distribution<double> d(-1.0, 1.0);
-  Eigen::VectorXd x(n);
-  for (Eigen::Index i = 0; i < n; ++i) x[i] = d(gen);
-  return x;
-}
+using trackbed::continuum::test::random_vector;
 
 /// J = c0 M + K_0 of a linear Newmark step (dt = 1 ms), free-DOF factor.
 tc::SparseMatrix newmark_matrix(tc::Model& model) {

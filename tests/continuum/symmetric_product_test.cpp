@@ -4,6 +4,7 @@
 // bit-identical results for 2 and 3 threads, Eigen's own product on 1;
 // fallback for a non-symmetric matrix.
 #include "trackbed/continuum/symmetric_product.hpp"
+#include "random_vector.hpp"
 #include "trackbed/continuum/mesh_generator.hpp"
 #include "trackbed/continuum/model.hpp"
 
@@ -27,13 +28,7 @@ tc::Model reference_model() {
   return tc::Model(tc::make_track_substructure_mesh(), regions);
 }
 
-Eigen::VectorXd random_vector(Eigen::Index n, unsigned seed) {
-  std::mt19937 gen(seed);
-  std::uniform_real_distribution<double> d(-1.0, 1.0);
-  Eigen::VectorXd x(n);
-  for (Eigen::Index i = 0; i < n; ++i) x[i] = d(gen);
-  return x;
-}
+using trackbed::continuum::test::random_vector;
 
 /// max |y - A x| / max |A x| over the rows, and the bit-identity of 1 and 2 threads.
 void check_against_eigen(const tc::SparseMatrix& a, const char* name) {
