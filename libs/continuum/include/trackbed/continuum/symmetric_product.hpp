@@ -36,8 +36,9 @@ class SymmetricProduct {
   [[nodiscard]] bool bound() const { return a_ != nullptr; }
   /// The bound matrix (nullptr if unbound).
   [[nodiscard]] const SparseMatrix* matrix() const { return a_; }
-  /// True if the parallel node-block gather is used (exactly symmetric,
-  /// node-blocked matrix); false: Eigen's product.
+  /// True if the bound matrix admits the parallel node-block gather (exactly
+  /// symmetric, node-blocked), which apply() uses when two or more threads
+  /// are available; false: always Eigen's product.
   [[nodiscard]] bool gather() const { return gather_; }
 
   /// y = A x (y resized; x and y must not alias). OpenMP over node columns
