@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <istream>
 #include <limits>
 #include <ostream>
@@ -71,6 +72,19 @@ struct BoundaryKey {
   friend bool operator==(const BoundaryKey& a, const BoundaryKey& b) = default;
 };
 
+// Keeps a narrow phase's overlapping contacts only (gap < 0), sorted by key (stable:
+// a boundary's order among equal keys is kept).
+void drop_separated_and_sort(std::vector<BoundaryContact>& c) {
+  std::erase_if(c, [](const BoundaryContact& x) { return !(x.gap < 0.0); });
+  auto key = [](const BoundaryContact& x) { return BoundaryKey{x.sphere, x.feature}; };
+  bool sorted = true;
+  for (std::size_t k = 1; k < c.size() && sorted; ++k) sorted = !(key(c[k]) < key(c[k - 1]));
+  if (!sorted)
+    std::stable_sort(c.begin(), c.end(), [&](const BoundaryContact& a, const BoundaryContact& b) {
+      return key(a) < key(b);
+    });
+}
+
 }  // namespace
 
 struct Engine::Impl {
@@ -83,18 +97,30 @@ struct Engine::Impl {
   std::vector<Eigen::Vector3d> entry_force;      // force on i of the last pass (touching entries)
   std::vector<std::uint8_t> touching;            // per neighbour entry
   std::vector<std::array<double, 2>> pair_geom;  // per neighbour entry: sqrt(R*), m*
-  // Boundary contacts of the last pass, per boundary (sorted by key), with histories.
-  struct BoundaryState {
+  // One boundary's contacts with the spheres of one force-pass part, in key order,
+  // overlapping only: what the contacts are, the history after the step, the force
+  // on the boundary and the energy terms (elastic, dissipated, power) per contact.
+  struct BoundaryPart {
     std::vector<BoundaryContact> found;
-    std::vector<BoundaryKey> keys;
     std::vector<ContactHistory> hist;
     std::vector<Eigen::Vector3d> force_on_boundary;
-    std::vector<BoundaryKey> new_keys;
-    std::vector<ContactHistory> new_hist;
-    std::vector<std::array<double, 3>> energy;  // elastic, dissipated, power per contact
-    std::vector<std::int64_t> source;           // per contact: index into keys/hist, or -1
+    std::vector<std::array<double, 3>> energy;
+    std::exception_ptr error;  // thrown in the part's narrow phase, rethrown after the region
+  };
+  // Per boundary: the parts being computed and those of the last completed pass (whose
+  // sphere ranges are `last_bounds`); together, in part order, all contacts sorted by key.
+  struct BoundaryState {
+    std::vector<BoundaryPart> parts, last;
+    std::vector<std::int64_t> last_bounds{0, 0};
+    std::vector<BoundaryContact> serial;  // narrow phase of a boundary without ranges
+    [[nodiscard]] std::size_t contact_count() const {
+      std::size_t c = 0;
+      for (const auto& p : last) c += p.found.size();
+      return c;
+    }
   };
   std::vector<BoundaryState> bstate;
+  std::vector<std::uint8_t> by_range;  // per boundary: narrow phase by sphere range this pass
   // Force-pass parts (one per thread of the team): part t owns spheres
   // [part[t], part[t+1]) and writes their forces directly; its partners beyond go to its
   // spill buffers tforce[t], ttorque[t] (index j - part[t+1]). Set at each list build.
@@ -812,53 +838,115 @@ void Engine::compute_forces() {
   const bool periodic = settings_.periodic.any();
   const bool one_material = materials_.size() == 1;
 
-  // 1. Boundaries' narrow phases (one virtual call each, serial: a boundary may run its
-  //    own parallel search), sorted by key, histories matched by a merge with the last
-  //    step's sorted keys.
+  // 1. Boundaries. One that searches by sphere range is prepared here and searched in
+  //    the parallel region, each part for its own spheres. Any other runs its narrow
+  //    phase here (one virtual call, serial: it may run its own parallel search); its
+  //    contacts are sorted by key and split over the parts in the region.
   const SphereView view{sphere_x_, sphere_v_, sphere_radius_, m.epoch, m.skin};
+  m.by_range.resize(boundaries_.size());
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];
     Boundary& bnd = *boundaries_[b];
-    bs.found.clear();
-    bnd.find_contacts(view, 0.0, bs.found);
-    // Drop contacts without overlap; sort by key for the history merge.
-    std::erase_if(bs.found, [](const BoundaryContact& c) { return !(c.gap < 0.0); });
-    bool sorted = true;
-    for (std::size_t k = 1; k < bs.found.size() && sorted; ++k)
-      sorted = !(BoundaryKey{bs.found[k].sphere, bs.found[k].feature} <
-                 BoundaryKey{bs.found[k - 1].sphere, bs.found[k - 1].feature});
-    if (!sorted)
-      std::stable_sort(bs.found.begin(), bs.found.end(),
-                       [](const BoundaryContact& a, const BoundaryContact& c) {
-                         return BoundaryKey{a.sphere, a.feature} < BoundaryKey{c.sphere, c.feature};
-                       });
-    const std::size_t nb = bs.found.size();
-    bs.new_keys.resize(nb);
-    bs.new_hist.resize(nb);
-    bs.force_on_boundary.resize(nb);
-    bs.energy.resize(nb);
-    bs.source.resize(nb);
-    std::size_t o = 0;
-    for (std::size_t k = 0; k < nb; ++k) {
-      const BoundaryContact& c = bs.found[k];
-      if (c.sphere < 0 || c.sphere >= n)
-        throw std::runtime_error(
-            fmt::format("boundary '{}' reported sphere {} of {}", bnd.name(), c.sphere, n));
-      const BoundaryKey key{c.sphere, c.feature};
-      while (o < bs.keys.size() && bs.keys[o] < key) ++o;
-      bs.source[k] = o < bs.keys.size() && bs.keys[o] == key ? static_cast<std::int64_t>(o) : -1;
-      bs.new_keys[k] = key;
+    bs.parts.resize(static_cast<std::size_t>(nt));
+    m.by_range[b] = bnd.finds_contacts_by_range() ? 1 : 0;
+    if (m.by_range[b]) {
+      bnd.prepare_contacts(view, 0.0, nt);
+      continue;
     }
+    bs.serial.clear();
+    bnd.find_contacts(view, 0.0, bs.serial);
+    drop_separated_and_sort(bs.serial);
+    if (!bs.serial.empty() && (bs.serial.front().sphere < 0 || bs.serial.back().sphere >= n))
+      throw std::runtime_error(fmt::format(
+          "boundary '{}' reported sphere {} of {}", bnd.name(),
+          bs.serial.front().sphere < 0 ? bs.serial.front().sphere : bs.serial.back().sphere, n));
   }
   const std::size_t nm = materials_.size();
 
-  // 2. One parallel region: the sphere-sphere parts (fixed per list build, balanced by
-  //    entries; each zeroes and fills its own sphere range and its spill), then the
-  //    sphere-boundary contacts (same kernel with R_b = m_b = infinity), split statically.
+  // 2. One parallel region: per part (fixed per list build, balanced by entries) the
+  //    sphere-sphere contacts (each part zeroes and fills its own sphere range and its
+  //    spill), then its spheres' boundary contacts.
   dispatch_contact_model(settings_.contact, [&](auto normal, auto damping, auto tangential) {
     using N = decltype(normal);
     using D = decltype(damping);
     using T = decltype(tangential);
+    // Part t's contacts with boundary b: found here (by range) or taken from the
+    // serial narrow phase; forces by the sphere-sphere kernel with R_b = m_b = infinity
+    // (eqs (1)-(6)); histories matched by key with the last pass's contacts, whose parts
+    // in order are sorted by key (a merge walk from sphere i0 on).
+    auto boundary_part = [&](std::size_t b, int t, std::int64_t i0, std::int64_t i1) {
+      auto& bs = m.bstate[b];
+      auto& bp = bs.parts[static_cast<std::size_t>(t)];
+      bp.found.clear();
+      bp.error = nullptr;
+      try {
+        if (m.by_range[b]) {
+          Boundary& bnd = *boundaries_[b];
+          bnd.find_contacts_in(view, 0.0, t, static_cast<std::int32_t>(i0),
+                               static_cast<std::int32_t>(i1), bp.found);
+          drop_separated_and_sort(bp.found);
+          if (!bp.found.empty() && (bp.found.front().sphere < i0 || bp.found.back().sphere >= i1))
+            throw std::runtime_error(fmt::format(
+                "boundary '{}' reported sphere {} for the sphere range [{}, {})", bnd.name(),
+                bp.found.front().sphere < i0 ? bp.found.front().sphere : bp.found.back().sphere, i0,
+                i1));
+        } else {
+          auto by_sphere = [](const BoundaryContact& c, std::int64_t s) { return c.sphere < s; };
+          const auto a = std::lower_bound(bs.serial.begin(), bs.serial.end(), i0, by_sphere);
+          const auto e = std::lower_bound(a, bs.serial.end(), i1, by_sphere);
+          bp.found.assign(a, e);
+        }
+      } catch (...) {
+        bp.error = std::current_exception();
+        bp.found.clear();
+      }
+      const std::size_t nb = bp.found.size();
+      bp.hist.resize(nb);
+      bp.force_on_boundary.resize(nb);
+      bp.energy.resize(nb);
+      const PairConstants* prow =
+          pair_.data() + static_cast<std::size_t>(boundaries_[b]->material());
+      const auto& last = bs.last;
+      const std::size_t np = last.size();
+      std::size_t p = static_cast<std::size_t>(
+          std::upper_bound(bs.last_bounds.begin(), bs.last_bounds.end(), i0) -
+          bs.last_bounds.begin());
+      p = p > 0 ? p - 1 : 0;
+      std::size_t o = 0;
+      for (std::size_t k = 0; k < nb; ++k) {
+        const BoundaryContact& c = bp.found[k];
+        const BoundaryKey key{c.sphere, c.feature};
+        while (p < np) {
+          const auto& lf = last[p].found;
+          if (o == lf.size()) {
+            ++p;
+            o = 0;
+          } else if (BoundaryKey{lf[o].sphere, lf[o].feature} < key) {
+            ++o;
+          } else {
+            break;
+          }
+        }
+        ContactHistory h =
+            p < np && BoundaryKey{last[p].found[o].sphere, last[p].found[o].feature} == key
+                ? last[p].hist[o]
+                : ContactHistory{};
+        const auto i = static_cast<std::size_t>(c.sphere);
+        ContactGeometry g;
+        g.normal = c.normal;
+        g.overlap = -c.gap;
+        const Eigen::Vector3d arm = c.point - sphere_x_[i];
+        g.velocity = sphere_v_[i] + sphere_w_[i].cross(arm) - c.velocity;
+        g.effective_radius = sphere_radius_[i];
+        g.sqrt_effective_radius = std::sqrt(sphere_radius_[i]);
+        g.effective_mass = sphere_mass_[i];
+        const PairConstants& pc = prow[static_cast<std::size_t>(sphere_material_[i]) * nm];
+        const ContactForce cf = contact_force<N, D, T>(pc, g, h, dt_);
+        bp.force_on_boundary[k] = -cf.force;
+        bp.hist[k] = h;
+        bp.energy[k] = {cf.elastic_energy, cf.dissipated, cf.force.dot(c.velocity)};
+      }
+    };
 #pragma omp parallel num_threads(nt)
     {
       const int tn = omp_get_num_threads();
@@ -897,39 +985,18 @@ void Engine::compute_forces() {
           with_periodic(std::true_type{});
         else
           with_periodic(std::false_type{});
-      }
-      for (std::size_t b = 0; b < boundaries_.size(); ++b) {
-        auto& bs = m.bstate[b];
-        const PairConstants* prow =
-            pair_.data() + static_cast<std::size_t>(boundaries_[b]->material());
-        const auto nbi = static_cast<std::int64_t>(bs.found.size());
-#pragma omp for schedule(static) nowait
-        for (std::int64_t k = 0; k < nbi; ++k) {
-          const auto kk = static_cast<std::size_t>(k);
-          const BoundaryContact& c = bs.found[kk];
-          const std::int64_t src = bs.source[kk];
-          ContactHistory h = src >= 0 ? bs.hist[static_cast<std::size_t>(src)] : ContactHistory{};
-          const auto i = static_cast<std::size_t>(c.sphere);
-          ContactGeometry g;
-          g.normal = c.normal;
-          g.overlap = -c.gap;
-          const Eigen::Vector3d arm = c.point - sphere_x_[i];
-          g.velocity = sphere_v_[i] + sphere_w_[i].cross(arm) - c.velocity;
-          g.effective_radius = sphere_radius_[i];
-          g.sqrt_effective_radius = std::sqrt(sphere_radius_[i]);
-          g.effective_mass = sphere_mass_[i];
-          const PairConstants& p = prow[static_cast<std::size_t>(sphere_material_[i]) * nm];
-          const ContactForce cf = contact_force<N, D, T>(p, g, h, dt_);
-          bs.force_on_boundary[kk] = -cf.force;
-          bs.new_hist[kk] = h;
-          bs.energy[kk] = {cf.elastic_energy, cf.dissipated, cf.force.dot(c.velocity)};
-        }
+        // The part's sphere-boundary contacts (same kernel with R_b = m_b = infinity),
+        // histories matched with the last pass's by key.
+        for (std::size_t b = 0; b < boundaries_.size(); ++b) boundary_part(b, t, i0, i1);
       }
       // 3. Sums onto the spheres, each part by its own thread after all contacts are
       //    done: per sphere, the spills of the parts before it in part order, then the
       //    boundary forces in boundary and contact order (the order of a serial sum:
       //    deterministic for a fixed thread count).
 #pragma omp barrier
+      bool failed = false;
+      for (const auto& bs : m.bstate)
+        for (const auto& bp : bs.parts) failed = failed || bp.error != nullptr;
       for (int t = omp_get_thread_num(); t < nt; t += tn) {
         const auto tt = static_cast<std::size_t>(t);
         const std::int64_t i0 = m.part[tt], i1 = m.part[tt + 1];
@@ -945,25 +1012,28 @@ void Engine::compute_forces() {
           }
         }
         for (std::size_t b = 0; b < boundaries_.size(); ++b) {
-          const auto& bs = m.bstate[b];
-          // Contacts are sorted by sphere: this part's are one run.
-          const auto first = std::lower_bound(
-              bs.found.begin(), bs.found.end(), i0,
-              [](const BoundaryContact& c, std::int64_t s) { return c.sphere < s; });
-          for (auto it = first; it != bs.found.end() && it->sphere < i1; ++it) {
-            const auto k = static_cast<std::size_t>(it - bs.found.begin());
-            const auto i = static_cast<std::size_t>(it->sphere);
-            const Eigen::Vector3d f = -bs.force_on_boundary[k];
+          const auto& bp = m.bstate[b].parts[tt];
+          for (std::size_t k = 0; k < bp.found.size(); ++k) {
+            const auto i = static_cast<std::size_t>(bp.found[k].sphere);
+            const Eigen::Vector3d f = -bp.force_on_boundary[k];
             sphere_f_[i] += f;
-            sphere_t_[i] += (it->point - sphere_x_[i]).cross(f);
+            sphere_t_[i] += (bp.found[k].point - sphere_x_[i]).cross(f);
           }
+          // The reactions of a boundary that works by range, from the same thread
+          // (its contacts stay in this thread's cache); unless a narrow phase failed.
+          if (m.by_range[b] && !failed)
+            boundaries_[b]->apply_contact_forces_in(t, bp.found, bp.force_on_boundary);
         }
       }
     }
   });
 
-  // 4. Energy partials in part, boundary and contact order; histories and the
-  //    boundaries' reactions.
+  // 4. Errors of the parts' narrow phases (then nothing was applied); energy partials
+  //    in part, boundary and contact order; histories and the boundaries' reactions
+  //    (finished, or one call per part with contacts, in part order).
+  for (const auto& bs : m.bstate)
+    for (const auto& bp : bs.parts)
+      if (bp.error) std::rethrow_exception(bp.error);
   double elastic = 0.0, dissipated = 0.0;
   for (int t = 0; t < nt; ++t) {
     elastic += m.t_elastic[static_cast<std::size_t>(t)];
@@ -973,14 +1043,20 @@ void Engine::compute_forces() {
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];
     if (energy)
-      for (const auto& en : bs.energy) {
-        elastic += en[0];
-        dissipated += en[1];
-        boundary_power += en[2];
-      }
-    bs.keys.swap(bs.new_keys);
-    bs.hist.swap(bs.new_hist);
-    boundaries_[b]->apply_contact_forces(bs.found, bs.force_on_boundary);
+      for (const auto& bp : bs.parts)
+        for (const auto& en : bp.energy) {
+          elastic += en[0];
+          dissipated += en[1];
+          boundary_power += en[2];
+        }
+    bs.last.swap(bs.parts);
+    bs.last_bounds.assign(m.part.begin(), m.part.end());
+    if (m.by_range[b]) {
+      boundaries_[b]->finish_contact_forces();
+    } else {
+      for (const auto& bp : bs.last)
+        if (!bp.found.empty()) boundaries_[b]->apply_contact_forces(bp.found, bp.force_on_boundary);
+    }
   }
   m.elastic = elastic;
   if (energy) {
@@ -1214,16 +1290,17 @@ std::vector<ContactRecord> Engine::contacts() const {
   }
   for (std::size_t b = 0; b < m.bstate.size(); ++b) {
     const auto& bs = m.bstate[b];
-    for (std::size_t k = 0; k < bs.found.size(); ++k) {
-      ContactRecord r;
-      r.sphere_a = bs.found[k].sphere;
-      r.boundary = static_cast<std::int32_t>(b);
-      r.point = bs.found[k].point;
-      r.normal = bs.found[k].normal;
-      r.overlap = -bs.found[k].gap;
-      r.force = -bs.force_on_boundary[k];
-      out.push_back(r);
-    }
+    for (const auto& bp : bs.last)
+      for (std::size_t k = 0; k < bp.found.size(); ++k) {
+        ContactRecord r;
+        r.sphere_a = bp.found[k].sphere;
+        r.boundary = static_cast<std::int32_t>(b);
+        r.point = bp.found[k].point;
+        r.normal = bp.found[k].normal;
+        r.overlap = -bp.found[k].gap;
+        r.force = -bp.force_on_boundary[k];
+        out.push_back(r);
+      }
   }
   return out;
 }
@@ -1232,7 +1309,7 @@ double Engine::coordination_number() const {
   if (clump_count() == 0) return 0.0;
   std::size_t pairs = 0, walls = 0;
   for (auto t : impl_->touching) pairs += t;
-  for (const auto& bs : impl_->bstate) walls += bs.found.size();
+  for (const auto& bs : impl_->bstate) walls += bs.contact_count();
   return static_cast<double>(2 * pairs + walls) / static_cast<double>(clump_count());
 }
 
@@ -1283,8 +1360,9 @@ std::size_t Engine::memory_bytes() const {
   for (const auto& v : m.tforce) b += bytes(v);
   for (const auto& v : m.ttorque) b += bytes(v);
   for (const auto& bs : m.bstate)
-    b += bytes(bs.found) + bytes(bs.keys) + bytes(bs.hist) + bytes(bs.force_on_boundary) +
-         bytes(bs.new_keys) + bytes(bs.new_hist) + bytes(bs.energy) + bytes(bs.source);
+    for (const auto* parts : {&bs.parts, &bs.last})
+      for (const auto& bp : *parts)
+        b += bytes(bp.found) + bytes(bp.hist) + bytes(bp.force_on_boundary) + bytes(bp.energy);
   return b;
 }
 
@@ -1332,10 +1410,21 @@ void Engine::save(std::ostream& out) const {
   write_vec(out, m.touching);
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     const auto& bs = m.bstate[b];
-    write_vec(out, bs.found);
-    write_vec(out, bs.keys);
-    write_vec(out, bs.hist);
-    write_vec(out, bs.force_on_boundary);
+    // The last pass's contacts of all parts in part order (sorted by key), as one list.
+    std::vector<BoundaryContact> found;
+    std::vector<BoundaryKey> keys;
+    std::vector<ContactHistory> hist;
+    std::vector<Eigen::Vector3d> force;
+    for (const auto& bp : bs.last) {
+      found.insert(found.end(), bp.found.begin(), bp.found.end());
+      for (const auto& c : bp.found) keys.push_back({c.sphere, c.feature});
+      hist.insert(hist.end(), bp.hist.begin(), bp.hist.end());
+      force.insert(force.end(), bp.force_on_boundary.begin(), bp.force_on_boundary.end());
+    }
+    write_vec(out, found);
+    write_vec(out, keys);
+    write_vec(out, hist);
+    write_vec(out, force);
     boundaries_[b]->save_state(out);
   }
   write_pod(out, kMagic);
@@ -1403,10 +1492,21 @@ void Engine::load(std::istream& in) {
   compute_pair_geometry();
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];
-    read_vec(in, bs.found, "boundary contacts");
-    read_vec(in, bs.keys, "boundary keys");
-    read_vec(in, bs.hist, "boundary histories");
-    read_vec(in, bs.force_on_boundary, "boundary forces");
+    // One part over all spheres: the history merge works with any split.
+    bs.last.assign(1, {});
+    auto& bp = bs.last[0];
+    std::vector<BoundaryKey> keys;
+    read_vec(in, bp.found, "boundary contacts");
+    read_vec_expect(in, keys, bp.found.size(), "boundary keys");
+    read_vec_expect(in, bp.hist, bp.found.size(), "boundary histories");
+    read_vec_expect(in, bp.force_on_boundary, bp.found.size(), "boundary forces");
+    for (std::size_t k = 0; k < keys.size(); ++k)
+      if (!(keys[k] == BoundaryKey{bp.found[k].sphere, bp.found[k].feature}))
+        throw std::runtime_error(fmt::format(
+            "Engine::load: boundary {} contact {} has key (sphere {}, feature {}) but the state "
+            "keys it as (sphere {}, feature {}); the state file is corrupt",
+            b, k, bp.found[k].sphere, bp.found[k].feature, keys[k].sphere, keys[k].feature));
+    bs.last_bounds = {0, static_cast<std::int64_t>(ns)};
     boundaries_[b]->load_state(in);
   }
   read_pod(in, magic);

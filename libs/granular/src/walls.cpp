@@ -16,6 +16,17 @@
 
 namespace trackbed::granular {
 
+namespace {
+// Adds the contact forces [N] and their moments about the origin [N m], in contact order.
+void add_reaction(std::span<const BoundaryContact> contacts, std::span<const Eigen::Vector3d> force,
+                  Eigen::Vector3d& f, Eigen::Vector3d& m) {
+  for (std::size_t k = 0; k < contacts.size(); ++k) {
+    f += force[k];
+    m += contacts[k].point.cross(force[k]);
+  }
+}
+}  // namespace
+
 // ---------------------------------------------------------------- PlaneWall
 
 PlaneWall::PlaneWall(std::string name, const Eigen::Vector3d& point, const Eigen::Vector3d& normal,
@@ -34,9 +45,28 @@ void PlaneWall::begin_step(double time, double /*dt*/) {
   moment_.setZero();
 }
 
-void PlaneWall::find_contacts(const SphereView& spheres, double range,
-                              std::vector<BoundaryContact>& out) {
+void PlaneWall::prepare_contacts(const SphereView& spheres, double range, int parts) {
+  part_reaction_.assign(static_cast<std::size_t>(std::max(parts, 1)), PartReaction{});
+  // A plane that did not move keeps, for the neighbour epoch, the spheres that can
+  // reach it before the epoch ends; a moving one tests every sphere.
+  scan_all_ = !(velocity_.squaredNorm() == 0.0 && spheres.epoch != 0);
+  if (scan_all_) {
+    epoch_ = 0;
+    return;
+  }
+  if (spheres.epoch == epoch_) return;
+  epoch_ = spheres.epoch;
+  candidates_.clear();
   const auto n = static_cast<std::int32_t>(spheres.position.size());
+  const double reach = std::max(range, 0.0) + spheres.skin;
+  for (std::int32_t i = 0; i < n; ++i)
+    if ((spheres.position[i] - point_).dot(normal_) - spheres.radius[i] < reach)
+      candidates_.push_back(i);
+}
+
+void PlaneWall::find_contacts_in(const SphereView& spheres, double range, int /*part*/,
+                                 std::int32_t first, std::int32_t last,
+                                 std::vector<BoundaryContact>& out) {
   const Eigen::Vector3d p = point_, nrm = normal_;
   auto test = [&](std::int32_t i) {
     const double dist = (spheres.position[i] - p).dot(nrm);
@@ -52,28 +82,37 @@ void PlaneWall::find_contacts(const SphereView& spheres, double range,
       out.push_back(c);
     }
   };
-  const bool still = velocity_.squaredNorm() == 0.0 && spheres.epoch != 0;
-  if (!still) {
-    epoch_ = 0;
-    for (std::int32_t i = 0; i < n; ++i) test(i);
+  if (scan_all_) {
+    for (std::int32_t i = first; i < last; ++i) test(i);
     return;
   }
-  if (spheres.epoch != epoch_) {
-    // New epoch: keep the spheres that can reach the plane before the next one.
-    epoch_ = spheres.epoch;
-    candidates_.clear();
-    const double reach = std::max(range, 0.0) + spheres.skin;
-    for (std::int32_t i = 0; i < n; ++i)
-      if ((spheres.position[i] - p).dot(nrm) - spheres.radius[i] < reach) candidates_.push_back(i);
-  }
-  for (const std::int32_t i : candidates_) test(i);
+  for (auto it = std::lower_bound(candidates_.begin(), candidates_.end(), first);
+       it != candidates_.end() && *it < last; ++it)
+    test(*it);
+}
+
+void PlaneWall::find_contacts(const SphereView& spheres, double range,
+                              std::vector<BoundaryContact>& out) {
+  prepare_contacts(spheres, range, 1);
+  find_contacts_in(spheres, range, 0, 0, static_cast<std::int32_t>(spheres.position.size()), out);
 }
 
 void PlaneWall::apply_contact_forces(std::span<const BoundaryContact> contacts,
                                      std::span<const Eigen::Vector3d> force) {
-  for (std::size_t k = 0; k < contacts.size(); ++k) {
-    force_ += force[k];
-    moment_ += contacts[k].point.cross(force[k]);
+  add_reaction(contacts, force, force_, moment_);
+}
+
+void PlaneWall::apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
+                                        std::span<const Eigen::Vector3d> force) {
+  PartReaction& r = part_reaction_[static_cast<std::size_t>(part)];
+  r = PartReaction{};
+  add_reaction(contacts, force, r.force, r.moment);
+}
+
+void PlaneWall::finish_contact_forces() {
+  for (const PartReaction& r : part_reaction_) {
+    force_ += r.force;
+    moment_ += r.moment;
   }
 }
 
@@ -353,39 +392,47 @@ void RigidWall::begin_step(double time, double dt) {
   moment_.setZero();
 }
 
-void RigidWall::find_contacts(const SphereView& spheres, double range,
-                              std::vector<BoundaryContact>& out) {
+bool RigidWall::near_box(const SphereView& spheres, std::int32_t i, double reach_extra) const {
+  const Eigen::Vector3d& x = spheres.position[i];
+  const double reach = spheres.radius[i] + reach_extra;
+  return !(((x.array() + reach) < box_lower_.array()).any() ||
+           ((x.array() - reach) > box_upper_.array()).any());
+}
+
+void RigidWall::prepare_contacts(const SphereView& spheres, double range, int parts) {
+  part_reaction_.assign(static_cast<std::size_t>(std::max(parts, 1)), PartReaction{});
+  // A fixed body keeps, for the neighbour epoch, the spheres within range + skin
+  // of its box; a moving one tests every sphere against its box at every step.
+  scan_all_ = !(motion_ == Motion::Fixed && spheres.epoch != 0);
+  if (scan_all_) {
+    epoch_ = 0;
+    return;
+  }
+  if (spheres.epoch == epoch_) return;
+  epoch_ = spheres.epoch;
+  candidates_.clear();
+  const auto n = static_cast<std::int32_t>(spheres.position.size());
+  for (std::int32_t i = 0; i < n; ++i)
+    if (near_box(spheres, i, std::max(range, 0.0) + spheres.skin)) candidates_.push_back(i);
+}
+
+void RigidWall::find_contacts_in(const SphereView& spheres, double range, int /*part*/,
+                                 std::int32_t first, std::int32_t last,
+                                 std::vector<BoundaryContact>& out) {
   struct Candidate {
     int region;
     double gap;
     std::int32_t tri;
     Eigen::Vector3d point, normal;
   };
-  std::vector<Candidate> cand;
-  std::vector<std::int32_t> accepted_tris;
-  const auto n = static_cast<std::int32_t>(spheres.position.size());
-  auto near_box = [&](std::int32_t i, double extra) {
-    const Eigen::Vector3d& x = spheres.position[i];
-    const double reach = spheres.radius[i] + std::max(range, 0.0) + extra;
-    return !(((x.array() + reach) < box_lower_.array()).any() ||
-             ((x.array() - reach) > box_upper_.array()).any());
-  };
-  const bool still = motion_ == Motion::Fixed && spheres.epoch != 0;
-  if (!still) {
-    epoch_ = 0;
-    candidates_.clear();
-    for (std::int32_t i = 0; i < n; ++i)
-      if (near_box(i, 0.0)) candidates_.push_back(i);
-  } else if (spheres.epoch != epoch_) {
-    epoch_ = spheres.epoch;
-    candidates_.clear();
-    for (std::int32_t i = 0; i < n; ++i)
-      if (near_box(i, spheres.skin)) candidates_.push_back(i);
-  }
-  for (const std::int32_t i : candidates_) {
+  // Scratch of the calling thread (kept: no allocation per step once grown).
+  thread_local std::vector<Candidate> cand;
+  thread_local std::vector<std::int32_t> accepted_tris;
+  const double reach0 = std::max(range, 0.0);
+  auto sphere = [&](std::int32_t i) {
     const Eigen::Vector3d& x = spheres.position[i];
     const double r = spheres.radius[i];
-    if (!near_box(i, 0.0)) continue;
+    if (!near_box(spheres, i, reach0)) return;
     cand.clear();
     for (std::size_t t = 0; t < mesh_.triangles.size(); ++t) {
       const auto& tri = mesh_.triangles[t];
@@ -410,18 +457,18 @@ void RigidWall::find_contacts(const SphereView& spheres, double range,
       if (gap >= range) continue;
       cand.push_back({region, gap, static_cast<std::int32_t>(t), p, nrm});
     }
-    if (cand.empty()) continue;
+    if (cand.empty()) return;
     std::sort(cand.begin(), cand.end(), [](const Candidate& a, const Candidate& b) {
       if (a.region != b.region) return a.region < b.region;
       if (a.gap != b.gap) return a.gap < b.gap;
       return a.tri < b.tri;
     });
     accepted_tris.clear();
-    const std::size_t first = out.size();
+    const std::size_t first_out = out.size();
     for (const auto& c : cand) {
       const std::int32_t facet = facet_of_triangle_[static_cast<std::size_t>(c.tri)];
       bool drop = false;
-      for (std::size_t k = first; k < out.size() && !drop; ++k) drop = out[k].feature == facet;
+      for (std::size_t k = first_out; k < out.size() && !drop; ++k) drop = out[k].feature == facet;
       // An edge or vertex point that lies on an accepted triangle is that contact again.
       for (std::size_t k = 0; k < accepted_tris.size() && !drop && c.region != kFace; ++k) {
         const auto& tri = mesh_.triangles[static_cast<std::size_t>(accepted_tris[k])];
@@ -444,16 +491,40 @@ void RigidWall::find_contacts(const SphereView& spheres, double range,
     }
     // Keep the per-sphere contacts ordered by feature (the engine merges histories by key).
     std::sort(
-        out.begin() + static_cast<std::ptrdiff_t>(first), out.end(),
+        out.begin() + static_cast<std::ptrdiff_t>(first_out), out.end(),
         [](const BoundaryContact& a, const BoundaryContact& b) { return a.feature < b.feature; });
+  };
+  if (scan_all_) {
+    for (std::int32_t i = first; i < last; ++i) sphere(i);
+    return;
   }
+  for (auto it = std::lower_bound(candidates_.begin(), candidates_.end(), first);
+       it != candidates_.end() && *it < last; ++it)
+    sphere(*it);
+}
+
+void RigidWall::find_contacts(const SphereView& spheres, double range,
+                              std::vector<BoundaryContact>& out) {
+  prepare_contacts(spheres, range, 1);
+  find_contacts_in(spheres, range, 0, 0, static_cast<std::int32_t>(spheres.position.size()), out);
 }
 
 void RigidWall::apply_contact_forces(std::span<const BoundaryContact> contacts,
                                      std::span<const Eigen::Vector3d> force) {
-  for (std::size_t k = 0; k < contacts.size(); ++k) {
-    force_ += force[k];
-    moment_ += contacts[k].point.cross(force[k]);
+  add_reaction(contacts, force, force_, moment_);
+}
+
+void RigidWall::apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
+                                        std::span<const Eigen::Vector3d> force) {
+  PartReaction& r = part_reaction_[static_cast<std::size_t>(part)];
+  r = PartReaction{};
+  add_reaction(contacts, force, r.force, r.moment);
+}
+
+void RigidWall::finish_contact_forces() {
+  for (const PartReaction& r : part_reaction_) {
+    force_ += r.force;
+    moment_ += r.moment;
   }
 }
 

@@ -5,8 +5,9 @@
 /// implement it in trackbed::granular; the FE face set of the embankment
 /// implements it in trackbed::coupling.
 ///
-/// Calls are coarse-grained: one virtual call per boundary per step, each
-/// handling all spheres, so that nothing virtual sits in the per-contact loop.
+/// Calls are coarse-grained: one virtual call per boundary per step (or per
+/// boundary and thread part), each handling many spheres, so that nothing
+/// virtual sits in the per-contact loop.
 
 #include <Eigen/Core>
 
@@ -74,10 +75,51 @@ class Boundary {
   virtual void find_contacts(const SphereView& spheres, double range,
                              std::vector<BoundaryContact>& out) = 0;
 
+  /// Whether the boundary also works by sphere ranges, from several threads at
+  /// once: prepare_contacts (serial), then per part find_contacts_in and
+  /// apply_contact_forces_in (concurrent), then finish_contact_forces (serial).
+  /// The engine then runs the narrow phase and the reactions inside its parallel
+  /// force pass, each thread for the spheres whose forces it owns: no serial
+  /// narrow phase, no second parallel region, and each thread's contacts stay in
+  /// its cache. The contacts of all ranges together must be those find_contacts
+  /// returns. Default: false (find_contacts and apply_contact_forces, serial).
+  [[nodiscard]] virtual bool finds_contacts_by_range() const { return false; }
+
+  /// Serial set-up of this step's find_contacts_in calls, after begin_step:
+  /// refresh what all ranges share (per-epoch candidate lists, a broad phase).
+  /// `parts` >= 1 calls follow, numbered 0 .. parts-1, for ascending disjoint
+  /// sphere ranges that cover all spheres. Default: nothing.
+  virtual void prepare_contacts(const SphereView& spheres, double range, int parts);
+
+  /// The narrow phase of find_contacts for spheres [first, last) only, as part
+  /// `part` of the last prepare_contacts: append their contacts to `out` in
+  /// ascending (sphere, feature) order. Calls for different parts run
+  /// concurrently and must write only state of their own part. Called only if
+  /// finds_contacts_by_range(); the default throws std::logic_error.
+  virtual void find_contacts_in(const SphereView& spheres, double range, int part,
+                                std::int32_t first, std::int32_t last,
+                                std::vector<BoundaryContact>& out);
+
   /// Receives the forces exerted by the spheres on the boundary [N], one per
-  /// contact of the last find_contacts (same order), applied at `point`.
+  /// contact (same order), applied at `point`. The engine may split a step's
+  /// contacts over several calls (one per thread part, in sphere order, each in
+  /// the order find_contacts / find_contacts_in returned them, contacts without
+  /// overlap left out): accumulate over the calls of a step.
   virtual void apply_contact_forces(std::span<const BoundaryContact> contacts,
                                     std::span<const Eigen::Vector3d> force) = 0;
+
+  /// With finds_contacts_by_range(): part `part`'s share of apply_contact_forces,
+  /// called for every part of the last prepare_contacts (also those without
+  /// contacts), concurrently, with the contacts its find_contacts_in returned
+  /// that overlap (same order); must write only state of its own part. The
+  /// default throws std::logic_error.
+  virtual void apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
+                                       std::span<const Eigen::Vector3d> force);
+
+  /// With finds_contacts_by_range(): called once, serially, after the step's
+  /// apply_contact_forces_in calls, to combine the parts (in part order, for a
+  /// result that does not depend on thread timing). Default: nothing.
+  virtual void finish_contact_forces();
 
   /// Called once per DEM step after the forces of the step were applied, with
   /// the same `time` as begin_step; a boundary free under force (the sleeper)

@@ -17,6 +17,13 @@
 
 namespace trackbed::granular {
 
+/// The reaction sums of one thread part (Boundary::apply_contact_forces_in), on
+/// a cache line of its own so that parts summing at once do not share one.
+struct alignas(64) PartReaction {
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();   ///< sum of the part's contact forces [N]
+  Eigen::Vector3d moment = Eigen::Vector3d::Zero();  ///< their moment about the origin [N m]
+};
+
 /// An infinite plane, optionally translating at a constant velocity.
 class PlaneWall final : public Boundary {
  public:
@@ -36,8 +43,15 @@ class PlaneWall final : public Boundary {
   void begin_step(double time, double dt) override;
   void find_contacts(const SphereView& spheres, double range,
                      std::vector<BoundaryContact>& out) override;
+  [[nodiscard]] bool finds_contacts_by_range() const override { return true; }
+  void prepare_contacts(const SphereView& spheres, double range, int parts) override;
+  void find_contacts_in(const SphereView& spheres, double range, int part, std::int32_t first,
+                        std::int32_t last, std::vector<BoundaryContact>& out) override;
   void apply_contact_forces(std::span<const BoundaryContact> contacts,
                             std::span<const Eigen::Vector3d> force) override;
+  void apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
+                               std::span<const Eigen::Vector3d> force) override;
+  void finish_contact_forces() override;
   void end_step(double time, double dt) override;
   [[nodiscard]] Eigen::Vector3d force() const override { return force_; }
   [[nodiscard]] Eigen::Vector3d moment() const override { return moment_; }
@@ -47,8 +61,10 @@ class PlaneWall final : public Boundary {
   Eigen::Vector3d point0_, point_, normal_, velocity_ = Eigen::Vector3d::Zero();
   int material_;
   Eigen::Vector3d force_ = Eigen::Vector3d::Zero(), moment_ = Eigen::Vector3d::Zero();
-  std::int64_t epoch_ = 0;                // epoch of the candidate list
-  std::vector<std::int32_t> candidates_;  // spheres within range + skin at the epoch's start
+  std::int64_t epoch_ = 0;                   // epoch of the candidate list
+  std::vector<std::int32_t> candidates_;     // spheres within range + skin at the epoch's start
+  bool scan_all_ = true;                     // this step tests every sphere (moving plane)
+  std::vector<PartReaction> part_reaction_;  // per part of the last prepare_contacts
 };
 
 /// A triangle surface: vertices and counter-clockwise triangles (outward normal by
@@ -114,8 +130,15 @@ class RigidWall final : public Boundary {
   void begin_step(double time, double dt) override;
   void find_contacts(const SphereView& spheres, double range,
                      std::vector<BoundaryContact>& out) override;
+  [[nodiscard]] bool finds_contacts_by_range() const override { return true; }
+  void prepare_contacts(const SphereView& spheres, double range, int parts) override;
+  void find_contacts_in(const SphereView& spheres, double range, int part, std::int32_t first,
+                        std::int32_t last, std::vector<BoundaryContact>& out) override;
   void apply_contact_forces(std::span<const BoundaryContact> contacts,
                             std::span<const Eigen::Vector3d> force) override;
+  void apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
+                               std::span<const Eigen::Vector3d> force) override;
+  void finish_contact_forces() override;
   void end_step(double time, double dt) override;
   [[nodiscard]] Eigen::Vector3d force() const override { return force_; }
   [[nodiscard]] Eigen::Vector3d moment() const override { return moment_; }
@@ -124,6 +147,8 @@ class RigidWall final : public Boundary {
 
  private:
   void update_world_geometry();
+  // Whether sphere i comes within radius + reach_extra [m] of the body's box.
+  [[nodiscard]] bool near_box(const SphereView& spheres, std::int32_t i, double reach_extra) const;
 
   std::string name_;
   TriangleMesh mesh_;
@@ -144,8 +169,10 @@ class RigidWall final : public Boundary {
   std::vector<Eigen::Vector3d> world_normals_;  // per triangle
   Eigen::Vector3d box_lower_, box_upper_;       // world AABB of the mesh
   Eigen::Vector3d force_ = Eigen::Vector3d::Zero(), moment_ = Eigen::Vector3d::Zero();
-  std::int64_t epoch_ = 0;                // epoch of the candidate list (fixed bodies only)
-  std::vector<std::int32_t> candidates_;  // spheres near the AABB at the epoch's start
+  std::int64_t epoch_ = 0;                   // epoch of the candidate list (fixed bodies only)
+  std::vector<std::int32_t> candidates_;     // spheres near the AABB at the epoch's start
+  bool scan_all_ = true;                     // this step tests every sphere (moving body)
+  std::vector<PartReaction> part_reaction_;  // per part of the last prepare_contacts
 };
 
 }  // namespace trackbed::granular
