@@ -83,6 +83,46 @@ TEST(DruckerPrager, ReturnMappingLandsOnTheCone) {
   }
 }
 
+TEST(DruckerPrager, PrecomputedConstantsGiveTheSameUpdateBitForBit) {
+  // update(..., constants()) (what the element kernel calls, the constants
+  // once per element) against update(...) for the elastic, cone and apex
+  // branches and every cone match: every output bit for bit.
+  const MohrCoulombMatch matches[] = {MohrCoulombMatch::PlaneStrain, MohrCoulombMatch::Compression,
+                                      MohrCoulombMatch::Extension};
+  for (const auto m : matches)
+    for (const double psi : {0.0, 5.0, 15.0}) {
+      const DruckerPrager dp = soil(psi, m);
+      const DruckerPrager::Constants c = dp.constants();
+      EXPECT_EQ(c.eta, dp.eta());
+      EXPECT_EQ(c.xi, dp.xi());
+      EXPECT_EQ(c.eta_bar, dp.eta_bar());
+      MaterialPoint old;
+      old.stress << -50e3, -40e3, -60e3, 2e3, 0, -1e3;
+      old.strain << 1e-4, -2e-4, 0, 0, 1e-4, 0;
+      Voigt elastic, cone, apex;
+      elastic << -1e-5, 1e-5, 2e-5, 0, 1e-5, 0;
+      cone << -4e-3, 1e-3, 2e-3, 3e-3, -1e-3, 2e-3;
+      apex << 5e-2, 5e-2, 5e-2, 0, 0, 0;
+      const std::pair<Voigt, YieldMode> cases[] = {
+          {elastic, YieldMode::Elastic}, {cone, YieldMode::Cone}, {apex, YieldMode::Apex}};
+      for (const auto& [strain, mode] : cases) {
+        MaterialPoint a, b;
+        Tangent da, db;
+        dp.update(strain, old, a, da);
+        dp.update(strain, old, b, db, c);
+        EXPECT_EQ(a.mode, mode);
+        EXPECT_EQ(b.mode, mode);
+        for (int i = 0; i < 6; ++i) {
+          EXPECT_EQ(a.stress[i], b.stress[i]);
+          EXPECT_EQ(a.strain[i], b.strain[i]);
+          EXPECT_EQ(a.plastic_strain[i], b.plastic_strain[i]);
+          for (int j = 0; j < 6; ++j) EXPECT_EQ(da(i, j), db(i, j));
+        }
+        EXPECT_EQ(a.eq_plastic_strain, b.eq_plastic_strain);
+      }
+    }
+}
+
 TEST(DruckerPrager, ConsistentTangentMatchesFiniteDifferences) {
   MaterialPoint old;
   old.stress << -50e3, -40e3, -60e3, 2e3, 0, -1e3;

@@ -117,18 +117,34 @@ double DruckerPrager::yield_function(const Voigt& stress) const {
   return sqrt_j2(stress) + eta() * mean_stress(stress) - xi() * cohesion;
 }
 
+DruckerPrager::Constants DruckerPrager::constants() const {
+  const double e = youngs_modulus, nu = poisson_ratio;
+  Constants c;
+  c.elastic = elasticity();
+  c.shear = e / (2.0 * (1.0 + nu));
+  c.bulk = e / (3.0 * (1.0 - 2.0 * nu));
+  c.eta = eta();
+  c.xi = xi();
+  c.eta_bar = eta_bar();
+  return c;
+}
+
 void DruckerPrager::update(const Voigt& strain, const MaterialPoint& old, MaterialPoint& out,
                            Tangent& tangent) const {
-  const double e = youngs_modulus, nu = poisson_ratio;
-  const double g = e / (2.0 * (1.0 + nu));
-  const double k = e / (3.0 * (1.0 - 2.0 * nu));
-  const Tangent de = elasticity();
+  update(strain, old, out, tangent, constants());
+}
+
+void DruckerPrager::update(const Voigt& strain, const MaterialPoint& old, MaterialPoint& out,
+                           Tangent& tangent, const Constants& cst) const {
+  const double g = cst.shear;
+  const double k = cst.bulk;
+  const Tangent& de = cst.elastic;
   const Voigt d_strain = strain - old.strain;
   const Voigt trial = old.stress + de * d_strain;
 
   out = old;
   out.strain = strain;
-  const double et = eta(), x = xi(), eb = eta_bar();
+  const double et = cst.eta, x = cst.xi, eb = cst.eta_bar;
   const double p_tr = mean_stress(trial);
   const double q_tr = sqrt_j2(trial);  // sqrt(J2) of the trial stress
   const double f_tr = q_tr + et * p_tr - x * cohesion;

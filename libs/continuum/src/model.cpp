@@ -12,6 +12,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <type_traits>
 
 namespace trackbed::continuum {
 namespace {
@@ -183,11 +184,18 @@ void element_kernel(const Law& law, const RuleTable<NG>& rule, const Mat3x20& x,
   bool any_iso = false;
   if (fe) fe->setZero();
   if (ke) ke->setZero();
+  // Drucker–Prager: the parameter-only constants once per element, not per point.
+  std::conditional_t<std::is_same_v<Law, DruckerPrager>, DruckerPrager::Constants, char> cst{};
+  if constexpr (std::is_same_v<Law, DruckerPrager>)
+    if (!elastic) cst = law.constants();
   for (std::size_t q = 0; q < NG; ++q) {
     const double det = physical_derivatives(rule.dn[q], x, dndx);
     const double wdet = rule.w[q] * det;
     if (!elastic) {
-      law.update(point_strain(dndx, ue), old[q], out[q], d);
+      if constexpr (std::is_same_v<Law, DruckerPrager>)
+        law.update(point_strain(dndx, ue), old[q], out[q], d, cst);
+      else
+        law.update(point_strain(dndx, ue), old[q], out[q], d);
       if (fe) add_point_force(dndx, out[q].stress, wdet, *fe);
     }
     if (ke) {

@@ -112,6 +112,22 @@ struct DruckerPrager {
   /// state `old`; `tangent` receives the consistent tangent.
   void update(const Voigt& strain, const MaterialPoint& old, MaterialPoint& out,
               Tangent& tangent) const;
+  /// What update() derives from the parameters alone (the cone coefficients
+  /// take three tangents or sines per call): computed once, e.g. per element.
+  struct Constants {
+    Tangent elastic;       ///< elastic tangent D_e [Pa]
+    double shear = 0.0;    ///< shear modulus G [Pa]
+    double bulk = 0.0;     ///< bulk modulus K [Pa]
+    double eta = 0.0;      ///< eta() [-]
+    double xi = 0.0;       ///< xi() [-]
+    double eta_bar = 0.0;  ///< eta_bar() [-]
+  };
+  /// The constants of this law.
+  [[nodiscard]] Constants constants() const;
+  /// update() with the constants given (bit for bit the same result when
+  /// `c` = constants()).
+  void update(const Voigt& strain, const MaterialPoint& old, MaterialPoint& out, Tangent& tangent,
+              const Constants& c) const;
   /// Whether the consistent tangent is symmetric (associated flow).
   [[nodiscard]] bool symmetric_tangent() const { return dilation_angle == friction_angle; }
 };
