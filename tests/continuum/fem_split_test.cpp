@@ -7,7 +7,9 @@
 //   every fill ordering and follows a changed constraint set;
 // - the Broyden-accelerated modified Newton reaches the full-Newton solution
 //   in fewer iterations than plain modified Newton, and the tangent switch
-//   rescues a stalled modified Newton.
+//   rescues a stalled modified Newton;
+// - the partial commit of the deferred regime and the stored geometry of the
+//   nonlinear elements change no bit.
 #include "fem_box_mesh.hpp"
 #include "trackbed/continuum/newmark.hpp"
 #include "trackbed/continuum/sparse_factorization.hpp"
@@ -326,4 +328,77 @@ TEST(ExtraForce, HeldConstantEqualsAConstantLoadFromTheStart) {
   b.step(2e-4);
   d.step(2e-4);
   EXPECT_TRUE((b.displacement().array() == d.displacement().array()).all());
+}
+
+TEST(SplitEvaluation, PartialCommitKeepsWhatTheFullCopyKept) {
+  // Model::commit()/revert() copy only the Drucker–Prager elements' points
+  // while the linear blocks' states are deferred. Against a run that reads
+  // material_points() after every step (which computes the linear points and
+  // makes the next commit a full copy): u and every Drucker–Prager point bit
+  // for bit, the linear points to round-off (computed from other committed
+  // states).
+  auto run = [](bool read_every_step) {
+    Model model = two_block_model();
+    std::vector<FaceRef> load_faces;
+    for (const auto& f : model.face_set("zmax"))
+      if (f.element % 2 == 0) load_faces.push_back(f);
+    Eigen::VectorXd top = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
+    model.add_face_pressure(load_faces, 150e3, top);
+    Newmark nm(model, tight(true));
+    nm.set_load([top](double t, Eigen::VectorXd& f) { f = std::min(1.0, t / 0.01) * top; });
+    nm.initialize();
+    double eq = 0.0;
+    for (int s = 0; s < 16; ++s) {
+      nm.step(1e-3);
+      if (read_every_step)
+        for (const auto& p : model.material_points()) eq = std::max(eq, p.eq_plastic_strain);
+    }
+    SplitRun r;
+    r.u = nm.displacement();
+    r.points = model.material_points();
+    r.iterations = eq > 1e-4 ? 1 : 0;  // (the read run: the load yielded the soil)
+    return r;
+  };
+  const SplitRun plain = run(false), read = run(true);
+  ASSERT_EQ(read.iterations, 1) << "the load must yield the soil";
+  EXPECT_TRUE((plain.u.array() == read.u.array()).all());
+  double smax = 0.0;
+  for (const auto& p : read.points) smax = std::max(smax, p.stress.cwiseAbs().maxCoeff());
+  const std::size_t linear_points = 2 * 27;  // elements 0 and 1 (block 0)
+  for (std::size_t q = 0; q < plain.points.size(); ++q) {
+    const MaterialPoint &a = plain.points[q], &b = read.points[q];
+    if (q < linear_points) {
+      EXPECT_LT((a.stress - b.stress).cwiseAbs().maxCoeff(), 1e-12 * smax) << q;
+      continue;
+    }
+    EXPECT_TRUE((a.stress.array() == b.stress.array()).all()) << q;
+    EXPECT_TRUE((a.strain.array() == b.strain.array()).all()) << q;
+    EXPECT_TRUE((a.plastic_strain.array() == b.plastic_strain.array()).all()) << q;
+    EXPECT_EQ(a.eq_plastic_strain, b.eq_plastic_strain) << q;
+    EXPECT_EQ(a.mode, b.mode) << q;
+  }
+}
+
+TEST(SplitEvaluation, StoredGeometryOfNonlinearElementsIsTheComputedOne) {
+  // Drucker–Prager elements use the stored dN/dx and det J; linear elements
+  // compute them in the kernel. A Drucker–Prager block that stays elastic
+  // (cohesion 1 GPa) updates its stresses with the same formula as
+  // LinearElastic, so force and tangent must equal the linear model's bit for
+  // bit (any difference in the stored geometry would show).
+  Mesh mesh = box_mesh(2, 1, 2, 1.0, 0.25, 0.5);
+  Model lin(mesh, {Region{LinearElastic{25e6, 0.3}, 2000.0}});
+  Model dp(mesh, {Region{DruckerPrager{25e6, 0.3, 1e9, 15 * kDeg, 15 * kDeg}, 2000.0}});
+  const Eigen::VectorXd u = 1e-3 * yielding_field(lin);
+  Eigen::VectorXd f_lin, f_dp;
+  SparseMatrix k_lin, k_dp;
+  lin.evaluate(u, f_lin, &k_lin);
+  dp.evaluate(u, f_dp, &k_dp);
+  for (const auto& p : dp.material_points()) ASSERT_EQ(p.mode, YieldMode::Elastic);
+  EXPECT_GT(f_lin.norm(), 0.0);
+  EXPECT_TRUE((f_lin.array() == f_dp.array()).all());
+  ASSERT_EQ(k_lin.nonZeros(), k_dp.nonZeros());
+  EXPECT_TRUE(std::equal(k_lin.valuePtr(), k_lin.valuePtr() + k_lin.nonZeros(), k_dp.valuePtr()));
+  // Twice (the second evaluation reads the stored geometry built by the first).
+  dp.evaluate(u, f_dp, &k_dp);
+  EXPECT_TRUE((f_lin.array() == f_dp.array()).all());
 }

@@ -60,6 +60,10 @@ Mat3x20 element_coords(const Mesh& mesh, std::int32_t e) {
   return x;
 }
 
+/// Values stored per Gauss point by the geometry cache: dN/dx (3x20,
+/// column-major) and det J.
+constexpr std::size_t kGeometryStride = 61;
+
 /// Jacobian J_kj = dx_j / dxi_k = dN (3x20) * X^T; returns dN/dx (3x20) and det J.
 inline double physical_derivatives(const Mat3x20& dn, const Mat3x20& x, Mat3x20& dndx) {
   const Eigen::Matrix3d j = dn.lazyProduct(x.transpose());
@@ -172,10 +176,12 @@ inline void add_isotropic_tangent(const Eigen::Matrix<double, NG, 20>& gx,
 /// Points whose tangent is the elastic one (all of a LinearElastic element,
 /// the elastic points of a Drucker–Prager element) enter the stiffness through
 /// the closed form of add_isotropic_tangent, the others through B^T D B.
+/// `geo`: the element's stored dN/dx and det J per point (kGeometryStride
+/// values each, from physical_derivatives()), or nullptr to compute them.
 template <class Law, std::size_t NG>
 void element_kernel(const Law& law, const RuleTable<NG>& rule, const Mat3x20& x, const Vec60& ue,
                     const MaterialPoint* old, MaterialPoint* out, Vec60* fe, Mat60* ke,
-                    bool elastic) {
+                    bool elastic, const double* geo = nullptr) {
   constexpr int kNG = static_cast<int>(NG);
   Mat3x20 dndx;
   Tangent d;
@@ -189,7 +195,14 @@ void element_kernel(const Law& law, const RuleTable<NG>& rule, const Mat3x20& x,
   if constexpr (std::is_same_v<Law, DruckerPrager>)
     if (!elastic) cst = law.constants();
   for (std::size_t q = 0; q < NG; ++q) {
-    const double det = physical_derivatives(rule.dn[q], x, dndx);
+    double det;
+    if (geo) {
+      const double* gq = geo + q * kGeometryStride;
+      dndx = Eigen::Map<const Mat3x20>(gq);
+      det = gq[60];
+    } else {
+      det = physical_derivatives(rule.dn[q], x, dndx);
+    }
     const double wdet = rule.w[q] * det;
     if (!elastic) {
       if constexpr (std::is_same_v<Law, DruckerPrager>)
@@ -485,7 +498,30 @@ const SparseMatrix& Model::elastic_stiffness() {
 
 void Model::evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMatrix* tangent) {
   materialize_linear_points();
+  linear_in_sync_ = false;
   evaluate_elements(colours_, u, f_int, tangent, true);
+}
+
+void Model::commit() {
+  if (!(deferred_ && linear_in_sync_)) {
+    committed_ = trial_;
+    linear_in_sync_ = true;
+    return;
+  }
+  const auto ng = static_cast<std::ptrdiff_t>(gauss_per_element_);
+  for (const auto e : nonlinear_elements_)
+    std::copy_n(trial_.begin() + e * ng, ng, committed_.begin() + e * ng);
+}
+
+void Model::revert() {
+  if (!(deferred_ && linear_in_sync_)) {
+    trial_ = committed_;
+    linear_in_sync_ = true;
+    return;
+  }
+  const auto ng = static_cast<std::ptrdiff_t>(gauss_per_element_);
+  for (const auto e : nonlinear_elements_)
+    std::copy_n(committed_.begin() + e * ng, ng, trial_.begin() + e * ng);
 }
 
 void Model::evaluate_elements(const std::vector<std::vector<std::int32_t>>& colours,
@@ -505,12 +541,17 @@ void Model::evaluate_elements(const std::vector<std::vector<std::int32_t>>& colo
     values = tangent->valuePtr();
   }
   const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
+  build_geometry_cache();
   for (const auto& elems : colours) {
     const auto count = static_cast<std::ptrdiff_t>(elems.size());
 #pragma omp parallel for schedule(static) if (count >= kMinParallelElements)
     for (std::ptrdiff_t k = 0; k < count; ++k) {
       const auto e = elems[static_cast<std::size_t>(k)];
       const auto& conn = mesh_.elements[static_cast<std::size_t>(e)];
+      const std::int32_t slot = geometry_slot_[static_cast<std::size_t>(e)];
+      const double* geo =
+          slot < 0 ? nullptr
+                   : geometry_.data() + static_cast<std::size_t>(slot) * ng * kGeometryStride;
       const Mat3x20 x = element_coords(mesh_, e);
       Vec60 ue;
       for (int i = 0; i < 20; ++i)
@@ -527,15 +568,43 @@ void Model::evaluate_elements(const std::vector<std::vector<std::int32_t>>& colo
       std::visit(
           [&](const auto& l) {
             if (ng == 27)
-              element_kernel(l, table27(), x, ue, old, out, &fe, kp, false);
+              element_kernel(l, table27(), x, ue, old, out, &fe, kp, false, geo);
             else
-              element_kernel(l, table8(), x, ue, old, out, &fe, kp, false);
+              element_kernel(l, table8(), x, ue, old, out, &fe, kp, false, geo);
           },
           law);
       for (int i = 0; i < 20; ++i)
         f_int.segment<3>(3 * static_cast<Eigen::Index>(conn[static_cast<std::size_t>(i)])) +=
             fe.segment<3>(3 * i);
       if (kp) scatter_add(ke, e, values);
+    }
+  }
+}
+
+void Model::build_geometry_cache() const {
+  if (geometry_ready_) return;
+  geometry_ready_ = true;
+  const std::size_t ne = mesh_.elements.size();
+  const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
+  geometry_slot_.assign(ne, -1);
+  std::vector<std::int32_t> elems;
+  for (std::size_t e = 0; e < ne; ++e)
+    if (!continuum::is_linear(
+            regions_[static_cast<std::size_t>(mesh_.element_block[e])].material)) {
+      geometry_slot_[e] = static_cast<std::int32_t>(elems.size());
+      elems.push_back(static_cast<std::int32_t>(e));
+    }
+  geometry_.assign(elems.size() * ng * kGeometryStride, 0.0);
+  const auto count = static_cast<std::ptrdiff_t>(elems.size());
+#pragma omp parallel for schedule(static) if (count >= kMinParallelElements)
+  for (std::ptrdiff_t k = 0; k < count; ++k) {
+    const Mat3x20 x = element_coords(mesh_, elems[static_cast<std::size_t>(k)]);
+    double* g = geometry_.data() + static_cast<std::size_t>(k) * ng * kGeometryStride;
+    Mat3x20 dndx;
+    for (std::size_t q = 0; q < ng; ++q) {
+      const double det = physical_derivatives(ng == 27 ? table27().dn[q] : table8().dn[q], x, dndx);
+      std::copy_n(dndx.data(), 60, g + q * kGeometryStride);
+      g[q * kGeometryStride + 60] = det;
     }
   }
 }
@@ -559,6 +628,10 @@ void Model::build_linear_split() {
              v->end());
   linear_colours_ = std::move(lin);
   nonlinear_colours_ = std::move(nl);
+  nonlinear_elements_.clear();
+  for (const auto& elems : nonlinear_colours_)
+    nonlinear_elements_.insert(nonlinear_elements_.end(), elems.begin(), elems.end());
+  std::sort(nonlinear_elements_.begin(), nonlinear_elements_.end());
   // K of the linear elements on the full pattern (the start of every tangent),
   // and compressed for the matrix-vector product of their internal force.
   detail::zero_like(pattern_, linear_k_);
@@ -612,6 +685,7 @@ const SparseMatrix& Model::linear_stiffness_compressed() {
 void Model::evaluate_linear(const Eigen::VectorXd& u, Eigen::VectorXd& f_lin) {
   build_linear_split();
   materialize_linear_points();
+  linear_in_sync_ = false;
   evaluate_elements(linear_colours_, u, f_lin, nullptr, true);
 }
 
@@ -650,6 +724,9 @@ void Model::materialize_linear_points() const {
                 trial_.begin() + static_cast<std::ptrdiff_t>(b + ng),
                 committed_.begin() + static_cast<std::ptrdiff_t>(b));
     }
+  // Before: the linear elements' trial states equal their committed ones,
+  // or (not in sync) some other trial state; now both are the new state.
+  linear_in_sync_ = true;
 }
 
 void Model::reset_strains_keep_stress() {

@@ -154,9 +154,13 @@ class Model {
   void defer_linear_points(const Eigen::VectorXd& u);
 
   /// Makes the trial state the committed one (end of a converged step).
-  void commit() { committed_ = trial_; }
-  /// Discards the trial state (step cut-back).
-  void revert() { trial_ = committed_; }
+  /// While the linear elements' states are deferred (defer_linear_points())
+  /// and their trial states are the committed ones, only the nonlinear
+  /// elements' points are copied (the same result).
+  void commit();
+  /// Discards the trial state (step cut-back); copies only the nonlinear
+  /// elements' points under the same condition as commit().
+  void revert();
   /// Geostatic reset: strains and plastic strains set to zero, stresses kept
   /// (committed and trial).
   void reset_strains_keep_stress();
@@ -175,6 +179,7 @@ class Model {
   /// Mutable committed states (restore of a saved state).
   [[nodiscard]] std::vector<MaterialPoint>& material_points_mutable() {
     materialize_linear_points();
+    linear_in_sync_ = false;
     return committed_;
   }
   /// Physical coordinates of every Gauss point (same order as material_points()).
@@ -232,6 +237,20 @@ class Model {
   SparseMatrix linear_k_, linear_k_compressed_;
   mutable Eigen::VectorXd deferred_u_;
   mutable bool deferred_ = false;
+  /// The linear elements' trial states equal their committed ones (set by a
+  /// full commit/revert and by materialize_linear_points(), cleared by the
+  /// evaluations that write them and by material_points_mutable()).
+  mutable bool linear_in_sync_ = false;
+  /// Nonlinear elements in ascending order (the partial commit/revert).
+  std::vector<std::int32_t> nonlinear_elements_;
+  /// Geometry of the nonlinear-material elements (evaluated in every Newton
+  /// iteration): per Gauss point dN/dx and det J, as the element kernel
+  /// computes them (61 values), built on the first evaluation; the slot of
+  /// each element (-1: computed in the kernel).
+  void build_geometry_cache() const;
+  mutable std::vector<double> geometry_;
+  mutable std::vector<std::int32_t> geometry_slot_;
+  mutable bool geometry_ready_ = false;
 };
 
 }  // namespace trackbed::continuum
