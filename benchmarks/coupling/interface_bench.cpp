@@ -106,14 +106,57 @@ class TimedBoundary final : public gr::Boundary {
                             std::span<const Eigen::Vector3d> force) override {
     timed([&] { inner_->apply_contact_forces(contacts, force); });
   }
+  // The engine's path: the serial calls timed as above; the per-part calls inside
+  // the engine's force region with the steady clock only (a CPU-clock read is a
+  // system call), per part; each step adds the slowest part's time to the wall
+  // figure (the parts run at once) and all parts' time to the CPU figure.
+  [[nodiscard]] bool finds_contacts_by_range() const override {
+    return inner_->finds_contacts_by_range();
+  }
+  void prepare_contacts(const gr::SphereView& spheres, double range, int parts) override {
+    part_seconds_.assign(static_cast<std::size_t>(std::max(parts, 1)), PartTime{});
+    timed([&] { inner_->prepare_contacts(spheres, range, parts); });
+  }
+  void find_contacts_in(const gr::SphereView& spheres, double range, int part, std::int32_t first,
+                        std::int32_t last, std::vector<gr::BoundaryContact>& out) override {
+    part_timed(part, [&] { inner_->find_contacts_in(spheres, range, part, first, last, out); });
+  }
+  void apply_contact_forces_in(int part, std::span<const gr::BoundaryContact> contacts,
+                               std::span<const Eigen::Vector3d> force) override {
+    part_timed(part, [&] { inner_->apply_contact_forces_in(part, contacts, force); });
+  }
+  void finish_contact_forces() override {
+    timed([&] { inner_->finish_contact_forces(); });
+    double slowest = 0.0, all = 0.0;
+    for (const PartTime& p : part_seconds_) {
+      slowest = std::max(slowest, p.seconds);
+      all += p.seconds;
+    }
+    seconds += slowest;
+    cpu_seconds += all;
+    part_seconds += slowest;
+  }
   void end_step(double time, double dt) override { inner_->end_step(time, dt); }
   [[nodiscard]] Eigen::Vector3d force() const override { return inner_->force(); }
   [[nodiscard]] Eigen::Vector3d moment() const override { return inner_->moment(); }
-  double seconds = 0.0;      ///< wall time in the interface calls [s]
-  double cpu_seconds = 0.0;  ///< process CPU time in them, probe cost included [s]
-  std::int64_t calls = 0;    ///< timed calls
+  double seconds = 0.0;       ///< wall time in the interface calls [s]
+  double cpu_seconds = 0.0;   ///< process CPU time in them, probe cost included [s]
+  std::int64_t calls = 0;     ///< timed serial calls (each with the CPU-clock probe)
+  double part_seconds = 0.0;  ///< of `seconds`: the slowest part's calls, summed over steps [s]
 
  private:
+  struct alignas(64) PartTime {  // one cache line per part: the parts time at once
+    double seconds = 0.0;
+  };
+  template <class F>
+  void part_timed(int part, F&& f) {
+    const auto t0 = Clock::now();
+    f();
+    part_seconds_[static_cast<std::size_t>(part)].seconds +=
+        std::chrono::duration<double>(Clock::now() - t0).count();
+  }
+  std::vector<PartTime> part_seconds_;
+
   template <class F>
   void timed(F&& f) {
     const double c0 = process_cpu_seconds();
@@ -289,6 +332,7 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   timed->seconds = 0.0;
   timed->cpu_seconds = 0.0;
   timed->calls = 0;
+  timed->part_seconds = 0.0;
   const ProbeCost probe = measure_probe_cost();
 
   double dem_seconds = 0.0, fe_seconds = 0.0, dem_cpu = 0.0, fe_cpu = 0.0;
@@ -334,6 +378,7 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   state.counters["dem_step_ms"] = 1e3 * dem_step;
   state.counters["interface_ms_per_dem_step"] = 1e3 * iface_step;
   state.counters["interface_calls_ms_per_dem_step"] = 1e3 * calls_step;
+  state.counters["interface_part_calls_ms_per_dem_step"] = 1e3 * timed->part_seconds / steps;
   state.counters["contact_law_serial_ms_per_dem_step"] = 1e3 * law;
   state.counters["fe_step_ms"] = 1e3 * fe_step;
   state.counters["newton_per_fe_step"] =

@@ -166,14 +166,18 @@ TEST(FeSurfaceBoundary, BroadPhaseMatchesBruteForceOnCurvedMovingSurface) {
 // over 30 steps in which the spheres drift by up to 0.8 mm (within skin / 2),
 // and without one (the faces of the sphere's grid cell): bit-identical
 // contacts, and the same forces give bit-identical nodal forces and impulses.
+// Mode 0 and 1: find_contacts on 1 and 2 threads (its own parallel region); mode 2:
+// the engine's path, prepare_contacts then find_contacts_in / apply_contact_forces_in
+// for 3 sphere ranges on 2 threads at once, then finish_contact_forces.
 TEST(FeSurfaceBoundary, ContactsAndNodalForcesIndependentOfThreadCount) {
   auto height = [](double x, double y) { return 0.02 * std::sin(6.0 * x) * std::cos(5.0 * y); };
-  std::vector<std::vector<BoundaryContact>> contacts[2][2];
-  std::vector<Eigen::Vector3d> nodal[2][2];
+  constexpr int kModes = 3, kParts = 3;
+  std::vector<std::vector<BoundaryContact>> contacts[2][kModes];
+  std::vector<Eigen::Vector3d> nodal[2][kModes];
   const int saved = omp_get_max_threads();
   for (int epoch = 0; epoch < 2; ++epoch) {
-    for (int threads = 1; threads <= 2; ++threads) {
-      omp_set_num_threads(threads);
+    for (int mode = 0; mode < kModes; ++mode) {
+      omp_set_num_threads(mode == 0 ? 1 : 2);
       PlateSurface plate(16, 6, 0.0, 0.0, 1.0, 0.36, height);
       FeSurfaceBoundary b(plate);
       std::mt19937 rng(21);
@@ -186,6 +190,10 @@ TEST(FeSurfaceBoundary, ContactsAndNodalForcesIndependentOfThreadCount) {
       }
       std::vector<Eigen::Vector3d> drift(sp.x.size());
       for (auto& d : drift) d = Eigen::Vector3d(uv(rng), uv(rng), uv(rng)) * 1.5e-5;
+      auto force_of = [](const BoundaryContact& c) {
+        return Eigen::Vector3d(-(100.0 + c.gap * 1e4) * c.normal + Eigen::Vector3d(0.3, -0.2, 0.0));
+      };
+      const auto n = static_cast<std::int32_t>(sp.x.size());
       for (int step = 0; step < 30; ++step) {
         for (std::size_t i = 0; i < sp.x.size(); ++i) sp.x[i] += drift[i];
         b.begin_step(1e-6 * (step + 1), 1e-6);
@@ -195,36 +203,61 @@ TEST(FeSurfaceBoundary, ContactsAndNodalForcesIndependentOfThreadCount) {
           view.skin = 0.002;
         }
         std::vector<BoundaryContact> out;
-        b.find_contacts(view, 0.0005, out);
-        std::vector<Eigen::Vector3d> f(out.size());
-        for (std::size_t k = 0; k < out.size(); ++k)
-          f[k] = -(100.0 + out[k].gap * 1e4) * out[k].normal + Eigen::Vector3d(0.3, -0.2, 0.0);
-        b.apply_contact_forces(out, f);
+        if (mode < 2) {
+          b.find_contacts(view, 0.0005, out);
+          std::vector<Eigen::Vector3d> f(out.size());
+          for (std::size_t k = 0; k < out.size(); ++k) f[k] = force_of(out[k]);
+          b.apply_contact_forces(out, f);
+        } else {
+          ASSERT_TRUE(b.finds_contacts_by_range());
+          b.prepare_contacts(view, 0.0005, kParts);
+          std::vector<BoundaryContact> part_out[kParts];
+          std::vector<Eigen::Vector3d> part_f[kParts];
+#pragma omp parallel for schedule(static, 1) num_threads(2)
+          for (int p = 0; p < kParts; ++p) {
+            b.find_contacts_in(view, 0.0005, p, n * p / kParts, n * (p + 1) / kParts, part_out[p]);
+            for (const auto& c : part_out[p]) part_f[p].push_back(force_of(c));
+            b.apply_contact_forces_in(p, part_out[p], part_f[p]);
+          }
+          b.finish_contact_forces();
+          for (const auto& po : part_out) out.insert(out.end(), po.begin(), po.end());
+        }
         b.end_step(1e-6 * (step + 1), 1e-6);
-        contacts[epoch][threads - 1].push_back(std::move(out));
+        contacts[epoch][mode].push_back(std::move(out));
       }
-      EXPECT_GT(contacts[epoch][threads - 1].back().size(), 200u);
+      EXPECT_GT(contacts[epoch][mode].back().size(), 200u);
       EXPECT_GE(b.candidate_spheres(), 256u);  // the parallel narrow phase runs
-      nodal[epoch][threads - 1] = b.averaged_nodal_forces();
+      nodal[epoch][mode] = b.averaged_nodal_forces();
       const auto step_nodal = b.force();
-      nodal[epoch][threads - 1].push_back(step_nodal);
+      nodal[epoch][mode].push_back(step_nodal);
     }
-    const auto& c1 = contacts[epoch][0];
-    const auto& c2 = contacts[epoch][1];
-    ASSERT_EQ(c1.size(), c2.size());
-    for (std::size_t st = 0; st < c1.size(); ++st) {
-      ASSERT_EQ(c1[st].size(), c2[st].size()) << "step " << st;
-      for (std::size_t k = 0; k < c1[st].size(); ++k) {
-        const auto& a = c1[st][k];
-        const auto& c = c2[st][k];
-        EXPECT_TRUE(a.sphere == c.sphere && a.feature == c.feature && a.gap == c.gap &&
-                    a.point == c.point && a.normal == c.normal && a.velocity == c.velocity)
-            << "step " << st << " contact " << k << " epoch " << epoch;
+    for (int mode = 1; mode < kModes; ++mode) {
+      const auto& c1 = contacts[epoch][0];
+      const auto& c2 = contacts[epoch][mode];
+      ASSERT_EQ(c1.size(), c2.size());
+      for (std::size_t st = 0; st < c1.size(); ++st) {
+        ASSERT_EQ(c1[st].size(), c2[st].size()) << "step " << st << " mode " << mode;
+        for (std::size_t k = 0; k < c1[st].size(); ++k) {
+          const auto& a = c1[st][k];
+          const auto& c = c2[st][k];
+          EXPECT_TRUE(a.sphere == c.sphere && a.feature == c.feature && a.gap == c.gap &&
+                      a.point == c.point && a.normal == c.normal && a.velocity == c.velocity)
+              << "step " << st << " contact " << k << " epoch " << epoch << " mode " << mode;
+        }
+      }
+      ASSERT_EQ(nodal[epoch][0].size(), nodal[epoch][mode].size());
+      // find_contacts on any thread count sums the same contacts in the same order:
+      // bit-identical. By parts, each part is summed first: equal to rounding.
+      double scale = 0.0;
+      for (const auto& v : nodal[epoch][0]) scale = std::max(scale, v.norm());
+      for (std::size_t i = 0; i < nodal[epoch][0].size(); ++i) {
+        if (mode == 1)
+          EXPECT_TRUE(nodal[epoch][0][i] == nodal[epoch][1][i]) << "node " << i;
+        else
+          EXPECT_LE((nodal[epoch][0][i] - nodal[epoch][mode][i]).norm(), 1e-13 * scale)
+              << "node " << i;
       }
     }
-    ASSERT_EQ(nodal[epoch][0].size(), nodal[epoch][1].size());
-    for (std::size_t i = 0; i < nodal[epoch][0].size(); ++i)
-      EXPECT_TRUE(nodal[epoch][0][i] == nodal[epoch][1][i]) << "node " << i;
   }
   // With and without the epoch lists: the same contacts (the lists are exact).
   for (std::size_t st = 0; st < contacts[0][0].size(); ++st) {

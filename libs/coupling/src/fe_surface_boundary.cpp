@@ -459,8 +459,8 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const std::int32_t* f
   }
 }
 
-void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, double range,
-                                      std::vector<granular::BoundaryContact>& out) {
+void FeSurfaceBoundary::prepare_contacts(const granular::SphereView& spheres, double range,
+                                         int parts) {
   const std::size_t n = spheres.position.size();
   if (spheres.radius.size() != n) {
     throw std::invalid_argument(fmt::format(
@@ -471,10 +471,22 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
         fmt::format("FeSurfaceBoundary::find_contacts: range must be >= 0, got {}", range));
   }
   records_.clear();
-  records_offset_ = out.size();
   stats_.narrow_phase_tests = 0;
   stats_.contacts = 0;
-  if (n == 0) return;
+  parts_ = std::max(parts, 1);
+  if (buffers_.size() < static_cast<std::size_t>(parts_)) buffers_.resize(parts_);
+  for (int t = 0; t < parts_; ++t) {
+    buffers_[t].contacts.clear();
+    buffers_[t].records.clear();
+    buffers_[t].tests = 0;
+    buffers_[t].unconverged = 0;
+    buffers_[t].error = nullptr;
+  }
+  if (n == 0) {
+    near_.clear();
+    near_epoch_ = 0;
+    return;
+  }
   // Four running maxima (independent dependency chains, vectorisable): this
   // scan of all radii is serial work of every step.
   double r_max = 0.0;
@@ -500,9 +512,8 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
   }
 
   // Serial pre-pass: the spheres whose centre lies in a grid cell holding
-  // faces (in a ballast bed, the bottom layer only). Then the narrow phase
-  // over those, in contiguous chunks per thread concatenated in thread order:
-  // the output is in sphere order whatever the thread count.
+  // faces (in a ballast bed, the bottom layer only), ascending; the narrow
+  // phase (find_contacts_in) runs over those of a sphere range.
   const bool reuse_near = epoch_known && spheres.epoch == near_epoch_ &&
                           near_grid_version_ == stats_.rebuilds && near_count_ == n &&
                           r_max <= near_r_max_ && range <= near_range_;
@@ -552,52 +563,63 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
   }
   // Per-sphere face lists of the epoch (with the gap filter), else the faces of
   // the cell the sphere is in now.
-  const bool listed_faces =
-      near_face_start_.size() == near_.size() + 1 && !near_.empty() &&
-      near_face_start_.back() == static_cast<std::int32_t>(near_faces_.size());
-  const std::size_t nn = near_.size();
-  // A sphere's narrow phase costs ~0.2 us (a warm-started Newton or two): from
-  // a few hundred spheres on, the split over the threads beats the fork.
-  const int threads = nn >= kParallelSpheres ? std::max(1, omp_get_max_threads()) : 1;
-  if (buffers_.size() < static_cast<std::size_t>(threads)) buffers_.resize(threads);
-  for (int t = 0; t < threads; ++t) {
-    buffers_[t].contacts.clear();
-    buffers_[t].records.clear();
-    buffers_[t].tests = 0;
-    buffers_[t].unconverged = 0;
-    buffers_[t].error = nullptr;
-  }
+  listed_faces_ = near_face_start_.size() == near_.size() + 1 && !near_.empty() &&
+                  near_face_start_.back() == static_cast<std::int32_t>(near_faces_.size());
+}
+
+void FeSurfaceBoundary::find_contacts_in(const granular::SphereView& spheres, double range,
+                                         int part, std::int32_t first, std::int32_t last,
+                                         std::vector<granular::BoundaryContact>& out) {
+  // The listed spheres of [first, last) (near_ ascends), in order.
+  ThreadBuffer& buffer = buffers_[static_cast<std::size_t>(part)];
+  const auto k0 =
+      static_cast<std::size_t>(std::lower_bound(near_.begin(), near_.end(), first) - near_.begin());
+  const auto k1 = static_cast<std::size_t>(
+      std::lower_bound(near_.begin() + static_cast<std::ptrdiff_t>(k0), near_.end(), last) -
+      near_.begin());
   const std::int32_t* const cell_faces = cell_faces_.data();
+  for (std::size_t k = k0; k < k1; ++k) {
+    const std::int32_t i = near_[k];
+    if (listed_faces_) {
+      contacts_of_sphere(i, near_faces_.data() + near_face_start_[k],
+                         near_faces_.data() + near_face_start_[k + 1], spheres, range, out,
+                         buffer.records, buffer);
+      continue;
+    }
+    const Eigen::Vector3d rel = (spheres.position[i] - grid_origin_) / cell_;
+    const Eigen::Vector3d fl = rel.array().floor();
+    if ((fl.array() < 0.0).any() || (fl.array() >= dims_.cast<double>().array()).any()) continue;
+    const std::size_t cell =
+        (static_cast<std::size_t>(fl.z()) * dims_.y() + static_cast<std::size_t>(fl.y())) *
+            dims_.x() +
+        static_cast<std::size_t>(fl.x());
+    contacts_of_sphere(i, cell_faces + cell_start_[cell], cell_faces + cell_start_[cell + 1],
+                       spheres, range, out, buffer.records, buffer);
+  }
+}
+
+void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, double range,
+                                      std::vector<granular::BoundaryContact>& out) {
+  // Its own parallel region: the listed spheres in contiguous chunks per thread,
+  // concatenated in thread order (the output is in sphere order whatever the
+  // thread count). A sphere's narrow phase costs ~0.2 us (a warm-started Newton
+  // or two): from a few hundred spheres on, the split beats the fork.
+  const int max_threads = std::max(1, omp_get_max_threads());
+  prepare_contacts(spheres, range, max_threads);
+  const std::size_t nn = near_.size();
+  const auto n = static_cast<std::int32_t>(spheres.position.size());
+  const int threads = nn >= kParallelSpheres ? max_threads : 1;
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
     const int t = omp_get_thread_num();
     const int nt = omp_get_num_threads();
     const std::size_t begin = nn * t / nt, end = nn * (t + 1) / nt;
+    const std::int32_t first = begin < nn ? near_[begin] : n;
+    const std::int32_t last = end < nn ? near_[end] : n;
     ThreadBuffer& buffer = buffers_[t];
-    // The first chunk goes straight to the output (it comes first in it); the
-    // others are appended after the region in thread order.
-    auto& contacts = t == 0 ? out : buffer.contacts;
-    auto& records = t == 0 ? records_ : buffer.records;
+    // The first chunk goes straight to the output (it comes first in it).
     try {
-      for (std::size_t k = begin; k < end; ++k) {
-        const std::int32_t i = near_[k];
-        if (listed_faces) {
-          contacts_of_sphere(i, near_faces_.data() + near_face_start_[k],
-                             near_faces_.data() + near_face_start_[k + 1], spheres, range, contacts,
-                             records, buffer);
-          continue;
-        }
-        const Eigen::Vector3d rel = (spheres.position[i] - grid_origin_) / cell_;
-        const Eigen::Vector3d fl = rel.array().floor();
-        if ((fl.array() < 0.0).any() || (fl.array() >= dims_.cast<double>().array()).any())
-          continue;
-        const std::size_t cell =
-            (static_cast<std::size_t>(fl.z()) * dims_.y() + static_cast<std::size_t>(fl.y())) *
-                dims_.x() +
-            static_cast<std::size_t>(fl.x());
-        contacts_of_sphere(i, cell_faces + cell_start_[cell], cell_faces + cell_start_[cell + 1],
-                           spheres, range, contacts, records, buffer);
-      }
+      find_contacts_in(spheres, range, t, first, last, t == 0 ? out : buffer.contacts);
     } catch (...) {
       buffer.error = std::current_exception();
     }
@@ -606,43 +628,44 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
     if (buffers_[t].error) std::rethrow_exception(buffers_[t].error);
   }
   for (int t = 0; t < threads; ++t) {
-    if (t > 0) {
-      out.insert(out.end(), buffers_[t].contacts.begin(), buffers_[t].contacts.end());
-      records_.insert(records_.end(), buffers_[t].records.begin(), buffers_[t].records.end());
-    }
+    if (t > 0) out.insert(out.end(), buffers_[t].contacts.begin(), buffers_[t].contacts.end());
+    records_.insert(records_.end(), buffers_[t].records.begin(), buffers_[t].records.end());
     stats_.narrow_phase_tests += buffers_[t].tests;
     stats_.unconverged += buffers_[t].unconverged;
   }
   stats_.contacts = static_cast<std::int64_t>(records_.size());
 }
 
-void FeSurfaceBoundary::apply_contact_forces(std::span<const granular::BoundaryContact> contacts,
-                                             std::span<const Eigen::Vector3d> force) {
-  if (force.size() != contacts.size() || contacts.size() > records_.size()) {
+void FeSurfaceBoundary::accumulate(std::span<const Record> records,
+                                   std::span<const granular::BoundaryContact> contacts,
+                                   std::span<const Eigen::Vector3d> force, ForceSums& sums) const {
+  if (force.size() != contacts.size() || contacts.size() > records.size()) {
     throw std::invalid_argument(fmt::format(
         "FeSurfaceBoundary::apply_contact_forces: got {} contacts and {} forces, but the last "
         "find_contacts returned {} contacts; pass those (or a subset of them), one force each",
-        contacts.size(), force.size(), records_.size()));
+        contacts.size(), force.size(), records.size()));
   }
+  sums.nodal.assign(step_nodal_.size(), Eigen::Vector3d::Zero());
+  sums.force.setZero();
+  sums.moment.setZero();
+  sums.work = 0.0;
   // The engine may drop contacts (no overlap) and reorder them by (sphere,
-  // feature); records_ is sorted by that key, so each contact is looked up.
+  // feature); the records are sorted by that key, so each contact is looked up.
   // The engine passes them in that order (a subset): the record after the
   // last match is tried first, the binary search only when it does not match.
-  call_nodal_.assign(step_nodal_.size(), Eigen::Vector3d::Zero());
-  Eigen::Vector3d call_force = Eigen::Vector3d::Zero(), call_moment = Eigen::Vector3d::Zero();
-  auto next = records_.begin();
+  auto next = records.begin();
   for (std::size_t k = 0; k < contacts.size(); ++k) {
     const auto key = std::make_pair(contacts[k].sphere, contacts[k].feature);
     auto it = next;
-    while (it != records_.end() && std::make_pair(it->sphere, it->feature) < key && it - next < 4)
+    while (it != records.end() && std::make_pair(it->sphere, it->feature) < key && it - next < 4)
       ++it;
-    if (it == records_.end() || it->sphere != key.first || it->feature != key.second) {
-      it = std::lower_bound(records_.begin(), records_.end(), key,
+    if (it == records.end() || it->sphere != key.first || it->feature != key.second) {
+      it = std::lower_bound(records.begin(), records.end(), key,
                             [](const Record& r, const std::pair<std::int32_t, std::int64_t>& kk) {
                               return std::make_pair(r.sphere, r.feature) < kk;
                             });
     }
-    if (it == records_.end() || it->sphere != key.first || it->feature != key.second) {
+    if (it == records.end() || it->sphere != key.first || it->feature != key.second) {
       throw std::invalid_argument(fmt::format(
           "FeSurfaceBoundary::apply_contact_forces: contact {} (sphere {}, feature {}) was not "
           "returned by the last find_contacts; pass the contacts it returned",
@@ -653,25 +676,52 @@ void FeSurfaceBoundary::apply_contact_forces(std::span<const granular::BoundaryC
     const Eigen::Vector3d& f = force[k];
     const auto n = q8::shape(rec.s, rec.t);
     const auto& nd = faces_[rec.face].nodes;
-    // Eqs (12)-(18): F_i = N_i(s, t) F, summed over this call's contacts in
+    // Eqs (12)-(18): F_i = N_i(s, t) F, summed over the call's contacts in
     // contact order.
-    for (int m = 0; m < 8; ++m) call_nodal_[nd[m]] += n[m] * f;
-    call_force += f;
-    call_moment += contacts[k].point.cross(f);
-    const double work = f.dot(contacts[k].velocity) * dt_;
-    window_dem_work_ += work;
-    total_dem_work_ += work;
+    for (int m = 0; m < 8; ++m) sums.nodal[nd[m]] += n[m] * f;
+    sums.force += f;
+    sums.moment += contacts[k].point.cross(f);
+    sums.work += f.dot(contacts[k].velocity) * dt_;
   }
+}
+
+void FeSurfaceBoundary::fold(const ForceSums& sums) {
   // The window's impulses take the call's sums times dt: one multiply per node
   // instead of one per contact and node.
-  for (std::size_t i = 0; i < call_nodal_.size(); ++i) {
-    step_nodal_[i] += call_nodal_[i];
-    impulse_[i] += dt_ * call_nodal_[i];
+  for (std::size_t i = 0; i < sums.nodal.size(); ++i) {
+    step_nodal_[i] += sums.nodal[i];
+    impulse_[i] += dt_ * sums.nodal[i];
   }
-  step_force_ += call_force;
-  step_moment_ += call_moment;
-  force_impulse_ += dt_ * call_force;
-  moment_impulse_ += dt_ * call_moment;
+  step_force_ += sums.force;
+  step_moment_ += sums.moment;
+  force_impulse_ += dt_ * sums.force;
+  moment_impulse_ += dt_ * sums.moment;
+  window_dem_work_ += sums.work;
+  total_dem_work_ += sums.work;
+}
+
+void FeSurfaceBoundary::apply_contact_forces(std::span<const granular::BoundaryContact> contacts,
+                                             std::span<const Eigen::Vector3d> force) {
+  accumulate(records_, contacts, force, call_sums_);
+  fold(call_sums_);
+}
+
+void FeSurfaceBoundary::apply_contact_forces_in(int part,
+                                                std::span<const granular::BoundaryContact> contacts,
+                                                std::span<const Eigen::Vector3d> force) {
+  ThreadBuffer& buffer = buffers_[static_cast<std::size_t>(part)];
+  accumulate(buffer.records, contacts, force, buffer.sums);
+}
+
+void FeSurfaceBoundary::finish_contact_forces() {
+  // The parts in order, each as one apply_contact_forces call.
+  for (int t = 0; t < parts_; ++t) {
+    const ThreadBuffer& buffer = buffers_[static_cast<std::size_t>(t)];
+    fold(buffer.sums);
+    stats_.narrow_phase_tests += buffer.tests;
+    stats_.unconverged += buffer.unconverged;
+    stats_.contacts += static_cast<std::int64_t>(buffer.records.size());
+  }
 }
 
 void FeSurfaceBoundary::end_step(double /*time*/, double dt) { window_ += dt; }

@@ -23,7 +23,8 @@ namespace trackbed::granular {
 
 namespace {
 
-constexpr std::uint64_t kMagic = 0x74726b6264656d31ULL;  // "trkbdem1"
+constexpr std::uint64_t kMagic = 0x74726b6264656d32ULL;    // "trkbdem2": v1 + the force-pass parts
+constexpr std::uint64_t kMagicV1 = 0x74726b6264656d31ULL;  // "trkbdem1", still read
 
 template <class T>
 void write_pod(std::ostream& out, const T& v) {
@@ -105,7 +106,8 @@ struct Engine::Impl {
     std::vector<ContactHistory> hist;
     std::vector<Eigen::Vector3d> force_on_boundary;
     std::vector<std::array<double, 3>> energy;
-    std::exception_ptr error;  // thrown in the part's narrow phase, rethrown after the region
+    // Thrown in the part's narrow phase / its reactions; rethrown after the region.
+    std::exception_ptr error, apply_error;
   };
   // Per boundary: the parts being computed and those of the last completed pass (whose
   // sphere ranges are `last_bounds`); together, in part order, all contacts sorted by key.
@@ -135,6 +137,7 @@ struct Engine::Impl {
   std::int64_t steps_since_build = 0;
   std::int64_t epoch = 0;  // SphereView::epoch of the current lists
   bool need_build = true;
+  bool parts_without_boundaries = false;  // the parts were balanced with no boundary contact
 };
 
 namespace {
@@ -470,7 +473,7 @@ void Engine::rebuild_neighbors() {
   compute_pair_geometry();
 }
 
-void Engine::compute_pair_geometry() {
+void Engine::compute_pair_geometry(const std::vector<std::int64_t>* saved_parts) {
   // Per-pair constants of the listed pairs, computed once per build: sqrt(R*) for
   // eqs. (5)-(6) and m* (clump masses) for the damping.
   Impl& m = *impl_;
@@ -505,16 +508,40 @@ void Engine::compute_pair_geometry() {
     }
     cost[static_cast<std::size_t>(i) + 1] = c;
   }
+  // The boundary contacts of the last pass, each weighted by its boundary's
+  // contact_cost() (an FE face's narrow phase is a Newton solve): a part holding
+  // the spheres on a costly boundary gets fewer pairs.
+  for (std::size_t b = 0; b < boundaries_.size(); ++b) {
+    const auto w = static_cast<std::int64_t>(
+        std::llround(std::max(0.0, boundaries_[b]->contact_cost()) * (1 + kHitCost)));
+    for (const auto& bp : m.bstate[b].last)
+      for (const auto& c : bp.found)
+        if (c.sphere >= 0 && c.sphere < n) cost[static_cast<std::size_t>(c.sphere) + 1] += w;
+  }
   for (std::int64_t i = 0; i < n; ++i)
     cost[static_cast<std::size_t>(i) + 1] += cost[static_cast<std::size_t>(i)];
-  // Parts of the force pass, balanced by that cost, and their spill lengths.
+  // Parts of the force pass, balanced by that cost (or those of a loaded state, which
+  // depended on the boundary contacts of its last build), and their spill lengths.
   const int nt = m.team;
-  m.part.assign(static_cast<std::size_t>(nt) + 1, n);
-  m.part[0] = 0;
-  const std::int64_t total = cost[static_cast<std::size_t>(n)];
-  for (int t = 1; t < nt; ++t)
-    m.part[static_cast<std::size_t>(t)] = static_cast<std::int64_t>(
-        std::lower_bound(cost.begin(), cost.end() - 1, total * t / nt) - cost.begin());
+  const bool reuse = saved_parts != nullptr &&
+                     saved_parts->size() == static_cast<std::size_t>(nt) + 1 &&
+                     saved_parts->front() == 0 && saved_parts->back() == n &&
+                     std::is_sorted(saved_parts->begin(), saved_parts->end());
+  // Parts balanced without boundary contacts (none known yet, e.g. at the first
+  // build) are balanced again after the first pass that has some (compute_forces).
+  m.parts_without_boundaries = !reuse && !boundaries_.empty();
+  for (const auto& bs : m.bstate)
+    if (bs.contact_count() > 0) m.parts_without_boundaries = false;
+  if (reuse) {
+    m.part = *saved_parts;
+  } else {
+    m.part.assign(static_cast<std::size_t>(nt) + 1, n);
+    m.part[0] = 0;
+    const std::int64_t total = cost[static_cast<std::size_t>(n)];
+    for (int t = 1; t < nt; ++t)
+      m.part[static_cast<std::size_t>(t)] = static_cast<std::int64_t>(
+          std::lower_bound(cost.begin(), cost.end() - 1, total * t / nt) - cost.begin());
+  }
   m.tforce.resize(static_cast<std::size_t>(nt));
   m.ttorque.resize(static_cast<std::size_t>(nt));
   for (int t = 0; t < nt; ++t) {
@@ -879,6 +906,7 @@ void Engine::compute_forces() {
       auto& bp = bs.parts[static_cast<std::size_t>(t)];
       bp.found.clear();
       bp.error = nullptr;
+      bp.apply_error = nullptr;
       try {
         if (m.by_range[b]) {
           Boundary& bnd = *boundaries_[b];
@@ -1021,8 +1049,13 @@ void Engine::compute_forces() {
           }
           // The reactions of a boundary that works by range, from the same thread
           // (its contacts stay in this thread's cache); unless a narrow phase failed.
-          if (m.by_range[b] && !failed)
-            boundaries_[b]->apply_contact_forces_in(t, bp.found, bp.force_on_boundary);
+          if (m.by_range[b] && !failed) {
+            try {
+              boundaries_[b]->apply_contact_forces_in(t, bp.found, bp.force_on_boundary);
+            } catch (...) {
+              m.bstate[b].parts[tt].apply_error = std::current_exception();
+            }
+          }
         }
       }
     }
@@ -1032,8 +1065,10 @@ void Engine::compute_forces() {
   //    in part, boundary and contact order; histories and the boundaries' reactions
   //    (finished, or one call per part with contacts, in part order).
   for (const auto& bs : m.bstate)
-    for (const auto& bp : bs.parts)
+    for (const auto& bp : bs.parts) {
       if (bp.error) std::rethrow_exception(bp.error);
+      if (bp.apply_error) std::rethrow_exception(bp.apply_error);
+    }
   double elastic = 0.0, dissipated = 0.0;
   for (int t = 0; t < nt; ++t) {
     elastic += m.t_elastic[static_cast<std::size_t>(t)];
@@ -1058,6 +1093,12 @@ void Engine::compute_forces() {
         if (!bp.found.empty()) boundaries_[b]->apply_contact_forces(bp.found, bp.force_on_boundary);
     }
   }
+  if (m.parts_without_boundaries)
+    for (const auto& bs : m.bstate)
+      if (bs.contact_count() > 0) {
+        compute_pair_geometry();
+        break;
+      }
   m.elastic = elastic;
   if (energy) {
     m.dissipated += dissipated;
@@ -1408,6 +1449,7 @@ void Engine::save(std::ostream& out) const {
   write_vec(out, m.hist);
   write_vec(out, m.entry_force);
   write_vec(out, m.touching);
+  write_vec(out, m.part);
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     const auto& bs = m.bstate[b];
     // The last pass's contacts of all parts in part order (sorted by key), as one list.
@@ -1435,8 +1477,9 @@ void Engine::load(std::istream& in) {
   Impl& m = *impl_;
   std::uint64_t magic = 0, nc = 0, ns = 0, nb = 0;
   read_pod(in, magic);
-  if (!in || magic != kMagic)
+  if (!in || (magic != kMagic && magic != kMagicV1))
     throw std::runtime_error("Engine::load: not a trackbed DEM state (bad magic)");
+  const bool v1 = magic == kMagicV1;
   read_pod(in, nc);
   read_pod(in, ns);
   read_pod(in, nb);
@@ -1486,10 +1529,11 @@ void Engine::load(std::istream& in) {
   read_vec_expect(in, m.hist, ent.size(), "contact histories");
   read_vec_expect(in, m.entry_force, ent.size(), "contact forces");
   read_vec_expect(in, m.touching, ent.size(), "contact flags");
+  std::vector<std::int64_t> parts;  // v1 states have none: parts from the cost model
+  if (!v1) read_vec(in, parts, "force-pass parts");
   m.nlist.assign(std::move(off), std::move(ent), std::move(bp), builds, skin, settings_.periodic);
   // A fresh epoch: boundaries must not keep candidate lists of the state before load().
   m.epoch = next_epoch();
-  compute_pair_geometry();
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];
     // One part over all spheres: the history merge works with any split.
@@ -1510,8 +1554,10 @@ void Engine::load(std::istream& in) {
     boundaries_[b]->load_state(in);
   }
   read_pod(in, magic);
-  if (!in || magic != kMagic)
+  if (!in || magic != (v1 ? kMagicV1 : kMagic))
     throw std::runtime_error("Engine::load: truncated state (no end marker)");
+  // After the boundary states: a state without parts weighs the loaded contacts.
+  compute_pair_geometry(v1 ? nullptr : &parts);
 }
 
 }  // namespace trackbed::granular

@@ -166,14 +166,37 @@ class FeSurfaceBoundary final : public granular::Boundary {
   /// lies before the previous FE state (Interpolated) or the current one
   /// (Predicted): the DEM may not run behind the FE.
   void begin_step(double time, double dt) override;
+  /// The narrow phase of all spheres, in its own parallel region (threads of
+  /// omp_get_max_threads(), from a few hundred listed spheres on).
   void find_contacts(const granular::SphereView& spheres, double range,
                      std::vector<granular::BoundaryContact>& out) override;
+  /// True: inside a granular::Engine the narrow phase and the nodal forces run
+  /// in the engine's force region, per thread part.
+  [[nodiscard]] bool finds_contacts_by_range() const override { return true; }
+  /// A contact costs a warm-started closest-point Newton (eqs (19)-(22)) on top
+  /// of the contact law: about 5 sphere–sphere contacts (0.12 us against ~0.025 us
+  /// on the reference slice).
+  [[nodiscard]] double contact_cost() const override { return 5.0; }
+  /// The serial part of the narrow phase: argument checks, the radius scan,
+  /// the broad-phase grid and the listing of the spheres near faces (once per
+  /// neighbour epoch). Throws std::invalid_argument for radii that do not match
+  /// the positions or a negative range.
+  void prepare_contacts(const granular::SphereView& spheres, double range, int parts) override;
+  /// The narrow phase of the listed spheres in [first, last), as part `part`.
+  void find_contacts_in(const granular::SphereView& spheres, double range, int part,
+                        std::int32_t first, std::int32_t last,
+                        std::vector<granular::BoundaryContact>& out) override;
   /// Accumulates the nodal impulses N_i F dt of every contact (dt of the last
   /// begin_step). The contacts may be any subset of those of the last
   /// find_contacts, in any order (they are matched by sphere and feature);
   /// throws std::invalid_argument for one that was not returned.
   void apply_contact_forces(std::span<const granular::BoundaryContact> contacts,
                             std::span<const Eigen::Vector3d> force) override;
+  /// apply_contact_forces for the contacts of find_contacts_in(part): summed
+  /// per part, added to the window by finish_contact_forces in part order.
+  void apply_contact_forces_in(int part, std::span<const granular::BoundaryContact> contacts,
+                               std::span<const Eigen::Vector3d> force) override;
+  void finish_contact_forces() override;
   void end_step(double time, double dt) override;
   [[nodiscard]] Eigen::Vector3d force() const override { return step_force_; }
   [[nodiscard]] Eigen::Vector3d moment() const override { return step_moment_; }
@@ -233,13 +256,26 @@ class FeSurfaceBoundary final : public granular::Boundary {
     std::int32_t face;
     double s, t;
   };
-  struct ThreadBuffer {
+  struct ForceSums {  // of one apply call: nodal forces [N], force [N], moment [N m], work [J]
+    std::vector<Eigen::Vector3d> nodal;
+    Eigen::Vector3d force = Eigen::Vector3d::Zero(), moment = Eigen::Vector3d::Zero();
+    double work = 0.0;
+  };
+  struct ThreadBuffer {  // per part of the last prepare_contacts
     std::vector<granular::BoundaryContact> contacts;
     std::vector<Record> records;
+    ForceSums sums;
     std::int64_t tests = 0;
     std::int64_t unconverged = 0;
     std::exception_ptr error;
   };
+  // Sums of the contacts' nodal forces (eqs (12)-(18)) and resultants, each
+  // contact looked up in `records`; throws for one that is not there.
+  void accumulate(std::span<const Record> records,
+                  std::span<const granular::BoundaryContact> contacts,
+                  std::span<const Eigen::Vector3d> force, ForceSums& sums) const;
+  // Adds one call's sums to the step's nodal forces and the window's impulses.
+  void fold(const ForceSums& sums);
   void update_face_boxes();
   void rebuild_grid(double reach);
   // The narrow phase of sphere i against the faces [faces, faces_end) (ascending
@@ -285,17 +321,18 @@ class FeSurfaceBoundary final : public granular::Boundary {
   std::size_t near_count_ = 0;
   double near_r_max_ = 0.0, near_range_ = 0.0;  // r_max and range near_ was listed for
   std::vector<Record> records_;                 // of the last find_contacts, in output order
+  int parts_ = 1;                               // of the last prepare_contacts
+  bool listed_faces_ = false;                   // near_faces_ holds the listed spheres' faces
   // Per sphere: the face and (s, t) of its nearest interior contact of the
   // last narrow phase (-1: none), the warm start of the next closest-point solve.
   std::vector<std::int32_t> warm_face_;
   std::vector<double> warm_s_, warm_t_;
-  std::size_t records_offset_ = 0;
 
   // Accumulators of the running window.
   std::vector<Eigen::Vector3d> impulse_;     // sum N_i F dt per node [N s]
   std::vector<Eigen::Vector3d> handed_;      // forces passed by the last hand-off [N]
   std::vector<Eigen::Vector3d> step_nodal_;  // nodal forces of the last DEM step [N]
-  std::vector<Eigen::Vector3d> call_nodal_;  // scratch: nodal forces of one apply call [N]
+  ForceSums call_sums_;                      // scratch of apply_contact_forces
   std::vector<Eigen::Vector3d> average_;     // F_avg of the last hand-off [N]
   double window_ = 0.0;
   Eigen::Vector3d force_impulse_ = Eigen::Vector3d::Zero();

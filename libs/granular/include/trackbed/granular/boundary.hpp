@@ -75,6 +75,12 @@ class Boundary {
   virtual void find_contacts(const SphereView& spheres, double range,
                              std::vector<BoundaryContact>& out) = 0;
 
+  /// Cost of one of this boundary's contacts (narrow phase, contact law,
+  /// reaction) relative to one touching sphere–sphere pair [-], >= 0: the
+  /// engine weighs the spheres of the last pass's boundary contacts with it
+  /// when it splits the force pass into thread parts. Default 1 (a plane).
+  [[nodiscard]] virtual double contact_cost() const { return 1.0; }
+
   /// Whether the boundary also works by sphere ranges, from several threads at
   /// once: prepare_contacts (serial), then per part find_contacts_in and
   /// apply_contact_forces_in (concurrent), then finish_contact_forces (serial).

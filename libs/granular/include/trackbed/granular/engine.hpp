@@ -201,7 +201,9 @@ class Engine {
   void update_spheres();
   void compute_forces();
   void rebuild_neighbors();
-  void compute_pair_geometry();
+  // Per-pair constants and the force-pass parts (`saved_parts` if it fits, e.g. of
+  // a loaded state, else balanced by the cost model).
+  void compute_pair_geometry(const std::vector<std::int64_t>* saved_parts = nullptr);
 
   EngineSettings settings_;
   std::vector<Material> materials_;
