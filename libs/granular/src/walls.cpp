@@ -16,16 +16,34 @@
 
 namespace trackbed::granular {
 
-namespace {
-// Adds the contact forces [N] and their moments about the origin [N m], in contact order.
-void add_reaction(std::span<const BoundaryContact> contacts, std::span<const Eigen::Vector3d> force,
-                  Eigen::Vector3d& f, Eigen::Vector3d& m) {
+void WallReaction::set_parts(int parts) {
+  parts_.assign(static_cast<std::size_t>(std::max(parts, 1)), Part{});
+}
+
+void WallReaction::add(std::span<const BoundaryContact> contacts,
+                       std::span<const Eigen::Vector3d> f) {
   for (std::size_t k = 0; k < contacts.size(); ++k) {
-    f += force[k];
-    m += contacts[k].point.cross(force[k]);
+    force += f[k];
+    moment += contacts[k].point.cross(f[k]);
   }
 }
-}  // namespace
+
+void WallReaction::add_part(int part, std::span<const BoundaryContact> contacts,
+                            std::span<const Eigen::Vector3d> f) {
+  Part& p = parts_[static_cast<std::size_t>(part)];
+  p = Part{};
+  for (std::size_t k = 0; k < contacts.size(); ++k) {
+    p.force += f[k];
+    p.moment += contacts[k].point.cross(f[k]);
+  }
+}
+
+void WallReaction::finish() {
+  for (const Part& p : parts_) {
+    force += p.force;
+    moment += p.moment;
+  }
+}
 
 // ---------------------------------------------------------------- PlaneWall
 
@@ -41,12 +59,11 @@ PlaneWall::PlaneWall(std::string name, const Eigen::Vector3d& point, const Eigen
 
 void PlaneWall::begin_step(double time, double /*dt*/) {
   point_ = point0_ + velocity_ * time;
-  force_.setZero();
-  moment_.setZero();
+  reaction_.clear();
 }
 
 void PlaneWall::prepare_contacts(const SphereView& spheres, double range, int parts) {
-  part_reaction_.assign(static_cast<std::size_t>(std::max(parts, 1)), PartReaction{});
+  reaction_.set_parts(parts);
   // A plane that did not move keeps, for the neighbour epoch, the spheres that can
   // reach it before the epoch ends; a moving one tests every sphere.
   scan_all_ = !(velocity_.squaredNorm() == 0.0 && spheres.epoch != 0);
@@ -99,22 +116,15 @@ void PlaneWall::find_contacts(const SphereView& spheres, double range,
 
 void PlaneWall::apply_contact_forces(std::span<const BoundaryContact> contacts,
                                      std::span<const Eigen::Vector3d> force) {
-  add_reaction(contacts, force, force_, moment_);
+  reaction_.add(contacts, force);
 }
 
 void PlaneWall::apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
                                         std::span<const Eigen::Vector3d> force) {
-  PartReaction& r = part_reaction_[static_cast<std::size_t>(part)];
-  r = PartReaction{};
-  add_reaction(contacts, force, r.force, r.moment);
+  reaction_.add_part(part, contacts, force);
 }
 
-void PlaneWall::finish_contact_forces() {
-  for (const PartReaction& r : part_reaction_) {
-    force_ += r.force;
-    moment_ += r.moment;
-  }
-}
+void PlaneWall::finish_contact_forces() { reaction_.finish(); }
 
 void PlaneWall::end_step(double /*time*/, double /*dt*/) {}
 
@@ -373,8 +383,8 @@ void RigidWall::begin_step(double time, double dt) {
     pose_ = prescribed_(time);
   } else if (motion_ == Motion::Free) {
     // Velocity Verlet, first half: kick with the last step's force, then drift.
-    Eigen::Vector3d f = mass_ * gravity_ + force_;
-    Eigen::Vector3d torque = moment_ - pose_.position.cross(force_);
+    Eigen::Vector3d f = mass_ * gravity_ + reaction_.force;
+    Eigen::Vector3d torque = reaction_.moment - pose_.position.cross(reaction_.force);
     if (load_) {
       const Eigen::Vector3d fl = load_(time - dt);
       f += fl;
@@ -388,8 +398,7 @@ void RigidWall::begin_step(double time, double dt) {
     }
   }
   update_world_geometry();
-  force_.setZero();
-  moment_.setZero();
+  reaction_.clear();
 }
 
 bool RigidWall::near_box(const SphereView& spheres, std::int32_t i, double reach_extra) const {
@@ -400,7 +409,7 @@ bool RigidWall::near_box(const SphereView& spheres, std::int32_t i, double reach
 }
 
 void RigidWall::prepare_contacts(const SphereView& spheres, double range, int parts) {
-  part_reaction_.assign(static_cast<std::size_t>(std::max(parts, 1)), PartReaction{});
+  reaction_.set_parts(parts);
   // A fixed body keeps, for the neighbour epoch, the spheres within range + skin
   // of its box; a moving one tests every sphere against its box at every step.
   scan_all_ = !(motion_ == Motion::Fixed && spheres.epoch != 0);
@@ -511,28 +520,21 @@ void RigidWall::find_contacts(const SphereView& spheres, double range,
 
 void RigidWall::apply_contact_forces(std::span<const BoundaryContact> contacts,
                                      std::span<const Eigen::Vector3d> force) {
-  add_reaction(contacts, force, force_, moment_);
+  reaction_.add(contacts, force);
 }
 
 void RigidWall::apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
                                         std::span<const Eigen::Vector3d> force) {
-  PartReaction& r = part_reaction_[static_cast<std::size_t>(part)];
-  r = PartReaction{};
-  add_reaction(contacts, force, r.force, r.moment);
+  reaction_.add_part(part, contacts, force);
 }
 
-void RigidWall::finish_contact_forces() {
-  for (const PartReaction& r : part_reaction_) {
-    force_ += r.force;
-    moment_ += r.moment;
-  }
-}
+void RigidWall::finish_contact_forces() { reaction_.finish(); }
 
 void RigidWall::end_step(double time, double dt) {
   if (motion_ != Motion::Free) return;
   // Velocity Verlet, second half: kick with this step's force.
-  Eigen::Vector3d f = mass_ * gravity_ + force_;
-  Eigen::Vector3d torque = moment_ - pose_.position.cross(force_);
+  Eigen::Vector3d f = mass_ * gravity_ + reaction_.force;
+  Eigen::Vector3d torque = reaction_.moment - pose_.position.cross(reaction_.force);
   if (load_) {
     const Eigen::Vector3d fl = load_(time);
     f += fl;
@@ -551,8 +553,8 @@ void RigidWall::save_state(std::ostream& out) const {
   write_pod(out, pose_.velocity);
   write_pod(out, pose_.angular_velocity);
   write_pod(out, angular_momentum_);
-  write_pod(out, force_);
-  write_pod(out, moment_);
+  write_pod(out, reaction_.force);
+  write_pod(out, reaction_.moment);
 }
 
 void RigidWall::load_state(std::istream& in) {
@@ -563,8 +565,8 @@ void RigidWall::load_state(std::istream& in) {
   read_pod(in, pose_.velocity);
   read_pod(in, pose_.angular_velocity);
   read_pod(in, angular_momentum_);
-  read_pod(in, force_);
-  read_pod(in, moment_);
+  read_pod(in, reaction_.force);
+  read_pod(in, reaction_.moment);
   if (!in) throw std::runtime_error(fmt::format("RigidWall '{}': truncated state", name_));
   update_world_geometry();
 }

@@ -17,11 +17,34 @@
 
 namespace trackbed::granular {
 
-/// The reaction sums of one thread part (Boundary::apply_contact_forces_in), on
-/// a cache line of its own so that parts summing at once do not share one.
-struct alignas(64) PartReaction {
-  Eigen::Vector3d force = Eigen::Vector3d::Zero();   ///< sum of the part's contact forces [N]
+/// The reaction a wall receives in a step: the sum of its contact forces and
+/// their moment about the global origin, from serial calls (add) or from thread
+/// parts (add_part, each summed on a cache line of its own, then finish: the
+/// parts in part order).
+class WallReaction {
+ public:
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();   ///< sum of the contact forces [N]
   Eigen::Vector3d moment = Eigen::Vector3d::Zero();  ///< their moment about the origin [N m]
+  /// Zero force and moment (a new step).
+  void clear() {
+    force.setZero();
+    moment.setZero();
+  }
+  /// `parts` >= 1 part sums follow (Boundary::prepare_contacts).
+  void set_parts(int parts);
+  /// Adds the forces [N] at the contact points, in contact order.
+  void add(std::span<const BoundaryContact> contacts, std::span<const Eigen::Vector3d> f);
+  /// Sets part `part`'s sums; may run concurrently for distinct parts.
+  void add_part(int part, std::span<const BoundaryContact> contacts,
+                std::span<const Eigen::Vector3d> f);
+  /// Adds the part sums in part order.
+  void finish();
+
+ private:
+  struct alignas(64) Part {
+    Eigen::Vector3d force = Eigen::Vector3d::Zero(), moment = Eigen::Vector3d::Zero();
+  };
+  std::vector<Part> parts_;
 };
 
 /// An infinite plane, optionally translating at a constant velocity.
@@ -53,18 +76,17 @@ class PlaneWall final : public Boundary {
                                std::span<const Eigen::Vector3d> force) override;
   void finish_contact_forces() override;
   void end_step(double time, double dt) override;
-  [[nodiscard]] Eigen::Vector3d force() const override { return force_; }
-  [[nodiscard]] Eigen::Vector3d moment() const override { return moment_; }
+  [[nodiscard]] Eigen::Vector3d force() const override { return reaction_.force; }
+  [[nodiscard]] Eigen::Vector3d moment() const override { return reaction_.moment; }
 
  private:
   std::string name_;
   Eigen::Vector3d point0_, point_, normal_, velocity_ = Eigen::Vector3d::Zero();
   int material_;
-  Eigen::Vector3d force_ = Eigen::Vector3d::Zero(), moment_ = Eigen::Vector3d::Zero();
-  std::int64_t epoch_ = 0;                   // epoch of the candidate list
-  std::vector<std::int32_t> candidates_;     // spheres within range + skin at the epoch's start
-  bool scan_all_ = true;                     // this step tests every sphere (moving plane)
-  std::vector<PartReaction> part_reaction_;  // per part of the last prepare_contacts
+  WallReaction reaction_;
+  std::int64_t epoch_ = 0;                // epoch of the candidate list
+  std::vector<std::int32_t> candidates_;  // spheres within range + skin at the epoch's start
+  bool scan_all_ = true;                  // this step tests every sphere (moving plane)
 };
 
 /// A triangle surface: vertices and counter-clockwise triangles (outward normal by
@@ -140,8 +162,8 @@ class RigidWall final : public Boundary {
                                std::span<const Eigen::Vector3d> force) override;
   void finish_contact_forces() override;
   void end_step(double time, double dt) override;
-  [[nodiscard]] Eigen::Vector3d force() const override { return force_; }
-  [[nodiscard]] Eigen::Vector3d moment() const override { return moment_; }
+  [[nodiscard]] Eigen::Vector3d force() const override { return reaction_.force; }
+  [[nodiscard]] Eigen::Vector3d moment() const override { return reaction_.moment; }
   void save_state(std::ostream& out) const override;
   void load_state(std::istream& in) override;
 
@@ -168,11 +190,10 @@ class RigidWall final : public Boundary {
   std::vector<Eigen::Vector3d> world_vertices_;
   std::vector<Eigen::Vector3d> world_normals_;  // per triangle
   Eigen::Vector3d box_lower_, box_upper_;       // world AABB of the mesh
-  Eigen::Vector3d force_ = Eigen::Vector3d::Zero(), moment_ = Eigen::Vector3d::Zero();
-  std::int64_t epoch_ = 0;                   // epoch of the candidate list (fixed bodies only)
-  std::vector<std::int32_t> candidates_;     // spheres near the AABB at the epoch's start
-  bool scan_all_ = true;                     // this step tests every sphere (moving body)
-  std::vector<PartReaction> part_reaction_;  // per part of the last prepare_contacts
+  WallReaction reaction_;
+  std::int64_t epoch_ = 0;                // epoch of the candidate list (fixed bodies only)
+  std::vector<std::int32_t> candidates_;  // spheres near the AABB at the epoch's start
+  bool scan_all_ = true;                  // this step tests every sphere (moving body)
 };
 
 }  // namespace trackbed::granular
