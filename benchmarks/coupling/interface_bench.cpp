@@ -32,6 +32,7 @@
 #include "trackbed/granular/contact_model.hpp"
 #include "trackbed/granular/engine.hpp"
 #include "trackbed/granular/material.hpp"
+#include "trackbed/granular/walls.hpp"
 
 namespace {
 
@@ -96,14 +97,17 @@ class TimedBoundary final : public gr::Boundary {
   [[nodiscard]] std::string name() const override { return inner_->name(); }
   [[nodiscard]] int material() const override { return inner_->material(); }
   void begin_step(double time, double dt) override {
+    if (stand_in) return stand_in->begin_step(time, dt);
     timed([&] { inner_->begin_step(time, dt); });
   }
   void find_contacts(const gr::SphereView& spheres, double range,
                      std::vector<gr::BoundaryContact>& out) override {
+    if (stand_in) return stand_in->find_contacts(spheres, range, out);
     timed([&] { inner_->find_contacts(spheres, range, out); });
   }
   void apply_contact_forces(std::span<const gr::BoundaryContact> contacts,
                             std::span<const Eigen::Vector3d> force) override {
+    if (stand_in) return stand_in->apply_contact_forces(contacts, force);
     timed([&] { inner_->apply_contact_forces(contacts, force); });
   }
   // The engine's path: the serial calls timed as above; the per-part calls inside
@@ -114,18 +118,22 @@ class TimedBoundary final : public gr::Boundary {
     return inner_->finds_contacts_by_range();
   }
   void prepare_contacts(const gr::SphereView& spheres, double range, int parts) override {
+    if (stand_in) return stand_in->prepare_contacts(spheres, range, parts);
     part_seconds_.assign(static_cast<std::size_t>(std::max(parts, 1)), PartTime{});
     timed([&] { inner_->prepare_contacts(spheres, range, parts); });
   }
   void find_contacts_in(const gr::SphereView& spheres, double range, int part, std::int32_t first,
                         std::int32_t last, std::vector<gr::BoundaryContact>& out) override {
+    if (stand_in) return stand_in->find_contacts_in(spheres, range, part, first, last, out);
     part_timed(part, [&] { inner_->find_contacts_in(spheres, range, part, first, last, out); });
   }
   void apply_contact_forces_in(int part, std::span<const gr::BoundaryContact> contacts,
                                std::span<const Eigen::Vector3d> force) override {
+    if (stand_in) return stand_in->apply_contact_forces_in(part, contacts, force);
     part_timed(part, [&] { inner_->apply_contact_forces_in(part, contacts, force); });
   }
   void finish_contact_forces() override {
+    if (stand_in) return stand_in->finish_contact_forces();
     timed([&] { inner_->finish_contact_forces(); });
     double slowest = 0.0, all = 0.0;
     for (const PartTime& p : part_seconds_) {
@@ -136,12 +144,18 @@ class TimedBoundary final : public gr::Boundary {
     cpu_seconds += all;
     part_seconds += slowest;
   }
-  void end_step(double time, double dt) override { inner_->end_step(time, dt); }
+  void end_step(double time, double dt) override {
+    if (stand_in) return stand_in->end_step(time, dt);
+    inner_->end_step(time, dt);
+  }
   [[nodiscard]] Eigen::Vector3d force() const override { return inner_->force(); }
   [[nodiscard]] Eigen::Vector3d moment() const override { return inner_->moment(); }
-  double seconds = 0.0;       ///< wall time in the interface calls [s]
-  double cpu_seconds = 0.0;   ///< process CPU time in them, probe cost included [s]
-  std::int64_t calls = 0;     ///< timed serial calls (each with the CPU-clock probe)
+  double seconds = 0.0;      ///< wall time in the interface calls [s]
+  double cpu_seconds = 0.0;  ///< process CPU time in them, probe cost included [s]
+  std::int64_t calls = 0;    ///< timed serial calls (each with the CPU-clock probe)
+  /// When set, every call goes to this boundary instead (a rigid plane where the
+  /// FE top is): the DEM step without the FE interface, for the difference.
+  std::shared_ptr<gr::Boundary> stand_in;
   double part_seconds = 0.0;  ///< of `seconds`: the slowest part's calls, summed over steps [s]
 
  private:
@@ -366,6 +380,21 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   const auto steps = static_cast<double>(dem_steps);
   const double calls_per_step = static_cast<double>(timed->calls) / steps;
   const double law = contact_law_seconds(engine, fmat, dt);
+  // The FE interface's cost to the DEM step, directly: the same engine with a rigid
+  // plane at the FE top in place of the face set (the bed keeps its support and its
+  // contacts) for as many DEM steps as were timed, its wall time per DEM step against
+  // the coupled one (imbalance between the threads included). The plane's own
+  // contact law and reaction stay in the plane's step, so the difference leaves out
+  // about the contact-law part of the interface.
+  timed->stand_in = std::make_shared<gr::PlaneWall>(
+      "fe top (stand-in)", Eigen::Vector3d(0.0, 0.0, z_top), Eigen::Vector3d::UnitZ(), fmat);
+  for (int k = 0; k < kSubsteps; ++k) dem.advance(dt);  // the plane's contacts come in
+  const auto m0 = Clock::now();
+  const std::int64_t plane_steps = std::max<std::int64_t>(3 * kSubsteps, dem_steps);
+  for (std::int64_t k = 0; k < plane_steps; ++k) dem.advance(dt);
+  const double dem_step_plane =
+      std::chrono::duration<double>(Clock::now() - m0).count() / static_cast<double>(plane_steps);
+  timed->stand_in.reset();
   const double threads = std::max(1, omp_get_max_threads());
   const double dem_step = dem_seconds / steps - calls_per_step * probe.wall;
   const double calls_step = timed->seconds / steps;
@@ -386,6 +415,9 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   state.counters["tangent_per_fe_step"] =
       static_cast<double>(tangent) / static_cast<double>(fe_steps);
   state.counters["interface_share_of_dem_step"] = iface_step / dem_step;
+  state.counters["dem_step_plane_ms"] = 1e3 * dem_step_plane;
+  state.counters["interface_over_plane_ms_per_dem_step"] = 1e3 * (dem_step - dem_step_plane);
+  state.counters["interface_over_plane_share_of_dem_step"] = (dem_step - dem_step_plane) / dem_step;
   state.counters["fe_share_of_coupled_step"] = fe_step / (kSubsteps * dem_step + fe_step);
   // The same from process CPU time (all threads): steadier on a loaded machine.
   const double dem_step_cpu = dem_cpu / steps - calls_per_step * probe.wall;
