@@ -58,7 +58,8 @@ constexpr double kPitch = 0.0198;  // lattice pitch [m]: neighbours overlap by 0
 // side plane x = 0 (touched by spheres of every layer, so by both thread parts: the
 // parts split the spheres by layer) and a rigid box that moves in from x = max.
 // `serial` wraps each wall in SerialOnly.
-Engine make_walled_lattice(bool serial, int threads = 2) {
+Engine make_walled_lattice(bool serial, int threads = 2, bool planes = true,
+                           double pusher_gap = 0.0, double pusher_speed = 0.2) {
   EngineSettings s;
   s.threads = threads;
   s.gravity.setZero();
@@ -82,17 +83,19 @@ Engine make_walled_lattice(bool serial, int threads = 2) {
       }
   const double x_max = kN * kPitch;
   std::vector<std::shared_ptr<Boundary>> walls;
-  walls.push_back(std::make_shared<PlaneWall>("floor", Eigen::Vector3d(0, 0, 0.1 - kR + 5e-5),
-                                              Eigen::Vector3d::UnitZ(), 0));
-  walls.push_back(std::make_shared<PlaneWall>("side", Eigen::Vector3d(5e-5, 0, 0),
-                                              Eigen::Vector3d::UnitX(), 0));
+  if (planes) {
+    walls.push_back(std::make_shared<PlaneWall>("floor", Eigen::Vector3d(0, 0, 0.1 - kR + 5e-5),
+                                                Eigen::Vector3d::UnitZ(), 0));
+    walls.push_back(std::make_shared<PlaneWall>("side", Eigen::Vector3d(5e-5, 0, 0),
+                                                Eigen::Vector3d::UnitX(), 0));
+  }
   TriangleMesh box;
   box.add_box(Eigen::Vector3d(0.0, -0.1, 0.0), Eigen::Vector3d(0.1, 0.5, 0.5));
   auto pusher = std::make_shared<RigidWall>("pusher", box, 0);
-  pusher->set_prescribed_motion([x_max](double time) {
+  pusher->set_prescribed_motion([x0 = x_max + pusher_gap, pusher_speed](double time) {
     RigidPose p;
-    p.velocity = Eigen::Vector3d(-0.2, 0.0, 0.0);
-    p.position = Eigen::Vector3d(x_max - 0.2 * time, 0.0, 0.0);
+    p.velocity = Eigen::Vector3d(-pusher_speed, 0.0, 0.0);
+    p.position = Eigen::Vector3d(x0 - pusher_speed * time, 0.0, 0.0);
     return p;
   });
   walls.push_back(pusher);
@@ -182,6 +185,41 @@ TEST(BoundaryRanges, ContinuationFromASavedStateIsBitIdentical) {
   EXPECT_TRUE(bit_equal(a.sphere_positions(), b.sphere_positions()));
   EXPECT_TRUE(bit_equal(a.clump_velocities(), b.clump_velocities()));
   EXPECT_EQ(a.contacts().size(), b.contacts().size());
+}
+
+// Saved before the first boundary contact: the parts, balanced without boundary
+// contacts, are balanced again at the first pass that has some, in the continuation
+// as in the saving run (the state says they still wait for it).
+TEST(BoundaryRanges, ContinuationSavedBeforeTheFirstBoundaryContactIsBitIdentical) {
+  // The box far away; a floor rising from 1 mm below the bottom layer, whose first
+  // contacts all lie in part 0 (the parts split the spheres by layer), so that the
+  // balance with them moves the cut.
+  auto make = [] {
+    Engine e = make_walled_lattice(false, 2, false, 1.0, 0.0);
+    auto floor = std::make_shared<PlaneWall>("rising floor", Eigen::Vector3d(0, 0, 0.1 - kR - 1e-3),
+                                             Eigen::Vector3d::UnitZ(), 0);
+    floor->set_velocity(Eigen::Vector3d(0.0, 0.0, 10.0));
+    e.add_boundary(floor);
+    return e;
+  };
+  const auto all = [](const Engine& e) { return static_cast<std::int32_t>(e.sphere_count()); };
+  Engine a = make();
+  std::string before;  // the state one step before the first boundary contact
+  for (int k = 0; k < 1000 && boundary_contacts(a, 1, 0, all(a)) == 0; ++k) {
+    std::stringstream state;
+    a.save(state);
+    before = state.str();
+    a.step(1);
+  }
+  ASSERT_GT(boundary_contacts(a, 1, 0, all(a)), 0u);
+  ASSERT_FALSE(before.empty());
+  a.step(300);
+  Engine b = make();
+  std::istringstream in(before);
+  b.load(in);
+  b.step(301);
+  EXPECT_TRUE(bit_equal(a.sphere_positions(), b.sphere_positions()));
+  EXPECT_TRUE(bit_equal(a.clump_velocities(), b.clump_velocities()));
 }
 
 namespace {

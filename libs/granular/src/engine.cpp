@@ -1450,6 +1450,7 @@ void Engine::save(std::ostream& out) const {
   write_vec(out, m.entry_force);
   write_vec(out, m.touching);
   write_vec(out, m.part);
+  write_pod(out, static_cast<std::uint8_t>(m.parts_without_boundaries));
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     const auto& bs = m.bstate[b];
     // The last pass's contacts of all parts in part order (sorted by key), as one list.
@@ -1530,7 +1531,11 @@ void Engine::load(std::istream& in) {
   read_vec_expect(in, m.entry_force, ent.size(), "contact forces");
   read_vec_expect(in, m.touching, ent.size(), "contact flags");
   std::vector<std::int64_t> parts;  // v1 states have none: parts from the cost model
-  if (!v1) read_vec(in, parts, "force-pass parts");
+  std::uint8_t parts_without_boundaries = 0;
+  if (!v1) {
+    read_vec(in, parts, "force-pass parts");
+    read_pod(in, parts_without_boundaries);
+  }
   m.nlist.assign(std::move(off), std::move(ent), std::move(bp), builds, skin, settings_.periodic);
   // A fresh epoch: boundaries must not keep candidate lists of the state before load().
   m.epoch = next_epoch();
@@ -1558,6 +1563,9 @@ void Engine::load(std::istream& in) {
     throw std::runtime_error("Engine::load: truncated state (no end marker)");
   // After the boundary states: a state without parts weighs the loaded contacts.
   compute_pair_geometry(v1 ? nullptr : &parts);
+  // Whether the saved parts still wait for their first boundary contacts (else a
+  // continuation would balance them at another step than the saving run).
+  if (!v1) m.parts_without_boundaries = parts_without_boundaries != 0;
 }
 
 }  // namespace trackbed::granular
