@@ -114,6 +114,7 @@ class TimedBoundary final : public gr::Boundary {
   // the engine's force region with the steady clock only (a CPU-clock read is a
   // system call), per part; each step adds the slowest part's time to the wall
   // figure (the parts run at once) and all parts' time to the CPU figure.
+  [[nodiscard]] double contact_cost() const override { return inner_->contact_cost(); }
   [[nodiscard]] bool finds_contacts_by_range() const override {
     return inner_->finds_contacts_by_range();
   }
