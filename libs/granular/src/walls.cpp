@@ -45,6 +45,26 @@ void WallReaction::finish() {
   }
 }
 
+// ---------------------------------------------------------------- Wall
+
+void Wall::find_contacts(const SphereView& spheres, double range,
+                         std::vector<BoundaryContact>& out) {
+  prepare_contacts(spheres, range, 1);
+  find_contacts_in(spheres, range, 0, 0, static_cast<std::int32_t>(spheres.position.size()), out);
+}
+
+void Wall::apply_contact_forces(std::span<const BoundaryContact> contacts,
+                                std::span<const Eigen::Vector3d> force) {
+  reaction_.add(contacts, force);
+}
+
+void Wall::apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
+                                   std::span<const Eigen::Vector3d> force) {
+  reaction_.add_part(part, contacts, force);
+}
+
+void Wall::finish_contact_forces() { reaction_.finish(); }
+
 // ---------------------------------------------------------------- PlaneWall
 
 PlaneWall::PlaneWall(std::string name, const Eigen::Vector3d& point, const Eigen::Vector3d& normal,
@@ -107,24 +127,6 @@ void PlaneWall::find_contacts_in(const SphereView& spheres, double range, int /*
        it != candidates_.end() && *it < last; ++it)
     test(*it);
 }
-
-void PlaneWall::find_contacts(const SphereView& spheres, double range,
-                              std::vector<BoundaryContact>& out) {
-  prepare_contacts(spheres, range, 1);
-  find_contacts_in(spheres, range, 0, 0, static_cast<std::int32_t>(spheres.position.size()), out);
-}
-
-void PlaneWall::apply_contact_forces(std::span<const BoundaryContact> contacts,
-                                     std::span<const Eigen::Vector3d> force) {
-  reaction_.add(contacts, force);
-}
-
-void PlaneWall::apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
-                                        std::span<const Eigen::Vector3d> force) {
-  reaction_.add_part(part, contacts, force);
-}
-
-void PlaneWall::finish_contact_forces() { reaction_.finish(); }
 
 void PlaneWall::end_step(double /*time*/, double /*dt*/) {}
 
@@ -511,24 +513,6 @@ void RigidWall::find_contacts_in(const SphereView& spheres, double range, int /*
        it != candidates_.end() && *it < last; ++it)
     sphere(*it);
 }
-
-void RigidWall::find_contacts(const SphereView& spheres, double range,
-                              std::vector<BoundaryContact>& out) {
-  prepare_contacts(spheres, range, 1);
-  find_contacts_in(spheres, range, 0, 0, static_cast<std::int32_t>(spheres.position.size()), out);
-}
-
-void RigidWall::apply_contact_forces(std::span<const BoundaryContact> contacts,
-                                     std::span<const Eigen::Vector3d> force) {
-  reaction_.add(contacts, force);
-}
-
-void RigidWall::apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
-                                        std::span<const Eigen::Vector3d> force) {
-  reaction_.add_part(part, contacts, force);
-}
-
-void RigidWall::finish_contact_forces() { reaction_.finish(); }
 
 void RigidWall::end_step(double time, double dt) {
   if (motion_ != Motion::Free) return;

@@ -47,8 +47,28 @@ class WallReaction {
   std::vector<Part> parts_;
 };
 
+/// What PlaneWall and RigidWall share: the narrow phase by sphere range
+/// (find_contacts is prepare_contacts plus find_contacts_in over all spheres) and
+/// the reaction summed per thread part.
+class Wall : public Boundary {
+ public:
+  void find_contacts(const SphereView& spheres, double range,
+                     std::vector<BoundaryContact>& out) final;
+  [[nodiscard]] bool finds_contacts_by_range() const final { return true; }
+  void apply_contact_forces(std::span<const BoundaryContact> contacts,
+                            std::span<const Eigen::Vector3d> force) final;
+  void apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
+                               std::span<const Eigen::Vector3d> force) final;
+  void finish_contact_forces() final;
+  [[nodiscard]] Eigen::Vector3d force() const final { return reaction_.force; }
+  [[nodiscard]] Eigen::Vector3d moment() const final { return reaction_.moment; }
+
+ protected:
+  WallReaction reaction_;  ///< this step's reaction (cleared by begin_step)
+};
+
 /// An infinite plane, optionally translating at a constant velocity.
-class PlaneWall final : public Boundary {
+class PlaneWall final : public Wall {
  public:
   /// Plane through `point` [m] with unit `normal` (towards the spheres' side) made of
   /// material `material`; throws std::invalid_argument for a zero normal.
@@ -64,26 +84,15 @@ class PlaneWall final : public Boundary {
   [[nodiscard]] std::string name() const override { return name_; }
   [[nodiscard]] int material() const override { return material_; }
   void begin_step(double time, double dt) override;
-  void find_contacts(const SphereView& spheres, double range,
-                     std::vector<BoundaryContact>& out) override;
-  [[nodiscard]] bool finds_contacts_by_range() const override { return true; }
   void prepare_contacts(const SphereView& spheres, double range, int parts) override;
   void find_contacts_in(const SphereView& spheres, double range, int part, std::int32_t first,
                         std::int32_t last, std::vector<BoundaryContact>& out) override;
-  void apply_contact_forces(std::span<const BoundaryContact> contacts,
-                            std::span<const Eigen::Vector3d> force) override;
-  void apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
-                               std::span<const Eigen::Vector3d> force) override;
-  void finish_contact_forces() override;
   void end_step(double time, double dt) override;
-  [[nodiscard]] Eigen::Vector3d force() const override { return reaction_.force; }
-  [[nodiscard]] Eigen::Vector3d moment() const override { return reaction_.moment; }
 
  private:
   std::string name_;
   Eigen::Vector3d point0_, point_, normal_, velocity_ = Eigen::Vector3d::Zero();
   int material_;
-  WallReaction reaction_;
   std::int64_t epoch_ = 0;                // epoch of the candidate list
   std::vector<std::int32_t> candidates_;  // spheres within range + skin at the epoch's start
   bool scan_all_ = true;                  // this step tests every sphere (moving plane)
@@ -118,7 +127,7 @@ struct RigidPose {
 /// the contact forces, gravity and an applied load (velocity Verlet: drift in
 /// begin_step, kick in end_step). Flat coplanar triangles form one facet, so a
 /// sphere crossing triangle edges of a flat face keeps one contact and its history.
-class RigidWall final : public Boundary {
+class RigidWall final : public Wall {
  public:
   /// How the body moves.
   enum class Motion { Fixed, Prescribed, Free };
@@ -150,20 +159,10 @@ class RigidWall final : public Boundary {
   [[nodiscard]] std::string name() const override { return name_; }
   [[nodiscard]] int material() const override { return material_; }
   void begin_step(double time, double dt) override;
-  void find_contacts(const SphereView& spheres, double range,
-                     std::vector<BoundaryContact>& out) override;
-  [[nodiscard]] bool finds_contacts_by_range() const override { return true; }
   void prepare_contacts(const SphereView& spheres, double range, int parts) override;
   void find_contacts_in(const SphereView& spheres, double range, int part, std::int32_t first,
                         std::int32_t last, std::vector<BoundaryContact>& out) override;
-  void apply_contact_forces(std::span<const BoundaryContact> contacts,
-                            std::span<const Eigen::Vector3d> force) override;
-  void apply_contact_forces_in(int part, std::span<const BoundaryContact> contacts,
-                               std::span<const Eigen::Vector3d> force) override;
-  void finish_contact_forces() override;
   void end_step(double time, double dt) override;
-  [[nodiscard]] Eigen::Vector3d force() const override { return reaction_.force; }
-  [[nodiscard]] Eigen::Vector3d moment() const override { return reaction_.moment; }
   void save_state(std::ostream& out) const override;
   void load_state(std::istream& in) override;
 
@@ -190,10 +189,9 @@ class RigidWall final : public Boundary {
   std::vector<Eigen::Vector3d> world_vertices_;
   std::vector<Eigen::Vector3d> world_normals_;  // per triangle
   Eigen::Vector3d box_lower_, box_upper_;       // world AABB of the mesh
-  WallReaction reaction_;
-  std::int64_t epoch_ = 0;                // epoch of the candidate list (fixed bodies only)
-  std::vector<std::int32_t> candidates_;  // spheres near the AABB at the epoch's start
-  bool scan_all_ = true;                  // this step tests every sphere (moving body)
+  std::int64_t epoch_ = 0;                      // epoch of the candidate list (fixed bodies only)
+  std::vector<std::int32_t> candidates_;        // spheres near the AABB at the epoch's start
+  bool scan_all_ = true;                        // this step tests every sphere (moving body)
 };
 
 }  // namespace trackbed::granular
