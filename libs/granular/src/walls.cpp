@@ -86,19 +86,10 @@ void PlaneWall::prepare_contacts(const SphereView& spheres, double range, int pa
   reaction_.set_parts(parts);
   // A plane that did not move keeps, for the neighbour epoch, the spheres that can
   // reach it before the epoch ends; a moving one tests every sphere.
-  scan_all_ = !(velocity_.squaredNorm() == 0.0 && spheres.epoch != 0);
-  if (scan_all_) {
-    epoch_ = 0;
-    return;
-  }
-  if (spheres.epoch == epoch_) return;
-  epoch_ = spheres.epoch;
-  candidates_.clear();
-  const auto n = static_cast<std::int32_t>(spheres.position.size());
   const double reach = std::max(range, 0.0) + spheres.skin;
-  for (std::int32_t i = 0; i < n; ++i)
-    if ((spheres.position[i] - point_).dot(normal_) - spheres.radius[i] < reach)
-      candidates_.push_back(i);
+  refresh_candidates(spheres, velocity_.squaredNorm() == 0.0, [&](std::int32_t i) {
+    return (spheres.position[i] - point_).dot(normal_) - spheres.radius[i] < reach;
+  });
 }
 
 void PlaneWall::find_contacts_in(const SphereView& spheres, double range, int /*part*/,
@@ -119,13 +110,7 @@ void PlaneWall::find_contacts_in(const SphereView& spheres, double range, int /*
       out.push_back(c);
     }
   };
-  if (scan_all_) {
-    for (std::int32_t i = first; i < last; ++i) test(i);
-    return;
-  }
-  for (auto it = std::lower_bound(candidates_.begin(), candidates_.end(), first);
-       it != candidates_.end() && *it < last; ++it)
-    test(*it);
+  for_each_candidate(first, last, test);
 }
 
 void PlaneWall::end_step(double /*time*/, double /*dt*/) {}
@@ -414,17 +399,9 @@ void RigidWall::prepare_contacts(const SphereView& spheres, double range, int pa
   reaction_.set_parts(parts);
   // A fixed body keeps, for the neighbour epoch, the spheres within range + skin
   // of its box; a moving one tests every sphere against its box at every step.
-  scan_all_ = !(motion_ == Motion::Fixed && spheres.epoch != 0);
-  if (scan_all_) {
-    epoch_ = 0;
-    return;
-  }
-  if (spheres.epoch == epoch_) return;
-  epoch_ = spheres.epoch;
-  candidates_.clear();
-  const auto n = static_cast<std::int32_t>(spheres.position.size());
-  for (std::int32_t i = 0; i < n; ++i)
-    if (near_box(spheres, i, std::max(range, 0.0) + spheres.skin)) candidates_.push_back(i);
+  refresh_candidates(spheres, motion_ == Motion::Fixed, [&](std::int32_t i) {
+    return near_box(spheres, i, std::max(range, 0.0) + spheres.skin);
+  });
 }
 
 void RigidWall::find_contacts_in(const SphereView& spheres, double range, int /*part*/,
@@ -505,13 +482,7 @@ void RigidWall::find_contacts_in(const SphereView& spheres, double range, int /*
         out.begin() + static_cast<std::ptrdiff_t>(first_out), out.end(),
         [](const BoundaryContact& a, const BoundaryContact& b) { return a.feature < b.feature; });
   };
-  if (scan_all_) {
-    for (std::int32_t i = first; i < last; ++i) sphere(i);
-    return;
-  }
-  for (auto it = std::lower_bound(candidates_.begin(), candidates_.end(), first);
-       it != candidates_.end() && *it < last; ++it)
-    sphere(*it);
+  for_each_candidate(first, last, sphere);
 }
 
 void RigidWall::end_step(double time, double dt) {

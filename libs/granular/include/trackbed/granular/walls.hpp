@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <array>
 #include <functional>
 #include <string>
@@ -64,7 +65,42 @@ class Wall : public Boundary {
   [[nodiscard]] Eigen::Vector3d moment() const final { return reaction_.moment; }
 
  protected:
+  /// Serial, once per step (prepare_contacts): a wall that did not move (`still`,
+  /// and a known neighbour epoch) keeps for the epoch the spheres i for which
+  /// near(i) held at the epoch's start as its only candidates; a moving one tests
+  /// every sphere.
+  template <class Near>
+  void refresh_candidates(const SphereView& spheres, bool still, Near&& near) {
+    scan_all_ = !(still && spheres.epoch != 0);
+    if (scan_all_) {
+      epoch_ = 0;
+      return;
+    }
+    if (spheres.epoch == epoch_) return;
+    epoch_ = spheres.epoch;
+    candidates_.clear();
+    const auto n = static_cast<std::int32_t>(spheres.position.size());
+    for (std::int32_t i = 0; i < n; ++i)
+      if (near(i)) candidates_.push_back(i);
+  }
+  /// Calls f(i) for this step's candidates i in [first, last), ascending.
+  template <class F>
+  void for_each_candidate(std::int32_t first, std::int32_t last, F&& f) const {
+    if (scan_all_) {
+      for (std::int32_t i = first; i < last; ++i) f(i);
+      return;
+    }
+    for (auto it = std::lower_bound(candidates_.begin(), candidates_.end(), first);
+         it != candidates_.end() && *it < last; ++it)
+      f(*it);
+  }
+
   WallReaction reaction_;  ///< this step's reaction (cleared by begin_step)
+
+ private:
+  std::int64_t epoch_ = 0;                // epoch of the candidate list
+  std::vector<std::int32_t> candidates_;  // the spheres near the wall at the epoch's start
+  bool scan_all_ = true;                  // this step tests every sphere (a moving wall)
 };
 
 /// An infinite plane, optionally translating at a constant velocity.
@@ -93,9 +129,6 @@ class PlaneWall final : public Wall {
   std::string name_;
   Eigen::Vector3d point0_, point_, normal_, velocity_ = Eigen::Vector3d::Zero();
   int material_;
-  std::int64_t epoch_ = 0;                // epoch of the candidate list
-  std::vector<std::int32_t> candidates_;  // spheres within range + skin at the epoch's start
-  bool scan_all_ = true;                  // this step tests every sphere (moving plane)
 };
 
 /// A triangle surface: vertices and counter-clockwise triangles (outward normal by
@@ -189,9 +222,6 @@ class RigidWall final : public Wall {
   std::vector<Eigen::Vector3d> world_vertices_;
   std::vector<Eigen::Vector3d> world_normals_;  // per triangle
   Eigen::Vector3d box_lower_, box_upper_;       // world AABB of the mesh
-  std::int64_t epoch_ = 0;                      // epoch of the candidate list (fixed bodies only)
-  std::vector<std::int32_t> candidates_;        // spheres near the AABB at the epoch's start
-  bool scan_all_ = true;                        // this step tests every sphere (moving body)
 };
 
 }  // namespace trackbed::granular
