@@ -14,8 +14,10 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "trackbed/granular/engine.hpp"
+#include "trackbed/granular/spatial_order.hpp"
 #include "trackbed/granular/walls.hpp"
 
 using namespace trackbed::granular;
@@ -153,6 +155,8 @@ Engine build_pack(bool clumps, int threads) {
   const double x0 = 0.5 * (kBoxX - (ps.nx - 1) * pitch_x),
                y0 = 0.5 * (kBoxY - (ps.ny - 1) * pitch_y);
   const double z0 = clumps ? gap : kRadius + 0.001;
+  std::vector<ClumpInit> inits;
+  std::vector<Eigen::Vector3d> centres;
   for (int k = 0; k < ps.nz; ++k)
     for (int j = 0; j < ps.ny; ++j)
       for (int i = 0; i < ps.nx; ++i) {
@@ -162,8 +166,15 @@ Engine build_pack(bool clumps, int threads) {
         init.velocity = 0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng));
         if (clumps)
           init.orientation = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized();
-        eng.add_clump(tpl, init);
+        inits.push_back(init);
+        centres.push_back(init.position);
       }
+  // Numbered along the box's long axis (y), as spatial_order() recommends: the cut
+  // between the threads' index ranges is then a cross-section of the pack, not a
+  // layer (the layer-by-layer numbering above gave 1.61x from 1 to 2 threads for the
+  // clumps, this one 1.81x; docs/notes/dem.md, session 6).
+  for (const std::int32_t c : spatial_order(centres, clumps ? pitch_y : kPitch))
+    eng.add_clump(tpl, inits[static_cast<std::size_t>(c)]);
   add_box(eng);
   return eng;
 }
@@ -177,7 +188,7 @@ const std::string& settled_state(bool clumps) {
   const PackSize ps = clumps ? clump_pack_size() : sphere_pack_size();
   std::string file;
   if (const char* dir = std::getenv("TRACKBED_BENCH_STATE_DIR"); dir != nullptr && !smoke())
-    file = std::string(dir) + "/dem_settled_v2_" + (clumps ? "clumps_" : "spheres_") +
+    file = std::string(dir) + "/dem_settled_v3_" + (clumps ? "clumps_" : "spheres_") +
            std::to_string(ps.settle) + ".bin";
   if (!file.empty()) {
     std::ifstream in(file, std::ios::binary);

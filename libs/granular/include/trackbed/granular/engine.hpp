@@ -107,6 +107,11 @@ class Engine {
   /// Adds a clump template (validated; its materials must exist); returns its index.
   int add_template(const ClumpTemplate& clump_template);
   /// Adds a clump of template `template_id`; returns its index.
+  ///
+  /// Clump indices are also the memory order, and the force pass is split between the
+  /// threads by contiguous index ranges: clumps added in a spatial order (see
+  /// spatial_order(), along the pack's longest axis) scale better with threads than
+  /// clumps added layer by layer (the cut between the threads is then a whole layer).
   int add_clump(int template_id, const ClumpInit& init);
   /// Adds a boundary (its material must exist); returns its index.
   int add_boundary(std::shared_ptr<Boundary> boundary);
