@@ -11,7 +11,6 @@
 #include <stdexcept>
 
 #include "trackbed/granular/engine.hpp"
-#include "trackbed/granular/spatial_order.hpp"
 #include "trackbed/granular/walls.hpp"
 
 namespace trackbed::granular {
@@ -465,18 +464,6 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     top = std::max(top, z + hi.z());
   }
 
-  // Numbered along the bed's longest axis (spatial_order), not in pour order (layer by
-  // layer): the engine's thread parts are index ranges, cut then across the bed.
-  {
-    std::vector<Eigen::Vector3d> centres;
-    centres.reserve(poured.size());
-    for (const auto& c : poured) centres.push_back(c.position);
-    std::vector<PackedClump> ordered;
-    ordered.reserve(poured.size());
-    for (const std::int32_t k : spatial_order(centres, mean_diameter))
-      ordered.push_back(poured[static_cast<std::size_t>(k)]);
-    poured.swap(ordered);
-  }
   double total_mass = 0.0;
   for (const auto& c : poured) total_mass += pack.templates[c.template_id].mass;
   BallastPackReport& rep = pack.report;
