@@ -72,7 +72,8 @@ TEST(SpatialOrder, PointsOfOneCellKeepTheirInputOrder) {
   const Lattice l = layer_lattice(3, true);
   const auto order = spatial_order(l.points, 1.0);
   std::size_t first_upper = 0;
-  while (first_upper < order.size() && l.points[static_cast<std::size_t>(order[first_upper])].y() < 1.0)
+  while (first_upper < order.size() &&
+         l.points[static_cast<std::size_t>(order[first_upper])].y() < 1.0)
     ++first_upper;
   EXPECT_GT(first_upper, 0u);
   for (std::size_t n = first_upper; n < order.size(); ++n)

@@ -31,16 +31,16 @@ std::vector<std::int32_t> spatial_order(std::span<const Eigen::Vector3d> points,
   const Eigen::Vector3d extent = hi - lo;
   // Axes by decreasing extent (stable: equal extents keep x, y, z order).
   std::array<int, 3> axis{0, 1, 2};
-  std::stable_sort(axis.begin(), axis.end(),
-                   [&](int a, int b) { return extent[a] > extent[b]; });
+  std::stable_sort(axis.begin(), axis.end(), [&](int a, int b) { return extent[a] > extent[b]; });
   if (extent.maxCoeff() / cell >= static_cast<double>(std::numeric_limits<std::int32_t>::max()))
     throw std::invalid_argument(fmt::format(
         "spatial_order: cell = {} m is too small for an extent of {} m", cell, extent.maxCoeff()));
   std::vector<std::array<std::int32_t, 3>> key(n);
   for (std::size_t k = 0; k < n; ++k)
     for (int a = 0; a < 3; ++a)
-      key[k][static_cast<std::size_t>(a)] = static_cast<std::int32_t>(
-          std::floor((points[k][axis[static_cast<std::size_t>(a)]] - lo[axis[static_cast<std::size_t>(a)]]) / cell));
+      key[k][static_cast<std::size_t>(a)] = static_cast<std::int32_t>(std::floor(
+          (points[k][axis[static_cast<std::size_t>(a)]] - lo[axis[static_cast<std::size_t>(a)]]) /
+          cell));
   std::stable_sort(order.begin(), order.end(), [&](std::int32_t a, std::int32_t b) {
     return key[static_cast<std::size_t>(a)] < key[static_cast<std::size_t>(b)];
   });
