@@ -3,6 +3,7 @@
 // factorisation + solve, one linear Newmark step with the reused factorisation,
 // one plastic (Drucker–Prager) Newmark step with full Newton.
 // TRACKBED_BENCH_SMOKE=1 shrinks every problem to a few elements.
+#include "trackbed/continuum/componentwise_factorization.hpp"
 #include "trackbed/continuum/mesh_generator.hpp"
 #include "trackbed/continuum/model.hpp"
 #include "trackbed/continuum/newmark.hpp"
@@ -132,6 +133,35 @@ void FemSolveReference(benchmark::State& state) {
   state.counters["two_way"] = two_way && factor.two_way_solve();
 }
 BENCHMARK(FemSolveReference)->Arg(0)->Arg(1)->ArgName("two_way")->Unit(benchmark::kMillisecond);
+
+/// One solve with the reference model's consistent mass matrix, as a HeldConstant
+/// Newmark step does every step: arg 0 = the whole matrix's factor, 1 = the three
+/// component factors of m (x) I_3 (ComponentwiseFactorization).
+void FemMassSolveReference(benchmark::State& state) {
+  tc::Model model = reference_model(false);
+  const tc::SparseMatrix& m = model.mass();
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
+  model.add_gravity({0, 0, -9.81}, f);
+  tc::SparseFactorization whole;
+  tc::ComponentwiseFactorization parts;
+  const bool by_component = state.range(0) != 0;
+  if (by_component) {
+    if (!parts.factorize(m, model.constrained())) state.SkipWithError("M is not m (x) I_3");
+  } else {
+    whole.factorize(m, model.constrained(), true);
+  }
+  for (auto _ : state) {
+    Eigen::VectorXd x = by_component ? parts.solve(f) : whole.solve(f);
+    benchmark::DoNotOptimize(x.data());
+  }
+  set_counters(state, model);
+  state.counters["nnz_L"] = by_component ? parts.factor_nonzeros() : whole.factor_nonzeros();
+}
+BENCHMARK(FemMassSolveReference)
+    ->Arg(0)
+    ->Arg(1)
+    ->ArgName("componentwise")
+    ->Unit(benchmark::kMillisecond);
 
 /// Symbolic analysis + numeric factorisation of the free-DOF block (what a
 /// linear static solve pays once); arg = FillOrdering (0 automatic, 1 AMD,

@@ -146,6 +146,7 @@ void Newmark::initialize(double t0, const Eigen::VectorXd& u0, const Eigen::Vect
   damping_times(state_.v, cv);
   state_.extra_applied = extra_;
   mass_factor_ = SparseFactorization();  // the constraints may have changed
+  mass_components_ = ComponentwiseFactorization();
   Eigen::VectorXd rhs = state_.f_ext + extra_ - cv - state_.f_int;
   zero_constrained(rhs, c);
   state_.a = Eigen::VectorXd::Zero(n);
@@ -210,16 +211,19 @@ StepReport Newmark::step(double dt) {
     Eigen::VectorXd jump = extra_ - state_.extra_applied;
     zero_constrained(jump, c);
     if (jump.cwiseAbs().maxCoeff() > 0.0) {
-      if (!mass_factor_.ready()) {
+      if (!mass_factor_.ready() && !mass_components_.ready()) {
         try {
-          mass_factor_.factorize(model_.mass(), c, true);
+          // The assembled consistent mass is m (x) I_3: three scalar factors.
+          if (!mass_components_.factorize(model_.mass(), c))
+            mass_factor_.factorize(model_.mass(), c, true);
         } catch (const std::runtime_error&) {
           throw std::runtime_error(
               "Newmark::step: the mass matrix is singular (a region with zero density?); "
               "ExtraForceSampling::HeldConstant needs a positive definite mass");
         }
       }
-      state_.a += mass_factor_.solve(jump);
+      state_.a +=
+          mass_components_.ready() ? mass_components_.solve(jump) : mass_factor_.solve(jump);
     }
     state_.extra_applied = extra_;
   }

@@ -15,6 +15,7 @@
 ///   v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1}).
 /// am = af = 0 is the classical Newmark method.
 
+#include "trackbed/continuum/componentwise_factorization.hpp"
 #include "trackbed/continuum/model.hpp"
 #include "trackbed/continuum/sparse_factorization.hpp"
 #include "trackbed/continuum/static_solver.hpp"
@@ -175,6 +176,8 @@ class Newmark {
   SparseFactorization factor_;
   SparseFactorization tangent_factor_;  ///< modified Newton after a switch to the tangent
   SparseFactorization mass_factor_;     ///< M (free DOFs), for HeldConstant extra forces
+  /// The same by component where M = m (x) I_3 (a third of the bytes per solve).
+  ComponentwiseFactorization mass_components_;
   /// Parallel products with M, K_0 and the linear blocks' K (bound on first use).
   mutable SymmetricProduct mass_product_, stiffness_product_, linear_product_;
   /// `p` bound to `a` (rebound if it holds another matrix).
