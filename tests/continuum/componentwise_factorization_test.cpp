@@ -4,7 +4,6 @@
 
 #include "random_vector.hpp"
 #include "trackbed/continuum/componentwise_factorization.hpp"
-#include "trackbed/continuum/mesh_generator.hpp"
 #include "trackbed/continuum/model.hpp"
 #include "trackbed/continuum/sparse_factorization.hpp"
 
@@ -15,25 +14,8 @@
 
 namespace tc = trackbed::continuum;
 
-namespace {
-
-tc::Model reference_model() {
-  tc::Model model(tc::make_track_substructure_mesh(),
-                  {tc::Region{tc::LinearElastic{300e6, 0.3}, 27e3 / 9.81},
-                   tc::Region{tc::LinearElastic{25e6, 0.3}, 20e3 / 9.81}});
-  // Different constraints per component (rollers), so the three free sets differ.
-  model.fix_node_set("x_min", {true, false, false});
-  model.fix_node_set("x_max", {true, false, false});
-  model.fix_node_set("y_min", {false, true, false});
-  model.fix_node_set("y_max", {false, true, false});
-  model.fix_node_set("bottom", {false, false, true});
-  return model;
-}
-
-}  // namespace
-
 TEST(ComponentwiseFactorization, MassSolveEqualsTheWholeFactorisation) {
-  tc::Model model = reference_model();
+  tc::Model model = tc::testing::linear_reference_model();
   const tc::SparseMatrix& m = model.mass();
   tc::ComponentwiseFactorization cf;
   ASSERT_TRUE(cf.factorize(m, model.constrained()));

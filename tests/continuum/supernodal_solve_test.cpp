@@ -106,14 +106,7 @@ double compare(tc::Model& model, const char* name, bool expect_two_way) {
 }  // namespace
 
 TEST(SupernodalSolve, ReferenceMeshEqualsCholmodSolve) {
-  tc::Model model(tc::make_track_substructure_mesh(),
-                  {tc::Region{tc::LinearElastic{300e6, 0.3}, 27e3 / 9.81},
-                   tc::Region{tc::LinearElastic{25e6, 0.3}, 20e3 / 9.81}});
-  model.fix_node_set("x_min", {true, false, false});
-  model.fix_node_set("x_max", {true, false, false});
-  model.fix_node_set("y_min", {false, true, false});
-  model.fix_node_set("y_max", {false, true, false});
-  model.fix_node_set("bottom", {false, false, true});
+  tc::Model model = tc::testing::linear_reference_model();
   compare(model, "reference mesh", true);
 }
 
