@@ -1,5 +1,5 @@
 // ComponentwiseFactorization: the consistent mass m (x) I_3 solved as three scalar
-// systems equals the factorisation of the whole matrix, with a third of the factor.
+// systems equals the factorisation of the whole matrix, with under half the factor.
 #include "fem_box_mesh.hpp"
 
 #include "random_vector.hpp"
@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
@@ -42,7 +43,7 @@ TEST(ComponentwiseFactorization, MassSolveEqualsTheWholeFactorisation) {
   for (std::size_t i = 0; i < model.constrained().size(); ++i)
     if (model.constrained()[i]) r[static_cast<Eigen::Index>(i)] = 0.0;
   EXPECT_LT(r.norm(), 1e-12 * b.norm());
-  // A third of the factor (each component's is the node graph's).
+  // Under half the factor entries (each component's is the node graph's).
   EXPECT_LT(cf.factor_nonzeros(), 0.5 * whole.factor_nonzeros());
   std::printf("factor nonzeros: whole %.3g, three components %.3g\n", whole.factor_nonzeros(),
               cf.factor_nonzeros());

@@ -23,7 +23,6 @@ bool ComponentwiseFactorization::factorize(const SparseMatrix& a,
   const int* inner = a.innerIndexPtr();
   const double* val = a.valuePtr();
   nodes_.resize(nn, nn);
-  nodes_.resizeNonZeros(0);
   std::vector<Eigen::Triplet<double, int>> t;
   t.reserve(static_cast<std::size_t>(a.nonZeros() / 9));
   for (Eigen::Index n = 0; n < nn; ++n)

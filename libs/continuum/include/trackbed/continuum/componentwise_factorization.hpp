@@ -4,9 +4,9 @@
 /// component, every 3x3 node block a multiple of the identity): the consistent mass
 /// matrix of the hex20 model (DESIGN.md §4). Such a matrix decouples by component, so
 /// on the free DOFs A x = b is three scalar systems m_c x_c = b_c, one per component c
-/// on the nodes whose c-DOF is free. Their Cholesky factors hold about a third of the
-/// bytes of the factor of A itself (each is the node graph's factor, A's is about nine
-/// times that), and so does each solve.
+/// on the nodes whose c-DOF is free. Their Cholesky factors together hold fewer than
+/// half the entries of A's own factor, and each solve streams as much less (reference
+/// mesh: 3.19M against 7.10M nonzeros, solve 2x faster; docs/notes/fem.md).
 
 #include "trackbed/continuum/sparse_factorization.hpp"
 

@@ -176,7 +176,7 @@ class Newmark {
   SparseFactorization factor_;
   SparseFactorization tangent_factor_;  ///< modified Newton after a switch to the tangent
   SparseFactorization mass_factor_;     ///< M (free DOFs), for HeldConstant extra forces
-  /// The same by component where M = m (x) I_3 (a third of the bytes per solve).
+  /// The same by component where M = m (x) I_3 (under half the bytes per solve).
   ComponentwiseFactorization mass_components_;
   /// Parallel products with M, K_0 and the linear blocks' K (bound on first use).
   mutable SymmetricProduct mass_product_, stiffness_product_, linear_product_;
