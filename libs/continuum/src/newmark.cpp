@@ -238,7 +238,13 @@ StepReport Newmark::step(double dt) {
   if (modified && factor_dt_ != dt) {
     SparseMatrix j;
     combine(m, cm, k0, ck0 + (1.0 - af), j);
-    factor_.factorize(j, c, true);
+    if (options_.mirror_symmetry && !mirror_searched_) {
+      mirror_planes_ = find_mirror_planes(model_.mesh());
+      mirror_searched_ = true;
+    }
+    mirror_used_ = options_.mirror_symmetry && !mirror_planes_.empty() &&
+                   mirror_factor_.factorize(j, c, mirror_planes_);
+    if (!mirror_used_) factor_.factorize(j, c, true);
     factor_dt_ = dt;
   }
   SparseMatrix kt, j;
@@ -341,10 +347,15 @@ StepReport Newmark::step(double dt) {
       } else {
         factor_.factorize(j, c, model_.symmetric());
         factor_dt_ = -1.0;  // the reused factor is gone
+        mirror_used_ = false;
       }
       ++rep.tangent_iterations;
     }
-    Eigen::VectorXd du = solver->solve(r);
+    // The reused factor may be held by symmetry blocks.
+    auto solve = [&](const Eigen::VectorXd& rhs) {
+      return solver == &factor_ && mirror_used_ ? mirror_factor_.solve(rhs) : solver->solve(rhs);
+    };
+    Eigen::VectorXd du = solve(r);
     if (broyden && !tangent) {
       // du = -B0^-1 F (F = -r); the inverse of the Broyden-updated matrix
       // applied to F through the stored steps.
@@ -360,7 +371,7 @@ StepReport Newmark::step(double dt) {
         if (std::abs(denom) > 1e-8) {
           du /= denom;
         } else {  // degenerate update: restart from the plain direction
-          du = solver->solve(r);
+          du = solve(r);
           steps.clear();
           step_norms2.clear();
         }

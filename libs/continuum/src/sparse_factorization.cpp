@@ -43,12 +43,16 @@ constexpr Eigen::Index kSerialBlasBelow = 200000;
 /// clear loops ask for a fixed num_threads(4) (CHOLMOD_OMP_NUM_THREADS) that
 /// omp_set_num_threads cannot lower. On 2 cores those 4-thread regions cost a
 /// quarter of the reference factorisation in futex wake-ups (perf, 1 thread).
+/// Inactive inside a parallel region (SymmetryAdaptedFactorization solves its
+/// blocks concurrently): max-active-levels is one process-wide setting that two
+/// threads would save and restore out of order, and nested regions are inactive
+/// there under the default max-active-levels of 1 anyway.
 class SerialBlasScope {
  public:
   explicit SerialBlasScope(Eigen::Index n)
       : saved_threads_(omp_get_max_threads()),
         saved_levels_(omp_get_max_active_levels()),
-        active_(n < kSerialBlasBelow) {
+        active_(n < kSerialBlasBelow && !omp_in_parallel()) {
     if (active_) {
       omp_set_num_threads(1);
       omp_set_max_active_levels(0);

@@ -16,10 +16,12 @@
 /// am = af = 0 is the classical Newmark method.
 
 #include "trackbed/continuum/componentwise_factorization.hpp"
+#include "trackbed/continuum/mirror_symmetry.hpp"
 #include "trackbed/continuum/model.hpp"
 #include "trackbed/continuum/sparse_factorization.hpp"
 #include "trackbed/continuum/static_solver.hpp"
 #include "trackbed/continuum/symmetric_product.hpp"
+#include "trackbed/continuum/symmetry_adapted_factorization.hpp"
 
 #include <functional>
 #include <iosfwd>
@@ -84,6 +86,13 @@ struct DynamicOptions {
   bool split_linear = true;
   /// How set_extra_force() forces enter a step (see ExtraForceSampling).
   ExtraForceSampling extra_force_sampling = ExtraForceSampling::EndOfStep;
+  /// The reused matrix of linear and modified-Newton steps is factorised in the
+  /// symmetry-adapted basis of the mesh's mirror planes (find_mirror_planes,
+  /// SymmetryAdaptedFactorization) where it commutes with them: 2^k independent
+  /// smaller factors solved concurrently, equal to the whole factorisation to
+  /// rounding (the load and the response need not be symmetric). Otherwise, and
+  /// with false, the whole matrix is factorised.
+  bool mirror_symmetry = true;
 };
 
 /// Full dynamic solver state (save / restore is bit-exact).
@@ -145,7 +154,15 @@ class Newmark {
   [[nodiscard]] const DynamicOptions& options() const { return options_; }
   /// Number of numeric factorisations so far.
   [[nodiscard]] long factorizations() const {
-    return factor_.factorizations() + tangent_factor_.factorizations();
+    return factor_.factorizations() + tangent_factor_.factorizations() +
+           mirror_factor_.factorizations();
+  }
+
+  /// Blocks of the reused (linear / modified-Newton) factor: 2^k when it is held by
+  /// k mirror planes' symmetry blocks (DynamicOptions::mirror_symmetry), 1 when the
+  /// whole matrix is factorised, 0 before the first such factorisation.
+  [[nodiscard]] int reused_factor_blocks() const {
+    return mirror_used_ ? mirror_factor_.blocks() : (factor_.ready() ? 1 : 0);
   }
 
   /// Linear models skip the element loop in steps (f_int = K_0 u by sparse
@@ -174,6 +191,11 @@ class Newmark {
   void internal_force(const Eigen::VectorXd& u, Eigen::VectorXd& f, SparseMatrix* kt);
   [[nodiscard]] bool split() const;
   SparseFactorization factor_;
+  /// The reused factor by symmetry blocks (DynamicOptions::mirror_symmetry).
+  SymmetryAdaptedFactorization mirror_factor_;
+  bool mirror_used_ = false;      ///< the reused factor is mirror_factor_, not factor_
+  bool mirror_searched_ = false;  ///< mirror_planes_ holds the mesh's planes
+  std::vector<MirrorPlane> mirror_planes_;
   SparseFactorization tangent_factor_;  ///< modified Newton after a switch to the tangent
   SparseFactorization mass_factor_;     ///< M (free DOFs), for HeldConstant extra forces
   /// The same by component where M = m (x) I_3 (under half the bytes per solve).
