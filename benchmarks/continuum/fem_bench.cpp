@@ -5,10 +5,12 @@
 // TRACKBED_BENCH_SMOKE=1 shrinks every problem to a few elements.
 #include "trackbed/continuum/componentwise_factorization.hpp"
 #include "trackbed/continuum/mesh_generator.hpp"
+#include "trackbed/continuum/mirror_symmetry.hpp"
 #include "trackbed/continuum/model.hpp"
 #include "trackbed/continuum/newmark.hpp"
 #include "trackbed/continuum/sparse_factorization.hpp"
 #include "trackbed/continuum/static_solver.hpp"
+#include "trackbed/continuum/symmetry_adapted_factorization.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -161,6 +163,51 @@ BENCHMARK(FemMassSolveReference)
     ->Arg(0)
     ->Arg(1)
     ->ArgName("componentwise")
+    ->Unit(benchmark::kMillisecond);
+
+/// One solve by the mesh's mirror symmetry (SymmetryAdaptedFactorization; the
+/// reference mesh's x and y planes: four blocks) against the factor Newmark used
+/// before: arg matrix 0 = the step matrix 4 M / dt^2 + K_0 (dt = 4e-5 s, the
+/// coupled slice's FE step), 1 = the mass M; arg mirror 0 = the whole factor
+/// (SparseFactorization, two-way solve; for M ComponentwiseFactorization), 1 = the
+/// symmetry blocks (solved concurrently).
+void FemMirrorSolveReference(benchmark::State& state) {
+  tc::Model model = reference_model(false);
+  const bool mass = state.range(0) != 0, mirror = state.range(1) != 0;
+  const double dt = 4e-5;
+  tc::SparseMatrix a =
+      mass ? model.mass()
+           : tc::SparseMatrix(4.0 / (dt * dt) * model.mass() + model.elastic_stiffness());
+  a.makeCompressed();
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
+  model.add_gravity({0, 0, -9.81}, f);
+  const auto planes = tc::find_mirror_planes(model.mesh());
+  tc::SymmetryAdaptedFactorization blocks;
+  tc::SparseFactorization whole;
+  tc::ComponentwiseFactorization parts;
+  double nnz = 0.0;
+  if (mirror) {
+    if (!blocks.factorize(a, model.constrained(), planes))
+      state.SkipWithError("the matrix does not commute with the mesh's mirror planes");
+    nnz = blocks.factor_nonzeros();
+  } else if (mass) {
+    if (!parts.factorize(a, model.constrained())) state.SkipWithError("M is not m (x) I_3");
+    nnz = parts.factor_nonzeros();
+  } else {
+    whole.factorize(a, model.constrained(), true);
+    nnz = whole.factor_nonzeros();
+  }
+  for (auto _ : state) {
+    Eigen::VectorXd x = mirror ? blocks.solve(f) : mass ? parts.solve(f) : whole.solve(f);
+    benchmark::DoNotOptimize(x.data());
+  }
+  set_counters(state, model);
+  state.counters["nnz_L"] = nnz;
+  state.counters["blocks"] = mirror ? blocks.blocks() : 1;
+}
+BENCHMARK(FemMirrorSolveReference)
+    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->ArgNames({"matrix", "mirror"})
     ->Unit(benchmark::kMillisecond);
 
 /// Symbolic analysis + numeric factorisation of the free-DOF block (what a

@@ -293,7 +293,12 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
     model.fix_node_set("y_max", {false, true, false});
     model.fix_node_set("bottom", {false, false, true});
   }
+  // Arg held = 1: the force sampling of the track model (apps/trackbed): the DEM
+  // window's average held over the FE step, which costs the FE step a solve with
+  // the mass matrix (the acceleration jump); 0: the end-of-step (trapezoidal) one.
+  const bool held = !small && state.range(2) == 1;
   cn::DynamicOptions fopt;
+  if (held) fopt.extra_force_sampling = cn::ExtraForceSampling::HeldConstant;
   fopt.newton.modified = true;            // reuse the elastic factorisation (DESIGN.md §4)
   fopt.newton.residual_tolerance = 1e-6;  // modified Newton converges linearly
   fopt.newton.max_iterations = 60;
@@ -330,6 +335,7 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
       }
   cp::FeSurfaceBoundaryOptions bopt;
   bopt.material = fmat;
+  if (held) bopt.fe_load = cp::FeLoadSampling::HeldConstant;
   auto iface = std::make_shared<cp::FeSurfaceBoundary>(surface, bopt);
   auto timed = std::make_shared<TimedBoundary>(iface);
   engine.add_boundary(timed);
@@ -411,6 +417,8 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   state.counters["interface_part_calls_ms_per_dem_step"] = 1e3 * timed->part_seconds / steps;
   state.counters["contact_law_serial_ms_per_dem_step"] = 1e3 * law;
   state.counters["fe_step_ms"] = 1e3 * fe_step;
+  state.counters["fe_factor_blocks"] = solver.reused_factor_blocks();
+  state.counters["fe_mass_factor_blocks"] = solver.mass_factor_blocks();
   state.counters["newton_per_fe_step"] =
       static_cast<double>(newton) / static_cast<double>(fe_steps);
   state.counters["tangent_per_fe_step"] =
@@ -435,11 +443,13 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
       fe_step_cpu / (kSubsteps * dem_step_cpu + fe_step_cpu);
 }
 BENCHMARK(BM_ReferenceSliceInterface)
-    ->ArgNames({"linear_fe", "resting"})
-    ->Args({0, 0})
-    ->Args({1, 0})
-    ->Args({0, 1})
-    ->Args({1, 1})
+    ->ArgNames({"linear_fe", "resting", "held"})
+    ->Args({0, 0, 0})
+    ->Args({1, 0, 0})
+    ->Args({0, 1, 0})
+    ->Args({1, 1, 0})
+    ->Args({0, 1, 1})
+    ->Args({1, 1, 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(coupled_steps());
 

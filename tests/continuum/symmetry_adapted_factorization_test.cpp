@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <numbers>
 #include <stdexcept>
+#include <tuple>
 
 namespace tc = trackbed::continuum;
 
@@ -267,4 +268,42 @@ TEST(SymmetryAdaptedFactorization, NewmarkFollowsTheSameTrajectory) {
   std::printf("Newton iterations %d, |u| %.4e m, |du| / |u| = %.2e, max eq. plastic strain %.3e\n",
               with.iterations, without.u.norm(), (with.u - without.u).norm() / without.u.norm(),
               with.eq_max);
+}
+
+TEST(SymmetryAdaptedFactorization, HeldConstantMassSolveFollowsTheSameTrajectory) {
+  // The coupling's sampling: a new extra force every step, held over it, makes the
+  // acceleration jump by M^-1 (f_new - f_old); the mass by mirror blocks (decoupled
+  // by component too) against three component factors.
+  auto run = [](bool mirror) {
+    tc::Model model = tc::testing::linear_reference_model();
+    tc::DynamicOptions opt;
+    opt.extra_force_sampling = tc::ExtraForceSampling::HeldConstant;
+    opt.mirror_symmetry = mirror;
+    tc::Newmark nm(model, opt);
+    nm.initialize();
+    const auto& top = model.node_set("embankment_top");
+    for (int s = 0; s < 6; ++s) {
+      Eigen::VectorXd f = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
+      const Eigen::VectorXd w =
+          tc::test::random_vector(static_cast<Eigen::Index>(3 * top.size()), 100u + s);
+      for (std::size_t k = 0; k < top.size(); ++k)
+        for (int c = 0; c < 3; ++c)
+          f[3 * top[k] + c] = 500.0 * w[static_cast<Eigen::Index>(3 * k) + c];
+      nm.set_extra_force(f);
+      nm.step(4e-5);
+    }
+    return std::make_tuple(nm.displacement(), nm.acceleration(), nm.mass_factor_blocks(),
+                           nm.reused_factor_blocks());
+  };
+  const auto [u1, a1, mass1, k1] = run(true);
+  const auto [u0, a0, mass0, k0] = run(false);
+  EXPECT_EQ(mass1, 4);
+  EXPECT_EQ(k1, 4);
+  EXPECT_EQ(mass0, 3);
+  EXPECT_EQ(k0, 1);
+  EXPECT_GT(u0.norm(), 0.0);
+  EXPECT_LT((u1 - u0).norm(), 1e-12 * u0.norm());
+  EXPECT_LT((a1 - a0).norm(), 1e-12 * a0.norm());
+  std::printf("|du| / |u| = %.2e, |da| / |a| = %.2e\n", (u1 - u0).norm() / u0.norm(),
+              (a1 - a0).norm() / a0.norm());
 }

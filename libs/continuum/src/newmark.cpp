@@ -147,6 +147,7 @@ void Newmark::initialize(double t0, const Eigen::VectorXd& u0, const Eigen::Vect
   state_.extra_applied = extra_;
   mass_factor_ = SparseFactorization();  // the constraints may have changed
   mass_components_ = ComponentwiseFactorization();
+  mass_mirror_ = SymmetryAdaptedFactorization();
   Eigen::VectorXd rhs = state_.f_ext + extra_ - cv - state_.f_int;
   zero_constrained(rhs, c);
   state_.a = Eigen::VectorXd::Zero(n);
@@ -163,6 +164,14 @@ void Newmark::initialize(double t0, const Eigen::VectorXd& u0, const Eigen::Vect
   }
   factor_dt_ = -1.0;
   initialized_ = true;
+}
+
+const std::vector<MirrorPlane>& Newmark::mirror_planes() {
+  if (!mirror_searched_) {
+    mirror_planes_ = find_mirror_planes(model_.mesh());
+    mirror_searched_ = true;
+  }
+  return mirror_planes_;
 }
 
 bool Newmark::split() const {
@@ -211,10 +220,13 @@ StepReport Newmark::step(double dt) {
     Eigen::VectorXd jump = extra_ - state_.extra_applied;
     zero_constrained(jump, c);
     if (jump.cwiseAbs().maxCoeff() > 0.0) {
-      if (!mass_factor_.ready() && !mass_components_.ready()) {
+      if (!mass_factor_.ready() && !mass_components_.ready() && !mass_mirror_.ready()) {
         try {
-          // The assembled consistent mass is m (x) I_3: three scalar factors.
-          if (!mass_components_.factorize(model_.mass(), c))
+          // By mirror symmetry where the mesh has it (the blocks of m (x) I_3 stay
+          // decoupled by component), else three scalar factors of m (x) I_3.
+          const bool mirror = options_.mirror_symmetry && !mirror_planes().empty() &&
+                              mass_mirror_.factorize(model_.mass(), c, mirror_planes_);
+          if (!mirror && !mass_components_.factorize(model_.mass(), c))
             mass_factor_.factorize(model_.mass(), c, true);
         } catch (const std::runtime_error&) {
           throw std::runtime_error(
@@ -222,8 +234,9 @@ StepReport Newmark::step(double dt) {
               "ExtraForceSampling::HeldConstant needs a positive definite mass");
         }
       }
-      state_.a +=
-          mass_components_.ready() ? mass_components_.solve(jump) : mass_factor_.solve(jump);
+      state_.a += mass_mirror_.ready()       ? mass_mirror_.solve(jump)
+                  : mass_components_.ready() ? mass_components_.solve(jump)
+                                             : mass_factor_.solve(jump);
     }
     state_.extra_applied = extra_;
   }
@@ -238,11 +251,7 @@ StepReport Newmark::step(double dt) {
   if (modified && factor_dt_ != dt) {
     SparseMatrix j;
     combine(m, cm, k0, ck0 + (1.0 - af), j);
-    if (options_.mirror_symmetry && !mirror_searched_) {
-      mirror_planes_ = find_mirror_planes(model_.mesh());
-      mirror_searched_ = true;
-    }
-    mirror_used_ = options_.mirror_symmetry && !mirror_planes_.empty() &&
+    mirror_used_ = options_.mirror_symmetry && !mirror_planes().empty() &&
                    mirror_factor_.factorize(j, c, mirror_planes_);
     if (!mirror_used_) factor_.factorize(j, c, true);
     factor_dt_ = dt;

@@ -93,6 +93,11 @@ bool SymmetryAdaptedFactorization::build_basis(Eigen::Index n,
       ++blk.size;
     }
   }
+  for (Block& blk : blocks)
+    for (Eigen::Index d = 0; d < n; ++d)
+      if (const int c = blk.column[static_cast<std::size_t>(d)]; c >= 0)
+        blk.entries.push_back(
+            {static_cast<std::int32_t>(d), c, blk.weight[static_cast<std::size_t>(d)]});
   block_ = std::move(blocks);
   return true;
 }
@@ -190,6 +195,9 @@ bool SymmetryAdaptedFactorization::factorize(const SparseMatrix& a,
     }
     SparseMatrix m(blk.size, blk.size);
     m.setFromTriplets(t.begin(), t.end());
+    // Exact zeros out of the pattern: the mass's off-component entries (M = m (x)
+    // I_3) would otherwise couple the components' fill.
+    m.prune([](Eigen::Index, Eigen::Index, double v) { return v != 0.0; });
     m.makeCompressed();
     // A new pattern needs a new symbolic analysis (SparseFactorization keeps its first).
     if (!same_pattern(m, blk.matrix)) blk.factor = SparseFactorization(FillOrdering::Metis);
@@ -226,9 +234,7 @@ Eigen::VectorXd SymmetryAdaptedFactorization::solve(const Eigen::VectorXd& b) co
         "SymmetryAdaptedFactorization::solve: b has {} entries, the matrix {}", b.size(), n));
   for (const Block& blk : block_) {
     blk.rhs.setZero();
-    for (Eigen::Index d = 0; d < n; ++d)
-      if (const int c = blk.column[static_cast<std::size_t>(d)]; c >= 0)
-        blk.rhs[c] += blk.weight[static_cast<std::size_t>(d)] * b[d];
+    for (const Block::Entry& e : blk.entries) blk.rhs[e.column] += e.weight * b[e.dof];
   }
   const int threads = omp_in_parallel() ? 1 : std::min(2, omp_get_max_threads());
 #pragma omp parallel for num_threads(threads) schedule(static, 1)
@@ -237,15 +243,12 @@ Eigen::VectorXd SymmetryAdaptedFactorization::solve(const Eigen::VectorXd& b) co
       const Block& blk = block_[static_cast<std::size_t>(r)];
       blk.solution = blk.factor.solve(blk.rhs);
     }
+  // x = sum_chi Q_chi y_chi on the free DOFs, the blocks added in a fixed order.
   Eigen::VectorXd x = b;
-  for (Eigen::Index d = 0; d < n; ++d) {
-    if (constrained_[static_cast<std::size_t>(d)]) continue;
-    double s = 0.0;
-    for (const Block& blk : block_)
-      if (const int c = blk.column[static_cast<std::size_t>(d)]; c >= 0)
-        s += blk.weight[static_cast<std::size_t>(d)] * blk.solution[c];
-    x[d] = s;
-  }
+  for (Eigen::Index d = 0; d < n; ++d)
+    if (!constrained_[static_cast<std::size_t>(d)]) x[d] = 0.0;
+  for (const Block& blk : block_)
+    for (const Block::Entry& e : blk.entries) x[e.dof] += e.weight * blk.solution[e.column];
   return x;
 }
 

@@ -90,8 +90,9 @@ struct DynamicOptions {
   /// symmetry-adapted basis of the mesh's mirror planes (find_mirror_planes,
   /// SymmetryAdaptedFactorization) where it commutes with them: 2^k independent
   /// smaller factors solved concurrently, equal to the whole factorisation to
-  /// rounding (the load and the response need not be symmetric). Otherwise, and
-  /// with false, the whole matrix is factorised.
+  /// rounding (the load and the response need not be symmetric); so is the mass
+  /// of ExtraForceSampling::HeldConstant. Otherwise, and with false, the whole
+  /// matrix is factorised (the mass by component where it is m (x) I_3).
   bool mirror_symmetry = true;
 };
 
@@ -165,6 +166,14 @@ class Newmark {
     return mirror_used_ ? mirror_factor_.blocks() : (factor_.ready() ? 1 : 0);
   }
 
+  /// Blocks of the mass factor of ExtraForceSampling::HeldConstant: 2^k by k mirror
+  /// planes, 3 by component (M = m (x) I_3), 1 whole, 0 before it is needed.
+  [[nodiscard]] int mass_factor_blocks() const {
+    return mass_mirror_.ready()       ? mass_mirror_.blocks()
+           : mass_components_.ready() ? 3
+                                      : (mass_factor_.ready() ? 1 : 0);
+  }
+
   /// Linear models skip the element loop in steps (f_int = K_0 u by sparse
   /// matrix-vector product); this brings the model's Gauss-point states up to
   /// the current displacement (call before reading stresses). No-op otherwise.
@@ -194,12 +203,16 @@ class Newmark {
   /// The reused factor by symmetry blocks (DynamicOptions::mirror_symmetry).
   SymmetryAdaptedFactorization mirror_factor_;
   bool mirror_used_ = false;      ///< the reused factor is mirror_factor_, not factor_
-  bool mirror_searched_ = false;  ///< mirror_planes_ holds the mesh's planes
+  bool mirror_searched_ = false;  ///< mirror_planes_ holds the mesh's planes (mirror_planes())
   std::vector<MirrorPlane> mirror_planes_;
   SparseFactorization tangent_factor_;  ///< modified Newton after a switch to the tangent
   SparseFactorization mass_factor_;     ///< M (free DOFs), for HeldConstant extra forces
   /// The same by component where M = m (x) I_3 (under half the bytes per solve).
   ComponentwiseFactorization mass_components_;
+  /// The same by mirror symmetry (DynamicOptions::mirror_symmetry), tried first.
+  SymmetryAdaptedFactorization mass_mirror_;
+  /// The mesh's mirror planes (searched on first use).
+  const std::vector<MirrorPlane>& mirror_planes();
   /// Parallel products with M, K_0 and the linear blocks' K (bound on first use).
   mutable SymmetricProduct mass_product_, stiffness_product_, linear_product_;
   /// `p` bound to `a` (rebound if it holds another matrix).

@@ -78,6 +78,12 @@ class SymmetryAdaptedFactorization {
   struct Block {
     std::vector<std::int32_t> column;
     std::vector<double> weight;
+    /// The DOFs with a column, in DOF order (the solve's gather and scatter).
+    struct Entry {
+      std::int32_t dof, column;
+      double weight;
+    };
+    std::vector<Entry> entries;
     Eigen::Index size = 0;
     SparseMatrix matrix;
     SparseFactorization factor{FillOrdering::Metis};
