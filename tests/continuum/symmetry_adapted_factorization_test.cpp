@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <sstream>
 #include <stdexcept>
 #include <tuple>
 
@@ -272,38 +273,91 @@ TEST(SymmetryAdaptedFactorization, NewmarkFollowsTheSameTrajectory) {
 
 TEST(SymmetryAdaptedFactorization, HeldConstantMassSolveFollowsTheSameTrajectory) {
   // The coupling's sampling: a new extra force every step, held over it, makes the
-  // acceleration jump by M^-1 (f_new - f_old); the mass by mirror blocks (decoupled
-  // by component too) against three component factors.
-  auto run = [](bool mirror) {
-    tc::Model model = tc::testing::linear_reference_model();
+  // acceleration jump by M^-1 (f_new - f_old). The average acceleration rule
+  // (gamma = 2 beta) defers those solves until the acceleration is read; a scheme
+  // 1e-10 away from it (beta = 1/4 + 1e-10) solves with the mass in every step,
+  // by mirror blocks or by component. All four give the same motion.
+  struct Run {
+    Eigen::VectorXd u, v, a;
+    int blocks_in_steps = 0, blocks_after_reading = 0, k_blocks = 0;
+  };
+  auto force = [](const tc::Model& model, int s) {
+    const auto& top = model.node_set("embankment_top");
+    Eigen::VectorXd f = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
+    const Eigen::VectorXd w =
+        tc::test::random_vector(static_cast<Eigen::Index>(3 * top.size()), 100u + s);
+    for (std::size_t k = 0; k < top.size(); ++k)
+      for (int c = 0; c < 3; ++c)
+        f[3 * top[k] + c] = 500.0 * w[static_cast<Eigen::Index>(3 * k) + c];
+    return f;
+  };
+  auto options = [](bool mirror, double beta) {
     tc::DynamicOptions opt;
     opt.extra_force_sampling = tc::ExtraForceSampling::HeldConstant;
     opt.mirror_symmetry = mirror;
-    tc::Newmark nm(model, opt);
+    opt.scheme.beta = beta;
+    return opt;
+  };
+  auto run = [&](bool mirror, double beta) {
+    tc::Model model = tc::testing::linear_reference_model();
+    tc::Newmark nm(model, options(mirror, beta));
     nm.initialize();
-    const auto& top = model.node_set("embankment_top");
     for (int s = 0; s < 6; ++s) {
-      Eigen::VectorXd f = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
-      const Eigen::VectorXd w =
-          tc::test::random_vector(static_cast<Eigen::Index>(3 * top.size()), 100u + s);
-      for (std::size_t k = 0; k < top.size(); ++k)
-        for (int c = 0; c < 3; ++c)
-          f[3 * top[k] + c] = 500.0 * w[static_cast<Eigen::Index>(3 * k) + c];
-      nm.set_extra_force(f);
+      nm.set_extra_force(force(model, s));
       nm.step(4e-5);
     }
-    return std::make_tuple(nm.displacement(), nm.acceleration(), nm.mass_factor_blocks(),
-                           nm.reused_factor_blocks());
+    Run r;
+    r.blocks_in_steps = nm.mass_factor_blocks();
+    r.u = nm.displacement();
+    r.v = nm.velocity();
+    r.a = nm.acceleration();
+    r.blocks_after_reading = nm.mass_factor_blocks();
+    r.k_blocks = nm.reused_factor_blocks();
+    return r;
   };
-  const auto [u1, a1, mass1, k1] = run(true);
-  const auto [u0, a0, mass0, k0] = run(false);
-  EXPECT_EQ(mass1, 4);
-  EXPECT_EQ(k1, 4);
-  EXPECT_EQ(mass0, 3);
-  EXPECT_EQ(k0, 1);
-  EXPECT_GT(u0.norm(), 0.0);
-  EXPECT_LT((u1 - u0).norm(), 1e-12 * u0.norm());
-  EXPECT_LT((a1 - a0).norm(), 1e-12 * a0.norm());
-  std::printf("|du| / |u| = %.2e, |da| / |a| = %.2e\n", (u1 - u0).norm() / u0.norm(),
-              (a1 - a0).norm() / a0.norm());
+  const double off = 0.25 + 1e-10;
+  const Run deferred = run(true, 0.25), mirror = run(true, off), component = run(false, off);
+  EXPECT_EQ(deferred.blocks_in_steps, 0) << "no mass solve in the steps";
+  EXPECT_EQ(deferred.blocks_after_reading, 4);
+  EXPECT_EQ(mirror.blocks_in_steps, 4);
+  EXPECT_EQ(component.blocks_in_steps, 3);
+  EXPECT_EQ(deferred.k_blocks, 4);
+  EXPECT_EQ(component.k_blocks, 1);
+  EXPECT_GT(mirror.a.norm(), 0.0);
+  // Mirror blocks against components: rounding only.
+  EXPECT_LT((mirror.u - component.u).norm(), 1e-12 * component.u.norm());
+  EXPECT_LT((mirror.a - component.a).norm(), 1e-12 * component.a.norm());
+  // Deferred against solved: the scheme's 4e-10 relative change of beta, no more.
+  const double du = (deferred.u - mirror.u).norm() / mirror.u.norm();
+  const double dv = (deferred.v - mirror.v).norm() / mirror.v.norm();
+  const double da = (deferred.a - mirror.a).norm() / mirror.a.norm();
+  EXPECT_LT(du, 1e-8);
+  EXPECT_LT(dv, 1e-8);
+  EXPECT_LT(da, 1e-8);
+  std::printf("deferred vs solved: |du|/|u| %.2e, |dv|/|v| %.2e, |da|/|a| %.2e\n", du, dv, da);
+
+  // Write / read with deferred jumps pending: continuing is bit-identical, the
+  // reactions too.
+  tc::Model m1 = tc::testing::linear_reference_model(), m2 = tc::testing::linear_reference_model();
+  tc::Newmark a(m1, options(true, 0.25)), b(m2, options(true, 0.25));
+  a.initialize();
+  for (int s = 0; s < 3; ++s) {
+    a.set_extra_force(force(m1, s));
+    a.step(4e-5);
+  }
+  ASSERT_GT(a.save().a_force.cwiseAbs().maxCoeff(), 0.0) << "jumps are pending";
+  std::stringstream buf;
+  a.write(buf);
+  b.read(buf);
+  for (int s = 3; s < 6; ++s) {
+    a.set_extra_force(force(m1, s));
+    b.set_extra_force(force(m2, s));
+    a.step(4e-5);
+    b.step(4e-5);
+  }
+  EXPECT_TRUE((a.displacement().array() == b.displacement().array()).all());
+  EXPECT_TRUE((a.acceleration().array() == b.acceleration().array()).all());
+  EXPECT_TRUE((a.reactions().array() == b.reactions().array()).all());
+  EXPECT_TRUE((a.displacement().array() == deferred.u.array()).all())
+      << "the restarted run is the uninterrupted one";
 }

@@ -148,6 +148,8 @@ void Newmark::initialize(double t0, const Eigen::VectorXd& u0, const Eigen::Vect
   mass_factor_ = SparseFactorization();  // the constraints may have changed
   mass_components_ = ComponentwiseFactorization();
   mass_mirror_ = SymmetryAdaptedFactorization();
+  state_.a_force.resize(0);
+  acceleration_valid_ = false;
   Eigen::VectorXd rhs = state_.f_ext + extra_ - cv - state_.f_int;
   zero_constrained(rhs, c);
   state_.a = Eigen::VectorXd::Zero(n);
@@ -166,12 +168,44 @@ void Newmark::initialize(double t0, const Eigen::VectorXd& u0, const Eigen::Vect
   initialized_ = true;
 }
 
-const std::vector<MirrorPlane>& Newmark::mirror_planes() {
+const std::vector<MirrorPlane>& Newmark::mirror_planes() const {
   if (!mirror_searched_) {
     mirror_planes_ = find_mirror_planes(model_.mesh());
     mirror_searched_ = true;
   }
   return mirror_planes_;
+}
+
+Eigen::VectorXd Newmark::mass_solve(const Eigen::VectorXd& f) const {
+  const auto& c = model_.constrained();
+  if (!mass_factor_.ready() && !mass_components_.ready() && !mass_mirror_.ready()) {
+    try {
+      // By mirror symmetry where the mesh has it (the blocks of m (x) I_3 stay
+      // decoupled by component), else three scalar factors of m (x) I_3.
+      const bool mirror = options_.mirror_symmetry && !mirror_planes().empty() &&
+                          mass_mirror_.factorize(model_.mass(), c, mirror_planes_);
+      if (!mirror && !mass_components_.factorize(model_.mass(), c))
+        mass_factor_.factorize(model_.mass(), c, true);
+    } catch (const std::runtime_error&) {
+      throw std::runtime_error(
+          "Newmark: the mass matrix is singular (a region with zero density?); "
+          "ExtraForceSampling::HeldConstant needs a positive definite mass");
+    }
+  }
+  Eigen::VectorXd rhs = f;
+  zero_constrained(rhs, c);  // the solves return b at constrained DOFs
+  return mass_mirror_.ready()       ? mass_mirror_.solve(rhs)
+         : mass_components_.ready() ? mass_components_.solve(rhs)
+                                    : mass_factor_.solve(rhs);
+}
+
+const Eigen::VectorXd& Newmark::acceleration() const {
+  if (state_.a_force.size() == 0 || state_.a_force.cwiseAbs().maxCoeff() == 0.0) return state_.a;
+  if (!acceleration_valid_) {
+    acceleration_ = state_.a + mass_solve(state_.a_force);
+    acceleration_valid_ = true;
+  }
+  return acceleration_;
 }
 
 bool Newmark::split() const {
@@ -213,6 +247,10 @@ StepReport Newmark::step(double dt) {
 
   Eigen::VectorXd f1;
   external(t1, f1);
+  acceleration_valid_ = false;
+  // gamma = 2 beta: v_{n+1} does not depend on a_n (its coefficient 1 - gamma /
+  // (2 beta) vanishes), so HeldConstant's acceleration jumps can be deferred.
+  const bool defer = gamma == 2.0 * beta;
   if (options_.extra_force_sampling == ExtraForceSampling::HeldConstant) {
     // The extra force changes at t_n: the acceleration there jumps so that the
     // balance at t_n holds with the new force, M (a_n' - a_n) = f_new - f_old.
@@ -220,26 +258,26 @@ StepReport Newmark::step(double dt) {
     Eigen::VectorXd jump = extra_ - state_.extra_applied;
     zero_constrained(jump, c);
     if (jump.cwiseAbs().maxCoeff() > 0.0) {
-      if (!mass_factor_.ready() && !mass_components_.ready() && !mass_mirror_.ready()) {
-        try {
-          // By mirror symmetry where the mesh has it (the blocks of m (x) I_3 stay
-          // decoupled by component), else three scalar factors of m (x) I_3.
-          const bool mirror = options_.mirror_symmetry && !mirror_planes().empty() &&
-                              mass_mirror_.factorize(model_.mass(), c, mirror_planes_);
-          if (!mirror && !mass_components_.factorize(model_.mass(), c))
-            mass_factor_.factorize(model_.mass(), c, true);
-        } catch (const std::runtime_error&) {
-          throw std::runtime_error(
-              "Newmark::step: the mass matrix is singular (a region with zero density?); "
-              "ExtraForceSampling::HeldConstant needs a positive definite mass");
-        }
+      if (defer) {
+        if (state_.a_force.size() != jump.size())
+          state_.a_force = Eigen::VectorXd::Zero(jump.size());
+        state_.a_force += jump;
+      } else {
+        state_.a += mass_solve(jump);
       }
-      state_.a += mass_mirror_.ready()       ? mass_mirror_.solve(jump)
-                  : mass_components_.ready() ? mass_components_.solve(jump)
-                                             : mass_factor_.solve(jump);
     }
     state_.extra_applied = extra_;
   }
+  // The deferred jumps G (a_n = a + M^-1 G): a_{n+1} = a1 - (1/(2 beta) - 1) M^-1 G,
+  // v_{n+1} = v1 + dt (1 - gamma / (2 beta)) M^-1 G = v1, and the inertia force
+  // M ((1 - am) a_{n+1} + am a_n) = M ((1 - am) a1 + am a) + g_inertia G.
+  const bool deferred =
+      state_.a_force.size() == state_.a.size() && state_.a_force.cwiseAbs().maxCoeff() > 0.0;
+  if (deferred && !defer) {  // a state saved by the deferring scheme, stepped by another
+    state_.a += mass_solve(state_.a_force);
+    state_.a_force.resize(0);
+  }
+  const double g_inertia = am - (1.0 - am) * (0.5 / beta - 1.0);
   const Eigen::VectorXd f_alpha = (1.0 - af) * f1 + af * state_.f_ext + extra_;
   const Eigen::VectorXd& un = state_.u;
   const Eigen::VectorXd& vn = state_.v;
@@ -296,7 +334,8 @@ StepReport Newmark::step(double dt) {
       evaluated = true;
     }
     damping_times((1.0 - af) * v1 + af * vn, cv);
-    const Eigen::VectorXd inertia = product(mass_product_, m) * ((1.0 - am) * a1 + am * an);
+    Eigen::VectorXd inertia = product(mass_product_, m) * ((1.0 - am) * a1 + am * an);
+    if (state_.a_force.size() == inertia.size()) inertia += g_inertia * state_.a_force;
     const Eigen::VectorXd fint_alpha = (1.0 - af) * f_int + af * state_.f_int;
     r = f_alpha - inertia - cv - fint_alpha;
     zero_constrained(r, c);
@@ -406,6 +445,7 @@ StepReport Newmark::step(double dt) {
   state_.u = u;
   state_.v = v1;
   state_.a = a1;
+  if (state_.a_force.size() == a1.size()) state_.a_force *= -(0.5 / beta - 1.0);
   state_.f_ext = f1;
   state_.f_int = f_int;
   state_.extra_applied = extra_;
@@ -417,7 +457,7 @@ StepReport Newmark::step(double dt) {
 Eigen::VectorXd Newmark::reactions() const {
   Eigen::VectorXd cv;
   damping_times(state_.v, cv);
-  return product(mass_product_, model_.mass()) * state_.a + cv + state_.f_int - state_.f_ext -
+  return product(mass_product_, model_.mass()) * acceleration() + cv + state_.f_int - state_.f_ext -
          extra_;
 }
 
@@ -443,8 +483,12 @@ void Newmark::restore(const DynamicState& s) {
       s.points.size() != model_.material_points().size())
     throw std::invalid_argument(
         "Newmark::restore: the saved state does not belong to a model of this size");
+  if (s.a_force.size() != 0 && s.a_force.size() != n)
+    throw std::invalid_argument(
+        "Newmark::restore: the saved state does not belong to a model of this size");
   state_ = s;
   state_.points.clear();
+  acceleration_valid_ = false;
   extra_ = s.extra_force;
   if (state_.extra_applied.size() == 0) state_.extra_applied = extra_;
   model_.material_points_mutable() = s.points;
@@ -455,7 +499,8 @@ void Newmark::restore(const DynamicState& s) {
 }
 
 namespace {
-constexpr char kMagic[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '2'};
+constexpr char kMagic[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '3'};
+constexpr char kMagicV2[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '2'};  // without a_force
 constexpr char kMagicV1[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '1'};  // without extra_applied
 
 void put(std::ostream& o, const void* p, std::size_t n) {
@@ -490,6 +535,7 @@ void Newmark::write(std::ostream& out) const {
        {&s.u, &s.v, &s.a, &s.f_ext, &s.f_int, &s.extra_force, &s.linear_u, &s.linear_f})
     put_vec(out, *v);
   put_vec(out, s.extra_applied.size() ? s.extra_applied : s.extra_force);
+  put_vec(out, s.a_force.size() ? s.a_force : Eigen::VectorXd::Zero(s.a.size()));
   const std::int64_t np = static_cast<std::int64_t>(s.points.size());
   put(out, &np, sizeof np);
   for (const auto& p : s.points) {
@@ -507,7 +553,8 @@ void Newmark::read(std::istream& in) {
   char magic[8];
   get(in, magic, sizeof magic);
   const bool v1 = std::memcmp(magic, kMagicV1, sizeof magic) == 0;
-  if (!v1 && std::memcmp(magic, kMagic, sizeof magic) != 0)
+  const bool v2 = std::memcmp(magic, kMagicV2, sizeof magic) == 0;
+  if (!v1 && !v2 && std::memcmp(magic, kMagic, sizeof magic) != 0)
     throw std::runtime_error("Newmark::read: not a trackbed FE state (bad magic)");
   DynamicState s;
   get(in, &s.time, sizeof s.time);
@@ -516,6 +563,7 @@ void Newmark::read(std::istream& in) {
   for (auto* v : {&s.u, &s.v, &s.a, &s.f_ext, &s.f_int, &s.extra_force, &s.linear_u, &s.linear_f})
     get_vec(in, *v, n);
   if (!v1) get_vec(in, s.extra_applied, n);
+  if (!v1 && !v2) get_vec(in, s.a_force, n);
   std::int64_t np = 0;
   get(in, &np, sizeof np);
   if (np != static_cast<std::int64_t>(model_.material_points().size()))

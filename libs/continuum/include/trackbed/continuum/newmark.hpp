@@ -67,9 +67,13 @@ enum class ExtraForceSampling {
   /// step's extra force (coupling::FeLoadSampling::Trapezoidal).
   EndOfStep,
   /// Held constant over the step: the acceleration at t_n jumps by
-  /// M^-1 (f_new - f_old) (the mass factorised once and reused, one extra solve
-  /// per step whose force changed), so the step's impulse is dt f_new
-  /// (coupling::FeLoadSampling::HeldConstant).
+  /// M^-1 (f_new - f_old), so the step's impulse is dt f_new
+  /// (coupling::FeLoadSampling::HeldConstant). With gamma = 2 beta (the average
+  /// acceleration rule) the velocity update does not depend on a_n and the step
+  /// needs only M times the jump, which is the force jump itself: the mass solves
+  /// are deferred (DynamicState::a_force) until the acceleration is read. Other
+  /// schemes solve with the mass (factorised once) in each step whose force
+  /// changed.
   HeldConstant,
 };
 
@@ -98,9 +102,13 @@ struct DynamicOptions {
 
 /// Full dynamic solver state (save / restore is bit-exact).
 struct DynamicState {
-  double time = 0.0;             ///< t [s]
-  long step = 0;                 ///< steps taken
-  Eigen::VectorXd u, v, a;       ///< displacement [m], velocity [m/s], acceleration [m/s^2]
+  double time = 0.0;  ///< t [s]
+  long step = 0;      ///< steps taken
+  /// Displacement [m], velocity [m/s], acceleration [m/s^2] (but see a_force).
+  Eigen::VectorXd u, v, a;
+  /// Deferred acceleration jumps of ExtraForceSampling::HeldConstant (gamma = 2
+  /// beta): the acceleration is a + M^-1 a_force on the free DOFs [N] (empty: a).
+  Eigen::VectorXd a_force;
   Eigen::VectorXd f_ext, f_int;  ///< external / internal force at t [N]
   Eigen::VectorXd extra_force;   ///< coupling force for the next step [N]
   /// Extra force in the balance of the acceleration a at t [N]
@@ -145,8 +153,9 @@ class Newmark {
   [[nodiscard]] const Eigen::VectorXd& displacement() const { return state_.u; }
   /// Current velocity [m/s].
   [[nodiscard]] const Eigen::VectorXd& velocity() const { return state_.v; }
-  /// Current acceleration [m/s^2].
-  [[nodiscard]] const Eigen::VectorXd& acceleration() const { return state_.a; }
+  /// Current acceleration [m/s^2] (applies deferred HeldConstant jumps with one
+  /// mass solve, cached until the state changes).
+  [[nodiscard]] const Eigen::VectorXd& acceleration() const;
   /// Reactions at constrained DOFs [N]: M a + C v + f_int - f_ext (full size).
   [[nodiscard]] Eigen::VectorXd reactions() const;
   /// The bound model.
@@ -202,17 +211,23 @@ class Newmark {
   SparseFactorization factor_;
   /// The reused factor by symmetry blocks (DynamicOptions::mirror_symmetry).
   SymmetryAdaptedFactorization mirror_factor_;
-  bool mirror_used_ = false;      ///< the reused factor is mirror_factor_, not factor_
-  bool mirror_searched_ = false;  ///< mirror_planes_ holds the mesh's planes (mirror_planes())
-  std::vector<MirrorPlane> mirror_planes_;
+  bool mirror_used_ = false;              ///< the reused factor is mirror_factor_, not factor_
+  mutable bool mirror_searched_ = false;  ///< mirror_planes_ holds the mesh's planes
+  mutable std::vector<MirrorPlane> mirror_planes_;
   SparseFactorization tangent_factor_;  ///< modified Newton after a switch to the tangent
-  SparseFactorization mass_factor_;     ///< M (free DOFs), for HeldConstant extra forces
+  /// M (free DOFs), for HeldConstant extra forces (factorised on first use).
+  mutable SparseFactorization mass_factor_;
   /// The same by component where M = m (x) I_3 (under half the bytes per solve).
-  ComponentwiseFactorization mass_components_;
+  mutable ComponentwiseFactorization mass_components_;
   /// The same by mirror symmetry (DynamicOptions::mirror_symmetry), tried first.
-  SymmetryAdaptedFactorization mass_mirror_;
+  mutable SymmetryAdaptedFactorization mass_mirror_;
+  /// x = M^-1 f on the free DOFs (0 at constrained ones), factorising M on first use.
+  [[nodiscard]] Eigen::VectorXd mass_solve(const Eigen::VectorXd& f) const;
+  /// The acceleration with the deferred jumps applied (acceleration()).
+  mutable Eigen::VectorXd acceleration_;
+  mutable bool acceleration_valid_ = false;
   /// The mesh's mirror planes (searched on first use).
-  const std::vector<MirrorPlane>& mirror_planes();
+  const std::vector<MirrorPlane>& mirror_planes() const;
   /// Parallel products with M, K_0 and the linear blocks' K (bound on first use).
   mutable SymmetricProduct mass_product_, stiffness_product_, linear_product_;
   /// `p` bound to `a` (rebound if it holds another matrix).
