@@ -58,18 +58,24 @@ inline Mesh box_mesh(int nx, int ny, int nz, double lx, double ly, double lz) {
   return m;
 }
 
-/// The reference track substructure mesh, linear elastic (foundation 300 MPa, embankment
-/// 25 MPa, DESIGN.md §6), with the reference rollers: x fixed on the x faces, y on the y
-/// faces, z at the bottom (the three components' free sets differ).
-inline Model linear_reference_model() {
-  Model model(make_track_substructure_mesh(), {Region{LinearElastic{300e6, 0.3}, 27e3 / 9.81},
-                                               Region{LinearElastic{25e6, 0.3}, 20e3 / 9.81}});
+/// The reference track substructure mesh (DESIGN.md §6) with the foundation linear
+/// elastic (300 MPa) and the given embankment region, and the reference rollers: x
+/// fixed on the x faces, y on the y faces, z at the bottom (the three components' free
+/// sets differ).
+inline Model reference_model(const Region& embankment) {
+  Model model(make_track_substructure_mesh(),
+              {Region{LinearElastic{300e6, 0.3}, 27e3 / 9.81}, embankment});
   model.fix_node_set("x_min", {true, false, false});
   model.fix_node_set("x_max", {true, false, false});
   model.fix_node_set("y_min", {false, true, false});
   model.fix_node_set("y_max", {false, true, false});
   model.fix_node_set("bottom", {false, false, true});
   return model;
+}
+
+/// The same, linear elastic (embankment 25 MPa).
+inline Model linear_reference_model() {
+  return reference_model(Region{LinearElastic{25e6, 0.3}, 20e3 / 9.81});
 }
 
 }  // namespace trackbed::continuum::testing

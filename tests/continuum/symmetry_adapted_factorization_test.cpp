@@ -209,22 +209,14 @@ TEST(SymmetryAdaptedFactorization, DeclinesWhatIsNotSymmetric) {
   EXPECT_THROW(tc::SymmetryAdaptedFactorization(-1.0), std::invalid_argument);
 }
 
-TEST(SymmetryAdaptedFactorization, NewmarkFollowsTheSameTrajectory) {
+TEST(SymmetryAdaptedFactorization, SlowNewmarkFollowsTheSameTrajectory) {
   // A Drucker–Prager embankment on the elastic foundation (the reference model),
   // loaded off the centre lines: the plastic state is not symmetric, the reused
   // elastic factor is.
   const double deg = std::numbers::pi / 180.0;
   auto make = [&] {
-    tc::Model model(
-        tc::make_track_substructure_mesh(),
-        {tc::Region{tc::LinearElastic{300e6, 0.3}, 27e3 / 9.81},
-         tc::Region{tc::DruckerPrager{25e6, 0.3, 10e3, 15 * deg, 15 * deg}, 20e3 / 9.81}});
-    model.fix_node_set("x_min", {true, false, false});
-    model.fix_node_set("x_max", {true, false, false});
-    model.fix_node_set("y_min", {false, true, false});
-    model.fix_node_set("y_max", {false, true, false});
-    model.fix_node_set("bottom", {false, false, true});
-    return model;
+    return tc::testing::reference_model(
+        tc::Region{tc::DruckerPrager{25e6, 0.3, 10e3, 15 * deg, 15 * deg}, 20e3 / 9.81});
   };
   struct Run {
     Eigen::VectorXd u;
@@ -271,7 +263,7 @@ TEST(SymmetryAdaptedFactorization, NewmarkFollowsTheSameTrajectory) {
               with.eq_max);
 }
 
-TEST(SymmetryAdaptedFactorization, HeldConstantMassSolveFollowsTheSameTrajectory) {
+TEST(SymmetryAdaptedFactorization, SlowHeldConstantMassSolveFollowsTheSameTrajectory) {
   // The coupling's sampling: a new extra force every step, held over it, makes the
   // acceleration jump by M^-1 (f_new - f_old). The average acceleration rule
   // (gamma = 2 beta) defers those solves until the acceleration is read; a scheme
