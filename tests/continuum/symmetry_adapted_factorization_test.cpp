@@ -158,6 +158,33 @@ TEST(SymmetryAdaptedFactorization, OneAndTwoThreadsGiveTheSameBits) {
   EXPECT_LT(free_difference(x1, whole.solve(b), b, model.constrained()), 1e-12);
 }
 
+TEST(SymmetryAdaptedFactorization, ABlockWithoutUnknownsIsSkipped) {
+  // Only the nodes on the vertical centre line (on both planes) are free: their x
+  // DOFs are odd under the x plane, y odd under y, z even under both, so the pattern
+  // odd-odd has no unknowns.
+  tc::Model model(tc::testing::box_mesh(2, 2, 1, 2.0, 1.0, 1.0),
+                  {tc::Region{tc::LinearElastic{50e6, 0.3}, 2000.0}});
+  std::vector<std::int32_t> fixed;
+  for (std::size_t i = 0; i < model.mesh().nodes.size(); ++i) {
+    const Eigen::Vector3d& p = model.mesh().nodes[i];
+    if (std::abs(p.x() - 1.0) > 1e-12 || std::abs(p.y() - 0.5) > 1e-12)
+      fixed.push_back(static_cast<std::int32_t>(i));
+  }
+  for (const auto n : fixed)
+    for (int c = 0; c < 3; ++c) model.fix(n, c);
+  const tc::SparseMatrix j = step_matrix(model, 1e-4);
+  auto planes = tc::find_mirror_planes(model.mesh());
+  planes.resize(2);
+  tc::SymmetryAdaptedFactorization sym;
+  ASSERT_TRUE(sym.factorize(j, model.constrained(), planes));
+  EXPECT_EQ(sym.block_size(3), 0);
+  EXPECT_EQ(sym.block_size(0), 3) << "the z DOFs of the three centre-line nodes";
+  const Eigen::VectorXd b = tc::test::random_vector(j.cols(), 9);
+  tc::SparseFactorization whole;
+  whole.factorize(j, model.constrained(), true);
+  EXPECT_LT(free_difference(sym.solve(b), whole.solve(b), b, model.constrained()), 1e-12);
+}
+
 TEST(SymmetryAdaptedFactorization, DeclinesWhatIsNotSymmetric) {
   tc::Model model(tc::testing::box_mesh(2, 2, 2, 1.0, 1.0, 1.0),
                   {tc::Region{tc::LinearElastic{50e6, 0.3}, 2000.0}});

@@ -202,7 +202,7 @@ bool SymmetryAdaptedFactorization::factorize(const SparseMatrix& a,
     // A new pattern needs a new symbolic analysis (SparseFactorization keeps its first).
     if (!same_pattern(m, blk.matrix)) blk.factor = SparseFactorization(FillOrdering::Metis);
     blk.matrix = std::move(m);
-    blk.factor.factorize(blk.matrix, true);
+    if (blk.size > 0) blk.factor.factorize(blk.matrix, true);  // (no DOF orbit has this pattern)
     blk.rhs.resize(blk.size);
     blk.solution.resize(blk.size);
   }
@@ -241,7 +241,7 @@ Eigen::VectorXd SymmetryAdaptedFactorization::solve(const Eigen::VectorXd& b) co
   for (int lane = 0; lane < 2; ++lane)
     for (const int r : lanes_[static_cast<std::size_t>(lane)]) {
       const Block& blk = block_[static_cast<std::size_t>(r)];
-      blk.solution = blk.factor.solve(blk.rhs);
+      if (blk.size > 0) blk.solution = blk.factor.solve(blk.rhs);
     }
   // x = sum_chi Q_chi y_chi on the free DOFs, the blocks added in a fixed order.
   Eigen::VectorXd x = b;
