@@ -200,7 +200,7 @@ bool SymmetryAdaptedFactorization::factorize(const SparseMatrix& a,
     m.prune([](Eigen::Index, Eigen::Index, double v) { return v != 0.0; });
     m.makeCompressed();
     // A new pattern needs a new symbolic analysis (SparseFactorization keeps its first).
-    if (!same_pattern(m, blk.matrix)) blk.factor = SparseFactorization(FillOrdering::Metis);
+    if (!same_pattern(m, blk.matrix)) blk.factor = SparseFactorization(FillOrdering::Nesdis);
     blk.matrix = std::move(m);
     if (blk.size > 0) blk.factor.factorize(blk.matrix, true);  // (no DOF orbit has this pattern)
     blk.rhs.resize(blk.size);

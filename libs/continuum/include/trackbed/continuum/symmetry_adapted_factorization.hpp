@@ -15,8 +15,9 @@
 /// Each block is about 1/2^k of the unknowns and, in a mesh that is thin across a
 /// mirror plane (the track slice: 4 elements across y), its factor is much smaller than
 /// that share of the whole one. Reference mesh (mirror planes x and y): four factors of
-/// 0.79-0.97M nonzeros, 3.52M together against 7.10M for the whole matrix, solved on
-/// two threads in under half the time (docs/notes/fem.md).
+/// 0.72-0.90M nonzeros (CHOLMOD's NESDIS ordering; METIS 0.73-0.97M), 3.24M together
+/// against 7.10M for the whole matrix, solved on two threads in under half the time
+/// (docs/notes/fem.md).
 ///
 /// The reflection acts on a DOF (node n, component c) as n -> node_image[n] and flips
 /// the sign of component c == axis (the displacement component normal to the plane).
@@ -86,7 +87,7 @@ class SymmetryAdaptedFactorization {
     std::vector<Entry> entries;
     Eigen::Index size = 0;
     SparseMatrix matrix;
-    SparseFactorization factor{FillOrdering::Metis};
+    SparseFactorization factor{FillOrdering::Nesdis};
     mutable Eigen::VectorXd rhs, solution;
   };
   /// Builds the blocks' bases; false if the constraints are not symmetric.
