@@ -10,6 +10,7 @@
 #include <istream>
 #include <ostream>
 #include <stdexcept>
+#include <utility>
 
 namespace trackbed::continuum {
 namespace {
@@ -442,12 +443,13 @@ StepReport Newmark::step(double dt) {
     }
     if (split()) model_.defer_linear_points(u);
   }
-  state_.u = u;
-  state_.v = v1;
-  state_.a = a1;
   if (state_.a_force.size() == a1.size()) state_.a_force *= -(0.5 / beta - 1.0);
-  state_.f_ext = f1;
-  state_.f_int = f_int;
+  // (un, vn, an refer to these; they are not used below.)
+  state_.u = std::move(u);
+  state_.v = std::move(v1);
+  state_.a = std::move(a1);
+  state_.f_ext = std::move(f1);
+  state_.f_int = std::move(f_int);
   state_.extra_applied = extra_;
   state_.time = t1;
   ++state_.step;

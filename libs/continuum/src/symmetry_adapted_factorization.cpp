@@ -232,23 +232,33 @@ Eigen::VectorXd SymmetryAdaptedFactorization::solve(const Eigen::VectorXd& b) co
   if (b.size() != n)
     throw std::invalid_argument(fmt::format(
         "SymmetryAdaptedFactorization::solve: b has {} entries, the matrix {}", b.size(), n));
-  for (const Block& blk : block_) {
-    blk.rhs.setZero();
-    for (const Block::Entry& e : blk.entries) blk.rhs[e.column] += e.weight * b[e.dof];
-  }
+  Eigen::VectorXd x(n);
   const int threads = omp_in_parallel() ? 1 : std::min(2, omp_get_max_threads());
-#pragma omp parallel for num_threads(threads) schedule(static, 1)
-  for (int lane = 0; lane < 2; ++lane)
-    for (const int r : lanes_[static_cast<std::size_t>(lane)]) {
-      const Block& blk = block_[static_cast<std::size_t>(r)];
-      if (blk.size > 0) blk.solution = blk.factor.solve(blk.rhs);
+#pragma omp parallel num_threads(threads)
+  {
+    // Each lane its blocks: right-hand side Q^T b, then the block's solve.
+#pragma omp for schedule(static, 1)
+    for (int lane = 0; lane < 2; ++lane)
+      for (const int r : lanes_[static_cast<std::size_t>(lane)]) {
+        const Block& blk = block_[static_cast<std::size_t>(r)];
+        blk.rhs.setZero();
+        for (const Block::Entry& e : blk.entries) blk.rhs[e.column] += e.weight * b[e.dof];
+        if (blk.size > 0) blk.solution = blk.factor.solve(blk.rhs);
+      }
+      // x = sum_chi Q_chi y_chi: each free DOF adds its blocks' terms in block order.
+#pragma omp for schedule(static)
+    for (Eigen::Index d = 0; d < n; ++d) {
+      if (constrained_[static_cast<std::size_t>(d)]) {
+        x[d] = b[d];
+        continue;
+      }
+      double sum = 0.0;
+      for (const Block& blk : block_)
+        if (const int c = blk.column[static_cast<std::size_t>(d)]; c >= 0)
+          sum += blk.weight[static_cast<std::size_t>(d)] * blk.solution[c];
+      x[d] = sum;
     }
-  // x = sum_chi Q_chi y_chi on the free DOFs, the blocks added in a fixed order.
-  Eigen::VectorXd x = b;
-  for (Eigen::Index d = 0; d < n; ++d)
-    if (!constrained_[static_cast<std::size_t>(d)]) x[d] = 0.0;
-  for (const Block& blk : block_)
-    for (const Block::Entry& e : blk.entries) x[e.dof] += e.weight * blk.solution[e.column];
+  }
   return x;
 }
 
