@@ -317,9 +317,25 @@ StepReport Newmark::step(double dt) {
   bool evaluated = false;  // some element evaluation set the Gauss points' trial states
   for (std::size_t i = 0; i < c.size() && start_is_un; ++i)
     if (c[i]) start_is_un = u[static_cast<Eigen::Index>(i)] == un[static_cast<Eigen::Index>(i)];
+  // Elastic steps: after the first plain correction of the elastic factor, no
+  // element evaluated yet, the step is linear if no nonlinear point can yield.
+  const bool elastic_candidate = options_.elastic_steps && !linear && modified && start_is_un;
+  bool elastic_step = false;
   for (int it = 0;; ++it) {
     a1 = c0 * (u - un - dt * vn) - (0.5 / beta - 1.0) * an;
     v1 = vn + dt * ((1.0 - gamma) * an + gamma * a1);
+    if (elastic_candidate && it == 1 && !evaluated && !tangent && rep.tangent_iterations == 0 &&
+        model_.nonlinear_stays_elastic(u)) {
+      // The residual is linear in u with the reused factor's matrix as its exact
+      // Jacobian: one solve is exact (its residual is round-off), and the internal
+      // force of the new state is the elastic extrapolation from u_n.
+      product(stiffness_product_, k0).apply(u - un, f_int);
+      f_int += state_.f_int;
+      rep.converged = true;
+      rep.elastic = true;
+      elastic_step = true;
+      break;
+    }
     if (linear && it == 1) {
       // One direct solve is exact for a linear model: its residual now is
       // round-off, so only the internal force of the new state is evaluated
@@ -441,6 +457,7 @@ StepReport Newmark::step(double dt) {
     } else {
       model_.revert();
     }
+    if (elastic_step) model_.defer_nonlinear_points(u);
     if (split()) model_.defer_linear_points(u);
   }
   if (state_.a_force.size() == a1.size()) state_.a_force *= -(0.5 / beta - 1.0);
@@ -473,7 +490,8 @@ void Newmark::update_material_points() {
 DynamicState Newmark::save() const {
   DynamicState s = state_;
   s.extra_force = extra_;
-  s.points = model_.material_points();
+  s.points = model_.held_points();
+  s.points_u = model_.held_points_displacement();
   return s;
 }
 
@@ -482,26 +500,28 @@ void Newmark::restore(const DynamicState& s) {
   if (s.u.size() != n || s.v.size() != n || s.a.size() != n || s.f_ext.size() != n ||
       s.f_int.size() != n || s.extra_force.size() != n || s.linear_u.size() != n ||
       s.linear_f.size() != n || (s.extra_applied.size() != 0 && s.extra_applied.size() != n) ||
-      s.points.size() != model_.material_points().size())
+      s.points.size() != model_.held_points().size())
     throw std::invalid_argument(
         "Newmark::restore: the saved state does not belong to a model of this size");
-  if (s.a_force.size() != 0 && s.a_force.size() != n)
+  if ((s.a_force.size() != 0 && s.a_force.size() != n) ||
+      (s.points_u.size() != 0 && s.points_u.size() != n))
     throw std::invalid_argument(
         "Newmark::restore: the saved state does not belong to a model of this size");
   state_ = s;
   state_.points.clear();
+  state_.points_u.resize(0);
   acceleration_valid_ = false;
   extra_ = s.extra_force;
   if (state_.extra_applied.size() == 0) state_.extra_applied = extra_;
-  model_.material_points_mutable() = s.points;
-  model_.revert();
+  model_.restore_held_points(s.points, s.points_u, s.u);
   (void)model_.elastic_stiffness();
   factor_dt_ = -1.0;
   initialized_ = true;
 }
 
 namespace {
-constexpr char kMagic[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '3'};
+constexpr char kMagic[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '4'};
+constexpr char kMagicV3[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '3'};  // without points_u
 constexpr char kMagicV2[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '2'};  // without a_force
 constexpr char kMagicV1[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '1'};  // without extra_applied
 
@@ -548,6 +568,9 @@ void Newmark::write(std::ostream& out) const {
     const auto mode = static_cast<std::uint8_t>(p.mode);
     put(out, &mode, 1);
   }
+  const std::int64_t has_points_u = s.points_u.size() != 0 ? 1 : 0;
+  put(out, &has_points_u, sizeof has_points_u);
+  if (has_points_u) put_vec(out, s.points_u);
   if (!out) throw std::runtime_error("Newmark::write: stream error");
 }
 
@@ -556,7 +579,8 @@ void Newmark::read(std::istream& in) {
   get(in, magic, sizeof magic);
   const bool v1 = std::memcmp(magic, kMagicV1, sizeof magic) == 0;
   const bool v2 = std::memcmp(magic, kMagicV2, sizeof magic) == 0;
-  if (!v1 && !v2 && std::memcmp(magic, kMagic, sizeof magic) != 0)
+  const bool v3 = std::memcmp(magic, kMagicV3, sizeof magic) == 0;
+  if (!v1 && !v2 && !v3 && std::memcmp(magic, kMagic, sizeof magic) != 0)
     throw std::runtime_error("Newmark::read: not a trackbed FE state (bad magic)");
   DynamicState s;
   get(in, &s.time, sizeof s.time);
@@ -568,9 +592,9 @@ void Newmark::read(std::istream& in) {
   if (!v1 && !v2) get_vec(in, s.a_force, n);
   std::int64_t np = 0;
   get(in, &np, sizeof np);
-  if (np != static_cast<std::int64_t>(model_.material_points().size()))
+  if (np != static_cast<std::int64_t>(model_.held_points().size()))
     throw std::runtime_error(fmt::format("Newmark::read: {} Gauss points, this model has {}", np,
-                                         model_.material_points().size()));
+                                         model_.held_points().size()));
   s.points.resize(static_cast<std::size_t>(np));
   for (auto& p : s.points) {
     get(in, p.stress.data(), 6 * sizeof(double));
@@ -581,6 +605,13 @@ void Newmark::read(std::istream& in) {
     get(in, &mode, 1);
     if (mode > 2) throw std::runtime_error("Newmark::read: bad yield mode");
     p.mode = static_cast<YieldMode>(mode);
+  }
+  if (!v1 && !v2 && !v3) {
+    std::int64_t has_points_u = 0;
+    get(in, &has_points_u, sizeof has_points_u);
+    if (has_points_u != 0 && has_points_u != 1)
+      throw std::runtime_error("Newmark::read: bad points_u flag");
+    if (has_points_u) get_vec(in, s.points_u, n);
   }
   restore(s);
 }

@@ -153,6 +153,44 @@ class Model {
   /// (material_points(), nodal_stress(), evaluate(), ...).
   void defer_linear_points(const Eigen::VectorXd& u);
 
+  // ---- elastic steps of the nonlinear elements ---------------------------------
+  /// True if, for the total displacement u [m], every Gauss point of every
+  /// nonlinear-material element provably stays elastic from its committed state,
+  /// so that the nonlinear elements' internal force is linear in u between the
+  /// committed displacement and u (f(u) = f(u_c) + K_0 (u - u_c) on them). A
+  /// sufficient test, no Gauss loop: per element, the nodal displacement change
+  /// since the committed state less its mean (a translation strains nothing),
+  /// against the smallest distance to the yield cone of the committed points
+  /// over the Lipschitz bound of the yield function in that change (docs/notes/
+  /// fem.md, "elastic steps"). False if some nonlinear material is not
+  /// Drucker–Prager, if the displacement of the committed states is not known
+  /// (after set_initial_stress(), reset_strains_keep_stress(),
+  /// material_points_mutable()) or if a trial state is pending (an evaluation
+  /// not yet committed or reverted). Costs about one gather of u per element.
+  [[nodiscard]] bool nonlinear_stays_elastic(const Eigen::VectorXd& u);
+  /// Records that the nonlinear elements' state is the elastic one at
+  /// displacement u [m], from the committed states (a solver that found
+  /// nonlinear_stays_elastic(u) and skipped the evaluation commits this way):
+  /// the committed states stay as they are (their displacement too, so that the
+  /// next test measures from them), material_points() returns the elastic
+  /// update at u, and an evaluation starts from them (the same trial stress).
+  /// Throws std::logic_error if a trial state is pending or the committed
+  /// states' displacement is unknown.
+  void defer_nonlinear_points(const Eigen::VectorXd& u);
+  /// The committed Gauss-point states as held (the nonlinear elements' at
+  /// held_points_displacement(), see defer_nonlinear_points()): with that
+  /// displacement, what a bit-exact snapshot needs.
+  [[nodiscard]] const std::vector<MaterialPoint>& held_points() const;
+  /// Displacement [m] at which the held states of the nonlinear elements were
+  /// computed (empty: unknown).
+  [[nodiscard]] const Eigen::VectorXd& held_points_displacement() const { return committed_nl_u_; }
+  /// Restores held states (as held_points(), at displacement `at`, empty if
+  /// unknown) for a model now at displacement u [m]: where `at` differs from u
+  /// the nonlinear elements' states are deferred to u (defer_nonlinear_points()).
+  /// Throws std::invalid_argument on a size mismatch.
+  void restore_held_points(const std::vector<MaterialPoint>& points, const Eigen::VectorXd& at,
+                           const Eigen::VectorXd& u);
+
   /// Makes the trial state the committed one (end of a converged step).
   /// While the linear elements' states are deferred (defer_linear_points())
   /// and their trial states are the committed ones, only the nonlinear
@@ -172,16 +210,12 @@ class Model {
   /// Committed Gauss-point states, element-major (element * gauss_points_per_element() + q).
   /// (Deferred linear-element states, see defer_linear_points(), are computed
   /// first: the call is not thread-safe.)
-  [[nodiscard]] const std::vector<MaterialPoint>& material_points() const {
-    materialize_linear_points();
-    return committed_;
-  }
-  /// Mutable committed states (restore of a saved state).
-  [[nodiscard]] std::vector<MaterialPoint>& material_points_mutable() {
-    materialize_linear_points();
-    linear_in_sync_ = false;
-    return committed_;
-  }
+  /// (Deferred nonlinear-element states, see defer_nonlinear_points(), are
+  /// returned as their elastic update, held apart from the committed ones.)
+  [[nodiscard]] const std::vector<MaterialPoint>& material_points() const;
+  /// Mutable committed states (deferred states are made the committed ones
+  /// first; the displacement of the committed states becomes unknown).
+  [[nodiscard]] std::vector<MaterialPoint>& material_points_mutable();
   /// Physical coordinates of every Gauss point (same order as material_points()).
   [[nodiscard]] std::vector<Eigen::Vector3d> gauss_point_positions() const;
   /// Nodal recovery of the committed Gauss-point stress [Pa]: per element a
@@ -204,9 +238,17 @@ class Model {
   void check_geometry() const;
   void build_pattern();
   void assemble_mass() const;
+  /// `out`: where the elements' new states go (nullptr: trial_).
   void evaluate_elements(const std::vector<std::vector<std::int32_t>>& colours,
                          const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMatrix* tangent,
-                         bool zero_tangent) const;
+                         bool zero_tangent, MaterialPoint* out = nullptr) const;
+  /// The nonlinear elements' deferred states (defer_nonlinear_points()) into `out`.
+  void deferred_nonlinear_points(std::vector<MaterialPoint>& out) const;
+  /// Makes deferred nonlinear states the committed ones (and the trial ones).
+  void settle_nonlinear_points();
+  /// The committed states changed other than by an evaluation's commit.
+  void forget_nonlinear_anchor();
+  void build_elastic_radii() const;
   void build_linear_split();
   void materialize_linear_points() const;
   /// values[pattern index] += ke for element e (block scatter map).
@@ -249,6 +291,23 @@ class Model {
   /// each element (-1: computed in the kernel).
   void build_geometry_cache() const;
   mutable std::vector<double> geometry_;
+  /// Per nonlinear element and Gauss point (slot order): ||dN/dx||_2 [1/m], the
+  /// spectral norm of the 3 x 20 derivative matrix (the elastic-step bound).
+  mutable std::vector<double> gradient_norm_;
+  /// Per nonlinear element and Gauss point: J^-1 (column-major 3 x 3).
+  mutable std::vector<double> inv_jacobian_;
+  // Elastic steps: the displacement [m] of the nonlinear elements' trial states
+  // (valid while trial_evaluated_) and of their committed states (empty:
+  // unknown); the deferred displacement; per nonlinear element the radius [m]
+  // of nodal displacement change (less its mean) that keeps it elastic.
+  Eigen::VectorXd trial_nl_u_, committed_nl_u_, nl_deferred_u_;
+  bool trial_evaluated_ = false;
+  bool nl_trial_in_sync_ = true;  ///< the nonlinear elements' trial states are the committed ones
+  bool nl_deferred_ = false;
+  mutable std::vector<double> elastic_radius_;
+  mutable bool radii_ready_ = false;
+  mutable std::vector<MaterialPoint> deferred_view_;  ///< material_points() while deferred
+  mutable bool view_ready_ = false;
   mutable std::vector<std::int32_t> geometry_slot_;
   mutable bool geometry_ready_ = false;
 };

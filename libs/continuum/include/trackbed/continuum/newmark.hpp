@@ -98,6 +98,16 @@ struct DynamicOptions {
   /// of ExtraForceSampling::HeldConstant. Otherwise, and with false, the whole
   /// matrix is factorised (the mass by component where it is m (x) I_3).
   bool mirror_symmetry = true;
+  /// Modified Newton on a model with nonlinear blocks: when the first
+  /// correction of a step (the reused elastic factor's solve) leaves every
+  /// nonlinear Gauss point provably elastic (Model::nonlinear_stays_elastic),
+  /// the step is linear and that correction solves it (as for a linear
+  /// model): the internal force is f_int(u_n) + K_0 (u_{n+1} - u_n), without the
+  /// Gauss loop and the second residual, and the points are deferred
+  /// (Model::defer_nonlinear_points). Equal to the evaluated step to round-off
+  /// (tested); StepReport::elastic tells such a step. False: every correction
+  /// is evaluated.
+  bool elastic_steps = true;
 };
 
 /// Full dynamic solver state (save / restore is bit-exact).
@@ -119,7 +129,13 @@ struct DynamicState {
   /// (mixed) models: the same for the linear blocks' part (linear_f = their
   /// internal force at linear_u).
   Eigen::VectorXd linear_u, linear_f;
-  std::vector<MaterialPoint> points;  ///< committed Gauss-point states
+  /// Gauss-point states as the model holds them (Model::held_points()).
+  std::vector<MaterialPoint> points;
+  /// Displacement [m] at which the nonlinear elements' states in `points` were
+  /// computed (Model::held_points_displacement(); where it differs from u, their
+  /// state at u is the elastic update, see DynamicOptions::elastic_steps);
+  /// empty: unknown (the next step evaluates them).
+  Eigen::VectorXd points_u;
 };
 
 /// The Newmark / generalized-alpha dynamic solver (one class, MFEM ode.hpp style).
