@@ -10,6 +10,7 @@
 #include "trackbed/continuum/model.hpp"
 
 #include <map>
+#include <numbers>
 #include <tuple>
 
 namespace trackbed::continuum::testing {
@@ -56,6 +57,25 @@ inline Mesh box_mesh(int nx, int ny, int nz, double lx, double ly, double lz) {
       }
   m.block_names = {"block"};
   return m;
+}
+
+/// 2x1x2 box of 1 m x 0.25 m x 0.5 m: bottom layer linear elastic (block 0,
+/// 300 MPa), top layer Drucker–Prager (block 1: 25 MPa, nu 0.3, c = 10 kPa,
+/// phi = 15 deg, the given dilation angle); rollers on the x and y faces, the
+/// bottom fixed.
+inline Model two_block_model(double psi_deg = 15.0) {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  Mesh mesh = box_mesh(2, 1, 2, 1.0, 0.25, 0.5);
+  for (std::size_t e = 0; e < mesh.elements.size(); ++e) mesh.element_block[e] = e < 2 ? 0 : 1;
+  mesh.block_names = {"foundation", "embankment"};
+  Model model(mesh, {Region{LinearElastic{300e6, 0.3}, 2700.0},
+                     Region{DruckerPrager{25e6, 0.3, 10e3, 15 * kDeg, psi_deg * kDeg}, 2000.0}});
+  model.fix_node_set("xmin", {true, false, false});
+  model.fix_node_set("xmax", {true, false, false});
+  model.fix_node_set("ymin", {false, true, false});
+  model.fix_node_set("ymax", {false, true, false});
+  model.fix_node_set("zmin", {true, true, true});
+  return model;
 }
 
 /// The reference track substructure mesh (DESIGN.md §6) with the foundation linear

@@ -23,26 +23,11 @@
 
 using namespace trackbed::continuum;
 using trackbed::continuum::testing::box_mesh;
+using trackbed::continuum::testing::two_block_model;
 
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-
-/// 2x1x2 box: bottom layer linear elastic (block 0), top layer Drucker–Prager
-/// (block 1) with the given dilation angle.
-Model two_block_model(double psi_deg = 15.0) {
-  Mesh mesh = box_mesh(2, 1, 2, 1.0, 0.25, 0.5);
-  for (std::size_t e = 0; e < mesh.elements.size(); ++e) mesh.element_block[e] = e < 2 ? 0 : 1;
-  mesh.block_names = {"foundation", "embankment"};
-  Model model(mesh, {Region{LinearElastic{300e6, 0.3}, 2700.0},
-                     Region{DruckerPrager{25e6, 0.3, 10e3, 15 * kDeg, psi_deg * kDeg}, 2000.0}});
-  model.fix_node_set("xmin", {true, false, false});
-  model.fix_node_set("xmax", {true, false, false});
-  model.fix_node_set("ymin", {false, true, false});
-  model.fix_node_set("ymax", {false, true, false});
-  model.fix_node_set("zmin", {true, true, true});
-  return model;
-}
 
 /// A smooth displacement field large enough to yield the Drucker–Prager layer.
 Eigen::VectorXd yielding_field(const Model& model) {
