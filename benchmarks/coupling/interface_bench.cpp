@@ -21,6 +21,7 @@
 #include <cstdlib>
 #include <memory>
 #include <numbers>
+#include <vector>
 
 #include "trackbed/continuum/face_set_surface.hpp"
 #include "trackbed/continuum/mesh_generator.hpp"
@@ -32,6 +33,7 @@
 #include "trackbed/granular/contact_model.hpp"
 #include "trackbed/granular/engine.hpp"
 #include "trackbed/granular/material.hpp"
+#include "trackbed/granular/spatial_order.hpp"
 #include "trackbed/granular/walls.hpp"
 
 namespace {
@@ -325,14 +327,20 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   const double face_overlap = resting ? 2e-6 : 2e-5;
   const int tmpl = engine.add_template(gr::ClumpTemplate::sphere(r, 2545.0, mat));
   const int nx = small ? 8 : 80, ny = small ? 4 : 9, nz = small ? 3 : 14;
+  // Numbered as apps/trackbed numbers its bed: along the long axis
+  // (granular::spatial_order, cells of one stone), so that each thread part is a
+  // cross-section of the bed with its share of the face contacts.
+  std::vector<Eigen::Vector3d> centres;
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i) {
-        gr::ClumpInit init;
-        init.position = Eigen::Vector3d(x0 + lx * (i + 0.5) / nx, ly * (j + 0.5) / ny,
-                                        z_top + r - face_overlap + spacing * k);
-        engine.add_clump(tmpl, init);
-      }
+      for (int i = 0; i < nx; ++i)
+        centres.emplace_back(x0 + lx * (i + 0.5) / nx, ly * (j + 0.5) / ny,
+                             z_top + r - face_overlap + spacing * k);
+  for (const auto k : gr::spatial_order(centres, 2.0 * r)) {
+    gr::ClumpInit init;
+    init.position = centres[static_cast<std::size_t>(k)];
+    engine.add_clump(tmpl, init);
+  }
   cp::FeSurfaceBoundaryOptions bopt;
   bopt.material = fmat;
   if (held) bopt.fe_load = cp::FeLoadSampling::HeldConstant;
@@ -357,6 +365,7 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   const ProbeCost probe = measure_probe_cost();
 
   double dem_seconds = 0.0, fe_seconds = 0.0, dem_cpu = 0.0, fe_cpu = 0.0;
+  const std::int64_t builds0 = engine.neighbor_stats().builds;
   std::int64_t dem_steps = 0, fe_steps = 0, newton = 0, tangent = 0, elastic = 0;
   for (auto _ : state) {
     // One coupled step (DESIGN.md §5): K DEM steps, hand-off, FE step, read back.
@@ -396,12 +405,17 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   // about the contact-law part of the interface.
   timed->stand_in = std::make_shared<gr::PlaneWall>(
       "fe top (stand-in)", Eigen::Vector3d(0.0, 0.0, z_top), Eigen::Vector3d::UnitZ(), fmat);
+  const std::int64_t coupled_builds = engine.neighbor_stats().builds - builds0;
+  const double coordination = engine.coordination_number();
   for (int k = 0; k < kSubsteps; ++k) dem.advance(dt);  // the plane's contacts come in
+  const std::int64_t plane_builds0 = engine.neighbor_stats().builds;
   const auto m0 = Clock::now();
   const std::int64_t plane_steps = std::max<std::int64_t>(3 * kSubsteps, dem_steps);
   for (std::int64_t k = 0; k < plane_steps; ++k) dem.advance(dt);
   const double dem_step_plane =
       std::chrono::duration<double>(Clock::now() - m0).count() / static_cast<double>(plane_steps);
+  const std::int64_t plane_builds = engine.neighbor_stats().builds - plane_builds0;
+  const double plane_coordination = engine.coordination_number();
   timed->stand_in.reset();
   const double threads = std::max(1, omp_get_max_threads());
   const double dem_step = dem_seconds / steps - calls_per_step * probe.wall;
@@ -427,6 +441,15 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
       static_cast<double>(tangent) / static_cast<double>(fe_steps);
   state.counters["interface_share_of_dem_step"] = iface_step / dem_step;
   state.counters["dem_step_plane_ms"] = 1e3 * dem_step_plane;
+  // Neighbour-list builds per 1,000 DEM steps and the coordination number at the
+  // end, coupled and with the plane: the plane's bed is not the coupled one (at
+  // rest on the plane at the undeformed FE top it loses most of its contacts),
+  // so the "over plane" difference holds more than the interface.
+  state.counters["list_builds_per_kstep"] = 1e3 * static_cast<double>(coupled_builds) / steps;
+  state.counters["plane_list_builds_per_kstep"] =
+      1e3 * static_cast<double>(plane_builds) / static_cast<double>(plane_steps);
+  state.counters["coordination"] = coordination;
+  state.counters["plane_coordination"] = plane_coordination;
   state.counters["interface_over_plane_ms_per_dem_step"] = 1e3 * (dem_step - dem_step_plane);
   state.counters["interface_over_plane_share_of_dem_step"] = (dem_step - dem_step_plane) / dem_step;
   state.counters["fe_share_of_coupled_step"] = fe_step / (kSubsteps * dem_step + fe_step);

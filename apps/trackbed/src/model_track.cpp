@@ -19,6 +19,7 @@
 #include <trackbed/coupling/subcycling.hpp>
 #include <trackbed/granular/ballast_pack.hpp>
 #include <trackbed/granular/gradation.hpp>
+#include <trackbed/granular/spatial_order.hpp>
 #include <trackbed/granular/template_library.hpp>
 #include <trackbed/granular/walls.hpp>
 
@@ -519,7 +520,20 @@ class TrackSimulation final : public Simulation {
     for (const auto& sh : library_.shapes)
       engine_.add_template(g::to_clump_template(sh, bm.density, 0));
     pack_mass_ = 0.0;
-    for (const auto& cl : clumps_) {
+    // The stones numbered along the slice's long axis (granular::spatial_order, in
+    // cells of the largest stone): the engine's thread parts are then cross-sections
+    // of the bed, each with its share of the embankment contacts, whose narrow phase
+    // and nodal forces run in the parts (docs/notes/coupling.md, Session 8). In pour
+    // order one part would hold the whole bottom layer and all the interface work.
+    std::vector<Eigen::Vector3d> centres;
+    centres.reserve(clumps_.size());
+    for (const auto& cl : clumps_) centres.push_back(cl.position);
+    double cell = 0.0;
+    for (const auto& sh : library_.shapes) cell = std::max(cell, 2.0 * sh.bounding_radius());
+    const std::vector<std::int32_t> order =
+        clumps_.empty() ? std::vector<std::int32_t>{} : g::spatial_order(centres, cell);
+    for (const auto k : order) {
+      const auto& cl = clumps_[static_cast<std::size_t>(k)];
       g::ClumpInit init;
       init.position = cl.position;
       init.orientation = cl.orientation;
