@@ -261,7 +261,9 @@ class FeSurfaceBoundary final : public granular::Boundary {
     Eigen::Vector3d force = Eigen::Vector3d::Zero(), moment = Eigen::Vector3d::Zero();
     double work = 0.0;
   };
-  struct ThreadBuffer {  // per part of the last prepare_contacts
+  // Per part of the last prepare_contacts; one cache line or more each, since
+  // the parts write their counters and vectors' ends at once (no false sharing).
+  struct alignas(64) ThreadBuffer {
     std::vector<granular::BoundaryContact> contacts;
     std::vector<Record> records;
     ForceSums sums;
