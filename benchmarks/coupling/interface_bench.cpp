@@ -100,6 +100,7 @@ class TimedBoundary final : public gr::Boundary {
   [[nodiscard]] int material() const override { return inner_->material(); }
   void begin_step(double time, double dt) override {
     if (stand_in) return stand_in->begin_step(time, dt);
+    if (replay) return;
     timed([&] { inner_->begin_step(time, dt); });
   }
   void find_contacts(const gr::SphereView& spheres, double range,
@@ -122,26 +123,55 @@ class TimedBoundary final : public gr::Boundary {
   }
   void prepare_contacts(const gr::SphereView& spheres, double range, int parts) override {
     if (stand_in) return stand_in->prepare_contacts(spheres, range, parts);
+    if (replay) return;
     part_seconds_.assign(static_cast<std::size_t>(std::max(parts, 1)), PartTime{});
     timed([&] { inner_->prepare_contacts(spheres, range, parts); });
   }
   void find_contacts_in(const gr::SphereView& spheres, double range, int part, std::int32_t first,
                         std::int32_t last, std::vector<gr::BoundaryContact>& out) override {
     if (stand_in) return stand_in->find_contacts_in(spheres, range, part, first, last, out);
+    const auto p = static_cast<std::size_t>(part);
+    if (replay) {
+      // The recorded contacts on their tangent planes, frozen: the gap follows the
+      // centre's normal motion, the point its tangential one (no broad or narrow
+      // phase, no inverse mapping).
+      if (p >= recorded_.size()) return;
+      for (const Recorded& rc : recorded_[p]) {
+        if (rc.contact.sphere < first || rc.contact.sphere >= last) continue;
+        const Eigen::Vector3d d =
+            spheres.position[static_cast<std::size_t>(rc.contact.sphere)] - rc.centre;
+        gr::BoundaryContact c = rc.contact;
+        const double dn = c.normal.dot(d);
+        c.gap += dn;
+        c.point += d - dn * c.normal;
+        out.push_back(c);
+      }
+      return;
+    }
     part_timed(part, [&] { inner_->find_contacts_in(spheres, range, part, first, last, out); });
+    if (record) {
+      if (recorded_.size() <= p) recorded_.resize(p + 1);
+      recorded_[p].clear();
+      for (const auto& c : out)
+        recorded_[p].push_back({c, spheres.position[static_cast<std::size_t>(c.sphere)]});
+    }
   }
   void apply_contact_forces_in(int part, std::span<const gr::BoundaryContact> contacts,
                                std::span<const Eigen::Vector3d> force) override {
     if (stand_in) return stand_in->apply_contact_forces_in(part, contacts, force);
-    part_timed(part, [&] { inner_->apply_contact_forces_in(part, contacts, force); });
+    if (replay) return;
+    part_timed(
+        part, [&] { inner_->apply_contact_forces_in(part, contacts, force); }, true);
   }
   void finish_contact_forces() override {
     if (stand_in) return stand_in->finish_contact_forces();
+    if (replay) return;
     timed([&] { inner_->finish_contact_forces(); });
     double slowest = 0.0, all = 0.0;
     for (const PartTime& p : part_seconds_) {
       slowest = std::max(slowest, p.seconds);
       all += p.seconds;
+      apply_seconds += p.apply;
     }
     seconds += slowest;
     cpu_seconds += all;
@@ -149,6 +179,7 @@ class TimedBoundary final : public gr::Boundary {
   }
   void end_step(double time, double dt) override {
     if (stand_in) return stand_in->end_step(time, dt);
+    if (replay) return;
     inner_->end_step(time, dt);
   }
   [[nodiscard]] Eigen::Vector3d force() const override { return inner_->force(); }
@@ -160,17 +191,30 @@ class TimedBoundary final : public gr::Boundary {
   /// FE top is): the DEM step without the FE interface, for the difference.
   std::shared_ptr<gr::Boundary> stand_in;
   double part_seconds = 0.0;  ///< of `seconds`: the slowest part's calls, summed over steps [s]
+  /// record: the next range calls keep their contacts (and the spheres' centres);
+  /// replay: the range calls return those instead of calling the face set, and the
+  /// other calls do nothing (the DEM step without the interface's work, for the
+  /// direct difference).
+  bool record = false, replay = false;
+  double apply_seconds = 0.0;  ///< all parts' nodal-force calls, summed over steps [s]
 
  private:
+  struct Recorded {
+    gr::BoundaryContact contact;
+    Eigen::Vector3d centre;
+  };
+  std::vector<std::vector<Recorded>> recorded_;
   struct alignas(64) PartTime {  // one cache line per part: the parts time at once
     double seconds = 0.0;
+    double apply = 0.0;  // of seconds: the nodal-force calls
   };
   template <class F>
-  void part_timed(int part, F&& f) {
+  void part_timed(int part, F&& f, bool apply = false) {
     const auto t0 = Clock::now();
     f();
-    part_seconds_[static_cast<std::size_t>(part)].seconds +=
-        std::chrono::duration<double>(Clock::now() - t0).count();
+    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    part_seconds_[static_cast<std::size_t>(part)].seconds += dt;
+    if (apply) part_seconds_[static_cast<std::size_t>(part)].apply += dt;
   }
   std::vector<PartTime> part_seconds_;
 
@@ -362,6 +406,7 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   timed->cpu_seconds = 0.0;
   timed->calls = 0;
   timed->part_seconds = 0.0;
+  timed->apply_seconds = 0.0;
   const ProbeCost probe = measure_probe_cost();
 
   double dem_seconds = 0.0, fe_seconds = 0.0, dem_cpu = 0.0, fe_cpu = 0.0;
@@ -425,11 +470,16 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   state.counters["spheres"] = static_cast<double>(engine.sphere_count());
   state.counters["faces"] = static_cast<double>(surface.faces().size());
   state.counters["contacts"] = static_cast<double>(iface->stats().contacts);
+  state.counters["narrow_tests_per_contact"] =
+      static_cast<double>(iface->stats().narrow_phase_tests) /
+      static_cast<double>(std::max<std::int64_t>(1, iface->stats().contacts));
   state.counters["candidate_spheres"] = static_cast<double>(iface->candidate_spheres());
   state.counters["dem_step_ms"] = 1e3 * dem_step;
   state.counters["interface_ms_per_dem_step"] = 1e3 * iface_step;
   state.counters["interface_calls_ms_per_dem_step"] = 1e3 * calls_step;
   state.counters["interface_part_calls_ms_per_dem_step"] = 1e3 * timed->part_seconds / steps;
+  // Of all parts' calls: the nodal-force accumulation (eqs (12)-(18)).
+  state.counters["cpu_interface_nodal_ms_per_dem_step"] = 1e3 * timed->apply_seconds / steps;
   state.counters["contact_law_serial_ms_per_dem_step"] = 1e3 * law;
   state.counters["fe_step_ms"] = 1e3 * fe_step;
   state.counters["fe_factor_blocks"] = solver.reused_factor_blocks();
@@ -466,6 +516,40 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   state.counters["cpu_interface_share_of_dem_step"] = iface_step_cpu / dem_step_cpu;
   state.counters["cpu_fe_share_of_coupled_step"] =
       fe_step_cpu / (kSubsteps * dem_step_cpu + fe_step_cpu);
+
+  // The interface's cost to the DEM step, directly: windows of K DEM steps with
+  // the face set (no FE step between them) alternated with windows that replay
+  // the last step's boundary contacts on frozen tangent planes, the bed and its
+  // contacts the same. The difference is the broad phase, inverse mapping and
+  // nodal-force accumulation; the contact law runs in both (it is in
+  // contact_law_serial_ms_per_dem_step). Each window's first step is left out.
+  double faces_s = 0.0, replay_s = 0.0;
+  std::int64_t timed_steps = 0;
+  const int windows = std::max<int>(4, static_cast<int>(fe_steps));
+  for (int w = 0; w < windows; ++w) {
+    dem.advance(dt);
+    const auto a0 = Clock::now();
+    for (int k = 1; k < kSubsteps; ++k) {
+      timed->record = k == kSubsteps - 1;
+      dem.advance(dt);
+    }
+    timed->record = false;
+    const auto a1 = Clock::now();
+    timed->replay = true;
+    dem.advance(dt);
+    const auto a2 = Clock::now();
+    for (int k = 1; k < kSubsteps; ++k) dem.advance(dt);
+    const auto a3 = Clock::now();
+    timed->replay = false;
+    faces_s += std::chrono::duration<double>(a1 - a0).count();
+    replay_s += std::chrono::duration<double>(a3 - a2).count();
+    timed_steps += kSubsteps - 1;
+  }
+  const double faces_step = faces_s / static_cast<double>(timed_steps);
+  const double replay_step = replay_s / static_cast<double>(timed_steps);
+  state.counters["dem_step_faces_ms"] = 1e3 * faces_step;
+  state.counters["dem_step_replay_ms"] = 1e3 * replay_step;
+  state.counters["interface_direct_share_of_dem_step"] = (faces_step - replay_step) / faces_step;
 }
 BENCHMARK(BM_ReferenceSliceInterface)
     ->ArgNames({"linear_fe", "resting", "held"})
