@@ -125,6 +125,8 @@ class TimedBoundary final : public gr::Boundary {
     if (stand_in) return stand_in->prepare_contacts(spheres, range, parts);
     if (replay) return;
     part_seconds_.assign(static_cast<std::size_t>(std::max(parts, 1)), PartTime{});
+    // Sized here, serially: the parts record at once, each into its own entry.
+    if (recorded_.size() < part_seconds_.size()) recorded_.resize(part_seconds_.size());
     timed([&] { inner_->prepare_contacts(spheres, range, parts); });
   }
   void find_contacts_in(const gr::SphereView& spheres, double range, int part, std::int32_t first,
@@ -149,8 +151,7 @@ class TimedBoundary final : public gr::Boundary {
       return;
     }
     part_timed(part, [&] { inner_->find_contacts_in(spheres, range, part, first, last, out); });
-    if (record) {
-      if (recorded_.size() <= p) recorded_.resize(p + 1);
+    if (record && p < recorded_.size()) {
       recorded_[p].clear();
       for (const auto& c : out)
         recorded_[p].push_back({c, spheres.position[static_cast<std::size_t>(c.sphere)]});
@@ -550,6 +551,39 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   state.counters["dem_step_faces_ms"] = 1e3 * faces_step;
   state.counters["dem_step_replay_ms"] = 1e3 * replay_step;
   state.counters["interface_direct_share_of_dem_step"] = (faces_step - replay_step) / faces_step;
+  {
+    // The interface kernels alone on the frozen bed (one part, serial, warm starts
+    // exact): ns per contact of the narrow phase and of the nodal forces, the
+    // figures to tune them by (steadier than the shares, which the DEM's noise
+    // enters).
+    const gr::SphereView view{engine.sphere_positions(), engine.sphere_velocities(),
+                              engine.sphere_radii(), 987654321, engine.neighbor_stats().skin};
+    std::vector<gr::BoundaryContact> out;
+    std::vector<Eigen::Vector3d> forces;
+    const auto n = static_cast<std::int32_t>(engine.sphere_count());
+    // (TRACKBED_BENCH_FROZEN_REPS overrides the 300 repetitions, e.g. for a profile.)
+    const char* fr = std::getenv("TRACKBED_BENCH_FROZEN_REPS");
+    const int reps = smoke() ? 3 : (fr != nullptr && std::atoi(fr) > 0 ? std::atoi(fr) : 300);
+    double narrow = 0.0, nodal = 0.0;
+    for (int k = 0; k < reps; ++k) {
+      iface->begin_step(engine.time(), dt);
+      iface->prepare_contacts(view, 0.0, 1);
+      out.clear();
+      const auto m0 = Clock::now();
+      iface->find_contacts_in(view, 0.0, 0, 0, n, out);
+      const auto m1 = Clock::now();
+      forces.assign(out.size(), Eigen::Vector3d(0.0, 0.0, -1.0));
+      iface->apply_contact_forces_in(0, out, forces);
+      const auto m2 = Clock::now();
+      iface->finish_contact_forces();
+      iface->end_step(engine.time(), dt);
+      narrow += std::chrono::duration<double>(m1 - m0).count();
+      nodal += std::chrono::duration<double>(m2 - m1).count();
+    }
+    const double contacts = static_cast<double>(std::max<std::size_t>(1, out.size()));
+    state.counters["frozen_narrow_ns_per_contact"] = 1e9 * narrow / reps / contacts;
+    state.counters["frozen_nodal_ns_per_contact"] = 1e9 * nodal / reps / contacts;
+  }
 }
 BENCHMARK(BM_ReferenceSliceInterface)
     ->ArgNames({"linear_fe", "resting", "held"})
