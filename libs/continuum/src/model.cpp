@@ -926,6 +926,11 @@ bool Model::nonlinear_stays_elastic(const Eigen::VectorXd& u) {
   const double* uu = u.data();
   const double* uc = committed_nl_u_.data();
   const auto count = static_cast<std::ptrdiff_t>(nonlinear_elements_.size());
+  // The Drucker–Prager constants per region once (they take trigonometry).
+  std::vector<DruckerPrager::Constants> region_constants(regions_.size());
+  for (std::size_t r = 0; r < regions_.size(); ++r)
+    if (const auto* dp = std::get_if<DruckerPrager>(&regions_[r].material))
+      region_constants[r] = dp->constants();
   bool ok = true;
 #pragma omp parallel for schedule(static) reduction(&& : ok) if (count >= kMinParallelElements)
   for (std::ptrdiff_t k = 0; k < count; ++k) {
@@ -953,14 +958,14 @@ bool Model::nonlinear_stays_elastic(const Eigen::VectorXd& u) {
       continue;
     // 2. Else the trial stress of each point from its committed state (as
     //    DruckerPrager::update forms it), strictly inside the cone.
-    const auto* dp = std::get_if<DruckerPrager>(
-        &regions_[static_cast<std::size_t>(mesh_.element_block[e])].material);
+    const auto region = static_cast<std::size_t>(mesh_.element_block[e]);
+    const auto* dp = std::get_if<DruckerPrager>(&regions_[region].material);
     const std::int32_t slot = geometry_slot_[e];
     if (dp == nullptr || slot < 0) {
       ok = false;
       continue;
     }
-    const DruckerPrager::Constants cst = dp->constants();
+    const DruckerPrager::Constants& cst = region_constants[region];
     const double* jinv = inv_jacobian_.data() + static_cast<std::size_t>(slot) * ng * 9;
     const MaterialPoint* c = committed_.data() + e * ng;
     ok = ng == 27 ? trial_inside_cone(table27(), ue, jinv, c, *dp, cst)
