@@ -59,6 +59,16 @@ inline Mesh box_mesh(int nx, int ny, int nz, double lx, double ly, double lz) {
   return m;
 }
 
+/// The box's supports: rollers on the x and y faces (normal component fixed), the
+/// bottom (zmin) fixed in all three components.
+inline void fix_box_rollers(Model& model) {
+  model.fix_node_set("xmin", {true, false, false});
+  model.fix_node_set("xmax", {true, false, false});
+  model.fix_node_set("ymin", {false, true, false});
+  model.fix_node_set("ymax", {false, true, false});
+  model.fix_node_set("zmin", {true, true, true});
+}
+
 /// 2x1x2 box of 1 m x 0.25 m x 0.5 m: bottom layer linear elastic (block 0,
 /// 300 MPa), top layer Drucker–Prager (block 1: 25 MPa, nu 0.3, c = 10 kPa,
 /// phi = 15 deg, the given dilation angle); rollers on the x and y faces, the
@@ -70,11 +80,7 @@ inline Model two_block_model(double psi_deg = 15.0) {
   mesh.block_names = {"foundation", "embankment"};
   Model model(mesh, {Region{LinearElastic{300e6, 0.3}, 2700.0},
                      Region{DruckerPrager{25e6, 0.3, 10e3, 15 * kDeg, psi_deg * kDeg}, 2000.0}});
-  model.fix_node_set("xmin", {true, false, false});
-  model.fix_node_set("xmax", {true, false, false});
-  model.fix_node_set("ymin", {false, true, false});
-  model.fix_node_set("ymax", {false, true, false});
-  model.fix_node_set("zmin", {true, true, true});
+  fix_box_rollers(model);
   return model;
 }
 

@@ -27,11 +27,7 @@ PlasticRun plastic_run(bool modified, double psi_deg, int steps, int split = -1)
   const DruckerPrager soil{25e6, 0.3, 10e3, 15 * deg, psi_deg * deg};
   auto make = [&] {
     Model model(box_mesh(2, 1, 2, 1.0, 0.25, 0.5), {Region{soil, 2000.0}});
-    model.fix_node_set("xmin", {true, false, false});
-    model.fix_node_set("xmax", {true, false, false});
-    model.fix_node_set("ymin", {false, true, false});
-    model.fix_node_set("ymax", {false, true, false});
-    model.fix_node_set("zmin", {true, true, true});
+    trackbed::continuum::testing::fix_box_rollers(model);
     return model;
   };
   Model model = make();

@@ -272,11 +272,7 @@ TEST(ExtraForce, HeldConstantEqualsAConstantLoadFromTheStart) {
   // default end-of-step sampling ramps it over the first step instead.
   auto make = [] {
     Model m(box_mesh(1, 1, 4, 0.5, 0.5, 4.0), {Region{LinearElastic{30e6, 0.0}, 2000.0}});
-    m.fix_node_set("zmin", {true, true, true});
-    m.fix_node_set("xmin", {true, false, false});
-    m.fix_node_set("xmax", {true, false, false});
-    m.fix_node_set("ymin", {false, true, false});
-    m.fix_node_set("ymax", {false, true, false});
+    trackbed::continuum::testing::fix_box_rollers(m);
     return m;
   };
   Model ma = make(), mb = make(), mc = make();

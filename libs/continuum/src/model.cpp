@@ -68,11 +68,27 @@ Mat3x20 element_coords(const Mesh& mesh, std::int32_t e) {
 constexpr std::size_t kGeometryStride = 61;
 
 /// Jacobian J_kj = dx_j / dxi_k = dN (3x20) * X^T; returns dN/dx (3x20) and det J.
-inline double physical_derivatives(const Mat3x20& dn, const Mat3x20& x, Mat3x20& dndx) {
+inline double physical_derivatives(const Mat3x20& dn, const Mat3x20& x, Mat3x20& dndx,
+                                   Eigen::Matrix3d* jinv = nullptr) {
   const Eigen::Matrix3d j = dn.lazyProduct(x.transpose());
   const double det = j.determinant();
-  dndx.noalias() = j.inverse().lazyProduct(dn);
+  const Eigen::Matrix3d ji = j.inverse();
+  dndx.noalias() = ji.lazyProduct(dn);
+  if (jinv) *jinv = ji;
   return det;
+}
+
+/// Drucker–Prager yield function f = sqrt(J2) + eta p - xi c at a stress, with the
+/// scale of its terms (as DruckerPrager::update forms both).
+struct YieldValue {
+  double f = 0.0;      ///< [Pa]
+  double scale = 0.0;  ///< max(|xi c|, |eta p|, sqrt(J2)) [Pa]
+};
+inline YieldValue yield_value(const Voigt& stress, const DruckerPrager& dp,
+                              const DruckerPrager::Constants& cst) {
+  const double p = mean_stress(stress), q = sqrt_j2(stress);
+  return {q + cst.eta * p - cst.xi * dp.cohesion,
+          std::max({std::abs(cst.xi * dp.cohesion), std::abs(cst.eta * p), q, 1e-300})};
 }
 
 /// Lame constants (lambda, mu) [Pa] of an isotropic law.
@@ -124,11 +140,8 @@ bool trial_inside_cone(const RuleTable<NG>& rule, const Vec60& ue, const double*
       trial[i] += lambda * tr + 2.0 * mu * de[i];
       trial[i + 3] += mu * de[i + 3];
     }
-    const double p = mean_stress(trial), qj = sqrt_j2(trial);
-    const double f = qj + cst.eta * p - cst.xi * dp.cohesion;
-    const double scale =
-        std::max({std::abs(cst.xi * dp.cohesion), std::abs(cst.eta * p), qj, 1e-300});
-    if (!(f < -1e-9 * scale)) return false;
+    const YieldValue y = yield_value(trial, dp, cst);
+    if (!(y.f < -1e-9 * y.scale)) return false;
   }
   return true;
 }
@@ -537,6 +550,10 @@ void Model::evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMat
   materialize_linear_points();
   linear_in_sync_ = false;
   evaluate_elements(colours_, u, f_int, tangent, true);
+  note_nonlinear_trial(u);
+}
+
+void Model::note_nonlinear_trial(const Eigen::VectorXd& u) {
   trial_evaluated_ = true;
   nl_trial_in_sync_ = false;
   trial_nl_u_ = u;
@@ -662,12 +679,11 @@ void Model::build_geometry_cache() const {
     double* g = geometry_.data() + static_cast<std::size_t>(k) * ng * kGeometryStride;
     Mat3x20 dndx;
     for (std::size_t q = 0; q < ng; ++q) {
-      const double det = physical_derivatives(ng == 27 ? table27().dn[q] : table8().dn[q], x, dndx);
+      Eigen::Matrix3d jinv;
+      const double det =
+          physical_derivatives(ng == 27 ? table27().dn[q] : table8().dn[q], x, dndx, &jinv);
       std::copy_n(dndx.data(), 60, g + q * kGeometryStride);
       g[q * kGeometryStride + 60] = det;
-      const Eigen::Matrix3d jac =
-          (ng == 27 ? table27().dn[q] : table8().dn[q]).lazyProduct(x.transpose());
-      const Eigen::Matrix3d jinv = jac.inverse();
       std::copy_n(jinv.data(), 9,
                   inv_jacobian_.data() + (static_cast<std::size_t>(k) * ng + q) * 9);
       // ||dN/dx||_2 = sqrt(lambda_max(D D^T)), a little above (the bound's rounding).
@@ -770,9 +786,7 @@ void Model::evaluate_nonlinear(const Eigen::VectorXd& u, Eigen::VectorXd& f_nl,
               tangent->valuePtr());
   }
   evaluate_elements(nonlinear_colours_, u, f_nl, tangent, false);
-  trial_evaluated_ = true;
-  nl_trial_in_sync_ = false;
-  trial_nl_u_ = u;
+  note_nonlinear_trial(u);
 }
 
 void Model::defer_linear_points(const Eigen::VectorXd& u) {
@@ -880,6 +894,14 @@ void Model::forget_nonlinear_anchor() {
   view_ready_ = false;
 }
 
+std::vector<DruckerPrager::Constants> Model::drucker_prager_constants() const {
+  // Per region once (they take trigonometry); default for other materials.
+  std::vector<DruckerPrager::Constants> c(regions_.size());
+  for (std::size_t r = 0; r < regions_.size(); ++r)
+    if (const auto* dp = std::get_if<DruckerPrager>(&regions_[r].material)) c[r] = dp->constants();
+  return c;
+}
+
 void Model::build_elastic_radii() const {
   // Drucker–Prager yield function f = sqrt(J2) + eta p - xi c (DruckerPrager::update). For a
   // strain change de from the committed state the stress changes by
@@ -892,24 +914,21 @@ void Model::build_elastic_radii() const {
   const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
   const auto count = static_cast<std::ptrdiff_t>(nonlinear_elements_.size());
   elastic_radius_.assign(nonlinear_elements_.size(), 0.0);
+  const std::vector<DruckerPrager::Constants> region_constants = drucker_prager_constants();
 #pragma omp parallel for schedule(static) if (count >= kMinParallelElements)
   for (std::ptrdiff_t k = 0; k < count; ++k) {
     const auto e = static_cast<std::size_t>(nonlinear_elements_[static_cast<std::size_t>(k)]);
-    const auto* dp = std::get_if<DruckerPrager>(
-        &regions_[static_cast<std::size_t>(mesh_.element_block[e])].material);
+    const auto region = static_cast<std::size_t>(mesh_.element_block[e]);
+    const auto* dp = std::get_if<DruckerPrager>(&regions_[region].material);
     const std::int32_t slot = geometry_slot_[e];
     if (dp == nullptr || slot < 0) continue;  // radius 0: never provably elastic
-    const DruckerPrager::Constants cst = dp->constants();
+    const DruckerPrager::Constants& cst = region_constants[region];
     const double lip = std::sqrt(2.0) * cst.shear + std::sqrt(3.0) * std::abs(cst.eta) * cst.bulk;
     double r = std::numeric_limits<double>::infinity();
     for (std::size_t q = 0; q < ng && r > 0.0; ++q) {
-      const Voigt& st = committed_[e * ng + q].stress;
-      const double p = mean_stress(st), qj = sqrt_j2(st);
-      const double f = qj + cst.eta * p - cst.xi * dp->cohesion;
-      const double scale =
-          std::max({std::abs(cst.xi * dp->cohesion), std::abs(cst.eta * p), qj, 1e-300});
+      const YieldValue y = yield_value(committed_[e * ng + q].stress, *dp, cst);
       const double g = gradient_norm_[static_cast<std::size_t>(slot) * ng + q];
-      r = f < -1e-9 * scale && g > 0.0 ? std::min(r, -f / (lip * g)) : 0.0;
+      r = y.f < -1e-9 * y.scale && g > 0.0 ? std::min(r, -y.f / (lip * g)) : 0.0;
     }
     elastic_radius_[static_cast<std::size_t>(k)] = std::isfinite(r) ? 0.5 * r : 0.0;
   }
@@ -926,11 +945,7 @@ bool Model::nonlinear_stays_elastic(const Eigen::VectorXd& u) {
   const double* uu = u.data();
   const double* uc = committed_nl_u_.data();
   const auto count = static_cast<std::ptrdiff_t>(nonlinear_elements_.size());
-  // The Drucker–Prager constants per region once (they take trigonometry).
-  std::vector<DruckerPrager::Constants> region_constants(regions_.size());
-  for (std::size_t r = 0; r < regions_.size(); ++r)
-    if (const auto* dp = std::get_if<DruckerPrager>(&regions_[r].material))
-      region_constants[r] = dp->constants();
+  const std::vector<DruckerPrager::Constants> region_constants = drucker_prager_constants();
   bool ok = true;
 #pragma omp parallel for schedule(static) reduction(&& : ok) if (count >= kMinParallelElements)
   for (std::ptrdiff_t k = 0; k < count; ++k) {

@@ -249,6 +249,10 @@ class Model {
   /// The committed states changed other than by an evaluation's commit.
   void forget_nonlinear_anchor();
   void build_elastic_radii() const;
+  /// DruckerPrager::constants() of each region (default-constructed for others).
+  [[nodiscard]] std::vector<DruckerPrager::Constants> drucker_prager_constants() const;
+  /// An evaluation set the nonlinear elements' trial states at u.
+  void note_nonlinear_trial(const Eigen::VectorXd& u);
   void build_linear_split();
   void materialize_linear_points() const;
   /// values[pattern index] += ke for element e (block scatter map).
