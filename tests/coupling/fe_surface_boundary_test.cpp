@@ -269,6 +269,106 @@ TEST(FeSurfaceBoundary, ContactsAndNodalForcesIndependentOfThreadCount) {
   omp_set_num_threads(saved);
 }
 
+// The batched path (FeSurfaceBoundaryOptions::settle_in_batches) against the
+// full narrow phase for every sphere: 1,500 spheres (radius 8-12 mm, as the
+// reference ballast's 12.5 mm on its 0.1 m faces) on a curved surface, half at
+// rest and half moving, drift for 40 steps, the surface moves to a new FE state half way (the warm
+// starts then sit on moved faces), by find_contacts and by parts. The contacts and the nodal forces
+// are bit-identical, and the batches settle most contacts.
+TEST(FeSurfaceBoundary, BatchedSettlingEqualsFullNarrowPhaseBitForBit) {
+  auto height = [](double x, double y) { return 0.02 * std::sin(6.0 * x) * std::cos(5.0 * y); };
+  constexpr int kParts = 3;
+  for (int by_parts = 0; by_parts < 2; ++by_parts) {
+    std::vector<std::vector<BoundaryContact>> contacts[2];
+    std::vector<Eigen::Vector3d> nodal[2];
+    std::int64_t settled = 0, total = 0;
+    for (int batched = 0; batched < 2; ++batched) {
+      PlateSurface plate(8, 3, 0.0, 0.0, 1.0, 0.36, height);  // faces 0.125 x 0.12 m
+      FeSurfaceBoundaryOptions options;
+      options.settle_in_batches = batched == 1;
+      FeSurfaceBoundary b(plate, options);
+      std::mt19937 rng(33);
+      std::uniform_real_distribution<double> ux(-0.05, 1.05), uy(-0.05, 0.41), uz(-0.004, 0.002),
+          ur(0.008, 0.012), uv(-1.0, 1.0);
+      Spheres sp;
+      for (int k = 0; k < 1500; ++k) {
+        const double x = ux(rng), y = uy(rng), r = ur(rng);
+        sp.add({x, y, height(x, y) + r + uz(rng)}, r);
+      }
+      std::vector<Eigen::Vector3d> drift(sp.x.size());
+      // Half the spheres at rest (1e-9 m a step: settled by the first
+      // iteration), half moving (2e-6 m: resumed in the full narrow phase).
+      for (std::size_t k = 0; k < drift.size(); ++k)
+        drift[k] = Eigen::Vector3d(uv(rng), uv(rng), uv(rng)) * (k % 2 == 0 ? 1e-9 : 2e-6);
+      auto force_of = [](const BoundaryContact& c) {
+        return Eigen::Vector3d(-(100.0 + c.gap * 1e4) * c.normal + Eigen::Vector3d(0.3, -0.2, 0.0));
+      };
+      const auto n = static_cast<std::int32_t>(sp.x.size());
+      for (int step = 0; step < 40; ++step) {
+        if (step == 20) {  // a new FE state: the faces settle by up to 0.3 mm
+          for (std::size_t i = 0; i < plate.u().size(); ++i) {
+            const auto& p = plate.ref()[i];
+            plate.u()[i] = Eigen::Vector3d(0.0, 0.0, -0.0003 * std::sin(3.0 * p.x() + p.y()));
+          }
+          b.read_fe_state(1e-3);
+        }
+        for (std::size_t i = 0; i < sp.x.size(); ++i) sp.x[i] += drift[i];
+        const double time = step < 20 ? 1e-6 * step : 1e-3 + 1e-6 * (step - 20);
+        b.begin_step(time, 1e-6);
+        SphereView view = sp.view();
+        view.epoch = 11;
+        view.skin = 0.002;
+        std::vector<BoundaryContact> out;
+        if (by_parts == 0) {
+          b.find_contacts(view, 0.0, out);
+          std::vector<Eigen::Vector3d> f(out.size());
+          for (std::size_t k = 0; k < out.size(); ++k) f[k] = force_of(out[k]);
+          b.apply_contact_forces(out, f);
+        } else {
+          b.prepare_contacts(view, 0.0, kParts);
+          std::vector<BoundaryContact> part_out[kParts];
+          for (int p = 0; p < kParts; ++p) {
+            b.find_contacts_in(view, 0.0, p, n * p / kParts, n * (p + 1) / kParts, part_out[p]);
+            std::vector<Eigen::Vector3d> f;
+            for (const auto& c : part_out[p]) f.push_back(force_of(c));
+            b.apply_contact_forces_in(p, part_out[p], f);
+            out.insert(out.end(), part_out[p].begin(), part_out[p].end());
+          }
+          b.finish_contact_forces();
+        }
+        b.end_step(time, 1e-6);
+        if (batched == 1 && step > 0) {
+          settled += b.batch_settled_contacts();
+          total += static_cast<std::int64_t>(out.size());
+        }
+        if (batched == 0) {
+          EXPECT_EQ(b.batch_settled_contacts(), 0);
+        }
+        contacts[batched].push_back(std::move(out));
+      }
+      nodal[batched] = b.averaged_nodal_forces();
+    }
+    // About the resting half's contacts settle in the batches (less: spheres
+    // near face edges, new contacts, the step after the surface moved).
+    EXPECT_GT(settled, total / 4) << settled << " of " << total;
+    EXPECT_LT(settled, total * 6 / 10) << settled << " of " << total;
+    for (std::size_t st = 0; st < contacts[0].size(); ++st) {
+      ASSERT_EQ(contacts[0][st].size(), contacts[1][st].size()) << "step " << st;
+      EXPECT_GT(contacts[0][st].size(), 200u);
+      for (std::size_t k = 0; k < contacts[0][st].size(); ++k) {
+        const auto& a = contacts[0][st][k];
+        const auto& c = contacts[1][st][k];
+        EXPECT_TRUE(a.sphere == c.sphere && a.feature == c.feature && a.gap == c.gap &&
+                    a.point == c.point && a.normal == c.normal && a.velocity == c.velocity)
+            << "step " << st << " contact " << k << " by parts " << by_parts;
+      }
+    }
+    ASSERT_EQ(nodal[0].size(), nodal[1].size());
+    for (std::size_t i = 0; i < nodal[0].size(); ++i)
+      EXPECT_TRUE(nodal[0][i] == nodal[1][i]) << "node " << i;
+  }
+}
+
 TEST(FeSurfaceBoundary, InterpolatesFaceMotionBetweenFeStates) {
   PlateSurface plate(2, 2, 0.0, 0.0, 0.2, 0.2);
   FeSurfaceBoundaryOptions opt;

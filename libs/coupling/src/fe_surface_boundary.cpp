@@ -12,6 +12,7 @@
 #include <ostream>
 #include <stdexcept>
 
+#include "quad8_newton.hpp"
 #include "trackbed/continuum/quad8.hpp"
 
 namespace trackbed::coupling {
@@ -302,9 +303,11 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const std::int32_t* f
                                            const std::int32_t* faces_end,
                                            const granular::SphereView& spheres, double range,
                                            std::vector<granular::BoundaryContact>& contacts,
-                                           std::vector<Record>& records, ThreadBuffer& buffer) {
+                                           std::vector<Record>& records, ThreadBuffer& buffer,
+                                           const detail::FirstIteration* first) {
   const Eigen::Vector3d& c = spheres.position[i];
   const double r = spheres.radius[i];
+  const WarmStart warm = warm_[static_cast<std::size_t>(i)];
   std::array<Candidate, kMaxCandidates> cand;
   int nc = 0;
   // Pass 1: faces the centre projects into (no edge search). Pass 2, only if
@@ -352,9 +355,12 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const std::int32_t* f
     ++buffer.tests;
     // Cheap screen: the centre, projected along the corner-plane normal, lies
     // clearly outside the corner quad (by more than the bulge of the curved
-    // face plus 5% of its size): it cannot project into the face.
+    // face plus 5% of its size): it cannot project into the face. Skipped for
+    // the face of the sphere's last contact, where it almost always still is:
+    // the screen only rejects faces that Newton would report as outside.
     bool maybe_inside = true;
-    for (int e = 0; e < 4 && maybe_inside; ++e) {
+    const bool screen = warm.face != f;
+    for (int e = 0; screen && e < 4 && maybe_inside; ++e) {
       // Signed distance of the centre from edge e within the plane, inwards > 0.
       const double side =
           edge_normal_[4 * static_cast<std::size_t>(f) + static_cast<std::size_t>(e)].dot(
@@ -371,12 +377,14 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const std::int32_t* f
       outside[no++] = f;
       continue;
     }
-    // Warm start from this sphere's last contact on the same face.
-    const auto si = static_cast<std::size_t>(i);
+    // Warm start from this sphere's last contact on the same face (resumed
+    // after the first iteration when the batch ran it).
     const Quad8ClosestPoint cp =
-        warm_face_[si] == f
-            ? quad8_closest_point(face, c, interior, Eigen::Vector2d(warm_s_[si], warm_t_[si]))
-            : quad8_closest_point(face, c, interior, std::nullopt);
+        warm.face != f ? quad8_closest_point(face, c, interior, std::nullopt)
+        : first != nullptr
+            ? detail::closest_point_after(face, c, interior, Eigen::Vector2d(warm.s, warm.t),
+                                          *first)
+            : quad8_closest_point(face, c, interior, Eigen::Vector2d(warm.s, warm.t));
     if (!cp.converged) ++buffer.unconverged;
     if (cp.inside) {
       any_inside = true;
@@ -431,32 +439,39 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const std::int32_t* f
             [&](int x, int y) { return cand[x].face < cand[y].face; });
   {
     const Candidate& nearest = cand[accepted[0]];
-    const auto si = static_cast<std::size_t>(i);
-    warm_face_[si] = nearest.inside ? nearest.face : -1;
-    warm_s_[si] = nearest.s;
-    warm_t_[si] = nearest.t;
+    warm_[static_cast<std::size_t>(i)] =
+        WarmStart{nearest.s, nearest.t, nearest.inside ? nearest.face : -1};
   }
   for (int a = 0; a < na; ++a) {
     const Candidate& cd = cand[accepted[a]];
-    // Held faces are at rest once begin_step has placed them (v_ = 0).
-    Eigen::Vector3d vel = Eigen::Vector3d::Zero();
-    if (!(options_.motion == FaceMotion::Held && held_geometry_)) {
-      const auto n = q8::shape(cd.s, cd.t);
-      const auto& nd = faces_[cd.face].nodes;
-      for (int m = 0; m < 8; ++m) vel += n[m] * v_[nd[m]];
-    }
-    granular::BoundaryContact bc;
-    bc.sphere = i;
     // The nearest contact of a sphere keeps one history key across face
     // changes (the surface is smooth across faces); extra ones are keyed by face.
-    bc.feature = (a == 0) ? 0 : 1 + static_cast<std::int64_t>(cd.face);
-    bc.point = cd.point;
-    bc.normal = cd.normal;
-    bc.gap = cd.gap;
-    bc.velocity = vel;
-    contacts.push_back(bc);
-    records.push_back(Record{i, bc.feature, cd.face, cd.s, cd.t});
+    emit_contact(i, (a == 0) ? 0 : 1 + static_cast<std::int64_t>(cd.face), cd.face, cd.s, cd.t,
+                 cd.point, cd.normal, cd.gap, contacts, records);
   }
+}
+
+void FeSurfaceBoundary::emit_contact(std::int32_t i, std::int64_t feature, std::int32_t face,
+                                     double s, double t, const Eigen::Vector3d& point,
+                                     const Eigen::Vector3d& normal, double gap,
+                                     std::vector<granular::BoundaryContact>& contacts,
+                                     std::vector<Record>& records) const {
+  // Held faces are at rest once begin_step has placed them (v_ = 0).
+  Eigen::Vector3d vel = Eigen::Vector3d::Zero();
+  if (!(options_.motion == FaceMotion::Held && held_geometry_)) {
+    const auto n = q8::shape(s, t);
+    const auto& nd = faces_[face].nodes;
+    for (int m = 0; m < 8; ++m) vel += n[m] * v_[nd[m]];
+  }
+  granular::BoundaryContact bc;
+  bc.sphere = i;
+  bc.feature = feature;
+  bc.point = point;
+  bc.normal = normal;
+  bc.gap = gap;
+  bc.velocity = vel;
+  contacts.push_back(bc);
+  records.push_back(Record{i, feature, face, s, t});
 }
 
 void FeSurfaceBoundary::prepare_contacts(const granular::SphereView& spheres, double range,
@@ -480,17 +495,20 @@ void FeSurfaceBoundary::prepare_contacts(const granular::SphereView& spheres, do
     buffers_[t].records.clear();
     buffers_[t].tests = 0;
     buffers_[t].unconverged = 0;
+    buffers_[t].settled = 0;
     buffers_[t].error = nullptr;
   }
+  batch_settled_ = 0;
   if (n == 0) {
     near_.clear();
     near_epoch_ = 0;
     return;
   }
-  // Four running maxima (independent dependency chains, vectorisable): this
-  // scan of all radii is serial work of every step.
-  double r_max = 0.0;
-  {
+  // The engine keeps the largest radius; else four running maxima (independent
+  // dependency chains, vectorisable): this scan of all radii would be serial
+  // work of every step.
+  double r_max = spheres.max_radius;
+  if (!(r_max > 0.0)) {
     std::array<double, 4> m{0.0, 0.0, 0.0, 0.0};
     const double* rad = spheres.radius.data();
     std::size_t k = 0;
@@ -505,11 +523,7 @@ void FeSurfaceBoundary::prepare_contacts(const granular::SphereView& spheres, do
   const bool epoch_known = spheres.epoch != 0 && spheres.skin > 0.0;
   const double reach = r_max + range + (epoch_known ? 0.5 * spheres.skin : 0.0);
   if (!grid_valid_ || reach > built_reach_) rebuild_grid(reach);
-  if (warm_face_.size() != n) {
-    warm_face_.assign(n, -1);
-    warm_s_.assign(n, 0.0);
-    warm_t_.assign(n, 0.0);
-  }
+  if (warm_.size() != n) warm_.assign(n, WarmStart{});
 
   // Serial pre-pass: the spheres whose centre lies in a grid cell holding
   // faces (in a ballast bed, the bottom layer only), ascending; the narrow
@@ -570,7 +584,16 @@ void FeSurfaceBoundary::prepare_contacts(const granular::SphereView& spheres, do
 void FeSurfaceBoundary::find_contacts_in(const granular::SphereView& spheres, double range,
                                          int part, std::int32_t first, std::int32_t last,
                                          std::vector<granular::BoundaryContact>& out) {
-  // The listed spheres of [first, last) (near_ ascends), in order.
+  // The listed spheres of [first, last) (near_ ascends), in order, in batches.
+  // In a bed at rest almost every sphere touches only the face of its last
+  // contact, where one warm-started Newton iteration settles it. A batch first
+  // finds those spheres (pass A) and runs that iteration for all of them in one
+  // tight loop (pass B: independent solves that the CPU overlaps, where one
+  // sphere's whole narrow phase after another is one long dependency chain).
+  // Pass C then emits, in sphere order, the contacts of those settled by it and
+  // runs the full narrow phase for the others, resumed after that iteration.
+  // The arithmetic is quad8_closest_point's, so the contacts are those of the
+  // full narrow phase, bit for bit.
   ThreadBuffer& buffer = buffers_[static_cast<std::size_t>(part)];
   const auto k0 =
       static_cast<std::size_t>(std::lower_bound(near_.begin(), near_.end(), first) - near_.begin());
@@ -578,23 +601,103 @@ void FeSurfaceBoundary::find_contacts_in(const granular::SphereView& spheres, do
       std::lower_bound(near_.begin() + static_cast<std::ptrdiff_t>(k0), near_.end(), last) -
       near_.begin());
   const std::int32_t* const cell_faces = cell_faces_.data();
-  for (std::size_t k = k0; k < k1; ++k) {
-    const std::int32_t i = near_[k];
+  // The faces to test for listed sphere k (false: its cell lies off the grid).
+  auto faces_of = [&](std::size_t k, std::int32_t i, const std::int32_t*& fa,
+                      const std::int32_t*& fb) {
     if (listed_faces_) {
-      contacts_of_sphere(i, near_faces_.data() + near_face_start_[k],
-                         near_faces_.data() + near_face_start_[k + 1], spheres, range, out,
-                         buffer.records, buffer);
-      continue;
+      fa = near_faces_.data() + near_face_start_[k];
+      fb = near_faces_.data() + near_face_start_[k + 1];
+      return true;
     }
     const Eigen::Vector3d rel = (spheres.position[i] - grid_origin_) / cell_;
     const Eigen::Vector3d fl = rel.array().floor();
-    if ((fl.array() < 0.0).any() || (fl.array() >= dims_.cast<double>().array()).any()) continue;
+    if ((fl.array() < 0.0).any() || (fl.array() >= dims_.cast<double>().array()).any())
+      return false;
     const std::size_t cell =
         (static_cast<std::size_t>(fl.z()) * dims_.y() + static_cast<std::size_t>(fl.y())) *
             dims_.x() +
         static_cast<std::size_t>(fl.x());
-    contacts_of_sphere(i, cell_faces + cell_start_[cell], cell_faces + cell_start_[cell + 1],
-                       spheres, range, out, buffer.records, buffer);
+    fa = cell_faces + cell_start_[cell];
+    fb = cell_faces + cell_start_[cell + 1];
+    return true;
+  };
+  struct Settling {  // a sphere of the batch whose first iteration pass B runs
+    std::size_t k;
+    std::int32_t face;
+    detail::FirstIteration first;
+  };
+  constexpr std::size_t kBatch = 32;
+  std::array<Settling, kBatch> batch;
+  const bool batches = options_.settle_in_batches && options_.newton.max_iterations >= 1;
+  for (std::size_t b0 = k0; b0 < k1; b0 += kBatch) {
+    const std::size_t b1 = std::min(k1, b0 + kBatch);
+    // A: the spheres whose only face in box range is that of their last contact.
+    std::size_t nb = 0;
+    for (std::size_t k = b0; k < b1 && batches; ++k) {
+      const std::int32_t i = near_[k];
+      const WarmStart& warm = warm_[static_cast<std::size_t>(i)];
+      if (warm.face < 0) continue;
+      const std::int32_t *fa = nullptr, *fb = nullptr;
+      if (!faces_of(k, i, fa, fb)) continue;
+      const Eigen::Vector3d& c = spheres.position[i];
+      const double reach = spheres.radius[i] + range;
+      int in_range = 0;
+      bool warm_in_range = false;
+      for (const std::int32_t* fp = fa; fp != fb && in_range < 2; ++fp) {
+        if (box_distance2(c, box_min_[*fp], box_max_[*fp]) > reach * reach) continue;
+        ++in_range;
+        warm_in_range = *fp == warm.face;
+      }
+      if (in_range != 1 || !warm_in_range) continue;
+      Settling& st = batch[nb++];
+      st.k = k;
+      st.face = warm.face;
+      st.first.s = std::clamp(warm.s, -detail::kEnlarged, detail::kEnlarged);
+      st.first.t = std::clamp(warm.t, -detail::kEnlarged, detail::kEnlarged);
+    }
+    // B: the first Newton iteration of their warm-started solves.
+    for (std::size_t q = 0; q < nb; ++q) {
+      Settling& st = batch[q];
+      const Eigen::Vector3d& c = spheres.position[near_[st.k]];
+      const Quad8Polynomial& face = face_poly_[st.face];
+      st.first.step = detail::closest_point_iteration(
+          face, c, options_.newton, detail::rounding_floor_length2(face, c), st.first.s, st.first.t,
+          st.first.xs, st.first.xt);
+    }
+    // C: in sphere order, the contacts of the spheres settled in B (where
+    // quad8_closest_point would accept its first iterate, with the tangents
+    // there, and contacts_of_sphere its one interior candidate), the full
+    // narrow phase for the rest.
+    std::size_t q = 0;
+    for (std::size_t k = b0; k < b1; ++k) {
+      const std::int32_t i = near_[k];
+      const detail::FirstIteration* resume = nullptr;
+      if (q < nb && batch[q].k == k) {
+        const Settling& st = batch[q++];
+        const detail::FirstIteration& it = st.first;
+        Eigen::Vector3d normal;
+        if (it.step == detail::NewtonStep::Converged && std::abs(it.s) <= 1.0 &&
+            std::abs(it.t) <= 1.0 &&
+            detail::unit_normal(face_poly_[st.face], it.xs, it.xt, normal)) {
+          ++buffer.tests;
+          const Eigen::Vector3d& c = spheres.position[i];
+          const double r = spheres.radius[i];
+          const Eigen::Vector3d point = detail::poly_point(face_poly_[st.face], it.s, it.t);
+          const double dist = (c - point).dot(normal);
+          const double gap = dist - r;
+          // No contact (passed through, or out of range): the warm start stays.
+          if (dist < -r || gap > range) continue;
+          warm_[static_cast<std::size_t>(i)] = WarmStart{it.s, it.t, st.face};
+          emit_contact(i, 0, st.face, it.s, it.t, point, normal, gap, out, buffer.records);
+          ++buffer.settled;
+          continue;
+        }
+        resume = &it;
+      }
+      const std::int32_t *fa = nullptr, *fb = nullptr;
+      if (!faces_of(k, i, fa, fb)) continue;
+      contacts_of_sphere(i, fa, fb, spheres, range, out, buffer.records, buffer, resume);
+    }
   }
 }
 
@@ -632,6 +735,7 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
     records_.insert(records_.end(), buffers_[t].records.begin(), buffers_[t].records.end());
     stats_.narrow_phase_tests += buffers_[t].tests;
     stats_.unconverged += buffers_[t].unconverged;
+    batch_settled_ += buffers_[t].settled;
   }
   stats_.contacts = static_cast<std::int64_t>(records_.size());
 }
@@ -721,6 +825,7 @@ void FeSurfaceBoundary::finish_contact_forces() {
     stats_.narrow_phase_tests += buffer.tests;
     stats_.unconverged += buffer.unconverged;
     stats_.contacts += static_cast<std::int64_t>(buffer.records.size());
+    batch_settled_ += buffer.settled;
   }
 }
 
@@ -743,13 +848,11 @@ void FeSurfaceBoundary::save_state(std::ostream& out) const {
   put(out, step_force_);
   put(out, step_moment_);
   put(out, stats_);
-  put(out, static_cast<std::uint64_t>(warm_face_.size()));
-  out.write(reinterpret_cast<const char*>(warm_face_.data()),
-            static_cast<std::streamsize>(warm_face_.size() * sizeof(std::int32_t)));
-  out.write(reinterpret_cast<const char*>(warm_s_.data()),
-            static_cast<std::streamsize>(warm_s_.size() * sizeof(double)));
-  out.write(reinterpret_cast<const char*>(warm_t_.data()),
-            static_cast<std::streamsize>(warm_t_.size() * sizeof(double)));
+  // The warm starts as three arrays (faces, s, t): the stream of TBFESB01.
+  put(out, static_cast<std::uint64_t>(warm_.size()));
+  for (const WarmStart& w : warm_) put(out, w.face);
+  for (const WarmStart& w : warm_) put(out, w.s);
+  for (const WarmStart& w : warm_) put(out, w.t);
   const std::uint8_t valid = grid_valid_ ? 1 : 0;
   put(out, valid);
   put(out, built_reach_);
@@ -797,15 +900,10 @@ void FeSurfaceBoundary::load_state(std::istream& in) {
     throw std::runtime_error(
         fmt::format("FeSurfaceBoundary '{}': truncated saved state", options_.name));
   }
-  warm_face_.resize(nw);
-  warm_s_.resize(nw);
-  warm_t_.resize(nw);
-  in.read(reinterpret_cast<char*>(warm_face_.data()),
-          static_cast<std::streamsize>(nw * sizeof(std::int32_t)));
-  in.read(reinterpret_cast<char*>(warm_s_.data()),
-          static_cast<std::streamsize>(nw * sizeof(double)));
-  in.read(reinterpret_cast<char*>(warm_t_.data()),
-          static_cast<std::streamsize>(nw * sizeof(double)));
+  warm_.assign(nw, WarmStart{});
+  for (WarmStart& w : warm_) get(in, w.face);
+  for (WarmStart& w : warm_) get(in, w.s);
+  for (WarmStart& w : warm_) get(in, w.t);
   std::uint8_t valid = 0;
   get(in, valid);
   double reach = -1.0;

@@ -9,6 +9,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "quad8_newton.hpp"
 #include "trackbed/continuum/quad8.hpp"
 
 namespace trackbed::coupling {
@@ -39,30 +40,9 @@ double face_size(const Quad8Nodes& x) noexcept {
   return std::max((x[2] - x[0]).norm(), (x[3] - x[1]).norm());
 }
 
-/// x and its first and second derivatives at (s, t) from the monomial form.
-struct PolyFrame {
-  Eigen::Vector3d x, xs, xt, xss, xst, xtt;
-};
-
-PolyFrame poly_frame(const Quad8Polynomial& f, double s, double t) noexcept {
-  const auto& c = f.c;
-  const double st = s * t, ss = s * s, tt = t * t;
-  PolyFrame r;
-  r.x = c[0] + s * c[1] + t * c[2] + ss * c[3] + st * c[4] + tt * c[5] + (ss * t) * c[6] +
-        (s * tt) * c[7];
-  r.xs = c[1] + (2.0 * s) * c[3] + t * c[4] + (2.0 * st) * c[6] + tt * c[7];
-  r.xt = c[2] + s * c[4] + (2.0 * t) * c[5] + ss * c[6] + (2.0 * st) * c[7];
-  r.xss = 2.0 * c[3] + (2.0 * t) * c[6];
-  r.xst = c[4] + (2.0 * s) * c[6] + (2.0 * t) * c[7];
-  r.xtt = 2.0 * c[5] + (2.0 * s) * c[7];
-  return r;
-}
-
-Eigen::Vector3d poly_point(const Quad8Polynomial& f, double s, double t) noexcept {
-  const auto& c = f.c;
-  return c[0] + s * c[1] + t * c[2] + (s * s) * c[3] + (s * t) * c[4] + (t * t) * c[5] +
-         (s * s * t) * c[6] + (s * t * t) * c[7];
-}
+using detail::poly_frame;
+using detail::poly_point;
+using detail::PolyFrame;
 
 Eigen::Vector3d poly_normal(const Quad8Polynomial& f, double s, double t) noexcept {
   const PolyFrame fr = poly_frame(f, s, t);
@@ -171,9 +151,12 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Nodes& x, const Eigen::Vector3d
   return quad8_closest_point(quad8_polynomial(x), p, options, start);
 }
 
-Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::Vector3d& p,
-                                      const Quad8NewtonOptions& options,
-                                      std::optional<Eigen::Vector2d> start) {
+namespace {
+
+Quad8ClosestPoint closest_point(const Quad8Polynomial& face, const Eigen::Vector3d& p,
+                                const Quad8NewtonOptions& options,
+                                std::optional<Eigen::Vector2d> start,
+                                const detail::FirstIteration* first) {
   const Quad8Nodes& x = face.nodes;
   const double h = face.size;
   if (!(h > 0.0) || !std::isfinite(h)) {
@@ -187,7 +170,7 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::
   // kept in the enlarged box [-L, L]^2 (the quad8 map extrapolated), so that a
   // point just outside the face converges to its stationary point there and is
   // recognised as outside; far outside, the iterate sticks to the enlarged box.
-  constexpr double kL = 1.5;
+  constexpr double kL = detail::kEnlarged;
   double s = 0.0, t = 0.0;
   if (start) {
     // Warm start (e.g. the last step's solution for the same sphere and face).
@@ -218,90 +201,26 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::
   // normal needs no further evaluation.
   Eigen::Vector3d last_xs = Eigen::Vector3d::Zero(), last_xt = Eigen::Vector3d::Zero();
   bool have_last = false;
+  const double floor_length2 = detail::rounding_floor_length2(face, p);
   auto newton = [&](int iterations) {
     int at_enlarged_bound = 0;
     for (int it = 0; it < iterations; ++it) {
-      const PolyFrame f = poly_frame(face, s, t);
-      last_xs = f.xs;
-      last_xt = f.xt;
+      detail::NewtonStep step;
+      if (first != nullptr) {  // the first iteration, run ahead
+        step = first->step;
+        s = first->s;
+        t = first->t;
+        last_xs = first->xs;
+        last_xt = first->xt;
+        first = nullptr;
+      } else {
+        step = detail::closest_point_iteration(face, p, options, floor_length2, s, t, last_xs,
+                                               last_xt);
+      }
       have_last = true;
-      const Eigen::Vector3d &xss = f.xss, &xst = f.xst, &xtt = f.xtt;
-      const Eigen::Vector3d res = f.x - p;
-      const double gs = res.dot(f.xs), gt = res.dot(f.xt);
-      // First fundamental form (Gauss-Newton part) and full Hessian of |x - p|^2 / 2.
-      const double g11 = f.xs.squaredNorm(), g12 = f.xs.dot(f.xt), g22 = f.xt.squaredNorm();
-
-      double h11 = g11 + res.dot(xss), h12 = g12 + res.dot(xst), h22 = g22 + res.dot(xtt);
-      bool full_hessian = true;
-      if (!(h11 > 0.0 && h22 > 0.0 && h11 * h22 - h12 * h12 > 1e-12 * g11 * g22)) {
-        h11 = g11;  // curvature terms make it indefinite: fall back to Gauss-Newton
-        h12 = g12;
-        h22 = g22;
-        full_hessian = false;
-      }
-      const double det = h11 * h22 - h12 * h12;
-      if (!(det > 0.0)) return false;  // singular metric (folded extrapolation)
-      double ds = -(h22 * gs - h12 * gt) / det;
-      double dt = -(h11 * gt - h12 * gs) / det;
-      // Backtracking on the squared distance guards the far field only: below
-      // 1e-6 in (s, t) the Newton step is trusted, since the change of |x - p|^2
-      // is then of the order of its rounding error.
-      const double newton_step = std::max(std::abs(ds), std::abs(dt));
-      double sn = std::clamp(s + ds, -kL, kL), tn = std::clamp(t + dt, -kL, kL);
-      if (newton_step > 1e-6) {
-        const double phi0 = res.squaredNorm();
-        for (int k = 0; k < 40 && (poly_point(face, sn, tn) - p).squaredNorm() > phi0; ++k) {
-          ds *= 0.5;
-          dt *= 0.5;
-          sn = std::clamp(s + ds, -kL, kL);
-          tn = std::clamp(t + dt, -kL, kL);
-        }
-      }
-      const double step = std::max(std::abs(sn - s), std::abs(tn - t));
-      // Rounding floor of the step: the residual x - p carries an error of a
-      // few ulps of the coordinates, i.e. |p| eps / |dx/ds| in (s, t).
-      const double floor = 32.0 * std::numeric_limits<double>::epsilon() *
-                           (p.lpNorm<Eigen::Infinity>() + h) / std::sqrt(std::min(g11, g22));
-      const double tol = std::max(options.step_tolerance, floor);
-      if (options.quadratic_estimate && full_hessian && newton_step <= 1e-4 && sn == s + ds &&
-          tn == t + dt) {
-        // Newton's local error estimate: after the full step d = (ds, dt) the
-        // residual of the conditions F = ((x - p).xs, (x - p).xt) is
-        // F''(d, d) / 2 to third order, so the next step would be
-        // |H^-1 F''(d, d)| / 2 <= |H^-1|_inf max_i M_i |d|_inf^2 / 2, with M_i
-        // the sums of |d2 F_i / du_j du_k| from the exact second derivatives of
-        // the quad8 polynomial at the iterate (x_sss = x_ttt = 0,
-        // x_sst = 2 c6, x_stt = 2 c7). When four times that is below the
-        // tolerance, the iterate after this step is what the plain test would
-        // accept one frame later (the warm-started solve of a sphere that
-        // moved a little: one frame instead of two).
-        const double a = f.xs.dot(xss), b = f.xs.dot(xst), c = f.xs.dot(xtt);
-        const double d = f.xt.dot(xss), e = f.xt.dot(xst), g = f.xt.dot(xtt);
-        const double q6 = 2.0 * res.dot(face.c[6]), q7 = 2.0 * res.dot(face.c[7]);
-        const double f1st = std::abs(2.0 * b + d + q6), f1tt = std::abs(2.0 * e + c + q7);
-        const double m1 = 3.0 * std::abs(a) + 2.0 * f1st + f1tt;
-        const double m2 = f1st + 2.0 * f1tt + 3.0 * std::abs(g);
-        const double det_h = h11 * h22 - h12 * h12;
-        const double inv_norm =
-            std::max(std::abs(h22) + std::abs(h12), std::abs(h12) + std::abs(h11)) / det_h;
-        const double next = 0.5 * inv_norm * std::max(m1, m2) * newton_step * newton_step;
-        if (4.0 * next <= tol) {
-          // Exact tangents at the new iterate from this frame (x is cubic):
-          // the normal is then that of the accepted point.
-          last_xs =
-              f.xs + ds * xss + dt * xst + (2.0 * ds * dt) * face.c[6] + (dt * dt) * face.c[7];
-          last_xt =
-              f.xt + ds * xst + dt * xtt + (ds * ds) * face.c[6] + (2.0 * ds * dt) * face.c[7];
-          s = sn;
-          t = tn;
-          ++r.iterations;
-          return true;
-        }
-      }
-      s = sn;
-      t = tn;
+      if (step == detail::NewtonStep::Singular) return false;
       ++r.iterations;
-      if (step <= tol || newton_step <= tol) return true;
+      if (step == detail::NewtonStep::Converged) return true;
       at_enlarged_bound = (std::abs(s) >= kL || std::abs(t) >= kL) ? at_enlarged_bound + 1 : 0;
       if (at_enlarged_bound >= 3) return false;  // far outside: the edges decide
     }
@@ -343,13 +262,9 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::
     r.s = std::clamp(s, -1.0, 1.0);
     r.t = std::clamp(t, -1.0, 1.0);
     r.point = poly_point(face, r.s, r.t);
-    const Eigen::Vector3d n = last_xs.cross(last_xt);
-    const double len = n.norm();
-    if (have_last && r.s == s && r.t == t && len > 1e-14 * h2) {
-      r.normal = n / len;
-    } else {
+    if (!(have_last && r.s == s && r.t == t &&
+          detail::unit_normal(face, last_xs, last_xt, r.normal)))
       r.normal = poly_normal(face, r.s, r.t);
-    }
     r.inside = true;
     return r;
   }
@@ -478,6 +393,21 @@ Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::
   r.normal = poly_normal(face, r.s, r.t);
   r.inside = false;
   return r;
+}
+
+}  // namespace
+
+Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::Vector3d& p,
+                                      const Quad8NewtonOptions& options,
+                                      std::optional<Eigen::Vector2d> start) {
+  return closest_point(face, p, options, start, nullptr);
+}
+
+Quad8ClosestPoint detail::closest_point_after(const Quad8Polynomial& face, const Eigen::Vector3d& p,
+                                              const Quad8NewtonOptions& options,
+                                              const Eigen::Vector2d& start,
+                                              const FirstIteration& first) {
+  return closest_point(face, p, options, start, &first);
 }
 
 std::array<Eigen::Vector3d, 8> equivalent_nodal_forces(double s, double t,

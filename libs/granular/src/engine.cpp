@@ -135,7 +135,8 @@ struct Engine::Impl {
   std::vector<double> clump_inv_mass, clump_inv_inertia;  // 1/m; 1/I (isotropic only)
   double elastic = 0.0, dissipated = 0.0, external_work = 0.0;
   std::int64_t steps_since_build = 0;
-  std::int64_t epoch = 0;  // SphereView::epoch of the current lists
+  std::int64_t epoch = 0;   // SphereView::epoch of the current lists
+  double max_radius = 0.0;  // SphereView::max_radius: of the spheres the lists were built for
   bool need_build = true;
   bool parts_without_boundaries = false;  // the parts were balanced with no boundary contact
 };
@@ -470,6 +471,9 @@ void Engine::rebuild_neighbors() {
   m.steps_since_build = 0;
   m.need_build = false;
   m.epoch = next_epoch();
+  m.max_radius = sphere_radius_.empty()
+                     ? 0.0
+                     : *std::max_element(sphere_radius_.begin(), sphere_radius_.end());
   compute_pair_geometry();
 }
 
@@ -869,7 +873,8 @@ void Engine::compute_forces() {
   //    the parallel region, each part for its own spheres. Any other runs its narrow
   //    phase here (one virtual call, serial: it may run its own parallel search); its
   //    contacts are sorted by key and split over the parts in the region.
-  const SphereView view{sphere_x_, sphere_v_, sphere_radius_, m.epoch, m.skin};
+  const SphereView view{sphere_x_, sphere_v_, sphere_radius_,
+                        m.epoch,   m.skin,    m.need_build ? 0.0 : m.max_radius};
   m.by_range.resize(boundaries_.size());
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];
@@ -1539,6 +1544,9 @@ void Engine::load(std::istream& in) {
   m.nlist.assign(std::move(off), std::move(ent), std::move(bp), builds, skin, settings_.periodic);
   // A fresh epoch: boundaries must not keep candidate lists of the state before load().
   m.epoch = next_epoch();
+  m.max_radius = sphere_radius_.empty()
+                     ? 0.0
+                     : *std::max_element(sphere_radius_.begin(), sphere_radius_.end());
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];
     // One part over all spheres: the history merge works with any split.

@@ -32,6 +32,9 @@ struct SphereView {
   /// range + skin at that time as its only candidates.
   std::int64_t epoch = 0;
   double skin = 0.0;  ///< neighbour skin of the epoch [m]
+  /// The largest of `radius` [m], as the engine keeps it; 0 = not given (a
+  /// boundary that needs it takes it from `radius`). A boundary may trust it.
+  double max_radius = 0.0;
 };
 
 /// One sphere–boundary contact as found by a boundary's narrow phase.
