@@ -299,6 +299,16 @@ void FeSurfaceBoundary::rebuild_grid(double reach) {
   ++stats_.rebuilds;
 }
 
+bool FeSurfaceBoundary::projects_outside(std::int32_t f, const Eigen::Vector3d& c) const {
+  const Quad8Nodes& x = face_poly_[f].nodes;
+  const Eigen::Vector3d* en = edge_normal_.data() + 4 * static_cast<std::size_t>(f);
+  for (int e = 0; e < 4; ++e) {
+    // Signed distance of the centre from edge e within the plane, inwards > 0.
+    if (!(en[e].dot(c - x[e]) >= -face_slack_[f])) return true;
+  }
+  return false;
+}
+
 void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const std::int32_t* faces,
                                            const std::int32_t* faces_end,
                                            const granular::SphereView& spheres, double range,
@@ -358,16 +368,7 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const std::int32_t* f
     // face plus 5% of its size): it cannot project into the face. Skipped for
     // the face of the sphere's last contact, where it almost always still is:
     // the screen only rejects faces that Newton would report as outside.
-    bool maybe_inside = true;
-    const bool screen = warm.face != f;
-    for (int e = 0; screen && e < 4 && maybe_inside; ++e) {
-      // Signed distance of the centre from edge e within the plane, inwards > 0.
-      const double side =
-          edge_normal_[4 * static_cast<std::size_t>(f) + static_cast<std::size_t>(e)].dot(
-              c - face.nodes[e]);
-      maybe_inside = side >= -face_slack_[f];
-    }
-    if (!maybe_inside) {
+    if (warm.face != f && projects_outside(f, c)) {
       if (no == kMaxCandidates) {
         throw std::runtime_error(fmt::format(
             "FeSurfaceBoundary '{}': more than {} faces within range of sphere {} (radius {} "
@@ -624,6 +625,7 @@ void FeSurfaceBoundary::find_contacts_in(const granular::SphereView& spheres, do
   struct Settling {  // a sphere of the batch whose first iteration pass B runs
     std::size_t k;
     std::int32_t face;
+    int tests;  // faces in box range
     detail::FirstIteration first;
   };
   constexpr std::size_t kBatch = 32;
@@ -631,7 +633,10 @@ void FeSurfaceBoundary::find_contacts_in(const granular::SphereView& spheres, do
   const bool batches = options_.settle_in_batches && options_.newton.max_iterations >= 1;
   for (std::size_t b0 = k0; b0 < k1; b0 += kBatch) {
     const std::size_t b1 = std::min(k1, b0 + kBatch);
-    // A: the spheres whose only face in box range is that of their last contact.
+    // A: the spheres within box range of the face of their last contact and of
+    // none other that the centre may project into (contacts_of_sphere would
+    // solve only that face: the others wait for the edge search, which an
+    // interior solution makes unnecessary).
     std::size_t nb = 0;
     for (std::size_t k = b0; k < b1 && batches; ++k) {
       const std::int32_t i = near_[k];
@@ -642,15 +647,19 @@ void FeSurfaceBoundary::find_contacts_in(const granular::SphereView& spheres, do
       const Eigen::Vector3d& c = spheres.position[i];
       const double reach = spheres.radius[i] + range;
       int in_range = 0;
-      bool warm_in_range = false;
-      for (const std::int32_t* fp = fa; fp != fb && in_range < 2; ++fp) {
+      bool warm_in_range = false, other = false;
+      for (const std::int32_t* fp = fa; fp != fb && !other; ++fp) {
         if (box_distance2(c, box_min_[*fp], box_max_[*fp]) > reach * reach) continue;
         ++in_range;
-        warm_in_range = *fp == warm.face;
+        if (*fp == warm.face)
+          warm_in_range = true;
+        else
+          other = !projects_outside(*fp, c);
       }
-      if (in_range != 1 || !warm_in_range) continue;
+      if (!warm_in_range || other || in_range > kMaxCandidates) continue;
       Settling& st = batch[nb++];
       st.k = k;
+      st.tests = in_range;
       st.face = warm.face;
       st.first.s = std::clamp(warm.s, -detail::kEnlarged, detail::kEnlarged);
       st.first.t = std::clamp(warm.t, -detail::kEnlarged, detail::kEnlarged);
@@ -679,7 +688,7 @@ void FeSurfaceBoundary::find_contacts_in(const granular::SphereView& spheres, do
         if (it.step == detail::NewtonStep::Converged && std::abs(it.s) <= 1.0 &&
             std::abs(it.t) <= 1.0 &&
             detail::unit_normal(face_poly_[st.face], it.xs, it.xt, normal)) {
-          ++buffer.tests;
+          buffer.tests += st.tests;
           const Eigen::Vector3d& c = spheres.position[i];
           const double r = spheres.radius[i];
           const Eigen::Vector3d point = detail::poly_point(face_poly_[st.face], it.s, it.t);

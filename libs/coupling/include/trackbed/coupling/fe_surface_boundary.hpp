@@ -305,6 +305,10 @@ class FeSurfaceBoundary final : public granular::Boundary {
                           std::vector<Record>& records, ThreadBuffer& buffer,
                           const detail::FirstIteration* first = nullptr);
 
+  // The cheap screen: centre c, projected along face f's corner-plane normal,
+  // lies outside its corner quad by more than the face's slack (its bulge plus
+  // 5% of its size), so it cannot project into the face.
+  [[nodiscard]] bool projects_outside(std::int32_t f, const Eigen::Vector3d& c) const;
   // Appends one contact of sphere i at (s, t) of `face` and its record.
   void emit_contact(std::int32_t i, std::int64_t feature, std::int32_t face, double s, double t,
                     const Eigen::Vector3d& point, const Eigen::Vector3d& normal, double gap,
