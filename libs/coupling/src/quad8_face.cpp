@@ -86,6 +86,20 @@ Quad8Polynomial quad8_polynomial(const Quad8Nodes& x) noexcept {
   }
   f.nodes = x;
   f.size = face_size(x);
+  // Norm bounds of the derivatives over |s|, |t| <= L (the Newton iterates'
+  // box): x_s = c1 + 2 s c3 + t c4 + 2 s t c6 + t^2 c7, x_t = c2 + s c4 +
+  // 2 t c5 + s^2 c6 + 2 s t c7, x_ss = 2 c3 + 2 t c6, x_st = c4 + 2 s c6 + 2 t c7,
+  // x_tt = 2 c5 + 2 s c7.
+  constexpr double L = detail::kEnlarged;
+  std::array<double, 8> n{};
+  for (int k = 0; k < 8; ++k) n[k] = f.c[k].norm();
+  const double xs = n[1] + 2.0 * L * n[3] + L * n[4] + 2.0 * L * L * n[6] + L * L * n[7];
+  const double xt = n[2] + L * n[4] + 2.0 * L * n[5] + L * L * n[6] + 2.0 * L * L * n[7];
+  const double xss = 2.0 * n[3] + 2.0 * L * n[6];
+  const double xst = n[4] + 2.0 * L * n[6] + 2.0 * L * n[7];
+  const double xtt = 2.0 * n[5] + 2.0 * L * n[7];
+  f.curvature_bounds = {3.0 * xs * xss, 2.0 * xs * xst + xt * xss, 2.0 * xt * xst + xs * xtt,
+                        3.0 * xt * xtt};
   return f;
 }
 

@@ -119,22 +119,31 @@ inline NewtonStep closest_point_iteration(const Quad8Polynomial& face, const Eig
     // residual of the conditions F = ((x - p).xs, (x - p).xt) is
     // F''(d, d) / 2 to third order, so the next step would be
     // |H^-1 F''(d, d)| / 2 <= |H^-1|_inf max_i M_i |d|_inf^2 / 2, with M_i
-    // the sums of |d2 F_i / du_j du_k| from the exact second derivatives of
-    // the quad8 polynomial at the iterate (x_sss = x_ttt = 0,
-    // x_sst = 2 c6, x_stt = 2 c7). When four times that is below the
-    // tolerance, the iterate after this step is what the plain test would
-    // accept one frame later (the warm-started solve of a sphere that
-    // moved a little: one frame instead of two).
-    const double a = f.xs.dot(xss), b = f.xs.dot(xst), c = f.xs.dot(xtt);
-    const double d = f.xt.dot(xss), e = f.xt.dot(xst), g = f.xt.dot(xtt);
-    const double q6 = 2.0 * res.dot(face.c[6]), q7 = 2.0 * res.dot(face.c[7]);
-    const double f1st = std::abs(2.0 * b + d + q6), f1tt = std::abs(2.0 * e + c + q7);
-    const double m1 = 3.0 * std::abs(a) + 2.0 * f1st + f1tt;
-    const double m2 = f1st + 2.0 * f1tt + 3.0 * std::abs(g);
+    // the sums of |d2 F_i / du_j du_k| (x_sss = x_ttt = 0, x_sst = 2 c6,
+    // x_stt = 2 c7). When four times that is below the tolerance, the iterate
+    // after this step is what the plain test would accept one frame later (the
+    // warm-started solve of a sphere that moved a little: one frame instead of
+    // two). M_i first from the face's curvature_bounds (the residual terms
+    // exact): enough for a sphere at rest; else from the derivatives at the
+    // iterate (six more products).
     const double inv_norm =
         std::max(std::abs(h22) + std::abs(h12), std::abs(h12) + std::abs(h11)) * inv_det;
-    const double next = 0.5 * inv_norm * std::max(m1, m2) * newton_step * newton_step;
-    if (converged_step(4.0 * next, g_min)) {
+    const double scale = 2.0 * inv_norm * newton_step * newton_step;  // 4 next / max M_i
+    const double q6 = 2.0 * res.dot(face.c[6]), q7 = 2.0 * res.dot(face.c[7]);
+    const auto& kb = face.curvature_bounds;
+    double f1st = kb[1] + std::abs(q6), f1tt = kb[2] + std::abs(q7);
+    bool settled = converged_step(
+        scale * std::max(kb[0] + 2.0 * f1st + f1tt, f1st + 2.0 * f1tt + kb[3]), g_min);
+    if (!settled) {
+      const double a = f.xs.dot(xss), b = f.xs.dot(xst), c = f.xs.dot(xtt);
+      const double d = f.xt.dot(xss), e = f.xt.dot(xst), g = f.xt.dot(xtt);
+      f1st = std::abs(2.0 * b + d + q6);
+      f1tt = std::abs(2.0 * e + c + q7);
+      settled = converged_step(scale * std::max(3.0 * std::abs(a) + 2.0 * f1st + f1tt,
+                                                f1st + 2.0 * f1tt + 3.0 * std::abs(g)),
+                               g_min);
+    }
+    if (settled) {
       // Exact tangents at the new iterate from this frame (x is cubic): the
       // normal is then that of the accepted point.
       xs_out = f.xs + ds * xss + dt * xst + (2.0 * ds * dt) * face.c[6] + (dt * dt) * face.c[7];

@@ -136,6 +136,11 @@ struct Quad8Polynomial {
   std::array<Eigen::Vector3d, 8> c;  ///< coefficients of the monomials m_k [m]
   Quad8Nodes nodes;                  ///< the nodes it was built from [m]
   double size = 0.0;                 ///< largest corner-to-corner diagonal [m]
+  /// Bounds over the enlarged square |s|, |t| <= 1.5 that Newton's local
+  /// error estimate uses [m^2]: 3 max|x_s . x_ss|, max|2 x_s . x_st + x_t . x_ss|,
+  /// max|2 x_t . x_st + x_s . x_tt|, 3 max|x_t . x_tt| (from the coefficient
+  /// norms; all zero for a flat parallelogram, where one Newton step is exact).
+  std::array<double, 4> curvature_bounds{};
 };
 
 /// The monomial form of the face with nodes `x` (exact: the quad8 functions
