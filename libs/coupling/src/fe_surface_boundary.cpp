@@ -131,6 +131,7 @@ FeSurfaceBoundary::FeSurfaceBoundary(continuum::CoupledSurface& surface,
 }
 
 void FeSurfaceBoundary::update_face_boxes() {
+  boxes_checked_ = false;
   // x(s,t) = bilinear map of the corners + sum_m N_m(s,t) d_m, with d_m the
   // offset of mid-side m from its edge's chord midpoint (the serendipity quad
   // reproduces bilinear fields). The bilinear part lies in the corners' box and
@@ -232,8 +233,10 @@ void FeSurfaceBoundary::begin_step(double time, double dt) {
     }
   }
   if (options_.motion != FaceMotion::Held) update_face_boxes();
-  if (grid_valid_) {
-    // Rebuild when a face left its built box grown by the margin.
+  if (grid_valid_ && !boxes_checked_) {
+    // Rebuild when a face left its built box grown by the margin (once per
+    // set of boxes: held faces keep theirs for the window).
+    boxes_checked_ = true;
     for (std::size_t f = 0; f < faces_.size() && grid_valid_; ++f) {
       const Eigen::Vector3d lo = built_min_[f].array() - margin_;
       const Eigen::Vector3d hi = built_max_[f].array() + margin_;

@@ -321,6 +321,7 @@ class FeSurfaceBoundary final : public granular::Boundary {
   std::vector<Eigen::Vector3d> reference_, u_prev_, u_cur_, v_prev_, v_cur_, x_, v_;
   double t_prev_ = 0.0, t_cur_ = 0.0;
   bool held_geometry_ = false;  // FaceMotion::Held: x_ and the face boxes are of u_cur_
+  bool boxes_checked_ = false;  // begin_step checked the grid against the current boxes
   double dt_ = 0.0;
   double margin_ = 0.0;
 
