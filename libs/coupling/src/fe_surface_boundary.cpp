@@ -667,15 +667,43 @@ void FeSurfaceBoundary::find_contacts_in(const granular::SphereView& spheres, do
       st.first.s = std::clamp(warm.s, -detail::kEnlarged, detail::kEnlarged);
       st.first.t = std::clamp(warm.t, -detail::kEnlarged, detail::kEnlarged);
     }
-    // B: the first Newton iteration of their warm-started solves.
-    for (std::size_t q = 0; q < nb; ++q) {
-      Settling& st = batch[q];
+    // B: the first Newton iteration of their warm-started solves, two at a
+    // time (a lane off the common path, and an odd last one, alone).
+    auto iterate = [&](Settling& st) {
       const Eigen::Vector3d& c = spheres.position[near_[st.k]];
       const Quad8Polynomial& face = face_poly_[st.face];
       st.first.step = detail::closest_point_iteration(
           face, c, options_.newton, detail::rounding_floor_length2(face, c), st.first.s, st.first.t,
           st.first.xs, st.first.xt);
+    };
+    std::size_t q2 = 0;
+    for (; q2 + 2 <= nb; q2 += 2) {
+      Settling* pair[2] = {&batch[q2], &batch[q2 + 1]};
+      const Quad8Polynomial* faces2[2] = {&face_poly_[pair[0]->face], &face_poly_[pair[1]->face]};
+      const Eigen::Vector3d* centres[2] = {&spheres.position[near_[pair[0]->k]],
+                                           &spheres.position[near_[pair[1]->k]]};
+      const double floor2[2] = {detail::rounding_floor_length2(*faces2[0], *centres[0]),
+                                detail::rounding_floor_length2(*faces2[1], *centres[1])};
+      double s2[2] = {pair[0]->first.s, pair[1]->first.s};
+      double t2[2] = {pair[0]->first.t, pair[1]->first.t};
+      Eigen::Vector3d xs2[2], xt2[2];
+      bool done[2];
+      detail::closest_point_iteration_pair(faces2, centres, options_.newton, floor2, s2, t2, xs2,
+                                           xt2, done);
+      for (int l = 0; l < 2; ++l) {
+        if (!done[l]) {
+          iterate(*pair[l]);
+          continue;
+        }
+        detail::FirstIteration& it = pair[l]->first;
+        it.step = detail::NewtonStep::Converged;
+        it.s = s2[l];
+        it.t = t2[l];
+        it.xs = xs2[l];
+        it.xt = xt2[l];
+      }
     }
+    if (q2 < nb) iterate(batch[q2]);
     // C: in sphere order, the contacts of the spheres settled in B (where
     // quad8_closest_point would accept its first iterate, with the tangents
     // there, and contacts_of_sphere its one interior candidate), the full

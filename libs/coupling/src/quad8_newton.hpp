@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "trackbed/coupling/quad8_face.hpp"
 
@@ -63,6 +64,91 @@ enum class NewtonStep {
   Singular,   ///< the metric is singular at (s, t) (folded extrapolation): stop
 };
 
+// Component arithmetic shared by the scalar iteration (T = double) and the
+// two-lane one (T = Lane2, a GCC vector: SSE2 runs two spheres' solves in one
+// packed instruction where Eigen runs a 3-vector component by component). The
+// same operations in the same order in every lane, so both give the same bits.
+using Lane2 = double __attribute__((vector_size(16)));
+using LaneMask2 = long long __attribute__((vector_size(16)));
+
+inline double lane_abs(double a) noexcept { return std::abs(a); }
+inline Lane2 lane_abs(Lane2 a) noexcept {
+  const LaneMask2 magnitude = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL};
+  return reinterpret_cast<Lane2>(reinterpret_cast<LaneMask2>(a) & magnitude);  // as std::abs
+}
+/// std::max and std::min, lane by lane: (a < b) ? b : a and (b < a) ? b : a.
+inline double lane_max(double a, double b) noexcept { return std::max(a, b); }
+inline double lane_min(double a, double b) noexcept { return std::min(a, b); }
+inline Lane2 lane_max(Lane2 a, Lane2 b) noexcept { return a < b ? b : a; }
+inline Lane2 lane_min(Lane2 a, Lane2 b) noexcept { return b < a ? b : a; }
+
+/// The frame at (s, t) and the gradient and Hessian of |x - p|^2 / 2 there.
+template <class T>
+struct IterationCore {
+  T x[3], xs[3], xt[3], xss[3], xst[3], xtt[3], res[3];
+  T gs, gt;         // (x - p) . x_s, (x - p) . x_t
+  T g11, g12, g22;  // first fundamental form
+  T h11, h12, h22;  // full Hessian
+};
+
+template <class T>
+inline T dot3(const T* a, const T* b) noexcept {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/// `c(k, d)`: component d of monomial coefficient k (lane by lane).
+template <class T, class Coefficient>
+inline void iteration_core(const Coefficient& c, T s, T t, const T* p,
+                           IterationCore<T>& r) noexcept {
+  const T st = s * t, ss = s * s, tt = t * t;
+  const T s2 = 2.0 * s, t2 = 2.0 * t, st2 = 2.0 * st, sst = ss * t, stt = s * tt;
+  for (int d = 0; d < 3; ++d) {
+    r.x[d] = c(0, d) + s * c(1, d) + t * c(2, d) + ss * c(3, d) + st * c(4, d) + tt * c(5, d) +
+             sst * c(6, d) + stt * c(7, d);
+    r.xs[d] = c(1, d) + s2 * c(3, d) + t * c(4, d) + st2 * c(6, d) + tt * c(7, d);
+    r.xt[d] = c(2, d) + s * c(4, d) + t2 * c(5, d) + ss * c(6, d) + st2 * c(7, d);
+    r.xss[d] = 2.0 * c(3, d) + t2 * c(6, d);
+    r.xst[d] = c(4, d) + s2 * c(6, d) + t2 * c(7, d);
+    r.xtt[d] = 2.0 * c(5, d) + s2 * c(7, d);
+    r.res[d] = r.x[d] - p[d];
+  }
+  r.gs = dot3(r.res, r.xs);
+  r.gt = dot3(r.res, r.xt);
+  r.g11 = dot3(r.xs, r.xs);
+  r.g12 = dot3(r.xs, r.xt);
+  r.g22 = dot3(r.xt, r.xt);
+  r.h11 = r.g11 + dot3(r.res, r.xss);
+  r.h12 = r.g12 + dot3(r.res, r.xst);
+  r.h22 = r.g22 + dot3(r.res, r.xtt);
+}
+
+/// The tangents at (s + ds, t + dt), exact from the frame at (s, t) (x is
+/// cubic: x_sst = 2 c6, x_stt = 2 c7).
+template <class T, class Coefficient>
+inline void tangents_after_step(const Coefficient& c, const IterationCore<T>& f, T ds, T dt, T* xs,
+                                T* xt) noexcept {
+  const T dsdt2 = 2.0 * ds * dt, dt2 = dt * dt, ds2 = ds * ds;
+  for (int d = 0; d < 3; ++d) {
+    xs[d] = f.xs[d] + ds * f.xss[d] + dt * f.xst[d] + dsdt2 * c(6, d) + dt2 * c(7, d);
+    xt[d] = f.xt[d] + ds * f.xst[d] + dt * f.xtt[d] + ds2 * c(6, d) + dsdt2 * c(7, d);
+  }
+}
+
+/// 4 next / max_i M_i of Newton's local error estimate (see
+/// closest_point_iteration) and the bound of max_i M_i from the face's
+/// curvature_bounds kb with the residual terms q6, q7 exact.
+template <class T>
+inline T estimate_scale(T h11, T h12, T h22, T inv_det, T newton_step) noexcept {
+  const T inv_norm =
+      lane_max(lane_abs(h22) + lane_abs(h12), lane_abs(h12) + lane_abs(h11)) * inv_det;
+  return 2.0 * inv_norm * newton_step * newton_step;
+}
+template <class T>
+inline T bounded_curvature(T kb0, T kb1, T kb2, T kb3, T q6, T q7) noexcept {
+  const T f1st = kb1 + lane_abs(q6), f1tt = kb2 + lane_abs(q7);
+  return lane_max(kb0 + 2.0 * f1st + f1tt, f1st + 2.0 * f1tt + kb3);
+}
+
 /// One iteration from (s, t), updated in place; xs, xt receive the tangents of
 /// the frame it evaluated (on Converged through the quadratic estimate: the
 /// exact tangents at the new iterate). `floor_length2` from
@@ -75,16 +161,14 @@ inline NewtonStep closest_point_iteration(const Quad8Polynomial& face, const Eig
   auto converged_step = [&](double d, double g_min) {
     return d <= options.step_tolerance || d * d * g_min <= floor_length2;
   };
-  const PolyFrame f = poly_frame(face, s, t);
-  xs_out = f.xs;
-  xt_out = f.xt;
-  const Eigen::Vector3d &xss = f.xss, &xst = f.xst, &xtt = f.xtt;
-  const Eigen::Vector3d res = f.x - p;
-  const double gs = res.dot(f.xs), gt = res.dot(f.xt);
-  // First fundamental form (Gauss-Newton part) and full Hessian of |x - p|^2 / 2.
-  const double g11 = f.xs.squaredNorm(), g12 = f.xs.dot(f.xt), g22 = f.xt.squaredNorm();
-
-  double h11 = g11 + res.dot(xss), h12 = g12 + res.dot(xst), h22 = g22 + res.dot(xtt);
+  const auto c = [&](int k, int d) { return face.c[k][d]; };
+  const double pc[3] = {p.x(), p.y(), p.z()};
+  IterationCore<double> f;
+  iteration_core(c, s, t, pc, f);
+  xs_out = Eigen::Vector3d(f.xs[0], f.xs[1], f.xs[2]);
+  xt_out = Eigen::Vector3d(f.xt[0], f.xt[1], f.xt[2]);
+  const double gs = f.gs, gt = f.gt, g11 = f.g11, g12 = f.g12, g22 = f.g22;
+  double h11 = f.h11, h12 = f.h12, h22 = f.h22;
   bool full_hessian = true;
   if (!(h11 > 0.0 && h22 > 0.0 && h11 * h22 - h12 * h12 > 1e-12 * g11 * g22)) {
     h11 = g11;  // curvature terms make it indefinite: fall back to Gauss-Newton
@@ -100,10 +184,10 @@ inline NewtonStep closest_point_iteration(const Quad8Polynomial& face, const Eig
   // Backtracking on the squared distance guards the far field only: below
   // 1e-6 in (s, t) the Newton step is trusted, since the change of |x - p|^2
   // is then of the order of its rounding error.
-  const double newton_step = std::max(std::abs(ds), std::abs(dt));
+  const double newton_step = lane_max(lane_abs(ds), lane_abs(dt));
   double sn = std::clamp(s + ds, -kL, kL), tn = std::clamp(t + dt, -kL, kL);
   if (newton_step > 1e-6) {
-    const double phi0 = res.squaredNorm();
+    const double phi0 = dot3(f.res, f.res);
     for (int k = 0; k < 40 && (poly_point(face, sn, tn) - p).squaredNorm() > phi0; ++k) {
       ds *= 0.5;
       dt *= 0.5;
@@ -111,8 +195,8 @@ inline NewtonStep closest_point_iteration(const Quad8Polynomial& face, const Eig
       tn = std::clamp(t + dt, -kL, kL);
     }
   }
-  const double step = std::max(std::abs(sn - s), std::abs(tn - t));
-  const double g_min = std::min(g11, g22);
+  const double step = lane_max(lane_abs(sn - s), lane_abs(tn - t));
+  const double g_min = lane_min(g11, g22);
   if (options.quadratic_estimate && full_hessian && newton_step <= 1e-4 && sn == s + ds &&
       tn == t + dt) {
     // Newton's local error estimate: after the full step d = (ds, dt) the
@@ -126,28 +210,28 @@ inline NewtonStep closest_point_iteration(const Quad8Polynomial& face, const Eig
     // two). M_i first from the face's curvature_bounds (the residual terms
     // exact): enough for a sphere at rest; else from the derivatives at the
     // iterate (six more products).
-    const double inv_norm =
-        std::max(std::abs(h22) + std::abs(h12), std::abs(h12) + std::abs(h11)) * inv_det;
-    const double scale = 2.0 * inv_norm * newton_step * newton_step;  // 4 next / max M_i
-    const double q6 = 2.0 * res.dot(face.c[6]), q7 = 2.0 * res.dot(face.c[7]);
+    const double scale = estimate_scale(h11, h12, h22, inv_det, newton_step);
+    double c6[3] = {face.c[6].x(), face.c[6].y(), face.c[6].z()};
+    double c7[3] = {face.c[7].x(), face.c[7].y(), face.c[7].z()};
+    const double q6 = 2.0 * dot3(f.res, c6), q7 = 2.0 * dot3(f.res, c7);
     const auto& kb = face.curvature_bounds;
-    double f1st = kb[1] + std::abs(q6), f1tt = kb[2] + std::abs(q7);
-    bool settled = converged_step(
-        scale * std::max(kb[0] + 2.0 * f1st + f1tt, f1st + 2.0 * f1tt + kb[3]), g_min);
+    bool settled =
+        converged_step(scale * bounded_curvature(kb[0], kb[1], kb[2], kb[3], q6, q7), g_min);
     if (!settled) {
-      const double a = f.xs.dot(xss), b = f.xs.dot(xst), c = f.xs.dot(xtt);
-      const double d = f.xt.dot(xss), e = f.xt.dot(xst), g = f.xt.dot(xtt);
-      f1st = std::abs(2.0 * b + d + q6);
-      f1tt = std::abs(2.0 * e + c + q7);
+      const double a = dot3(f.xs, f.xss), b = dot3(f.xs, f.xst), cc = dot3(f.xs, f.xtt);
+      const double d = dot3(f.xt, f.xss), e = dot3(f.xt, f.xst), g = dot3(f.xt, f.xtt);
+      const double f1st = std::abs(2.0 * b + d + q6), f1tt = std::abs(2.0 * e + cc + q7);
       settled = converged_step(scale * std::max(3.0 * std::abs(a) + 2.0 * f1st + f1tt,
                                                 f1st + 2.0 * f1tt + 3.0 * std::abs(g)),
                                g_min);
     }
     if (settled) {
-      // Exact tangents at the new iterate from this frame (x is cubic): the
-      // normal is then that of the accepted point.
-      xs_out = f.xs + ds * xss + dt * xst + (2.0 * ds * dt) * face.c[6] + (dt * dt) * face.c[7];
-      xt_out = f.xt + ds * xst + dt * xtt + (ds * ds) * face.c[6] + (2.0 * ds * dt) * face.c[7];
+      // Exact tangents at the new iterate from this frame: the normal is then
+      // that of the accepted point.
+      double xs[3], xt[3];
+      tangents_after_step(c, f, ds, dt, xs, xt);
+      xs_out = Eigen::Vector3d(xs[0], xs[1], xs[2]);
+      xt_out = Eigen::Vector3d(xt[0], xt[1], xt[2]);
       s = sn;
       t = tn;
       return NewtonStep::Converged;
@@ -158,6 +242,56 @@ inline NewtonStep closest_point_iteration(const Quad8Polynomial& face, const Eig
   if (converged_step(step, g_min) || converged_step(newton_step, g_min))
     return NewtonStep::Converged;
   return NewtonStep::Continue;
+}
+
+/// closest_point_iteration for two solves at once, where both take its common
+/// path (full Hessian, a step below 1e-6 inside the enlarged square, settled by
+/// the curvature bounds): settled[l] says whether lane l did; then s[l], t[l],
+/// xs[l], xt[l] are what closest_point_iteration gives (Converged), bit for
+/// bit. A lane that did not is left as it was (run closest_point_iteration).
+inline void closest_point_iteration_pair(const Quad8Polynomial* const face[2],
+                                         const Eigen::Vector3d* const p[2],
+                                         const Quad8NewtonOptions& options,
+                                         const double floor_length2[2], double s[2], double t[2],
+                                         Eigen::Vector3d xs[2], Eigen::Vector3d xt[2],
+                                         bool settled[2]) noexcept {
+  const Quad8Polynomial& f0 = *face[0];
+  const Quad8Polynomial& f1 = *face[1];
+  const auto c = [&](int k, int d) { return Lane2{f0.c[k][d], f1.c[k][d]}; };
+  const Lane2 sl = {s[0], s[1]}, tl = {t[0], t[1]};
+  const Lane2 pl[3] = {{p[0]->x(), p[1]->x()}, {p[0]->y(), p[1]->y()}, {p[0]->z(), p[1]->z()}};
+  IterationCore<Lane2> f;
+  iteration_core(c, sl, tl, pl, f);
+  const Lane2 det = f.h11 * f.h22 - f.h12 * f.h12;
+  LaneMask2 ok = (f.h11 > 0.0) & (f.h22 > 0.0) & (det > 1e-12 * f.g11 * f.g22) & (det > 0.0);
+  const Lane2 inv_det = 1.0 / det;
+  const Lane2 ds = -(f.h22 * f.gs - f.h12 * f.gt) * inv_det;
+  const Lane2 dt = -(f.h11 * f.gt - f.h12 * f.gs) * inv_det;
+  const Lane2 newton_step = lane_max(lane_abs(ds), lane_abs(dt));
+  const Lane2 sn = sl + ds, tn = tl + dt;
+  constexpr double kL = kEnlarged;
+  ok &= (newton_step <= 1e-6) & (sn >= -kL) & (sn <= kL) & (tn >= -kL) & (tn <= kL);
+  const Lane2 g_min = lane_min(f.g11, f.g22);
+  const Lane2 scale = estimate_scale(f.h11, f.h12, f.h22, inv_det, newton_step);
+  const Lane2 c6[3] = {c(6, 0), c(6, 1), c(6, 2)}, c7[3] = {c(7, 0), c(7, 1), c(7, 2)};
+  const Lane2 q6 = 2.0 * dot3(f.res, c6), q7 = 2.0 * dot3(f.res, c7);
+  const auto& k0 = f0.curvature_bounds;
+  const auto& k1 = f1.curvature_bounds;
+  const Lane2 m = bounded_curvature(Lane2{k0[0], k1[0]}, Lane2{k0[1], k1[1]}, Lane2{k0[2], k1[2]},
+                                    Lane2{k0[3], k1[3]}, q6, q7);
+  const Lane2 d = scale * m;
+  const Lane2 floor2 = {floor_length2[0], floor_length2[1]};
+  ok &= (d <= options.step_tolerance) | (d * d * g_min <= floor2);
+  Lane2 xsl[3], xtl[3];
+  tangents_after_step(c, f, ds, dt, xsl, xtl);
+  for (int l = 0; l < 2; ++l) {
+    settled[l] = options.quadratic_estimate && ok[l] != 0;
+    if (!settled[l]) continue;
+    s[l] = sn[l];
+    t[l] = tn[l];
+    xs[l] = Eigen::Vector3d(xsl[0][l], xsl[1][l], xsl[2][l]);
+    xt[l] = Eigen::Vector3d(xtl[0][l], xtl[1][l], xtl[2][l]);
+  }
 }
 
 /// The first iteration of a warm-started solve, run ahead (the FE face set's
