@@ -745,8 +745,9 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
                                       std::vector<granular::BoundaryContact>& out) {
   // Its own parallel region: the listed spheres in contiguous chunks per thread,
   // concatenated in thread order (the output is in sphere order whatever the
-  // thread count). A sphere's narrow phase costs ~0.2 us (a warm-started Newton
-  // or two): from a few hundred spheres on, the split beats the fork.
+  // thread count). A sphere's narrow phase costs 0.06-0.2 us (a batched
+  // warm-started Newton iteration, or two solves): from a few hundred spheres
+  // on, the split beats the fork.
   const int max_threads = std::max(1, omp_get_max_threads());
   prepare_contacts(spheres, range, max_threads);
   const std::size_t nn = near_.size();

@@ -122,6 +122,18 @@ inline void iteration_core(const Coefficient& c, T s, T t, const T* p,
   r.h22 = r.g22 + dot3(r.res, r.xtt);
 }
 
+/// |x(s, t) - p|^2, the backtracking's test (lane by lane).
+template <class T, class Coefficient>
+inline T distance2_at(const Coefficient& c, T s, T t, const T* p) noexcept {
+  const T st = s * t, ss = s * s, tt = t * t, sst = ss * t, stt = s * tt;
+  T r[3];
+  for (int d = 0; d < 3; ++d) {
+    r[d] = c(0, d) + s * c(1, d) + t * c(2, d) + ss * c(3, d) + st * c(4, d) + tt * c(5, d) +
+           sst * c(6, d) + stt * c(7, d) - p[d];
+  }
+  return dot3(r, r);
+}
+
 /// The tangents at (s + ds, t + dt), exact from the frame at (s, t) (x is
 /// cubic: x_sst = 2 c6, x_stt = 2 c7).
 template <class T, class Coefficient>
@@ -188,7 +200,7 @@ inline NewtonStep closest_point_iteration(const Quad8Polynomial& face, const Eig
   double sn = std::clamp(s + ds, -kL, kL), tn = std::clamp(t + dt, -kL, kL);
   if (newton_step > 1e-6) {
     const double phi0 = dot3(f.res, f.res);
-    for (int k = 0; k < 40 && (poly_point(face, sn, tn) - p).squaredNorm() > phi0; ++k) {
+    for (int k = 0; k < 40 && distance2_at(c, sn, tn, pc) > phi0; ++k) {
       ds *= 0.5;
       dt *= 0.5;
       sn = std::clamp(s + ds, -kL, kL);
@@ -245,10 +257,10 @@ inline NewtonStep closest_point_iteration(const Quad8Polynomial& face, const Eig
 }
 
 /// closest_point_iteration for two solves at once, where both take its common
-/// path (full Hessian, a step below 1e-6 inside the enlarged square, settled by
-/// the curvature bounds): settled[l] says whether lane l did; then s[l], t[l],
-/// xs[l], xt[l] are what closest_point_iteration gives (Converged), bit for
-/// bit. A lane that did not is left as it was (run closest_point_iteration).
+/// path (full Hessian, a full step below 1e-4 inside the enlarged square that
+/// needs no backtracking, settled by the curvature bounds): settled[l] says whether lane l did;
+/// then s[l], t[l], xs[l], xt[l] are what closest_point_iteration gives (Converged), bit for bit. A
+/// lane that did not is left as it was (run closest_point_iteration).
 inline void closest_point_iteration_pair(const Quad8Polynomial* const face[2],
                                          const Eigen::Vector3d* const p[2],
                                          const Quad8NewtonOptions& options,
@@ -270,7 +282,12 @@ inline void closest_point_iteration_pair(const Quad8Polynomial* const face[2],
   const Lane2 newton_step = lane_max(lane_abs(ds), lane_abs(dt));
   const Lane2 sn = sl + ds, tn = tl + dt;
   constexpr double kL = kEnlarged;
-  ok &= (newton_step <= 1e-6) & (sn >= -kL) & (sn <= kL) & (tn >= -kL) & (tn <= kL);
+  ok &= (newton_step <= 1e-4) & (sn >= -kL) & (sn <= kL) & (tn >= -kL) & (tn <= kL);
+  // Above 1e-6 the scalar iteration checks the full step for descent first.
+  if (((newton_step > 1e-6) & ok)[0] != 0 || ((newton_step > 1e-6) & ok)[1] != 0) {
+    const Lane2 phi0 = dot3(f.res, f.res);
+    ok &= (newton_step <= 1e-6) | ~(distance2_at(c, sn, tn, pl) > phi0);
+  }
   const Lane2 g_min = lane_min(f.g11, f.g22);
   const Lane2 scale = estimate_scale(f.h11, f.h12, f.h22, inv_det, newton_step);
   const Lane2 c6[3] = {c(6, 0), c(6, 1), c(6, 2)}, c7[3] = {c(7, 0), c(7, 1), c(7, 2)};

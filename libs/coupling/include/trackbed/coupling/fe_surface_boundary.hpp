@@ -184,9 +184,9 @@ class FeSurfaceBoundary final : public granular::Boundary {
   /// True: inside a granular::Engine the narrow phase and the nodal forces run
   /// in the engine's force region, per thread part.
   [[nodiscard]] bool finds_contacts_by_range() const override { return true; }
-  /// A contact costs a warm-started closest-point Newton (eqs (19)-(22)) on top
-  /// of the contact law: about 5 sphere–sphere contacts (0.12 us against ~0.025 us
-  /// on the reference slice).
+  /// A contact costs a warm-started closest-point Newton (eqs (19)-(22)) and its
+  /// nodal forces on top of the contact law: 4-5 sphere–sphere contacts on the
+  /// reference slice (0.10-0.12 us against ~0.025 us).
   [[nodiscard]] double contact_cost() const override { return 5.0; }
   /// The serial part of the narrow phase: argument checks, the radius scan,
   /// the broad-phase grid and the listing of the spheres near faces (once per
