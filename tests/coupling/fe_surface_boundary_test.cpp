@@ -32,6 +32,21 @@ struct Spheres {
   }
 };
 
+// 1,500 spheres over the 1.0 m x 0.36 m plate and 5 cm beyond its edges, radius
+// in [r_lo, r_hi] [m], centre height(x, y) + r + [z_lo, z_hi] [m].
+template <class Height>
+Spheres spheres_over(const Height& height, std::mt19937& rng, double r_lo, double r_hi, double z_lo,
+                     double z_hi) {
+  std::uniform_real_distribution<double> ux(-0.05, 1.05), uy(-0.05, 0.41), uz(z_lo, z_hi),
+      ur(r_lo, r_hi);
+  Spheres sp;
+  for (int k = 0; k < 1500; ++k) {
+    const double x = ux(rng), y = uy(rng), r = ur(rng);
+    sp.add({x, y, height(x, y) + r + uz(rng)}, r);
+  }
+  return sp;
+}
+
 // On a flat patch, a sphere anywhere (mid-face, over an edge, over a corner
 // node) gets exactly one contact with the exact gap, point and normal.
 TEST(FeSurfaceBoundary, FlatPatchOneExactContactAnywhere) {
@@ -181,13 +196,8 @@ TEST(FeSurfaceBoundary, ContactsAndNodalForcesIndependentOfThreadCount) {
       PlateSurface plate(16, 6, 0.0, 0.0, 1.0, 0.36, height);
       FeSurfaceBoundary b(plate);
       std::mt19937 rng(21);
-      std::uniform_real_distribution<double> ux(-0.05, 1.05), uy(-0.05, 0.41), uz(-0.01, 0.01),
-          ur(0.01, 0.025), uv(-1.0, 1.0);
-      Spheres sp;
-      for (int k = 0; k < 1500; ++k) {
-        const double x = ux(rng), y = uy(rng), r = ur(rng);
-        sp.add({x, y, height(x, y) + r + uz(rng)}, r);
-      }
+      Spheres sp = spheres_over(height, rng, 0.01, 0.025, -0.01, 0.01);
+      std::uniform_real_distribution<double> uv(-1.0, 1.0);
       std::vector<Eigen::Vector3d> drift(sp.x.size());
       for (auto& d : drift) d = Eigen::Vector3d(uv(rng), uv(rng), uv(rng)) * 1.5e-5;
       auto force_of = [](const BoundaryContact& c) {
@@ -288,13 +298,8 @@ TEST(FeSurfaceBoundary, BatchedSettlingEqualsFullNarrowPhaseBitForBit) {
       options.settle_in_batches = batched == 1;
       FeSurfaceBoundary b(plate, options);
       std::mt19937 rng(33);
-      std::uniform_real_distribution<double> ux(-0.05, 1.05), uy(-0.05, 0.41), uz(-0.004, 0.002),
-          ur(0.008, 0.012), uv(-1.0, 1.0);
-      Spheres sp;
-      for (int k = 0; k < 1500; ++k) {
-        const double x = ux(rng), y = uy(rng), r = ur(rng);
-        sp.add({x, y, height(x, y) + r + uz(rng)}, r);
-      }
+      Spheres sp = spheres_over(height, rng, 0.008, 0.012, -0.004, 0.002);
+      std::uniform_real_distribution<double> uv(-1.0, 1.0);
       std::vector<Eigen::Vector3d> drift(sp.x.size());
       // Half the spheres at rest (1e-9 m a step: settled by the first
       // iteration), half moving (2e-6 m: resumed in the full narrow phase).
