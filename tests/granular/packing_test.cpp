@@ -77,7 +77,7 @@ TEST(Packing, SlowTrapezoidPileTrimmedSettlesOnTheFloor) {
   p.stone.youngs_modulus = 2e7;
   p.stone.friction = 0.6;
   p.boundary_material = p.stone;
-  p.settle_energy_fraction = 1e-7;
+  p.rest.kinetic_energy_fraction = 1e-7;
   p.seed = 5;
   auto floor =
       std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 1);
@@ -119,7 +119,7 @@ TEST(Packing, SlowSmallBoxSettlesFloorCarriesWeight) {
   p.seed = 9;
   // Stricter than the default 1e-6, so that the residual elastic vibration
   // (M a) is well below the 0.5 % asserted on the floor reaction.
-  p.settle_energy_fraction = 1e-7;
+  p.rest.kinetic_energy_fraction = 1e-7;
   auto floor =
       std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 1);
   const BallastPack pack = pack_ballast(lib, SieveGradation::en13450_31_5_50(), region, floor, p);
@@ -152,7 +152,7 @@ TEST(Packing, SlowVibrationCompactionEndsAtRest) {
   p.vibration_time = 0.15;
   p.vibration_frequency = 35.0;
   p.vibration_acceleration = 0.8;
-  p.settle_energy_fraction = 1e-7;
+  p.rest.kinetic_energy_fraction = 1e-7;
   auto floor =
       std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 1);
   const BallastPack pack = pack_ballast(lib, SieveGradation::en13450_31_5_50(), region, floor, p);

@@ -1,3 +1,4 @@
+#include "trackbed/app/load_rule.hpp"
 #include "trackbed/app/runner.hpp"
 #include "trackbed/app/track_mesh.hpp"
 
@@ -74,6 +75,8 @@ std::string describe_scenario(const Scenario& s) {
         "ballast: {:.4g} m^3 layer, d50 {:.1f} mm, about {:.0f} clumps x {:.0f} spheres\n", layer,
         d50 * 1e3, clumps, n);
     t += fmt::format("observation points: {}\n", s.observation_points.size());
+    if (s.slice_load) t += s.slice_load->describe();
+    t += track_bearing_check(s).describe();
   } else if (s.kind == "dem") {
     if (const auto* a = s.table.at_path("dem.sphere").as_array()) {
       for (std::size_t i = 0; i < a->size(); ++i) {

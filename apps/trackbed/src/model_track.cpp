@@ -5,6 +5,7 @@
 #include "dem_common.hpp"
 #include "fe_material.hpp"
 #include "model_kinds.hpp"
+#include "trackbed/app/load_rule.hpp"
 #include "trackbed/app/track_mesh.hpp"
 
 #include <fmt/format.h>
@@ -19,14 +20,17 @@
 #include <trackbed/coupling/subcycling.hpp>
 #include <trackbed/granular/ballast_pack.hpp>
 #include <trackbed/granular/gradation.hpp>
+#include <trackbed/granular/rest.hpp>
 #include <trackbed/granular/spatial_order.hpp>
 #include <trackbed/granular/template_library.hpp>
 #include <trackbed/granular/walls.hpp>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <numbers>
 #include <sstream>
 
 namespace trackbed::app::detail {
@@ -111,6 +115,7 @@ class TrackSimulation final : public Simulation {
       interface_impulse_z_ += rep.applied.force.z() * rep.applied.window;
       if (stop_requested()) break;
     }
+    track_stress();  // the largest stresses over every sample, not only the frames
   }
   [[nodiscard]] double time() const override { return newmark_->time() - t_load0_; }
   [[nodiscard]] double time_step() const override { return driver_->fe_time_step(); }
@@ -159,7 +164,7 @@ class TrackSimulation final : public Simulation {
             u[3 * mesh.elements[static_cast<std::size_t>(p.element)][static_cast<std::size_t>(k)] +
               2];
       }
-      row.push_back(-uz);
+      row.push_back(-uz - (obs_zero_.empty() ? 0.0 : obs_zero_[row.size() - 10]));
     }
     // Momentum bookkeeping of the DEM side (ballast + sleeper): between two
     // rows, the change of its vertical momentum equals the impulse of gravity,
@@ -202,7 +207,7 @@ class TrackSimulation final : public Simulation {
     for (std::size_t q = 0; q < pts.size(); ++q) {
       if (std::abs(gauss_xyz_[q].y() - mid_y_) > gauss_band_) continue;
       fe << fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", gauss_xyz_[q].x(),
-                        gauss_xyz_[q].z(), pts[q].stress[2], pts[q].stress[2] - geo_szz_[q],
+                        gauss_xyz_[q].z(), pts[q].stress[2], pts[q].stress[2] - ref_szz_[q],
                         pts[q].eq_plastic_strain);
     }
     frame_times_.push_back(time());
@@ -219,6 +224,117 @@ class TrackSimulation final : public Simulation {
     BlowupGuard guard;
     guard.max_overlap_ratio = 0.25;
     guard.check(time(), ke, bound, max_overlap_ratio(engine_, engine_.contacts()), finite);
+    check_stones_in_model();
+    check_bearing();
+  }
+
+  /// Settlement of observation point i since seating [m] (positive down).
+  [[nodiscard]] double observation_settlement(std::size_t i) const {
+    const auto& p = obs_[i];
+    const auto n = c::hex20::shape(p.natural.x(), p.natural.y(), p.natural.z());
+    const auto& el = model_->mesh().elements[static_cast<std::size_t>(p.element)];
+    double uz = 0.0;
+    for (int k = 0; k < 20; ++k)
+      uz += n[static_cast<std::size_t>(k)] *
+            newmark_->displacement()[3 * el[static_cast<std::size_t>(k)] + 2];
+    return -uz - (obs_zero_.empty() ? 0.0 : obs_zero_[i]);
+  }
+
+  /// z of the undeformed FE surface under x [m]: the embankment top, its
+  /// slopes, the foundation top beside them.
+  [[nodiscard]] double surface_z(double x) const {
+    const double fl = s_.number("geometry.foundation_length");
+    const double fh = s_.number("geometry.foundation_height");
+    const double eb = s_.number("geometry.embankment_bottom_width");
+    const double et = s_.number("geometry.embankment_top_width");
+    const double eh = s_.number("geometry.embankment_height");
+    const double dx = std::abs(x - 0.5 * fl);  // distance from the centre line
+    if (dx <= 0.5 * et) return fh + eh;
+    if (dx >= 0.5 * eb) return fh;
+    return fh + eh * (0.5 * eb - dx) / (0.5 * (eb - et));
+  }
+
+  /// Clumps whose centre lies outside the bed's region: the ballast
+  /// trapezoid grown by the largest stone's bounding radius (a stone that
+  /// rolled off a shoulder or was pushed out).
+  [[nodiscard]] int stones_outside_bed() const {
+    const g::PackRegion r = region();
+    int n = 0;
+    for (const auto& x : engine_.clump_positions()) {
+      bool inside = true;
+      for (std::size_t i = 0; i < r.profile.size() && inside; ++i) {
+        const Eigen::Vector2d a = r.profile[i], b = r.profile[(i + 1) % r.profile.size()];
+        const Eigen::Vector2d e = (b - a).normalized();
+        // Signed distance to the left (inside) of the edge.
+        const double d = e.x() * (x.z() - a.y()) - e.y() * (x.x() - a.x());
+        inside = d >= -r_bound_;
+      }
+      n += inside ? 0 : 1;
+    }
+    return n;
+  }
+
+  // A stone outside the model (below the FE surface it stands on, outside
+  // the slice, thrown far above the bed) is an error: the DEM would go on
+  // without it.
+  void check_stones_in_model() const {
+    const double fl = s_.number("geometry.foundation_length");
+    const double w = s_.number("geometry.slice_width");
+    const double ceiling =
+        emb_top_z_ + s_.number("geometry.ballast_height") + s_.number("sleeper.height") + 0.5;
+    const auto xs = engine_.clump_positions();
+    for (std::size_t k = 0; k < xs.size(); ++k) {
+      const Eigen::Vector3d& x = xs[k];
+      std::string where;
+      if (x.x() < 0.0 || x.x() > fl) {
+        where = fmt::format("beyond the foundation's ends x = 0 / {} m", fl);
+      } else if (x.y() < -r_bound_ || x.y() > w + r_bound_) {
+        where = fmt::format("outside the slice 0 <= y <= {} m", w);
+      } else if (x.z() < surface_z(x.x()) - r_bound_) {
+        where = fmt::format("below the FE surface (z = {:.4f} m there)", surface_z(x.x()));
+      } else if (x.z() > ceiling) {
+        where = fmt::format("above z = {:.3f} m, far over the bed", ceiling);
+      }
+      if (where.empty()) continue;
+      throw std::runtime_error(fmt::format(
+          "stone {} (the `clump` field of particles_*.vtp) left the model at t = {:.6g} s: its "
+          "centre ({:.4f}, {:.4f}, {:.4f}) m lies {}. Every surface a stone can reach must be a "
+          "DEM boundary: keep ballast.shoulders = \"held\", or check the FE mesh's face set "
+          "'{}' and the time step (time.dem_dt_factor)",
+          k, time(), x.x(), x.y(), x.z(), where, support_set_));
+    }
+  }
+
+  // Bearing failure: the embankment top settles far beyond any elastic
+  // settlement (10 % of its height; the elastic one is ~p H / E, a fraction
+  // of a millimetre) or the sleeper sinks half the ballast layer.
+  void check_bearing() const {
+    if (obs_zero_.empty()) return;  // not seated yet
+    const double eh = s_.number("geometry.embankment_height");
+    double worst = 0.0;
+    std::size_t at = 0;
+    for (std::size_t i = 0; i < std::min<std::size_t>(6, obs_.size()); ++i) {
+      const double u = observation_settlement(i);
+      if (u > worst) {
+        worst = u;
+        at = i;
+      }
+    }
+    const double sleeper = sleeper_z0_ - sleeper_->pose().position.z();
+    const double bh = s_.number("geometry.ballast_height");
+    if (worst <= 0.1 * eh && sleeper <= 0.5 * bh) return;
+    const BearingCheck bc = track_bearing_check(s_, pack_mass_);
+    throw ModelFailure(
+        "bearing failure",
+        fmt::format(
+            "bearing failure at t = {:.4g} s: the embankment top settled {:.1f} mm at x = {:.3f} m "
+            "(bound {:.1f} mm, 10 % of its height) and the sleeper {:.1f} mm (bound {:.0f} mm): "
+            "the embankment squeezes out. The peak load puts {:.3g} kPa (traffic) + {:.3g} kPa "
+            "(dead) on its top against a limit pressure of about {:.3g} kPa (ratio {:.2f}). "
+            "Lower the slice load (the load rule of [load.train]) or strengthen the embankment",
+            time(), worst * 1e3, s_.observation_points[at].x(), 0.1 * eh * 1e3, sleeper * 1e3,
+            0.5 * bh * 1e3, bc.traffic_pressure / 1e3, bc.dead_pressure / 1e3,
+            bc.limit_pressure / 1e3, bc.ratio()));
   }
 
   void save(Checkpoint& ck) const override {
@@ -237,6 +353,9 @@ class TrackSimulation final : public Simulation {
     w.put(max_ballast_);
     w.put(max_emb_);
     w.put(max_fdn_);
+    w.put(max_top_);
+    w.put<std::uint64_t>(per_cycle_obs_.size());
+    for (const auto& v : per_cycle_obs_) w.put_vector(v);
     w.put(interface_impulse_z_);
     w.put(dem_side_->load_impulse_z_);
     ck.sections["track"] = w.bytes();
@@ -257,21 +376,51 @@ class TrackSimulation final : public Simulation {
     max_ballast_ = r.get<double>();
     max_emb_ = r.get<double>();
     max_fdn_ = r.get<double>();
+    max_top_ = r.get<double>();
+    per_cycle_obs_.resize(r.get<std::uint64_t>());
+    for (auto& v : per_cycle_obs_) v = r.get_vector<double>();
     interface_impulse_z_ = r.get<double>();
     dem_side_->load_impulse_z_ = r.get<double>();
     particles_pvd_.reload_until(time() + 1e-9);
     chains_pvd_.reload_until(time() + 1e-9);
+    write_cycles_csv();
   }
 
   void end_cycle(int) override {
-    std::vector<double> row;
-    sample(row);
-    per_cycle_sleeper_.push_back(row[2]);
+    per_cycle_sleeper_.push_back(sleeper_z0_ - sleeper_->pose().position.z());
+    per_cycle_obs_.resize(obs_.size());
     double emb = 0.0, fdn = 0.0;
-    for (std::size_t i = 0; i < obs_.size(); ++i) (i < 6 ? emb : fdn) += row[10 + i] / 6.0;
+    for (std::size_t i = 0; i < obs_.size(); ++i) {
+      const double u = observation_settlement(i);
+      per_cycle_obs_[i].push_back(u);
+      (i < 6 ? emb : fdn) += u / 6.0;
+    }
     per_cycle_emb_.push_back(emb);
     per_cycle_fdn_.push_back(fdn);
     track_stress();
+    write_cycles_csv();
+  }
+
+  /// Observation column name i: embankmentK / foundationK.
+  [[nodiscard]] static std::string observation_name(std::size_t i) {
+    return fmt::format("{}{}", i < 6 ? "embankment" : "foundation", i % 6 + 1);
+  }
+
+  // cycles.csv: the settlement at the end of every cycle, sleeper and each
+  // observation point (written whole each cycle: a resume rewrites it from
+  // the checkpointed values).
+  void write_cycles_csv() const {
+    std::string t = "cycle,sleeper_settlement_m";
+    for (std::size_t i = 0; i < obs_.size(); ++i)
+      t += fmt::format(",{}_settlement_m", observation_name(i));
+    t += "\n";
+    for (std::size_t c = 0; c < per_cycle_sleeper_.size(); ++c) {
+      t += fmt::format("{},{:.17g}", c + 1, per_cycle_sleeper_[c]);
+      for (std::size_t i = 0; i < obs_.size(); ++i)
+        t += fmt::format(",{:.17g}", c < per_cycle_obs_.at(i).size() ? per_cycle_obs_[i][c] : NAN);
+      t += "\n";
+    }
+    write_file_atomic(ctx_.out_dir / "cycles.csv", t);
   }
 
   void summarize(RunSummary& sum) const override {
@@ -287,12 +436,21 @@ class TrackSimulation final : public Simulation {
     sum.sleeper_settlement_m = per_cycle_sleeper_;
     sum.embankment_settlement_m = per_cycle_emb_;
     sum.foundation_settlement_m = per_cycle_fdn_;
-    sum.max_stress_pa = {{"ballast (mean under the sleeper)", max_ballast_},
-                         {"embankment (vertical, traffic part)", max_emb_},
-                         {"foundation (vertical, traffic part)", max_fdn_}};
+    // Each the largest over every time-series sample and frame of the loaded stage.
+    sum.max_stress_pa = {
+        {"ballast: mean vertical stress under the sleeper (contact force / footprint)",
+         max_ballast_},
+        {"embankment top: mean vertical traffic stress over the loaded top (interface force / "
+         "top area, less its seated value)",
+         max_top_},
+        {"embankment: largest Gauss-point |sigma_zz| change since seating", max_emb_},
+        {"foundation: largest Gauss-point |sigma_zz| change since seating", max_fdn_}};
     double vol = 0.0, depth = 0.0;
     const auto& pts = model_->material_points();
+    const auto& blocks = model_->mesh().element_block;
+    const auto gp = static_cast<std::size_t>(model_->gauss_points_per_element());
     for (std::size_t q = 0; q < pts.size(); ++q) {
+      if (blocks[q / gp] != emb_block_) continue;  // the embankment's plastic zone only
       if (pts[q].eq_plastic_strain > 0.0) {
         vol += gauss_volume_[q];
         depth = std::max(depth, emb_top_z_ - gauss_xyz_[q].z());
@@ -308,6 +466,43 @@ class TrackSimulation final : public Simulation {
           interface_->stats().unconverged);
     }
     sum.notes = notes;
+    // The bed and its seating.
+    sum.texts.emplace_back("bed_pour_at_rest", bed_settled_ ? "yes" : "no: " + bed_rest_failures_);
+    sum.texts.emplace_back("bed_at_rest_before_loading",
+                           seat_rest_.at_rest(rest_criteria())
+                               ? "yes"
+                               : "no: " + seat_rest_.failures(rest_criteria()));
+    sum.values.emplace_back("bed_core_porosity", bed_porosity_);
+    sum.values.emplace_back("bed_coordination_number", seat_coordination_);
+    sum.values.emplace_back("seat_time_s", seat_time_);
+    sum.values.emplace_back("seat_kinetic_energy_ratio", seat_rest_.kinetic_energy_ratio);
+    sum.values.emplace_back("seat_unbalanced_force_ratio", seat_rest_.unbalanced_force_ratio);
+    sum.values.emplace_back("seat_fastest_clump_m_s", seat_rest_.max_speed);
+    sum.values.emplace_back("seat_reaction_error", seat_rest_.reaction_error());
+    sum.values.emplace_back("stones_lost", static_cast<double>(stones_outside_bed()));
+    // The load chain and the bearing check.
+    if (s_.slice_load) {
+      sum.values.emplace_back("wheel_load_n", s_.slice_load->wheel_load);
+      sum.values.emplace_back("distribution_factor", s_.slice_load->distribution_factor);
+      sum.values.emplace_back("rail_seat_load_n", s_.slice_load->rail_seat_load);
+    }
+    sum.values.emplace_back("slice_peak_load_n", peak_load());
+    sum.values.emplace_back("sleeper_preload_n", preload_);
+    const BearingCheck bc = track_bearing_check(s_, pack_mass_);
+    sum.values.emplace_back("embankment_top_traffic_pressure_pa", bc.traffic_pressure);
+    sum.values.emplace_back("embankment_top_dead_pressure_pa", bc.dead_pressure);
+    sum.values.emplace_back("embankment_limit_pressure_pa", bc.limit_pressure);
+    sum.values.emplace_back("bearing_ratio", bc.ratio());
+    const c::RayleighDamping rd = rayleigh_damping();
+    sum.values.emplace_back("rayleigh_alpha_1_s", rd.mass);
+    sum.values.emplace_back("rayleigh_beta_s", rd.stiffness);
+    // Per-cycle settlement of each observation point, and where they are.
+    std::vector<double> ox;
+    for (const auto& p : s_.observation_points) ox.push_back(p.x());
+    sum.series.emplace_back("observation_x_m", ox);
+    for (std::size_t i = 0; i < per_cycle_obs_.size(); ++i)
+      sum.series.emplace_back(observation_name(i) + "_settlement_m", per_cycle_obs_[i]);
+    sum.files.emplace_back("settlement per cycle", "cycles.csv");
     sum.files.emplace_back("particles (ParaView)", "particles.pvd");
     sum.files.emplace_back("force chains (ParaView)", "force_chains.pvd");
     sum.files.emplace_back("substructure (ParaView)", "substructure.pvd");
@@ -377,20 +572,9 @@ class TrackSimulation final : public Simulation {
     gravity_ = c::geostatic_initialize(*model_, Eigen::Vector3d(0, 0, -kG), 2);
     geo_szz_.clear();
     for (const auto& p : model_->material_points()) geo_szz_.push_back(p.stress[2]);
+    ref_szz_ = geo_szz_;
     gauss_xyz_ = model_->gauss_point_positions();
-    // Gauss weights x |J| would be exact; the mean element volume / points is enough
-    // for the reported plastic-zone volume.
-    const double vol_total = [&] {
-      double v = 0.0;
-      const double fl = s_.number("geometry.foundation_length"),
-                   fh = s_.number("geometry.foundation_height");
-      const double eb = s_.number("geometry.embankment_bottom_width"),
-                   et = s_.number("geometry.embankment_top_width"),
-                   eh = s_.number("geometry.embankment_height");
-      v = (fl * fh + 0.5 * (eb + et) * eh) * s_.number("geometry.slice_width");
-      return v;
-    }();
-    gauss_volume_.assign(gauss_xyz_.size(), vol_total / static_cast<double>(gauss_xyz_.size()));
+    gauss_volume_ = model_->gauss_point_volumes();  // weight x |J|: the plastic-zone volume
     mid_y_ = 0.5 * s_.number("geometry.slice_width");
     gauss_band_ = 0.5 * s_.number("geometry.slice_width");
     emb_block_ = static_cast<int>(std::find(model_->mesh().block_names.begin(),
@@ -410,11 +594,25 @@ class TrackSimulation final : public Simulation {
     opt.newton.residual_tolerance = 1e-6;
     opt.newton.energy_tolerance = 1e-12;
     opt.newton.max_iterations = 60;
+    opt.damping = rayleigh_damping();
     newmark_ = std::make_unique<c::Newmark>(*model_, opt);
     const Eigen::VectorXd fg = gravity_;
     newmark_->set_load([fg](double, Eigen::VectorXd& f) { f += fg; });
     newmark_->initialize(0.0);
-    surface_ = std::make_unique<c::FaceSetSurface>(*newmark_, "embankment_top");
+    // Every FE surface a stone can reach is a DEM boundary: with held shoulders
+    // the embankment top alone (the side walls close the bed), with free ones
+    // also the embankment slopes and the foundation top.
+    const std::string support = held_shoulders() ? "embankment_top" : "ballast_support";
+    if (!model_->mesh().face_sets.contains(support)) {
+      throw std::invalid_argument(fmt::format(
+          "the FE mesh has no face set '{}', which ballast.shoulders = \"{}\" needs as the DEM "
+          "boundary under the ballast; add it to the mesh (a *SURFACE of the top faces{}) or use "
+          "mesh.source = \"generated\"",
+          support, s_.string("ballast.shoulders"),
+          held_shoulders() ? "" : ", the embankment slopes and the foundation top"));
+    }
+    surface_ = std::make_unique<c::FaceSetSurface>(*newmark_, support);
+    support_set_ = support;
     for (const auto& p : s_.observation_points) {
       const auto loc = model_->locate(p);
       if (!loc) {
@@ -424,8 +622,11 @@ class TrackSimulation final : public Simulation {
       }
       obs_.push_back({loc->first, loc->second});
     }
-    spdlog::info("stage FE: {} hex20 elements, {} nodes, geostatic state set",
-                 model_->mesh().elements.size(), model_->node_count());
+    spdlog::info(
+        "stage FE: {} hex20 elements, {} nodes, geostatic state set, Rayleigh damping alpha "
+        "{:.4g} 1/s, beta {:.4g} s",
+        model_->mesh().elements.size(), model_->node_count(), opt.damping.mass,
+        opt.damping.stiffness);
   }
 
   g::BallastPackParams pack_params() const {
@@ -438,7 +639,48 @@ class TrackSimulation final : public Simulation {
     p.time_step_fraction = s_.time.dem_dt_factor;
     p.seed = s_.seed;
     p.threads = ctx_.threads;
+    p.pour_friction = s_.number("ballast.pour_friction");
+    p.shoulders = held_shoulders() ? g::Shoulders::Held : g::Shoulders::Free;
+    p.rest = rest_criteria();
     return p;
+  }
+
+  [[nodiscard]] bool held_shoulders() const { return s_.string("ballast.shoulders") == "held"; }
+
+  [[nodiscard]] g::RestCriteria rest_criteria() const {
+    g::RestCriteria r;
+    r.kinetic_energy_fraction = s_.number("rest.kinetic_energy");
+    r.unbalanced_force_ratio = s_.number("rest.unbalanced_force");
+    r.max_speed = s_.number("rest.max_speed");
+    r.reaction_tolerance = s_.number("rest.reaction_tolerance");
+    r.interval = s_.number("rest.interval");
+    return r;
+  }
+
+  /// C = alpha M + beta K0 from [damping]: a ratio xi at f1 and f2
+  /// (alpha = 2 xi w1 w2 / (w1 + w2), beta = 2 xi / (w1 + w2)), or given.
+  [[nodiscard]] c::RayleighDamping rayleigh_damping() const {
+    c::RayleighDamping d;
+    const auto a = s_.table.at_path("damping.rayleigh_alpha").value<double>();
+    const auto b = s_.table.at_path("damping.rayleigh_beta").value<double>();
+    if (a || b) {
+      d.mass = a.value_or(0.0);
+      d.stiffness = b.value_or(0.0);
+      return d;
+    }
+    const double xi = s_.number("damping.ratio");
+    const double w1 = 2.0 * std::numbers::pi * s_.number("damping.frequencies[0]");
+    const double w2 = 2.0 * std::numbers::pi * s_.number("damping.frequencies[1]");
+    d.mass = 2.0 * xi * w1 * w2 / (w1 + w2);
+    d.stiffness = 2.0 * xi / (w1 + w2);
+    return d;
+  }
+
+  /// Mean volume-equivalent stone diameter of the templates [m] (the rest test's d).
+  [[nodiscard]] double mean_stone_diameter() const {
+    double d = 0.0;
+    for (const auto& sh : library_.shapes) d += sh.equivalent_diameter();
+    return library_.shapes.empty() ? 0.0 : d / static_cast<double>(library_.shapes.size());
   }
 
   g::PackRegion region() const {
@@ -452,12 +694,24 @@ class TrackSimulation final : public Simulation {
   }
 
   void pack(ProgressLine&) {
+    // Every input that changes the bed: the shapes, the stone and boundary
+    // materials (stiffness, friction, restitution, density), the time step,
+    // the pour's controls, the rest test, the region, the thread count (the
+    // force sums' order) and the packer's version.
     std::ostringstream key;
+    key.precision(17);
     for (const auto& sh : library_.shapes) key << sh.volume << ' ';
     const auto pp = pack_params();
+    for (const g::Material& m : {pp.stone, pp.boundary_material}) {
+      key << m.density << ' ' << m.youngs_modulus << ' ' << m.poisson_ratio << ' ' << m.friction
+          << ' ' << m.restitution << ' ';
+    }
     key << pp.local_damping << ' ' << pp.max_settle_time << ' ' << pp.vibration_time << ' '
-        << pp.seed << ' ' << pp.stone.friction << ' ' << pp.stone.youngs_modulus << ' '
-        << emb_top_z_ << ' ' << region().volume();
+        << pp.seed << ' ' << pp.time_step_fraction << ' ' << pp.threads << ' ' << pp.pour_friction
+        << ' ' << static_cast<int>(pp.shoulders) << ' ' << pp.rest.kinetic_energy_fraction << ' '
+        << pp.rest.unbalanced_force_ratio << ' ' << pp.rest.max_speed << ' '
+        << pp.rest.reaction_tolerance << ' ' << pp.rest.interval << ' ' << emb_top_z_ << ' '
+        << region().volume() << " pack-3";
     const auto path = ctx_.cache_dir / (cache_key("pack", key.str()) + ".bin");
     if (s_.boolean("ballast.cache") && std::filesystem::exists(path)) {
       std::ifstream in(path, std::ios::binary);
@@ -474,8 +728,15 @@ class TrackSimulation final : public Simulation {
         // arguments is unspecified (GCC reads them right to left).
         for (int k = 0; k < 4; ++k) cl.orientation.coeffs()[k] = r.get<double>();
       }
-      spdlog::info("stage pour and settle: {} clumps from the cache {}", clumps_.size(),
-                   path.string());
+      // The bed's verdict and measures travel with it.
+      bed_settled_ = r.get<std::uint8_t>() != 0;
+      bed_porosity_ = r.get<double>();
+      bed_coordination_ = r.get<double>();
+      bed_rest_failures_ = r.get_string();
+      spdlog::info("stage pour and settle: {} clumps from the cache {} (core porosity {:.3f}{})",
+                   clumps_.size(), path.string(), bed_porosity_,
+                   bed_settled_ ? "" : "; the pour had not come to rest: " + bed_rest_failures_);
+      note_unsettled_pour();
       return;
     }
     spdlog::info("stage pour and settle: packing the ballast layer (this is cached)");
@@ -484,13 +745,16 @@ class TrackSimulation final : public Simulation {
     const g::BallastPack pk = g::pack_ballast(library_, gradation(), region(), floor, pp);
     clumps_ = pk.clumps;
     const auto& rep = pk.report;
+    bed_settled_ = rep.settled;
+    bed_porosity_ = rep.porosity;
+    bed_coordination_ = rep.coordination_number;
+    bed_rest_failures_ = rep.rest_failures;
     spdlog::info(
-        "packed: {} clumps, {} spheres, {:.1f} kg, porosity {:.3f}, coordination {:.2f}, "
-        "settled {}",
+        "packed: {} clumps, {} spheres, {:.1f} kg, core porosity {:.3f}, coordination {:.2f}, "
+        "at rest {}; {}",
         rep.clumps, rep.spheres, rep.mass, rep.porosity, rep.coordination_number,
-        rep.settled ? "yes" : "no (max_settle_time reached)");
-    if (!rep.settled)
-      notes_ += "pour: the settling criterion was not met within ballast.settle_duration; ";
+        rep.settled ? "yes" : "no (" + rep.rest_failures + ")", rep.rest.describe());
+    note_unsettled_pour();
     ByteWriter w;
     w.put<std::uint64_t>(clumps_.size());
     for (const auto& cl : clumps_) {
@@ -498,7 +762,20 @@ class TrackSimulation final : public Simulation {
       for (int k = 0; k < 3; ++k) w.put<double>(cl.position[k]);
       for (int k = 0; k < 4; ++k) w.put<double>(cl.orientation.coeffs()[k]);
     }
+    w.put<std::uint8_t>(bed_settled_ ? 1 : 0);
+    w.put(bed_porosity_);
+    w.put(bed_coordination_);
+    w.put_string(bed_rest_failures_);
     write_file_atomic(path, w.bytes());
+  }
+
+  void note_unsettled_pour() {
+    if (bed_settled_) return;
+    const std::string msg = fmt::format(
+        "pour: the bed did not pass the rest test within ballast.settle_duration = {} s ({})",
+        s_.number("ballast.settle_duration"), bed_rest_failures_);
+    spdlog::warn("{}", msg);
+    notes_ += msg + "; ";
   }
 
   void build_coupled() {
@@ -553,6 +830,9 @@ class TrackSimulation final : public Simulation {
                                                         Eigen::Vector3d::UnitY(), m_wall));
     engine_.add_boundary(std::make_shared<g::PlaneWall>("y_max", Eigen::Vector3d(0, w, 0),
                                                         -Eigen::Vector3d::UnitY(), m_wall));
+    // Held shoulders: the frictional planes the bed was settled against.
+    if (held_shoulders())
+      for (auto& wall : g::side_walls(region(), m_emb)) engine_.add_boundary(std::move(wall));
     // The sleeper: a free rigid box on the ballast top, centred in x.
     const double L = s_.number("sleeper.length"), W = s_.number("sleeper.width"),
                  H = s_.number("sleeper.height");
@@ -578,19 +858,31 @@ class TrackSimulation final : public Simulation {
     if (s_.boolean("sleeper.vertical_only"))
       sleeper_->set_constraints(Eigen::Vector3d(0, 0, 1), true);
     std::shared_ptr<const LoadHistory> load = s_.load;
+    // Before t_load0_ (seating) the sleeper carries the preload, ramped in;
+    // from t_load0_ on, the load history.
     const double* t0 = &t_load0_;
-    sleeper_->set_load([load, t0](double t) {
-      return Eigen::Vector3d(0, 0, -load->force(std::max(0.0, t - *t0)));
-    });
-    engine_.add_boundary(sleeper_);
+    const std::function<double(double)> seat_load = [this](double t) {
+      const double ramp = 0.05;  // [s] (1 - cos) ramp: no impact on the bed
+      return preload_ * (t >= ramp ? 1.0 : 0.5 * (1.0 - std::cos(std::numbers::pi * t / ramp)));
+    };
+    auto sleeper_load = [load, t0, seat_load](double t) {
+      return t < *t0 ? seat_load(t) : load->force(t - *t0);
+    };
+    sleeper_->set_load(
+        [sleeper_load](double t) { return Eigen::Vector3d(0, 0, -sleeper_load(t)); });
+    sleeper_index_ = engine_.add_boundary(sleeper_);
     footprint_ = L * W;
+    emb_top_area_ = s_.number("geometry.embankment_top_width") * w;
+    preload_ = s_.number("sleeper.preload_fraction") * peak_load();
+    r_bound_ = 0.0;
+    for (const auto& sh : library_.shapes) r_bound_ = std::max(r_bound_, sh.bounding_radius());
     const double dt = engine_.estimate_time_step();
     engine_.set_time_step(dt);
     cp::SubcyclingOptions so;
     so.substeps = s_.time.fe_dem_ratio;
     so.dem_time_step = dt;
-    dem_side_ = std::make_unique<DemSide>(
-        engine_, [load, t0](double t) { return -load->force(std::max(0.0, t - *t0)); });
+    dem_side_ =
+        std::make_unique<DemSide>(engine_, [sleeper_load](double t) { return -sleeper_load(t); });
     fe_side_ = std::make_unique<FeSide>(*newmark_);
     driver_ = std::make_unique<cp::SubcyclingDriver>(*dem_side_, *fe_side_, *interface_, so);
     // Work the load can do: peak force over a generous settlement of one stone size.
@@ -605,30 +897,89 @@ class TrackSimulation final : public Simulation {
         driver_->fe_time_step());
   }
 
+  /// Largest value of the load history over a cycle [N].
+  [[nodiscard]] double peak_load() const {
+    double f = 0.0;
+    for (int i = 0; i <= 2000; ++i)
+      f = std::max(f, std::abs(s_.load->force(s_.load->period() * i / 2000.0)));
+    return f;
+  }
+
+  // Seating (docs/DESIGN.md, the bed): the sleeper under a small preload,
+  // ramped in, until the bed with the sleeper on it passes the rest test twice
+  // in a row; then the settlement is zeroed and the cycles start.
   void seat(ProgressLine& progress) {
-    const double seat = s_.time.seat_duration;
-    t_load0_ = 1e300;  // during seating the sleeper carries the load's value at t = 0
-    const double end = seat;
-    while (driver_->time() < end - 0.5 * driver_->fe_time_step()) {
+    const double limit = s_.time.seat_duration;
+    t_load0_ = 1e300;
+    const g::RestCriteria rc = rest_criteria();
+    const double d = mean_stone_diameter();
+    const std::array<int, 1> loading{sleeper_index_};
+    bool passed_once = false, at_rest = false;
+    g::RestMeasures m;
+    double next_check = 0.05 + rc.interval;  // after the preload's ramp
+    while (driver_->time() < limit - 0.5 * driver_->fe_time_step()) {
       driver_->step();
-      progress.update("seat sleeper", driver_->time(), end, 0, s_.time.cycles, 0.0);
+      progress.update("seat sleeper", driver_->time(), limit, 0, s_.time.cycles, 0.0);
       if (stop_requested()) throw std::runtime_error("interrupted while seating the sleeper");
+      if (driver_->time() < next_check) continue;
+      next_check += rc.interval;
+      m = g::measure_rest(engine_, d, loading);
+      const double vs = sleeper_->pose().velocity.norm();
+      const bool ok = m.at_rest(rc) && vs < rc.max_speed;
+      if (ok && passed_once) {
+        at_rest = true;
+        break;
+      }
+      passed_once = ok;
+    }
+    seat_rest_ = m;
+    seat_time_ = driver_->time();
+    if (!at_rest) {
+      std::string why = m.failures(rc);
+      const double vs = sleeper_->pose().velocity.norm();
+      if (!(vs < rc.max_speed))
+        why += fmt::format("{}sleeper moving at {:.3g} m/s (limit {:.3g})", why.empty() ? "" : ", ",
+                           vs, rc.max_speed);
+      const std::string msg = fmt::format(
+          "seating: the bed with the sleeper under its {:.4g} N preload did not come to rest "
+          "within time.seat_duration = {} s: {}. Raise time.seat_duration (or "
+          "ballast.settle_duration for a denser pour), or set rest.require = false to load it "
+          "anyway",
+          preload_, limit, why.empty() ? "the test did not pass twice in a row" : why);
+      if (s_.boolean("rest.require")) throw std::runtime_error(msg);
+      spdlog::warn("{}", msg);
+      notes_ += msg + "; ";
     }
     t_load0_ = driver_->time();
     dem_side_->seconds = fe_side_->seconds = 0.0;  // the split covers the loaded stage only
     sleeper_z0_ = sleeper_->pose().position.z();
     steps_before_load_ = engine_.step_count();
-    spdlog::info("stage seat sleeper: {:.3f} s, sleeper at z = {:.4f} m", seat, sleeper_z0_);
+    // The observation points' displacement at rest is the zero of their settlement.
+    std::vector<double> row;
+    obs_zero_.assign(obs_.size(), 0.0);
+    sample(row);
+    for (std::size_t i = 0; i < obs_.size(); ++i) obs_zero_[i] = row[10 + i];
+    top_stress_zero_ = std::abs(interface_->force().z()) / emb_top_area_;
+    seat_coordination_ = engine_.coordination_number();
+    // The stresses of the seated state (geostatic + ballast + preload) are the
+    // reference of the traffic part.
+    ref_szz_.clear();
+    for (const auto& p : model_->material_points()) ref_szz_.push_back(p.stress[2]);
+    spdlog::info(
+        "stage seat sleeper: {:.3f} s under a {:.4g} N preload, {}; sleeper at z = {:.4f} m; {}",
+        seat_time_, preload_, at_rest ? "at rest" : "NOT at rest", sleeper_z0_, m.describe());
   }
 
   void track_stress() {
     max_ballast_ = std::max(max_ballast_, std::abs(sleeper_->force().z()) / footprint_);
+    max_top_ =
+        std::max(max_top_, std::abs(interface_->force().z()) / emb_top_area_ - top_stress_zero_);
     const auto& pts = model_->material_points();
-    const int gp = model_->gauss_points_per_element();
+    const auto gp = static_cast<std::size_t>(model_->gauss_points_per_element());
     const auto& blocks = model_->mesh().element_block;
     for (std::size_t q = 0; q < pts.size(); ++q) {
-      const double d = std::abs(pts[q].stress[2] - geo_szz_[q]);
-      if (blocks[q / static_cast<std::size_t>(gp)] == emb_block_) {
+      const double d = std::abs(pts[q].stress[2] - ref_szz_[q]);
+      if (blocks[q / gp] == emb_block_) {
         max_emb_ = std::max(max_emb_, d);
       } else {
         max_fdn_ = std::max(max_fdn_, d);
@@ -646,7 +997,8 @@ class TrackSimulation final : public Simulation {
   std::unique_ptr<c::Newmark> newmark_;
   std::unique_ptr<c::FaceSetSurface> surface_;
   Eigen::VectorXd gravity_;
-  std::vector<double> geo_szz_, gauss_volume_;
+  std::vector<double> geo_szz_, ref_szz_, gauss_volume_, obs_zero_;
+  std::string support_set_;
   std::vector<Eigen::Vector3d> gauss_xyz_;
   std::vector<Located> obs_;
   g::Engine engine_;
@@ -659,7 +1011,14 @@ class TrackSimulation final : public Simulation {
   double sleeper_mass_ = 0.0, interface_impulse_z_ = 0.0;
   std::vector<double> clump_mass_;
   double load_work_bound_ = 0.0, emb_top_z_ = 0.0, mid_y_ = 0.0, gauss_band_ = 0.0;
-  int emb_block_ = 1;
+  int emb_block_ = 1, sleeper_index_ = -1;
+  double emb_top_area_ = 1.0, preload_ = 0.0, r_bound_ = 0.0, top_stress_zero_ = 0.0;
+  double max_top_ = 0.0, seat_time_ = 0.0, seat_coordination_ = 0.0;
+  bool bed_settled_ = false;
+  double bed_porosity_ = 0.0, bed_coordination_ = 0.0;
+  std::string bed_rest_failures_;
+  g::RestMeasures seat_rest_;
+  std::vector<std::vector<double>> per_cycle_obs_;
   std::int64_t steps_before_load_ = 0;
   std::vector<double> per_cycle_sleeper_, per_cycle_emb_, per_cycle_fdn_, frame_times_;
   double max_ballast_ = 0.0, max_emb_ = 0.0, max_fdn_ = 0.0;

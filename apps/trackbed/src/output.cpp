@@ -132,6 +132,12 @@ void write_summary_json(const std::filesystem::path& dir, const RunSummary& s) {
                      json_num(s.time_split_s[i].second));
   }
   j += "},\n";
+  for (const auto& [k, v] : s.values)
+    j += fmt::format("  \"{}\": {},\n", json_escape(k), json_num(v));
+  for (const auto& [k, v] : s.series)
+    j += fmt::format("  \"{}\": {},\n", json_escape(k), json_array(v));
+  for (const auto& [k, v] : s.texts)
+    j += fmt::format("  \"{}\": \"{}\",\n", json_escape(k), json_escape(v));
   j += "  \"files\": {";
   for (std::size_t i = 0; i < s.files.size(); ++i) {
     j += fmt::format("{}\"{}\": \"{}\"", i ? ", " : "", json_escape(s.files[i].first),
@@ -177,6 +183,8 @@ std::string write_summary_text(const std::filesystem::path& dir, const RunSummar
     for (const auto& [part, sec] : s.time_split_s) t += fmt::format(" {} {:.1f} s,", part, sec);
     t.back() = '\n';
   }
+  for (const auto& [k, v] : s.texts) t += fmt::format("{}: {}\n", k, v);
+  for (const auto& [k, v] : s.values) t += fmt::format("{}: {:.6g}\n", k, v);
   for (const auto& [what, file] : s.files) t += fmt::format("  {:<24} {}\n", what, file);
   write_file_atomic(dir / "summary.txt", t);
   return t;

@@ -130,7 +130,22 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
     }
   }
 
-  sim->prepare(progress);
+  try {
+    sim->prepare(progress);
+  } catch (const std::exception& e) {
+    // A preparation stage refused to go on (e.g. a bed not at rest): the run
+    // ends as failed, with the reason in the summary and the log.
+    progress.finish();
+    spdlog::error("{}", e.what());
+    summary.status = "failed";
+    summary.notes = e.what();
+    summary.wall_time_s = std::chrono::duration<double>(Clock::now() - start).count();
+    summary.prepare_time_s = summary.wall_time_s;
+    summary.files.emplace_back("log", "run.log");
+    write_summary_json(out, summary);
+    write_summary_text(out, summary);
+    return kRunFailed;
+  }
   if (resume_from) {
     sim->load(*resume_from);
     ByteReader r(resume_from->section("runner"));
@@ -271,6 +286,13 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
     }
     csv.flush();
     save_checkpoint();
+  } catch (const ModelFailure& e) {
+    csv.flush();
+    spdlog::error("{}: {}", e.status(), e.what());
+    spdlog::error("the outputs so far and the last checkpoint ({}) are kept", ckpt_path.string());
+    summary.notes = e.what();
+    finish(e.status());
+    return kRunFailed;
   } catch (const BlowupError& e) {
     csv.flush();
     spdlog::error("{}", e.what());

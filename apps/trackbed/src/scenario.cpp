@@ -158,7 +158,18 @@ std::shared_ptr<const TableSpec> build_schema() {
            "intermediate stone size b per sieve size (1: b = sieve size; the reference model's "
            "1,727 clumps need 1.5, see docs/notes/clumps.md)",
            1.0, 0.2, 5.0),
-       num("settle_duration", "s", "settling time under gravity after pouring", 0.5, 0.0, 100.0),
+       num("settle_duration", "s",
+           "upper bound of each settling phase of the pour (the rest test of [rest] ends it)", 0.5,
+           0.0, 100.0),
+       num("pour_friction", "-",
+           "inter-stone friction while pouring and in the first settle (and vibration); the "
+           "stone's own friction is restored for the final settle (docs/DESIGN.md, the bed)",
+           0.1, 0.0, 2.0),
+       str("shoulders",
+           "held: frictional planes along the trapezoid's slopes hold the shoulders (a deviation "
+           "from the study's free 50-degree slopes, steeper than loose ballast stands); free: "
+           "stones may roll onto the FE slopes and the foundation top",
+           std::string("held"), {"held", "free"}),
        num("local_damping", "-", "Cundall local damping during pour and settle", 0.3, 0.0, 0.99),
        num("vibration_duration", "s",
            "vibration compaction of the poured bed (35 Hz, 0.8 g, as ballast stabilisers do) "
@@ -198,11 +209,17 @@ std::shared_ptr<const TableSpec> build_schema() {
              num("width", "m", "footprint along y (<= slice width)", 0.23, 0.0, 10.0, true),
              num("height", "m", "height", 0.2, 0.0, 2.0, true),
              str("material", "material name", std::string("sleeper")),
+             num("preload_fraction", "-",
+                 "seating preload on the sleeper as a fraction of the peak slice load (ramped in, "
+                 "held until the bed is at rest, then the settlement is zeroed)",
+                 0.05, 0.0, 1.0),
              boolean("vertical_only", "constrain the sleeper to vertical translation", true)});
 
   auto train = table(
-      "Train passage load (DESIGN.md §6): one peak per axle through the Hetenyi influence line, "
-      "scaled to `peak_force`, repeated at `frequency`. Defaults: CRH2/CRH380A-type 8-car set.",
+      "Train passage load (docs/DESIGN.md, the load rule): one peak per axle through the Hetenyi "
+      "influence line, scaled to the slice's peak F = n_rs DF P w / s (w = "
+      "geometry.slice_width) or to `peak_force`, repeated at `frequency`. Defaults: "
+      "CRH2/CRH380A-type 8-car set.",
       {num("speed_kmh", "km/h", "train speed", 250.0, 0.0, 600.0, true),
        integer("cars", "cars in the set", 8, 1, 100),
        num("car_length", "m", "car length over couplers", 25.0, 1.0, 100.0),
@@ -211,7 +228,16 @@ std::shared_ptr<const TableSpec> build_schema() {
        num("rail_bending_stiffness", "N m^2", "rail EI (UIC60: 210 GPa x 3055 cm^4)", 6.416e6, 0.0,
            1e10, true),
        num("track_modulus", "N/m^2", "support modulus k per rail", 5.0e7, 0.0, 1e11, true),
-       num("peak_force", "N", "largest sleeper force over a cycle", 75.0e3, 0.0, 1e8, true),
+       num("wheel_load", "N", "dynamic wheel load P (15 t axle: 75 kN)", 75.0e3, 0.0, 1e8, true),
+       num("distribution_factor", "-",
+           "rail seat's share DF of a wheel load (0: from the beam on elastic foundation, "
+           "DF = beta s / 2)",
+           0.0, 0.0, 1.0),
+       num("sleeper_spacing", "m", "sleeper spacing s", 0.6, 0.0, 10.0, true),
+       integer("rail_seats", "rail seats n_rs the slice carries", 1, 1, 2),
+       opt(num("peak_force", "N",
+               "explicit peak force on the slice, overriding the load rule F = n_rs DF P w / s", {},
+               0.0, 1e8, true)),
        num("frequency", "Hz", "repetition frequency of passages", 0.36, 0.0, 100.0, true),
        num("lead_distance", "m", "first axle's distance before the sleeper at cycle start", 5.0,
            0.0, 1000.0),
@@ -242,10 +268,39 @@ std::shared_ptr<const TableSpec> build_schema() {
              integer("fe_dem_ratio", "DEM steps per FE step", 40, 1, 100000),
              num("dt", "s", "explicit time step (0: from eq. 7-8 for DEM; for fem the FE step)",
                  0.0, 0.0, 1.0),
-             num("seat_duration", "s", "seating of the sleeper under the cycle's starting load",
-                 0.05, 0.0, 100.0),
+             num("seat_duration", "s",
+                 "upper bound of the sleeper's seating under the preload (the rest test of [rest] "
+                 "ends it)",
+                 0.5, 0.0, 100.0),
              num("duration", "s", "dem/fem models: simulated time (0: cycles x load period)", 0.0,
                  0.0, 1e6)});
+
+  auto rest = table(
+      "The at-rest test (docs/DESIGN.md, the bed): the pour's settling phases and the sleeper's "
+      "seating end when every measure is below its limit twice in a row `interval` apart.",
+      {num("kinetic_energy", "-", "kinetic energy / (M g d), d the mean stone diameter", 1.0e-6,
+           0.0, 1.0, true),
+       num("unbalanced_force", "-",
+           "mean |net force on a clump| / mean |contact force| (unbalanced-force ratio)", 0.01, 0.0,
+           1.0, true),
+       num("max_speed", "m/s", "fastest clump speed", 0.005, 0.0, 10.0, true),
+       num("reaction_tolerance", "-",
+           "|support reaction - (weight + sleeper load)| / (weight + sleeper load)", 0.005, 0.0,
+           1.0, true),
+       num("interval", "s", "simulated time between the two tests", 0.005, 0.0, 1.0, true),
+       boolean("require", "refuse to load a bed that fails the test (false: warn and go on)",
+               true)});
+
+  auto damping = table(
+      "Rayleigh damping of the track model's substructure, C = alpha M + beta K0, from a damping "
+      "ratio at two frequencies (or given alpha and beta).",
+      {num("ratio", "-", "damping ratio xi at both frequencies", 0.03, 0.0, 1.0),
+       vec("frequencies", "Hz", "the two frequencies f1 < f2 where the ratio is met", V3{5.0, 50.0},
+           2, 0.0, 1e4),
+       opt(num("rayleigh_alpha", "1/s", "mass-proportional coefficient (overrides the ratio)", {},
+               0.0, 1e6)),
+       opt(num("rayleigh_beta", "s", "stiffness-proportional coefficient (overrides the ratio)", {},
+               0.0, 1.0))});
 
   auto output = table(
       "What is written and how often.",
@@ -320,15 +375,17 @@ std::shared_ptr<const TableSpec> build_schema() {
        num("rayleigh_beta", "s", "Rayleigh stiffness damping", 0.0, 0.0, 1.0),
        list("probe", "probes", fem_probe)});
 
-  return table("A trackbed scenario.",
-               {sub("scenario", "what the scenario is", scenario, true),
-                sub("materials", "materials by name", materials, true),
-                sub("geometry", "track geometry", geometry), sub("ballast", "ballast", ballast),
-                sub("mesh", "FE mesh", mesh), sub("boundary", "FE boundary conditions", boundary),
-                sub("sleeper", "sleeper", sleeper), sub("load", "load history", load, true),
-                sub("time", "time control", time, true), sub("output", "outputs", output),
-                sub("observation", "observation points", observation),
-                sub("dem", "DEM-only model", dem), sub("fem", "FEM-only model", fem)});
+  return table(
+      "A trackbed scenario.",
+      {sub("scenario", "what the scenario is", scenario, true),
+       sub("materials", "materials by name", materials, true),
+       sub("geometry", "track geometry", geometry), sub("ballast", "ballast", ballast),
+       sub("mesh", "FE mesh", mesh), sub("boundary", "FE boundary conditions", boundary),
+       sub("sleeper", "sleeper", sleeper), sub("load", "load history", load, true),
+       sub("time", "time control", time, true), sub("rest", "the at-rest test", rest),
+       sub("damping", "substructure damping (track)", damping), sub("output", "outputs", output),
+       sub("observation", "observation points", observation), sub("dem", "DEM-only model", dem),
+       sub("fem", "FEM-only model", fem)});
 }
 
 const toml::node* find_node(const toml::table& t, const std::string& dotted) {
@@ -477,7 +534,13 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
       t.axle_spacing = s.number("load.train.axle_spacing");
       t.beta = beam_wavenumber(s.number("load.train.rail_bending_stiffness"),
                                s.number("load.train.track_modulus"));
-      t.peak_force = s.number("load.train.peak_force");
+      const auto given = s.table.at_path("load.train.peak_force").value<double>();
+      s.slice_load =
+          slice_load(s.number("load.train.wheel_load"), s.number("load.train.distribution_factor"),
+                     t.beta, s.number("load.train.sleeper_spacing"),
+                     static_cast<int>(s.integer("load.train.rail_seats")),
+                     s.number("geometry.slice_width"), given.value_or(0.0));
+      t.peak_force = s.slice_load->slice_force;
       t.frequency = s.number("load.train.frequency");
       t.lead_distance = s.number("load.train.lead_distance");
       t.uplift = s.boolean("load.train.uplift");
@@ -539,6 +602,17 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
       fail("sleeper.length", "must be <= geometry.ballast_top_width");
     }
     if (!s.load) fail("load.type", "the track model needs a load: train, haversine or csv");
+    if (!(s.number("damping.frequencies[0]") < s.number("damping.frequencies[1]"))) {
+      fail("damping.frequencies", "give two frequencies f1 < f2 [Hz]");
+    }
+    const double seat_min = 0.05 + 3.0 * s.number("rest.interval");
+    if (s.time.seat_duration < seat_min) {
+      fail("time.seat_duration",
+           fmt::format("{} s is too short to seat the sleeper: the preload ramps in over 0.05 s "
+                       "and the rest test needs two checks rest.interval apart; give at least "
+                       "{:.3g} s",
+                       s.time.seat_duration, seat_min));
+    }
     if (s.string("mesh.source") != "generated" && s.string("mesh.file").empty()) {
       fail("mesh.file", "mesh.source = \"" + s.string("mesh.source") + "\" needs mesh.file");
     }

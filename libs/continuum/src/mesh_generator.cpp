@@ -245,6 +245,20 @@ Mesh make_track_substructure_mesh(const TrackSubstructureSpec& spec) {
 
   mesh.face_sets["embankment_top"] =
       faces_where(cells, 1, [&](const Cell& c) { return c.block == 1 && c.k == nz - 1; });
+  // Everything a ballast stone can reach from above: the embankment top, its
+  // two slopes and the foundation top beside them (the track model's DEM
+  // boundary with free shoulders).
+  mesh.face_sets["embankment_slopes"] =
+      faces_where(cells, 5, [&](const Cell& c) { return c.block == 1 && c.i == ns; });
+  for (const FaceRef f :
+       faces_where(cells, 3, [&](const Cell& c) { return c.block == 1 && c.i == ns + ne - 1; }))
+    mesh.face_sets["embankment_slopes"].push_back(f);
+  mesh.face_sets["foundation_top"] = faces_where(cells, 1, [&](const Cell& c) {
+    return c.block == 0 && c.k == nzf - 1 && (c.i < ns || c.i >= ns + ne);
+  });
+  auto& support = mesh.face_sets["ballast_support"];
+  for (const char* part : {"embankment_top", "embankment_slopes", "foundation_top"})
+    support.insert(support.end(), mesh.face_sets[part].begin(), mesh.face_sets[part].end());
   mesh.face_sets["x_min"] = faces_where(cells, 5, [](const Cell& c) { return c.i == 0; });
   mesh.face_sets["x_max"] = faces_where(cells, 3, [&](const Cell& c) { return c.i == nx - 1; });
   mesh.face_sets["y_min"] = faces_where(cells, 2, [](const Cell& c) { return c.j == 0; });

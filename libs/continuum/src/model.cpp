@@ -1184,6 +1184,24 @@ std::vector<Eigen::Vector3d> Model::gauss_point_positions() const {
   return out;
 }
 
+std::vector<double> Model::gauss_point_volumes() const {
+  std::vector<double> out;
+  out.reserve(committed_.size());
+  auto add = [&](const auto& rule, const Mat3x20& x) {
+    for (std::size_t q = 0; q < rule.w.size(); ++q)
+      out.push_back(rule.w[q] *
+                    std::abs(Eigen::Matrix3d(rule.dn[q].lazyProduct(x.transpose())).determinant()));
+  };
+  for (std::size_t e = 0; e < mesh_.elements.size(); ++e) {
+    const Mat3x20 x = element_coords(mesh_, static_cast<std::int32_t>(e));
+    if (gauss_per_element_ == 27)
+      add(table27(), x);
+    else
+      add(table8(), x);
+  }
+  return out;
+}
+
 namespace {
 /// Recovery operator R (20 x NG): nodal values = R * Gauss values. 3x3x3: the
 /// least-squares fit in the hex20 space; 2x2x2: trilinear extrapolation to the

@@ -200,6 +200,59 @@ std::vector<PackedClump> trim_to_profile(std::span<const PackedClump> clumps,
 
 namespace {
 
+// The sloping (non-horizontal) edges of the profile: start point and inward
+// unit normal in (x, z) (the profile is counter-clockwise: inward = left of the edge).
+std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> sloping_sides(const PackRegion& region) {
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> out;
+  const auto& p = region.profile;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const Eigen::Vector2d e = p[(i + 1) % p.size()] - p[i];
+    if (std::abs(e.y()) <= 1e-12 * e.norm()) continue;  // floor or top
+    out.emplace_back(p[i], Eigen::Vector2d(-e.y(), e.x()).normalized());
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::shared_ptr<PlaneWall>> side_walls(const PackRegion& region, int material) {
+  region.validate();
+  std::vector<std::shared_ptr<PlaneWall>> walls;
+  int k = 0;
+  for (const auto& [a, n] : sloping_sides(region)) {
+    walls.push_back(std::make_shared<PlaneWall>(fmt::format("shoulder {}", ++k),
+                                                Eigen::Vector3d(a.x(), 0.0, a.y()),
+                                                Eigen::Vector3d(n.x(), 0.0, n.y()), material));
+  }
+  return walls;
+}
+
+std::vector<PackedClump> trim_inside_sides(std::span<const PackedClump> clumps,
+                                           std::span<const ClumpTemplate> templates,
+                                           const PackRegion& region) {
+  region.validate();
+  const auto sides = sloping_sides(region);
+  std::vector<PackedClump> kept;
+  for (const auto& c : clumps) {
+    if (!region.contains_xz(c.position.x(), c.position.z())) continue;
+    const ClumpTemplate& t = templates[static_cast<std::size_t>(c.template_id)];
+    bool inside = true;
+    for (std::size_t i = 0; i < t.size() && inside; ++i) {
+      const Eigen::Vector3d x = c.position + c.orientation * t.positions[i];
+      for (const auto& [a, n] : sides) {
+        if ((x.x() - a.x()) * n.x() + (x.z() - a.y()) * n.y() < t.radii[i]) {
+          inside = false;
+          break;
+        }
+      }
+    }
+    if (inside) kept.push_back(c);
+  }
+  return kept;
+}
+
+namespace {
+
 Eigen::Quaterniond random_orientation(ShapeRandom& rng) {
   // Shoemake's uniform random rotation.
   const double u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform();
@@ -227,7 +280,8 @@ Extent extent_of(const PackRegion& r) {
 
 // Engine for a phase: materials, templates, periodic box, walls, floor.
 Engine make_engine(const BallastPack& pack, const PackRegion& region, const Extent& ext, double top,
-                   const BallastPackParams& params, std::shared_ptr<Boundary> floor, bool x_walls) {
+                   const BallastPackParams& params, std::shared_ptr<Boundary> floor, bool x_walls,
+                   bool held_sides = false) {
   EngineSettings s;
   s.gravity = Eigen::Vector3d(0.0, 0.0, -9.81);
   s.local_damping = params.local_damping;
@@ -254,47 +308,36 @@ Engine make_engine(const BallastPack& pack, const PackRegion& region, const Exte
     e.add_boundary(std::make_shared<PlaneWall>("x-max wall", Eigen::Vector3d(ext.x1, 0, 0),
                                                -Eigen::Vector3d::UnitX(), 1));
   }
+  if (held_sides)
+    for (auto& w : side_walls(region, 1)) e.add_boundary(std::move(w));
   return e;
 }
 
-// Steps until the KE criterion holds (not before min_time); returns whether it did.
-bool settle(Engine& e, double min_time, double energy_scale, const BallastPackParams& p) {
+// Steps until the rest test holds twice in a row rest.interval apart (not
+// before min_time); returns whether it did, with the last measures in `last`.
+bool settle(Engine& e, double min_time, double mean_diameter, const BallastPackParams& p,
+            RestMeasures& last) {
   const double t0 = e.time();
-  const auto chunk = std::max<std::int64_t>(1, std::llround(p.check_interval / e.time_step()));
+  const auto chunk = std::max<std::int64_t>(1, std::llround(p.rest.interval / e.time_step()));
+  bool passed_once = false;
   for (int check = 1; e.time() - t0 < p.max_settle_time; ++check) {
     e.step(chunk);
-    // Progress of long pours (once per 20 checks, outside the step loop).
     if (check % 20 == 0 && spdlog::should_log(spdlog::level::debug)) {
-      const Energies en = e.energies();
-      // The fastest clump and the share of the kinetic energy that rotation
-      // holds tell rattlers and spinning stones from a bed still compacting.
-      double v_max = 0.0, w_max = 0.0, z_at = 0.0;
-      for (std::size_t c = 0; c < e.clump_count(); ++c) {
-        const ClumpState st = e.clump_state(static_cast<int>(c));
-        if (st.velocity.norm() > v_max) {
-          v_max = st.velocity.norm();
-          z_at = st.position.z();
-        }
-        w_max = std::max(w_max, st.angular_velocity.norm());
-      }
-      spdlog::debug(
-          "pack_ballast: t = {:.3f} s, kinetic energy / (M g d) = {:.3e} (rotational {:.0f} %), "
-          "fastest clump {:.3g} m/s at z = {:.3f} m, fastest spin {:.3g} rad/s",
-          e.time(), (en.kinetic_translational + en.kinetic_rotational) / energy_scale,
-          100.0 * en.kinetic_rotational /
-              std::max(1e-300, en.kinetic_translational + en.kinetic_rotational),
-          v_max, z_at, w_max);
+      spdlog::debug("pack_ballast: t = {:.3f} s, {}", e.time(),
+                    measure_rest(e, mean_diameter).describe());
     }
     if (e.time() - t0 < min_time) continue;
-    const Energies en = e.energies();
-    if (en.kinetic_translational + en.kinetic_rotational < p.settle_energy_fraction * energy_scale)
-      return true;
+    last = measure_rest(e, mean_diameter);
+    const bool ok = last.at_rest(p.rest);
+    if (ok && passed_once) return true;
+    passed_once = ok;
   }
   return false;
 }
 
-// Porosity of the interior slab: from one stone diameter above the floor to
-// one below the highest clump centre, over the profile's top width.
+// Core porosity (BallastPackReport::porosity): from one stone diameter above
+// the floor to one below the highest clump centre, over the profile's top
+// width, one diameter away from walled y-sides.
 double interior_porosity(const Engine& e, const PackRegion& region, const Extent& ext,
                          double mean_diameter) {
   const auto xs = e.sphere_positions();
@@ -315,7 +358,10 @@ double interior_porosity(const Engine& e, const PackRegion& region, const Extent
     tx1 = ext.x1;
   }
   if (!(z_hi > z_lo && tx1 > tx0)) return 0.0;
-  const Eigen::Vector3d lo(tx0, region.y_min, z_lo), hi(tx1, region.y_max, z_hi);
+  // Away from walled y-sides too (the wall's layer of stones is looser).
+  const double yin = region.periodic_y ? 0.0 : mean_diameter;
+  if (!(region.y_max - region.y_min > 2.0 * yin)) return 0.0;
+  const Eigen::Vector3d lo(tx0, region.y_min + yin, z_lo), hi(tx1, region.y_max - yin, z_hi);
   const double v = solid_volume_in_box(xs, rs, lo, hi, h, region.periodic_x, region.periodic_y);
   return 1.0 - v / ((hi - lo).prod());
 }
@@ -478,6 +524,10 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     pour_params.stone.youngs_modulus = params.pour_youngs_modulus;
     pour_params.boundary_material.youngs_modulus *= factor;
   }
+  // Low inter-stone friction while pouring (restored for the final settle).
+  const bool slippery_pour =
+      params.pour_friction >= 0.0 && params.pour_friction != params.stone.friction;
+  if (slippery_pour) pour_params.stone.friction = params.pour_friction;
   Engine e1 = make_engine(pack, region, ext, top, pour_params, floor, true);
   for (const auto& c : poured) {
     ClumpInit init;
@@ -488,7 +538,13 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   const double g = 9.81;
   // The top layer falls to the floor in about sqrt(2 H / (g (1 - damping))).
   const double fall = std::sqrt(2.0 * (top - ext.z0) / (g * (1.0 - params.local_damping)));
-  bool settled = settle(e1, fall, total_mass * g * mean_diameter, params);
+  RestMeasures last;
+  auto note = [&](bool ok, const char* phase) {
+    if (!ok && rep.rest_failures.empty())
+      rep.rest_failures = fmt::format("{}: {}", phase, last.failures(params.rest));
+    return ok;
+  };
+  bool settled = note(settle(e1, fall, mean_diameter, params, last), "pour");
 
   if (params.vibration_time > 0.0) {
     // Container frame: pseudo-force -m a(t), a(t) = A g sin(2 pi f t) z, updated
@@ -511,7 +567,8 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     for (std::size_t c = 0; c < e1.clump_count(); ++c)
       e1.set_external_load(static_cast<int>(c), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
     settled =
-        settle(e1, 10.0 * params.check_interval, total_mass * g * mean_diameter, params) && settled;
+        note(settle(e1, 10.0 * params.rest.interval, mean_diameter, params, last), "vibration") &&
+        settled;
   }
   rep.simulated_time += e1.time();
   rep.steps += e1.step_count();
@@ -523,14 +580,20 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     const ClumpState st = e1.clump_state(static_cast<int>(c));
     kept.push_back({st.template_id, st.position, st.orientation});
   }
-  if (params.trim) kept = trim_to_profile(kept, region);
+  const bool held = params.trim && params.shoulders == Shoulders::Held;
+  if (held) {
+    kept = trim_inside_sides(kept, pack.templates, region);
+  } else if (params.trim) {
+    kept = trim_to_profile(kept, region);
+  }
   std::unique_ptr<Engine> final_engine;
-  if (params.trim || soft_pour) {
-    // 4. Trim to the profile (clumps whose centre is outside are removed), then
-    //    settle again without the x-walls (the shoulders find their own slope);
-    //    untrimmed after a soft pour: settle again at the real stiffness in the box.
-    auto e2 =
-        std::make_unique<Engine>(make_engine(pack, region, ext, top, params, floor, !params.trim));
+  if (params.trim || soft_pour || slippery_pour) {
+    // 4. Trim to the profile, then settle again at the stone's own friction:
+    //    held shoulders against the side walls (only clumps wholly inside them
+    //    kept), free ones without the x-walls (the shoulders find their own
+    //    slope); untrimmed after a soft or slippery pour: settle again in the box.
+    auto e2 = std::make_unique<Engine>(
+        make_engine(pack, region, ext, top, params, floor, !params.trim, held));
     total_mass = 0.0;
     for (const auto& c : kept) {
       ClumpInit init;
@@ -543,7 +606,8 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     // or the real stiffness' own estimate after a soft pour.
     e2->set_time_step(soft_pour ? e2->estimate_time_step() : e1.time_step());
     rep.time_step = e2->time_step();
-    settled = settle(*e2, 10.0 * params.check_interval, total_mass * g * mean_diameter, params) &&
+    settled = note(settle(*e2, 10.0 * params.rest.interval, mean_diameter, params, last),
+                   "final settle") &&
               settled;
     rep.simulated_time += e2->time();
     rep.steps += e2->step_count();
@@ -553,6 +617,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   }
   Engine& e = *final_engine;
   rep.settled = settled;
+  rep.rest = measure_rest(e, mean_diameter);
 
   // 5. Report.
   pack.clumps.clear();

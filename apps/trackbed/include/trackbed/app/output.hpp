@@ -73,6 +73,14 @@ struct RunSummary {
   /// its restart. Empty for models without such parts.
   std::vector<std::pair<std::string, double>> time_split_s;
   std::vector<std::pair<std::string, std::string>> files;  ///< (what, relative path) written
+  /// Further named results of a model, each a top-level key of summary.json
+  /// whose name ends in its unit (e.g. "bed_core_porosity", "stones_lost").
+  std::vector<std::pair<std::string, double>> values;
+  /// Further named series (e.g. per-cycle settlement of each observation
+  /// point), each a top-level array of summary.json; unit in the name.
+  std::vector<std::pair<std::string, std::vector<double>>> series;
+  /// Further named texts (e.g. the bed's settling verdict).
+  std::vector<std::pair<std::string, std::string>> texts;
 };
 
 /// Writes summary.json into `dir`.

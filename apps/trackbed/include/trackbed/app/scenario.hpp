@@ -6,6 +6,7 @@
 /// "dem" (DEM-only from primitives), "fem" (FEM-only from primitives).
 
 #include "trackbed/app/load_history.hpp"
+#include "trackbed/app/load_rule.hpp"
 #include "trackbed/app/schema.hpp"
 
 #include <toml++/toml.h>
@@ -14,6 +15,7 @@
 #include <array>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -46,7 +48,7 @@ struct TimeControl {
   int fe_dem_ratio = 40;         ///< DEM steps per FE step (DESIGN.md §5)
   double duration = 0.0;         ///< total simulated time of the loaded stage [s] (cycles x period)
   double settle_duration = 0.0;  ///< gravity settling before loading [s]
-  double seat_duration = 0.0;    ///< sleeper seating under the static load [s]
+  double seat_duration = 0.0;    ///< upper bound of the sleeper's seating under the preload [s]
 };
 
 /// Outputs of [output].
@@ -72,6 +74,8 @@ struct Scenario {
   OutputControl output;                     ///< [output]
   std::shared_ptr<const LoadHistory> load;  ///< null when load.type = "none"
   std::string load_type;                    ///< "train", "haversine", "csv" or "none"
+  /// The load rule's chain (load.type = "train"): wheel load -> slice load.
+  std::optional<SliceLoad> slice_load;
   /// Observation points of the track model [m]: 6 on the embankment top, then 6 on the foundation
   /// top.
   std::vector<Eigen::Vector3d> observation_points;

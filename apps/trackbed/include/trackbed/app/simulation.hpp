@@ -10,6 +10,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,22 @@ struct SimulationContext {
   std::filesystem::path out_dir;    ///< results folder
   std::filesystem::path cache_dir;  ///< cache of expensive stages (templates, settled packs)
   int threads = 1;                  ///< OpenMP threads
+};
+
+/// A physical failure the model diagnosed (e.g. the embankment squeezing out
+/// under a load above its bearing capacity): the run ends with `status()` in
+/// its summary and the message, not as a blow-up or a solver error.
+class ModelFailure : public std::runtime_error {
+ public:
+  /// `status` goes into summary.json ("bearing failure"); `message` says what
+  /// was seen, why, and what to change.
+  ModelFailure(std::string status, const std::string& message)
+      : std::runtime_error(message), status_(std::move(status)) {}
+  /// The run status this failure ends the run with.
+  [[nodiscard]] const std::string& status() const { return status_; }
+
+ private:
+  std::string status_;
 };
 
 /// A model that advances in time and reports results.

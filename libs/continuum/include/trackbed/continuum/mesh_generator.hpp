@@ -77,7 +77,10 @@ struct TrackSubstructureSpec {
 /// "bottom" (z = 0: fixed in z), "interface" (foundation–embankment shared
 /// nodes), "embankment_top" (nodes of the top face).
 /// Face sets: "embankment_top" (local face 1, zeta = +1, of the top embankment
-/// layer; the DEM–FEM interface of DESIGN.md §5), "x_min", "x_max", "y_min",
+/// layer; the DEM–FEM interface of DESIGN.md §5), "embankment_slopes" (the
+/// two sloping x-faces of the embankment), "foundation_top" (the foundation's
+/// top beside the embankment), "ballast_support" (the three together: every
+/// FE surface a stone can reach from above), "x_min", "x_max", "y_min",
 /// "y_max", "bottom".
 /// Throws std::invalid_argument naming the offending field on bad geometry
 /// (non-positive sizes, top wider than bottom, bottom wider than the

@@ -218,6 +218,9 @@ class Model {
   [[nodiscard]] std::vector<MaterialPoint>& material_points_mutable();
   /// Physical coordinates of every Gauss point (same order as material_points()).
   [[nodiscard]] std::vector<Eigen::Vector3d> gauss_point_positions() const;
+  /// Volume each Gauss point stands for, its weight times |det J| [m^3] (same
+  /// order as material_points()); an element's sum is its volume exactly.
+  [[nodiscard]] std::vector<double> gauss_point_volumes() const;
   /// Nodal recovery of the committed Gauss-point stress [Pa]: per element a
   /// least-squares fit in the hex20 space, averaged over the elements of a node.
   [[nodiscard]] std::vector<Voigt> nodal_stress() const;

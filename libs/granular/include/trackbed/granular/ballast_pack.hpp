@@ -2,17 +2,24 @@
 /// \file
 /// A packed ballast layer (issue 5 item 6): randomly oriented clumps from a
 /// template library are placed without overlap above a region, poured under
-/// gravity onto a supplied boundary, settled until a kinetic-energy criterion
-/// holds, trimmed to the target profile and settled again.
+/// gravity onto a supplied boundary at low inter-stone friction, settled, the
+/// friction restored, trimmed to the target profile and settled again
+/// (DESIGN.md §6, "Bed"), as DEM studies of ballast prepare their beds.
 ///
 /// The region is a prism: a convex polygon in the x-z plane (the reference
 /// trapezoid of DESIGN.md §6, or a rectangle) extruded over [y_min, y_max].
 /// y (and optionally x) are periodic; otherwise plane walls close the pour box.
 ///
-/// Settling criterion: total kinetic energy (translational + rotational) below
-/// settle_energy_fraction * M g d, M the total mass, d the mean volume-equivalent
-/// stone diameter (the energy of lifting the bed by one stone), checked every
-/// check_interval once the top layer has had time to fall.
+/// Settling criterion: the rest test of rest.hpp (kinetic energy against
+/// M g d, d the mean volume-equivalent stone diameter; unbalanced-force ratio;
+/// fastest clump; support reaction = weight), passed twice in a row
+/// `rest.interval` apart, once the top layer has had time to fall.
+///
+/// Shoulders: with Shoulders::Held the profile's sloping sides are frictional
+/// plane walls (side_walls()) in the final settle, and the trimmed bed keeps
+/// only the clumps wholly inside them; the caller keeps the same walls when it
+/// loads the bed. With Shoulders::Free the trimmed bed settles without side
+/// walls and its shoulders find their own slope.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -26,7 +33,9 @@
 #include "trackbed/granular/clump_template.hpp"
 #include "trackbed/granular/gradation.hpp"
 #include "trackbed/granular/material.hpp"
+#include "trackbed/granular/rest.hpp"
 #include "trackbed/granular/template_library.hpp"
+#include "trackbed/granular/walls.hpp"
 
 namespace trackbed::granular {
 
@@ -56,21 +65,35 @@ struct PackRegion {
   void validate() const;
 };
 
+/// How the sloping sides (shoulders) of a trimmed bed are held.
+enum class Shoulders {
+  Free,  ///< no side walls: the shoulders find their own slope
+  Held,  ///< frictional plane walls along the profile's sloping sides
+};
+
 /// Controls of the packing process.
 struct BallastPackParams {
-  Material stone;                        ///< ballast material (engine index 0)
-  Material boundary_material;            ///< material index 1, for the supplied boundary and walls
-  double porosity_guess = 0.42;          ///< to size the number of clumps poured [-]
-  double overfill = 1.2;                 ///< poured bed height / profile height [-] (trimmed after)
-  double local_damping = 0.3;            ///< Cundall damping during the quasi-static pour [-]
-  double settle_energy_fraction = 1e-6;  ///< KE criterion (file comment) [-]
-  double check_interval = 0.005;         ///< simulated time between KE checks [s]
-  double max_settle_time = 4.0;          ///< give up settling after this simulated time [s]
-  double time_step_fraction = 0.2;       ///< alpha of eq. (8) [-]
-  std::uint64_t seed = 1;                ///< placement and orientation seed
-  int threads = 0;                       ///< OpenMP threads for the engine (0 = all)
+  Material stone;                ///< ballast material (engine index 0)
+  Material boundary_material;    ///< material index 1, for the supplied boundary and walls
+  double porosity_guess = 0.42;  ///< to size the number of clumps poured [-]
+  double overfill = 1.2;         ///< poured bed height / profile height [-] (trimmed after)
+  double local_damping = 0.3;    ///< Cundall damping during the quasi-static pour [-]
+  /// The rest test every settle phase must pass twice in a row (rest.hpp);
+  /// `rest.interval` [s] is also the time between checks.
+  RestCriteria rest;
+  double max_settle_time = 4.0;     ///< give up settling after this simulated time [s]
+  double time_step_fraction = 0.2;  ///< alpha of eq. (8) [-]
+  std::uint64_t seed = 1;           ///< placement and orientation seed
+  int threads = 0;                  ///< OpenMP threads for the engine (0 = all)
   /// Trim to the profile and settle again (false: keep the poured box as is).
   bool trim = true;
+  /// Inter-stone (material 0) friction coefficient during the pour, the first
+  /// settle and the vibration [-]; the stone's own friction is restored for
+  /// the final settle. Low friction lets the stones find a dense packing
+  /// (DESIGN.md §6). < 0 (default): the stone's own friction throughout.
+  double pour_friction = -1.0;
+  /// How the trimmed bed's sloping sides are held (file comment).
+  Shoulders shoulders = Shoulders::Free;
   /// Optional vibration compaction after the first settle, before trimming:
   /// the container (floor and walls) shaken vertically at `vibration_frequency`
   /// with peak acceleration `vibration_acceleration` x 9.81 m/s^2 for
@@ -101,9 +124,10 @@ struct BallastPackReport {
   int clumps = 0;     ///< clumps in the final layer [-]
   int spheres = 0;    ///< spheres in the final layer [-]
   double mass = 0.0;  ///< total mass [kg]
-  /// 1 - solid volume / slab volume in the interior slab from one stone
-  /// diameter above the floor to one below the highest clump centre, over the
-  /// profile's top width [-].
+  /// Core porosity: 1 - solid volume / box volume in the core of the bed, from
+  /// one mean stone diameter above the floor to one below the highest clump
+  /// centre, over the profile's top width, and one diameter away from walled
+  /// (non-periodic) y-sides [-]. Compacted ballast: about 0.38-0.42.
   double porosity = 0.0;
   /// 1 - solid volume inside the profile / profile volume [-].
   double profile_porosity = 0.0;
@@ -113,9 +137,13 @@ struct BallastPackReport {
   std::vector<double> target_passing;  ///< target curve at the same sieves [-]
   Eigen::Vector3d floor_reaction = Eigen::Vector3d::Zero();  ///< force on the supplied boundary [N]
   double weight = 0.0;                                       ///< M |g| [N]
-  double max_overlap_ratio = 0.0;          ///< max sphere-sphere overlap / smaller radius [-]
-  int poured_clumps = 0;                   ///< clumps poured before trimming [-]
-  bool settled = false;                    ///< the KE criterion was met in every settle phase
+  double max_overlap_ratio = 0.0;  ///< max sphere-sphere overlap / smaller radius [-]
+  int poured_clumps = 0;           ///< clumps poured before trimming [-]
+  bool settled = false;            ///< the rest test held in every settle phase
+  RestMeasures rest;               ///< the rest measures at the end [-, m/s, N]
+  /// The measures that failed the rest test at the end of the last phase that
+  /// did not settle ("" if every phase settled).
+  std::string rest_failures;
   double porosity_before_vibration = 0.0;  ///< interior-slab porosity before vibration [-]
   double simulated_time = 0.0;             ///< total simulated time [s]
   std::int64_t steps = 0;                  ///< total DEM steps [-]
@@ -145,6 +173,19 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
 /// not tested (the slice spans the region's width, periodic or walled).
 std::vector<PackedClump> trim_to_profile(std::span<const PackedClump> clumps,
                                          const PackRegion& region);
+
+/// The plane walls along the region's sloping (non-horizontal) sides, normals
+/// inwards, made of `material`: what Shoulders::Held puts there. For the
+/// reference trapezoid, the two 50-degree shoulders; for a box, its x-sides.
+std::vector<std::shared_ptr<PlaneWall>> side_walls(const PackRegion& region, int material);
+
+/// The trimming step with Shoulders::Held: the clumps whose centre of mass
+/// lies inside the profile and whose every sphere lies wholly inside the
+/// sloping sides' half-spaces (so that none overlaps a side wall), in input
+/// order; `templates` are the engine templates the clumps refer to.
+std::vector<PackedClump> trim_inside_sides(std::span<const PackedClump> clumps,
+                                           std::span<const ClumpTemplate> templates,
+                                           const PackRegion& region);
 
 /// Solid volume [m^3] of the union of spheres (overlaps counted once)
 /// inside the box [lo, hi], by column integration with column size h [m]

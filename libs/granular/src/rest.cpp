@@ -1,0 +1,97 @@
+#include "trackbed/granular/rest.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <stdexcept>
+#include <vector>
+
+namespace trackbed::granular {
+
+bool RestMeasures::at_rest(const RestCriteria& c) const { return failures(c).empty(); }
+
+std::string RestMeasures::failures(const RestCriteria& c) const {
+  std::string out;
+  auto add = [&](bool fails, const std::string& what) {
+    if (!fails) return;
+    out += (out.empty() ? "" : ", ") + what;
+  };
+  add(!(kinetic_energy_ratio < c.kinetic_energy_fraction),
+      fmt::format("kinetic energy {:.3g} M g d (limit {:.3g})", kinetic_energy_ratio,
+                  c.kinetic_energy_fraction));
+  add(!(unbalanced_force_ratio < c.unbalanced_force_ratio),
+      fmt::format("unbalanced-force ratio {:.3g} (limit {:.3g})", unbalanced_force_ratio,
+                  c.unbalanced_force_ratio));
+  add(!(max_speed < c.max_speed),
+      fmt::format("fastest clump {:.3g} m/s (limit {:.3g})", max_speed, c.max_speed));
+  add(!(std::abs(reaction_error()) < c.reaction_tolerance),
+      fmt::format("support reaction {:.6g} N against {:.6g} N carried ({:+.3f} %, limit {:.3g} %)",
+                  support_reaction, supported_load, 100.0 * reaction_error(),
+                  100.0 * c.reaction_tolerance));
+  return out;
+}
+
+std::string RestMeasures::describe() const {
+  return fmt::format(
+      "kinetic energy {:.3g} M g d, unbalanced-force ratio {:.3g}, fastest clump {:.3g} m/s, "
+      "support reaction {:.6g} N / {:.6g} N carried ({:+.3f} %)",
+      kinetic_energy_ratio, unbalanced_force_ratio, max_speed, support_reaction, supported_load,
+      100.0 * reaction_error());
+}
+
+RestMeasures measure_rest(const Engine& e, double length_scale, std::span<const int> loading) {
+  if (!(length_scale > 0.0)) {
+    throw std::invalid_argument(
+        fmt::format("measure_rest: length_scale = {} m must be positive (the mean stone diameter)",
+                    length_scale));
+  }
+  for (int b : loading) {
+    if (b < 0 || static_cast<std::size_t>(b) >= e.boundary_count()) {
+      throw std::invalid_argument(fmt::format(
+          "measure_rest: loading boundary {} does not exist (the engine has {} boundaries)", b,
+          e.boundary_count()));
+    }
+  }
+  RestMeasures m;
+  const std::size_t nc = e.clump_count();
+  if (nc == 0) return m;
+  const double g = e.settings().gravity.norm();
+  double mass = 0.0;
+  std::vector<Eigen::Vector3d> net(nc);
+  for (std::size_t c = 0; c < nc; ++c) {
+    const ClumpState st = e.clump_state(static_cast<int>(c));
+    mass += st.mass;
+    net[c] = st.mass * e.settings().gravity;
+    m.max_speed = std::max(m.max_speed, st.velocity.norm());
+  }
+  const Energies en = e.energies();
+  m.kinetic_energy_ratio =
+      (en.kinetic_translational + en.kinetic_rotational) / (mass * g * length_scale);
+  const auto clump_of = e.sphere_clumps();
+  double contact_sum = 0.0;
+  std::size_t contacts = 0;
+  for (const ContactRecord& c : e.contacts()) {
+    contact_sum += c.force.norm();
+    ++contacts;
+    net[static_cast<std::size_t>(clump_of[static_cast<std::size_t>(c.sphere_a)])] += c.force;
+    if (c.sphere_b >= 0)
+      net[static_cast<std::size_t>(clump_of[static_cast<std::size_t>(c.sphere_b)])] -= c.force;
+  }
+  double unbalanced = 0.0;
+  for (const auto& f : net) unbalanced += f.norm();
+  m.unbalanced_force_ratio = contacts > 0 ? (unbalanced / static_cast<double>(nc)) /
+                                                (contact_sum / static_cast<double>(contacts))
+                                          : std::numeric_limits<double>::infinity();
+  m.supported_load = mass * g;
+  for (std::size_t b = 0; b < e.boundary_count(); ++b) {
+    const double fz = e.boundary(static_cast<int>(b)).force().z();
+    if (std::find(loading.begin(), loading.end(), static_cast<int>(b)) != loading.end()) {
+      m.supported_load += fz;
+    } else {
+      m.support_reaction -= fz;
+    }
+  }
+  return m;
+}
+
+}  // namespace trackbed::granular
