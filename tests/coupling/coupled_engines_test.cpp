@@ -27,6 +27,14 @@ namespace cn = trackbed::continuum;
 namespace gr = trackbed::granular;
 namespace cp = trackbed::coupling;
 
+/// Subcycling options with a given ratio K and DEM step dt [s].
+cp::SubcyclingOptions fixed_ratio(int substeps, double dt) {
+  cp::SubcyclingOptions o;
+  o.substeps = substeps;
+  o.dem_time_step = dt;
+  return o;
+}
+
 constexpr double kR = 0.0175;    // ballast sphere radius [m] (DESIGN.md §3.1)
 constexpr double kRho = 2545.0;  // ballast density [kg/m^3]
 const double kMass = 4.0 / 3.0 * std::numbers::pi * kR * kR * kR * kRho;
@@ -109,7 +117,8 @@ TEST(CoupledEngines, SphereRestingOnElasticBlockReactionEqualsWeight) {
     dem.engine->add_clump(0, {.position = Eigen::Vector3d(p.x(), p.y(), kR)});
     cp::GranularSubdomain dem_side(*dem.engine);
     cp::NewmarkSubdomain fe_side(*block.solver);
-    cp::SubcyclingDriver driver(dem_side, fe_side, *iface, {40, dem.engine->estimate_time_step()});
+    cp::SubcyclingDriver driver(dem_side, fe_side, *iface,
+                                fixed_ratio(40, dem.engine->estimate_time_step()));
     driver.run_until(0.15);
     // At rest the sphere's load is steady, but the block keeps ringing in its
     // high modes (Newmark's average-acceleration rule does not damp them and
@@ -193,7 +202,7 @@ Impact drop(double e_block, int substeps, double dt, double duration, bool rigid
   if (rigid) {
     while (dem_side.time() < duration) dem_side.advance(dt);
   } else {
-    cp::SubcyclingDriver driver(dem_side, fe_side, *iface, {substeps, dt});
+    cp::SubcyclingDriver driver(dem_side, fe_side, *iface, fixed_ratio(substeps, dt));
     driver.run_until(duration);
   }
   return r;

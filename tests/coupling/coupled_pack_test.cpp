@@ -31,6 +31,14 @@ namespace cn = trackbed::continuum;
 namespace gr = trackbed::granular;
 namespace cp = trackbed::coupling;
 
+/// Subcycling options with a given ratio K and DEM step dt [s].
+cp::SubcyclingOptions fixed_ratio(int substeps, double dt) {
+  cp::SubcyclingOptions o;
+  o.substeps = substeps;
+  o.dem_time_step = dt;
+  return o;
+}
+
 constexpr double kG = 9.81;
 constexpr double kR = 0.0175;    // ballast sphere radius [m] (DESIGN.md §3.1)
 constexpr double kRho = 2545.0;  // [kg/m^3]
@@ -213,8 +221,8 @@ struct Coupled {
     engine.set_time_step(dt);
     dem_side = std::make_unique<cp::GranularSubdomain>(engine);
     fe_side = std::make_unique<cp::NewmarkSubdomain>(*block.solver);
-    driver = std::make_unique<cp::SubcyclingDriver>(*dem_side, *fe_side, *iface,
-                                                    cp::SubcyclingOptions{40, dt});
+    driver =
+        std::make_unique<cp::SubcyclingDriver>(*dem_side, *fe_side, *iface, fixed_ratio(40, dt));
   }
 };
 

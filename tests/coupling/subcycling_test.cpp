@@ -22,6 +22,14 @@ using trackbed::coupling::testing::HertzSphereDem;
 using trackbed::coupling::testing::PlateSurface;
 using trackbed::coupling::testing::WinklerPlate;
 
+/// Subcycling options with a given ratio K and DEM step dt [s].
+SubcyclingOptions fixed_ratio(int substeps, double dt) {
+  SubcyclingOptions o;
+  o.substeps = substeps;
+  o.dem_time_step = dt;
+  return o;
+}
+
 // Ballast stone sized sphere (DESIGN.md §6): R = 17.5 mm, rho = 2545 kg/m3,
 // E = 5e9 Pa, v = 0.22 on a face of the same material: E* = E / (2 (1 - v^2)).
 constexpr double kR = 0.0175;
@@ -50,7 +58,7 @@ DropResult drop(
   FeSurfaceBoundary iface(plate, opt);
   const double v0 = 0.5;
   HertzSphereDem dem(iface, kR, kMass, kKn, {0.041, 0.071, kR}, {0.0, 0.0, -v0}, 9.81);
-  SubcyclingDriver driver(dem, fe, iface, SubcyclingOptions{substeps, dt_dem});
+  SubcyclingDriver driver(dem, fe, iface, fixed_ratio(substeps, dt_dem));
   const double e_kin0 = 0.5 * kMass * v0 * v0;
   const double e0 = dem.mechanical_energy() + fe.mechanical_energy();
   DropResult r;
@@ -122,7 +130,7 @@ TEST(SubcyclingDriver, RestingSphereReactionEqualsWeight) {
     FeSurfaceBoundary iface(plate, opt);
     HertzSphereDem dem(iface, kR, kMass, kKn, {pos.x(), pos.y(), kR}, Eigen::Vector3d::Zero(), 9.81,
                        50.0);
-    SubcyclingDriver driver(dem, fe, iface, SubcyclingOptions{40, kContact / 500.0});
+    SubcyclingDriver driver(dem, fe, iface, fixed_ratio(40, kContact / 500.0));
     driver.run_until(0.05);
     const double w = kMass * 9.81;
     const auto& last = driver.history().back();
@@ -146,11 +154,10 @@ TEST(SubcyclingDriver, RejectsBadSettings) {
   WinklerPlate fe(plate, 0.01, 1e6);
   FeSurfaceBoundary iface(plate);
   HertzSphereDem dem(iface, kR, kMass, kKn, {0.05, 0.05, 0.1}, Eigen::Vector3d::Zero());
-  EXPECT_THROW(SubcyclingDriver(dem, fe, iface, SubcyclingOptions{0, 1e-6}), std::invalid_argument);
-  EXPECT_THROW(SubcyclingDriver(dem, fe, iface, SubcyclingOptions{40, 0.0}), std::invalid_argument);
+  EXPECT_THROW(SubcyclingDriver(dem, fe, iface, fixed_ratio(0, 1e-6)), std::invalid_argument);
+  EXPECT_THROW(SubcyclingDriver(dem, fe, iface, fixed_ratio(40, 0.0)), std::invalid_argument);
   fe.advance(1e-6);  // FE ahead of the DEM and of the interface's FE state
-  EXPECT_THROW(SubcyclingDriver(dem, fe, iface, SubcyclingOptions{40, 1e-7}),
-               std::invalid_argument);
+  EXPECT_THROW(SubcyclingDriver(dem, fe, iface, fixed_ratio(40, 1e-7)), std::invalid_argument);
 }
 
 }  // namespace

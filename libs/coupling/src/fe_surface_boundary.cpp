@@ -178,15 +178,22 @@ void FeSurfaceBoundary::begin_step(double time, double dt) {
   step_moment_.setZero();
   const std::size_t n = x_.size();
   const double span = t_cur_ - t_prev_;
-  if (options_.motion == FaceMotion::Held || options_.motion == FaceMotion::Predicted) {
+  if (options_.motion != FaceMotion::Interpolated) {
     const double tau = time - t_cur_;
     if (tau < -1e-9 * std::max(span, dt)) {
       throw std::invalid_argument(fmt::format(
           "FeSurfaceBoundary::begin_step: DEM time {} s lies before the current FE state "
-          "({} s); with FaceMotion::Held or Predicted the DEM runs ahead of the FE",
+          "({} s); with FaceMotion::Held, Predicted or Extrapolated the DEM runs ahead of the FE",
           time, t_cur_));
     }
-    if (options_.motion == FaceMotion::Held) {
+    if (options_.motion == FaceMotion::Extrapolated) {
+      const double rate = span > 0.0 ? 1.0 / span : 0.0;  // mean velocity of the last FE step
+      for (std::size_t i = 0; i < n; ++i) {
+        const Eigen::Vector3d w = rate * (u_cur_[i] - u_prev_[i]);
+        x_[i] = reference_[i] + u_cur_[i] + tau * w;
+        v_[i] = w;
+      }
+    } else if (options_.motion == FaceMotion::Held) {
       // Held faces change only when an FE state is read: the 40 DEM steps of
       // a window reuse the geometry (and the face boxes) of the first.
       if (!held_geometry_) {
@@ -981,12 +988,13 @@ void FeSurfaceBoundary::read_fe_state(double time) {
   held_geometry_ = false;
   surface_.displacements(u_cur_);
   surface_.velocities(v_cur_);
-  if (options_.motion == FaceMotion::Held) {
-    // The faces jump to the new state under the forces of the last DEM step:
-    // that is the work the DEM sees done on the surface.
+  if (options_.motion == FaceMotion::Held || options_.motion == FaceMotion::Extrapolated) {
+    // The faces jump from where the last DEM step saw them (x_) to the new
+    // state under that step's forces: that is the work the DEM sees done on
+    // the surface over the jump.
     double work = 0.0;
     for (std::size_t i = 0; i < u_cur_.size(); ++i) {
-      work += step_nodal_[i].dot(u_cur_[i] - u_prev_[i]);
+      work += step_nodal_[i].dot(reference_[i] + u_cur_[i] - x_[i]);
     }
     window_dem_work_ += work;
     total_dem_work_ += work;

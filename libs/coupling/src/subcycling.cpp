@@ -1,6 +1,7 @@
 #include "trackbed/coupling/subcycling.hpp"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <cmath>
 #include <cstring>
@@ -20,15 +21,52 @@ double TimeSteppingSubdomain::mechanical_energy() const {
 SubcyclingDriver::SubcyclingDriver(TimeSteppingSubdomain& dem, TimeSteppingSubdomain& fe,
                                    FeSurfaceBoundary& interface, SubcyclingOptions options)
     : dem_(dem), fe_(fe), interface_(interface), options_(options) {
-  if (options_.substeps < 1) {
+  if (options_.substeps < 0) {
     throw std::invalid_argument(
-        fmt::format("SubcyclingDriver: substeps (DEM steps per FE step) must be >= 1, got {}",
+        fmt::format("SubcyclingDriver: substeps (DEM steps per FE step) must be >= 1, or 0 for the "
+                    "automatic choice, got {}",
                     options_.substeps));
   }
   if (!(options_.dem_time_step > 0.0) || !std::isfinite(options_.dem_time_step)) {
     throw std::invalid_argument(
         fmt::format("SubcyclingDriver: dem_time_step must be a positive time step [s], got {}",
                     options_.dem_time_step));
+  }
+  if (options_.contact.known()) {
+    limit_ = coupling::substep_limit(options_.contact, options_.dem_time_step, interface_.motion(),
+                                     options_.energy_tolerance);
+  } else if (options_.substeps == 0) {
+    throw std::invalid_argument(
+        "SubcyclingDriver: substeps = 0 (from the contact time) needs options.contact, the "
+        "stiffest sphere-face contact (stiffest_interface_contact()); or give substeps");
+  }
+  if (options_.substeps == 0) {
+    options_.substeps = limit_.max_substeps;
+    spdlog::info(
+        "subcycling: {} DEM steps per FE step from the interface contact time t_c = {:.4g} s "
+        "({:.1f} DEM steps of {:.4g} s), predicted impact energy error {:.2g} (tolerance {:.2g})",
+        options_.substeps, limit_.contact_duration, limit_.steps_per_contact,
+        options_.dem_time_step, limit_.energy_error, options_.energy_tolerance);
+  }
+  if (options_.contact.known()) {
+    if (!limit_.resolved) {
+      spdlog::warn(
+          "subcycling: the DEM step {:.4g} s does not resolve the interface contact (t_c = "
+          "{:.4g} s, {:.1f} steps): an impact errs by {:.2g} of its energy even with one DEM "
+          "step per FE step (tolerance {:.2g}); reduce the DEM time-step fraction",
+          options_.dem_time_step, limit_.contact_duration, limit_.steps_per_contact,
+          limit_.energy_error, options_.energy_tolerance);
+    } else if (options_.substeps > limit_.max_substeps) {
+      spdlog::warn(
+          "subcycling: {} DEM steps per FE step cannot resolve the interface contacts: the FE "
+          "step {:.4g} s is {:.2f} of the contact time t_c = {:.4g} s, an impact errs by about "
+          "{:.2g} of its energy (tolerance {:.2g}, reached up to K = {}; substeps = 0 chooses it)",
+          options_.substeps, fe_time_step(), fe_time_step() / limit_.contact_duration,
+          limit_.contact_duration,
+          predicted_impact_energy_error(limit_.contact_duration, options_.dem_time_step,
+                                        options_.substeps, interface_.motion()),
+          options_.energy_tolerance, limit_.max_substeps);
+    }
   }
   const double tol = 1e-9 * fe_time_step();
   if (std::abs(dem_.time() - fe_.time()) > tol ||

@@ -81,6 +81,18 @@ enum class FaceMotion {
   /// window before it (one FE step of lag: a negative damping of about
   /// k_contact dt_FE, unstable for light, stiffly contacted nodes).
   Interpolated,
+  /// DEM leads: from the latest FE state (t_b) the faces move on at the mean
+  /// velocity of the last FE step, x_i(t) = X_i + u_i(t_b) + tau w_i, w_i =
+  /// (u_i(t_b) - u_i(t_a)) / (t_b - t_a), tau = t - t_b (w_i = 0 before there
+  /// are two states), and jump to the next state when it is read. Uses the FE
+  /// displacements only: for Newmark's average-acceleration rule w_i = (v_i(t_a)
+  /// + v_i(t_b)) / 2, the mean of two successive velocities, which cancels the
+  /// alternation of the undamped high modes that spoils Predicted. The interface
+  /// energy error of a step is (F_last - F_avg) . (jump) (F_last: the last DEM
+  /// step's nodal forces, F_avg: the window's average), and the jump is the
+  /// extrapolation's error O(dt_FE^2 a) instead of Held's O(dt_FE v): second
+  /// order. The DEM-side interface work is sum F . w dt plus F_last . jump.
+  Extrapolated,
 };
 
 /// How the FE time integrator uses the nodal forces of a step, which decides

@@ -1,8 +1,8 @@
 #pragma once
 /// \file
 /// Subcycled DEM–FEM time stepping (DESIGN.md §5): one FE step per K DEM steps
-/// (K = 40 by default), through an abstract time-stepping subdomain interface
-/// so that any DEM or FE code can sit on either side.
+/// (K by default from the interface's contact time, substep_limit.hpp), through an abstract
+/// time-stepping subdomain interface so that any DEM or FE code can sit on either side.
 ///
 /// One coupled step from t_n to t_{n+1} = t_n + K dt, with the default
 /// FaceMotion::Held of the interface (or Predicted):
@@ -13,6 +13,7 @@
 ///     (FeSurfaceBoundary::hand_off_nodal_forces) and the FE side advances one
 ///     step to t_{n+1} under it;
 ///  3. the interface reads the new FE state.
+/// FaceMotion::Extrapolated runs in the same order as Held.
 /// With FaceMotion::Interpolated the FE step comes first (under the previous
 /// window's average) and the DEM window sees the faces move linearly between
 /// the FE states at t_n and t_{n+1}: one FE step of load lag.
@@ -27,6 +28,7 @@
 #include <vector>
 
 #include "trackbed/coupling/fe_surface_boundary.hpp"
+#include "trackbed/coupling/substep_limit.hpp"
 
 namespace trackbed::coupling {
 
@@ -48,8 +50,18 @@ class TimeSteppingSubdomain {
 
 /// Settings of the subcycling.
 struct SubcyclingOptions {
-  int substeps = 40;           ///< K: DEM steps per FE step (>= 1)
+  /// K: DEM steps per FE step (>= 1); 0 (the default) = from the interface's
+  /// contact time: the largest K that substep_limit() allows for `contact`,
+  /// the interface's FaceMotion and `energy_tolerance` (needs `contact`).
+  int substeps = 0;
   double dem_time_step = 0.0;  ///< dt of the DEM side [s] (> 0); the FE step is K dt
+  /// The stiffest sphere–face contact of the interface (e.g. from
+  /// stiffest_interface_contact()). Unset (sphere_radius = 0): no automatic K
+  /// and no check of a given one.
+  InterfaceContact contact;
+  /// Largest relative energy error of an impact through the interface that
+  /// the automatic K allows and above which a given K is warned about [-].
+  double energy_tolerance = 0.02;
 };
 
 /// Diagnostics of one coupled step.
@@ -67,8 +79,12 @@ class SubcyclingDriver {
  public:
   /// Couples `dem` and `fe` through `interface`, whose surface must be the FE
   /// side's coupled surface and which must be one of the DEM side's
-  /// boundaries. All three are kept by reference. Throws std::invalid_argument
-  /// for substeps < 1, dem_time_step <= 0, or subdomain/interface times that
+  /// boundaries. All three are kept by reference. With substeps = 0, K is
+  /// substep_limit(contact, dem_time_step, interface.motion(),
+  /// energy_tolerance).max_substeps; a given K above that limit, or a contact
+  /// that even K = 1 does not resolve, is warned about (spdlog::warn, once per
+  /// driver). Throws std::invalid_argument for substeps < 0, substeps = 0
+  /// without a contact, dem_time_step <= 0, or subdomain/interface times that
   /// do not agree.
   SubcyclingDriver(TimeSteppingSubdomain& dem, TimeSteppingSubdomain& fe,
                    FeSurfaceBoundary& interface, SubcyclingOptions options);
@@ -82,8 +98,11 @@ class SubcyclingDriver {
   [[nodiscard]] double time() const { return fe_.time(); }
   /// The FE step K dt [s].
   [[nodiscard]] double fe_time_step() const { return options_.substeps * options_.dem_time_step; }
-  /// The options.
+  /// The options, substeps resolved (>= 1).
   [[nodiscard]] const SubcyclingOptions& options() const { return options_; }
+  /// The limit substep_limit() gave for options().contact (default-constructed
+  /// where the contact is unset).
+  [[nodiscard]] const SubstepLimit& substep_limit() const { return limit_; }
   /// Diagnostics of every coupled step so far.
   [[nodiscard]] const std::vector<CoupledStepReport>& history() const { return history_; }
   /// Total work done by the spheres on the surface, DEM view [J].
@@ -104,6 +123,7 @@ class SubcyclingDriver {
   TimeSteppingSubdomain& fe_;
   FeSurfaceBoundary& interface_;
   SubcyclingOptions options_;
+  SubstepLimit limit_;
   std::vector<CoupledStepReport> history_;
   std::vector<Eigen::Vector3d> u_before_, u_after_;
   double work_dem_ = 0.0, work_fe_ = 0.0;
