@@ -1,6 +1,12 @@
 # bench_<lib> from benchmarks/<lib>/*.cpp. Each gets a smoke run in ctest with
 # TRACKBED_BENCH_SMOKE=1 (benchmarks shrink their problems when it is set) and
-# a minimal measuring time, so that they never rot.
+# a minimal measuring time, so that they never rot. Their main() is
+# support/main.cpp: it exits non-zero when a benchmark reports an error
+# (SkipWithError: a failed sanity check) or none ran, so the smoke run fails then.
+add_library(trackbed_bench_main OBJECT support/main.cpp)
+target_link_libraries(trackbed_bench_main PRIVATE benchmark::benchmark)
+trackbed_configure_target(trackbed_bench_main)
+
 function(trackbed_add_benchmark name)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp")
@@ -8,7 +14,7 @@ function(trackbed_add_benchmark name)
     return()
   endif()
   add_executable(bench_${name} ${sources})
-  target_link_libraries(bench_${name} PRIVATE ${ARG_DEPS} benchmark::benchmark benchmark::benchmark_main)
+  target_link_libraries(bench_${name} PRIVATE ${ARG_DEPS} trackbed_bench_main benchmark::benchmark)
   trackbed_configure_target(bench_${name})
   if(TRACKBED_BUILD_TESTS)
     add_test(NAME bench_${name}_smoke COMMAND bench_${name} --benchmark_min_time=0.000001)
@@ -20,3 +26,18 @@ endfunction()
 trackbed_add_benchmark(granular DEPS trackbed::granular)
 trackbed_add_benchmark(continuum DEPS trackbed::continuum)
 trackbed_add_benchmark(coupling DEPS trackbed::coupling)
+
+# The main's own check: a program with one failing sanity check must fail.
+add_executable(bench_main_selftest support/error_selftest.cpp)
+target_link_libraries(bench_main_selftest PRIVATE trackbed_bench_main benchmark::benchmark)
+trackbed_configure_target(bench_main_selftest)
+if(TRACKBED_BUILD_TESTS)
+  add_test(NAME bench_main_fails_on_error COMMAND bench_main_selftest --benchmark_min_time=0.000001)
+  set_tests_properties(bench_main_fails_on_error PROPERTIES LABELS benchmark WILL_FAIL TRUE)
+  add_test(NAME bench_main_fails_when_nothing_ran
+           COMMAND bench_main_selftest --benchmark_filter=NoSuchBenchmark)
+  set_tests_properties(bench_main_fails_when_nothing_ran PROPERTIES LABELS benchmark WILL_FAIL TRUE)
+  add_test(NAME bench_main_passes COMMAND bench_main_selftest --benchmark_min_time=0.000001
+           --benchmark_filter=Passes)
+  set_tests_properties(bench_main_passes PROPERTIES LABELS benchmark)
+endif()

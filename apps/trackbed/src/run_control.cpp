@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 namespace trackbed::app {
 
@@ -114,15 +115,16 @@ bool stop_requested() { return g_stop.load() > 0; }
 void request_stop() { g_stop.store(1); }
 void clear_stop() { g_stop.store(0); }
 
-ProgressLine::ProgressLine(bool tty, double min_interval_s)
+ProgressLine::ProgressLine(bool tty, double min_interval_s, Clock clock)
     : tty_(tty),
       min_interval_(min_interval_s),
-      start_(std::chrono::steady_clock::now()),
+      clock_(clock ? std::move(clock) : Clock([] { return std::chrono::steady_clock::now(); })),
+      start_(clock_()),
       last_(start_ - std::chrono::hours(1)) {}
 
 void ProgressLine::update(const std::string& stage, double sim_time, double end_time, int cycle,
                           int cycles, double steps_per_s) {
-  const auto now = std::chrono::steady_clock::now();
+  const auto now = clock_();
   // The ETA extrapolates the current stage's own pace: a new stage (or a
   // clock that went back) restarts the reference, so that a long pour does
   // not count against the loaded stage.

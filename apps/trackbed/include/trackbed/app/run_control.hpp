@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -123,8 +124,11 @@ void clear_stop();
 /// One updating progress line on a terminal, plain lines (every few seconds) otherwise.
 class ProgressLine {
  public:
-  /// `tty`: use carriage returns; `min_interval_s`: plain-line spacing.
-  explicit ProgressLine(bool tty, double min_interval_s = 5.0);
+  /// The wall clock the line reads (throttling, ETA).
+  using Clock = std::function<std::chrono::steady_clock::time_point()>;
+  /// `tty`: use carriage returns; `min_interval_s`: plain-line spacing; `clock`: the
+  /// wall clock, std::chrono::steady_clock::now when empty (tests pass their own).
+  explicit ProgressLine(bool tty, double min_interval_s = 5.0, Clock clock = {});
   /// Reports progress; cheap when called often (prints at most ~5 times per second).
   /// `sim_time`, `end_time` [s]; `steps_per_s`: sphere-steps per wall second of the
   /// stage. The ETA extrapolates the pace since the stage's first call.
@@ -136,6 +140,7 @@ class ProgressLine {
  private:
   bool tty_;
   double min_interval_;
+  Clock clock_;
   std::chrono::steady_clock::time_point start_, last_;  ///< stage start, last print
   std::string stage_;                                   ///< stage of the last print
   double stage_t0_ = 0.0;  ///< simulated time at the stage's first print [s]
