@@ -1,6 +1,8 @@
 // The coupling with the real engines: granular::Engine on one side,
 // continuum::Newmark on a hex20 block on the other (issue 6 tests).
 #include <gtest/gtest.h>
+#include <spdlog/sinks/ringbuffer_sink.h>
+#include <spdlog/spdlog.h>
 #include <Eigen/Geometry>
 
 #include <cmath>
@@ -9,6 +11,7 @@
 #include <functional>
 #include <memory>
 #include <numbers>
+#include <stdexcept>
 #include <string>
 
 #include "trackbed/continuum/face_set_surface.hpp"
@@ -48,7 +51,7 @@ struct FeBlock {
   std::vector<std::int32_t> bottom;
 
   FeBlock(const Eigen::Vector3d& lengths, int nx, int ny, int nz, double e, double nu, double rho,
-          double rayleigh_mass) {
+          double rayleigh_mass, bool held_load = false) {
     cn::BoxMeshSpec spec;
     spec.lengths = lengths;
     spec.nx = nx;
@@ -62,6 +65,7 @@ struct FeBlock {
     model->fix_node_set("z_min", {true, true, true});
     cn::DynamicOptions opt;
     opt.damping.mass = rayleigh_mass;
+    if (held_load) opt.extra_force_sampling = cn::ExtraForceSampling::HeldConstant;
     solver = std::make_unique<cn::Newmark>(*model, opt);
     solver->initialize(0.0);
     surface = std::make_unique<cn::FaceSetSurface>(*solver, "z_max");
@@ -145,6 +149,20 @@ struct Impact {
   double peak_force = 0.0;        // largest |F_z| on the boundary [N]
   double contact_duration = 0.0;  // time with a non-zero boundary force [s]
   double max_energy_error = 0.0;  // max |E - E0| / E_kin0 over the run
+  int substeps = 0;               // K the driver ran with
+  cp::SubstepLimit limit;         // what the driver's substep_limit() gave
+  cp::InterfaceContact contact;   // stiffest_interface_contact() of the model
+};
+
+/// How a drop is coupled.
+struct DropSetup {
+  int substeps = 40;  ///< K; 0: from the contact time (SubcyclingOptions' default)
+  double dt = 0.0;    ///< DEM step [s]; 0: the engine's default (0.2 of the Rayleigh step)
+  cp::FaceMotion motion = cp::FaceMotion::Held;
+  /// FeLoadSampling::HeldConstant with continuum ExtraForceSampling::HeldConstant
+  /// (the app's coupling); false: Trapezoidal with EndOfStep.
+  bool held_load = false;
+  bool pass_contact = true;  ///< give the driver the stiffest contact
 };
 
 /// The DEM side with an observer called after every DEM step.
@@ -166,9 +184,11 @@ class ObservedDem final : public cp::TimeSteppingSubdomain {
 };
 
 // Undamped, frictionless drop at 0.5 m/s onto the block (or onto a rigid
-// plane of the block's material when `rigid`), sampled every DEM step.
-Impact drop(double e_block, int substeps, double dt, double duration, bool rigid) {
-  FeBlock block({0.25, 0.25, 0.1}, 2, 2, 1, e_block, 0.3, 2000.0, 0.0);
+// plane of the block's material when `rigid`): force and contact sampled every
+// DEM step, the energy every DEM step on the plane and every coupled step on
+// the block.
+Impact drop(double e_block, const DropSetup& setup, double duration, bool rigid) {
+  FeBlock block({0.25, 0.25, 0.1}, 2, 2, 1, e_block, 0.3, 2000.0, 0.0, setup.held_load);
   Dem dem(e_block, 0.3, 1.0, false, false);
   std::shared_ptr<cp::FeSurfaceBoundary> iface;
   if (rigid) {
@@ -177,12 +197,16 @@ Impact drop(double e_block, int substeps, double dt, double duration, bool rigid
   } else {
     cp::FeSurfaceBoundaryOptions bo;
     bo.material = dem.face_material;
+    bo.motion = setup.motion;
+    bo.fe_load =
+        setup.held_load ? cp::FeLoadSampling::HeldConstant : cp::FeLoadSampling::Trapezoidal;
     iface = std::make_shared<cp::FeSurfaceBoundary>(*block.surface, bo);
     dem.engine->add_boundary(iface);
   }
   const double v0 = 0.5;
   dem.engine->add_clump(0, {.position = Eigen::Vector3d(0.1107, 0.0919, kR + 1e-7),
                             .velocity = Eigen::Vector3d(0.0, 0.0, -v0)});
+  const double dt = setup.dt > 0.0 ? setup.dt : dem.engine->estimate_time_step();
   dem.engine->set_time_step(dt);
   cp::GranularSubdomain granular(*dem.engine);
   cp::NewmarkSubdomain fe_side(*block.solver);
@@ -196,16 +220,31 @@ Impact drop(double e_block, int substeps, double dt, double duration, bool rigid
     const double f = std::abs(dem.engine->boundary(0).force().z());
     r.peak_force = std::max(r.peak_force, f);
     if (f > 0.0) r.contact_duration += dt;
-    r.max_energy_error = std::max(r.max_energy_error, std::abs(energy() - e0) / ek0);
+    if (rigid) r.max_energy_error = std::max(r.max_energy_error, std::abs(energy() - e0) / ek0);
   });
   e0 = energy();
   if (rigid) {
     while (dem_side.time() < duration) dem_side.advance(dt);
   } else {
-    cp::SubcyclingDriver driver(dem_side, fe_side, *iface, fixed_ratio(substeps, dt));
-    driver.run_until(duration);
+    cp::SubcyclingOptions so = fixed_ratio(setup.substeps, dt);
+    r.contact = cp::stiffest_interface_contact(*dem.engine, *iface, v0);
+    if (setup.pass_contact) so.contact = r.contact;
+    cp::SubcyclingDriver driver(dem_side, fe_side, *iface, so);
+    r.substeps = driver.options().substeps;
+    r.limit = driver.substep_limit();
+    // The coupled energy is sampled where both sides are at the same time,
+    // after each coupled step (within the DEM window the FE is a step behind).
+    const double h = driver.fe_time_step();
+    while (driver.time() + 0.5 * h <= duration) {
+      driver.step();
+      r.max_energy_error = std::max(r.max_energy_error, std::abs(energy() - e0) / ek0);
+    }
   }
   return r;
+}
+
+Impact drop(double e_block, int substeps, double dt, double duration, bool rigid) {
+  return drop(e_block, DropSetup{.substeps = substeps, .dt = dt}, duration, rigid);
 }
 
 /// Hertz contact duration of a sphere on a rigid plane, 3.2145 (m / Kn)^(2/5) v^(-1/5).
@@ -232,7 +271,107 @@ TEST(CoupledEngines, DroppedSphereConservesEnergyForK1AndK40) {
   EXPECT_GT(k1.peak_force, 10.0);
   EXPECT_LT(k1.max_energy_error, 0.02);
   EXPECT_LT(k40.max_energy_error, 0.02);
-  EXPECT_GT(k400.max_energy_error, k40.max_energy_error);
+  // K = 400 (dt_FE = t_c / 5) is beyond what the 2 % tolerance allows here
+  // (substep_limit: K <= 40): it errs by 2.3 % (measured), asserted above 1 %
+  // and below the first-order error model's bound c1 K dt / t_c = 0.2
+  // (substep_limit.hpp).
+  EXPECT_GT(k400.max_energy_error, 0.01);
+  EXPECT_LT(k400.max_energy_error,
+            cp::predicted_impact_energy_error(tc, dt, 400, cp::FaceMotion::Held));
+  EXPECT_GT(k400.max_energy_error, 2.0 * k40.max_energy_error);
+  EXPECT_EQ(k40.limit.max_substeps, 40);  // 0.02 / (c1 dt / t_c) = 40
+}
+
+// The library's contact duration is Hertz's, that of the DEM-only impact on a
+// rigid plane of the block's material (within 1 %: the DEM step t_c / 400
+// resolves it to 0.25 %, the force is sampled per step), and
+// stiffest_interface_contact reads the model's sphere and face.
+TEST(CoupledEngines, HertzContactDurationIsTheDemImpacts) {
+  const double tc = hertz_duration(5e7, 0.3, 0.5);
+  const Impact plane = drop(5e7, 1, tc / 400.0, 2.0 * tc, true);
+  const Impact block = drop(5e7, DropSetup{.substeps = 1, .dt = tc / 400.0}, 0.0, false);
+  EXPECT_DOUBLE_EQ(block.contact.sphere_radius, kR);
+  EXPECT_NEAR(block.contact.sphere_mass, kMass, 1e-12 * kMass);
+  EXPECT_DOUBLE_EQ(block.contact.sphere_youngs_modulus, 5e9);
+  EXPECT_DOUBLE_EQ(block.contact.face_youngs_modulus, 5e7);
+  EXPECT_DOUBLE_EQ(block.contact.face_poisson_ratio, 0.3);
+  const double t_lib = cp::hertz_contact_duration(block.contact);
+  EXPECT_NEAR(t_lib, plane.contact_duration, 0.01 * plane.contact_duration);
+  EXPECT_NEAR(t_lib, block.limit.contact_duration, 1e-12 * t_lib);
+}
+
+// The drop at the options users get: the engine's default DEM step (0.2 of
+// the Rayleigh step: t_c = 141 DEM steps on this block), K chosen from the
+// contact time (SubcyclingOptions' default), held faces with the held-constant
+// FE load on both sides (the app's coupling). The impact keeps its energy
+// within the 2 % the automatic K is chosen for; the error is also within the
+// error model's prediction for that K (substep_limit.hpp: held faces are
+// first order, err <= c1 K dt / t_c, c1 = 1 from the worst case, a stone on a
+// corner node of a finer block; inside a face of this block the constant is
+// 0.25). The library's former default, K = 40, errs by 4.4 % there (and by up
+// to 25 % on the nodes of a finer block), within the model's 0.28.
+TEST(CoupledEngines, DroppedSphereKeepsEnergyAtDefaultOptions) {
+  const double tc = hertz_duration(5e7, 0.3, 0.5);
+  DropSetup app{.substeps = 0, .dt = 0.0, .motion = cp::FaceMotion::Held, .held_load = true};
+  const Impact automatic = drop(5e7, app, 3.0 * tc, false);
+  const double dt = tc / automatic.limit.steps_per_contact;
+  std::printf(
+      "default options: t_c = %.4e s = %.1f DEM steps, automatic K = %d (predicted %.4f), "
+      "energy error %.4f\n",
+      automatic.limit.contact_duration, automatic.limit.steps_per_contact, automatic.substeps,
+      automatic.limit.energy_error, automatic.max_energy_error);
+  EXPECT_GT(automatic.peak_force, 10.0);  // it did hit
+  EXPECT_GE(automatic.substeps, 2);
+  EXPECT_EQ(automatic.substeps, automatic.limit.max_substeps);
+  EXPECT_TRUE(automatic.limit.resolved);
+  EXPECT_LT(automatic.max_energy_error, 0.02);
+  EXPECT_LE(automatic.max_energy_error, automatic.limit.energy_error);
+  // K = 40 at the default step: within the model's bound, and beyond 2 %.
+  app.substeps = 40;
+  const Impact k40 = drop(5e7, app, 3.0 * tc, false);
+  const double bound40 = cp::predicted_impact_energy_error(tc, dt, 40, cp::FaceMotion::Held);
+  std::printf("default step, held faces K = 40: energy error %.4f (model bound %.3f)\n",
+              k40.max_energy_error, bound40);
+  EXPECT_GT(k40.max_energy_error, 0.02);
+  EXPECT_LT(k40.max_energy_error, bound40);
+  // Extrapolated faces are second order: the automatic K is larger and the
+  // impact keeps 2 % as well.
+  DropSetup ex = app;
+  ex.substeps = 0;
+  ex.motion = cp::FaceMotion::Extrapolated;
+  const Impact extrapolated = drop(5e7, ex, 3.0 * tc, false);
+  std::printf("default step, extrapolated faces: automatic K = %d, energy error %.4f\n",
+              extrapolated.substeps, extrapolated.max_energy_error);
+  EXPECT_GT(extrapolated.substeps, automatic.substeps);
+  EXPECT_LT(extrapolated.max_energy_error, 0.02);
+  EXPECT_LE(extrapolated.max_energy_error, extrapolated.limit.energy_error);
+}
+
+// Automatic K needs the contact; a K beyond the limit is warned about once.
+TEST(CoupledEngines, SubstepsBeyondTheContactLimitWarn) {
+  const double tc = hertz_duration(5e7, 0.3, 0.5);
+  EXPECT_THROW(drop(5e7, DropSetup{.substeps = 0, .pass_contact = false}, tc, false),
+               std::invalid_argument);
+  auto sink = std::make_shared<spdlog::sinks::ringbuffer_sink_mt>(16);
+  auto previous = spdlog::default_logger();
+  spdlog::set_default_logger(std::make_shared<spdlog::logger>("capture", sink));
+  auto warnings = [&] {
+    int n = 0;
+    for (const auto& line : sink->last_formatted()) {
+      if (line.find("cannot resolve the interface contacts") != std::string::npos) ++n;
+    }
+    return n;
+  };
+  drop(5e7, DropSetup{.substeps = 2}, 0.0, false);  // within the limit at the default step
+  const int quiet = warnings();
+  drop(5e7, DropSetup{.substeps = 40}, 0.0, false);
+  const int loud = warnings();
+  drop(5e7, DropSetup{.substeps = 40, .pass_contact = false}, 0.0, false);  // nothing to check
+  const int unknown = warnings();
+  spdlog::set_default_logger(previous);
+  EXPECT_EQ(quiet, 0);
+  EXPECT_EQ(loud, 1);
+  EXPECT_EQ(unknown, 1);
 }
 
 // On a block 1000 times stiffer than the sphere the impact is that on a rigid

@@ -270,7 +270,7 @@ TEST(CoupledPack, SlowSettledClumpsOnFeBlockReactionEqualsWeight) {
 /// Sleeper settlement [m] at the end of each load cycle, on `floor`.
 struct SleeperRun {
   std::vector<double> settlement;  // per cycle [m]
-  double vibration = 0.0;          // rms sleeper velocity over the last cycle [m/s]
+  double vibration = 0.0;          // rms sleeper velocity over the loaded cycles [m/s]
 };
 
 constexpr double kCycleFrequency = 20.0;  // [Hz]
@@ -315,10 +315,8 @@ SleeperRun run_sleeper(const gr::Engine& engine, gr::RigidWall& sleeper, double 
     const double t_end = 0.05 + c / kCycleFrequency;
     while (engine.time() < t_end - 0.5 * h) {
       advance_to(std::min(t_end, engine.time() + 2e-3));
-      if (c == kCycles) {
-        v2 += sleeper.pose().velocity.squaredNorm();
-        ++nv;
-      }
+      v2 += sleeper.pose().velocity.squaredNorm();
+      ++nv;
     }
     run.settlement.push_back(z0 - sleeper.pose().position.z());
   }
@@ -341,51 +339,59 @@ SleeperRun sleeper_on_plane(const Bed& bed, const Box& b, const gr::Material& fl
 }
 
 // A sleeper on a small clump bed under a few load cycles, on a very stiff FE
-// block, settles like the same bed on a rigid plane (DEM only), within the
-// spread of three random beds of the DEM-only run: the coupling adds no
-// spurious settlement or vibration.
+// block, settles like the same bed on a rigid plane (DEM only): the coupling
+// adds no spurious settlement or vibration.
+//
+// Tolerance. The block is 1000 times stiffer than the stone: under the peak
+// load (31 kPa) it compresses by 0.1 m x 31e3 Pa / 5e11 Pa ~ 6 nm, and the
+// contact law on its faces is that of the plane; the two models differ by the
+// FE surface's nanometre motion and by the closest-point contact geometry at
+// rounding level. A granular bed under cyclic load is chaotic, so such
+// differences grow into a different (equally valid) realisation of the same
+// bed: the reference for "the same" is the plane run on the bed lifted by
+// 1 nm, a perturbation of the size of the block's deformation. Measured
+// (settlement after cycles 1-4, plane / lifted / coupled): 23.24 / 23.23 /
+// 23.21, 31.94 / 31.40 / 31.61, 35.24 / 35.83 / 34.39, 36.30 / 36.08 / 36.10
+// mm: the lifted bed departs by up to 0.6 mm, the coupled one by up to 0.85
+// mm. Both are asserted within 2 mm per cycle (5.5 % of the 36 mm settlement;
+// the former tolerance, the spread of three random beds, was 20 mm, and a
+// coupling that added or lost a tenth of the settlement would fail), and the
+// rms sleeper velocity over the loaded cycles (0.391 / 0.383 / 0.383 m/s)
+// within 10 %.
 TEST(CoupledPack, SlowSleeperOnStiffBlockSettlesLikeRigidPlane) {
   const Box box;
   gr::Material floor = stone();  // the face contact: same law on plane and FE face
-  std::vector<SleeperRun> plane;
-  std::vector<Bed> beds;
-  for (unsigned seed : {11u, 12u, 13u}) {
-    beds.push_back(settle_bed(seed, 216, box, floor));
-    plane.push_back(sleeper_on_plane(beds.back(), box, floor));
-  }
+  const Bed bed = settle_bed(11u, 216, box, floor);
+  const SleeperRun plane = sleeper_on_plane(bed, box, floor);
+  Bed lifted = bed;
+  for (auto& c : lifted) c.position.z() += 1e-9;
+  const SleeperRun perturbed = sleeper_on_plane(lifted, box, floor);
   // The FE block is 1000 times stiffer than the stone.
-  Coupled m(beds[0], box, 1000.0 * kStoneE, floor);
+  Coupled m(bed, box, 1000.0 * kStoneE, floor);
   auto sleeper = add_sleeper(m.engine, box);
   m.start();
   const SleeperRun coupled =
       run_sleeper(m.engine, *sleeper, m.driver->fe_time_step(), [&](double t) {
         while (m.driver->time() < t - 0.5 * m.driver->fe_time_step()) m.driver->step();
       });
-  double lo = 1e9, hi = -1e9, vlo = 1e9, vhi = -1e9;
-  for (const auto& p : plane) {
-    lo = std::min(lo, p.settlement.back());
-    hi = std::max(hi, p.settlement.back());
-    vlo = std::min(vlo, p.vibration);
-    vhi = std::max(vhi, p.vibration);
-    // The bed really settles under the load, more in the first cycle.
-    EXPECT_GT(p.settlement.front(), 0.0);
-    EXPECT_GE(p.settlement.back(), p.settlement.front() - 1e-5);
-  }
-  const double spread = hi - lo;
-  ASSERT_GT(spread, 0.0);
+  // The bed really settles under the load, more in the first cycle.
+  EXPECT_GT(plane.settlement.front(), 0.0);
+  EXPECT_GE(plane.settlement.back(), plane.settlement.front() - 1e-5);
   for (int c = 0; c < kCycles; ++c) {
-    EXPECT_NEAR(coupled.settlement[static_cast<std::size_t>(c)],
-                plane[0].settlement[static_cast<std::size_t>(c)], spread)
-        << "cycle " << c + 1;
+    const auto k = static_cast<std::size_t>(c);
+    EXPECT_NEAR(perturbed.settlement[k], plane.settlement[k], 2e-3) << "cycle " << c + 1;
+    EXPECT_NEAR(coupled.settlement[k], plane.settlement[k], 2e-3) << "cycle " << c + 1;
   }
-  EXPECT_NEAR(coupled.vibration, plane[0].vibration, std::max(vhi - vlo, 0.1 * vhi));
-  std::printf(
-      "sleeper settlement after %d cycles: plane %.4g / %.4g / %.4g mm (three beds), "
-      "coupled on the first bed %.4g mm; rms sleeper velocity of the last cycle: plane "
-      "%.3g / %.3g / %.3g, coupled %.3g m/s\n",
-      kCycles, 1e3 * plane[0].settlement.back(), 1e3 * plane[1].settlement.back(),
-      1e3 * plane[2].settlement.back(), 1e3 * coupled.settlement.back(), plane[0].vibration,
-      plane[1].vibration, plane[2].vibration, coupled.vibration);
+  EXPECT_NEAR(perturbed.vibration, plane.vibration, 0.1 * plane.vibration);
+  EXPECT_NEAR(coupled.vibration, plane.vibration, 0.1 * plane.vibration);
+  std::printf("sleeper settlement per cycle [mm]: plane / lifted 1 nm / coupled:");
+  for (int c = 0; c < kCycles; ++c) {
+    const auto k = static_cast<std::size_t>(c);
+    std::printf(" %.4g / %.4g / %.4g;", 1e3 * plane.settlement[k], 1e3 * perturbed.settlement[k],
+                1e3 * coupled.settlement[k]);
+  }
+  std::printf(" rms sleeper velocity over the cycles %.4g / %.4g / %.4g m/s\n", plane.vibration,
+              perturbed.vibration, coupled.vibration);
 }
 
 template <class T>

@@ -59,8 +59,9 @@ SubcyclingDriver::SubcyclingDriver(TimeSteppingSubdomain& dem, TimeSteppingSubdo
     } else if (options_.substeps > limit_.max_substeps) {
       spdlog::warn(
           "subcycling: {} DEM steps per FE step cannot resolve the interface contacts: the FE "
-          "step {:.4g} s is {:.2f} of the contact time t_c = {:.4g} s, an impact errs by about "
-          "{:.2g} of its energy (tolerance {:.2g}, reached up to K = {}; substeps = 0 chooses it)",
+          "step {:.4g} s is {:.2f} of the contact time t_c = {:.4g} s, an impact may err by up "
+          "to {:.2g} of its energy (tolerance {:.2g}, reached up to K = {}; substeps = 0 chooses "
+          "it)",
           options_.substeps, fe_time_step(), fe_time_step() / limit_.contact_duration,
           limit_.contact_duration,
           predicted_impact_energy_error(limit_.contact_duration, options_.dem_time_step,
