@@ -282,15 +282,24 @@ def fig_settlement(out, figs, ts, summary):
         except (IndexError, TypeError, ValueError):
             return None
 
+    def per_cycle(k):  # cycles.csv, else the summary's per-cycle list
+        if k in cyc:
+            return cyc[k]
+        v = summary.get(k)
+        try:
+            return np.asarray(v, dtype=float) if isinstance(v, list) and v else None
+        except (TypeError, ValueError):
+            return None
+
     def points(layer, offset):
         keys = []
-        for k in set(ts) | set(cyc):
+        for k in set(ts) | set(cyc) | set(summary):
             m = re.fullmatch(layer + r"(\d+)_settlement_m", k)
             if m:
                 keys.append((int(m.group(1)), k))
         res = []
         for n, k in sorted(set(keys)):
-            res.append((xpos(offset + n - 1) or f"point {n}", ts.get(k), cyc.get(k)))
+            res.append((xpos(offset + n - 1) or f"point {n}", ts.get(k), per_cycle(k)))
         if not res:  # older runs: the mean of the points
             per = summary.get(layer + "_settlement_m")
             per = np.asarray(per, dtype=float) if isinstance(per, list) and per else None
@@ -330,7 +339,7 @@ def fig_settlement(out, figs, ts, summary):
                 cn = cyc.get("cycle")
                 cn = cn if cn is not None and len(cn) == len(per) else np.arange(1, len(per) + 1)
                 cy, sv = np.asarray(cn, dtype=float), 1e3 * np.asarray(per, dtype=float)
-                if sleeper and len(cy) and cy[0] > 0:  # zero at the start of the loading
+                if len(cy) and cy[0] > 0 and (sleeper or not has_series):  # zero at the start
                     cy, sv = np.concatenate([[0.0], cy]), np.concatenate([[0.0], sv])
                 ax.plot(cy, sv, marker=mk, ls="-" if sleeper else "none", color=col,
                         ms=5 if sleeper else 5.5, mfc=col if sleeper else "white", mew=1.3,
