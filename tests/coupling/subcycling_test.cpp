@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <numbers>
 #include <stdexcept>
+#include <utility>
 
 #include "stand_ins.hpp"
 
@@ -88,6 +89,13 @@ TEST(SubcyclingDriver, UndampedImpactConservesEnergyForK1AndK40) {
   // the error grows with it (shown, not hidden).
   const DropResult k400 = drop(400, dt, duration);
   EXPECT_GT(k400.max_energy_error, 2.0 * k40.max_energy_error);
+  // Predicted faces are second order: err <= c0 dt / t_c + c2 (K dt / t_c)^2
+  // (substep_limit.hpp, c2 = 6 on FE blocks). At K = 400 (dt_FE = t_c / 5)
+  // it errs 27 % on these light springs (measured), beyond the 0.24 the FE
+  // blocks' constant gives: bounded by 0.35, and above 10 % (the K = 40 error
+  // is 0.3 %).
+  EXPECT_GT(k400.max_energy_error, 0.1);
+  EXPECT_LT(k400.max_energy_error, 0.35);
   EXPECT_GT(k40.max_energy_error, k1.max_energy_error);
   // An FE integrator that holds the load over its step, fed the plain
   // average, moves exactly the same way.
@@ -100,7 +108,28 @@ TEST(SubcyclingDriver, UndampedImpactConservesEnergyForK1AndK40) {
       drop(40, dt, duration, trackbed::coupling::FeLoadSampling::Trapezoidal,
            trackbed::coupling::FaceMotion::Held);
   EXPECT_GT(held_faces.max_energy_error, k40.max_energy_error);
-  std::printf("stand-in bed, held faces K=40: %.3e\n", held_faces.max_energy_error);
+  const DropResult held_faces20 =
+      drop(20, dt, duration, trackbed::coupling::FeLoadSampling::Trapezoidal,
+           trackbed::coupling::FaceMotion::Held);
+  const DropResult held_faces10 =
+      drop(10, dt, duration, trackbed::coupling::FeLoadSampling::Trapezoidal,
+           trackbed::coupling::FaceMotion::Held);
+  // Held faces are first order in dt_FE (substep_limit.hpp): doubling K
+  // about doubles the error (measured x2.4 from K = 10 to 20, x2.7 from 20 to
+  // 40, growing as dt_FE nears the nodes' period). The constant of
+  // err <= c1 K dt / t_c is 1 on FE blocks; on these springs, nodes of a sixth
+  // of the sphere's mass, it is 4.7-7.6: bound by c1 = 8 (15 % at K = 40).
+  EXPECT_GT(held_faces20.max_energy_error, 1.5 * held_faces10.max_energy_error);
+  EXPECT_LT(held_faces20.max_energy_error, 3.0 * held_faces10.max_energy_error);
+  EXPECT_GT(held_faces.max_energy_error, 1.5 * held_faces20.max_energy_error);
+  EXPECT_LT(held_faces.max_energy_error, 3.0 * held_faces20.max_energy_error);
+  for (const auto& [k, r] :
+       {std::pair{10, held_faces10}, std::pair{20, held_faces20}, std::pair{40, held_faces}}) {
+    EXPECT_LT(r.max_energy_error, 8.0 * k * dt / kContact) << "K = " << k;
+  }
+  std::printf("stand-in bed, held faces K=10 %.3e K=20 %.3e K=40: %.3e\n",
+              held_faces10.max_energy_error, held_faces20.max_energy_error,
+              held_faces.max_energy_error);
   // The FE-leads variant (faces interpolated between FE states, load one FE
   // step late) pumps energy into stiff contacts with light nodes: K = 40 is
   // already far off. Kept as an option, not as the default, for this reason.

@@ -75,6 +75,7 @@ SubstepLimit substep_limit(const InterfaceContact& contact, double dem_time_step
   auto err = [&](int k) {
     return predicted_impact_energy_error(r.contact_duration, dem_time_step, k, motion);
   };
+  tolerance *= 1.0 + 1e-12;  // a K exactly at the tolerance is within it despite rounding
   r.resolved = err(1) <= tolerance;
   // The error grows monotonically with K: bisect for the largest K within tolerance.
   int lo = 1, hi = kMaxSubsteps;
