@@ -107,41 +107,59 @@ struct Dem {
 // A sphere at rest on an elastic block: the support reaction of the block
 // equals the sphere's weight within 0.1%, wherever it sits relative to the
 // face nodes (face centre, corner node, mid-side node, arbitrary point).
-TEST(CoupledEngines, SphereRestingOnElasticBlockReactionEqualsWeight) {
+void expect_resting_reaction_equals_weight(const Eigen::Vector2d& p, cp::FaceMotion motion,
+                                           int substeps) {
   const double w = kMass * kG;
+  FeBlock block({0.25, 0.25, 0.1}, 4, 4, 2, 5e7, 0.3, 2000.0, 300.0);
+  Dem dem(5e7, 0.3, 0.3, true, true);
+  cp::FeSurfaceBoundaryOptions bo;
+  bo.material = dem.face_material;
+  bo.motion = motion;
+  auto iface = std::make_shared<cp::FeSurfaceBoundary>(*block.surface, bo);
+  dem.engine->add_boundary(iface);
+  dem.engine->add_clump(0, {.position = Eigen::Vector3d(p.x(), p.y(), kR)});
+  cp::GranularSubdomain dem_side(*dem.engine);
+  cp::NewmarkSubdomain fe_side(*block.solver);
+  cp::SubcyclingOptions so = fixed_ratio(substeps, dem.engine->estimate_time_step());
+  so.contact = cp::stiffest_interface_contact(*dem.engine, *iface);
+  cp::SubcyclingDriver driver(dem_side, fe_side, *iface, so);
+  driver.run_until(0.15);
+  // At rest the sphere's load is steady, but the block keeps ringing in its
+  // high modes (Newmark's average-acceleration rule does not damp them and
+  // mass-proportional damping barely does): the support reaction is read as
+  // its mean over the next 20 ms.
+  double sum = 0.0;
+  int count = 0;
+  const double t_end = driver.time() + 0.02;
+  while (driver.time() < t_end) {
+    driver.step();
+    sum += block.support_reaction_z();
+    ++count;
+  }
+  const auto& last = driver.history().back();
+  EXPECT_NEAR(last.applied.force.z(), -w, 1e-3 * w) << p.transpose();
+  EXPECT_NEAR(sum / count, w, 1e-3 * w) << p.transpose();
+  // The sphere stayed where it was put (no spurious sliding on the face).
+  const Eigen::Vector3d x = dem.engine->clump_state(0).position;
+  EXPECT_NEAR((x.head<2>() - p).norm(), 0.0, 1e-5) << p.transpose();
+}
+
+TEST(CoupledEngines, SphereRestingOnElasticBlockReactionEqualsWeight) {
   for (const Eigen::Vector2d& p :
        {Eigen::Vector2d(0.09375, 0.09375), Eigen::Vector2d(0.125, 0.125),
         Eigen::Vector2d(0.125, 0.09375), Eigen::Vector2d(0.1107, 0.1419)}) {
-    FeBlock block({0.25, 0.25, 0.1}, 4, 4, 2, 5e7, 0.3, 2000.0, 300.0);
-    Dem dem(5e7, 0.3, 0.3, true, true);
-    cp::FeSurfaceBoundaryOptions bo;
-    bo.material = dem.face_material;
-    auto iface = std::make_shared<cp::FeSurfaceBoundary>(*block.surface, bo);
-    dem.engine->add_boundary(iface);
-    dem.engine->add_clump(0, {.position = Eigen::Vector3d(p.x(), p.y(), kR)});
-    cp::GranularSubdomain dem_side(*dem.engine);
-    cp::NewmarkSubdomain fe_side(*block.solver);
-    cp::SubcyclingDriver driver(dem_side, fe_side, *iface,
-                                fixed_ratio(40, dem.engine->estimate_time_step()));
-    driver.run_until(0.15);
-    // At rest the sphere's load is steady, but the block keeps ringing in its
-    // high modes (Newmark's average-acceleration rule does not damp them and
-    // mass-proportional damping barely does): the support reaction is read as
-    // its mean over the next 20 ms.
-    double sum = 0.0;
-    int count = 0;
-    const double t_end = driver.time() + 0.02;
-    while (driver.time() < t_end) {
-      driver.step();
-      sum += block.support_reaction_z();
-      ++count;
-    }
-    const auto& last = driver.history().back();
-    EXPECT_NEAR(last.applied.force.z(), -w, 1e-3 * w) << p.transpose();
-    EXPECT_NEAR(sum / count, w, 1e-3 * w) << p.transpose();
-    // The sphere stayed where it was put (no spurious sliding on the face).
-    const Eigen::Vector3d x = dem.engine->clump_state(0).position;
-    EXPECT_NEAR((x.head<2>() - p).norm(), 0.0, 1e-5) << p.transpose();
+    expect_resting_reaction_equals_weight(p, cp::FaceMotion::Held, 40);
+  }
+}
+
+// Extrapolated faces at their automatic K (7 here) carry a sphere resting on
+// a corner node, where the undamped high modes ring (at K = 40 they do not:
+// like Predicted, the extrapolation then feeds the ringing and the sphere is
+// thrown off), and inside a face.
+TEST(CoupledEngines, SphereRestingOnExtrapolatedFacesAtTheirLimit) {
+  for (const Eigen::Vector2d& p :
+       {Eigen::Vector2d(0.125, 0.125), Eigen::Vector2d(0.1107, 0.1419)}) {
+    expect_resting_reaction_equals_weight(p, cp::FaceMotion::Extrapolated, 0);
   }
 }
 
@@ -149,6 +167,7 @@ struct Impact {
   double peak_force = 0.0;        // largest |F_z| on the boundary [N]
   double contact_duration = 0.0;  // time with a non-zero boundary force [s]
   double max_energy_error = 0.0;  // max |E - E0| / E_kin0 over the run
+  double rebound = 0.0;           // sphere's vertical velocity at the end / impact speed
   int substeps = 0;               // K the driver ran with
   cp::SubstepLimit limit;         // what the driver's substep_limit() gave
   cp::InterfaceContact contact;   // stiffest_interface_contact() of the model
@@ -239,6 +258,7 @@ Impact drop(double e_block, const DropSetup& setup, double duration, bool rigid)
       driver.step();
       r.max_energy_error = std::max(r.max_energy_error, std::abs(energy() - e0) / ek0);
     }
+    r.rebound = dem.engine->clump_state(0).velocity.z() / v0;
   }
   return r;
 }
@@ -334,6 +354,14 @@ TEST(CoupledEngines, DroppedSphereKeepsEnergyAtDefaultOptions) {
               k40.max_energy_error, bound40);
   EXPECT_GT(k40.max_energy_error, 0.02);
   EXPECT_LT(k40.max_energy_error, bound40);
+  // The rebound (the block keeps some 18 % of the energy as vibration)
+  // against the converged one (K = 1, dt = t_c / 2000): within 1 % at the
+  // automatic K (measured 0.18 % low); K = 40 is 1.9 % low.
+  const Impact converged =
+      drop(5e7, DropSetup{.substeps = 1, .dt = tc / 2000.0, .held_load = true}, 3.0 * tc, false);
+  std::printf("rebound: converged %.4f, automatic K %.4f, K = 40 %.4f\n", converged.rebound,
+              automatic.rebound, k40.rebound);
+  EXPECT_NEAR(automatic.rebound, converged.rebound, 0.01 * converged.rebound);
   // Extrapolated faces are second order: the automatic K is larger and the
   // impact keeps 2 % as well.
   DropSetup ex = app;

@@ -92,6 +92,9 @@ enum class FaceMotion {
   /// step's nodal forces, F_avg: the window's average), and the jump is the
   /// extrapolation's error O(dt_FE^2 a) instead of Held's O(dt_FE v): second
   /// order. The DEM-side interface work is sum F . w dt plus F_last . jump.
+  /// Stable within its substep_limit() (a stone resting on a corner node of a
+  /// soft block at K = 7 with the default DEM step: see the tests); far beyond
+  /// it (K = 40 there) it feeds the ringing of the high modes, as Predicted.
   Extrapolated,
 };
 
