@@ -341,7 +341,9 @@ TEST(BoxSettle, SlowPackStaysAtRestAndFloorCarriesWeight) {
 // structure-of-arrays batches, its own contact-point velocity and torque algebra); a
 // second, identical material sends every pair through the per-pair Eigen kernel. Both
 // must give the same motion up to rounding: 216 spheres pressed into each other
-// (small initial overlaps, friction, spin) on a floor, 300 steps.
+// (small initial overlaps, friction, spin) on a floor, 300 steps. Without AVX2 both
+// runs take the per-pair path; contact_law_test.cpp compares each path with the
+// reference law of contact_model.hpp on every build.
 TEST(PackedContactLaw, EqualsPerPairKernelUpToRounding) {
   auto run = [](bool two_materials) {
     EngineSettings es;

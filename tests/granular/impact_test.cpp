@@ -210,3 +210,56 @@ TEST(ObliqueImpact, SticksForSmallTangentialSpeed) {
   EXPECT_LT(std::abs(o.dvt), 0.9 * mu * o.jn_over_m);
   EXPECT_NEAR(kR * o.dw / o.dvt, -2.5, 0.01 * 2.5);
 }
+
+// At the default time step (EngineSettings::time_step_fraction = 0.2 of the Rayleigh
+// step, eqs. (7)-(8): about 23 steps per contact here) against Hertz's closed form,
+// with tolerances from velocity Verlet's known error at that step. Take the linear
+// oscillator of the contact's stiffest point, the peak: k = dF/dxn = (3/2) Kn delta^(1/2),
+// w_p = sqrt(k / m*), and h the step:
+// - duration: velocity Verlet's discrete frequency obeys sin(w~ h/2) = w h/2, so the
+//   half-period comes out short by (w h)^2/24 (to leading order); the Hertz contact is
+//   softer than its peak everywhere else, so |error| <= (w_p h)^2/24 (measured:
+//   (w_p h)^2/30.5, and a quarter of it at h/2: second order);
+// - peak overlap: Verlet's amplitude overshoots by (w h)^2/8 (its shadow energy), and
+//   sampling at the steps misses the peak by at most xn''(h/2)^2/2, (w_x h)^2/8 with
+//   w_x^2 = Kn delta^(1/2)/m* = w_p^2/1.5; opposite signs, each <= (w_p h)^2/8;
+// - peak force: Kn xn^(3/2) of the sampled overlap, 3/2 of its relative error.
+// With (w_p h)^2 = 0.032 these are 0.13 %, 0.39 % and 0.59 %; a wrong stiffness
+// (Kn without its 4/3, R instead of R*, E instead of E*) is 11 % to 32 % off.
+TEST(HertzImpact, PeakForceAndDurationAtTheDefaultTimeStep) {
+  const Material m;
+  const double v = 1.0;
+  const double estar = m.youngs_modulus / (2 * (1 - m.poisson_ratio * m.poisson_ratio));
+  const double rstar = kR / 2, mass = 4.0 / 3.0 * std::numbers::pi * kR * kR * kR * m.density,
+               mstar = mass / 2;
+  const double kn = 4.0 / 3.0 * estar * std::sqrt(rstar);
+  const double delta = std::pow(5.0 * mstar * v * v / (4.0 * kn), 0.4);
+  const double fmax = kn * std::pow(delta, 1.5);
+  const double beta = std::tgamma(0.4) * std::tgamma(0.5) / std::tgamma(0.9);
+  const double tc = 2.0 * delta / v * 0.4 * beta;
+  Engine probe(frictionless_elastic());
+  EXPECT_EQ(probe.settings().time_step_fraction, 0.2);  // the default
+  probe.add_material(m);
+  probe.add_clump(probe.add_template(ClumpTemplate::sphere(kR, m.density)), {});
+  const double h = probe.estimate_time_step();
+  const double wh2 = 1.5 * kn * std::sqrt(delta) / mstar * h * h;  // (w_p h)^2
+  EXPECT_GT(tc / h, 15.0);  // the bounds are leading-order terms: w_p h < 0.3
+  EXPECT_LT(tc / h, 30.0);  // ... and the step is the coarse default, not a fine one
+  const double tol_duration = wh2 / 24, tol_overlap = wh2 / 8, tol_force = 1.5 * wh2 / 8;
+  // The bounds are far below a wrong stiffness's error: Kn without its 4/3 moves the
+  // peak force by (3/4)^(2/5) - 1 = -11 % and the duration by (4/3)^(2/5) - 1 = +12 %.
+  EXPECT_LT(tol_force, 0.1 * (1 - std::pow(0.75, 0.4)));
+  EXPECT_LT(tol_duration, 0.1 * (std::pow(4.0 / 3.0, 0.4) - 1));
+  const ImpactResult r = two_sphere_impact(frictionless_elastic(), m, v, h);
+  std::printf("default step (tc/h = %.1f): duration %+.2e, peak overlap %+.2e, peak force %+.2e\n",
+              tc / h, r.duration / tc - 1, r.peak_overlap / delta - 1, r.peak_force / fmax - 1);
+  EXPECT_NEAR(r.duration, tc, tol_duration * tc);
+  EXPECT_NEAR(r.peak_overlap, delta, tol_overlap * delta);
+  EXPECT_NEAR(r.peak_force, fmax, tol_force * fmax);
+  EXPECT_NEAR(r.rebound, v, 1e-3 * v);
+  // Second order: the duration's error at h/2 is a quarter of that at h (measured 0.246).
+  const ImpactResult half = two_sphere_impact(frictionless_elastic(), m, v, h / 2);
+  const double ratio = (half.duration - tc) / (r.duration - tc);
+  EXPECT_GT(ratio, 0.2);
+  EXPECT_LT(ratio, 0.3);
+}
