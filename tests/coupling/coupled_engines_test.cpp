@@ -181,7 +181,8 @@ struct DropSetup {
   /// FeLoadSampling::HeldConstant with continuum ExtraForceSampling::HeldConstant
   /// (the app's coupling); false: Trapezoidal with EndOfStep.
   bool held_load = false;
-  bool pass_contact = true;  ///< give the driver the stiffest contact
+  bool pass_contact = true;                              ///< give the driver the stiffest contact
+  Eigen::Vector2d at = Eigen::Vector2d(0.1107, 0.0919);  ///< impact point on the face [m]
 };
 
 /// The DEM side with an observer called after every DEM step.
@@ -223,7 +224,7 @@ Impact drop(double e_block, const DropSetup& setup, double duration, bool rigid)
     dem.engine->add_boundary(iface);
   }
   const double v0 = 0.5;
-  dem.engine->add_clump(0, {.position = Eigen::Vector3d(0.1107, 0.0919, kR + 1e-7),
+  dem.engine->add_clump(0, {.position = Eigen::Vector3d(setup.at.x(), setup.at.y(), kR + 1e-7),
                             .velocity = Eigen::Vector3d(0.0, 0.0, -v0)});
   const double dt = setup.dt > 0.0 ? setup.dt : dem.engine->estimate_time_step();
   dem.engine->set_time_step(dt);
@@ -323,56 +324,60 @@ TEST(CoupledEngines, HertzContactDurationIsTheDemImpacts) {
 // The drop at the options users get: the engine's default DEM step (0.2 of
 // the Rayleigh step: t_c = 141 DEM steps on this block), K chosen from the
 // contact time (SubcyclingOptions' default), held faces with the held-constant
-// FE load on both sides (the app's coupling). The impact keeps its energy
-// within the 2 % the automatic K is chosen for; the error is also within the
-// error model's prediction for that K (substep_limit.hpp: held faces are
-// first order, err <= c1 K dt / t_c, c1 = 1 from the worst case, a stone on a
-// corner node of a finer block; inside a face of this block the constant is
-// 0.25). The library's former default, K = 40, errs by 4.4 % there (and by up
-// to 25 % on the nodes of a finer block), within the model's 0.28.
+// FE load on both sides (the app's coupling), inside a face and on the centre
+// node (the lightest FE response of this block). The impact keeps its energy
+// within the 2 % the automatic K (2) is chosen for, and within the error
+// model's prediction for that K (substep_limit.hpp: held faces are first
+// order, err <= c1 K dt / t_c, c1 = 1 from the worst case, a stone on a corner
+// node of a finer block; here c1 is 0.25 inside the face, 0.5 on the node).
+// Measured: 0.32 % inside the face, 0.73 % on the node. The library's former
+// default, K = 40, errs by 4.4 % and 10.6 % (and up to 25 % on the nodes of a
+// finer block): asserted above 2 % and within the model's 0.28. The rebound
+// against the converged one (K = 1, dt = t_c / 2000; the block keeps some
+// 18 % of the energy as vibration): within 1 % at the automatic K (measured
+// 0.2 % and 0.3 % low), while K = 40 is 1.9 % and 6.9 % low.
 TEST(CoupledEngines, DroppedSphereKeepsEnergyAtDefaultOptions) {
   const double tc = hertz_duration(5e7, 0.3, 0.5);
-  DropSetup app{.substeps = 0, .dt = 0.0, .motion = cp::FaceMotion::Held, .held_load = true};
-  const Impact automatic = drop(5e7, app, 3.0 * tc, false);
-  const double dt = tc / automatic.limit.steps_per_contact;
-  std::printf(
-      "default options: t_c = %.4e s = %.1f DEM steps, automatic K = %d (predicted %.4f), "
-      "energy error %.4f\n",
-      automatic.limit.contact_duration, automatic.limit.steps_per_contact, automatic.substeps,
-      automatic.limit.energy_error, automatic.max_energy_error);
-  EXPECT_GT(automatic.peak_force, 10.0);  // it did hit
-  EXPECT_GE(automatic.substeps, 2);
-  EXPECT_EQ(automatic.substeps, automatic.limit.max_substeps);
-  EXPECT_TRUE(automatic.limit.resolved);
-  EXPECT_LT(automatic.max_energy_error, 0.02);
-  EXPECT_LE(automatic.max_energy_error, automatic.limit.energy_error);
-  // K = 40 at the default step: within the model's bound, and beyond 2 %.
-  app.substeps = 40;
-  const Impact k40 = drop(5e7, app, 3.0 * tc, false);
-  const double bound40 = cp::predicted_impact_energy_error(tc, dt, 40, cp::FaceMotion::Held);
-  std::printf("default step, held faces K = 40: energy error %.4f (model bound %.3f)\n",
-              k40.max_energy_error, bound40);
-  EXPECT_GT(k40.max_energy_error, 0.02);
-  EXPECT_LT(k40.max_energy_error, bound40);
-  // The rebound (the block keeps some 18 % of the energy as vibration)
-  // against the converged one (K = 1, dt = t_c / 2000): within 1 % at the
-  // automatic K (measured 0.18 % low); K = 40 is 1.9 % low.
-  const Impact converged =
-      drop(5e7, DropSetup{.substeps = 1, .dt = tc / 2000.0, .held_load = true}, 3.0 * tc, false);
-  std::printf("rebound: converged %.4f, automatic K %.4f, K = 40 %.4f\n", converged.rebound,
-              automatic.rebound, k40.rebound);
-  EXPECT_NEAR(automatic.rebound, converged.rebound, 0.01 * converged.rebound);
-  // Extrapolated faces are second order: the automatic K is larger and the
-  // impact keeps 2 % as well.
-  DropSetup ex = app;
-  ex.substeps = 0;
-  ex.motion = cp::FaceMotion::Extrapolated;
-  const Impact extrapolated = drop(5e7, ex, 3.0 * tc, false);
-  std::printf("default step, extrapolated faces: automatic K = %d, energy error %.4f\n",
-              extrapolated.substeps, extrapolated.max_energy_error);
-  EXPECT_GT(extrapolated.substeps, automatic.substeps);
-  EXPECT_LT(extrapolated.max_energy_error, 0.02);
-  EXPECT_LE(extrapolated.max_energy_error, extrapolated.limit.energy_error);
+  for (const Eigen::Vector2d& at :
+       {Eigen::Vector2d(0.1107, 0.0919), Eigen::Vector2d(0.125, 0.125)}) {
+    DropSetup app{.substeps = 0, .dt = 0.0, .motion = cp::FaceMotion::Held, .held_load = true};
+    app.at = at;
+    const Impact automatic = drop(5e7, app, 3.0 * tc, false);
+    const double dt = tc / automatic.limit.steps_per_contact;
+    EXPECT_GT(automatic.peak_force, 10.0);  // it did hit
+    EXPECT_EQ(automatic.substeps, 2);
+    EXPECT_EQ(automatic.substeps, automatic.limit.max_substeps);
+    EXPECT_TRUE(automatic.limit.resolved);
+    EXPECT_LT(automatic.max_energy_error, 0.02) << at.transpose();
+    EXPECT_LE(automatic.max_energy_error, automatic.limit.energy_error) << at.transpose();
+    app.substeps = 40;
+    const Impact k40 = drop(5e7, app, 3.0 * tc, false);
+    const double bound40 = cp::predicted_impact_energy_error(tc, dt, 40, cp::FaceMotion::Held);
+    EXPECT_GT(k40.max_energy_error, 0.02) << at.transpose();
+    EXPECT_LT(k40.max_energy_error, bound40) << at.transpose();
+    DropSetup fine{.substeps = 1, .dt = tc / 2000.0, .held_load = true};
+    fine.at = at;
+    const Impact converged = drop(5e7, fine, 3.0 * tc, false);
+    EXPECT_NEAR(automatic.rebound, converged.rebound, 0.01 * converged.rebound) << at.transpose();
+    // Extrapolated faces are second order: the automatic K is larger (7) and
+    // the impact keeps 2 % as well (measured 0.44 % and 0.79 %).
+    DropSetup ex = app;
+    ex.substeps = 0;
+    ex.motion = cp::FaceMotion::Extrapolated;
+    const Impact extrapolated = drop(5e7, ex, 3.0 * tc, false);
+    EXPECT_GT(extrapolated.substeps, automatic.substeps);
+    EXPECT_LT(extrapolated.max_energy_error, 0.02) << at.transpose();
+    EXPECT_LE(extrapolated.max_energy_error, extrapolated.limit.energy_error) << at.transpose();
+    std::printf(
+        "default options, impact at (%.4f, %.4f): t_c = %.4e s = %.1f DEM steps; held faces: "
+        "automatic K = %d energy error %.4f (model %.4f) rebound %.4f, K = 40 %.4f (model "
+        "%.3f) rebound %.4f, converged rebound %.4f; extrapolated faces: K = %d energy error "
+        "%.4f\n",
+        at.x(), at.y(), automatic.limit.contact_duration, automatic.limit.steps_per_contact,
+        automatic.substeps, automatic.max_energy_error, automatic.limit.energy_error,
+        automatic.rebound, k40.max_energy_error, bound40, k40.rebound, converged.rebound,
+        extrapolated.substeps, extrapolated.max_energy_error);
+  }
 }
 
 // Automatic K needs the contact; a K beyond the limit is warned about once.
