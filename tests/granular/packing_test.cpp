@@ -163,3 +163,66 @@ TEST(Packing, SlowVibrationCompactionEndsAtRest) {
   EXPECT_LT(r.porosity, 0.50);
   EXPECT_LT(r.porosity, r.porosity_before_vibration + 0.01);
 }
+
+// The held shoulders of the reference trapezoid (bottom 2.0 m, top 1.5 m,
+// height 0.3 m): two walls through the sloping edges, normals inwards; the
+// centre line's distance to each at height z is the half-width there,
+// 1 - 0.25 z / 0.3, times the slope's cosine 0.3 / sqrt(0.3^2 + 0.25^2).
+TEST(Packing, SideWallsOfTheTrapezoidAreItsSlopesFacingInwards) {
+  const PackRegion region = PackRegion::reference_slice();
+  const auto walls = side_walls(region, 1);
+  ASSERT_EQ(walls.size(), 2u);
+  const double cosine = 0.3 / std::hypot(0.3, 0.25);
+  for (const double z : {0.0, 0.1, 0.29}) {
+    const Eigen::Vector3d p(1.0, 0.1, z);
+    for (const auto& w : walls) {
+      EXPECT_NEAR((p - w->point()).dot(w->normal()), (1.0 - 0.25 * z / 0.3) * cosine, 1e-12);
+      EXPECT_NEAR(w->normal().y(), 0.0, 0.0);
+      EXPECT_LT(w->normal().z(), 0.0);  // the slopes overhang the bed
+      EXPECT_EQ(w->material(), 1);
+    }
+  }
+  // A box has vertical sides: its x-walls.
+  const auto box = side_walls(PackRegion::box({0, 0, 0}, {1, 1, 1}), 0);
+  ASSERT_EQ(box.size(), 2u);
+  EXPECT_NEAR(std::abs(box[0]->normal().x()), 1.0, 1e-15);
+}
+
+// The track model's bed preparation at the defaults users get (issue 23):
+// real stone stiffness (E = 5 GPa), the default rest test, a low-friction
+// pour, held shoulders. A small trapezoid (bottom 0.3 m, top 0.2 m, 0.08 m
+// high, walled y-sides 0.13 m apart). At the end the bed is at rest by every
+// measure, the floor and the two shoulder walls carry exactly its weight
+// (0.5 %), nothing pokes through a wall, and no clump lies above the top.
+TEST(Packing, SlowHeldTrapezoidAtDefaultsEndsAtRestAgainstItsWalls) {
+  const TemplateLibrary lib = generate_template_library(
+      8, SieveGradation::en13450_31_5_50(), ShapeStatistics{}, ClumpGenerationParams{}, 11);
+  PackRegion region = PackRegion::trapezoid(0.0, 0.0, 0.3, 0.2, 0.08, 0.0, 0.13);
+  region.periodic_y = false;
+  BallastPackParams p;  // default stone (E = 5e9 Pa), rest test and pour controls
+  p.boundary_material = p.stone;
+  p.pour_friction = 0.1;
+  p.shoulders = Shoulders::Held;
+  p.seed = 2;
+  auto floor =
+      std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 1);
+  const BallastPack pack = pack_ballast(lib, SieveGradation::en13450_31_5_50(), region, floor, p);
+  const auto& r = pack.report;
+  ASSERT_TRUE(r.settled) << r.rest_failures;
+  EXPECT_TRUE(r.rest.at_rest(p.rest)) << r.rest.describe();
+  EXPECT_LT(std::abs(r.rest.reaction_error()), 0.005);
+  EXPECT_GT(r.clumps, 10);
+  EXPECT_GT(r.porosity, 0.25);
+  EXPECT_LT(r.porosity, 0.55);
+  const auto walls = side_walls(region, 1);
+  for (const auto& c : pack.clumps) {
+    const ClumpTemplate& t = pack.templates[static_cast<std::size_t>(c.template_id)];
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      const Eigen::Vector3d x = c.position + c.orientation * t.positions[i];
+      for (const auto& w : walls)  // contact overlaps only: micrometres
+        EXPECT_GT((x - w->point()).dot(w->normal()), t.radii[i] - 1e-4);
+    }
+    EXPECT_LE(c.position.z(), 0.08);
+  }
+  EXPECT_LT(r.max_overlap_ratio, 0.05);
+}

@@ -500,6 +500,24 @@ class TrackSimulation final : public Simulation {
     std::vector<double> ox;
     for (const auto& p : s_.observation_points) ox.push_back(p.x());
     sum.series.emplace_back("observation_x_m", ox);
+    // The section's outlines, for the figures.
+    std::vector<double> bal;
+    for (const auto& p : region().profile) bal.insert(bal.end(), {p.x(), p.y()});
+    sum.series.emplace_back("ballast_profile_xz_m", bal);
+    const double fl = s_.number("geometry.foundation_length");
+    const double fh = s_.number("geometry.foundation_height");
+    const double eb = s_.number("geometry.embankment_bottom_width");
+    const double et = s_.number("geometry.embankment_top_width");
+    sum.series.emplace_back(
+        "embankment_profile_xz_m",
+        std::vector<double>{0.5 * (fl - eb), fh, 0.5 * (fl + eb), fh, 0.5 * (fl + et), emb_top_z_,
+                            0.5 * (fl - et), emb_top_z_});
+    sum.series.emplace_back("foundation_box_xz_m", std::vector<double>{0.0, 0.0, fl, fh});
+    const double L = s_.number("sleeper.length"), H = s_.number("sleeper.height");
+    const double xc = 0.5 * fl;
+    sum.series.emplace_back("sleeper_box_xz_m",
+                            std::vector<double>{xc - 0.5 * L, sleeper_z0_ - 0.5 * H, xc + 0.5 * L,
+                                                sleeper_z0_ + 0.5 * H});
     for (std::size_t i = 0; i < per_cycle_obs_.size(); ++i)
       sum.series.emplace_back(observation_name(i) + "_settlement_m", per_cycle_obs_[i]);
     sum.files.emplace_back("settlement per cycle", "cycles.csv");
@@ -711,7 +729,7 @@ class TrackSimulation final : public Simulation {
         << ' ' << static_cast<int>(pp.shoulders) << ' ' << pp.rest.kinetic_energy_fraction << ' '
         << pp.rest.unbalanced_force_ratio << ' ' << pp.rest.max_speed << ' '
         << pp.rest.reaction_tolerance << ' ' << pp.rest.interval << ' ' << emb_top_z_ << ' '
-        << region().volume() << " pack-3";
+        << region().volume() << " pack-4";
     const auto path = ctx_.cache_dir / (cache_key("pack", key.str()) + ".bin");
     if (s_.boolean("ballast.cache") && std::filesystem::exists(path)) {
       std::ifstream in(path, std::ios::binary);
@@ -754,6 +772,11 @@ class TrackSimulation final : public Simulation {
         "at rest {}; {}",
         rep.clumps, rep.spheres, rep.mass, rep.porosity, rep.coordination_number,
         rep.settled ? "yes" : "no (" + rep.rest_failures + ")", rep.rest.describe());
+    if (!rep.phases_not_at_rest.empty())
+      spdlog::info(
+          "pour: the phase(s) {} ended at ballast.settle_duration before the rest test "
+          "passed; the final settle decides",
+          rep.phases_not_at_rest);
     note_unsettled_pour();
     ByteWriter w;
     w.put<std::uint64_t>(clumps_.size());
@@ -906,8 +929,10 @@ class TrackSimulation final : public Simulation {
   }
 
   // Seating (docs/DESIGN.md, the bed): the sleeper under a small preload,
-  // ramped in, until the bed with the sleeper on it passes the rest test twice
-  // in a row; then the settlement is zeroed and the cycles start.
+  // ramped in, first with Cundall's local damping on the stones (the bed and
+  // the sleeper equilibrate on the FE surface they were not poured on), then
+  // without it, until the bed with the sleeper on it passes the rest test
+  // twice in a row undamped; then the settlement is zeroed and the cycles start.
   void seat(ProgressLine& progress) {
     const double limit = s_.time.seat_duration;
     t_load0_ = 1e300;
@@ -915,6 +940,8 @@ class TrackSimulation final : public Simulation {
     const double d = mean_stone_diameter();
     const std::array<int, 1> loading{sleeper_index_};
     bool passed_once = false, at_rest = false;
+    bool damped = s_.number("ballast.local_damping") > 0.0;
+    if (damped) engine_.set_local_damping(s_.number("ballast.local_damping"));
     g::RestMeasures m;
     double next_check = 0.05 + rc.interval;  // after the preload's ramp
     while (driver_->time() < limit - 0.5 * driver_->fe_time_step()) {
@@ -925,13 +952,23 @@ class TrackSimulation final : public Simulation {
       next_check += rc.interval;
       m = g::measure_rest(engine_, d, loading);
       const double vs = sleeper_->pose().velocity.norm();
+      spdlog::debug("seating t = {:.4f} s{}: {}; sleeper {:.3g} m/s", driver_->time(),
+                    damped ? " (damped)" : "", m.describe(), vs);
       const bool ok = m.at_rest(rc) && vs < rc.max_speed;
       if (ok && passed_once) {
-        at_rest = true;
-        break;
+        if (!damped) {
+          at_rest = true;
+          break;
+        }
+        // At rest with the damping: now it must hold without.
+        damped = false;
+        engine_.set_local_damping(0.0);
+        passed_once = false;
+        continue;
       }
       passed_once = ok;
     }
+    engine_.set_local_damping(0.0);  // the loaded stage is undamped
     seat_rest_ = m;
     seat_time_ = driver_->time();
     if (!at_rest) {

@@ -179,7 +179,11 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
       frames.push_back(c * period + tmin);
       frames.push_back(c * period + tmax);
     }
+    frames.push_back(end);  // and one after the last cycle
     std::sort(frames.begin(), frames.end());
+    frames.erase(std::unique(frames.begin(), frames.end(),
+                             [](double a, double b) { return std::abs(a - b) < 1e-12; }),
+                 frames.end());
   } else {
     frames = {0.0, end};
   }

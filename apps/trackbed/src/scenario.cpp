@@ -112,7 +112,8 @@ std::shared_ptr<const TableSpec> build_schema() {
                1e6)),
        req(num("young_modulus", "Pa", "Young's modulus E", {}, 0.0, 1e13, true)),
        req(num("poisson_ratio", "-", "Poisson's ratio v", {}, 0.0, 0.499)),
-       num("friction", "-", "DEM Coulomb friction coefficient mu (DESIGN.md eq. 3)", 0.5, 0.0, 2.0),
+       num("friction", "-", "DEM Coulomb friction coefficient mu (docs/DESIGN.md eq. 3)", 0.5, 0.0,
+           2.0),
        num("restitution", "-", "DEM restitution coefficient e (calibrates A of eq. 1)", 0.5, 0.01,
            1.0),
        str("contact_law", "DEM contact law", std::string("hertz_mindlin"),
@@ -130,7 +131,7 @@ std::shared_ptr<const TableSpec> build_schema() {
 
   auto geometry = table(
       "Track cross-section (x longitudinal, y transverse, z up; origin at the lower-left corner of "
-      "the foundation), DESIGN.md §6.",
+      "the foundation), docs/DESIGN.md §6.",
       {num("slice_width", "m", "width of the slice in y (roller y-faces)", 0.23, 0.0, 10.0, true),
        num("ballast_bottom_width", "m", "ballast trapezoid bottom (x)", 2.0, 0.0, 100.0, true),
        num("ballast_top_width", "m", "ballast trapezoid top (x)", 1.5, 0.0, 100.0, true),
@@ -143,7 +144,7 @@ std::shared_ptr<const TableSpec> build_schema() {
        num("foundation_height", "m", "foundation height", 0.7, 0.0, 100.0, true)});
 
   auto ballast = table(
-      "Ballast stones: clump templates (DESIGN.md §3.1) and the packed layer.",
+      "Ballast stones: clump templates (docs/DESIGN.md §3.1) and the packed layer.",
       {integer("template_count", "number of distinct clump shapes", 40, 1, 100000),
        integer("spheres_per_clump", "target spheres per clump N", 6, 1, 200),
        rows("gradation", "mm, %",
@@ -197,7 +198,8 @@ std::shared_ptr<const TableSpec> build_schema() {
                1000)});
 
   auto boundary = table(
-      "FE boundary conditions (DESIGN.md §4: x-faces fixed in x, y-faces fixed in y, bottom fixed "
+      "FE boundary conditions (docs/DESIGN.md §4: x-faces fixed in x, y-faces fixed in y, bottom "
+      "fixed "
       "in z).",
       {str("x_faces", "x = const faces", std::string("roller"), {"roller", "fixed", "free"}),
        str("y_faces", "y = const faces", std::string("roller"), {"roller", "fixed", "free"}),
@@ -323,7 +325,8 @@ std::shared_ptr<const TableSpec> build_schema() {
        boolean("figures", "make the PNG figures at the end (tools/plot_results.py)", true)});
 
   auto observation = table(
-      "Observation points (DESIGN.md §6): 6 on the embankment top at x, then 6 on the foundation "
+      "Observation points (docs/DESIGN.md §6): 6 on the embankment top at x, then 6 on the "
+      "foundation "
       "top at the same x, y.",
       {vec("x", "m", "x positions", V3{1.0, 1.3, 1.6, 1.75, 1.9, 2.0}, 6, -1e3, 1e3),
        num("y", "m", "y position (0: mid-slice)", 0.0, 0.0, 1e3)});

@@ -227,30 +227,6 @@ std::vector<std::shared_ptr<PlaneWall>> side_walls(const PackRegion& region, int
   return walls;
 }
 
-std::vector<PackedClump> trim_inside_sides(std::span<const PackedClump> clumps,
-                                           std::span<const ClumpTemplate> templates,
-                                           const PackRegion& region) {
-  region.validate();
-  const auto sides = sloping_sides(region);
-  std::vector<PackedClump> kept;
-  for (const auto& c : clumps) {
-    if (!region.contains_xz(c.position.x(), c.position.z())) continue;
-    const ClumpTemplate& t = templates[static_cast<std::size_t>(c.template_id)];
-    bool inside = true;
-    for (std::size_t i = 0; i < t.size() && inside; ++i) {
-      const Eigen::Vector3d x = c.position + c.orientation * t.positions[i];
-      for (const auto& [a, n] : sides) {
-        if ((x.x() - a.x()) * n.x() + (x.z() - a.y()) * n.y() < t.radii[i]) {
-          inside = false;
-          break;
-        }
-      }
-    }
-    if (inside) kept.push_back(c);
-  }
-  return kept;
-}
-
 namespace {
 
 Eigen::Quaterniond random_orientation(ShapeRandom& rng) {
@@ -404,6 +380,12 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   // 1. Number to pour: fill the x-extent box to overfill x profile height.
   const double width = region.y_max - region.y_min;
   const double height = ext.z1 - ext.z0;
+  // Held shoulders: the side walls stand from the start, and the stones are
+  // placed between them, as many as the x-extent box takes (the loose deposit
+  // rises above the profile; the trim removes what settles above its top).
+  const bool held = params.trim && params.shoulders == Shoulders::Held;
+  const auto sides =
+      held ? sloping_sides(region) : std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>{};
   const double box_volume = (ext.x1 - ext.x0) * width * height * params.overfill;
   const int n_pour =
       static_cast<int>(std::ceil(box_volume * (1.0 - params.porosity_guess) / mean_volume));
@@ -453,29 +435,11 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   };
   std::vector<Eigen::Vector3d> offset;
   double top = ext.z0;
-  for (int k = 0; k < n_pour; ++k) {
-    PackedClump c;
-    c.template_id = static_cast<int>(rng.next() % library.shapes.size());
-    const ClumpTemplate& t = pack.templates[static_cast<std::size_t>(c.template_id)];
-    c.orientation = random_orientation(rng);
-    offset.clear();
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-    Eigen::Vector3d hi = -lo;
-    for (std::size_t i = 0; i < t.size(); ++i) {
-      offset.push_back(c.orientation * t.positions[i]);
-      lo = lo.cwiseMin(offset.back() - Eigen::Vector3d::Constant(t.radii[i]));
-      hi = hi.cwiseMax(offset.back() + Eigen::Vector3d::Constant(t.radii[i]));
-    }
-    // Centre range that keeps every sphere inside [a, b] (periodic: anywhere).
-    auto coord = [&](double a, double b, double slo, double shi, bool periodic) {
-      if (periodic) return a + (b - a) * rng.uniform();
-      const double c0 = a - slo, c1 = b - shi;
-      if (c1 <= c0) return 0.5 * (c0 + c1);
-      return c0 + (c1 - c0) * rng.uniform();
-    };
-    const double x = coord(ext.x0, ext.x1, lo.x(), hi.x(), region.periodic_x);
-    const double y = coord(region.y_min, region.y_max, lo.y(), hi.y(), region.periodic_y);
-    double z = ext.z0 + gap - lo.z();
+  // The height at which a clump (spheres at `offset` from its centre, the
+  // lowest sphere bottom `lowest` below it) dropped vertically at (x, y) first
+  // comes within `gap` of a placed sphere or of the floor level.
+  auto landing_height = [&](double x, double y, const ClumpTemplate& t, double lowest) {
+    double z = ext.z0 + gap - lowest;
     for (std::size_t i = 0; i < t.size(); ++i) {
       const double sx = x + offset[i].x(), sy = y + offset[i].y();
       const int bx = bin_of(sx, ext.x0, hx, ncx), by = bin_of(sy, region.y_min, hy, ncy);
@@ -497,6 +461,45 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
         }
       }
     }
+    return z;
+  };
+  for (int k = 0; k < n_pour; ++k) {
+    PackedClump c;
+    c.template_id = static_cast<int>(rng.next() % library.shapes.size());
+    const ClumpTemplate& t = pack.templates[static_cast<std::size_t>(c.template_id)];
+    c.orientation = random_orientation(rng);
+    offset.clear();
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::Vector3d hi = -lo;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      offset.push_back(c.orientation * t.positions[i]);
+      lo = lo.cwiseMin(offset.back() - Eigen::Vector3d::Constant(t.radii[i]));
+      hi = hi.cwiseMax(offset.back() + Eigen::Vector3d::Constant(t.radii[i]));
+    }
+    // Centre range that keeps every sphere inside [a, b] (periodic: anywhere).
+    auto coord = [&](double a, double b, double slo, double shi, bool periodic) {
+      if (periodic) return a + (b - a) * rng.uniform();
+      const double c0 = a - slo, c1 = b - shi;
+      if (c1 <= c0) return 0.5 * (c0 + c1);
+      return c0 + (c1 - c0) * rng.uniform();
+    };
+    // Between held side walls a drawn (x, y) whose landing place would cut a
+    // wall is drawn again (the deposit is a placement, not a fall: a stone may
+    // land under an overhanging wall); after 100 tries the clump is left out.
+    double x = 0.0, y = 0.0, z = 0.0;
+    bool placed = false;
+    for (int attempt = 0; attempt < (held ? 100 : 1) && !placed; ++attempt) {
+      x = coord(ext.x0, ext.x1, lo.x(), hi.x(), region.periodic_x);
+      y = coord(region.y_min, region.y_max, lo.y(), hi.y(), region.periodic_y);
+      z = landing_height(x, y, t, lo.z());
+      placed = true;
+      for (std::size_t i = 0; i < t.size() && placed; ++i)
+        for (const auto& [a, n] : sides)
+          if ((x + offset[i].x() - a.x()) * n.x() + (z + offset[i].z() - a.y()) * n.y() <
+              t.radii[i] + gap)
+            placed = false;
+    }
+    if (!placed) continue;
     c.position = Eigen::Vector3d(x, y, z);
     for (std::size_t i = 0; i < t.size(); ++i) {
       Eigen::Vector3d p = c.position + offset[i];
@@ -513,7 +516,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   double total_mass = 0.0;
   for (const auto& c : poured) total_mass += pack.templates[c.template_id].mass;
   BallastPackReport& rep = pack.report;
-  rep.poured_clumps = n_pour;
+  rep.poured_clumps = static_cast<int>(poured.size());
 
   // 3. Pour and settle (walls on non-periodic sides), with the softened
   //    stone in the two-stiffness pour.
@@ -528,7 +531,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   const bool slippery_pour =
       params.pour_friction >= 0.0 && params.pour_friction != params.stone.friction;
   if (slippery_pour) pour_params.stone.friction = params.pour_friction;
-  Engine e1 = make_engine(pack, region, ext, top, pour_params, floor, true);
+  Engine e1 = make_engine(pack, region, ext, top, pour_params, floor, !held, held);
   for (const auto& c : poured) {
     ClumpInit init;
     init.position = c.position;
@@ -538,10 +541,15 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   const double g = 9.81;
   // The top layer falls to the floor in about sqrt(2 H / (g (1 - damping))).
   const double fall = std::sqrt(2.0 * (top - ext.z0) / (g * (1.0 - params.local_damping)));
+  // The verdict is the last phase's (the bed the caller gets); a phase before
+  // it that ended at max_settle_time is recorded, not fatal: the low-friction
+  // pour creeps for long, and the phases after it settle the bed anyway.
   RestMeasures last;
   auto note = [&](bool ok, const char* phase) {
-    if (!ok && rep.rest_failures.empty())
-      rep.rest_failures = fmt::format("{}: {}", phase, last.failures(params.rest));
+    rep.rest_failures = ok ? "" : fmt::format("{}: {}", phase, last.failures(params.rest));
+    if (!ok)
+      rep.phases_not_at_rest +=
+          fmt::format("{}{}", rep.phases_not_at_rest.empty() ? "" : ", ", phase);
     return ok;
   };
   bool settled = note(settle(e1, fall, mean_diameter, params, last), "pour");
@@ -567,8 +575,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     for (std::size_t c = 0; c < e1.clump_count(); ++c)
       e1.set_external_load(static_cast<int>(c), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
     settled =
-        note(settle(e1, 10.0 * params.rest.interval, mean_diameter, params, last), "vibration") &&
-        settled;
+        note(settle(e1, 10.0 * params.rest.interval, mean_diameter, params, last), "vibration");
   }
   rep.simulated_time += e1.time();
   rep.steps += e1.step_count();
@@ -580,12 +587,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     const ClumpState st = e1.clump_state(static_cast<int>(c));
     kept.push_back({st.template_id, st.position, st.orientation});
   }
-  const bool held = params.trim && params.shoulders == Shoulders::Held;
-  if (held) {
-    kept = trim_inside_sides(kept, pack.templates, region);
-  } else if (params.trim) {
-    kept = trim_to_profile(kept, region);
-  }
+  if (params.trim) kept = trim_to_profile(kept, region);
   std::unique_ptr<Engine> final_engine;
   if (params.trim || soft_pour || slippery_pour) {
     // 4. Trim to the profile, then settle again at the stone's own friction:
@@ -606,9 +608,8 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     // or the real stiffness' own estimate after a soft pour.
     e2->set_time_step(soft_pour ? e2->estimate_time_step() : e1.time_step());
     rep.time_step = e2->time_step();
-    settled = note(settle(*e2, 10.0 * params.rest.interval, mean_diameter, params, last),
-                   "final settle") &&
-              settled;
+    settled =
+        note(settle(*e2, 10.0 * params.rest.interval, mean_diameter, params, last), "final settle");
     rep.simulated_time += e2->time();
     rep.steps += e2->step_count();
     final_engine = std::move(e2);

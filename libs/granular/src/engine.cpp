@@ -328,6 +328,13 @@ double Engine::estimate_time_step() const {
   return settings_.time_step_fraction * best;
 }
 
+void Engine::set_local_damping(double alpha) {
+  if (!(alpha >= 0.0 && alpha < 1.0))
+    throw std::invalid_argument(
+        fmt::format("Engine::set_local_damping: alpha = {} must lie in [0, 1)", alpha));
+  settings_.local_damping = alpha;
+}
+
 void Engine::set_time_step(double dt) {
   if (!(dt > 0.0))
     throw std::invalid_argument(fmt::format("Engine::set_time_step: dt = {} s must be > 0", dt));

@@ -23,7 +23,9 @@ std::string RestMeasures::failures(const RestCriteria& c) const {
       fmt::format("unbalanced-force ratio {:.3g} (limit {:.3g})", unbalanced_force_ratio,
                   c.unbalanced_force_ratio));
   add(!(max_speed < c.max_speed),
-      fmt::format("fastest clump {:.3g} m/s (limit {:.3g})", max_speed, c.max_speed));
+      fmt::format("fastest clump {:.3g} m/s (limit {:.3g}; clump {} at ({:.3f}, {:.3f}, {:.3f}) m)",
+                  max_speed, c.max_speed, fastest_clump, fastest_position.x(), fastest_position.y(),
+                  fastest_position.z()));
   add(!(std::abs(reaction_error()) < c.reaction_tolerance),
       fmt::format("support reaction {:.6g} N against {:.6g} N carried ({:+.3f} %, limit {:.3g} %)",
                   support_reaction, supported_load, 100.0 * reaction_error(),
@@ -33,9 +35,11 @@ std::string RestMeasures::failures(const RestCriteria& c) const {
 
 std::string RestMeasures::describe() const {
   return fmt::format(
-      "kinetic energy {:.3g} M g d, unbalanced-force ratio {:.3g}, fastest clump {:.3g} m/s, "
-      "support reaction {:.6g} N / {:.6g} N carried ({:+.3f} %)",
-      kinetic_energy_ratio, unbalanced_force_ratio, max_speed, support_reaction, supported_load,
+      "kinetic energy {:.3g} M g d, unbalanced-force ratio {:.3g}, fastest clump {:.3g} m/s "
+      "(clump {} at ({:.3f}, {:.3f}, {:.3f}) m), support reaction {:.6g} N / {:.6g} N carried "
+      "({:+.3f} %)",
+      kinetic_energy_ratio, unbalanced_force_ratio, max_speed, fastest_clump, fastest_position.x(),
+      fastest_position.y(), fastest_position.z(), support_reaction, supported_load,
       100.0 * reaction_error());
 }
 
@@ -62,7 +66,11 @@ RestMeasures measure_rest(const Engine& e, double length_scale, std::span<const 
     const ClumpState st = e.clump_state(static_cast<int>(c));
     mass += st.mass;
     net[c] = st.mass * e.settings().gravity;
-    m.max_speed = std::max(m.max_speed, st.velocity.norm());
+    if (st.velocity.norm() > m.max_speed || m.fastest_clump < 0) {
+      m.max_speed = st.velocity.norm();
+      m.fastest_clump = static_cast<int>(c);
+      m.fastest_position = st.position;
+    }
   }
   const Energies en = e.energies();
   m.kinetic_energy_ratio =

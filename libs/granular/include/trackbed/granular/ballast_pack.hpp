@@ -16,9 +16,11 @@
 /// `rest.interval` apart, once the top layer has had time to fall.
 ///
 /// Shoulders: with Shoulders::Held the profile's sloping sides are frictional
-/// plane walls (side_walls()) in the final settle, and the trimmed bed keeps
-/// only the clumps wholly inside them; the caller keeps the same walls when it
-/// loads the bed. With Shoulders::Free the trimmed bed settles without side
+/// plane walls (side_walls()) from the start: the stones are placed between
+/// them (a drawn place that would cut a wall is drawn again), poured, settled
+/// and trimmed at the top only, so that the bed is dense against the walls
+/// (no voids that a trim along them would leave); the caller keeps the same
+/// walls when it loads the bed. With Shoulders::Free the trimmed bed settles without side
 /// walls and its shoulders find their own slope.
 
 #include <Eigen/Core>
@@ -139,11 +141,16 @@ struct BallastPackReport {
   double weight = 0.0;                                       ///< M |g| [N]
   double max_overlap_ratio = 0.0;  ///< max sphere-sphere overlap / smaller radius [-]
   int poured_clumps = 0;           ///< clumps poured before trimming [-]
-  bool settled = false;            ///< the rest test held in every settle phase
-  RestMeasures rest;               ///< the rest measures at the end [-, m/s, N]
-  /// The measures that failed the rest test at the end of the last phase that
-  /// did not settle ("" if every phase settled).
+  /// The rest test held (twice in a row) at the end of the last settle phase:
+  /// the bed returned is at rest.
+  bool settled = false;
+  RestMeasures rest;  ///< the rest measures at the end [-, m/s, N]
+  /// The measures that failed the rest test at the end of the last phase, if
+  /// it did not settle ("" if it did).
   std::string rest_failures;
+  /// Earlier phases ("pour", "vibration") that ended at max_settle_time
+  /// without passing the test ("" if none): recorded, not a failure.
+  std::string phases_not_at_rest;
   double porosity_before_vibration = 0.0;  ///< interior-slab porosity before vibration [-]
   double simulated_time = 0.0;             ///< total simulated time [s]
   std::int64_t steps = 0;                  ///< total DEM steps [-]
@@ -178,14 +185,6 @@ std::vector<PackedClump> trim_to_profile(std::span<const PackedClump> clumps,
 /// inwards, made of `material`: what Shoulders::Held puts there. For the
 /// reference trapezoid, the two 50-degree shoulders; for a box, its x-sides.
 std::vector<std::shared_ptr<PlaneWall>> side_walls(const PackRegion& region, int material);
-
-/// The trimming step with Shoulders::Held: the clumps whose centre of mass
-/// lies inside the profile and whose every sphere lies wholly inside the
-/// sloping sides' half-spaces (so that none overlaps a side wall), in input
-/// order; `templates` are the engine templates the clumps refer to.
-std::vector<PackedClump> trim_inside_sides(std::span<const PackedClump> clumps,
-                                           std::span<const ClumpTemplate> templates,
-                                           const PackRegion& region);
 
 /// Solid volume [m^3] of the union of spheres (overlaps counted once)
 /// inside the box [lo, hi], by column integration with column size h [m]

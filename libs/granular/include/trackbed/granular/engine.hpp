@@ -131,6 +131,10 @@ class Engine {
   [[nodiscard]] double estimate_time_step() const;
   /// Sets the time step [s] (> 0); warns (spdlog) if it exceeds the estimate.
   void set_time_step(double dt);
+  /// Sets Cundall's local damping coefficient [-] in [0, 1) from the next step
+  /// on (e.g. on while a bed equilibrates, off before it is loaded); throws
+  /// std::invalid_argument outside that range.
+  void set_local_damping(double alpha);
   /// The time step in use [s] (resolved from the settings on the first step).
   [[nodiscard]] double time_step() const;
   /// Advances n steps.

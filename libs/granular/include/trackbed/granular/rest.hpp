@@ -47,8 +47,10 @@ struct RestMeasures {
   double kinetic_energy_ratio = 0.0;    ///< KE / (M |g| d) [-]
   double unbalanced_force_ratio = 0.0;  ///< mean |net clump force| / mean |contact force| [-]
   double max_speed = 0.0;               ///< fastest clump speed [m/s]
-  double support_reaction = 0.0;        ///< vertical force on the supporting boundaries [N]
-  double supported_load = 0.0;          ///< bed weight + loads pressed on it [N]
+  int fastest_clump = -1;               ///< index of the fastest clump (-1: none)
+  Eigen::Vector3d fastest_position = Eigen::Vector3d::Zero();  ///< its centre [m]
+  double support_reaction = 0.0;  ///< vertical force on the supporting boundaries [N]
+  double supported_load = 0.0;    ///< bed weight + loads pressed on it [N]
   /// (support_reaction - supported_load) / supported_load [-] (0 for an empty bed).
   [[nodiscard]] double reaction_error() const {
     return supported_load > 0.0 ? (support_reaction - supported_load) / supported_load : 0.0;
