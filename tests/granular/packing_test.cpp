@@ -226,3 +226,40 @@ TEST(Packing, SlowHeldTrapezoidAtDefaultsEndsAtRestAgainstItsWalls) {
   }
   EXPECT_LT(r.max_overlap_ratio, 0.05);
 }
+
+// trim_inside_sides keeps a clump exactly when its centre is inside the
+// profile and every sphere clears both slopes by its radius (no overlap with
+// a held shoulder's wall), in input order.
+TEST(Packing, TrimInsideSidesKeepsOnlyWholeClumps) {
+  const PackRegion region = PackRegion::reference_slice();
+  const double r = 0.02;
+  // Two spheres 0.03 m apart along x.
+  const std::vector<ClumpTemplate> templates{ClumpTemplate::from_principal(
+      {{-0.015, 0, 0}, {0.015, 0, 0}}, {r, r}, 1.0, Eigen::Vector3d(1, 1, 1))};
+  std::vector<PackedClump> grid;
+  for (int i = 0; i < 230; ++i)
+    for (int k = 0; k < 31; ++k) {
+      PackedClump c;
+      c.position = Eigen::Vector3d(-0.1 + 0.01 * (i + 0.37), 0.1, 0.01 * (k + 0.37));
+      grid.push_back(c);
+    }
+  const auto kept = trim_inside_sides(grid, templates, region);
+  const double cosine = 0.3 / std::hypot(0.3, 0.25);
+  auto clears = [&](const Eigen::Vector3d& x) {
+    // Distance to the nearer slope: (half-width at z - |x - 1|) cos.
+    return ((1.0 - 0.25 * x.z() / 0.3) - std::abs(x.x() - 1.0)) * cosine >= r;
+  };
+  std::size_t expected = 0;
+  for (const auto& c : grid) {
+    const bool in = region.contains_xz(c.position.x(), c.position.z()) &&
+                    clears(c.position + Eigen::Vector3d(0.015, 0, 0)) &&
+                    clears(c.position - Eigen::Vector3d(0.015, 0, 0));
+    expected += in ? 1 : 0;
+  }
+  EXPECT_EQ(kept.size(), expected);
+  EXPECT_LT(kept.size(), trim_to_profile(grid, region).size());
+  for (const auto& c : kept) {
+    EXPECT_TRUE(clears(c.position + Eigen::Vector3d(0.015, 0, 0)));
+    EXPECT_TRUE(clears(c.position - Eigen::Vector3d(0.015, 0, 0)));
+  }
+}

@@ -18,6 +18,7 @@
 #include <trackbed/continuum/vtu.hpp>
 #include <trackbed/coupling/fe_surface_boundary.hpp>
 #include <trackbed/coupling/subcycling.hpp>
+#include <trackbed/coupling/substep_limit.hpp>
 #include <trackbed/granular/ballast_pack.hpp>
 #include <trackbed/granular/gradation.hpp>
 #include <trackbed/granular/rest.hpp>
@@ -902,8 +903,11 @@ class TrackSimulation final : public Simulation {
     const double dt = engine_.estimate_time_step();
     engine_.set_time_step(dt);
     cp::SubcyclingOptions so;
+    // 0: the largest ratio that resolves the stiffest stone-embankment impact
+    // (coupling::substep_limit); a given ratio above it is warned about.
     so.substeps = s_.time.fe_dem_ratio;
     so.dem_time_step = dt;
+    so.contact = cp::stiffest_interface_contact(engine_, *interface_);
     dem_side_ =
         std::make_unique<DemSide>(engine_, [sleeper_load](double t) { return -sleeper_load(t); });
     fe_side_ = std::make_unique<FeSide>(*newmark_);
@@ -914,9 +918,13 @@ class TrackSimulation final : public Simulation {
       fmax = std::max(fmax, std::abs(load->force(load->period() * i / 1000.0)));
     load_work_bound_ = (fmax + ms * kG) * 0.05;
     spdlog::info(
-        "stage coupled model: {} clumps / {} spheres on {} FE faces, DEM dt {:.4g} s, FE dt {:.4g} "
-        "s",
+        "stage coupled model: {} clumps / {} spheres on {} FE faces, DEM dt {:.4g} s, {} DEM "
+        "steps per FE step ({}; the stiffest impact on the embankment lasts {:.3g} s, {:.0f} DEM "
+        "steps, and allows {} at {:.0f} % energy error), FE dt {:.4g} s",
         engine_.clump_count(), engine_.sphere_count(), surface_->faces().size(), dt,
+        driver_->options().substeps, s_.time.fe_dem_ratio == 0 ? "from the contact time" : "given",
+        driver_->substep_limit().contact_duration, driver_->substep_limit().steps_per_contact,
+        driver_->substep_limit().max_substeps, 100.0 * driver_->options().energy_tolerance,
         driver_->fe_time_step());
   }
 

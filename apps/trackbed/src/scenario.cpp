@@ -267,7 +267,11 @@ std::shared_ptr<const TableSpec> build_schema() {
             {integer("cycles", "load cycles to run", 1, 0, 100000),
              num("dem_dt_factor", "-", "alpha of eq. (8): dt = alpha t_max (0.2 dense, 0.4 loose)",
                  0.2, 0.0, 1.0, true),
-             integer("fe_dem_ratio", "DEM steps per FE step", 40, 1, 100000),
+             integer("fe_dem_ratio",
+                     "DEM steps per FE step (0: the largest that keeps the stiffest stone impact "
+                     "on the embankment within 2 % of its energy, coupling::substep_limit; a "
+                     "larger given ratio is warned about)",
+                     0, 0, 100000),
              num("dt", "s", "explicit time step (0: from eq. 7-8 for DEM; for fem the FE step)",
                  0.0, 0.0, 1.0),
              num("seat_duration", "s",

@@ -227,6 +227,30 @@ std::vector<std::shared_ptr<PlaneWall>> side_walls(const PackRegion& region, int
   return walls;
 }
 
+std::vector<PackedClump> trim_inside_sides(std::span<const PackedClump> clumps,
+                                           std::span<const ClumpTemplate> templates,
+                                           const PackRegion& region) {
+  region.validate();
+  const auto sides = sloping_sides(region);
+  std::vector<PackedClump> kept;
+  for (const auto& c : clumps) {
+    if (!region.contains_xz(c.position.x(), c.position.z())) continue;
+    const ClumpTemplate& t = templates[static_cast<std::size_t>(c.template_id)];
+    bool inside = true;
+    for (std::size_t i = 0; i < t.size() && inside; ++i) {
+      const Eigen::Vector3d x = c.position + c.orientation * t.positions[i];
+      for (const auto& [a, n] : sides) {
+        if ((x.x() - a.x()) * n.x() + (x.z() - a.y()) * n.y() < t.radii[i]) {
+          inside = false;
+          break;
+        }
+      }
+    }
+    if (inside) kept.push_back(c);
+  }
+  return kept;
+}
+
 namespace {
 
 Eigen::Quaterniond random_orientation(ShapeRandom& rng) {
@@ -380,12 +404,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   // 1. Number to pour: fill the x-extent box to overfill x profile height.
   const double width = region.y_max - region.y_min;
   const double height = ext.z1 - ext.z0;
-  // Held shoulders: the side walls stand from the start, and the stones are
-  // placed between them, as many as the x-extent box takes (the loose deposit
-  // rises above the profile; the trim removes what settles above its top).
   const bool held = params.trim && params.shoulders == Shoulders::Held;
-  const auto sides =
-      held ? sloping_sides(region) : std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>{};
   const double box_volume = (ext.x1 - ext.x0) * width * height * params.overfill;
   const int n_pour =
       static_cast<int>(std::ceil(box_volume * (1.0 - params.porosity_guess) / mean_volume));
@@ -483,23 +502,9 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
       if (c1 <= c0) return 0.5 * (c0 + c1);
       return c0 + (c1 - c0) * rng.uniform();
     };
-    // Between held side walls a drawn (x, y) whose landing place would cut a
-    // wall is drawn again (the deposit is a placement, not a fall: a stone may
-    // land under an overhanging wall); after 100 tries the clump is left out.
-    double x = 0.0, y = 0.0, z = 0.0;
-    bool placed = false;
-    for (int attempt = 0; attempt < (held ? 100 : 1) && !placed; ++attempt) {
-      x = coord(ext.x0, ext.x1, lo.x(), hi.x(), region.periodic_x);
-      y = coord(region.y_min, region.y_max, lo.y(), hi.y(), region.periodic_y);
-      z = landing_height(x, y, t, lo.z());
-      placed = true;
-      for (std::size_t i = 0; i < t.size() && placed; ++i)
-        for (const auto& [a, n] : sides)
-          if ((x + offset[i].x() - a.x()) * n.x() + (z + offset[i].z() - a.y()) * n.y() <
-              t.radii[i] + gap)
-            placed = false;
-    }
-    if (!placed) continue;
+    const double x = coord(ext.x0, ext.x1, lo.x(), hi.x(), region.periodic_x);
+    const double y = coord(region.y_min, region.y_max, lo.y(), hi.y(), region.periodic_y);
+    const double z = landing_height(x, y, t, lo.z());
     c.position = Eigen::Vector3d(x, y, z);
     for (std::size_t i = 0; i < t.size(); ++i) {
       Eigen::Vector3d p = c.position + offset[i];
@@ -531,7 +536,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   const bool slippery_pour =
       params.pour_friction >= 0.0 && params.pour_friction != params.stone.friction;
   if (slippery_pour) pour_params.stone.friction = params.pour_friction;
-  Engine e1 = make_engine(pack, region, ext, top, pour_params, floor, !held, held);
+  Engine e1 = make_engine(pack, region, ext, top, pour_params, floor, true);
   for (const auto& c : poured) {
     ClumpInit init;
     init.position = c.position;
@@ -587,26 +592,54 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     const ClumpState st = e1.clump_state(static_cast<int>(c));
     kept.push_back({st.template_id, st.position, st.orientation});
   }
-  if (params.trim) kept = trim_to_profile(kept, region);
+  if (held) {
+    kept = trim_inside_sides(kept, pack.templates, region);
+  } else if (params.trim) {
+    kept = trim_to_profile(kept, region);
+  }
   std::unique_ptr<Engine> final_engine;
   if (params.trim || soft_pour || slippery_pour) {
-    // 4. Trim to the profile, then settle again at the stone's own friction:
-    //    held shoulders against the side walls (only clumps wholly inside them
-    //    kept), free ones without the x-walls (the shoulders find their own
-    //    slope); untrimmed after a soft or slippery pour: settle again in the box.
-    auto e2 = std::make_unique<Engine>(
-        make_engine(pack, region, ext, top, params, floor, !params.trim, held));
-    total_mass = 0.0;
-    for (const auto& c : kept) {
-      ClumpInit init;
-      init.position = c.position;
-      init.orientation = c.orientation;
-      e2->add_clump(c.template_id, init);
-      total_mass += pack.templates[c.template_id].mass;
+    // 4. Trim to the profile, then settle again: held shoulders against the side
+    //    walls (only clumps wholly inside them kept), first at the pour's low
+    //    friction so that stones fill the gaps the trim left along the walls;
+    //    free ones without the x-walls (the shoulders find their own slope);
+    //    untrimmed after a soft or slippery pour: in the box. The last phase
+    //    runs at the stone's own stiffness and friction.
+    auto phase = [&](const BallastPackParams& pp, const std::vector<PackedClump>& from, double dt) {
+      auto en = std::make_unique<Engine>(
+          make_engine(pack, region, ext, top, pp, floor, !params.trim, held));
+      total_mass = 0.0;
+      for (const auto& c : from) {
+        ClumpInit init;
+        init.position = c.position;
+        init.orientation = c.orientation;
+        en->add_clump(c.template_id, init);
+        total_mass += pack.templates[c.template_id].mass;
+      }
+      en->set_time_step(dt > 0.0 ? dt : en->estimate_time_step());
+      return en;
+    };
+    auto state_of = [](const Engine& en) {
+      std::vector<PackedClump> out;
+      for (std::size_t c = 0; c < en.clump_count(); ++c) {
+        const ClumpState st = en.clump_state(static_cast<int>(c));
+        out.push_back({st.template_id, st.position, st.orientation});
+      }
+      return out;
+    };
+    if (held && slippery_pour) {
+      BallastPackParams slip = params;
+      slip.stone.friction = params.pour_friction;
+      auto en = phase(slip, kept, soft_pour ? 0.0 : e1.time_step());
+      note(settle(*en, 10.0 * params.rest.interval, mean_diameter, params, last),
+           "settle against the walls");
+      rep.simulated_time += en->time();
+      rep.steps += en->step_count();
+      kept = state_of(*en);
     }
     // Same step as the pour (the trimmed set's smallest sphere may be larger),
     // or the real stiffness' own estimate after a soft pour.
-    e2->set_time_step(soft_pour ? e2->estimate_time_step() : e1.time_step());
+    auto e2 = phase(params, kept, soft_pour ? 0.0 : e1.time_step());
     rep.time_step = e2->time_step();
     settled =
         note(settle(*e2, 10.0 * params.rest.interval, mean_diameter, params, last), "final settle");
@@ -650,10 +683,10 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   rep.profile_porosity = 1.0 - solid_volume_in_region(xs, rs, region, h) / region.volume();
   rep.porosity = interior_porosity(e, region, ext, mean_diameter);
   spdlog::info(
-      "pack_ballast: {} clumps ({} spheres, {:.2f} kg), porosity {:.3f} (profile {:.3f}), "
-      "coordination {:.2f}, {} steps, settled {}",
-      rep.clumps, rep.spheres, rep.mass, rep.porosity, rep.profile_porosity,
-      rep.coordination_number, rep.steps, rep.settled);
+      "pack_ballast: {} clumps ({} spheres, {:.2f} kg) of {} poured ({} places not found), "
+      "porosity {:.3f} (profile {:.3f}), coordination {:.2f}, {} steps, settled {}",
+      rep.clumps, rep.spheres, rep.mass, rep.poured_clumps, n_pour - rep.poured_clumps,
+      rep.porosity, rep.profile_porosity, rep.coordination_number, rep.steps, rep.settled);
   return pack;
 }
 

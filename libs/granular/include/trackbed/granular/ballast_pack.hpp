@@ -15,13 +15,12 @@
 /// fastest clump; support reaction = weight), passed twice in a row
 /// `rest.interval` apart, once the top layer has had time to fall.
 ///
-/// Shoulders: with Shoulders::Held the profile's sloping sides are frictional
-/// plane walls (side_walls()) from the start: the stones are placed between
-/// them (a drawn place that would cut a wall is drawn again), poured, settled
-/// and trimmed at the top only, so that the bed is dense against the walls
-/// (no voids that a trim along them would leave); the caller keeps the same
-/// walls when it loads the bed. With Shoulders::Free the trimmed bed settles without side
-/// walls and its shoulders find their own slope.
+/// Shoulders: with Shoulders::Held the bed poured in the box is trimmed to the
+/// clumps wholly inside the profile's sloping sides (trim_inside_sides), which
+/// then become frictional plane walls (side_walls()); it settles against them
+/// first at the pour's low friction, so that the stones fill the gaps the trim
+/// left along the walls, then at its own. The caller keeps the same walls
+/// when it loads the bed.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -148,7 +147,8 @@ struct BallastPackReport {
   /// The measures that failed the rest test at the end of the last phase, if
   /// it did not settle ("" if it did).
   std::string rest_failures;
-  /// Earlier phases ("pour", "vibration") that ended at max_settle_time
+  /// Earlier phases ("pour", "vibration", "settle against the walls") that
+  /// ended at max_settle_time
   /// without passing the test ("" if none): recorded, not a failure.
   std::string phases_not_at_rest;
   double porosity_before_vibration = 0.0;  ///< interior-slab porosity before vibration [-]
@@ -185,6 +185,14 @@ std::vector<PackedClump> trim_to_profile(std::span<const PackedClump> clumps,
 /// inwards, made of `material`: what Shoulders::Held puts there. For the
 /// reference trapezoid, the two 50-degree shoulders; for a box, its x-sides.
 std::vector<std::shared_ptr<PlaneWall>> side_walls(const PackRegion& region, int material);
+
+/// The trimming step with Shoulders::Held: the clumps whose centre of mass
+/// lies inside the profile and whose every sphere lies wholly inside the
+/// sloping sides' half-spaces (so that none overlaps a side wall), in input
+/// order; `templates` are the engine templates the clumps refer to.
+std::vector<PackedClump> trim_inside_sides(std::span<const PackedClump> clumps,
+                                           std::span<const ClumpTemplate> templates,
+                                           const PackRegion& region);
 
 /// Solid volume [m^3] of the union of spheres (overlaps counted once)
 /// inside the box [lo, hi], by column integration with column size h [m]
