@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <memory>
+#include <vector>
 
 #include "trackbed/granular/engine.hpp"
 #include "trackbed/granular/rest.hpp"
@@ -60,6 +61,15 @@ TEST(RestTest, FallingSphereFailsEveryMeasure) {
   for (const char* what :
        {"kinetic energy", "unbalanced-force ratio", "fastest clump", "support reaction"})
     EXPECT_NE(f.find(what), std::string::npos) << f;
+  // Over an interval: the displacement since then over its length, the mean
+  // speed (1 - alpha) g (t - interval / 2) of the uniformly accelerated fall.
+  const std::vector<Eigen::Vector3d> before{e.clump_state(0).position};
+  const double t0 = e.time();
+  e.step(100);
+  const double interval = e.time() - t0;
+  const RestMeasures mi = measure_rest(e, 0.04, {}, before, interval);
+  EXPECT_NEAR(mi.max_speed, 0.7 * 9.81 * (e.time() - 0.5 * interval), 1e-3);
+  EXPECT_THROW((void)measure_rest(e, 0.04, {}, before, 0.0), std::invalid_argument);
   EXPECT_THROW((void)measure_rest(e, 0.0), std::invalid_argument);
   const int bad[] = {5};
   EXPECT_THROW((void)measure_rest(e, 0.04, bad), std::invalid_argument);

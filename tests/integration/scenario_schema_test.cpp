@@ -66,7 +66,7 @@ TEST(ScenarioSchema, ValidFileGetsDocumentedDefaults) {
   EXPECT_DOUBLE_EQ(s.material("steel").density, 7800.0);  // integer literal accepted for a float
   EXPECT_DOUBLE_EQ(s.material("steel").friction, 0.5);    // default
   EXPECT_DOUBLE_EQ(s.time.dem_dt_factor, 0.2);
-  EXPECT_EQ(s.time.fe_dem_ratio, 40);
+  EXPECT_EQ(s.time.fe_dem_ratio, 0);  // 0: from the interface contact time
   EXPECT_DOUBLE_EQ(s.time.duration, 0.01);
   EXPECT_DOUBLE_EQ(s.number("dem.gravity[2]"), -9.81);
   EXPECT_DOUBLE_EQ(s.number("dem.sphere[0].velocity[0]"), 0.0);

@@ -41,6 +41,49 @@ TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
   RunSummary sum;
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
 
+  // The bed was at rest before the first load, and no stone left it.
+  auto value = [&](const std::string& k) -> double {
+    for (const auto& [name, v] : sum.values)
+      if (name == k) return v;
+    ADD_FAILURE() << "summary has no value " << k;
+    return NAN;
+  };
+  auto text = [&](const std::string& k) {
+    for (const auto& [name, v] : sum.texts)
+      if (name == k) return v;
+    return std::string("(missing)");
+  };
+  EXPECT_EQ(text("bed_at_rest_before_loading"), "yes");
+  EXPECT_EQ(value("stones_lost"), 0.0);
+  EXPECT_LT(std::abs(value("seat_reaction_error")), 0.005);
+  // The sleeper's settlement is bounded by the bed's compaction reserve: the
+  // ballast layer (0.1 m) compacted from its core porosity n0 to the densest
+  // random packing of such stones (n = 0.30, below any reported ballast
+  // porosity), H (n0 - 0.30) / (1 - 0.30), plus the embankment's settlement.
+  const double n0 = value("bed_core_porosity");
+  EXPECT_GT(n0, 0.30);
+  EXPECT_LT(n0, 0.50);
+  EXPECT_LT(sum.sleeper_settlement_m[1], 0.1 * (n0 - 0.30) / 0.70 + sum.embankment_settlement_m[1]);
+  // The plastic zone lies inside the embankment: its Gauss volumes sum to the
+  // trapezoid's 0.5 (0.8 + 0.6) 0.1 x 0.12 m^3 exactly, and bound both the
+  // plastic zone and every yielded point's volume.
+  const double embankment = 0.5 * (0.8 + 0.6) * 0.1 * 0.12;
+  EXPECT_NEAR(value("embankment_volume_m3"), embankment, 1e-12 * embankment);
+  EXPECT_LE(sum.plastic_zone_volume_m3, value("yielded_volume_m3"));
+  EXPECT_LE(value("yielded_volume_m3"), embankment * (1 + 1e-12));
+  // Per-cycle settlement of each observation point: 12 series of 2 values,
+  // whose means are the embankment and foundation figures.
+  int series = 0;
+  double emb_mean = 0.0;
+  for (const auto& [name, v] : sum.series) {
+    if (name.find("_settlement_m") == std::string::npos) continue;
+    ASSERT_EQ(v.size(), 2u) << name;
+    ++series;
+    if (name.rfind("embankment", 0) == 0) emb_mean += v[1] / 6.0;
+  }
+  EXPECT_EQ(series, 12);
+  EXPECT_NEAR(emb_mean, sum.embankment_settlement_m[1], 1e-12);
+
   // Settlement: positive and growing over the cycles; the substructure settles
   // far less than the sleeper on the ballast.
   ASSERT_EQ(sum.cycles, 2);
@@ -76,12 +119,29 @@ TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
   // ballast, sleeper and load (to the small momentum change).
   EXPECT_NEAR(-load / duration, 0.6e3, 0.02 * 0.6e3);
   EXPECT_NEAR(support / duration, -(gravity + load) / duration, 0.05 * scale / duration);
-  // The FE support reaction (sampled) carries the FE weight on top, on average.
+  // The FE support reaction (sampled every 2 ms) carries the FE weight, the
+  // ballast and sleeper weights and the load: on average over the two cycles
+  // it equals their sum, to the momentum the substructure and the bed hold at
+  // the ends (damped: a fraction of a percent) and the sampling of the
+  // haversine (mean of 50 samples per cycle: exact for a pure cosine).
   double reaction = 0.0;
   for (const auto& r : c.rows) reaction += r[c.col("fe_reaction_z_n")];
   reaction /= static_cast<double>(c.rows.size());
   const double fe_weight = (1.0 * 0.2 * 27e3 + 0.5 * (0.8 + 0.6) * 0.1 * 20e3) * 0.12;
-  EXPECT_GT(reaction, fe_weight);
+  const double carried = fe_weight + (sum.dem_mass_kg + sleeper_mass) * kG + 0.6e3;
+  EXPECT_NEAR(reaction, carried, 0.01 * carried);
+  // The largest mean traffic stress on the embankment top is the largest
+  // sample's: |interface force| / top area less its seated (first-row) value.
+  double top = 0.0;
+  const double area = 0.6 * 0.12;
+  const double seated = std::abs(c.rows.front()[c.col("interface_force_z_n")]) / area;
+  for (const auto& r : c.rows)
+    top = std::max(top, std::abs(r[c.col("interface_force_z_n")]) / area - seated);
+  double reported = NAN;
+  for (const auto& [name, v] : sum.max_stress_pa)
+    if (name.rfind("embankment top", 0) == 0) reported = v;
+  EXPECT_GE(reported, top * (1 - 1e-12));
+  EXPECT_LT(reported, top + 0.1 * (top + 1.0));  // frames lie between samples
 
   // Outputs present and readable: the summary without NaN, each ParaView
   // collection naming existing VTK XML files.
@@ -109,6 +169,31 @@ TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
   const std::string b = read_file(dir / "split" / "timeseries.csv");
   EXPECT_GT(a.size(), 1000u);
   EXPECT_EQ(a, b);
+}
+
+}  // namespace
+}  // namespace trackbed::app::testing
+
+namespace trackbed::app::testing {
+namespace {
+
+// Far above the embankment's bearing capacity (the tiny embankment's top,
+// 0.6 m x 0.12 m, 0.1 m thick, c = 10 kPa, carries about 2c (1 + B/4H) =
+// 50 kPa, 3.6 kN; the load peaks at 9 kN): the run ends as a diagnosed
+// bearing failure, with status and message saying so, not as a blow-up.
+TEST(TrackRun, SlowOverloadEndsInADiagnosedBearingFailure) {
+  const auto dir = fresh_dir("tiny_overload");
+  std::string text = replace(tiny_track(), "amplitude = 0.5e3", "amplitude = 4.5e3");
+  text = replace(text, "mean = 0.6e3", "mean = 4.5e3");
+  const Scenario s = write_scenario(dir, text);
+  EXPECT_NE(describe_scenario(s).find("warning: the load exceeds"), std::string::npos);
+  RunOptions o = test_options(dir / "out", 2);
+  RunSummary sum;
+  EXPECT_EQ(run_scenario(s, o, sum), kRunFailed);
+  EXPECT_EQ(sum.status, "bearing failure") << sum.notes;
+  EXPECT_NE(sum.notes.find("the embankment squeezes out"), std::string::npos) << sum.notes;
+  const std::string json = read_file(o.out_dir / "summary.json");
+  EXPECT_NE(json.find("\"status\": \"bearing failure\""), std::string::npos);
 }
 
 }  // namespace

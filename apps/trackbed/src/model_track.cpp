@@ -102,6 +102,13 @@ class TrackSimulation final : public Simulation {
         fe_pvd_(ctx.out_dir / "substructure.pvd") {}
 
   void prepare(ProgressLine& progress) override {
+    if (s_.slice_load) spdlog::info("{}", s_.slice_load->describe());
+    const BearingCheck bc = track_bearing_check(s_);
+    if (bc.ratio() > 1.0) {
+      spdlog::warn("{}", bc.describe());
+      notes_ += fmt::format(
+          "the peak load is {:.2f} x the embankment's estimated bearing capacity; ", bc.ratio());
+    }
     build_templates(progress);
     build_fe(progress);
     pack(progress);
@@ -446,19 +453,32 @@ class TrackSimulation final : public Simulation {
          max_top_},
         {"embankment: largest Gauss-point |sigma_zz| change since seating", max_emb_},
         {"foundation: largest Gauss-point |sigma_zz| change since seating", max_fdn_}};
-    double vol = 0.0, depth = 0.0;
+    // The plastic zone: the embankment's Gauss points whose accumulated
+    // equivalent plastic strain exceeds output.plastic_strain_threshold, each
+    // standing for its weight x |J|; every point that yielded at all is
+    // reported apart (a strain of 1e-9 is yielding too, but no plastic zone
+    // one would draw).
+    const double threshold = s_.number("output.plastic_strain_threshold");
+    double vol = 0.0, depth = 0.0, yielded = 0.0;
     const auto& pts = model_->material_points();
     const auto& blocks = model_->mesh().element_block;
     const auto gp = static_cast<std::size_t>(model_->gauss_points_per_element());
     for (std::size_t q = 0; q < pts.size(); ++q) {
       if (blocks[q / gp] != emb_block_) continue;  // the embankment's plastic zone only
-      if (pts[q].eq_plastic_strain > 0.0) {
+      if (pts[q].eq_plastic_strain > 0.0) yielded += gauss_volume_[q];
+      if (pts[q].eq_plastic_strain > threshold) {
         vol += gauss_volume_[q];
         depth = std::max(depth, emb_top_z_ - gauss_xyz_[q].z());
       }
     }
     sum.plastic_zone_volume_m3 = vol;
     sum.plastic_zone_depth_m = depth;
+    sum.values.emplace_back("yielded_volume_m3", yielded);
+    double emb_volume = 0.0;
+    for (std::size_t q = 0; q < pts.size(); ++q)
+      if (blocks[q / gp] == emb_block_) emb_volume += gauss_volume_[q];
+    sum.values.emplace_back("embankment_volume_m3", emb_volume);
+    sum.values.emplace_back("plastic_strain_threshold", threshold);
     std::string notes = notes_;
     if (interface_ && interface_->stats().unconverged > 0) {
       notes += fmt::format(
@@ -952,14 +972,25 @@ class TrackSimulation final : public Simulation {
     if (damped) engine_.set_local_damping(s_.number("ballast.local_damping"));
     g::RestMeasures m;
     double next_check = 0.05 + rc.interval;  // after the preload's ramp
+    std::vector<Eigen::Vector3d> earlier;    // clump centres at the previous check
+    double t_earlier = 0.0, z_earlier = 0.0, vs_last = 0.0;
     while (driver_->time() < limit - 0.5 * driver_->fe_time_step()) {
       driver_->step();
       progress.update("seat sleeper", driver_->time(), limit, 0, s_.time.cycles, 0.0);
       if (stop_requested()) throw std::runtime_error("interrupted while seating the sleeper");
       if (driver_->time() < next_check) continue;
       next_check += rc.interval;
-      m = g::measure_rest(engine_, d, loading);
-      const double vs = sleeper_->pose().velocity.norm();
+      m = earlier.empty()
+              ? g::measure_rest(engine_, d, loading)
+              : g::measure_rest(engine_, d, loading, earlier, driver_->time() - t_earlier);
+      // The sleeper's speed as the clumps': its displacement since the last check.
+      const double zs = sleeper_->pose().position.z();
+      const double vs = earlier.empty() ? sleeper_->pose().velocity.norm()
+                                        : std::abs(zs - z_earlier) / (driver_->time() - t_earlier);
+      earlier.assign(engine_.clump_positions().begin(), engine_.clump_positions().end());
+      t_earlier = driver_->time();
+      z_earlier = zs;
+      vs_last = vs;
       spdlog::debug("seating t = {:.4f} s{}: {}; sleeper {:.3g} m/s", driver_->time(),
                     damped ? " (damped)" : "", m.describe(), vs);
       const bool ok = m.at_rest(rc) && vs < rc.max_speed;
@@ -981,7 +1012,7 @@ class TrackSimulation final : public Simulation {
     seat_time_ = driver_->time();
     if (!at_rest) {
       std::string why = m.failures(rc);
-      const double vs = sleeper_->pose().velocity.norm();
+      const double vs = vs_last;
       if (!(vs < rc.max_speed))
         why += fmt::format("{}sleeper moving at {:.3g} m/s (limit {:.3g})", why.empty() ? "" : ", ",
                            vs, rc.max_speed);

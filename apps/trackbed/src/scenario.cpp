@@ -300,7 +300,8 @@ std::shared_ptr<const TableSpec> build_schema() {
   auto damping = table(
       "Rayleigh damping of the track model's substructure, C = alpha M + beta K0, from a damping "
       "ratio at two frequencies (or given alpha and beta).",
-      {num("ratio", "-", "damping ratio xi at both frequencies", 0.03, 0.0, 1.0),
+      {num("ratio", "-", "damping ratio xi at both frequencies (soils: a few percent)", 0.05, 0.0,
+           1.0),
        vec("frequencies", "Hz", "the two frequencies f1 < f2 where the ratio is met", V3{5.0, 50.0},
            2, 0.0, 1e4),
        opt(num("rayleigh_alpha", "1/s", "mass-proportional coefficient (overrides the ratio)", {},
@@ -323,6 +324,10 @@ std::shared_ptr<const TableSpec> build_schema() {
          return k;
        }(),
        num("force_threshold", "N", "force chains: omit contacts below this force", 0.0, 0.0, 1e9),
+       num("plastic_strain_threshold", "-",
+           "track: the plastic zone holds the embankment's Gauss points whose accumulated "
+           "equivalent plastic strain exceeds this (every yielded point: yielded_volume_m3)",
+           1.0e-3, 0.0, 1.0),
        boolean("force_chains", "write force chains (.vtp line cells)", true),
        num("checkpoint_interval", "s", "wall-clock time between checkpoints", 300.0, 0.0, 1e6,
            true),

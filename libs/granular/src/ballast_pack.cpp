@@ -320,14 +320,19 @@ bool settle(Engine& e, double min_time, double mean_diameter, const BallastPackP
   const double t0 = e.time();
   const auto chunk = std::max<std::int64_t>(1, std::llround(p.rest.interval / e.time_step()));
   bool passed_once = false;
+  std::vector<Eigen::Vector3d> earlier;  // clump centres at the previous check
   for (int check = 1; e.time() - t0 < p.max_settle_time; ++check) {
     e.step(chunk);
     if (check % 20 == 0 && spdlog::should_log(spdlog::level::debug)) {
       spdlog::debug("pack_ballast: t = {:.3f} s, {}", e.time(),
                     measure_rest(e, mean_diameter).describe());
     }
-    if (e.time() - t0 < min_time) continue;
-    last = measure_rest(e, mean_diameter);
+    if (e.time() - t0 < min_time) {
+      earlier.assign(e.clump_positions().begin(), e.clump_positions().end());
+      continue;
+    }
+    last = measure_rest(e, mean_diameter, {}, earlier, chunk * e.time_step());
+    earlier.assign(e.clump_positions().begin(), e.clump_positions().end());
     const bool ok = last.at_rest(p.rest);
     if (ok && passed_once) return true;
     passed_once = ok;

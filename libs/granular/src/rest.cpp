@@ -43,7 +43,15 @@ std::string RestMeasures::describe() const {
       100.0 * reaction_error());
 }
 
-RestMeasures measure_rest(const Engine& e, double length_scale, std::span<const int> loading) {
+RestMeasures measure_rest(const Engine& e, double length_scale, std::span<const int> loading,
+                          std::span<const Eigen::Vector3d> earlier_positions, double interval) {
+  if (!earlier_positions.empty() &&
+      (earlier_positions.size() != e.clump_count() || !(interval > 0.0))) {
+    throw std::invalid_argument(fmt::format(
+        "measure_rest: {} earlier positions for {} clumps over interval {} s; give one per clump "
+        "and a positive interval",
+        earlier_positions.size(), e.clump_count(), interval));
+  }
   if (!(length_scale > 0.0)) {
     throw std::invalid_argument(
         fmt::format("measure_rest: length_scale = {} m must be positive (the mean stone diameter)",
@@ -66,8 +74,11 @@ RestMeasures measure_rest(const Engine& e, double length_scale, std::span<const 
     const ClumpState st = e.clump_state(static_cast<int>(c));
     mass += st.mass;
     net[c] = st.mass * e.settings().gravity;
-    if (st.velocity.norm() > m.max_speed || m.fastest_clump < 0) {
-      m.max_speed = st.velocity.norm();
+    const double speed = earlier_positions.empty()
+                             ? st.velocity.norm()
+                             : (st.position - earlier_positions[c]).norm() / interval;
+    if (speed > m.max_speed || m.fastest_clump < 0) {
+      m.max_speed = speed;
       m.fastest_clump = static_cast<int>(c);
       m.fastest_position = st.position;
     }

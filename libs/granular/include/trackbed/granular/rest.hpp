@@ -14,7 +14,10 @@
 ///    forces + its weight| over the mean contact-force magnitude (the PFC
 ///    convention); external loads set with Engine::set_external_load are not
 ///    counted (the callers hold none while testing);
-///  - the fastest clump's speed;
+///  - the fastest clump's speed: its displacement since the previous test
+///    over the time between them when the caller gives the earlier positions
+///    (a rattler vibrating in its cage then does not count as moving; a stone
+///    sliding into a gap does), else its instantaneous speed;
 ///  - the support reaction against what it carries: the vertical force the
 ///    supporting boundaries take, -sum F_b,z over the boundaries that are not
 ///    loads, against M |g| + sum F_b,z over the loading boundaries (a sleeper
@@ -66,8 +69,13 @@ struct RestMeasures {
 
 /// Measures `e` after its last step. `length_scale` d [m] (> 0) scales the
 /// kinetic energy; `loading` lists the boundary indices whose force is a load
-/// on the bed (its other boundaries support it). Throws std::invalid_argument
-/// for d <= 0 or a boundary index out of range.
-RestMeasures measure_rest(const Engine& e, double length_scale, std::span<const int> loading = {});
+/// on the bed (its other boundaries support it). With `earlier_positions`
+/// (the clump centres `interval` [s] > 0 before, one per clump) the fastest
+/// clump is the one that moved farthest since then. Throws
+/// std::invalid_argument for d <= 0, a boundary index out of range, or
+/// earlier positions of the wrong count or without a positive interval.
+RestMeasures measure_rest(const Engine& e, double length_scale, std::span<const int> loading = {},
+                          std::span<const Eigen::Vector3d> earlier_positions = {},
+                          double interval = 0.0);
 
 }  // namespace trackbed::granular
