@@ -113,22 +113,27 @@ TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
   const double gravity = -(sum.dem_mass_kg + sleeper_mass) * kG * duration;
   const double load = delta("load_impulse_z_n_s");
   const double support = -delta("interface_impulse_z_n_s");
+  // The held shoulders' walls overhang the bed: the horizontal pressure on
+  // them pushes it down, so the embankment carries more than the weights.
+  const double shoulders = -delta("shoulder_impulse_z_n_s");
   const double scale = std::abs(gravity) + std::abs(load);
-  EXPECT_NEAR(delta("dem_momentum_z_kg_m_s"), gravity + load + support, 1e-3 * scale);
-  // The mean load is the haversine's (0.6 kN), and the embankment carries the
-  // ballast, sleeper and load (to the small momentum change).
+  EXPECT_NEAR(delta("dem_momentum_z_kg_m_s"), gravity + load + support + shoulders, 1e-3 * scale);
+  // The mean load is the haversine's (0.6 kN), and the embankment and the
+  // shoulders carry the ballast, sleeper and load (to the small momentum change).
   EXPECT_NEAR(-load / duration, 0.6e3, 0.02 * 0.6e3);
-  EXPECT_NEAR(support / duration, -(gravity + load) / duration, 0.05 * scale / duration);
-  // The FE support reaction (sampled every 2 ms) carries the FE weight, the
-  // ballast and sleeper weights and the load: on average over the two cycles
-  // it equals their sum, to the momentum the substructure and the bed hold at
-  // the ends (damped: a fraction of a percent) and the sampling of the
-  // haversine (mean of 50 samples per cycle: exact for a pure cosine).
+  EXPECT_NEAR((support + shoulders) / duration, -(gravity + load) / duration,
+              0.005 * scale / duration);
+  EXPECT_LT(shoulders, 0.0);
+  // The FE support reaction (sampled every 2 ms) carries the FE weight and
+  // what the interface hands it (the weights and the load less the
+  // shoulders' share): on average over the two cycles their sum, to the
+  // momentum the substructure holds at the ends (damped: a fraction of a
+  // percent) and the sampling (50 samples per cycle).
   double reaction = 0.0;
   for (const auto& r : c.rows) reaction += r[c.col("fe_reaction_z_n")];
   reaction /= static_cast<double>(c.rows.size());
   const double fe_weight = (1.0 * 0.2 * 27e3 + 0.5 * (0.8 + 0.6) * 0.1 * 20e3) * 0.12;
-  const double carried = fe_weight + (sum.dem_mass_kg + sleeper_mass) * kG + 0.6e3;
+  const double carried = fe_weight + support / duration;  // what the interface hands it
   EXPECT_NEAR(reaction, carried, 0.01 * carried);
   // The largest mean traffic stress on the embankment top is the largest
   // sample's: |interface force| / top area less its seated (first-row) value.
@@ -185,6 +190,9 @@ TEST(TrackRun, SlowOverloadEndsInADiagnosedBearingFailure) {
   const auto dir = fresh_dir("tiny_overload");
   std::string text = replace(tiny_track(), "amplitude = 0.5e3", "amplitude = 4.5e3");
   text = replace(text, "mean = 0.6e3", "mean = 4.5e3");
+  // What is tested is the diagnosis under load; the seating's rest test is
+  // the other test's (a bed that creeps under this preload is loaded anyway).
+  text += "\n[rest]\nrequire = false\n";
   const Scenario s = write_scenario(dir, text);
   EXPECT_NE(describe_scenario(s).find("warning: the load exceeds"), std::string::npos);
   RunOptions o = test_options(dir / "out", 2);

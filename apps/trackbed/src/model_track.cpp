@@ -56,10 +56,15 @@ class DemSide final : public cp::TimeSteppingSubdomain {
     e_.step(1);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     load_impulse_z_ += load_z_(e_.time()) * dt;
+    for (const int b : walls) wall_impulse_z_ += e_.boundary(b).force().z() * dt;
   }
   /// Impulse of the sleeper load since the start [N s].
   [[nodiscard]] double load_impulse_z() const { return load_impulse_z_; }
   double load_impulse_z_ = 0.0;
+  /// Boundaries whose vertical impulse is booked (the held shoulders).
+  std::vector<int> walls;
+  /// Vertical impulse of the spheres on `walls` since the start [N s].
+  double wall_impulse_z_ = 0.0;
   /// Wall time in DEM steps (the FE interface included) since construction [s].
   double seconds = 0.0;
 
@@ -143,7 +148,8 @@ class TrackSimulation final : public Simulation {
       c.push_back(fmt::format("{}{}_settlement_m", i < 6 ? "embankment" : "foundation", i % 6 + 1));
     }
     // Last, so that the observation columns stay at 10..21 (end_cycle reads them).
-    c.insert(c.end(), {"interface_impulse_z_n_s", "load_impulse_z_n_s", "dem_momentum_z_kg_m_s"});
+    c.insert(c.end(), {"interface_impulse_z_n_s", "load_impulse_z_n_s", "dem_momentum_z_kg_m_s",
+                       "shoulder_impulse_z_n_s"});
     return c;
   }
 
@@ -181,7 +187,8 @@ class TrackSimulation final : public Simulation {
     double pz = sleeper_mass_ * pose.velocity.z();
     const auto cv = engine_.clump_velocities();
     for (std::size_t k = 0; k < cv.size(); ++k) pz += clump_mass_[k] * cv[k].z();
-    row.insert(row.end(), {interface_impulse_z_, dem_side_->load_impulse_z(), pz});
+    row.insert(row.end(),
+               {interface_impulse_z_, dem_side_->load_impulse_z(), pz, dem_side_->wall_impulse_z_});
   }
 
   void write_frame(int frame) override {
@@ -366,6 +373,7 @@ class TrackSimulation final : public Simulation {
     for (const auto& v : per_cycle_obs_) w.put_vector(v);
     w.put(interface_impulse_z_);
     w.put(dem_side_->load_impulse_z_);
+    w.put(dem_side_->wall_impulse_z_);
     ck.sections["track"] = w.bytes();
   }
   void load(const Checkpoint& ck) override {
@@ -389,6 +397,7 @@ class TrackSimulation final : public Simulation {
     for (auto& v : per_cycle_obs_) v = r.get_vector<double>();
     interface_impulse_z_ = r.get<double>();
     dem_side_->load_impulse_z_ = r.get<double>();
+    dem_side_->wall_impulse_z_ = r.get<double>();
     particles_pvd_.reload_until(time() + 1e-9);
     chains_pvd_.reload_until(time() + 1e-9);
     write_cycles_csv();
@@ -486,7 +495,8 @@ class TrackSimulation final : public Simulation {
           "large FE deformation; those contacts used the nearest point found); ",
           interface_->stats().unconverged);
     }
-    sum.notes = notes;
+    // After what the run loop noted (a failure's message comes first).
+    sum.notes = sum.notes.empty() ? notes : sum.notes + (notes.empty() ? "" : "; " + notes);
     // The bed and its seating.
     sum.texts.emplace_back("bed_pour_at_rest", bed_settled_ ? "yes" : "no: " + bed_rest_failures_);
     sum.texts.emplace_back("bed_at_rest_before_loading",
@@ -750,7 +760,8 @@ class TrackSimulation final : public Simulation {
         << ' ' << static_cast<int>(pp.shoulders) << ' ' << pp.rest.kinetic_energy_fraction << ' '
         << pp.rest.unbalanced_force_ratio << ' ' << pp.rest.max_speed << ' '
         << pp.rest.reaction_tolerance << ' ' << pp.rest.interval << ' ' << emb_top_z_ << ' '
-        << region().volume() << " pack-4";
+        << region().volume()
+        << " pack-5";  // the packer's version: a changed packing never reuses old beds
     const auto path = ctx_.cache_dir / (cache_key("pack", key.str()) + ".bin");
     if (s_.boolean("ballast.cache") && std::filesystem::exists(path)) {
       std::ifstream in(path, std::ios::binary);
@@ -875,8 +886,10 @@ class TrackSimulation final : public Simulation {
     engine_.add_boundary(std::make_shared<g::PlaneWall>("y_max", Eigen::Vector3d(0, w, 0),
                                                         -Eigen::Vector3d::UnitY(), m_wall));
     // Held shoulders: the frictional planes the bed was settled against.
+    std::vector<int> shoulder_walls;
     if (held_shoulders())
-      for (auto& wall : g::side_walls(region(), m_emb)) engine_.add_boundary(std::move(wall));
+      for (auto& wall : g::side_walls(region(), m_emb))
+        shoulder_walls.push_back(engine_.add_boundary(std::move(wall)));
     // The sleeper: a free rigid box on the ballast top, centred in x.
     const double L = s_.number("sleeper.length"), W = s_.number("sleeper.width"),
                  H = s_.number("sleeper.height");
@@ -930,6 +943,7 @@ class TrackSimulation final : public Simulation {
     so.contact = cp::stiffest_interface_contact(engine_, *interface_);
     dem_side_ =
         std::make_unique<DemSide>(engine_, [sleeper_load](double t) { return -sleeper_load(t); });
+    dem_side_->walls = shoulder_walls;
     fe_side_ = std::make_unique<FeSide>(*newmark_);
     driver_ = std::make_unique<cp::SubcyclingDriver>(*dem_side_, *fe_side_, *interface_, so);
     // Work the load can do: peak force over a generous settlement of one stone size.
