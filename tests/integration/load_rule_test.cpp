@@ -77,8 +77,9 @@ TEST(LoadRule, GivenFactorRailSeatsAndOverride) {
 // The squeezed-layer estimate (Prandtl, phi left out) against the FE limit
 // load of the reference embankment (Drucker–Prager c = 10 kPa, phi = 15 deg,
 // on the elastic foundation, geostatic state first), raised in static steps
-// of 2.5 kPa until Newton finds no equilibrium: within 10 %.
-TEST(LoadRule, SqueezedLayerEstimateMatchesTheFeLimitLoad) {
+// of 2.5 kPa until Newton finds no equilibrium: within 10 %. ("Slow": about
+// 30 s of static plastic solves; the sanitizer pass skips it.)
+TEST(LoadRule, SlowSqueezedLayerEstimateMatchesTheFeLimitLoad) {
   namespace c = trackbed::continuum;
   c::TrackSubstructureSpec spec;  // the reference geometry
   spec.nx_embankment = 16;
