@@ -258,15 +258,12 @@ class TrackSimulation final : public Simulation {
   /// z of the undeformed FE surface under x [m]: the embankment top, its
   /// slopes, the foundation top beside them.
   [[nodiscard]] double surface_z(double x) const {
-    const double fl = s_.number("geometry.foundation_length");
-    const double fh = s_.number("geometry.foundation_height");
-    const double eb = s_.number("geometry.embankment_bottom_width");
-    const double et = s_.number("geometry.embankment_top_width");
-    const double eh = s_.number("geometry.embankment_height");
-    const double dx = std::abs(x - 0.5 * fl);  // distance from the centre line
-    if (dx <= 0.5 * et) return fh + eh;
-    if (dx >= 0.5 * eb) return fh;
-    return fh + eh * (0.5 * eb - dx) / (0.5 * (eb - et));
+    const Section& g = section_;  // read once from the scenario: called per clump
+    const double dx = std::abs(x - 0.5 * g.foundation_length);  // from the centre line
+    if (dx <= 0.5 * g.embankment_top) return g.foundation_height + g.embankment_height;
+    if (dx >= 0.5 * g.embankment_bottom) return g.foundation_height;
+    return g.foundation_height + g.embankment_height * (0.5 * g.embankment_bottom - dx) /
+                                     (0.5 * (g.embankment_bottom - g.embankment_top));
   }
 
   /// Clumps whose centre lies outside the bed's region: the ballast
@@ -630,6 +627,10 @@ class TrackSimulation final : public Simulation {
                                             model_->mesh().block_names.end(), "embankment") -
                                   model_->mesh().block_names.begin());
     emb_top_z_ = s_.number("geometry.foundation_height") + s_.number("geometry.embankment_height");
+    section_ = {s_.number("geometry.foundation_length"), s_.number("geometry.foundation_height"),
+                s_.number("geometry.embankment_bottom_width"),
+                s_.number("geometry.embankment_top_width"),
+                s_.number("geometry.embankment_height")};
     c::DynamicOptions opt;
     opt.newton.modified = true;  // reuse the elastic factorisation (one per step size)
     // The DEM window's average force acts over the whole FE step (impulse
@@ -1089,6 +1090,11 @@ class TrackSimulation final : public Simulation {
   Eigen::VectorXd gravity_;
   std::vector<double> geo_szz_, ref_szz_, gauss_volume_, obs_zero_;
   std::string support_set_;
+  /// The substructure's cross-section [m] (the stones-in-model check's surface).
+  struct Section {
+    double foundation_length = 0.0, foundation_height = 0.0;
+    double embankment_bottom = 0.0, embankment_top = 0.0, embankment_height = 0.0;
+  } section_;
   std::vector<Eigen::Vector3d> gauss_xyz_;
   std::vector<Located> obs_;
   g::Engine engine_;
