@@ -40,13 +40,13 @@ TEST(Hetenyi, InfluenceLineClosedForms) {
 TEST(TrainPassage, AxleLayoutOfCrhSet) {
   TrainPassageLoad load{TrainSpec{}};
   const auto& ax = load.axle_positions();
-  ASSERT_EQ(ax.size(), 32u);
+  ASSERT_EQ(ax.size(), 28u);
   // Car of 25 m, bogie centres 17.5 m, wheelbase 2.5 m: axles at 2.5, 5, 20, 22.5 m.
   EXPECT_DOUBLE_EQ(ax[0], 2.5);
   EXPECT_DOUBLE_EQ(ax[1], 5.0);
   EXPECT_DOUBLE_EQ(ax[2], 20.0);
   EXPECT_DOUBLE_EQ(ax[3], 22.5);
-  EXPECT_DOUBLE_EQ(ax[31], 7 * 25.0 + 22.5);
+  EXPECT_DOUBLE_EQ(ax[27], 6 * 25.0 + 22.5);
 }
 
 TEST(TrainPassage, PeakIsExactlyTheRequestedForce) {
@@ -86,14 +86,14 @@ TEST(TrainPassage, OnePeakPerAxleAtAxleSpacingOverSpeed) {
     f0 = f1;
     f1 = f2;
   }
-  ASSERT_EQ(peaks.size(), 32u);
+  ASSERT_EQ(peaks.size(), 28u);
   // First peak near lead_distance / v, axle pairs of a bogie 2.5 m / v apart
   // (the neighbour shifts each peak by well under a sample of 1.4e-5 s... within 2 %).
   const double v = spec.speed;
   EXPECT_NEAR(peaks[0], spec.lead_distance / v, 0.02 * spec.axle_spacing / v);
   EXPECT_NEAR(peaks[1] - peaks[0], spec.axle_spacing / v, 0.05 * spec.axle_spacing / v);
-  // Last peak: 195 m behind the first.
-  EXPECT_NEAR(peaks[31] - peaks[0], 195.0 / v, 0.02 * spec.axle_spacing / v);
+  // Last peak: 170 m behind the first.
+  EXPECT_NEAR(peaks[27] - peaks[0], 170.0 / v, 0.02 * spec.axle_spacing / v);
 }
 
 TEST(TrainPassage, IntegralOverACycleIsAxlesTimesTwoOverBetaV) {
@@ -102,10 +102,47 @@ TEST(TrainPassage, IntegralOverACycleIsAxlesTimesTwoOverBetaV) {
   TrainPassageLoad load(spec);
   const double T = load.period();
   // Steady state: the cycle integral equals the integral of one whole passage,
-  // 32 axles x 2/(beta v), times the scale.
+  // 28 axles x 2/(beta v), times the scale.
   const double I = integrate([&](double t) { return load.force(t); }, 4 * T, 5 * T, 400000);
-  const double expect = load.scale() * 32 * 2.0 / (spec.beta * spec.speed);
+  const double expect = load.scale() * 28 * 2.0 / (spec.beta * spec.speed);
   EXPECT_NEAR(I, expect, 1e-7 * expect);
+}
+
+// The slice load is that of one wheel: the scale comes from one passage alone,
+// so a train repeated at its closest allowed spacing peaks at the same force
+// as the same train running alone. (8 cars at 0.36 Hz used to be accepted and
+// scaled by the double peak where two trains met: its wheels carried half.)
+TEST(TrainPassage, ScaledByOnePassageAndOverlappingTrainsRefused) {
+  TrainSpec spec;
+  spec.cars = 8;
+  try {
+    TrainPassageLoad bad(spec);
+    ADD_FAILURE() << "8 cars at 0.36 Hz overlap and must be refused";
+  } catch (const std::invalid_argument& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("overlap"), std::string::npos) << m;
+    EXPECT_NE(m.find("cars = 7 or fewer"), std::string::npos) << m;
+  }
+  // The closest allowed spacing: the next first axle one wheelbase behind the last.
+  spec.cars = 2;
+  const double span = 25.0 + 17.5 + 2.5;
+  spec.frequency = spec.speed / (span + spec.axle_spacing);
+  TrainPassageLoad close(spec);
+  TrainSpec alone_spec = spec;
+  alone_spec.frequency = 0.01;
+  TrainPassageLoad alone(alone_spec);
+  EXPECT_NEAR(close.scale(), alone.scale(), 1e-12 * alone.scale());
+  double mx_close = 0.0, mx_alone = 0.0;
+  const double T = close.period();
+  const int n = 200000;
+  for (int i = 0; i <= n; ++i) {
+    mx_close = std::max(mx_close, close.force(3 * T + T * i / n));
+    mx_alone = std::max(mx_alone, alone.force(T * i / n));
+  }
+  EXPECT_NEAR(mx_alone, spec.peak_force, 1e-6 * spec.peak_force);
+  // The neighbours change a wheel's peak by at most exp(-beta a) of it.
+  EXPECT_NEAR(mx_close, spec.peak_force, std::exp(-spec.beta * spec.axle_spacing) * spec.peak_force);
+  EXPECT_GT(mx_close, 0.9 * spec.peak_force);
 }
 
 TEST(TrainPassage, RefusesBadGeometry) {

@@ -60,50 +60,63 @@ TrainPassageLoad::TrainPassageLoad(const TrainSpec& spec) : spec_(spec) {
       axles_.push_back(o + d);
     }
   }
-  // Peak of S over a steady-state cycle (all earlier passages present):
-  // dense sampling, then golden-section refinement around the best local maxima.
+  // Consecutive trains must not overlap on the sleeper: the slice load rule is
+  // that of one wheel (DESIGN.md §6), and two trains meeting would double it.
   const double T = period();
   const double span = axles_.back() - axles_.front();
-  const int steady =
-      static_cast<int>(std::ceil((spec.lead_distance + span + kInfluenceCutoff / spec.beta) /
-                                 (spec.speed * T))) +
-      1;
-  const double t0 = steady * T;
+  const double gap = spec.speed * T - span;
+  if (gap < spec.axle_spacing * (1.0 - 1e-9)) {  // (rounding of v / f)
+    // n cars span (n - 1) l + b + a; the next train may come a wheelbase after.
+    const double cars_fit = (spec.speed * T - 2.0 * a - b) / l + 1.0;
+    throw std::invalid_argument(fmt::format(
+        "train passage load: {} cars at {:.1f} km/h take {:.3f} s from the first axle to the "
+        "last, but passages repeat every {:.3f} s (frequency {} Hz): consecutive trains would "
+        "overlap on the sleeper (the next train's first axle {:.2f} m behind the last, less than "
+        "the wheelbase {} m). Use cars = {} or fewer, or a frequency of at most {:.4f} Hz",
+        spec.cars, spec.speed * 3.6, span / spec.speed, T, spec.frequency, gap, spec.axle_spacing,
+        std::max(0, static_cast<int>(std::floor(cars_fit + 1e-9))),
+        spec.speed / (span + spec.axle_spacing)));
+  }
+  // Peak of one passage alone (the wheel-load rule's peak; with the gap above,
+  // the neighbouring passages change it by less than exp(-beta * wheelbase)):
+  // dense sampling, then golden-section refinement around the best local maxima.
+  const double t_end = (spec.lead_distance + span + 5.0 / spec.beta) / spec.speed;
+  const auto one = [this](double t) { return passage_sum(t); };
   // At least 50 samples per shortest peak width (1/(beta v)).
-  const int n = std::max(2000, static_cast<int>(std::ceil(50.0 * T * spec.beta * spec.speed)));
-  const double h = T / n;
+  const int n = std::max(2000, static_cast<int>(std::ceil(50.0 * t_end * spec.beta * spec.speed)));
+  const double h = t_end / n;
   std::vector<std::pair<double, double>> maxima;
-  double prev2 = influence_sum(t0 - h), prev1 = influence_sum(t0);
+  double prev2 = one(-h), prev1 = one(0.0);
   for (int i = 1; i <= n + 1; ++i) {
-    const double cur = influence_sum(t0 + i * h);
-    if (prev1 >= prev2 && prev1 >= cur) maxima.emplace_back(prev1, t0 + (i - 1) * h);
+    const double cur = one(i * h);
+    if (prev1 >= prev2 && prev1 >= cur) maxima.emplace_back(prev1, (i - 1) * h);
     prev2 = prev1;
     prev1 = cur;
   }
   std::sort(maxima.begin(), maxima.end(), [](auto& x, auto& y) { return x.first > y.first; });
-  double best = -1.0, best_t = t0;
+  double best = -1.0, best_t = 0.0;
   const double gr = (std::sqrt(5.0) - 1.0) / 2.0;
   for (std::size_t m = 0; m < std::min<std::size_t>(maxima.size(), 8); ++m) {
     double lo = maxima[m].second - h, hi = maxima[m].second + h;
     double x1 = hi - gr * (hi - lo), x2 = lo + gr * (hi - lo);
-    double f1 = influence_sum(x1), f2 = influence_sum(x2);
+    double f1 = one(x1), f2 = one(x2);
     for (int it = 0; it < 80; ++it) {
       if (f1 > f2) {
         hi = x2;
         x2 = x1;
         f2 = f1;
         x1 = hi - gr * (hi - lo);
-        f1 = influence_sum(x1);
+        f1 = one(x1);
       } else {
         lo = x1;
         x1 = x2;
         f1 = f2;
         x2 = lo + gr * (hi - lo);
-        f2 = influence_sum(x2);
+        f2 = one(x2);
       }
     }
     const double tm = 0.5 * (lo + hi);
-    const double fm = influence_sum(tm);
+    const double fm = one(tm);
     if (fm > best) {
       best = fm;
       best_t = tm;
@@ -111,6 +124,17 @@ TrainPassageLoad::TrainPassageLoad(const TrainSpec& spec) : spec_(spec) {
   }
   scale_ = spec.peak_force / best;
   peak_time_ = std::fmod(best_t, T);
+}
+
+double TrainPassageLoad::passage_sum(double time) const {
+  const double reach = kInfluenceCutoff / spec_.beta;
+  const double front = spec_.speed * time - spec_.lead_distance + axles_.front();
+  double s = 0.0;
+  for (double d : axles_) {
+    const double x = front - d;  // axle position relative to the sleeper
+    if (std::abs(x) <= reach) s += hetenyi_influence(spec_.beta, x);
+  }
+  return s;
 }
 
 double TrainPassageLoad::influence_sum(double time) const {

@@ -220,10 +220,11 @@ std::shared_ptr<const TableSpec> build_schema() {
   auto train = table(
       "Train passage load (docs/DESIGN.md, the load rule): one peak per axle through the Hetenyi "
       "influence line, scaled to the slice's peak F = n_rs DF P w / s (w = "
-      "geometry.slice_width) or to `peak_force`, repeated at `frequency`. Defaults: "
-      "CRH2/CRH380A-type 8-car set.",
+      "geometry.slice_width) or to `peak_force` (the peak of one passage), repeated at "
+      "`frequency`; trains that would overlap on the sleeper are refused. Defaults: "
+      "CRH-type cars, seven of them (the longest set that passes in 1/0.36 Hz at 250 km/h).",
       {num("speed_kmh", "km/h", "train speed", 250.0, 0.0, 600.0, true),
-       integer("cars", "cars in the set", 8, 1, 100),
+       integer("cars", "cars in the set", 7, 1, 100),
        num("car_length", "m", "car length over couplers", 25.0, 1.0, 100.0),
        num("bogie_spacing", "m", "distance between bogie centres of a car", 17.5, 0.1, 100.0),
        num("axle_spacing", "m", "wheelbase of a bogie", 2.5, 0.1, 10.0),

@@ -33,10 +33,11 @@ class LoadHistory {
 /// bending stiffness EI [N m^2] on a foundation of modulus k [N/m^2].
 [[nodiscard]] double beam_wavenumber(double bending_stiffness, double track_modulus);
 
-/// Geometry and speed of a train (defaults: a CRH2/CRH380A-type 8-car set).
+/// Geometry and speed of a train (defaults: CRH-type cars of 25 m, seven of
+/// them: the longest set whose passage fits in the 1/0.36 Hz cycle).
 struct TrainSpec {
   double speed = 250.0 / 3.6;   ///< train speed [m/s] (250 km/h)
-  int cars = 8;                 ///< number of cars
+  int cars = 7;                 ///< number of cars
   double car_length = 25.0;     ///< length of one car over couplers [m]
   double bogie_spacing = 17.5;  ///< distance between the two bogie centres of a car [m]
   double axle_spacing = 2.5;    ///< wheelbase: distance between the two axles of a bogie [m]
@@ -49,9 +50,12 @@ struct TrainSpec {
 
 /// A train passage repeated at `frequency`: every axle gives one peak as it
 /// passes over the sleeper; the sleeper's share of each axle load follows the
-/// Hetenyi influence line; consecutive passages superpose (an 8-car set of
-/// 200 m at 250 km/h takes 2.81 s from first to last axle, 1/0.36 Hz = 2.78 s);
-/// the sum is scaled so that its maximum over a cycle is `peak_force`.
+/// Hetenyi influence line; consecutive passages superpose. The sum is scaled
+/// so that the peak of one passage alone is `peak_force` (the slice load of
+/// one wheel, DESIGN.md §6). Trains that would overlap on the sleeper (the next
+/// train's first axle less than a wheelbase behind the last: an 8-car set of
+/// 200 m at 250 km/h takes 2.81 s from first to last axle, 1/0.36 Hz = 2.78 s)
+/// are refused.
 /// With uplift = false the negative lobes are cut (ballast carries no tension).
 class TrainPassageLoad final : public LoadHistory {
  public:
@@ -61,13 +65,15 @@ class TrainPassageLoad final : public LoadHistory {
   [[nodiscard]] double force(double time) const override;
   [[nodiscard]] double period() const override { return 1.0 / spec_.frequency; }
   [[nodiscard]] std::string describe() const override;
+  /// Unscaled influence sum of the first passage alone [-] (time t [s]).
+  [[nodiscard]] double passage_sum(double time) const;
   /// Unscaled influence sum S(t) = sum over axles and passages of eta (no cut) [-].
   [[nodiscard]] double influence_sum(double time) const;
   /// Distance of each axle behind the train front [m] (4 per car).
   [[nodiscard]] const std::vector<double>& axle_positions() const { return axles_; }
-  /// The scale factor peak_force / max S [N].
+  /// The scale factor peak_force / (peak of one passage's S) [N].
   [[nodiscard]] double scale() const { return scale_; }
-  /// Time within a cycle at which the peak occurs [s].
+  /// Time within a cycle at which one passage's peak occurs [s].
   [[nodiscard]] double peak_time() const { return peak_time_; }
 
  private:
