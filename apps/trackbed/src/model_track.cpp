@@ -878,6 +878,12 @@ class TrackSimulation final : public Simulation {
     fo.name = "embankment_top";
     fo.material = m_emb;
     fo.fe_load = cp::FeLoadSampling::HeldConstant;  // matches the Newmark option above
+    // Extrapolated faces are second order in K dt / t_c (coupling/substep_limit.hpp),
+    // so the automatic K is ~3x that of held ones at the same energy error; the
+    // Rayleigh damping of [damping] keeps the high FE modes that spoil a velocity
+    // prediction from ringing.
+    fo.motion = s_.string("time.face_motion") == "held" ? cp::FaceMotion::Held
+                                                         : cp::FaceMotion::Extrapolated;
     fo.initial_time = newmark_->time();
     interface_ = std::make_shared<cp::FeSurfaceBoundary>(*surface_, fo);
     engine_.add_boundary(interface_);

@@ -273,6 +273,12 @@ std::shared_ptr<const TableSpec> build_schema() {
                      "on the embankment within 2 % of its energy, coupling::substep_limit; a "
                      "larger given ratio is warned about)",
                      0, 0, 100000),
+             str("face_motion",
+                 "how the DEM steps within an FE step see the embankment top move: "
+                 "\"extrapolated\" at the last FE step's mean velocity (second order: about 3x "
+                 "the automatic ratio of \"held\" at the same energy error) or \"held\" at the "
+                 "last FE state (first order; robust to undamped high FE modes)",
+                 std::string("extrapolated"), {"extrapolated", "held"}),
              num("dt", "s", "explicit time step (0: from eq. 7-8 for DEM; for fem the FE step)",
                  0.0, 0.0, 1.0),
              num("seat_duration", "s",
