@@ -1,7 +1,9 @@
 #include "trackbed/continuum/abaqus.hpp"
 
 #include "trackbed/continuum/mesh_generator.hpp"
+#include "trackbed/continuum/model.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -113,6 +115,47 @@ TEST(AbaqusInp, ReadsAHandWrittenDeck) {
   // S2 is local face 1 (zeta = +1).
   EXPECT_EQ(m.face_sets.at("Top"), (std::vector<tc::FaceRef>{{0, 1}, {1, 1}}));
   EXPECT_NO_THROW(tc::validate_mesh(m));
+}
+
+// Issue 18: an element or node in a message carries the id of the user's
+// deck, and a deck read and written keeps its numbering.
+TEST(AbaqusInp, MessagesAndExportKeepTheDeckIds) {
+  const tc::Mesh m = parse(two_element_deck());
+  EXPECT_EQ(m.element_ids, (std::vector<std::int64_t>{7, 12}));
+  ASSERT_EQ(m.node_ids.size(), m.nodes.size());
+  for (std::size_t i = 0; i < m.nodes.size(); ++i)
+    EXPECT_EQ(m.node_ids[i], static_cast<std::int64_t>(100 + 2 * i));
+  std::ostringstream out;
+  tc::write_abaqus_inp(m, out);
+  const tc::Mesh back = parse(out.str());
+  EXPECT_EQ(back.element_ids, m.element_ids);
+  EXPECT_EQ(back.node_ids, m.node_ids);
+  EXPECT_NE(out.str().find("\n12, "), std::string::npos) << out.str();
+  // The second element (index 1, id 12) turned inside out: named 12.
+  tc::Mesh inverted = m;
+  auto& c = inverted.elements[1];
+  for (int k = 0; k < 4; ++k) std::swap(c[k], c[k + 4]);
+  for (int k = 8; k < 12; ++k) std::swap(c[k], c[k + 4]);
+  try {
+    tc::Model model(inverted, {tc::Region{tc::LinearElastic{1e6, 0.3}, 0.0}});
+    ADD_FAILURE() << "inverted element accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(
+        std::string(e.what()).rfind("Model: element 12 is inverted: Jacobian determinant -", 0), 0u)
+        << e.what();
+  }
+  // A repeated node, named by the deck's ids: element 7 uses node 104 twice.
+  tc::Mesh twice = m;
+  twice.elements[0][3] = twice.elements[0][2];
+  try {
+    tc::validate_mesh(twice);
+    ADD_FAILURE() << "repeated node accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()),
+              fmt::format("mesh: element 7 uses node {} twice (local nodes 2 and 3); a hex20 needs "
+                          "20 distinct nodes",
+                          100 + 2 * m.elements[0][2]));
+  }
 }
 
 TEST(AbaqusInp, IncludeIsRelativeToTheIncludingFile) {

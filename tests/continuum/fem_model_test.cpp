@@ -106,7 +106,7 @@ TEST(Hex20Element, InvertedElementRefusedWithIdAndJacobian) {
     FAIL() << "inverted element accepted";
   } catch (const std::invalid_argument& e) {
     const std::string msg = e.what();
-    EXPECT_NE(msg.find("element 1 is inverted"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("element 2 is inverted"), std::string::npos) << msg;
     EXPECT_NE(msg.find("Jacobian determinant -"), std::string::npos) << msg;
   }
 }
@@ -128,7 +128,7 @@ TEST(Hex20Element, BadlyDistortedElementRefused) {
         try {
           Model model(mesh, {elastic(1e6, 0.3)}, strict);
         } catch (const std::invalid_argument& e) {
-          EXPECT_NE(std::string(e.what()).find("element 0 is badly distorted"), std::string::npos)
+          EXPECT_NE(std::string(e.what()).find("element 1 is badly distorted"), std::string::npos)
               << e.what();
           throw;
         }

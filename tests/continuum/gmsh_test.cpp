@@ -149,6 +149,39 @@ TEST(GmshExport, RoundTripIsIdentical) {
   EXPECT_NO_THROW(tc::validate_mesh(back));
 }
 
+// Issue 18: the file's tags are the ids that messages name, and survive a
+// write and a read; an exported mesh without ids is numbered index + 1.
+TEST(GmshExport, KeepsTheElementAndNodeTags) {
+  tc::Mesh mesh = generated_box();
+  std::stringstream plain;
+  tc::write_gmsh_msh(mesh, plain);
+  const tc::Mesh numbered = tc::parse_gmsh_msh(plain, "plain.msh");
+  for (std::size_t e = 0; e < mesh.elements.size(); ++e)
+    EXPECT_EQ(numbered.element_ids[e], static_cast<std::int64_t>(e + 1));
+  for (std::size_t e = 0; e < mesh.elements.size(); ++e)
+    mesh.element_ids.push_back(static_cast<std::int64_t>(500 + 3 * e));
+  for (std::size_t i = 0; i < mesh.nodes.size(); ++i)
+    mesh.node_ids.push_back(static_cast<std::int64_t>(10 + 2 * i));
+  std::stringstream s;
+  tc::write_gmsh_msh(mesh, s);
+  const tc::Mesh back = tc::parse_gmsh_msh(s, "tags.msh");
+  EXPECT_EQ(back.element_ids, mesh.element_ids);
+  EXPECT_EQ(back.node_ids, mesh.node_ids);
+  EXPECT_EQ(back.elements, mesh.elements);
+  EXPECT_EQ(back.face_sets, mesh.face_sets);
+  tc::Mesh twice = back;
+  twice.elements[1][3] = twice.elements[1][2];
+  try {
+    tc::validate_mesh(twice);
+    ADD_FAILURE() << "repeated node accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()),
+              fmt::format("mesh: element 503 uses node {} twice (local nodes 2 and 3); a hex20 "
+                          "needs 20 distinct nodes",
+                          10 + 2 * back.elements[1][2]));
+  }
+}
+
 TEST(GmshImport, RefusesUnsupportedInputNamingTheLine) {
   expect_refused("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n", "mesh.msh:2: MSH version 2.2");
   expect_refused("$MeshFormat\n4.1 1 8\n$EndMeshFormat\n", "mesh.msh:2: binary MSH");

@@ -252,19 +252,19 @@ TEST(MeshValidation, NamesTheOffendingEntity) {
     tc::Mesh m = good;
     m.elements[1][7] = 999;
     expect_throw_mentioning([&] { tc::validate_mesh(m); },
-                            "element 1 local node 7 references node 999");
+                            "element 2 local node 7 references node 999");
   }
   {
     tc::Mesh m = good;
     m.elements[0][3] = m.elements[0][5];
-    expect_throw_mentioning([&] { tc::validate_mesh(m); }, "element 0 uses node");
+    expect_throw_mentioning([&] { tc::validate_mesh(m); }, "element 1 uses node");
   }
   {
     tc::Mesh m = good;
     m.nodes.push_back(m.nodes[4]);  // a duplicate, also unused
-    expect_throw_mentioning([&] { tc::validate_mesh(m); }, "node 32 is used by no element");
+    expect_throw_mentioning([&] { tc::validate_mesh(m); }, "node 33 is used by no element");
     expect_throw_mentioning([&] { tc::validate_mesh(m, {.allow_unused_nodes = true}); },
-                            "nodes 4 and 32 coincide");
+                            "nodes 5 and 33 coincide");
   }
   {
     tc::Mesh m = good;
@@ -283,7 +283,7 @@ TEST(MeshValidation, NamesTheOffendingEntity) {
   {
     tc::Mesh m = good;
     m.element_block[1] = 3;
-    expect_throw_mentioning([&] { tc::validate_mesh(m); }, "element 1 has block 3");
+    expect_throw_mentioning([&] { tc::validate_mesh(m); }, "element 2 has block 3");
   }
 }
 
@@ -311,6 +311,6 @@ TEST(MeshIo, ReadAndWriteByExtension) {
   bad.nodes.emplace_back(9.0, 9.0, 9.0);
   tc::write_mesh(bad, dir / "bad.inp");
   expect_throw_mentioning_runtime([&] { (void)tc::read_mesh(dir / "bad.inp"); },
-                                  "bad.inp: mesh: node 6677 is used by no element");
+                                  "bad.inp: mesh: node 6678 is used by no element");
   std::filesystem::remove_all(dir);
 }

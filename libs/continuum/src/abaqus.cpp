@@ -252,6 +252,7 @@ class DeckReader {
         if (!nset_for_nodes_.empty())
           mesh_.node_sets[nset_for_nodes_].push_back(static_cast<std::int32_t>(mesh_.nodes.size()));
         mesh_.nodes.push_back(x);
+        mesh_.node_ids.push_back(id);
         return;
       }
       case Section::kElement: {
@@ -276,6 +277,7 @@ class DeckReader {
             fail(fmt::format("element {} is defined twice; give each element a unique id",
                              pending_[0]));
           mesh_.elements.push_back(conn);
+          mesh_.element_ids.push_back(pending_[0]);
           mesh_.element_block.push_back(current_block_);
           pending_.clear();
         }
@@ -371,11 +373,12 @@ void check_name(const std::string& name, const char* what) {
         what, name));
 }
 
-template <class T>
-void write_id_list(std::ostream& out, const std::vector<T>& ids) {
-  for (std::size_t i = 0; i < ids.size(); ++i) {
-    out << (ids[i] + 1);
-    out << ((i + 1) % 16 == 0 || i + 1 == ids.size() ? "\n" : ", ");
+/// Writes the ids `id_of(v)` of the indices in `set`, 16 per line.
+template <class IdOf>
+void write_id_list(std::ostream& out, const std::vector<std::int32_t>& set, IdOf id_of) {
+  for (std::size_t i = 0; i < set.size(); ++i) {
+    out << id_of(set[i]);
+    out << ((i + 1) % 16 == 0 || i + 1 == set.size() ? "\n" : ", ");
   }
 }
 
@@ -422,34 +425,37 @@ void write_abaqus_inp(const Mesh& mesh, std::ostream& out, const AbaqusWriteOpti
   for (std::size_t i = 0; i < mesh.nodes.size(); ++i) {
     const auto& x = mesh.nodes[i];
     // fmt's "{}" is the shortest representation that reads back bit-identical.
-    out << fmt::format("{}, {}, {}, {}\n", i + 1, x.x(), x.y(), x.z());
+    out << fmt::format("{}, {}, {}, {}\n", node_id(mesh, static_cast<std::int64_t>(i)), x.x(),
+                       x.y(), x.z());
   }
   for (std::size_t e = 0; e < mesh.elements.size();) {
     const std::int32_t blk = mesh.element_block[e];
     if (blk < 0 || static_cast<std::size_t>(blk) >= mesh.block_names.size())
-      throw std::invalid_argument(fmt::format(
-          "abaqus export: element {} has block {} without a name (run validate_mesh)", e, blk));
+      throw std::invalid_argument(
+          fmt::format("abaqus export: element {} has block {} without a name (run validate_mesh)",
+                      element_id(mesh, static_cast<std::int64_t>(e)), blk));
     out << "*ELEMENT, TYPE=" << type
         << ", ELSET=" << mesh.block_names[static_cast<std::size_t>(blk)] << "\n";
     for (; e < mesh.elements.size() && mesh.element_block[e] == blk; ++e) {
       const auto& c = mesh.elements[e];
       // At most 16 entries per data line: id + 15 nodes, then the last 5.
-      out << (e + 1);
-      for (std::size_t a = 0; a < 20; ++a) out << (a == 15 ? ",\n" : ", ") << (c[a] + 1);
+      out << element_id(mesh, static_cast<std::int64_t>(e));
+      for (std::size_t a = 0; a < 20; ++a) out << (a == 15 ? ",\n" : ", ") << node_id(mesh, c[a]);
       out << "\n";
     }
   }
   for (const auto& [name, set] : mesh.node_sets) {
     out << "*NSET, NSET=" << name << "\n";
-    write_id_list(out, set);
+    write_id_list(out, set, [&](std::int32_t n) { return node_id(mesh, n); });
   }
   for (const auto& [name, set] : mesh.element_sets) {
     out << "*ELSET, ELSET=" << name << "\n";
-    write_id_list(out, set);
+    write_id_list(out, set, [&](std::int32_t e) { return element_id(mesh, e); });
   }
   for (const auto& [name, set] : mesh.face_sets) {
     out << "*SURFACE, NAME=" << name << ", TYPE=ELEMENT\n";
-    for (const FaceRef& f : set) out << (f.element + 1) << ", S" << (f.face + 1) << "\n";
+    for (const FaceRef& f : set)
+      out << element_id(mesh, f.element) << ", S" << (f.face + 1) << "\n";
   }
   if (!out) throw std::runtime_error("abaqus export: write error");
 }

@@ -341,6 +341,7 @@ Mesh parse_gmsh_msh(std::istream& in, const std::string& source_name) {
         mesh.element_sets[group_name(3, groups[g])].push_back(
             static_cast<std::int32_t>(hexes.size()));
       hexes.push_back(conn);
+      mesh.element_ids.push_back(blk.tags[e]);
       mesh.element_block.push_back(bit->second);
     }
   }
@@ -357,6 +358,7 @@ Mesh parse_gmsh_msh(std::istream& in, const std::string& source_name) {
     if (new_index[i] < 0) continue;
     new_index[i] = static_cast<std::int32_t>(mesh.nodes.size());
     mesh.nodes.push_back(node_coords[i]);
+    mesh.node_ids.push_back(node_tags[i]);
   }
   for (auto& h : hexes)
     for (auto& n : h) n = new_index[static_cast<std::size_t>(n)];
@@ -483,17 +485,31 @@ void write_gmsh_msh(const Mesh& mesh, std::ostream& out) {
     out << b + 1 << " " << bbox(block_nodes[b]) << " 1 " << b + 1 << " 0\n";
   out << "$EndEntities\n";
 
+  // Tags: the mesh's own ids (Mesh::node_ids / element_ids, index + 1 where
+  // empty); the face quads follow the largest element id.
   const auto nn = mesh.nodes.size();
-  out << "$Nodes\n1 " << nn << " 1 " << nn << "\n3 1 0 " << nn << "\n";
-  for (std::size_t i = 0; i < nn; ++i) out << i + 1 << "\n";
+  std::int64_t node_lo = nn ? node_id(mesh, 0) : 1, node_hi = node_lo;
+  for (std::size_t i = 0; i < nn; ++i) {
+    node_lo = std::min(node_lo, node_id(mesh, static_cast<std::int64_t>(i)));
+    node_hi = std::max(node_hi, node_id(mesh, static_cast<std::int64_t>(i)));
+  }
+  std::int64_t elem_lo = mesh.elements.empty() ? 1 : element_id(mesh, 0), elem_hi = elem_lo;
+  for (std::size_t e = 0; e < mesh.elements.size(); ++e) {
+    elem_lo = std::min(elem_lo, element_id(mesh, static_cast<std::int64_t>(e)));
+    elem_hi = std::max(elem_hi, element_id(mesh, static_cast<std::int64_t>(e)));
+  }
+  out << "$Nodes\n1 " << nn << " " << node_lo << " " << node_hi << "\n3 1 0 " << nn << "\n";
+  for (std::size_t i = 0; i < nn; ++i) out << node_id(mesh, static_cast<std::int64_t>(i)) << "\n";
   for (const auto& x : mesh.nodes) out << fmt::format("{} {} {}\n", x.x(), x.y(), x.z());
   out << "$EndNodes\n";
 
   std::size_t nfaces = 0;
   for (const auto& [name, set] : mesh.face_sets) nfaces += set.size();
   const std::size_t ntotal = mesh.elements.size() + nfaces;
-  out << "$Elements\n" << nb + ns << " " << ntotal << " 1 " << ntotal << "\n";
-  std::size_t tag = 0;
+  out << "$Elements\n"
+      << nb + ns << " " << ntotal << " " << std::min<std::int64_t>(elem_lo, elem_hi + 1) << " "
+      << elem_hi + static_cast<std::int64_t>(nfaces) << "\n";
+  std::int64_t tag = elem_hi;
   {
     std::size_t s = 0;
     for (const auto& [name, set] : mesh.face_sets) {
@@ -502,8 +518,8 @@ void write_gmsh_msh(const Mesh& mesh, std::ostream& out) {
         out << ++tag;
         for (int a : kHex20FaceNodes[static_cast<std::size_t>(f.face)])
           out << " "
-              << mesh.elements[static_cast<std::size_t>(f.element)][static_cast<std::size_t>(a)] +
-                     1;
+              << node_id(mesh, mesh.elements[static_cast<std::size_t>(f.element)]
+                                            [static_cast<std::size_t>(a)]);
         out << "\n";
       }
     }
@@ -517,8 +533,8 @@ void write_gmsh_msh(const Mesh& mesh, std::ostream& out) {
       std::array<std::int32_t, 20> gmsh{};
       for (std::size_t k = 0; k < 20; ++k)
         gmsh[static_cast<std::size_t>(kGmshHex20Order[k])] = mesh.elements[e][k];
-      out << ++tag;
-      for (auto n : gmsh) out << " " << n + 1;
+      out << element_id(mesh, static_cast<std::int64_t>(e));
+      for (auto n : gmsh) out << " " << node_id(mesh, n);
       out << "\n";
     }
   }

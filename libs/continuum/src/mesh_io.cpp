@@ -44,7 +44,7 @@ void check_coincident_nodes(const Mesh& mesh, double tol) {
     if (!x.allFinite())
       throw std::invalid_argument(fmt::format(
           "mesh: node {} has a non-finite coordinate ({}, {}, {}); fix the node coordinates",
-          &x - mesh.nodes.data(), x.x(), x.y(), x.z()));
+          node_id(mesh, &x - mesh.nodes.data()), x.x(), x.y(), x.z()));
     lo = lo.cwiseMin(x);
     hi = hi.cwiseMax(x);
   }
@@ -78,7 +78,8 @@ void check_coincident_nodes(const Mesh& mesh, double tol) {
               throw std::invalid_argument(fmt::format(
                   "mesh: nodes {} and {} coincide at ({}, {}, {}) within {} m: the mesh is not "
                   "conforming there; merge the duplicate nodes",
-                  j, i, x.x(), x.y(), x.z(), tol));
+                  node_id(mesh, j), node_id(mesh, static_cast<std::int64_t>(i)), x.x(), x.y(),
+                  x.z(), tol));
             }
           }
         }
@@ -95,6 +96,16 @@ void validate_mesh(const Mesh& mesh, const MeshValidationOptions& options) {
     throw std::invalid_argument(fmt::format(
         "mesh: element_block has {} entries but there are {} elements; give every element a block",
         mesh.element_block.size(), mesh.elements.size()));
+  if (!mesh.element_ids.empty() && mesh.element_ids.size() != mesh.elements.size())
+    throw std::invalid_argument(fmt::format(
+        "mesh: element_ids has {} entries but there are {} elements; give one id per element or "
+        "none",
+        mesh.element_ids.size(), mesh.elements.size()));
+  if (!mesh.node_ids.empty() && mesh.node_ids.size() != mesh.nodes.size())
+    throw std::invalid_argument(
+        fmt::format("mesh: node_ids has {} entries but there are {} nodes; give one id per node or "
+                    "none",
+                    mesh.node_ids.size(), mesh.nodes.size()));
   std::vector<char> used(mesh.nodes.size(), 0);
   for (std::int64_t e = 0; e < ne; ++e) {
     const auto& conn = mesh.elements[static_cast<std::size_t>(e)];
@@ -103,27 +114,28 @@ void validate_mesh(const Mesh& mesh, const MeshValidationOptions& options) {
       throw std::invalid_argument(fmt::format(
           "mesh: element {} has block {} but only {} block names exist; add the block name or fix "
           "element_block",
-          e, blk, mesh.block_names.size()));
+          element_id(mesh, e), blk, mesh.block_names.size()));
     for (std::size_t a = 0; a < 20; ++a) {
       if (conn[a] < 0 || conn[a] >= nn)
         throw std::invalid_argument(fmt::format(
             "mesh: element {} local node {} references node {} but the mesh has {} nodes "
             "(valid: 0..{}); fix the connectivity",
-            e, a, conn[a], nn, nn - 1));
+            element_id(mesh, e), a, conn[a], nn, nn - 1));
       for (std::size_t b = 0; b < a; ++b)
         if (conn[b] == conn[a])
           throw std::invalid_argument(fmt::format(
               "mesh: element {} uses node {} twice (local nodes {} and {}); a hex20 needs 20 "
               "distinct nodes",
-              e, conn[a], b, a));
+              element_id(mesh, e), node_id(mesh, conn[a]), b, a));
       used[static_cast<std::size_t>(conn[a])] = 1;
     }
   }
   if (!options.allow_unused_nodes) {
     for (std::size_t i = 0; i < used.size(); ++i)
       if (!used[i])
-        throw std::invalid_argument(fmt::format(
-            "mesh: node {} is used by no element; remove it (or allow unused nodes)", i));
+        throw std::invalid_argument(
+            fmt::format("mesh: node {} is used by no element; remove it (or allow unused nodes)",
+                        node_id(mesh, static_cast<std::int64_t>(i))));
   }
   for (const auto& [name, set] : mesh.node_sets) {
     if (set.empty())
@@ -138,8 +150,9 @@ void validate_mesh(const Mesh& mesh, const MeshValidationOptions& options) {
     std::sort(sorted.begin(), sorted.end());
     const auto dup = std::adjacent_find(sorted.begin(), sorted.end());
     if (dup != sorted.end())
-      throw std::invalid_argument(fmt::format(
-          "mesh: node set '{}' lists node {} more than once; list each node once", name, *dup));
+      throw std::invalid_argument(
+          fmt::format("mesh: node set '{}' lists node {} more than once; list each node once", name,
+                      node_id(mesh, *dup)));
   }
   for (const auto& [name, set] : mesh.element_sets) {
     if (set.empty())
@@ -157,7 +170,7 @@ void validate_mesh(const Mesh& mesh, const MeshValidationOptions& options) {
     if (dup != sorted.end())
       throw std::invalid_argument(fmt::format(
           "mesh: element set '{}' lists element {} more than once; list each element once", name,
-          *dup));
+          element_id(mesh, *dup)));
   }
   for (const auto& [name, set] : mesh.face_sets) {
     if (set.empty())
@@ -180,8 +193,8 @@ void validate_mesh(const Mesh& mesh, const MeshValidationOptions& options) {
     const auto dup = std::adjacent_find(keys.begin(), keys.end());
     if (dup != keys.end())
       throw std::invalid_argument(fmt::format(
-          "mesh: face set '{}' lists face {} of element {} more than once; list each face once",
-          name, *dup % 6, *dup / 6));
+          "mesh: face set '{}' lists face S{} of element {} more than once; list each face once",
+          name, *dup % 6 + 1, element_id(mesh, *dup / 6)));
   }
   check_coincident_nodes(mesh, options.coincident_node_tolerance);
 }

@@ -371,13 +371,14 @@ void Model::check_geometry() const {
       throw std::invalid_argument(fmt::format(
           "Model: element {} is inverted: Jacobian determinant {:.6g} m^3 at {} ({:.3f}, {:.3f}, "
           "{:.3f}); check its node order (mesh.hpp) and coordinates",
-          e, dmin, where, g[0], g[1], g[2]));
+          element_id(mesh_, static_cast<std::int64_t>(e)), dmin, where, g[0], g[1], g[2]));
     if (dmin < options_.min_jacobian_ratio * dmax)
       throw std::invalid_argument(fmt::format(
           "Model: element {} is badly distorted: Jacobian determinant {:.6g} m^3 at {} ({:.3f}, "
           "{:.3f}, {:.3f}) is {:.3g} of its largest {:.6g} (limit ModelOptions::min_jacobian_ratio "
           "= {}); move its mid-edge nodes or refine",
-          e, dmin, where, g[0], g[1], g[2], dmin / dmax, dmax, options_.min_jacobian_ratio));
+          element_id(mesh_, static_cast<std::int64_t>(e)), dmin, where, g[0], g[1], g[2],
+          dmin / dmax, dmax, options_.min_jacobian_ratio));
   }
 }
 

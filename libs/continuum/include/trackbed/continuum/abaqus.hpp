@@ -17,7 +17,8 @@
 /// Mapping: the ELSET of each *ELEMENT block names the mesh block (elements
 /// without one go to block "default"); *NSET -> node_sets, *ELSET ->
 /// element_sets, *SURFACE -> face_sets. Node and element indices follow the
-/// order of appearance (ids need not be contiguous). Keywords and parameter
+/// order of appearance (ids need not be contiguous); the ids themselves are
+/// kept in Mesh::element_ids / node_ids, and messages name them. Keywords and parameter
 /// names are case-insensitive; set names keep their case.
 /// Refused (std::runtime_error "file:line: what is wrong; the fix"): other
 /// element types, malformed numbers, duplicate ids, undefined node, element or
@@ -47,7 +48,8 @@ struct AbaqusWriteOptions {
 
 /// Writes the mesh as *NODE, one *ELEMENT block per run of equal blocks
 /// (ELSET = block name), *NSET, *ELSET and *SURFACE (TYPE=ELEMENT, S1..S6)
-/// sections; ids are index + 1, coordinates are written so that they read back
+/// sections; ids are Mesh::element_ids / node_ids (index + 1 where empty), so a
+/// deck read and written keeps its numbering; coordinates are written so that they read back
 /// bit-identical. The deck holds the model's mesh only: a caller appends
 /// *MATERIAL, *STEP etc. Set and block names must be non-empty without
 /// commas, spaces or '=' (std::invalid_argument otherwise).

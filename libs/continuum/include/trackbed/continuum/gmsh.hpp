@@ -20,7 +20,9 @@
 ///   nodes to a hexahedron face, whatever its orientation) and a node set of
 ///   the quads' nodes;
 /// - curves and points: a node set of their elements' nodes;
-/// - nodes that no hexahedron uses are dropped (so the mesh validates).
+/// - nodes that no hexahedron uses are dropped (so the mesh validates);
+/// - the hexahedra's element tags and the node tags are kept in
+///   Mesh::element_ids / node_ids (messages name them).
 /// Refused (std::runtime_error "file:line: what; fix"): other MSH versions,
 /// binary files, partitioned meshes, volume elements other than type 17
 /// (e.g. 8-node or 27-node hexahedra, tetrahedra), triangles in physical
@@ -48,7 +50,9 @@ inline constexpr std::array<int, 20> kGmshHex20Order{0,  1, 2,  3,  4,  5,  6,  
 
 /// Writes MSH 4.1 ASCII: one volume entity and physical group per block
 /// (tag = block + 1), one surface entity and physical group per face set
-/// (8-node quads, outward order), all nodes on volume entity 1. Node sets and
+/// (8-node quads, outward order), all nodes on volume entity 1; node and
+/// hexahedron tags are the mesh's ids (element_id(), node_id()), the quads'
+/// tags follow the largest element id. Node sets and
 /// element sets are not written (MSH has no plain node lists); re-reading the
 /// file gives back the nodes, elements, blocks and face sets identically, plus
 /// a node set per face set. Names must not contain '"' (std::invalid_argument).

@@ -60,7 +60,30 @@ struct Mesh {
   /// Named element sets besides the blocks (e.g. Abaqus *ELSET, Gmsh's extra
   /// physical groups); element indices.
   std::map<std::string, std::vector<std::int32_t>> element_sets;
+  /// Id of each element in the file it was read from (the Abaqus/CalculiX
+  /// element number, the Gmsh element tag); empty: index + 1, the numbering
+  /// write_abaqus_inp gives. Messages name an element by element_id().
+  std::vector<std::int64_t> element_ids;
+  /// Id of each node in the file it was read from; empty: index + 1.
+  /// Messages name a node by node_id().
+  std::vector<std::int64_t> node_ids;
 };
+
+/// The id of element `e` (0-based index) that the user's file gives it
+/// (Mesh::element_ids), else e + 1 (the 1-based order of an exported .inp).
+[[nodiscard]] inline std::int64_t element_id(const Mesh& mesh, std::int64_t e) {
+  return e >= 0 && static_cast<std::size_t>(e) < mesh.element_ids.size()
+             ? mesh.element_ids[static_cast<std::size_t>(e)]
+             : e + 1;
+}
+
+/// The id of node `n` (0-based index) that the user's file gives it
+/// (Mesh::node_ids), else n + 1.
+[[nodiscard]] inline std::int64_t node_id(const Mesh& mesh, std::int64_t n) {
+  return n >= 0 && static_cast<std::size_t>(n) < mesh.node_ids.size()
+             ? mesh.node_ids[static_cast<std::size_t>(n)]
+             : n + 1;
+}
 
 /// What validate_mesh() accepts.
 struct MeshValidationOptions {
@@ -72,7 +95,9 @@ struct MeshValidationOptions {
 };
 
 /// Checks the invariants of a Mesh and throws std::invalid_argument with a
-/// message naming the offending element, node or set and the fix:
+/// message naming the offending element or node by its id (element_id(),
+/// node_id()), or the set, and the fix: element_ids / node_ids empty or one
+/// per element / node;
 /// element_block sized like elements and indexing block_names; connectivity
 /// indices in range and distinct within each element; no two nodes within the
 /// coincidence tolerance (duplicate nodes break conformity); every node used by

@@ -64,8 +64,8 @@ class Model {
  public:
   /// Builds the model; `regions[b]` is the material of mesh block b.
   /// Throws std::invalid_argument for an inconsistent mesh, a bad material, or an
-  /// inverted / badly distorted element (message names the element and its
-  /// Jacobian determinant).
+  /// inverted / badly distorted element (message names the element by its id
+  /// in the user's file, element_id(), and gives its Jacobian determinant).
   Model(Mesh mesh, std::vector<Region> regions, ModelOptions options = {});
 
   /// The mesh.
