@@ -132,6 +132,38 @@ TEST(VtuWriter, RefusesMismatchedFields) {
   fs::remove_all(dir);
 }
 
+// Resume: a collection keeps the first entries an earlier run segment wrote
+// (times exact), and refuses a file that lists fewer.
+TEST(VtuWriter, CollectionRestoresTheFramesOfAnEarlierSegment) {
+  const fs::path dir = scratch_dir("pvd_restore");
+  {
+    tc::PvdCollection first(dir / "c.pvd");
+    for (int k = 0; k < 3; ++k) first.add(0.1 * k + 1e-17 * k, dir / ("f&" + std::to_string(k)));
+  }
+  tc::PvdCollection again(dir / "c.pvd");
+  again.restore(2);
+  ASSERT_EQ(again.size(), 2u);
+  EXPECT_EQ(again.time(1), 0.1 + 1e-17);
+  EXPECT_EQ(again.file(1), "f&1");
+  again.add(0.5, dir / "g");
+  tc::PvdCollection third(dir / "c.pvd");
+  third.restore(3);
+  EXPECT_EQ(third.file(2), "g");
+  try {
+    tc::PvdCollection(dir / "c.pvd").restore(4);
+    ADD_FAILURE() << "restored 4 frames from a collection of 3";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("lists 3 frames, but the checkpoint was written after 4"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(tc::PvdCollection(dir / "missing.pvd").restore(1), std::runtime_error);
+  tc::PvdCollection empty(dir / "missing.pvd");
+  empty.restore(0);
+  EXPECT_EQ(empty.size(), 0u);
+  fs::remove_all(dir);
+}
+
 TEST(VtuWriter, EngineeringShearIsHalved) {
   Eigen::Matrix<double, 6, 1> eps;
   eps << 1, 2, 3, 4, 6, 8;

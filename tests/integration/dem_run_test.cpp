@@ -61,12 +61,8 @@ TEST(DemRun, ResumedRunEqualsUninterruptedRunBitForBit) {
   RunSummary sum;
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
   run_interrupted_then_resumed(s, o, dir / "split", 0.13);
-  const std::string a = read_file(dir / "straight" / "timeseries.csv");
-  const std::string b = read_file(dir / "split" / "timeseries.csv");
-  EXPECT_GT(a.size(), 1000u);
-  EXPECT_EQ(a, b);
-  EXPECT_EQ(read_file(dir / "straight" / "particles.pvd"),
-            read_file(dir / "split" / "particles.pvd"));
+  EXPECT_GT(read_file(dir / "straight" / "timeseries.csv").size(), 1000u);
+  expect_same_outputs(dir / "straight", dir / "split");
 }
 
 TEST(DemRun, ResumeRefusesAnotherScenario) {
@@ -97,7 +93,9 @@ TEST(DemRun, TooLargeTimeStepIsStoppedAsBlowUpWithCauseAndFix) {
   EXPECT_EQ(run_scenario(s, o, sum), kRunBlowup);
   EXPECT_EQ(sum.status, "blow-up");
   EXPECT_NE(sum.notes.find("time step"), std::string::npos) << sum.notes;
-  EXPECT_NE(sum.notes.find("dem_dt_factor"), std::string::npos) << sum.notes;
+  // The advice names the key that set the step (issue 18: it named time.dem_dt_factor).
+  EXPECT_NE(sum.notes.find("(lower time.dt)"), std::string::npos) << sum.notes;
+  EXPECT_EQ(sum.notes.find("dem_dt_factor"), std::string::npos) << sum.notes;
   EXPECT_TRUE(std::filesystem::exists(o.out_dir / "summary.json"));
   EXPECT_TRUE(std::filesystem::exists(o.out_dir / "timeseries.csv"));
 }

@@ -1,10 +1,12 @@
 #pragma once
 // Helpers of the end-to-end tests: scenario files in a temporary folder, CSV reading.
 
+#include "trackbed/app/run_control.hpp"
 #include "trackbed/app/runner.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -77,6 +79,76 @@ inline void run_interrupted_then_resumed(const Scenario& s, RunOptions o,
   o.stop_at_time = -1.0;
   o.resume = true;
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
+}
+
+/// summary.json or summary.txt without the lines of wall-time values (wall
+/// time, per cycle, preparation, throughput, the loaded stage's split).
+inline std::string without_wall_times(const std::string& text) {
+  std::string out;
+  std::stringstream ss(text);
+  std::string line;
+  while (std::getline(ss, line)) {
+    bool wall = false;
+    for (const char* key : {"\"wall_time_s\"", "\"wall_time_per_cycle_s\"", "\"prepare_time_s\"",
+                            "\"sphere_steps_per_s\"", "\"time_split_s\"",
+                            "wall time:", "throughput:", "loaded stage by part:"}) {
+      wall = wall || line.find(key) != std::string::npos;
+    }
+    if (!wall) out += line + "\n";
+  }
+  return out;
+}
+
+/// Where two byte strings first differ ("" if equal), for a readable failure.
+inline std::string first_difference(const std::string& a, const std::string& b) {
+  if (a == b) return "";
+  std::size_t i = 0;
+  while (i < a.size() && i < b.size() && a[i] == b[i]) ++i;
+  return "sizes " + std::to_string(a.size()) + " and " + std::to_string(b.size()) +
+         ", first difference at byte " + std::to_string(i);
+}
+
+/// Restart equivalence, file by file: the folders hold the same files, and
+/// each is equal byte for byte, except the wall-time values of summary.json
+/// and summary.txt, the wall time in the checkpoint's "runner" section (its
+/// bytes 28..35) and run.log (the log of two run segments, with timestamps).
+inline void expect_same_outputs(const std::filesystem::path& straight,
+                                const std::filesystem::path& split) {
+  namespace fs = std::filesystem;
+  auto names = [](const fs::path& dir) {
+    std::vector<std::string> n;
+    for (const auto& e : fs::directory_iterator(dir))
+      if (e.is_regular_file()) n.push_back(e.path().filename().string());
+    std::sort(n.begin(), n.end());
+    return n;
+  };
+  const auto files = names(straight);
+  ASSERT_EQ(files, names(split));
+  int compared = 0;
+  for (const auto& f : files) {
+    if (f == "run.log") continue;
+    const std::string a = read_file(straight / f), b = read_file(split / f);
+    if (f == "summary.json" || f == "summary.txt") {
+      EXPECT_EQ(without_wall_times(a), without_wall_times(b)) << f;
+    } else if (f == "checkpoint.bin") {
+      const Checkpoint ca = Checkpoint::load(straight / f), cb = Checkpoint::load(split / f);
+      ASSERT_EQ(ca.sections.size(), cb.sections.size());
+      for (const auto& [name, bytes] : ca.sections) {
+        std::string x = bytes, y = cb.section(name);
+        if (name == "runner") {
+          ASSERT_GE(x.size(), 36u);
+          ASSERT_EQ(x.size(), y.size());
+          std::memset(x.data() + 28, 0, 8);  // the wall time of the earlier segments [s]
+          std::memset(y.data() + 28, 0, 8);
+        }
+        EXPECT_EQ(first_difference(x, y), "") << f << ", section " << name;
+      }
+    } else {
+      EXPECT_EQ(first_difference(a, b), "") << f;
+    }
+    ++compared;
+  }
+  EXPECT_GE(compared, 5);
 }
 
 /// A CSV file as columns by header name.

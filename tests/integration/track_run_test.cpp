@@ -167,13 +167,16 @@ TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
     }
   }
 
-  // Restart equivalence: stopped in the first cycle, resumed, equal to the
-  // uninterrupted run byte for byte.
+  // Restart equivalence: stopped in the first cycle (after two of the five
+  // frames), resumed, equal to the uninterrupted run in every file it writes
+  // (time series, frames, collections with all their frames, the per-cycle
+  // and per-frame CSVs, the checkpoint, the summaries), byte for byte but for
+  // the wall times.
   run_interrupted_then_resumed(s, o, dir / "split", 0.06);
   const std::string a = read_file(dir / "straight" / "timeseries.csv");
-  const std::string b = read_file(dir / "split" / "timeseries.csv");
   EXPECT_GT(a.size(), 1000u);
-  EXPECT_EQ(a, b);
+  EXPECT_EQ(pvd_files(dir / "split" / "substructure.pvd").size(), 5u);
+  expect_same_outputs(dir / "straight", dir / "split");
 }
 
 }  // namespace

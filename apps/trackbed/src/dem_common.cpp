@@ -64,7 +64,7 @@ double max_overlap_ratio(const granular::Engine& engine,
 
 void write_dem_frame(const granular::Engine& engine, const OutputControl& out,
                      const std::filesystem::path& dir, int frame, double time,
-                     PvdCollection& particles, PvdCollection& chains) {
+                     continuum::PvdCollection& particles, continuum::PvdCollection& chains) {
   const auto contacts = engine.contacts();
   auto has = [&](const char* f) {
     return std::find(out.vtk_fields.begin(), out.vtk_fields.end(), f) != out.vtk_fields.end();
@@ -79,7 +79,7 @@ void write_dem_frame(const granular::Engine& engine, const OutputControl& out,
   pf.force = force;
   const std::string pname = fmt::format("particles_{:06d}.vtp", frame);
   write_particles_vtp(dir / pname, pf);
-  particles.add(time, pname);
+  particles.add(time, dir / pname);
   if (!out.force_chains) return;
   std::vector<ChainSegment> seg;
   const auto x = engine.sphere_positions();
@@ -92,7 +92,7 @@ void write_dem_frame(const granular::Engine& engine, const OutputControl& out,
   }
   const std::string cname = fmt::format("chains_{:06d}.vtp", frame);
   write_force_chains_vtp(dir / cname, seg);
-  chains.add(time, cname);
+  chains.add(time, dir / cname);
 }
 
 }  // namespace trackbed::app::detail

@@ -5,6 +5,7 @@
 #include "trackbed/app/output.hpp"
 #include "trackbed/app/scenario.hpp"
 
+#include <trackbed/continuum/vtu.hpp>
 #include <trackbed/granular/engine.hpp>
 
 #include <filesystem>
@@ -33,6 +34,6 @@ double max_overlap_ratio(const granular::Engine& engine,
 /// `frame` and registers them in the collections.
 void write_dem_frame(const granular::Engine& engine, const OutputControl& out,
                      const std::filesystem::path& dir, int frame, double time,
-                     PvdCollection& particles, PvdCollection& chains);
+                     continuum::PvdCollection& particles, continuum::PvdCollection& chains);
 
 }  // namespace trackbed::app::detail

@@ -232,8 +232,11 @@ class DemSimulation final : public Simulation {
     ByteReader r(c.section("dem_run"));
     e0_ = r.get<double>();
     pe0_ = r.get<double>();
-    particles_pvd_.reload_until(engine_.time() + 1e-12);
-    chains_pvd_.reload_until(engine_.time() + 1e-12);
+  }
+  void restore_frames(std::int64_t frames) override {
+    const auto n = static_cast<std::size_t>(frames);
+    particles_pvd_.restore(n);
+    if (s_.output.force_chains) chains_pvd_.restore(n);
   }
   void end_cycle(int) override {}
   void summarize(RunSummary& sum) const override {
@@ -263,7 +266,7 @@ class DemSimulation final : public Simulation {
   granular::Engine engine_;
   std::vector<std::shared_ptr<granular::PlaneWall>> planes_;
   std::vector<Probe> probes_;
-  PvdCollection particles_pvd_, chains_pvd_;
+  continuum::PvdCollection particles_pvd_, chains_pvd_;
   double dt_ = 0.0, e0_ = 0.0, pe0_ = 0.0;
 };
 

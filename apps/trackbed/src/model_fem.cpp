@@ -129,7 +129,7 @@ class FemSimulation final : public Simulation {
     pd.push_back(c::scalar_field("eq_plastic_strain", model_->nodal_eq_plastic_strain()));
     const std::string name = fmt::format("substructure_{:06d}.vtu", frame);
     c::write_vtu(ctx_.out_dir / name, model_->mesh(), pd);
-    pvd_.add(time(), name);
+    pvd_.add(time(), ctx_.out_dir / name);
   }
   void check_health() const override {
     if (!newmark_->displacement().allFinite()) {
@@ -147,6 +147,9 @@ class FemSimulation final : public Simulation {
   void load(const Checkpoint& ck) override {
     std::istringstream is(ck.section("fe"), std::ios::binary);
     newmark_->read(is);
+  }
+  void restore_frames(std::int64_t frames) override {
+    pvd_.restore(static_cast<std::size_t>(frames));
   }
   void end_cycle(int) override {}
   void summarize(RunSummary& sum) const override {

@@ -203,10 +203,10 @@ class TrackSimulation final : public Simulation {
     pd.push_back(c::scalar_field("eq_plastic_strain", eps));
     const std::string name = fmt::format("substructure_{:06d}.vtu", frame);
     c::write_vtu(ctx_.out_dir / name, mesh, pd);
-    fe_pvd_.add(time(), name);
-    // Side-view force chains and substructure fields for the figures, as CSV.
-    std::ofstream chains(ctx_.out_dir / fmt::format("chains_{:06d}.csv", frame));
-    chains << "xa,za,xb,zb,force_n\n";
+    fe_pvd_.add(time(), ctx_.out_dir / name);
+    // Side-view force chains and substructure fields for the figures, as CSV
+    // (each written whole and checked, as every output).
+    std::string chains = "xa,za,xb,zb,force_n\n";
     const auto x = engine_.sphere_positions();
     for (const auto& ct : engine_.contacts()) {
       const double fn = std::abs(ct.force.dot(ct.normal));
@@ -214,17 +214,18 @@ class TrackSimulation final : public Simulation {
       const Eigen::Vector3d a = x[static_cast<std::size_t>(ct.sphere_a)];
       const Eigen::Vector3d b =
           ct.sphere_b >= 0 ? x[static_cast<std::size_t>(ct.sphere_b)] : ct.point;
-      chains << fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", a.x(), a.z(), b.x(), b.z(), fn);
+      chains += fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", a.x(), a.z(), b.x(), b.z(), fn);
     }
-    std::ofstream fe(ctx_.out_dir / fmt::format("substructure_{:06d}.csv", frame));
-    fe << "x,z,szz_pa,szz_change_pa,eq_plastic_strain\n";
+    write_file_atomic(ctx_.out_dir / fmt::format("chains_{:06d}.csv", frame), chains);
+    std::string fe = "x,z,szz_pa,szz_change_pa,eq_plastic_strain\n";
     const auto& pts = model_->material_points();
     for (std::size_t q = 0; q < pts.size(); ++q) {
       if (std::abs(gauss_xyz_[q].y() - mid_y_) > gauss_band_) continue;
-      fe << fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", gauss_xyz_[q].x(),
+      fe += fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", gauss_xyz_[q].x(),
                         gauss_xyz_[q].z(), pts[q].stress[2], pts[q].stress[2] - ref_szz_[q],
                         pts[q].eq_plastic_strain);
     }
+    write_file_atomic(ctx_.out_dir / fmt::format("substructure_{:06d}.csv", frame), fe);
     frame_times_.push_back(time());
     track_stress();
   }
@@ -395,9 +396,13 @@ class TrackSimulation final : public Simulation {
     interface_impulse_z_ = r.get<double>();
     dem_side_->load_impulse_z_ = r.get<double>();
     dem_side_->wall_impulse_z_ = r.get<double>();
-    particles_pvd_.reload_until(time() + 1e-9);
-    chains_pvd_.reload_until(time() + 1e-9);
     write_cycles_csv();
+  }
+  void restore_frames(std::int64_t frames) override {
+    const auto n = static_cast<std::size_t>(frames);
+    particles_pvd_.restore(n);
+    if (s_.output.force_chains) chains_pvd_.restore(n);
+    fe_pvd_.restore(n);
   }
 
   void end_cycle(int) override {
@@ -1086,8 +1091,7 @@ class TrackSimulation final : public Simulation {
 
   const Scenario& s_;
   SimulationContext ctx_;
-  PvdCollection particles_pvd_, chains_pvd_;
-  c::PvdCollection fe_pvd_;
+  c::PvdCollection particles_pvd_, chains_pvd_, fe_pvd_;
   g::TemplateLibrary library_;
   std::vector<g::PackedClump> clumps_;
   std::unique_ptr<c::Model> model_;

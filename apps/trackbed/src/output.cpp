@@ -2,31 +2,60 @@
 
 #include <fmt/format.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 
 namespace trackbed::app {
 
+namespace {
+
+/// The system's reason for the last failed call ("No space left on device").
+std::string last_error() { return errno != 0 ? std::strerror(errno) : "unknown error"; }
+
+}  // namespace
+
 TimeSeriesCsv::TimeSeriesCsv(const std::filesystem::path& path, std::vector<std::string> columns,
                              std::uintmax_t resume_offset)
     : path_(path), columns_(std::move(columns)) {
   if (resume_offset > 0) {
-    if (!std::filesystem::exists(path) || std::filesystem::file_size(path) < resume_offset) {
+    std::error_code ec;
+    const bool regular = std::filesystem::is_regular_file(path, ec);
+    if (!regular || std::filesystem::file_size(path, ec) < resume_offset || ec) {
       throw std::runtime_error(fmt::format(
           "resume: '{}' is missing or shorter than at the checkpoint ({} bytes); the output "
           "folder does not belong to this checkpoint — run without --resume",
           path.string(), resume_offset));
     }
     std::filesystem::resize_file(path, resume_offset);
-    out_.open(path, std::ios::app);
+    errno = 0;
+    out_.open(path, std::ios::binary | std::ios::app);
+    if (!out_)
+      throw WriteError(fmt::format("cannot open '{}' to append: {}", path.string(), last_error()));
+    bytes_ = resume_offset;
   } else {
-    out_.open(path, std::ios::trunc);
-    for (std::size_t i = 0; i < columns_.size(); ++i) out_ << (i ? "," : "") << columns_[i];
-    out_ << '\n';
+    errno = 0;
+    out_.open(path, std::ios::binary | std::ios::trunc);
+    if (!out_)
+      throw WriteError(fmt::format("cannot create '{}': {} (check that its folder can be written)",
+                                   path.string(), last_error()));
+    std::string header;
+    for (std::size_t i = 0; i < columns_.size(); ++i) header += (i ? "," : "") + columns_[i];
+    header += '\n';
+    out_ << header;
+    bytes_ = header.size();
+    // At once: a full disk shows before the run's first stage, not at its end.
+    flush();
   }
-  if (!out_) throw std::runtime_error("cannot write '" + path.string() + "'");
+}
+
+void TimeSeriesCsv::fail(const char* what) const {
+  throw WriteError(fmt::format(
+      "{} of '{}' failed: {} (disk full?); the file holds fewer than the {} bytes written", what,
+      path_.string(), last_error(), bytes_));
 }
 
 void TimeSeriesCsv::row(std::span<const double> values) {
@@ -34,31 +63,80 @@ void TimeSeriesCsv::row(std::span<const double> values) {
     throw std::logic_error(fmt::format("CSV '{}': row of {} values for {} columns", path_.string(),
                                        values.size(), columns_.size()));
   }
+  if (closed_) throw std::logic_error(fmt::format("CSV '{}': row after close", path_.string()));
   std::string line;
   for (std::size_t i = 0; i < values.size(); ++i) {
     if (i) line += ',';
     line += fmt::format("{:.17g}", values[i]);
   }
   line += '\n';
+  errno = 0;
   out_ << line;
+  bytes_ += line.size();
+  if (!out_) fail("a write");
 }
 
 std::uintmax_t TimeSeriesCsv::flush() {
+  if (closed_) return bytes_;
+  errno = 0;
   out_.flush();
-  return static_cast<std::uintmax_t>(out_.tellp());
+  if (!out_) fail("the flush");
+  return bytes_;
+}
+
+void TimeSeriesCsv::close() {
+  if (closed_) return;
+  flush();
+  closed_ = true;
+  errno = 0;
+  out_.close();
+  if (!out_) fail("closing");
+  // What reached the file: a file system that accepted the writes but kept
+  // fewer bytes (or none) must not pass as a complete time series.
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(path_, ec)) {
+    const auto size = std::filesystem::file_size(path_, ec);
+    if (ec || size != bytes_)
+      throw WriteError(
+          fmt::format("'{}' holds {} bytes after closing, {} were written (disk "
+                      "full?); the time series is incomplete",
+                      path_.string(), ec ? 0 : size, bytes_));
+  }
 }
 
 void write_file_atomic(const std::filesystem::path& path, const std::string& bytes) {
-  const auto tmp = path.string() + ".tmp";
-  {
-    std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (f == nullptr) throw std::runtime_error("cannot write '" + tmp + "'");
-    const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-    const bool flushed = std::fflush(f) == 0;
-    std::fclose(f);
-    if (!ok || !flushed) throw std::runtime_error("short write to '" + tmp + "' (disk full?)");
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  errno = 0;
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (f == nullptr) {
+    throw WriteError(fmt::format("cannot write '{}': cannot create '{}': {}; '{}' is unchanged",
+                                 path.string(), tmp.string(), last_error(), path.string()));
   }
-  std::filesystem::rename(tmp, path);
+  errno = 0;
+  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+  const bool flushed = written && std::fflush(f) == 0;
+  const std::string why = last_error();
+  const bool closed = std::fclose(f) == 0;
+  std::string failure;
+  if (!written || !flushed || !closed) {
+    failure = fmt::format("{} '{}' failed: {} (disk full?)",
+                          !written   ? "writing"
+                          : !flushed ? "flushing"
+                                     : "closing",
+                          tmp.string(), written && flushed ? last_error() : why);
+  } else {
+    std::error_code ec;
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) failure = fmt::format("renaming '{}' over it failed: {}", tmp.string(), ec.message());
+  }
+  if (!failure.empty()) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw WriteError(
+        fmt::format("cannot write '{}': {}; '{}' is unchanged and the temporary file "
+                    "was removed",
+                    path.string(), failure, path.string()));
+  }
 }
 
 namespace {
@@ -289,39 +367,6 @@ void write_force_chains_vtp(const std::filesystem::path& path, std::span<const C
   body += a.array("offsets", "Int64", 1, offs.data(), n);
   body += "</Lines>\n</Piece>\n";
   write_file_atomic(path, finish(body, a));
-}
-
-PvdCollection::PvdCollection(std::filesystem::path path) : path_(std::move(path)) {}
-
-void PvdCollection::add(double time, const std::string& file) {
-  entries_.emplace_back(time, file);
-  write();
-}
-
-void PvdCollection::reload_until(double time) {
-  entries_.clear();
-  std::ifstream in(path_);
-  std::string line;
-  while (std::getline(in, line)) {
-    const auto tpos = line.find("timestep=\"");
-    const auto fpos = line.find("file=\"");
-    if (tpos == std::string::npos || fpos == std::string::npos) continue;
-    const double t = std::stod(line.substr(tpos + 10));
-    const auto fend = line.find('"', fpos + 6);
-    if (t <= time) entries_.emplace_back(t, line.substr(fpos + 6, fend - fpos - 6));
-  }
-  write();
-}
-
-void PvdCollection::write() const {
-  std::string s =
-      "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" "
-      "byte_order=\"LittleEndian\">\n<Collection>\n";
-  for (const auto& [t, f] : entries_) {
-    s += fmt::format("  <DataSet timestep=\"{:.17g}\" part=\"0\" file=\"{}\"/>\n", t, f);
-  }
-  s += "</Collection>\n</VTKFile>\n";
-  write_file_atomic(path_, s);
 }
 
 }  // namespace trackbed::app

@@ -40,6 +40,12 @@ class RunLogging {
     logger->set_level(spdlog::level::debug);
     logger->flush_on(spdlog::level::info);
     spdlog::set_default_logger(logger);
+    file_ = std::make_shared<spdlog::logger>("trackbed", file);
+  }
+  /// Writes an error into run.log only (the caller prints it on the console).
+  void file_error(const std::string& message) {
+    file_->error("{}", message);
+    file_->flush();
   }
   ~RunLogging() {
     spdlog::default_logger()->flush();
@@ -50,6 +56,7 @@ class RunLogging {
 
  private:
   std::shared_ptr<spdlog::logger> previous_;
+  std::shared_ptr<spdlog::logger> file_;  ///< run.log alone
 };
 
 std::string read_text(const fs::path& p) {
@@ -91,21 +98,14 @@ struct LoopState {
 
 }  // namespace
 
-RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summary) {
-  const fs::path out = o.out_dir.empty() ? fs::path("out") / s.name : o.out_dir;
-  fs::create_directories(out);
-  RunLogging logging(out, o.quiet);
-  if (o.threads > 0) omp_set_num_threads(o.threads);
-  const int threads = omp_get_max_threads();
-  install_stop_handlers();
-  const auto start = Clock::now();
+namespace {
 
-  summary = RunSummary{};
-  summary.scenario = s.name;
-  summary.kind = s.kind;
-  summary.version = TRACKBED_VERSION;
-  summary.threads = threads;
-
+/// The run in its folder (logging set up, the folder marked as running);
+/// returns the status it ended with after writing its summary, or throws for
+/// what it cannot run (run_scenario records that).
+RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& out,
+                        Clock::time_point start, RunSummary& summary) {
+  const int threads = summary.threads;
   spdlog::info("trackbed {}: scenario '{}' ({}) from {}, {} thread(s), results in {}",
                TRACKBED_VERSION, s.name, s.kind, s.file.string(), threads, out.string());
   if (s.load) spdlog::info("load: {}", s.load->describe());
@@ -155,9 +155,14 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
     loop.csv_bytes = r.get<std::uint64_t>();
     loop.wall_before = r.get<double>();
     loop.sphere_steps_before = r.get<double>();
+    sim->restore_frames(loop.frame_index);
     spdlog::info("resumed from {} at t = {:.6g} s (cycle {})", ckpt_path.string(), sim->time(),
                  loop.cycle);
   }
+  // The last good checkpoint of this run (its simulated time [s]): what a
+  // failure can honestly say is kept.
+  std::optional<double> good_checkpoint;
+  if (resume_from) good_checkpoint = sim->time();
   const auto loaded_start = Clock::now();
   const double sphere_steps_at_start = sim->sphere_steps();  // of this process's loaded stage
   const int first_cycle = loop.cycle;
@@ -191,6 +196,13 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
       std::remove_if(frames.begin(), frames.end(), [&](double t) { return t > end + 1e-12; }),
       frames.end());
 
+  if (!resume_from && fs::exists(ckpt_path)) {
+    // An earlier run's checkpoint no longer matches the outputs this run
+    // replaces (a resume from it would splice two runs).
+    fs::remove(ckpt_path);
+    spdlog::info("removed the earlier run's checkpoint {}: this run replaces its outputs",
+                 ckpt_path.string());
+  }
   TimeSeriesCsv csv(out / "timeseries.csv", sim->columns(), resume_from ? loop.csv_bytes : 0);
   std::vector<double> row;
   auto save_checkpoint = [&] {
@@ -205,8 +217,21 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
     w.put<double>(loop.wall_before + std::chrono::duration<double>(Clock::now() - start).count());
     w.put<double>(sim->sphere_steps());
     c.sections["runner"] = w.bytes();
-    c.save(ckpt_path);
+    c.save(ckpt_path);  // atomic: on failure the previous one is untouched
+    good_checkpoint = sim->time();
     spdlog::debug("checkpoint at t = {:.6g} s", sim->time());
+  };
+  // What a failed run leaves to continue from, said as it is.
+  auto kept = [&] {
+    return good_checkpoint
+               ? fmt::format(
+                     "the outputs so far and the last good checkpoint ({}, t = {:.6g} s) "
+                     "are kept: continue with --resume once the cause is fixed",
+                     ckpt_path.string(), *good_checkpoint)
+               : fmt::format(
+                     "the outputs so far are kept, but this run wrote no checkpoint "
+                     "({} does not exist): rerun without --resume",
+                     ckpt_path.string());
   };
   auto finish = [&](const std::string& status) {
     progress.finish();
@@ -228,6 +253,12 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
     spdlog::info("summary ({}):\n{}", (out / "summary.txt").string(), text);
   };
 
+  /// A failure of the loaded stage: its status, message and exit code.
+  struct Failure {
+    std::string status, message;
+    RunStatus code;
+  };
+  std::optional<Failure> failure;
   auto last_ckpt = Clock::now();
   bool first_row = !resume_from;
   try {
@@ -273,6 +304,7 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
         const bool stop_here = o.stop_at_time >= 0.0 && now >= o.stop_at_time - eps;
         if (stop_requested() || stop_here) {
           save_checkpoint();
+          csv.close();
           spdlog::warn("stopped at t = {:.6g} s: checkpoint {} written; continue with --resume",
                        now, ckpt_path.string());
           finish("interrupted");
@@ -288,35 +320,31 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
           (sim->sphere_steps() - sphere_steps_at_start) /
               std::max(1e-9, std::chrono::duration<double>(Clock::now() - loaded_start).count()));
     }
-    csv.flush();
     save_checkpoint();
+    csv.close();
   } catch (const ModelFailure& e) {
-    csv.flush();
-    spdlog::error("{}: {}", e.status(), e.what());
-    spdlog::error("the outputs so far and the last checkpoint ({}) are kept", ckpt_path.string());
-    summary.notes = e.what();
-    finish(e.status());
-    return kRunFailed;
+    failure = {e.status(), e.what(), kRunFailed};
   } catch (const BlowupError& e) {
-    csv.flush();
-    spdlog::error("{}", e.what());
-    spdlog::error("the last good checkpoint ({}) and the outputs so far are kept",
-                  ckpt_path.string());
-    summary.notes = e.what();
-    finish("blow-up");
-    return kRunBlowup;
+    failure = {"blow-up", e.what(), kRunBlowup};
   } catch (const std::exception& e) {
-    // A solver failure mid-run (e.g. the FE Newton did not converge): keep
-    // what was computed (time series, frames, the last checkpoint) and say so.
-    csv.flush();
-    spdlog::error("{}", e.what());
-    spdlog::error(
-        "the run stopped at t = {:.6g} s; the outputs so far and the last checkpoint "
-        "({}) are kept",
-        sim->time(), ckpt_path.string());
-    summary.notes = e.what();
-    finish("failed");
-    return kRunFailed;
+    // A solver failure mid-run (e.g. the FE Newton did not converge) or a
+    // write that failed (disk full): keep what was computed and say so.
+    failure = {"failed", e.what(), kRunFailed};
+  }
+  if (failure) {
+    // The time series as far as it got (its own failure is added to the
+    // message, not thrown over the first one).
+    try {
+      csv.close();
+    } catch (const std::exception& e) {
+      failure->message += fmt::format("; also: {}", e.what());
+    }
+    spdlog::error("{}{}", failure->status == "failed" ? "" : failure->status + ": ",
+                  failure->message);
+    spdlog::error("the run stopped at t = {:.6g} s; {}", sim->time(), kept());
+    summary.notes = failure->message + "; " + kept();
+    finish(failure->status);
+    return failure->code;
   }
   finish("completed");
   // Figures (issue 7 item 7) with Debian's matplotlib.
@@ -334,6 +362,55 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
     }
   }
   return kRunCompleted;
+}
+
+}  // namespace
+
+RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summary) {
+  const fs::path out = o.out_dir.empty() ? fs::path("out") / s.name : o.out_dir;
+  fs::create_directories(out);
+  RunLogging logging(out, o.quiet);
+  if (o.threads > 0) omp_set_num_threads(o.threads);
+  install_stop_handlers();
+  const auto start = Clock::now();
+
+  summary = RunSummary{};
+  summary.scenario = s.name;
+  summary.kind = s.kind;
+  summary.version = TRACKBED_VERSION;
+  summary.threads = omp_get_max_threads();
+  // The folder is marked first: whatever summary an earlier run left is
+  // replaced, and a run that dies without ending (killed, crashed) says so.
+  summary.status = "running";
+  summary.notes = fmt::format(
+      "{} started; if no trackbed is running on this folder, it was killed or crashed: see "
+      "run.log",
+      o.resume ? "a resumed run" : "a run");
+  summary.files.emplace_back("log", "run.log");
+  try {
+    write_summary_json(out, summary);
+    write_summary_text(out, summary);
+    summary.notes.clear();
+    summary.files.clear();
+    return run_in_folder(s, o, out, start, summary);
+  } catch (const std::exception& e) {
+    // What the run could not run (refused input, a checkpoint of another
+    // scenario, a failed write of the summary itself): the folder says so, and
+    // run.log holds the message (the caller prints it on the console).
+    logging.file_error(e.what());
+    summary.status = "failed";
+    summary.notes = e.what();
+    summary.wall_time_s = std::chrono::duration<double>(Clock::now() - start).count();
+    summary.files = {{"log", "run.log"}};
+    try {
+      write_summary_json(out, summary);
+      write_summary_text(out, summary);
+    } catch (const std::exception& w) {
+      logging.file_error(
+          fmt::format("the failure could not be recorded in the summary: {}", w.what()));
+    }
+    throw;
+  }
 }
 
 }  // namespace trackbed::app

@@ -2,14 +2,18 @@
 
 #include <fmt/format.h>
 
+#include <array>
 #include <bit>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -193,13 +197,22 @@ void write_vtu(const std::filesystem::path& path, const Mesh& mesh,
   std::ofstream out(path, std::ios::binary);
   if (!out)
     throw std::runtime_error(
-        fmt::format("{}: cannot open for writing (check the directory exists)", path.string()));
+        fmt::format("{}: cannot open for writing: {} (check the directory "
+                    "exists and can be written)",
+                    path.string(), std::strerror(errno)));
   out.write(xml.data(), static_cast<std::streamsize>(xml.size()));
   out.write(data.bytes().data(), static_cast<std::streamsize>(data.bytes().size()));
   const std::string tail = "\n  </AppendedData>\n</VTKFile>\n";
   out.write(tail.data(), static_cast<std::streamsize>(tail.size()));
   out.close();
-  if (!out) throw std::runtime_error(fmt::format("{}: write error (disk full?)", path.string()));
+  if (!out) {
+    const std::string why = std::strerror(errno);
+    std::error_code ignored;
+    std::filesystem::remove(path, ignored);  // no half file that a viewer would misread
+    throw std::runtime_error(
+        fmt::format("{}: write error: {} (disk full?); the partly written file was removed",
+                    path.string(), why));
+  }
 }
 
 PvdCollection::PvdCollection(std::filesystem::path pvd_path) : path_(std::move(pvd_path)) {}
@@ -238,15 +251,103 @@ void PvdCollection::write() const {
   xml += "  </Collection>\n</VTKFile>\n";
   const auto tmp = std::filesystem::path(path_.string() + ".tmp");
   {
-    std::ofstream out(tmp);
+    std::ofstream out(tmp, std::ios::binary);
     if (!out)
       throw std::runtime_error(
-          fmt::format("{}: cannot open for writing (check the directory exists)", tmp.string()));
+          fmt::format("{}: cannot open for writing: {} (check the directory "
+                      "exists and can be written)",
+                      tmp.string(), std::strerror(errno)));
     out << xml;
     out.close();
-    if (!out) throw std::runtime_error(fmt::format("{}: write error", tmp.string()));
+    if (!out) {
+      const std::string why = std::strerror(errno);
+      std::error_code ignored;
+      std::filesystem::remove(tmp, ignored);
+      throw std::runtime_error(
+          fmt::format("{}: write error: {} (disk full?); {} keeps its previous entries",
+                      tmp.string(), why, path_.string()));
+    }
   }
-  std::filesystem::rename(tmp, path_);  // atomic replace: a viewer never sees half a file
+  std::error_code ec;
+  std::filesystem::rename(tmp, path_, ec);  // atomic replace: a viewer never sees half a file
+  if (ec) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw std::runtime_error(
+        fmt::format("{}: cannot replace it by {}: {}", path_.string(), tmp.string(), ec.message()));
+  }
+}
+
+namespace {
+/// The inverse of xml_escape.
+std::string xml_unescape(const std::string& s) {
+  std::string out;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] != '&') {
+      out.push_back(s[i]);
+      continue;
+    }
+    static constexpr std::array<std::pair<std::string_view, char>, 4> kEntities{
+        {{"&amp;", '&'}, {"&lt;", '<'}, {"&gt;", '>'}, {"&quot;", '"'}}};
+    bool known = false;
+    for (const auto& [entity, c] : kEntities) {
+      if (s.compare(i, entity.size(), entity) == 0) {
+        out.push_back(c);
+        i += entity.size() - 1;
+        known = true;
+        break;
+      }
+    }
+    if (!known) out.push_back('&');
+  }
+  return out;
+}
+}  // namespace
+
+void PvdCollection::restore(std::size_t count) {
+  entries_.clear();
+  if (count == 0) {
+    write();
+    return;
+  }
+  std::ifstream in(path_, std::ios::binary);
+  if (!in)
+    throw std::runtime_error(fmt::format(
+        "resume: '{}' is missing, but the checkpoint was written after {} frames; the output "
+        "folder does not belong to this checkpoint: run without --resume",
+        path_.string(), count));
+  std::string line;
+  int line_no = 0;
+  while (entries_.size() < count && std::getline(in, line)) {
+    ++line_no;
+    if (line.find("<DataSet") == std::string::npos) continue;
+    const auto attribute = [&](const std::string& name) {
+      const std::string key = name + "=\"";
+      const auto from = line.find(key);
+      const auto to = from == std::string::npos ? from : line.find('"', from + key.size());
+      if (to == std::string::npos)
+        throw std::runtime_error(fmt::format(
+            "resume: '{}' line {}: a DataSet without its {} attribute; the file is damaged: run "
+            "without --resume",
+            path_.string(), line_no, name));
+      return line.substr(from + key.size(), to - from - key.size());
+    };
+    const std::string t = attribute("timestep");
+    char* end = nullptr;
+    const double time = std::strtod(t.c_str(), &end);
+    if (t.empty() || end != t.c_str() + t.size() || !std::isfinite(time))
+      throw std::runtime_error(fmt::format(
+          "resume: '{}' line {}: timestep \"{}\" is not a number; the file is damaged: run "
+          "without --resume",
+          path_.string(), line_no, t));
+    entries_.push_back({time, xml_unescape(attribute("file"))});
+  }
+  if (entries_.size() < count)
+    throw std::runtime_error(fmt::format(
+        "resume: '{}' lists {} frames, but the checkpoint was written after {}; the output folder "
+        "does not belong to this checkpoint: run without --resume",
+        path_.string(), entries_.size(), count));
+  write();
 }
 
 }  // namespace trackbed::continuum

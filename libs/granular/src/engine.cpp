@@ -43,6 +43,26 @@ void write_vec(std::ostream& out, const std::vector<T>& v) {
   out.write(reinterpret_cast<const char*>(v.data()),
             static_cast<std::streamsize>(v.size() * sizeof(T)));
 }
+/// write_vec for a struct with padding: each element's `members` are copied
+/// into zeroed bytes, so that the padding (indeterminate in memory) is written
+/// as zeros and a state's bytes depend on the state alone (a resumed run's
+/// checkpoint equals an uninterrupted run's byte for byte). Read back with
+/// read_vec; `members` must name every member of T.
+template <class T, class... M>
+void write_vec_zero_padded(std::ostream& out, const std::vector<T>& v, M T::*... members) {
+  write_pod(out, static_cast<std::uint64_t>(v.size()));
+  std::vector<char> bytes(v.size() * sizeof(T), '\0');
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const char* base = reinterpret_cast<const char*>(&v[i]);
+    char* to = bytes.data() + i * sizeof(T);
+    const auto copy = [&](const auto& member) {
+      const auto at = reinterpret_cast<const char*>(&member) - base;
+      std::memcpy(to + at, &member, sizeof member);
+    };
+    (copy(v[i].*members), ...);
+  }
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
 template <class T>
 void read_vec(std::istream& in, std::vector<T>& v, const char* what) {
   std::uint64_t n = 0;
@@ -1476,8 +1496,14 @@ void Engine::save(std::ostream& out) const {
       hist.insert(hist.end(), bp.hist.begin(), bp.hist.end());
       force.insert(force.end(), bp.force_on_boundary.begin(), bp.force_on_boundary.end());
     }
-    write_vec(out, found);
-    write_vec(out, keys);
+    // Both structs have padding after their int32 sphere index (the static
+    // asserts: a new member must be added to the lists).
+    static_assert(sizeof(BoundaryContact) == 8 + 8 + 3 * sizeof(Eigen::Vector3d) + 8);
+    static_assert(sizeof(BoundaryKey) == 16);
+    write_vec_zero_padded(out, found, &BoundaryContact::sphere, &BoundaryContact::feature,
+                          &BoundaryContact::point, &BoundaryContact::normal, &BoundaryContact::gap,
+                          &BoundaryContact::velocity);
+    write_vec_zero_padded(out, keys, &BoundaryKey::sphere, &BoundaryKey::feature);
     write_vec(out, hist);
     write_vec(out, force);
     boundaries_[b]->save_state(out);

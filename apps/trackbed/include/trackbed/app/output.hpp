@@ -1,8 +1,9 @@
 #pragma once
 /// \file
 /// Result writers: CSV time series, summary.json and summary.txt, ParaView
-/// particle and force-chain files (binary appended XML PolyData, .vtp) and
-/// PVD time collections.
+/// particle and force-chain files (binary appended XML PolyData, .vtp); the
+/// PVD time collections are trackbed::continuum::PvdCollection's. Every write
+/// is checked: a failed one throws WriteError naming the file.
 
 #include <Eigen/Core>
 
@@ -10,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <span>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -23,25 +25,42 @@ class TimeSeriesCsv {
   /// keeps the first `resume_offset` bytes (the state at the checkpoint) and appends.
   TimeSeriesCsv(const std::filesystem::path& path, std::vector<std::string> columns,
                 std::uintmax_t resume_offset = 0);
-  /// Appends one row; the size must match the header (throws otherwise).
+  /// Appends one row; the size must match the header (std::logic_error
+  /// otherwise). Throws WriteError naming the file when the stream failed.
   void row(std::span<const double> values);
-  /// Flushes and returns the current file size [bytes] (recorded in checkpoints).
+  /// Flushes and returns the current file size [bytes] (recorded in
+  /// checkpoints); throws WriteError naming the file when the flush failed.
   std::uintmax_t flush();
+  /// Flushes and closes the file, then checks that it holds every byte
+  /// written [bytes] (a full disk can leave it short or empty); throws
+  /// WriteError naming the file otherwise. Later calls do nothing.
+  void close();
+  /// Bytes written so far (header and rows, those of an earlier segment included).
+  [[nodiscard]] std::uintmax_t bytes() const { return bytes_; }
   /// Column names.
   [[nodiscard]] const std::vector<std::string>& columns() const { return columns_; }
 
  private:
+  /// Throws WriteError for the failed `what` ("write", "flush", "close").
+  [[noreturn]] void fail(const char* what) const;
   std::filesystem::path path_;
   std::vector<std::string> columns_;
   std::ofstream out_;
+  std::uintmax_t bytes_ = 0;
+  bool closed_ = false;
 };
 
 /// Numbers of a finished (or interrupted) run, written as summary.json and summary.txt.
 struct RunSummary {
-  std::string scenario;                         ///< scenario name
-  std::string kind;                             ///< model kind
-  std::string version;                          ///< trackbed version
-  std::string status = "completed";             ///< completed, interrupted, blow-up, partial
+  std::string scenario;  ///< scenario name
+  std::string kind;      ///< model kind
+  std::string version;   ///< trackbed version
+  /// "running" (written when a run starts: a folder that still says so after
+  /// the run is gone belongs to a run that was killed or crashed), then how it
+  /// ended: "completed", "interrupted" (checkpoint written), "blow-up",
+  /// "failed" (the reason in notes), or a diagnosed model failure such as
+  /// "bearing failure".
+  std::string status = "completed";
   std::string notes;                            ///< what the run could and could not do
   int cycles = 0;                               ///< load cycles completed
   double load_period_s = 0.0;                   ///< duration of one load cycle [s] (0: no load)
@@ -111,23 +130,18 @@ struct ChainSegment {
 void write_force_chains_vtp(const std::filesystem::path& path,
                             std::span<const ChainSegment> chains);
 
-/// A ParaView time collection (.pvd) of files in the same folder.
-class PvdCollection {
+/// A result file that could not be written (disk full, no permission, a
+/// folder in its place); what() names the file, the system's reason and what
+/// was kept.
+class WriteError : public std::runtime_error {
  public:
-  /// The collection file `path`; entries are written on every add (rewritten whole).
-  explicit PvdCollection(std::filesystem::path path);
-  /// Adds a dataset file (relative to the .pvd) at simulated time `time` [s] and rewrites the .pvd.
-  void add(double time, const std::string& file);
-  /// Restores entries from an earlier run (resume) up to time `time` [s].
-  void reload_until(double time);
-
- private:
-  void write() const;
-  std::filesystem::path path_;
-  std::vector<std::pair<double, std::string>> entries_;
+  using std::runtime_error::runtime_error;
 };
 
-/// Writes `text` to `path` atomically (temporary file in the same folder, then rename).
+/// Writes `bytes` to `path` atomically: a temporary file `path`.tmp in the same
+/// folder, written, flushed and closed with every step checked, then renamed
+/// over `path`. On any failure the temporary file is removed, `path` keeps its
+/// previous content, and WriteError names the file and the reason.
 void write_file_atomic(const std::filesystem::path& path, const std::string& bytes);
 
 }  // namespace trackbed::app

@@ -65,6 +65,11 @@ class Simulation {
   virtual void save(Checkpoint& checkpoint) const = 0;
   /// Restores the dynamic state (the model was built and prepared identically).
   virtual void load(const Checkpoint& checkpoint) = 0;
+  /// Resume: keeps the first `frames` entries of each ParaView collection the
+  /// earlier run segment wrote (the frames before its checkpoint), so that the
+  /// collections list every frame of the whole run. Throws std::runtime_error
+  /// naming the .pvd when the folder holds fewer.
+  virtual void restore_frames(std::int64_t frames) = 0;
   /// Called at the end of every load cycle `cycle` (1-based).
   virtual void end_cycle(int cycle) = 0;
   /// Fills the model-specific parts of the summary.

@@ -54,17 +54,26 @@ struct VtuField {
 /// file. point_data fields have one entry per node, cell_data one per element.
 /// Throws std::invalid_argument naming a field whose size does not match or
 /// whose name is empty or repeated, and std::runtime_error naming the file if
-/// it cannot be written.
+/// it cannot be written (a partly written file is removed).
 void write_vtu(const std::filesystem::path& path, const Mesh& mesh,
                std::span<const VtuField> point_data = {}, std::span<const VtuField> cell_data = {});
 
-/// A ParaView collection (.pvd) of .vtu files indexed by time, for animations.
-/// Each add() rewrites the .pvd, so a partial series is viewable while a
-/// simulation runs.
+/// A ParaView collection (.pvd) of VTK XML files (.vtu, .vtp, ...) indexed by
+/// time, for animations: the one collection class of every trackbed output.
+/// Each add() rewrites the .pvd (atomically: a temporary file, then a rename),
+/// so a partial series is viewable while a simulation runs.
 class PvdCollection {
  public:
   /// The collection file to (re)write, e.g. "out/embankment.pvd".
   explicit PvdCollection(std::filesystem::path pvd_path);
+
+  /// Resume: reads the .pvd an earlier run segment wrote and keeps its first
+  /// `count` entries (the frames written before its checkpoint), then rewrites
+  /// it; with count 0 the collection starts empty (the file need not exist).
+  /// Throws std::runtime_error naming the file if it is missing, unreadable or
+  /// lists fewer than `count` entries (an output folder that does not belong
+  /// to the checkpoint).
+  void restore(std::size_t count);
 
   /// Records that `vtu_path` holds the state at `time` [s] and rewrites the
   /// .pvd; the file is referenced relative to the .pvd's directory. Times must
@@ -79,6 +88,10 @@ class PvdCollection {
 
   /// Number of recorded time steps.
   [[nodiscard]] std::size_t size() const { return entries_.size(); }
+  /// Time [s] of entry i (i < size()).
+  [[nodiscard]] double time(std::size_t i) const { return entries_.at(i).time; }
+  /// File of entry i, relative to the .pvd's folder (i < size()).
+  [[nodiscard]] const std::string& file(std::size_t i) const { return entries_.at(i).file; }
 
  private:
   void write() const;
