@@ -225,7 +225,7 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
   auto kept = [&] {
     return good_checkpoint
                ? fmt::format(
-                     "the outputs so far and the last good checkpoint ({}, t = {:.6g} s) "
+                     "the outputs so far and the last good checkpoint ({}, t = {:.5g} s) "
                      "are kept: continue with --resume once the cause is fixed",
                      ckpt_path.string(), *good_checkpoint)
                : fmt::format(
