@@ -1,5 +1,6 @@
 #include "trackbed/app/cli.hpp"
 
+#include "trackbed/app/check.hpp"
 #include "trackbed/app/runner.hpp"
 #include "trackbed/app/scenario.hpp"
 
@@ -54,7 +55,9 @@ int run_cli(int argc, char** argv) {
   auto* mesh = app.add_subcommand("mesh", "generate the FE mesh of a scenario alone");
   mesh->add_option("scenario", mesh_file, "scenario TOML file (its [geometry] and [mesh])")
       ->required();
-  mesh->add_option("--out", mesh_out, "output .vtu file");
+  mesh->add_option("--out", mesh_out,
+                   "output file by its extension: .vtu (ParaView, default mesh.vtu), .inp "
+                   "(Abaqus/CalculiX) or .msh (Gmsh 4.1)");
 
   try {
     app.parse(argc, argv);
@@ -69,6 +72,9 @@ int run_cli(int argc, char** argv) {
     }
     if (*check) {
       const Scenario s = load_scenario(check_file);
+      const CheckReport report = check_scenario(s);
+      std::cerr << format_warnings(report);
+      if (!report.errors.empty()) throw ScenarioError(report.errors);
       std::cout << describe_scenario(s);
       return 0;
     }
@@ -76,6 +82,11 @@ int run_cli(int argc, char** argv) {
     if (*mesh) return run_mesh_command(mesh_file, mesh_out);
     if (*run) {
       const Scenario s = load_scenario(run_file);
+      // What `check` refuses, `run` refuses before it starts; its warnings go
+      // to the console (and are not silent).
+      const CheckReport report = check_scenario(s);
+      std::cerr << format_warnings(report);
+      if (!report.errors.empty()) throw ScenarioError(report.errors);
       run_opts.out_dir =
           out_dir.empty() ? std::filesystem::path("out") / s.name : std::filesystem::path(out_dir);
       RunSummary summary;

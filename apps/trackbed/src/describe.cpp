@@ -1,8 +1,10 @@
+#include "dem_common.hpp"
 #include "trackbed/app/load_rule.hpp"
 #include "trackbed/app/runner.hpp"
 #include "trackbed/app/track_mesh.hpp"
 
 #include <fmt/format.h>
+#include <trackbed/granular/material.hpp>
 
 #include <cmath>
 #include <numbers>
@@ -10,14 +12,19 @@
 namespace trackbed::app {
 
 namespace {
-/// Eq. (7): t_max = pi R_min / (0.163 v + 0.8766) sqrt(rho / G).
-double rayleigh_step(const Material& m, double r_min) {
-  const double g = m.young_modulus / (2.0 * (1.0 + m.poisson_ratio));
-  return std::numbers::pi * r_min / (0.163 * m.poisson_ratio + 0.8766) * std::sqrt(m.density / g);
-}
-// Sphere-steps per second and thread assumed for the run-time estimate
-// (the order measured by bench_granular on this class of machine).
+// Sphere-steps per second and thread assumed for the run-time estimates: the
+// coupled loaded stage (the paper preset on this class of machine, 2 threads:
+// 9.8e6 /s) and the DEM-only pour (the quick preset's pour: 1.04e9 sphere-steps
+// in 42 s on 2 threads).
 constexpr double kAssumedSphereStepsPerThread = 4.0e6;
+constexpr double kAssumedPourSphereStepsPerThread = 1.2e7;
+// Solid fraction of the trimmed bed over the trapezoid's volume: the core's
+// (porosity 0.35-0.36 in the quick and the paper preset) less the stones the
+// trim loses along the slice's walls, which grows as (d / slice width)^2 with
+// the mean volume-equivalent stone diameter d. Fitted to the two presets'
+// beds (334 and 1,786 clumps; this estimate: 341 and 1,764).
+constexpr double kCoreSolidFraction = 0.645;
+constexpr double kWallLoss = 1.6;
 }  // namespace
 
 std::string describe_scenario(const Scenario& s) {
@@ -36,7 +43,8 @@ std::string describe_scenario(const Scenario& s) {
   t +=
       fmt::format("time: {} cycle(s), {:.4g} s simulated, DEM alpha {}, {} DEM steps per FE step\n",
                   s.time.cycles, s.time.duration, s.time.dem_dt_factor, s.time.fe_dem_ratio);
-  double spheres = 0.0, r_min = INFINITY;
+  double spheres = 0.0, r_min = INFINITY, pour_sphere_steps = 0.0;
+  std::string pour_note;
   const Material* dem_mat = nullptr;
   if (s.kind == "track") {
     const auto mesh = build_track_mesh(s);
@@ -46,34 +54,49 @@ std::string describe_scenario(const Scenario& s) {
     const double bt = s.number("geometry.ballast_top_width");
     const double h = s.number("geometry.ballast_height");
     const double w = s.number("geometry.slice_width");
-    const double n = static_cast<double>(s.integer("ballast.spheres_per_clump"));
-    // Median sieve size d50 of the grading: stones of b = d50 with the mean
-    // shape ratios, at the packer's porosity guess of 0.42.
-    const auto* grad = s.table.at_path("ballast.gradation").as_array();
-    double d50 = 0.04, prev_s = 0, prev_p = 0;
-    for (auto&& row : *grad) {
-      const double sz = row.as_array()->get(0)->value<double>().value() * 1e-3;
-      const double ps = row.as_array()->get(1)->value<double>().value();
-      if (ps >= 50.0 && prev_p < 50.0) {
-        d50 = prev_s + (sz - prev_s) * (50.0 - prev_p) / std::max(1e-12, ps - prev_p);
-      }
-      prev_s = sz;
-      prev_p = ps;
+    // The templates the run uses (generated as its templates stage does, a
+    // fraction of a second): their mean solid volume sizes the bed, their
+    // smallest sphere the DEM step.
+    const granular::TemplateLibrary lib = generate_track_templates(s);
+    double mean_volume = 0.0;
+    for (const auto& sh : lib.shapes) {
+      mean_volume += sh.volume / static_cast<double>(lib.shapes.size());
+      for (double r : sh.radius) r_min = std::min(r_min, r);
     }
-    const double b = d50 * s.number("ballast.size_factor");
-    const double a = b / s.number("ballast.elongation"), c = b * s.number("ballast.flatness");
-    // Solid volume of a grown clump: about 0.2 a b c (24-point hull ~0.41 abc,
-    // filled to ~0.64 by the grown spheres, smaller stones drawn more often).
-    const double stone = 0.2 * a * b * c;
     const double layer = 0.5 * (bb + bt) * h * w;
-    const double clumps = std::round(layer * 0.58 / stone);
-    spheres = clumps * n;
-    // Sphere radius of the growth lattice, D = (1/4) cbrt(abc/N), grown about 2x.
-    r_min = 0.25 * std::cbrt(a * b * c / n);
+    const double d_stone = std::cbrt(6.0 * mean_volume / std::numbers::pi);
+    const double fill = kCoreSolidFraction * (1.0 - kWallLoss * (d_stone / w) * (d_stone / w));
+    if (fill < 0.1) {
+      t += fmt::format(
+          "warning: stones of {:.3g} m (volume-equivalent) in a {:.3g} m slice: the trim against "
+          "the walls leaves few of them; the clump estimate below is unreliable\n",
+          d_stone, w);
+    }
+    const double clumps = std::round(layer * std::max(fill, 0.0) / mean_volume);
+    spheres = clumps * lib.mean_spheres();
     dem_mat = &s.material(s.string("ballast.material"));
     t += fmt::format(
-        "ballast: {:.4g} m^3 layer, d50 {:.1f} mm, about {:.0f} clumps x {:.0f} spheres\n", layer,
-        d50 * 1e3, clumps, n);
+        "ballast: {:.4g} m^3 layer; {} clump templates of {:.2f} spheres on average (mean stone "
+        "{:.4g} m^3, smallest sphere radius {:.4g} m): about {:.0f} clumps / {:.0f} spheres at "
+        "a solid fraction of {:.2f}\n",
+        layer, lib.shapes.size(), lib.mean_spheres(), mean_volume, r_min, clumps, spheres, fill);
+    // The pour (granular::pack_ballast): the x-extent box filled to 1.2 x the
+    // profile height at its porosity guess 0.42, settled in at most two or
+    // three phases of ballast.settle_duration plus the vibration.
+    const double poured =
+        std::ceil(bb * w * h * 1.2 * (1.0 - 0.42) / mean_volume) * lib.mean_spheres();
+    const double settle = std::max(0.05, s.number("ballast.settle_duration"));
+    const bool slippery = s.number("ballast.pour_friction") != dem_mat->friction;
+    const double pour_time =
+        settle * (2.0 + (s.string("ballast.shoulders") == "held" && slippery ? 1.0 : 0.0)) +
+        s.number("ballast.vibration_duration");
+    pour_sphere_steps = poured * pour_time /
+                        (s.time.dem_dt_factor *
+                         granular::rayleigh_time_step(detail::dem_material(*dem_mat), r_min));
+    pour_note = fmt::format(
+        "the pour and settle (unless cached): at most {:.0f} s ({:.0f} spheres poured, at most "
+        "{:.3g} s simulated), ",
+        pour_sphere_steps / kAssumedPourSphereStepsPerThread, poured, pour_time);
     t += fmt::format("observation points: {}\n", s.observation_points.size());
     if (s.slice_load) t += s.slice_load->describe();
     t += track_bearing_check(s).describe();
@@ -112,16 +135,25 @@ std::string describe_scenario(const Scenario& s) {
                      s.number("time.dt"));
   }
   if (dem_mat != nullptr && spheres > 0) {
-    const double dt = s.number("time.dt") > 0
+    const double dt = s.kind != "track" && s.number("time.dt") > 0
                           ? s.number("time.dt")
-                          : s.time.dem_dt_factor * rayleigh_step(*dem_mat, r_min);
+                          : s.time.dem_dt_factor *
+                                granular::rayleigh_time_step(detail::dem_material(*dem_mat), r_min);
     const double steps = s.time.duration / dt;
     t += fmt::format("DEM step: {:.4g} s (eq. 7-8 with R_min {:.4g} m), {:.4g} steps\n", dt, r_min,
                      steps);
+    const double cycle_time = s.load && s.kind == "track" ? s.load->period() : 0.0;
     t += fmt::format(
-        "estimated run time of the loaded stage: {:.0f} s per thread-equivalent "
-        "(at {:.0e} sphere-steps/s per thread)\n",
-        spheres * steps / kAssumedSphereStepsPerThread, kAssumedSphereStepsPerThread);
+        "estimated wall time per thread-equivalent: {}{}the loaded stage {:.0f} s (at {:.0e} "
+        "sphere-steps/s per thread{})\n",
+        pour_note,
+        cycle_time > 0.0 ? fmt::format("each load cycle {:.0f} s, ",
+                                       spheres * cycle_time / dt / kAssumedSphereStepsPerThread)
+                         : std::string(),
+        spheres * steps / kAssumedSphereStepsPerThread, kAssumedSphereStepsPerThread,
+        pour_note.empty()
+            ? std::string()
+            : fmt::format(", the DEM-only pour at {:.1e}", kAssumedPourSphereStepsPerThread));
   }
   return t;
 }

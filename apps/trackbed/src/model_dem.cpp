@@ -214,6 +214,7 @@ class DemSimulation final : public Simulation {
     for (const auto& x : engine_.sphere_positions()) finite = finite && x.allFinite();
     BlowupGuard guard;
     guard.max_overlap_ratio = 0.2;
+    if (s_.number("time.dt") > 0.0) guard.time_step_key = "time.dt";  // the step it was given
     guard.check(engine_.time(), ke, bound, max_overlap_ratio(engine_, engine_.contacts()), finite);
   }
 

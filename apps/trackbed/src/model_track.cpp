@@ -569,15 +569,7 @@ class TrackSimulation final : public Simulation {
     return fmt::format("{}_{:08x}", what, crc32(text));
   }
 
-  g::SieveGradation gradation() const {
-    std::vector<double> sieve, passing;
-    for (auto&& row : *s_.table.at_path("ballast.gradation").as_array()) {
-      const auto* r = row.as_array();
-      sieve.push_back(r->get(0)->value<double>().value() * 1e-3);
-      passing.push_back(r->get(1)->value<double>().value() / 100.0);
-    }
-    return g::SieveGradation("scenario", sieve, passing);
-  }
+  g::SieveGradation gradation() const { return track_gradation(s_); }
 
   void build_templates(ProgressLine&) {
     std::ostringstream key;
@@ -595,14 +587,7 @@ class TrackSimulation final : public Simulation {
                    path.string());
       return;
     }
-    g::ClumpGenerationParams params;
-    params.growth.target_spheres = static_cast<int>(s_.integer("ballast.spheres_per_clump"));
-    g::ShapeStatistics stats;
-    stats.elongation_mean = s_.number("ballast.elongation");
-    stats.flatness_mean = s_.number("ballast.flatness");
-    stats.intermediate_per_sieve = s_.number("ballast.size_factor");
-    library_ = g::generate_template_library(static_cast<int>(s_.integer("ballast.template_count")),
-                                            gradation(), stats, params, s_.seed);
+    library_ = generate_track_templates(s_);  // the library `trackbed check` estimates from
     library_.save(path.string());
     spdlog::info(
         "stage templates: generated {} clump shapes ({:.2f} spheres each, mean sphere "

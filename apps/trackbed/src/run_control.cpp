@@ -166,24 +166,23 @@ void BlowupGuard::check(double time, double kinetic_energy, double work_bound, d
   if (!finite || !std::isfinite(kinetic_energy)) {
     throw BlowupError(fmt::format(
         "blow-up at t = {:.6g} s: NaN or infinite state. Likely cause: time step too large for "
-        "the contact stiffness (lower time.dem_dt_factor, e.g. 0.1) or an FE/DEM step ratio too "
-        "large for the interface (lower time.fe_dem_ratio)",
-        time));
+        "the contact stiffness (lower {}{}) or an FE/DEM step ratio too large for the interface "
+        "(lower time.fe_dem_ratio)",
+        time, time_step_key, time_step_key == "time.dem_dt_factor" ? ", e.g. 0.1" : ""));
   }
   if (overlap_seen > max_overlap_ratio) {
     throw BlowupError(fmt::format(
         "blow-up at t = {:.6g} s: a sphere overlap reached {:.3g} of the smaller radius (limit "
         "{:.3g}). Likely cause: contact stiffness too low for the load (raise young_modulus / "
-        "normal_stiffness), or the time step too large (lower time.dem_dt_factor)",
-        time, overlap_seen, max_overlap_ratio));
+        "normal_stiffness), or the time step too large (lower {})",
+        time, overlap_seen, max_overlap_ratio, time_step_key));
   }
   if (work_bound > 0 && kinetic_energy > energy_growth * work_bound) {
     throw BlowupError(fmt::format(
         "blow-up at t = {:.6g} s: kinetic energy {:.3g} J exceeds {:.0f}x the work put in "
-        "({:.3g} J). Likely cause: the explicit time step is unstable (lower time.dem_dt_factor) "
-        "or "
-        "the FE/DEM subcycling feeds energy in (lower time.fe_dem_ratio)",
-        time, kinetic_energy, energy_growth, work_bound));
+        "({:.3g} J). Likely cause: the explicit time step is unstable (lower {}) or the FE/DEM "
+        "subcycling feeds energy in (lower time.fe_dem_ratio)",
+        time, kinetic_energy, energy_growth, work_bound, time_step_key));
   }
 }
 

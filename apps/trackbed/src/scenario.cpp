@@ -185,7 +185,12 @@ std::shared_ptr<const TableSpec> build_schema() {
       "reference 1,280 elements / 6,677 nodes.",
       {str("source", "where the mesh comes from", std::string("generated"),
            {"generated", "gmsh", "abaqus"}),
-       str("file", "mesh file (source = gmsh or abaqus), relative to the scenario file",
+       str("file",
+           "mesh file, relative to the scenario file: source = abaqus an Abaqus/CalculiX .inp "
+           "deck (C3D20/C3D20R), gmsh a Gmsh MSH 4.1 ASCII file (20-node hexahedra); element "
+           "blocks (physical volumes) 'foundation' and 'embankment', the face set (physical "
+           "surface) 'embankment_top' (ballast.shoulders = \"free\": 'ballast_support'); "
+           "messages name elements and nodes by the file's ids",
            std::string()),
        integer("elements_x_side",
                "generated mesh: foundation columns on each side of the embankment", 5, 1, 10000),
@@ -279,7 +284,9 @@ std::shared_ptr<const TableSpec> build_schema() {
                  "the automatic ratio of \"held\" at the same energy error) or \"held\" at the "
                  "last FE state (first order; robust to undamped high FE modes)",
                  std::string("extrapolated"), {"extrapolated", "held"}),
-             num("dt", "s", "explicit time step (0: from eq. 7-8 for DEM; for fem the FE step)",
+             num("dt", "s",
+                 "dem: the explicit DEM step (0: from eq. 7-8; above eq. 7's bound refused); "
+                 "fem: the FE step; track: not used (warned about)",
                  0.0, 0.0, 1.0),
              num("seat_duration", "s",
                  "upper bound of the sleeper's seating under the preload (the rest test of [rest] "

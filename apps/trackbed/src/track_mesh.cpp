@@ -2,30 +2,36 @@
 
 #include <fmt/format.h>
 #include <trackbed/continuum/abaqus.hpp>
+#include <trackbed/continuum/gmsh.hpp>
 #include <trackbed/continuum/mesh_generator.hpp>
+#include <trackbed/continuum/mesh_io.hpp>
 
+#include <algorithm>
 #include <iostream>
 
 namespace trackbed::app {
 
 continuum::Mesh build_track_mesh(const Scenario& s) {
   const std::string source = s.string("mesh.source");
-  if (source == "abaqus") {
-    continuum::Mesh m = continuum::read_abaqus_inp(s.path("mesh.file"));
+  if (source == "abaqus" || source == "gmsh") {
+    const std::filesystem::path file = s.path("mesh.file");
+    continuum::Mesh m =
+        source == "abaqus" ? continuum::read_abaqus_inp(file) : continuum::read_gmsh_msh(file);
+    try {
+      continuum::validate_mesh(m);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(fmt::format("{}: {}", file.string(), e.what()));
+    }
     for (const char* block : {"foundation", "embankment"}) {
       if (std::find(m.block_names.begin(), m.block_names.end(), block) == m.block_names.end()) {
         throw std::invalid_argument(fmt::format(
             "mesh '{}' has no element block '{}'; the track model needs blocks 'foundation' and "
-            "'embankment' and the face set 'embankment_top'",
-            s.path("mesh.file").string(), block));
+            "'embankment' ({}) and the face set 'embankment_top'",
+            file.string(), block,
+            source == "abaqus" ? "*ELEMENT, ELSET=..." : "physical volumes of these names"));
       }
     }
     return m;
-  }
-  if (source == "gmsh") {
-    throw std::invalid_argument(
-        "mesh.source = \"gmsh\": the Gmsh MSH 4.1 reader is not in trackbed::continuum yet; "
-        "convert the mesh to an Abaqus .inp (gmsh -format inp) and use mesh.source = \"abaqus\"");
   }
   continuum::TrackSubstructureSpec spec;
   spec.foundation_length = s.number("geometry.foundation_length");
@@ -42,18 +48,41 @@ continuum::Mesh build_track_mesh(const Scenario& s) {
   return continuum::make_track_substructure_mesh(spec);
 }
 
+granular::SieveGradation track_gradation(const Scenario& s) {
+  std::vector<double> sieve, passing;
+  for (auto&& row : *s.table.at_path("ballast.gradation").as_array()) {
+    const auto* r = row.as_array();
+    sieve.push_back(r->get(0)->value<double>().value() * 1e-3);
+    passing.push_back(r->get(1)->value<double>().value() / 100.0);
+  }
+  return granular::SieveGradation("scenario", sieve, passing);
+}
+
+granular::TemplateLibrary generate_track_templates(const Scenario& s) {
+  granular::ClumpGenerationParams params;
+  params.growth.target_spheres = static_cast<int>(s.integer("ballast.spheres_per_clump"));
+  granular::ShapeStatistics stats;
+  stats.elongation_mean = s.number("ballast.elongation");
+  stats.flatness_mean = s.number("ballast.flatness");
+  stats.intermediate_per_sieve = s.number("ballast.size_factor");
+  return granular::generate_template_library(static_cast<int>(s.integer("ballast.template_count")),
+                                             track_gradation(s), stats, params, s.seed);
+}
+
 int run_mesh_command(const std::string& scenario, const std::string& out) {
   const Scenario s = load_scenario(scenario);
   const continuum::Mesh m = build_track_mesh(s);
-  std::filesystem::path p(out);
-  if (p.extension() != ".inp") {
+  const std::filesystem::path p(out);
+  const std::string ext = p.extension().string();
+  if (ext != ".inp" && ext != ".msh" && ext != ".vtu") {
     throw std::invalid_argument(fmt::format(
-        "trackbed mesh --out '{}': write an Abaqus/CalculiX deck ending in .inp (the .vtu writer "
-        "of trackbed::continuum is not there yet)",
+        "trackbed mesh --out '{}': the extension names the format; give a .vtu (ParaView, the "
+        "default), .inp (Abaqus/CalculiX, mesh.source = \"abaqus\") or .msh (Gmsh 4.1, "
+        "mesh.source = \"gmsh\") file",
         out));
   }
   if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path());
-  continuum::write_abaqus_inp(m, p);
+  continuum::write_mesh(m, p);
   std::cout << fmt::format("mesh of '{}': {} hex20 elements, {} nodes, blocks:", s.name,
                            m.elements.size(), m.nodes.size());
   for (const auto& b : m.block_names) std::cout << ' ' << b;

@@ -113,6 +113,14 @@ class CsvLoad final : public LoadHistory {
   [[nodiscard]] double force(double time) const override;
   [[nodiscard]] double period() const override { return period_; }
   [[nodiscard]] std::string describe() const override;
+  /// First tabulated time [s].
+  [[nodiscard]] double first_time() const { return t_.front(); }
+  /// Last tabulated time [s].
+  [[nodiscard]] double last_time() const { return t_.back(); }
+  /// What force() does outside [first_time(), last_time()].
+  [[nodiscard]] CsvBeyond beyond() const { return beyond_; }
+  /// The file read (or "table").
+  [[nodiscard]] const std::string& source() const { return source_; }
 
  private:
   void check(const std::string& where);

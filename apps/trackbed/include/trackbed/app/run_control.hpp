@@ -157,6 +157,9 @@ class BlowupError : public std::runtime_error {
 struct BlowupGuard {
   double max_overlap_ratio = 0.1;  ///< largest allowed overlap / smaller radius [-]
   double energy_growth = 1e3;      ///< kinetic energy may not exceed this x the work bound [-]
+  /// The scenario key that sets the DEM time step, named in the advice:
+  /// time.dem_dt_factor (eq. 7-8), or time.dt where a DEM-only scenario gives the step.
+  std::string time_step_key = "time.dem_dt_factor";
   /// Checks one state; `work_bound` [J] is an upper bound of the energy put in so far
   /// (gravity, loads); throws BlowupError with cause and fix.
   void check(double time, double kinetic_energy, double work_bound, double max_overlap_ratio_seen,
