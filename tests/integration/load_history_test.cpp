@@ -141,7 +141,8 @@ TEST(TrainPassage, ScaledByOnePassageAndOverlappingTrainsRefused) {
   }
   EXPECT_NEAR(mx_alone, spec.peak_force, 1e-6 * spec.peak_force);
   // The neighbours change a wheel's peak by at most exp(-beta a) of it.
-  EXPECT_NEAR(mx_close, spec.peak_force, std::exp(-spec.beta * spec.axle_spacing) * spec.peak_force);
+  EXPECT_NEAR(mx_close, spec.peak_force,
+              std::exp(-spec.beta * spec.axle_spacing) * spec.peak_force);
   EXPECT_GT(mx_close, 0.9 * spec.peak_force);
 }
 

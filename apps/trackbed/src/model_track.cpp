@@ -221,9 +221,9 @@ class TrackSimulation final : public Simulation {
     const auto& pts = model_->material_points();
     for (std::size_t q = 0; q < pts.size(); ++q) {
       if (std::abs(gauss_xyz_[q].y() - mid_y_) > gauss_band_) continue;
-      fe += fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", gauss_xyz_[q].x(),
-                        gauss_xyz_[q].z(), pts[q].stress[2], pts[q].stress[2] - ref_szz_[q],
-                        pts[q].eq_plastic_strain);
+      fe +=
+          fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", gauss_xyz_[q].x(), gauss_xyz_[q].z(),
+                      pts[q].stress[2], pts[q].stress[2] - ref_szz_[q], pts[q].eq_plastic_strain);
     }
     write_file_atomic(ctx_.out_dir / fmt::format("substructure_{:06d}.csv", frame), fe);
     frame_times_.push_back(time());
@@ -873,7 +873,7 @@ class TrackSimulation final : public Simulation {
     // Rayleigh damping of [damping] keeps the high FE modes that spoil a velocity
     // prediction from ringing.
     fo.motion = s_.string("time.face_motion") == "held" ? cp::FaceMotion::Held
-                                                         : cp::FaceMotion::Extrapolated;
+                                                        : cp::FaceMotion::Extrapolated;
     fo.initial_time = newmark_->time();
     interface_ = std::make_shared<cp::FeSurfaceBoundary>(*surface_, fo);
     engine_.add_boundary(interface_);
