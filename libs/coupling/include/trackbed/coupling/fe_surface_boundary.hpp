@@ -67,7 +67,11 @@ enum class FaceMotion {
   /// high-frequency modes make its nodal velocities alternate (point-like loads
   /// at nodes under Newmark's average-acceleration rule), which spoils any
   /// velocity-based prediction. The DEM-side interface work is that of the
-  /// last DEM step's nodal forces over each jump.
+  /// last DEM step's nodal forces over each jump. Being at rest for the DEM,
+  /// held faces bias the contact damping and tangential springs of stones that
+  /// ride on a moving surface (at the surface's own speed, at any K): on the
+  /// track model they doubled the embankment's settlement against Extrapolated
+  /// (docs/notes/app.md, session 11).
   Held,
   /// DEM leads: from the latest FE state (t_b) the faces are predicted forward,
   /// x_i(t) = X_i + u_i + tau v_i + tau^2 a_i / 2, tau = t - t_b, with a_i the
