@@ -171,3 +171,31 @@ TEST(VtuWriter, EngineeringShearIsHalved) {
   const auto f = tc::symmetric_tensor_field("eps", v, true);
   EXPECT_EQ(f.values, (std::vector<double>{1, 2, 3, 2, 3, 4}));
 }
+
+// Regression (issue 18): write_vtu wrote in place, so a failed write left a
+// truncated file in the collection (or removed the frame it replaced). Now it
+// writes a temporary and renames it: on a full disk (the temporary is a link
+// to /dev/full) it throws naming the file and the cause, the earlier file is
+// byte for byte as it was, and no temporary stays.
+TEST(VtuWriter, FailedWriteKeepsTheEarlierFile) {
+  const fs::path dir = scratch_dir("vtu_full_disk");
+  const tc::Mesh m = tc::make_track_substructure_mesh();
+  const fs::path p = dir / "a.vtu";
+  tc::write_vtu(p, m, point_fields(m));
+  std::ifstream in(p, std::ios::binary);
+  const std::string before((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  fs::create_symlink("/dev/full", dir / "a.vtu.tmp");
+  try {
+    tc::write_vtu(p, m, point_fields(m), cell_fields(m));
+    ADD_FAILURE() << "a write to a full disk succeeded";
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find((dir / "a.vtu.tmp").string()), std::string::npos) << what;
+    EXPECT_NE(what.find("No space left on device"), std::string::npos) << what;
+  }
+  std::ifstream again(p, std::ios::binary);
+  EXPECT_EQ(std::string((std::istreambuf_iterator<char>(again)), std::istreambuf_iterator<char>()),
+            before);
+  EXPECT_FALSE(fs::exists(fs::symlink_status(dir / "a.vtu.tmp")));
+  fs::remove_all(dir);
+}

@@ -79,11 +79,32 @@ TEST(Packing, SlowTrapezoidPileTrimmedSettlesOnTheFloor) {
   p.boundary_material = p.stone;
   p.rest.kinetic_energy_fraction = 1e-7;
   p.seed = 5;
+  std::vector<PackProgress> seen;
+  p.progress = [&](const PackProgress& pr) { seen.push_back(pr); };
   auto floor =
       std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 1);
   const BallastPack pack = pack_ballast(lib, SieveGradation::en13450_31_5_50(), region, floor, p);
   const auto& r = pack.report;
   EXPECT_TRUE(r.settled);
+  // The progress reports (issue 18: the pour shows its progress): the pour,
+  // then the settle after the trim; simulated time and steps only grow, the
+  // bound on the end never grows and is never passed, and the last report is
+  // the end of the pack, at rest.
+  ASSERT_GT(seen.size(), 2u);
+  EXPECT_EQ(seen.front().phase, "pour");
+  EXPECT_EQ(seen.front().rest, "not tested while the stones fall");
+  EXPECT_EQ(seen.back().phase, "final settle");
+  for (const auto& pr : seen) EXPECT_EQ(pr.phase_count, 2);
+  for (std::size_t i = 1; i < seen.size(); ++i) {
+    EXPECT_GE(seen[i].time, seen[i - 1].time);
+    EXPECT_GT(seen[i].steps, seen[i - 1].steps);
+    EXPECT_LE(seen[i].time_bound, seen[i - 1].time_bound);
+    EXPECT_LE(seen[i].time, seen[i].time_bound);
+    EXPECT_GE(seen[i].phase_index, seen[i - 1].phase_index);
+  }
+  EXPECT_DOUBLE_EQ(seen.back().time, r.simulated_time);
+  EXPECT_EQ(seen.back().steps, r.steps);
+  EXPECT_EQ(seen.back().rest, "");
   EXPECT_LT(r.clumps, r.poured_clumps);  // the shoulders were cut away
   EXPECT_GT(r.clumps, 10);
   EXPECT_NEAR(-r.floor_reaction.z() / r.weight, 1.0, 0.005);

@@ -38,6 +38,36 @@ TEST(TemplateLibrary, SaveLoadRoundTripIsExact) {
   }
 }
 
+// Regression (issue 18): save() wrote in place and checked nothing at close,
+// so a full disk left a torn library that a later run read as the cache. Now
+// a failed write (the temporary is a link to /dev/full) throws naming the
+// file and the cause, keeps the earlier library as it was, and leaves no
+// temporary file.
+TEST(TemplateLibrary, FailedSaveKeepsTheEarlierFile) {
+  const TemplateLibrary lib = generate_template_library(
+      3, SieveGradation::en13450_31_5_50(), ShapeStatistics{}, ClumpGenerationParams{}, 5);
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / "trackbed_template_full_disk";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "library.txt").string();
+  lib.save(path);
+  const auto size = std::filesystem::file_size(path);
+  std::filesystem::create_symlink("/dev/full", path + ".tmp");
+  try {
+    lib.save(path);
+    FAIL() << "a save to a full disk succeeded";
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(path + ".tmp"), std::string::npos) << what;
+    EXPECT_NE(what.find("No space left on device"), std::string::npos) << what;
+  }
+  EXPECT_EQ(std::filesystem::file_size(path), size);
+  EXPECT_EQ(TemplateLibrary::load(path).shapes.size(), lib.shapes.size());
+  EXPECT_FALSE(std::filesystem::exists(std::filesystem::symlink_status(path + ".tmp")));
+  std::filesystem::remove_all(dir);
+}
+
 TEST(TemplateLibrary, SameForAnyThreadCount) {
   const int saved = omp_get_max_threads();
   omp_set_num_threads(1);

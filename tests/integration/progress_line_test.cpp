@@ -1,20 +1,26 @@
-// The progress line (apps/trackbed run_control.hpp) on an injected clock: exact
+// The progress line (apps/trackbed progress_line.hpp) on an injected clock: exact
 // lines, no wall-clock time. Regression: the loaded stage's ETA (and the runner's
 // steps/s) used the wall time since the program start, so after a 27-minute pour
 // the paper preset showed an ETA of hours that shrank as the run went on.
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include "trackbed/app/run_control.hpp"
+#include <spdlog/logger.h>
+#include <spdlog/sinks/stdout_sinks.h>
+
+#include "trackbed/app/progress_line.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
+using trackbed::app::AboveStatusLineSink;
 using trackbed::app::ProgressLine;
+using trackbed::app::StatusLine;
 
 /// A wall clock that moves only when the test says so.
 struct FakeClock {
@@ -106,4 +112,48 @@ TEST(ProgressLine, TerminalLineIsRewrittenAtMostFiveTimesASecond) {
   const std::string second = "[pour] t = 0.5000 / 1.0000 s  cycle 0/1  0 steps/s  ETA 00:00:00";
   EXPECT_EQ(text, "\r" + first + std::string(100 - first.size(), ' ') + "\r" + second +
                       std::string(100 - second.size(), ' ') + "\n");
+}
+
+// The pour's line (issue 18: the pour shows progress and an estimate of its
+// remaining time): no cycle, an ETA that is a bound, and what the rest test
+// still lacks at the end.
+TEST(ProgressLine, PourLineHasABoundedEtaAndItsDetail) {
+  FakeClock wall;
+  ProgressLine progress(false, 0.0, wall.clock());
+  testing::internal::CaptureStderr();
+  progress.update("pour", 0.0, 8.0, 0, 0, 0.0, "phase 1/2 pour", true);
+  wall.now += 30s;
+  // 0.5 of at most 8 s simulated in 30 s: at most 7.5 / 0.5 x 30 s = 7 min 30 s.
+  progress.update("pour", 0.5, 8.0, 0, 0, 2e6, "phase 1/2 pour; rest: fastest clump 0.02 m/s",
+                  true);
+  const auto lines = lines_of(testing::internal::GetCapturedStderr());
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0], "[pour] t = 0.0000 / 8.0000 s  0 steps/s  ETA -  phase 1/2 pour");
+  EXPECT_EQ(lines[1],
+            "[pour] t = 0.5000 / 8.0000 s  2e+06 steps/s  ETA at most 00:07:30  phase 1/2 pour; "
+            "rest: fastest clump 0.02 m/s");
+}
+
+// Regression (issue 18): on a terminal a log line was appended to the
+// progress line ("[load] t = ... ETA 00:01:02[info] packed ..."). Now the
+// line is erased, the log line written on its own line, and the progress line
+// drawn again below it; a line longer than the terminal is cut to its width.
+TEST(StatusLine, LogLinesArePrintedAboveTheProgressLine) {
+  FakeClock wall;
+  auto status = std::make_shared<StatusLine>(stderr, 40);
+  ProgressLine progress(true, 5.0, wall.clock(), status);
+  auto console = std::make_shared<spdlog::sinks::stderr_sink_st>();
+  auto sink = std::make_shared<AboveStatusLineSink>(console, status);
+  sink->set_pattern("%v");
+  spdlog::logger log("test", sink);
+  testing::internal::CaptureStderr();
+  progress.update("pour", 0.0, 1.0, 0, 0, 0.0, "a detail that does not fit in forty columns");
+  log.info("packed: 30 clumps");
+  progress.finish();
+  log.info("after the line");
+  const std::string text = testing::internal::GetCapturedStderr();
+  const std::string full = "[pour] t = 0.0000 / 1.0000 s  0 steps/s  ETA -  a detail that";
+  const std::string line = "\r" + full.substr(0, 40);
+  EXPECT_EQ(text, line + "\r" + std::string(40, ' ') + "\r" + "packed: 30 clumps\n" + line + "\n" +
+                      "after the line\n");
 }

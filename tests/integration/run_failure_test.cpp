@@ -8,6 +8,10 @@
 
 #include "trackbed/app/output.hpp"
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
 #include <filesystem>
 #include <string>
 
@@ -206,4 +210,64 @@ TEST(RunFailure, FrameWriteFailureNamesTheFile) {
   // The collection lists the frames written before.
   EXPECT_TRUE(has(read_file(o.out_dir / "particles.pvd"), "particles_000001.vtp"));
   EXPECT_FALSE(has(read_file(o.out_dir / "particles.pvd"), "particles_000002.vtp"));
+}
+
+// run.log on a full disk: spdlog reports its failed writes to a handler, not
+// to the run, so the run used to end "completed" with an empty log. Now the
+// run ends failed, naming run.log and the reason, with its other outputs.
+TEST(RunFailure, LogOnAFullDiskFailsTheRunNamingTheFile) {
+  const auto dir = fresh_dir("failure_log");
+  const Scenario s = box(dir);
+  RunOptions o = test_options(dir / "out", 1);
+  fs::create_directories(o.out_dir);
+  full_disk_at(o.out_dir / "run.log");
+  RunSummary sum;
+  EXPECT_EQ(run_scenario(s, o, sum), kRunFailed);
+  EXPECT_EQ(sum.status, "failed");
+  EXPECT_TRUE(has(sum.notes, "cannot write '" + (o.out_dir / "run.log").string() + "'"))
+      << sum.notes;
+  EXPECT_TRUE(has(sum.notes, "No space left on device")) << sum.notes;
+  EXPECT_TRUE(has(sum.notes, "the run ended 'completed'")) << sum.notes;
+  const std::string json = read_file(o.out_dir / "summary.json");
+  EXPECT_TRUE(has(json, "\"status\": \"failed\"")) << json;
+  EXPECT_TRUE(has(read_file(o.out_dir / "timeseries.csv"), "\n"));
+}
+
+// While a run lasts its folder says so: a run killed outright (SIGKILL, no
+// handler runs) leaves summary.json with status "running" and the note that
+// says what that means, not an earlier run's "completed".
+TEST(RunFailure, KilledRunLeavesItsFolderMarkedRunning) {
+  const auto dir = fresh_dir("failure_killed");
+  RunOptions o = test_options(dir / "out", 1);
+  {
+    const Scenario done = box(dir);
+    RunSummary sum;
+    ASSERT_EQ(run_scenario(done, o, sum), kRunCompleted);
+  }
+  // The same box for 300 s of simulated time: far longer than the wait below.
+  const Scenario s =
+      write_scenario(dir, replace(example("box_settle"), "duration = 3.0", "duration = 300.0"));
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    RunSummary sum;
+    (void)run_scenario(s, o, sum);
+    _exit(0);
+  }
+  std::string json;
+  for (int i = 0; i < 3000 && !has(json, "\"status\": \"running\""); ++i) {
+    usleep(10000);
+    json = read_file(o.out_dir / "summary.json");
+  }
+  usleep(200000);  // let the run get into its loaded stage
+  kill(child, SIGKILL);
+  int wstatus = 0;
+  waitpid(child, &wstatus, 0);
+  ASSERT_TRUE(WIFSIGNALED(wstatus)) << "the run ended before it was killed";
+  json = read_file(o.out_dir / "summary.json");
+  EXPECT_TRUE(has(json, "\"status\": \"running\"")) << json;
+  EXPECT_FALSE(has(json, "completed")) << json;
+  EXPECT_TRUE(has(json, "if no trackbed is running on this folder, it was killed or crashed"))
+      << json;
+  EXPECT_TRUE(has(read_file(o.out_dir / "summary.txt"), "status: running"));
 }

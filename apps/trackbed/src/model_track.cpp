@@ -733,7 +733,7 @@ class TrackSimulation final : public Simulation {
     return r;
   }
 
-  void pack(ProgressLine&) {
+  void pack(ProgressLine& progress) {
     // Every input that changes the bed: the shapes, the stone and boundary
     // materials (stiffness, friction, restitution, density), the time step,
     // the pour's controls, the rest test, the region, the thread count (the
@@ -783,7 +783,21 @@ class TrackSimulation final : public Simulation {
     spdlog::info("stage pour and settle: packing the ballast layer (this is cached)");
     auto floor = std::make_shared<g::PlaneWall>(
         "embankment_top_plane", Eigen::Vector3d(0, 0, emb_top_z_), Eigen::Vector3d::UnitZ(), 1);
-    const g::BallastPack pk = g::pack_ballast(library_, gradation(), region(), floor, pp);
+    // The pour's progress line: its time against the latest it can end (each
+    // phase stops early once the rest test holds) and what the test still lacks.
+    g::BallastPackParams watched = pp;
+    const auto wall0 = std::chrono::steady_clock::now();
+    watched.progress = [&progress, wall0](const g::PackProgress& pr) {
+      const double wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+      progress.update("pour", pr.time, pr.time_bound, 0, 0,
+                      wall > 0.0 ? static_cast<double>(pr.steps) * pr.spheres / wall : 0.0,
+                      fmt::format("phase {}/{} {}{}{}", pr.phase_index, pr.phase_count, pr.phase,
+                                  pr.rest.empty() ? "" : "; rest: ", pr.rest),
+                      true);
+    };
+    const g::BallastPack pk = g::pack_ballast(library_, gradation(), region(), floor, watched);
+    progress.finish();
     clumps_ = pk.clumps;
     const auto& rep = pk.report;
     bed_settled_ = rep.settled;

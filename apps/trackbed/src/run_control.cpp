@@ -8,7 +8,6 @@
 #include <atomic>
 #include <cmath>
 #include <csignal>
-#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <utility>
@@ -114,52 +113,6 @@ void install_stop_handlers() {
 bool stop_requested() { return g_stop.load() > 0; }
 void request_stop() { g_stop.store(1); }
 void clear_stop() { g_stop.store(0); }
-
-ProgressLine::ProgressLine(bool tty, double min_interval_s, Clock clock)
-    : tty_(tty),
-      min_interval_(min_interval_s),
-      clock_(clock ? std::move(clock) : Clock([] { return std::chrono::steady_clock::now(); })),
-      start_(clock_()),
-      last_(start_ - std::chrono::hours(1)) {}
-
-void ProgressLine::update(const std::string& stage, double sim_time, double end_time, int cycle,
-                          int cycles, double steps_per_s) {
-  const auto now = clock_();
-  // The ETA extrapolates the current stage's own pace: a new stage (or a
-  // clock that went back) restarts the reference, so that a long pour does
-  // not count against the loaded stage.
-  if (stage != stage_ || sim_time < stage_t0_) {
-    stage_ = stage;
-    stage_t0_ = sim_time;
-    start_ = now;
-  }
-  const double since = std::chrono::duration<double>(now - last_).count();
-  if (since < (tty_ ? 0.2 : min_interval_)) return;
-  last_ = now;
-  const double elapsed = std::chrono::duration<double>(now - start_).count();
-  std::string eta = "-";
-  if (end_time > 0 && sim_time > stage_t0_ && sim_time < end_time && elapsed > 0) {
-    const double rem = elapsed * (end_time - sim_time) / (sim_time - stage_t0_);
-    eta = fmt::format("{:02d}:{:02d}:{:02d}", static_cast<int>(rem / 3600),
-                      static_cast<int>(std::fmod(rem / 60, 60)),
-                      static_cast<int>(std::fmod(rem, 60)));
-  }
-  const std::string line =
-      fmt::format("[{}] t = {:.4f} / {:.4f} s  cycle {}/{}  {:.3g} steps/s  ETA {}", stage,
-                  sim_time, end_time, cycle, cycles, steps_per_s, eta);
-  if (tty_) {
-    std::fprintf(stderr, "\r%-100s", line.c_str());
-  } else {
-    std::fprintf(stderr, "%s\n", line.c_str());
-  }
-  std::fflush(stderr);
-  printed_ = true;
-}
-
-void ProgressLine::finish() {
-  if (tty_ && printed_) std::fprintf(stderr, "\n");
-  printed_ = false;
-}
 
 void BlowupGuard::check(double time, double kinetic_energy, double work_bound, double overlap_seen,
                         bool finite) const {

@@ -1,5 +1,7 @@
 #include "trackbed/app/runner.hpp"
 
+#include "trackbed/app/output.hpp"
+#include "trackbed/app/progress_line.hpp"
 #include "trackbed/app/run_control.hpp"
 #include "trackbed/app/simulation.hpp"
 
@@ -8,13 +10,16 @@
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <sys/ioctl.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 
 namespace trackbed::app {
@@ -26,11 +31,14 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-/// Routes spdlog (ours and the libraries') to the console and run.log while a run lasts.
+/// Routes spdlog (ours and the libraries') to the console, above the
+/// progress line, and to run.log while a run lasts.
 class RunLogging {
  public:
-  RunLogging(const fs::path& dir, bool quiet) : previous_(spdlog::default_logger()) {
-    auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
+  RunLogging(const fs::path& dir, bool quiet, std::shared_ptr<StatusLine> status)
+      : previous_(spdlog::default_logger()) {
+    auto console = std::make_shared<AboveStatusLineSink>(
+        std::make_shared<spdlog::sinks::stderr_color_sink_mt>(), std::move(status));
     console->set_level(quiet ? spdlog::level::warn : spdlog::level::info);
     auto file =
         std::make_shared<spdlog::sinks::basic_file_sink_mt>((dir / "run.log").string(), false);
@@ -41,6 +49,22 @@ class RunLogging {
     logger->flush_on(spdlog::level::info);
     spdlog::set_default_logger(logger);
     file_ = std::make_shared<spdlog::logger>("trackbed", file);
+    // A failed write of run.log (spdlog reports it to this handler, not to
+    // the caller) is recorded, said once on the console, and fails the run
+    // at its end (run_scenario).
+    auto on_error = [failure = failure_](const std::string& message) {
+      const std::lock_guard lock(failure->mutex);
+      if (!failure->message.empty()) return;
+      failure->message = message;
+      std::fprintf(stderr, "\ntrackbed: a write of run.log failed: %s\n", message.c_str());
+    };
+    logger->set_error_handler(on_error);
+    file_->set_error_handler(on_error);
+  }
+  /// The first failed write of run.log ("" if none).
+  [[nodiscard]] std::string failure() const {
+    const std::lock_guard lock(failure_->mutex);
+    return failure_->message;
   }
   /// Writes an error into run.log only (the caller prints it on the console).
   void file_error(const std::string& message) {
@@ -55,9 +79,23 @@ class RunLogging {
   RunLogging& operator=(const RunLogging&) = delete;
 
  private:
+  struct Failure {
+    std::mutex mutex;
+    std::string message;
+  };
   std::shared_ptr<spdlog::logger> previous_;
   std::shared_ptr<spdlog::logger> file_;  ///< run.log alone
+  std::shared_ptr<Failure> failure_ = std::make_shared<Failure>();
 };
+
+/// The console's width in characters less one (a full-width line wraps on
+/// some terminals), 100 when stderr is not a terminal.
+int terminal_width() {
+  winsize w{};
+  if (isatty(STDERR_FILENO) != 0 && ioctl(STDERR_FILENO, TIOCGWINSZ, &w) == 0 && w.ws_col > 20)
+    return w.ws_col - 1;
+  return 100;
+}
 
 std::string read_text(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -104,7 +142,8 @@ namespace {
 /// returns the status it ended with after writing its summary, or throws for
 /// what it cannot run (run_scenario records that).
 RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& out,
-                        Clock::time_point start, RunSummary& summary) {
+                        Clock::time_point start, RunSummary& summary,
+                        std::shared_ptr<StatusLine> status) {
   const int threads = summary.threads;
   spdlog::info("trackbed {}: scenario '{}' ({}) from {}, {} thread(s), results in {}",
                TRACKBED_VERSION, s.name, s.kind, s.file.string(), threads, out.string());
@@ -113,7 +152,7 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
   SimulationContext ctx{out, o.cache_dir.empty() ? out / "cache" : o.cache_dir, threads};
   fs::create_directories(ctx.cache_dir);
   std::unique_ptr<Simulation> sim = make_simulation(s, ctx);
-  ProgressLine progress(isatty(STDERR_FILENO) != 0 && !o.quiet);
+  ProgressLine progress(isatty(STDERR_FILENO) != 0 && !o.quiet, 5.0, {}, std::move(status));
 
   const fs::path ckpt_path = out / "checkpoint.bin";
   const std::string scenario_id =
@@ -369,7 +408,8 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
 RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summary) {
   const fs::path out = o.out_dir.empty() ? fs::path("out") / s.name : o.out_dir;
   fs::create_directories(out);
-  RunLogging logging(out, o.quiet);
+  auto status = std::make_shared<StatusLine>(stderr, terminal_width());
+  RunLogging logging(out, o.quiet, status);
   if (o.threads > 0) omp_set_num_threads(o.threads);
   install_stop_handlers();
   const auto start = Clock::now();
@@ -392,11 +432,27 @@ RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summa
     write_summary_text(out, summary);
     summary.notes.clear();
     summary.files.clear();
-    return run_in_folder(s, o, out, start, summary);
+    const RunStatus ended = run_in_folder(s, o, out, start, summary, status);
+    if (const std::string f = logging.failure(); !f.empty()) {
+      // Its results may be whole, but a run whose log is lost is not a success.
+      summary.notes = fmt::format(
+          "cannot write '{}': {}; the run ended '{}' and its other outputs are as it wrote them, "
+          "but its log is incomplete (free disk space, then rerun){}",
+          (out / "run.log").string(), f, summary.status,
+          summary.notes.empty() ? "" : "; " + summary.notes);
+      summary.status = "failed";
+      spdlog::error("{}", summary.notes);
+      write_summary_json(out, summary);
+      write_summary_text(out, summary);
+      return kRunFailed;
+    }
+    return ended;
   } catch (const std::exception& e) {
     // What the run could not run (refused input, a checkpoint of another
     // scenario, a failed write of the summary itself): the folder says so, and
-    // run.log holds the message (the caller prints it on the console).
+    // run.log holds the message (the caller prints it on the console, on a
+    // line of its own).
+    status->finish();
     logging.file_error(e.what());
     summary.status = "failed";
     summary.notes = e.what();

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <initializer_list>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -123,6 +124,42 @@ VtuField symmetric_tensor_field(std::string name,
   return f;
 }
 
+namespace {
+/// Writes the concatenation of `pieces` to `path` atomically: `path`.tmp,
+/// written and closed with every step checked, then renamed over `path`, so
+/// that a viewer (or the next run) never reads half a file and a failed write
+/// leaves the previous file as it was. Throws std::runtime_error naming the
+/// file and the cause; the temporary file is removed.
+void write_atomically(const std::filesystem::path& path,
+                      std::initializer_list<std::string_view> pieces) {
+  const auto tmp = std::filesystem::path(path.string() + ".tmp");
+  std::error_code ignored;
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out)
+      throw std::runtime_error(fmt::format(
+          "{}: cannot open for writing: {} (check the directory exists and can be written)",
+          tmp.string(), std::strerror(errno)));
+    for (std::string_view p : pieces) out.write(p.data(), static_cast<std::streamsize>(p.size()));
+    out.close();
+    if (!out) {
+      const std::string why = std::strerror(errno);
+      std::filesystem::remove(tmp, ignored);
+      throw std::runtime_error(
+          fmt::format("{}: write error: {} (disk full?); {} was left as it was", tmp.string(), why,
+                      path.string()));
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ignored);
+    throw std::runtime_error(
+        fmt::format("{}: cannot replace it by {}: {}", path.string(), tmp.string(), ec.message()));
+  }
+}
+}  // namespace
+
 void write_vtu(const std::filesystem::path& path, const Mesh& mesh,
                std::span<const VtuField> point_data, std::span<const VtuField> cell_data) {
   const std::size_t np = mesh.nodes.size(), nc = mesh.elements.size();
@@ -194,25 +231,8 @@ void write_vtu(const std::filesystem::path& path, const Mesh& mesh,
   xml += "      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n";
   xml += "  <AppendedData encoding=\"raw\">\n   _";
 
-  std::ofstream out(path, std::ios::binary);
-  if (!out)
-    throw std::runtime_error(
-        fmt::format("{}: cannot open for writing: {} (check the directory "
-                    "exists and can be written)",
-                    path.string(), std::strerror(errno)));
-  out.write(xml.data(), static_cast<std::streamsize>(xml.size()));
-  out.write(data.bytes().data(), static_cast<std::streamsize>(data.bytes().size()));
   const std::string tail = "\n  </AppendedData>\n</VTKFile>\n";
-  out.write(tail.data(), static_cast<std::streamsize>(tail.size()));
-  out.close();
-  if (!out) {
-    const std::string why = std::strerror(errno);
-    std::error_code ignored;
-    std::filesystem::remove(path, ignored);  // no half file that a viewer would misread
-    throw std::runtime_error(
-        fmt::format("{}: write error: {} (disk full?); the partly written file was removed",
-                    path.string(), why));
-  }
+  write_atomically(path, {xml, std::string_view(data.bytes().data(), data.bytes().size()), tail});
 }
 
 PvdCollection::PvdCollection(std::filesystem::path pvd_path) : path_(std::move(pvd_path)) {}
@@ -249,33 +269,7 @@ void PvdCollection::write() const {
     xml += fmt::format("    <DataSet timestep=\"{}\" part=\"0\" file=\"{}\"/>\n", e.time,
                        xml_escape(e.file));
   xml += "  </Collection>\n</VTKFile>\n";
-  const auto tmp = std::filesystem::path(path_.string() + ".tmp");
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out)
-      throw std::runtime_error(
-          fmt::format("{}: cannot open for writing: {} (check the directory "
-                      "exists and can be written)",
-                      tmp.string(), std::strerror(errno)));
-    out << xml;
-    out.close();
-    if (!out) {
-      const std::string why = std::strerror(errno);
-      std::error_code ignored;
-      std::filesystem::remove(tmp, ignored);
-      throw std::runtime_error(
-          fmt::format("{}: write error: {} (disk full?); {} keeps its previous entries",
-                      tmp.string(), why, path_.string()));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path_, ec);  // atomic replace: a viewer never sees half a file
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw std::runtime_error(
-        fmt::format("{}: cannot replace it by {}: {}", path_.string(), tmp.string(), ec.message()));
-  }
+  write_atomically(path_, {xml});
 }
 
 namespace {

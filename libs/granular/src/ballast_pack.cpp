@@ -313,10 +313,51 @@ Engine make_engine(const BallastPack& pack, const PackRegion& region, const Exte
   return e;
 }
 
+// The pack's progress over its phases (BallastPackParams::progress): the
+// simulated time and steps of the finished phases plus the current one's.
+class ProgressReporter {
+ public:
+  ProgressReporter(const BallastPackParams& p, int phases) : p_(p), count_(phases) {}
+  // Starts phase `name` on `e`, to end by `limit` [s] of `e`'s time from now.
+  void begin(const char* name, const Engine& e, double limit) {
+    name_ = name;
+    ++index_;
+    t0_ = e.time();
+    s0_ = e.step_count();
+    limit_ = limit;
+  }
+  void end(const Engine& e) {
+    done_time_ += e.time() - t0_;
+    done_steps_ += e.step_count() - s0_;
+  }
+  // `m`: the last rest measures (nullptr while the stones are still falling).
+  void report(const Engine& e, const RestMeasures* m) const {
+    if (!p_.progress) return;
+    PackProgress pr;
+    pr.phase = name_;
+    pr.phase_index = index_;
+    pr.phase_count = count_;
+    pr.time = done_time_ + (e.time() - t0_);
+    pr.time_bound = done_time_ + limit_ + (count_ - index_) * p_.max_settle_time;
+    pr.steps = done_steps_ + (e.step_count() - s0_);
+    pr.spheres = e.sphere_count();
+    pr.rest = m ? m->failures(p_.rest) : "not tested while the stones fall";
+    p_.progress(pr);
+  }
+
+ private:
+  const BallastPackParams& p_;
+  int count_;
+  int index_ = 0;
+  const char* name_ = "";
+  double t0_ = 0.0, limit_ = 0.0, done_time_ = 0.0;
+  std::int64_t s0_ = 0, done_steps_ = 0;
+};
+
 // Steps until the rest test holds twice in a row rest.interval apart (not
 // before min_time); returns whether it did, with the last measures in `last`.
 bool settle(Engine& e, double min_time, double mean_diameter, const BallastPackParams& p,
-            RestMeasures& last) {
+            RestMeasures& last, const ProgressReporter& progress) {
   const double t0 = e.time();
   const auto chunk = std::max<std::int64_t>(1, std::llround(p.rest.interval / e.time_step()));
   bool passed_once = false;
@@ -329,10 +370,12 @@ bool settle(Engine& e, double min_time, double mean_diameter, const BallastPackP
     }
     if (e.time() - t0 < min_time) {
       earlier.assign(e.clump_positions().begin(), e.clump_positions().end());
+      progress.report(e, nullptr);
       continue;
     }
     last = measure_rest(e, mean_diameter, {}, earlier, chunk * e.time_step());
     earlier.assign(e.clump_positions().begin(), e.clump_positions().end());
+    progress.report(e, &last);
     const bool ok = last.at_rest(p.rest);
     if (ok && passed_once) return true;
     passed_once = ok;
@@ -562,7 +605,12 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
           fmt::format("{}{}", rep.phases_not_at_rest.empty() ? "" : ", ", phase);
     return ok;
   };
-  bool settled = note(settle(e1, fall, mean_diameter, params, last), "pour");
+  const bool resettle = params.trim || soft_pour || slippery_pour;
+  ProgressReporter progress(params, 1 + (params.vibration_time > 0.0 ? 1 : 0) +
+                                        (resettle ? (held && slippery_pour ? 2 : 1) : 0));
+  progress.begin("pour", e1, params.max_settle_time);
+  bool settled = note(settle(e1, fall, mean_diameter, params, last, progress), "pour");
+  progress.end(e1);
 
   if (params.vibration_time > 0.0) {
     // Container frame: pseudo-force -m a(t), a(t) = A g sin(2 pi f t) z, updated
@@ -571,6 +619,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     const double period = 1.0 / params.vibration_frequency;
     const auto chunk = std::max<std::int64_t>(1, std::llround(period / 32.0 / e1.time_step()));
     const double t_start = e1.time();
+    progress.begin("vibration", e1, params.vibration_time + params.max_settle_time);
     while (e1.time() - t_start < params.vibration_time) {
       const double t = e1.time() - t_start + 0.5 * chunk * e1.time_step();
       const double a = params.vibration_acceleration * g *
@@ -581,11 +630,13 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
                              Eigen::Vector3d::Zero());
       }
       e1.step(chunk);
+      progress.report(e1, nullptr);
     }
     for (std::size_t c = 0; c < e1.clump_count(); ++c)
       e1.set_external_load(static_cast<int>(c), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
-    settled =
-        note(settle(e1, 10.0 * params.rest.interval, mean_diameter, params, last), "vibration");
+    settled = note(settle(e1, 10.0 * params.rest.interval, mean_diameter, params, last, progress),
+                   "vibration");
+    progress.end(e1);
   }
   rep.simulated_time += e1.time();
   rep.steps += e1.step_count();
@@ -603,7 +654,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     kept = trim_to_profile(kept, region);
   }
   std::unique_ptr<Engine> final_engine;
-  if (params.trim || soft_pour || slippery_pour) {
+  if (resettle) {
     // 4. Trim to the profile, then settle again: held shoulders against the side
     //    walls (only clumps wholly inside them kept), first at the pour's low
     //    friction so that stones fill the gaps the trim left along the walls;
@@ -636,8 +687,10 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
       BallastPackParams slip = params;
       slip.stone.friction = params.pour_friction;
       auto en = phase(slip, kept, soft_pour ? 0.0 : e1.time_step());
-      note(settle(*en, 10.0 * params.rest.interval, mean_diameter, params, last),
+      progress.begin("settle against the walls", *en, params.max_settle_time);
+      note(settle(*en, 10.0 * params.rest.interval, mean_diameter, params, last, progress),
            "settle against the walls");
+      progress.end(*en);
       rep.simulated_time += en->time();
       rep.steps += en->step_count();
       kept = state_of(*en);
@@ -646,8 +699,10 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     // or the real stiffness' own estimate after a soft pour.
     auto e2 = phase(params, kept, soft_pour ? 0.0 : e1.time_step());
     rep.time_step = e2->time_step();
-    settled =
-        note(settle(*e2, 10.0 * params.rest.interval, mean_diameter, params, last), "final settle");
+    progress.begin("final settle", *e2, params.max_settle_time);
+    settled = note(settle(*e2, 10.0 * params.rest.interval, mean_diameter, params, last, progress),
+                   "final settle");
+    progress.end(*e2);
     rep.simulated_time += e2->time();
     rep.steps += e2->step_count();
     final_engine = std::move(e2);

@@ -3,8 +3,11 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
+#include <cstring>
 #include <exception>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -13,11 +16,7 @@
 namespace trackbed::granular {
 
 void TemplateLibrary::save(const std::string& path) const {
-  std::ofstream out(path);
-  if (!out) {
-    throw std::runtime_error(fmt::format(
-        "TemplateLibrary::save: cannot open '{}' for writing (check the directory exists)", path));
-  }
+  std::ostringstream out;
   // {} formats a double in the shortest representation that reads back exactly.
   out << fmt::format("trackbed-clump-library {}\n", kTemplateLibraryVersion);
   out << "# sphere-clump ballast stones in their principal frames, SI units\n";
@@ -46,8 +45,36 @@ void TemplateLibrary::save(const std::string& path) const {
                        q.dropped_inertia_change);
     out << "end\n";
   }
-  if (!out)
-    throw std::runtime_error(fmt::format("TemplateLibrary::save: write to '{}' failed", path));
+  // Atomically (path.tmp, checked, renamed): a library is a cache that later
+  // runs read back, so a failed write must leave the previous file or none.
+  const std::string tmp = path + ".tmp";
+  std::error_code ignored;
+  {
+    std::ofstream file(tmp, std::ios::binary);
+    if (!file) {
+      throw std::runtime_error(fmt::format(
+          "TemplateLibrary::save: cannot open '{}' for writing: {} (check the directory exists "
+          "and can be written)",
+          tmp, std::strerror(errno)));
+    }
+    const std::string text = out.str();
+    file.write(text.data(), static_cast<std::streamsize>(text.size()));
+    file.close();
+    if (!file) {
+      const std::string why = std::strerror(errno);
+      std::filesystem::remove(tmp, ignored);
+      throw std::runtime_error(fmt::format(
+          "TemplateLibrary::save: write to '{}' failed: {} (disk full?); '{}' was left as it was",
+          tmp, why, path));
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ignored);
+    throw std::runtime_error(fmt::format("TemplateLibrary::save: cannot replace '{}' by '{}': {}",
+                                         path, tmp, ec.message()));
+  }
 }
 
 namespace {

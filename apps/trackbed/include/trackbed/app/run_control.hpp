@@ -1,13 +1,11 @@
 #pragma once
 /// \file
 /// Run control: versioned, checksummed, atomically written checkpoints;
-/// SIGINT/SIGTERM handling; the progress line; blow-up detection.
+/// SIGINT/SIGTERM handling; blow-up detection (the progress line: progress_line.hpp).
 
-#include <chrono>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
-#include <functional>
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -120,32 +118,6 @@ void install_stop_handlers();
 void request_stop();
 /// Clears the stop flag (tests).
 void clear_stop();
-
-/// One updating progress line on a terminal, plain lines (every few seconds) otherwise.
-class ProgressLine {
- public:
-  /// The wall clock the line reads (throttling, ETA).
-  using Clock = std::function<std::chrono::steady_clock::time_point()>;
-  /// `tty`: use carriage returns; `min_interval_s`: plain-line spacing; `clock`: the
-  /// wall clock, std::chrono::steady_clock::now when empty (tests pass their own).
-  explicit ProgressLine(bool tty, double min_interval_s = 5.0, Clock clock = {});
-  /// Reports progress; cheap when called often (prints at most ~5 times per second).
-  /// `sim_time`, `end_time` [s]; `steps_per_s`: sphere-steps per wall second of the
-  /// stage. The ETA extrapolates the pace since the stage's first call.
-  void update(const std::string& stage, double sim_time, double end_time, int cycle, int cycles,
-              double steps_per_s);
-  /// Ends the line (newline on a terminal).
-  void finish();
-
- private:
-  bool tty_;
-  double min_interval_;
-  Clock clock_;
-  std::chrono::steady_clock::time_point start_, last_;  ///< stage start, last print
-  std::string stage_;                                   ///< stage of the last print
-  double stage_t0_ = 0.0;  ///< simulated time at the stage's first print [s]
-  bool printed_ = false;
-};
 
 /// Thrown when the run goes unphysical; what() names the likely cause and fix.
 class BlowupError : public std::runtime_error {

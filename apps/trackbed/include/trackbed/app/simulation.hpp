@@ -5,6 +5,7 @@
 /// blow-up detection) is written once (runner.cpp).
 
 #include "trackbed/app/output.hpp"
+#include "trackbed/app/progress_line.hpp"
 #include "trackbed/app/run_control.hpp"
 #include "trackbed/app/scenario.hpp"
 

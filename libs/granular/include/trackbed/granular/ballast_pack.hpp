@@ -26,8 +26,10 @@
 #include <Eigen/Geometry>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "trackbed/granular/boundary.hpp"
@@ -72,6 +74,26 @@ enum class Shoulders {
   Held,  ///< frictional plane walls along the profile's sloping sides
 };
 
+/// Where pack_ballast is, reported after each rest check (every
+/// `rest.interval` of simulated time) and each vibration period.
+struct PackProgress {
+  std::string phase;    ///< "pour", "vibration", "settle against the walls" or "final settle"
+  int phase_index = 1;  ///< 1-based index of the phase [-]
+  int phase_count = 1;  ///< phases this pack runs [-]
+  /// Simulated time since the pack began, over all phases so far [s].
+  double time = 0.0;
+  /// The latest simulated time at which the pack can end [s]: this phase's
+  /// limit (max_settle_time, or vibration_time) and max_settle_time for each
+  /// phase after it. A phase ends earlier once the rest test holds, so this
+  /// bounds the pack's end; it does not predict it.
+  double time_bound = 0.0;
+  std::int64_t steps = 0;   ///< DEM steps since the pack began [-]
+  std::size_t spheres = 0;  ///< spheres in this phase's engine [-]
+  /// The rest measures that still fail (RestMeasures::failures), "" once the
+  /// test holds, or why it is not tested yet (the stones are still falling).
+  std::string rest;
+};
+
 /// Controls of the packing process.
 struct BallastPackParams {
   Material stone;                ///< ballast material (engine index 0)
@@ -111,6 +133,9 @@ struct BallastPackParams {
   /// real stiffness, so the reported state is in equilibrium with `stone`.
   /// 0 (default): the real stiffness throughout.
   double pour_youngs_modulus = 0.0;
+  /// Called with the pack's progress (PackProgress); empty (default): not
+  /// called. Runs on the calling thread between engine steps.
+  std::function<void(const PackProgress&)> progress;
 };
 
 /// One clump of the packed layer.
