@@ -1,7 +1,7 @@
 # trackbed_native_arch(<target>): with TRACKBED_NATIVE_ARCH (default ON) compiles the
 # target for the build machine's instruction set (-march=native: AVX2/AVX-512 and FMA
 # where the CPU has them), PRIVATE, if the compiler accepts the flag. The DEM pair loop
-# runs its contact law packed over batches of contacts (libs/granular/src/engine.cpp)
+# runs its contact law packed over batches of contacts (libs/granular/src/engine_forces.cpp)
 # and is about 1.4x faster on one thread with AVX-512 than with the x86-64 baseline
 # (SSE2). EIGEN_MAX_ALIGN_BYTES=16 keeps Eigen's object layout and heap alignment those
 # of an SSE2 build, so that code built without the flag (tests, apps, an installed

@@ -1,7 +1,7 @@
 // The engine's contact law against the reference law of contact_model.hpp
 // (contact_force, the per-pair Eigen form), contact by contact, on every build. The
 // one-material pair loop runs the packed law where the build has AVX2 or AVX-512
-// (engine.cpp, kPackedContactLaw: structure-of-arrays batches, its own geometry and
+// (engine_forces.cpp, kPackedContactLaw: structure-of-arrays batches, its own geometry and
 // contact-point velocity algebra); two materials send every pair through the
 // per-pair kernel. Without AVX2 both runs take the per-pair path, so comparing the
 // two runs with each other (PackedContactLaw in engine_test.cpp) would compare that
