@@ -245,6 +245,16 @@ class Model {
   void evaluate_elements(const std::vector<std::vector<std::int32_t>>& colours,
                          const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMatrix* tangent,
                          bool zero_tangent, MaterialPoint* out = nullptr) const;
+  /// The element loop of the stiffness assemblies and of evaluate_elements()
+  /// (model_assembly.cpp): for each element e of `colours`, in parallel within a
+  /// colour, kernel(law, rule, e, x, ue, fe, ke) with e's material, Gauss table,
+  /// node coordinates and displacements (gathered from u; zero without u), then
+  /// fe added into f and ke into values (scatter_add) where those are given
+  /// (fe, ke: nullptr where not).
+  template <class Kernel>
+  void assemble_elements(const std::vector<std::vector<std::int32_t>>& colours,
+                         const Eigen::VectorXd* u, Eigen::VectorXd* f, double* values,
+                         Kernel&& kernel) const;
   /// The nonlinear elements' deferred states (defer_nonlinear_points()) into `out`.
   void deferred_nonlinear_points(std::vector<MaterialPoint>& out) const;
   /// Makes deferred nonlinear states the committed ones (and the trial ones).
