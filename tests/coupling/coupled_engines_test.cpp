@@ -136,7 +136,7 @@ void expect_resting_reaction_equals_weight(const Eigen::Vector2d& p, cp::FaceMot
     sum += block.support_reaction_z();
     ++count;
   }
-  const auto& last = driver.history().back();
+  const auto& last = driver.last_step();
   EXPECT_NEAR(last.applied.force.z(), -w, 1e-3 * w) << p.transpose();
   EXPECT_NEAR(sum / count, w, 1e-3 * w) << p.transpose();
   // The sphere stayed where it was put (no spurious sliding on the face).

@@ -502,7 +502,7 @@ TEST(CoupledRestart, ContinuationIsBitIdentical) {
   EXPECT_EQ(std::memcmp(ua.data(), ub.data(), sizeof(double) * ua.size()), 0);
   EXPECT_EQ(a->driver->interface_work_dem(), b->driver->interface_work_dem());
   EXPECT_EQ(a->driver->interface_work_fe(), b->driver->interface_work_fe());
-  EXPECT_EQ(a->driver->history().size(), b->driver->history().size());
+  EXPECT_EQ(a->driver->step_count(), b->driver->step_count());
   EXPECT_TRUE(bit_equal(a->iface->handed_off_nodal_forces(), b->iface->handed_off_nodal_forces()));
 }
 

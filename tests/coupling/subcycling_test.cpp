@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <sstream>
 #include <stdexcept>
 #include <utility>
 
@@ -162,7 +163,7 @@ TEST(SubcyclingDriver, RestingSphereReactionEqualsWeight) {
     SubcyclingDriver driver(dem, fe, iface, fixed_ratio(40, kContact / 500.0));
     driver.run_until(0.05);
     const double w = kMass * 9.81;
-    const auto& last = driver.history().back();
+    const auto& last = driver.last_step();
     EXPECT_NEAR(last.applied.force.z(), -w, 1e-3 * w);
     // The loaded face of independent springs deforms: its slope at the contact
     // is ~ nodal displacement / half face ~ (w / 3k) / 0.03 m ~ 1e-5, and the
@@ -176,6 +177,42 @@ TEST(SubcyclingDriver, RestingSphereReactionEqualsWeight) {
         Eigen::Vector3d(pos.x(), pos.y(), 0.0).cross(Eigen::Vector3d(0.0, 0.0, -w));
     EXPECT_LE((last.applied.moment.head<2>() - m_ref.head<2>()).norm(), 2e-3 * w * pos.norm());
   }
+}
+
+// Regression (issue 18, found by the soak test): the driver kept every
+// step's report, so its memory and its checkpoint grew with the run (the
+// tiny track: +0.2 MB of checkpoint over 6 cycles). Now its saved state has
+// the same size after 10 and after 1,000 steps, counts the steps, and a
+// driver restored from it continues with the same count and totals.
+TEST(SubcyclingDriver, StateDoesNotGrowWithTheRun) {
+  PlateSurface plate(2, 2, 0.0, 0.0, 0.125, 0.12);
+  WinklerPlate fe(plate, 0.01, 1e6, 2.0 * std::sqrt(1e6 * 0.01));
+  FeSurfaceBoundary iface(plate);
+  HertzSphereDem dem(iface, kR, kMass, kKn, {0.06, 0.06, kR}, Eigen::Vector3d::Zero(), 9.81);
+  SubcyclingDriver driver(dem, fe, iface, fixed_ratio(10, kContact / 500.0));
+  auto state = [&] {
+    std::ostringstream out;
+    driver.save(out);
+    return out.str();
+  };
+  for (int i = 0; i < 10; ++i) driver.step();
+  const std::size_t early = state().size();
+  for (int i = 0; i < 990; ++i) driver.step();
+  const std::string late = state();
+  EXPECT_EQ(late.size(), early);
+  EXPECT_EQ(driver.step_count(), 1000);
+  EXPECT_EQ(driver.last_step().time, driver.time());
+  PlateSurface plate2(2, 2, 0.0, 0.0, 0.125, 0.12);
+  WinklerPlate fe2(plate2, 0.01, 1e6, 2.0 * std::sqrt(1e6 * 0.01));
+  FeSurfaceBoundary iface2(plate2);
+  HertzSphereDem dem2(iface2, kR, kMass, kKn, {0.06, 0.06, kR}, Eigen::Vector3d::Zero(), 9.81);
+  SubcyclingDriver again(dem2, fe2, iface2, fixed_ratio(10, kContact / 500.0));
+  std::istringstream in(late);
+  again.load(in);
+  EXPECT_EQ(again.step_count(), 1000);
+  EXPECT_EQ(again.interface_work_dem(), driver.interface_work_dem());
+  EXPECT_EQ(again.interface_work_fe(), driver.interface_work_fe());
+  EXPECT_EQ(again.last_step().time, driver.last_step().time);
 }
 
 TEST(SubcyclingDriver, RejectsBadSettings) {

@@ -448,7 +448,7 @@ class TrackSimulation final : public Simulation {
     sum.dem_mass_kg = pack_mass_;
     sum.elements = model_->mesh().elements.size();
     sum.dem_steps = static_cast<std::uint64_t>(engine_.step_count());
-    sum.fe_steps = driver_->history().size();
+    sum.fe_steps = driver_->step_count();
     sum.dem_dt_s = engine_.time_step();
     sum.time_split_s = {{"dem (with the FE interface)", dem_side_->seconds},
                         {"fe", fe_side_->seconds}};

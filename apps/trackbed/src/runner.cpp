@@ -11,6 +11,9 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <sys/ioctl.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 #include <unistd.h>
 
 #include <algorithm>
@@ -87,6 +90,17 @@ class RunLogging {
   std::shared_ptr<spdlog::logger> file_;  ///< run.log alone
   std::shared_ptr<Failure> failure_ = std::make_shared<Failure>();
 };
+
+/// Hands the allocator's free memory back to the system. A checkpoint builds
+/// its file in memory (a few times the state's size) and frees it; glibc
+/// keeps such blocks in its heap, so without this a long run's resident
+/// memory climbed by a checkpoint's size every few checkpoints (the tiny
+/// track: 17 to 22 MB over 20 cycles with a checkpoint every 0.2 s; issue 18).
+void release_free_memory() {
+#ifdef __GLIBC__
+  malloc_trim(0);
+#endif
+}
 
 /// The console's width in characters less one (a full-width line wraps on
 /// some terminals), 100 when stderr is not a terminal.
@@ -259,6 +273,7 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
     c.save(ckpt_path);  // atomic: on failure the previous one is untouched
     good_checkpoint = sim->time();
     spdlog::debug("checkpoint at t = {:.6g} s", sim->time());
+    release_free_memory();
   };
   // What a failed run leaves to continue from, said as it is.
   auto kept = [&] {

@@ -118,22 +118,39 @@ const CoupledStepReport& SubcyclingDriver::step() {
   report.time = fe_.time();
   work_fe_ += report.fe_work;
   work_dem_ += report.dem_work;
-  history_.push_back(report);
-  return history_.back();
+  ++steps_;
+  last_ = report;
+  return last_;
 }
 
 namespace {
-constexpr char kDriverMagic[8] = {'T', 'B', 'S', 'U', 'B', 'C', '0', '1'};
+// Version 02: the step count and the latest report (01 held every step's
+// report, which grew with the run).
+constexpr char kDriverMagic[8] = {'T', 'B', 'S', 'U', 'B', 'C', '0', '2'};
+}  // namespace
+
+namespace {
+// The report field by field (Eigen vectors are not trivially copyable).
+template <class Io>
+void each_value(Io&& io, CoupledStepReport& r) {
+  io(r.time);
+  io(r.applied.window);
+  for (int k = 0; k < 3; ++k) io(r.applied.force[k]);
+  for (int k = 0; k < 3; ++k) io(r.applied.moment[k]);
+  io(r.applied.dem_work);
+  io(r.fe_work);
+  io(r.dem_work);
+}
 }  // namespace
 
 void SubcyclingDriver::save(std::ostream& out) const {
+  auto put = [&out](const auto& v) { out.write(reinterpret_cast<const char*>(&v), sizeof v); };
   out.write(kDriverMagic, sizeof kDriverMagic);
-  out.write(reinterpret_cast<const char*>(&work_dem_), sizeof work_dem_);
-  out.write(reinterpret_cast<const char*>(&work_fe_), sizeof work_fe_);
-  const auto n = static_cast<std::uint64_t>(history_.size());
-  out.write(reinterpret_cast<const char*>(&n), sizeof n);
-  out.write(reinterpret_cast<const char*>(history_.data()),
-            static_cast<std::streamsize>(n * sizeof(CoupledStepReport)));
+  put(work_dem_);
+  put(work_fe_);
+  put(steps_);
+  CoupledStepReport last = last_;
+  each_value(put, last);
 }
 
 void SubcyclingDriver::load(std::istream& in) {
@@ -141,20 +158,15 @@ void SubcyclingDriver::load(std::istream& in) {
   in.read(magic, sizeof magic);
   if (!in || std::memcmp(magic, kDriverMagic, sizeof magic) != 0) {
     throw std::runtime_error(
-        "SubcyclingDriver::load: not a subcycling-driver state (bad magic); the checkpoint "
-        "belongs to another model");
+        "SubcyclingDriver::load: not a subcycling-driver state of this version (bad magic): the "
+        "checkpoint belongs to another model or an older trackbed; rerun without --resume");
   }
-  in.read(reinterpret_cast<char*>(&work_dem_), sizeof work_dem_);
-  in.read(reinterpret_cast<char*>(&work_fe_), sizeof work_fe_);
-  std::uint64_t n = 0;
-  in.read(reinterpret_cast<char*>(&n), sizeof n);
-  if (!in || n > (std::uint64_t{1} << 40)) {
-    throw std::runtime_error("SubcyclingDriver::load: truncated state");
-  }
-  history_.resize(n);
-  in.read(reinterpret_cast<char*>(history_.data()),
-          static_cast<std::streamsize>(n * sizeof(CoupledStepReport)));
-  if (!in) throw std::runtime_error("SubcyclingDriver::load: truncated state");
+  auto get = [&in](auto& v) { in.read(reinterpret_cast<char*>(&v), sizeof v); };
+  get(work_dem_);
+  get(work_fe_);
+  get(steps_);
+  each_value(get, last_);
+  if (!in || steps_ < 0) throw std::runtime_error("SubcyclingDriver::load: truncated state");
 }
 
 void SubcyclingDriver::run_until(double end) {

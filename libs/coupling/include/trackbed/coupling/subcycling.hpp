@@ -24,6 +24,7 @@
 #include <Eigen/Core>
 #include <iosfwd>
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -89,7 +90,8 @@ class SubcyclingDriver {
   SubcyclingDriver(TimeSteppingSubdomain& dem, TimeSteppingSubdomain& fe,
                    FeSurfaceBoundary& interface, SubcyclingOptions options);
 
-  /// One FE step and its K DEM sub-steps; returns (and records) its diagnostics.
+  /// One FE step and its K DEM sub-steps; returns its diagnostics (kept
+  /// until the next step: last_step()).
   const CoupledStepReport& step();
   /// Coupled steps until the time reaches `end` [s] (within rounding).
   void run_until(double end);
@@ -103,16 +105,19 @@ class SubcyclingDriver {
   /// The limit substep_limit() gave for options().contact (default-constructed
   /// where the contact is unset).
   [[nodiscard]] const SubstepLimit& substep_limit() const { return limit_; }
-  /// Diagnostics of every coupled step so far.
-  [[nodiscard]] const std::vector<CoupledStepReport>& history() const { return history_; }
+  /// Diagnostics of the latest coupled step (all zero before the first).
+  /// Only the latest is kept: a driver's memory does not grow with the run.
+  [[nodiscard]] const CoupledStepReport& last_step() const { return last_; }
+  /// Coupled (FE) steps taken so far, those before a restart included [-].
+  [[nodiscard]] std::int64_t step_count() const { return steps_; }
   /// Total work done by the spheres on the surface, DEM view [J].
   [[nodiscard]] double interface_work_dem() const { return work_dem_; }
   /// Total work done by the interface loads on the FE side, FE view [J].
   [[nodiscard]] double interface_work_fe() const { return work_fe_; }
-  /// Writes the driver's own state (the interface work totals and the step
-  /// history). The subdomains and the interface save their own state
-  /// (granular::Engine::save includes the FeSurfaceBoundary's, the FE solver
-  /// writes its own); together they continue a coupled run bit-identically.
+  /// Writes the driver's own state (the interface work totals, the step
+  /// count and the latest step's diagnostics). The subdomains and the interface save their own
+  /// state (granular::Engine::save includes the FeSurfaceBoundary's, the FE solver writes its own);
+  /// together they continue a coupled run bit-identically.
   void save(std::ostream& out) const;
   /// Restores what save() wrote; throws std::runtime_error for a bad or
   /// truncated stream.
@@ -124,7 +129,8 @@ class SubcyclingDriver {
   FeSurfaceBoundary& interface_;
   SubcyclingOptions options_;
   SubstepLimit limit_;
-  std::vector<CoupledStepReport> history_;
+  CoupledStepReport last_;
+  std::int64_t steps_ = 0;
   std::vector<Eigen::Vector3d> u_before_, u_after_;
   double work_dem_ = 0.0, work_fe_ = 0.0;
 };
