@@ -83,9 +83,10 @@ struct PackProgress {
   /// Simulated time since the pack began, over all phases so far [s].
   double time = 0.0;
   /// The latest simulated time at which the pack can end [s]: this phase's
-  /// limit (max_settle_time, or vibration_time) and max_settle_time for each
-  /// phase after it. A phase ends earlier once the rest test holds, so this
-  /// bounds the pack's end; it does not predict it.
+  /// limit (max_settle_time, or vibration_time + max_settle_time) and
+  /// max_settle_time for each phase after it, each plus one rest.interval
+  /// (a phase checks its limit once per interval). A phase ends earlier once
+  /// the rest test holds, so this bounds the pack's end; it does not predict it.
   double time_bound = 0.0;
   std::int64_t steps = 0;   ///< DEM steps since the pack began [-]
   std::size_t spheres = 0;  ///< spheres in this phase's engine [-]
