@@ -340,8 +340,7 @@ class ProgressReporter {
     pr.time = done_time_ + (e.time() - t0_);
     // A phase checks its limit every rest interval, so it may pass it by one.
     const double slack = p_.rest.interval;
-    pr.time_bound =
-        done_time_ + limit_ + slack + (count_ - index_) * (p_.max_settle_time + slack);
+    pr.time_bound = done_time_ + limit_ + slack + (count_ - index_) * (p_.max_settle_time + slack);
     pr.steps = done_steps_ + (e.step_count() - s0_);
     pr.spheres = e.sphere_count();
     pr.rest = m ? m->failures(p_.rest) : "not tested while the stones fall";
