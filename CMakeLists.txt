@@ -17,9 +17,14 @@ option(TRACKBED_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(TRACKBED_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(TRACKBED_BUILD_APPS "Build the trackbed command-line program" ON)
 option(TRACKBED_BUILD_EXAMPLES "Build the examples" ON)
-# -march=native for the DEM library (cmake/TrackbedNativeArch.cmake); turn it OFF when
-# the binaries are built for other machines (packages).
-option(TRACKBED_NATIVE_ARCH "Compile trackbed::granular for the build machine's CPU (-march=native)" ON)
+# -march=native for the DEM library (cmake/TrackbedNativeArch.cmake): ON by default for
+# local builds (tests, benchmarks, the app run where it was built). Such a build is for
+# this machine only: `cmake --install` refuses it (unless TRACKBED_INSTALL_NATIVE), so
+# that no package needs the build CPU's instruction set. Packages: configure with OFF.
+option(TRACKBED_NATIVE_ARCH
+  "Compile trackbed::granular for the build machine's CPU (-march=native; local builds only: cmake --install refuses such a build unless TRACKBED_INSTALL_NATIVE=ON; OFF for packages that run on any x86-64)" ON)
+option(TRACKBED_INSTALL_NATIVE
+  "Let cmake --install install a TRACKBED_NATIVE_ARCH=ON build anyway (it runs only on CPUs with the build machine's instruction set)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(TrackbedDependencies)

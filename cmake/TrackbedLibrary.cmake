@@ -1,6 +1,10 @@
 # trackbed_add_library(<name> DEPS <link deps...>): the static library
 # trackbed_<name> (alias trackbed::<name>) from libs/<name>/src/*.cpp, with
 # public headers under libs/<name>/include/trackbed/<name>/.
+# Installed as the package component <name>: its own export set
+# trackbed_<name>Targets (lib/cmake/trackbed/trackbed_<name>Targets.cmake), so that
+# find_package(trackbed COMPONENTS <name>) loads that component alone
+# (cmake/trackbedConfig.cmake.in, cmake/TrackbedPackage.cmake).
 function(trackbed_add_library name)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
   file(GLOB_RECURSE sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp")
@@ -13,6 +17,6 @@ function(trackbed_add_library name)
   target_compile_features(trackbed_${name} PUBLIC cxx_std_20)
   target_link_libraries(trackbed_${name} PUBLIC ${ARG_DEPS})
   trackbed_configure_target(trackbed_${name})
-  install(TARGETS trackbed_${name} EXPORT trackbedTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(TARGETS trackbed_${name} EXPORT trackbed_${name}Targets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 endfunction()

@@ -10,11 +10,39 @@
 # the results are those of the baseline build of the same source (FMA contraction
 # changed the rounding, and a settling test's late spin crossed its bound); the packed
 # loops keep nearly all of their speed without FMA (measured).
-# Packagers and anyone building binaries for other machines: configure with
-# -DTRACKBED_NATIVE_ARCH=OFF (the binaries would otherwise need the build CPU's
-# instruction set).
+#
+# Native code is confined to local builds (issue 19, §6): a build with the flag is for
+# the machine that built it, and `cmake --install` of it stops with an error before it
+# copies anything (the install rule below is declared before every other one, and
+# CMP0082 runs install rules in declaration order), so that no installed package or
+# program dies with an illegal instruction on another x86-64. Packages: configure with
+# -DTRACKBED_NATIVE_ARCH=OFF (the x86-64 baseline, SSE2: the scalar contact law, ~1.4x
+# slower DEM pair loop on one thread). -DTRACKBED_INSTALL_NATIVE=ON installs a native
+# build anyway, for this machine; the installed trackbedConfig.cmake then warns at every
+# find_package that the package needs the build machine's CPU.
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag(-march=native TRACKBED_HAVE_MARCH_NATIVE)
+
+if(TRACKBED_NATIVE_ARCH AND TRACKBED_HAVE_MARCH_NATIVE)
+  message(STATUS "trackbed: TRACKBED_NATIVE_ARCH=ON: trackbed::granular is compiled for this "
+                 "machine's CPU (-march=native); this build is for local use, and `cmake --install` "
+                 "refuses it unless TRACKBED_INSTALL_NATIVE=ON (packages: -DTRACKBED_NATIVE_ARCH=OFF)")
+  if(TRACKBED_INSTALL_NATIVE)
+    install(CODE [[
+message(WARNING "trackbed: installing a TRACKBED_NATIVE_ARCH=ON build (TRACKBED_INSTALL_NATIVE=ON): "
+  "trackbed::granular and the trackbed program run only on CPUs with the build machine's "
+  "instruction set (-march=native); elsewhere they can die with an illegal instruction.")
+]])
+  else()
+    install(CODE [[
+message(FATAL_ERROR "trackbed: this build compiles trackbed::granular for the build machine's CPU "
+  "(TRACKBED_NATIVE_ARCH=ON, -march=native), so the installed libraries and program could die "
+  "with an illegal instruction on another x86-64; nothing was installed. Fix: configure the "
+  "build folder with -DTRACKBED_NATIVE_ARCH=OFF and rebuild (a package that runs on any x86-64), "
+  "or with -DTRACKBED_INSTALL_NATIVE=ON to install it for this machine only.")
+]])
+  endif()
+endif()
 
 function(trackbed_native_arch target)
   if(TRACKBED_NATIVE_ARCH AND TRACKBED_HAVE_MARCH_NATIVE)
