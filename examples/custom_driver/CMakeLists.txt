@@ -1,9 +1,12 @@
-# An outside project that uses the installed trackbed package.
-# Build: cmake -S examples/custom_driver -B build/consumer -DCMAKE_PREFIX_PATH=<install prefix>
+# custom_driver: a coupled DEM-FEM driver written outside the trackbed tree: a bed of
+# spheres poured onto an FE block, coupled, loaded by a plate; prints the plate's
+# settlement and checks the FE support against the weight carried. Built against the
+# installed package (all three components):
+#   cmake -S examples/custom_driver -B build/custom_driver -DCMAKE_PREFIX_PATH=<prefix>
 cmake_minimum_required(VERSION 3.25)
 project(custom_driver LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
-find_package(trackbed REQUIRED)
+find_package(trackbed REQUIRED COMPONENTS coupling)
 add_executable(custom_driver main.cpp)
-target_link_libraries(custom_driver PRIVATE trackbed::coupling trackbed::granular trackbed::continuum)
+target_link_libraries(custom_driver PRIVATE trackbed::coupling)
