@@ -1,0 +1,233 @@
+#pragma once
+// Internal: the coupled track model's class (model_track*.cpp define its parts).
+//
+// The coupled ballasted-track model of DESIGN.md §6: clump templates, the FE
+// substructure with its geostatic state, the ballast poured and settled on
+// the embankment (cached), the sleeper seated, then the cyclic load, with the
+// DEM and FE sides subcycled through the coupling library (DESIGN.md §5).
+// Its parts, one file each: the bed (model_track_bed.cpp), the substructure
+// (model_track_fe.cpp), the coupled model and the seating
+// (model_track_seat.cpp), the loaded stage (model_track_load.cpp), the
+// outputs (model_track_output.cpp) and the checkpoint
+// (model_track_checkpoint.cpp); model_track.cpp runs the stages in order.
+
+#include "trackbed/app/simulation.hpp"
+#include "trackbed/app/track_mesh.hpp"
+
+#include <fmt/format.h>
+
+#include <trackbed/continuum/face_set_surface.hpp>
+#include <trackbed/continuum/model.hpp>
+#include <trackbed/continuum/newmark.hpp>
+#include <trackbed/continuum/vtu.hpp>
+#include <trackbed/coupling/fe_surface_boundary.hpp>
+#include <trackbed/coupling/subcycling.hpp>
+#include <trackbed/granular/ballast_pack.hpp>
+#include <trackbed/granular/engine.hpp>
+#include <trackbed/granular/gradation.hpp>
+#include <trackbed/granular/rest.hpp>
+#include <trackbed/granular/template_library.hpp>
+#include <trackbed/granular/walls.hpp>
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace trackbed::app::detail {
+
+namespace g = trackbed::granular;
+namespace c = trackbed::continuum;
+namespace cp = trackbed::coupling;
+
+/// The DEM engine as a subdomain of the subcycling driver.
+///
+/// Not coupling::GranularSubdomain: besides the engine's step, this one books
+/// the sleeper load's and the held shoulders' vertical impulses (the momentum
+/// columns of the time series) and the wall time of the DEM steps (the
+/// summary's time split); it also leaves the engine's time step as set
+/// (GranularSubdomain resets it to the driver's dt where they differ).
+class DemSide final : public cp::TimeSteppingSubdomain {
+ public:
+  /// `load_z(t)`: the vertical load on the sleeper at DEM time t [N], whose
+  /// impulse is booked per step (as the engine applies it, at t_n + dt).
+  DemSide(g::Engine& e, std::function<double(double)> load_z) : e_(e), load_z_(std::move(load_z)) {}
+  [[nodiscard]] std::string name() const override { return "dem"; }
+  [[nodiscard]] double time() const override { return e_.time(); }
+  void advance(double dt) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    e_.step(1);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    load_impulse_z_ += load_z_(e_.time()) * dt;
+    for (const int b : walls) wall_impulse_z_ += e_.boundary(b).force().z() * dt;
+  }
+  /// Impulse of the sleeper load since the start [N s].
+  [[nodiscard]] double load_impulse_z() const { return load_impulse_z_; }
+  double load_impulse_z_ = 0.0;
+  /// Boundaries whose vertical impulse is booked (the held shoulders).
+  std::vector<int> walls;
+  /// Vertical impulse of the spheres on `walls` since the start [N s].
+  double wall_impulse_z_ = 0.0;
+  /// Wall time in DEM steps (the FE interface included) since construction [s].
+  double seconds = 0.0;
+
+ private:
+  g::Engine& e_;
+  std::function<double(double)> load_z_;
+};
+
+/// The Newmark solver as a subdomain of the subcycling driver.
+///
+/// Not coupling::NewmarkSubdomain: this one books the wall time of the
+/// Newmark steps (the summary's time split).
+class FeSide final : public cp::TimeSteppingSubdomain {
+ public:
+  explicit FeSide(c::Newmark& n) : n_(n) {}
+  [[nodiscard]] std::string name() const override { return "fe"; }
+  [[nodiscard]] double time() const override { return n_.time(); }
+  void advance(double dt) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    n_.step(dt);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  /// Wall time in Newmark steps since construction [s].
+  double seconds = 0.0;
+
+ private:
+  c::Newmark& n_;
+};
+
+/// A point of the FE mesh located once (element, natural coordinates).
+struct Located {
+  std::int32_t element = -1;
+  Eigen::Vector3d natural = Eigen::Vector3d::Zero();
+};
+
+class TrackSimulation final : public Simulation {
+ public:
+  TrackSimulation(const Scenario& s, const SimulationContext& ctx)
+      : s_(s),
+        ctx_(ctx),
+        particles_pvd_(ctx.out_dir / "particles.pvd"),
+        chains_pvd_(ctx.out_dir / "force_chains.pvd"),
+        fe_pvd_(ctx.out_dir / "substructure.pvd") {}
+
+  // The stages in order (model_track.cpp).
+  void prepare(ProgressLine& progress) override;
+
+  // The loaded stage (model_track_load.cpp).
+  void advance_to(double t) override;
+  [[nodiscard]] double time() const override { return newmark_->time() - t_load0_; }
+  [[nodiscard]] double time_step() const override { return driver_->fe_time_step(); }
+  [[nodiscard]] std::vector<std::string> columns() const override;
+  void sample(std::vector<double>& row) const override;
+  void check_health() const override;
+  void end_cycle(int) override;
+  [[nodiscard]] double sphere_steps() const override;
+  [[nodiscard]] std::string stage() const override { return "cyclic load"; }
+  /// Settlement of observation point i since seating [m] (positive down).
+  [[nodiscard]] double observation_settlement(std::size_t i) const;
+  void check_bearing() const;
+  /// Observation column name i: embankmentK / foundationK.
+  [[nodiscard]] static std::string observation_name(std::size_t i) {
+    return fmt::format("{}{}", i < 6 ? "embankment" : "foundation", i % 6 + 1);
+  }
+  void write_cycles_csv() const;
+
+  // Outputs (model_track_output.cpp).
+  void write_frame(int frame) override;
+  void summarize(RunSummary& sum) const override;
+
+  // Checkpoint (model_track_checkpoint.cpp).
+  void save(Checkpoint& ck) const override;
+  void load(const Checkpoint& ck) override;
+  void restore_frames(std::int64_t frames) override;
+
+  // The bed's checks (model_track_bed.cpp).
+  /// z of the undeformed FE surface under x [m]: the embankment top, its
+  /// slopes, the foundation top beside them.
+  [[nodiscard]] double surface_z(double x) const;
+
+  /// Clumps whose centre lies outside the bed's region: the ballast
+  /// trapezoid grown by the largest stone's bounding radius (a stone that
+  /// rolled off a shoulder or was pushed out).
+  [[nodiscard]] int stones_outside_bed() const;
+
+  void check_stones_in_model() const;
+
+ private:
+  static constexpr double kG = 9.81;
+
+  // The bed (model_track_bed.cpp).
+  std::string cache_key(const std::string& what, const std::string& text) const;
+  g::SieveGradation gradation() const { return track_gradation(s_); }
+  void build_templates(ProgressLine&);
+  g::BallastPackParams pack_params() const;
+  [[nodiscard]] bool held_shoulders() const { return s_.string("ballast.shoulders") == "held"; }
+  [[nodiscard]] g::RestCriteria rest_criteria() const;
+  /// Mean volume-equivalent stone diameter of the templates [m] (the rest test's d).
+  [[nodiscard]] double mean_stone_diameter() const;
+  g::PackRegion region() const;
+  void pack(ProgressLine& progress);
+  void note_unsettled_pour();
+
+  // The substructure (model_track_fe.cpp).
+  void build_fe(ProgressLine&);
+  /// C = alpha M + beta K0 from [damping]: a ratio xi at f1 and f2
+  /// (alpha = 2 xi w1 w2 / (w1 + w2), beta = 2 xi / (w1 + w2)), or given.
+  [[nodiscard]] c::RayleighDamping rayleigh_damping() const;
+
+  // The coupled model and the seating (model_track_seat.cpp).
+  void build_coupled();
+  /// Largest value of the load history over a cycle [N].
+  [[nodiscard]] double peak_load() const;
+  void seat(ProgressLine& progress);
+
+  // The loaded stage (model_track_load.cpp).
+  void track_stress();
+
+  const Scenario& s_;
+  SimulationContext ctx_;
+  c::PvdCollection particles_pvd_, chains_pvd_, fe_pvd_;
+  g::TemplateLibrary library_;
+  std::vector<g::PackedClump> clumps_;
+  std::unique_ptr<c::Model> model_;
+  std::unique_ptr<c::Newmark> newmark_;
+  std::unique_ptr<c::FaceSetSurface> surface_;
+  Eigen::VectorXd gravity_;
+  std::vector<double> geo_szz_, ref_szz_, gauss_volume_, obs_zero_;
+  std::string support_set_;
+  /// The substructure's cross-section [m] (the stones-in-model check's surface).
+  struct Section {
+    double foundation_length = 0.0, foundation_height = 0.0;
+    double embankment_bottom = 0.0, embankment_top = 0.0, embankment_height = 0.0;
+  } section_;
+  std::vector<Eigen::Vector3d> gauss_xyz_;
+  std::vector<Located> obs_;
+  g::Engine engine_;
+  std::shared_ptr<cp::FeSurfaceBoundary> interface_;
+  std::shared_ptr<g::RigidWall> sleeper_;
+  std::unique_ptr<DemSide> dem_side_;
+  std::unique_ptr<FeSide> fe_side_;
+  std::unique_ptr<cp::SubcyclingDriver> driver_;
+  double t_load0_ = 0.0, sleeper_z0_ = 0.0, footprint_ = 1.0, pack_mass_ = 0.0;
+  double sleeper_mass_ = 0.0, interface_impulse_z_ = 0.0;
+  std::vector<double> clump_mass_;
+  double load_work_bound_ = 0.0, emb_top_z_ = 0.0, mid_y_ = 0.0, gauss_band_ = 0.0;
+  int emb_block_ = 1, sleeper_index_ = -1;
+  double emb_top_area_ = 1.0, preload_ = 0.0, r_bound_ = 0.0, top_stress_zero_ = 0.0;
+  double max_top_ = 0.0, seat_time_ = 0.0, seat_coordination_ = 0.0;
+  bool bed_settled_ = false;
+  double bed_porosity_ = 0.0, bed_coordination_ = 0.0;
+  std::string bed_rest_failures_;
+  g::RestMeasures seat_rest_;
+  std::vector<std::vector<double>> per_cycle_obs_;
+  std::int64_t steps_before_load_ = 0;
+  std::vector<double> per_cycle_sleeper_, per_cycle_emb_, per_cycle_fdn_, frame_times_;
+  double max_ballast_ = 0.0, max_emb_ = 0.0, max_fdn_ = 0.0;
+  std::string notes_;
+};
+
+}  // namespace trackbed::app::detail

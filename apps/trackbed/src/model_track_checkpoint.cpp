@@ -1,0 +1,66 @@
+// The track model's checkpoint: saving and restoring its state and frame lists.
+#include "model_track.hpp"
+#include "trackbed/app/run_control.hpp"
+
+#include <sstream>
+
+namespace trackbed::app::detail {
+
+void TrackSimulation::save(Checkpoint& ck) const {
+  std::ostringstream dem(std::ios::binary), fe(std::ios::binary);
+  engine_.save(dem);
+  newmark_->write(fe);
+  ck.sections["dem"] = dem.str();
+  ck.sections["fe"] = fe.str();
+  std::ostringstream drv(std::ios::binary);
+  driver_->save(drv);
+  ck.sections["coupling"] = drv.str();
+  ByteWriter w;
+  w.put_vector(per_cycle_sleeper_);
+  w.put_vector(per_cycle_emb_);
+  w.put_vector(per_cycle_fdn_);
+  w.put(max_ballast_);
+  w.put(max_emb_);
+  w.put(max_fdn_);
+  w.put(max_top_);
+  w.put<std::uint64_t>(per_cycle_obs_.size());
+  for (const auto& v : per_cycle_obs_) w.put_vector(v);
+  w.put(interface_impulse_z_);
+  w.put(dem_side_->load_impulse_z_);
+  w.put(dem_side_->wall_impulse_z_);
+  ck.sections["track"] = w.bytes();
+}
+
+void TrackSimulation::load(const Checkpoint& ck) {
+  std::istringstream dem(ck.section("dem"), std::ios::binary),
+      fe(ck.section("fe"), std::ios::binary);
+  // The engine restores its boundaries too, the FE-surface interface included
+  // (both FE states, the running window, the last hand-off).
+  engine_.load(dem);
+  newmark_->read(fe);
+  std::istringstream drv(ck.section("coupling"), std::ios::binary);
+  driver_->load(drv);
+  ByteReader r(ck.section("track"));
+  per_cycle_sleeper_ = r.get_vector<double>();
+  per_cycle_emb_ = r.get_vector<double>();
+  per_cycle_fdn_ = r.get_vector<double>();
+  max_ballast_ = r.get<double>();
+  max_emb_ = r.get<double>();
+  max_fdn_ = r.get<double>();
+  max_top_ = r.get<double>();
+  per_cycle_obs_.resize(r.get<std::uint64_t>());
+  for (auto& v : per_cycle_obs_) v = r.get_vector<double>();
+  interface_impulse_z_ = r.get<double>();
+  dem_side_->load_impulse_z_ = r.get<double>();
+  dem_side_->wall_impulse_z_ = r.get<double>();
+  write_cycles_csv();
+}
+
+void TrackSimulation::restore_frames(std::int64_t frames) {
+  const auto n = static_cast<std::size_t>(frames);
+  particles_pvd_.restore(n);
+  if (s_.output.force_chains) chains_pvd_.restore(n);
+  fe_pvd_.restore(n);
+}
+
+}  // namespace trackbed::app::detail

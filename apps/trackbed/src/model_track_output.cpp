@@ -1,0 +1,166 @@
+// The track model's outputs: frames (VTK and figure CSVs) and the run summary's values.
+#include "dem_common.hpp"
+#include "model_track.hpp"
+#include "trackbed/app/load_rule.hpp"
+#include "trackbed/app/output.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+namespace trackbed::app::detail {
+
+void TrackSimulation::write_frame(int frame) {
+  write_dem_frame(engine_, s_.output, ctx_.out_dir, frame, time(), particles_pvd_, chains_pvd_);
+  newmark_->update_material_points();
+  const auto& mesh = model_->mesh();
+  std::vector<c::VtuField> pd;
+  pd.push_back(c::vector_field_from_dofs("displacement", newmark_->displacement()));
+  const auto stress = model_->nodal_stress();
+  pd.push_back(c::symmetric_tensor_field("stress", stress));
+  const auto eps = model_->nodal_eq_plastic_strain();
+  pd.push_back(c::scalar_field("eq_plastic_strain", eps));
+  const std::string name = fmt::format("substructure_{:06d}.vtu", frame);
+  c::write_vtu(ctx_.out_dir / name, mesh, pd);
+  fe_pvd_.add(time(), ctx_.out_dir / name);
+  // Side-view force chains and substructure fields for the figures, as CSV
+  // (each written whole and checked, as every output).
+  std::string chains = "xa,za,xb,zb,force_n\n";
+  const auto x = engine_.sphere_positions();
+  for (const auto& ct : engine_.contacts()) {
+    const double fn = std::abs(ct.force.dot(ct.normal));
+    if (fn < s_.output.force_threshold) continue;
+    const Eigen::Vector3d a = x[static_cast<std::size_t>(ct.sphere_a)];
+    const Eigen::Vector3d b =
+        ct.sphere_b >= 0 ? x[static_cast<std::size_t>(ct.sphere_b)] : ct.point;
+    chains += fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", a.x(), a.z(), b.x(), b.z(), fn);
+  }
+  write_file_atomic(ctx_.out_dir / fmt::format("chains_{:06d}.csv", frame), chains);
+  std::string fe = "x,z,szz_pa,szz_change_pa,eq_plastic_strain\n";
+  const auto& pts = model_->material_points();
+  for (std::size_t q = 0; q < pts.size(); ++q) {
+    if (std::abs(gauss_xyz_[q].y() - mid_y_) > gauss_band_) continue;
+    fe += fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", gauss_xyz_[q].x(), gauss_xyz_[q].z(),
+                      pts[q].stress[2], pts[q].stress[2] - ref_szz_[q], pts[q].eq_plastic_strain);
+  }
+  write_file_atomic(ctx_.out_dir / fmt::format("substructure_{:06d}.csv", frame), fe);
+  frame_times_.push_back(time());
+  track_stress();
+}
+
+void TrackSimulation::summarize(RunSummary& sum) const {
+  sum.spheres = engine_.sphere_count();
+  sum.clumps = engine_.clump_count();
+  sum.dem_mass_kg = pack_mass_;
+  sum.elements = model_->mesh().elements.size();
+  sum.dem_steps = static_cast<std::uint64_t>(engine_.step_count());
+  sum.fe_steps = driver_->step_count();
+  sum.dem_dt_s = engine_.time_step();
+  sum.time_split_s = {{"dem (with the FE interface)", dem_side_->seconds},
+                      {"fe", fe_side_->seconds}};
+  sum.sleeper_settlement_m = per_cycle_sleeper_;
+  sum.embankment_settlement_m = per_cycle_emb_;
+  sum.foundation_settlement_m = per_cycle_fdn_;
+  // Each the largest over every time-series sample and frame of the loaded stage.
+  sum.max_stress_pa = {
+      {"ballast: mean vertical stress under the sleeper (contact force / footprint)", max_ballast_},
+      {"embankment top: mean vertical traffic stress over the loaded top (interface force / "
+       "top area, less its seated value)",
+       max_top_},
+      {"embankment: largest Gauss-point |sigma_zz| change since seating", max_emb_},
+      {"foundation: largest Gauss-point |sigma_zz| change since seating", max_fdn_}};
+  // The plastic zone: the embankment's Gauss points whose accumulated
+  // equivalent plastic strain exceeds output.plastic_strain_threshold, each
+  // standing for its weight x |J|; every point that yielded at all is
+  // reported apart (a strain of 1e-9 is yielding too, but no plastic zone
+  // one would draw).
+  const double threshold = s_.number("output.plastic_strain_threshold");
+  double vol = 0.0, depth = 0.0, yielded = 0.0;
+  const auto& pts = model_->material_points();
+  const auto& blocks = model_->mesh().element_block;
+  const auto gp = static_cast<std::size_t>(model_->gauss_points_per_element());
+  for (std::size_t q = 0; q < pts.size(); ++q) {
+    if (blocks[q / gp] != emb_block_) continue;  // the embankment's plastic zone only
+    if (pts[q].eq_plastic_strain > 0.0) yielded += gauss_volume_[q];
+    if (pts[q].eq_plastic_strain > threshold) {
+      vol += gauss_volume_[q];
+      depth = std::max(depth, emb_top_z_ - gauss_xyz_[q].z());
+    }
+  }
+  sum.plastic_zone_volume_m3 = vol;
+  sum.plastic_zone_depth_m = depth;
+  sum.values.emplace_back("yielded_volume_m3", yielded);
+  double emb_volume = 0.0;
+  for (std::size_t q = 0; q < pts.size(); ++q)
+    if (blocks[q / gp] == emb_block_) emb_volume += gauss_volume_[q];
+  sum.values.emplace_back("embankment_volume_m3", emb_volume);
+  sum.values.emplace_back("plastic_strain_threshold", threshold);
+  std::string notes = notes_;
+  if (interface_ && interface_->stats().unconverged > 0) {
+    notes += fmt::format(
+        "interface: {} sphere-face closest-point solves did not converge (faces folded by "
+        "large FE deformation; those contacts used the nearest point found); ",
+        interface_->stats().unconverged);
+  }
+  // After what the run loop noted (a failure's message comes first).
+  sum.notes = sum.notes.empty() ? notes : sum.notes + (notes.empty() ? "" : "; " + notes);
+  // The bed and its seating.
+  sum.texts.emplace_back("bed_pour_at_rest", bed_settled_ ? "yes" : "no: " + bed_rest_failures_);
+  sum.texts.emplace_back(
+      "bed_at_rest_before_loading",
+      seat_rest_.at_rest(rest_criteria()) ? "yes" : "no: " + seat_rest_.failures(rest_criteria()));
+  sum.values.emplace_back("bed_core_porosity", bed_porosity_);
+  sum.values.emplace_back("bed_coordination_number", seat_coordination_);
+  sum.values.emplace_back("seat_time_s", seat_time_);
+  sum.values.emplace_back("seat_kinetic_energy_ratio", seat_rest_.kinetic_energy_ratio);
+  sum.values.emplace_back("seat_unbalanced_force_ratio", seat_rest_.unbalanced_force_ratio);
+  sum.values.emplace_back("seat_fastest_clump_m_s", seat_rest_.max_speed);
+  sum.values.emplace_back("seat_reaction_error", seat_rest_.reaction_error());
+  sum.values.emplace_back("stones_lost", static_cast<double>(stones_outside_bed()));
+  // The load chain and the bearing check.
+  if (s_.slice_load) {
+    sum.values.emplace_back("wheel_load_n", s_.slice_load->wheel_load);
+    sum.values.emplace_back("distribution_factor", s_.slice_load->distribution_factor);
+    sum.values.emplace_back("rail_seat_load_n", s_.slice_load->rail_seat_load);
+  }
+  sum.values.emplace_back("slice_peak_load_n", peak_load());
+  sum.values.emplace_back("sleeper_preload_n", preload_);
+  const BearingCheck bc = track_bearing_check(s_, pack_mass_);
+  sum.values.emplace_back("embankment_top_traffic_pressure_pa", bc.traffic_pressure);
+  sum.values.emplace_back("embankment_top_dead_pressure_pa", bc.dead_pressure);
+  sum.values.emplace_back("embankment_limit_pressure_pa", bc.limit_pressure);
+  sum.values.emplace_back("bearing_ratio", bc.ratio());
+  const c::RayleighDamping rd = rayleigh_damping();
+  sum.values.emplace_back("rayleigh_alpha_1_s", rd.mass);
+  sum.values.emplace_back("rayleigh_beta_s", rd.stiffness);
+  // Per-cycle settlement of each observation point, and where they are.
+  std::vector<double> ox;
+  for (const auto& p : s_.observation_points) ox.push_back(p.x());
+  sum.series.emplace_back("observation_x_m", ox);
+  // The section's outlines, for the figures.
+  std::vector<double> bal;
+  for (const auto& p : region().profile) bal.insert(bal.end(), {p.x(), p.y()});
+  sum.series.emplace_back("ballast_profile_xz_m", bal);
+  const double fl = s_.number("geometry.foundation_length");
+  const double fh = s_.number("geometry.foundation_height");
+  const double eb = s_.number("geometry.embankment_bottom_width");
+  const double et = s_.number("geometry.embankment_top_width");
+  sum.series.emplace_back(
+      "embankment_profile_xz_m",
+      std::vector<double>{0.5 * (fl - eb), fh, 0.5 * (fl + eb), fh, 0.5 * (fl + et), emb_top_z_,
+                          0.5 * (fl - et), emb_top_z_});
+  sum.series.emplace_back("foundation_box_xz_m", std::vector<double>{0.0, 0.0, fl, fh});
+  const double L = s_.number("sleeper.length"), H = s_.number("sleeper.height");
+  const double xc = 0.5 * fl;
+  sum.series.emplace_back("sleeper_box_xz_m",
+                          std::vector<double>{xc - 0.5 * L, sleeper_z0_ - 0.5 * H, xc + 0.5 * L,
+                                              sleeper_z0_ + 0.5 * H});
+  for (std::size_t i = 0; i < per_cycle_obs_.size(); ++i)
+    sum.series.emplace_back(observation_name(i) + "_settlement_m", per_cycle_obs_[i]);
+  sum.files.emplace_back("settlement per cycle", "cycles.csv");
+  sum.files.emplace_back("particles (ParaView)", "particles.pvd");
+  sum.files.emplace_back("force chains (ParaView)", "force_chains.pvd");
+  sum.files.emplace_back("substructure (ParaView)", "substructure.pvd");
+}
+
+}  // namespace trackbed::app::detail

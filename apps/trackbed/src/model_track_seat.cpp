@@ -1,0 +1,248 @@
+// The track model's coupled assembly and the seating of the sleeper on the bed.
+#include "dem_common.hpp"
+#include "model_track.hpp"
+#include "trackbed/app/run_control.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <trackbed/coupling/substep_limit.hpp>
+#include <trackbed/granular/spatial_order.hpp>
+
+#include <array>
+#include <cmath>
+#include <numbers>
+
+namespace trackbed::app::detail {
+
+void TrackSimulation::build_coupled() {
+  g::EngineSettings es;
+  es.contact =
+      dem_contact_model(s_, {s_.string("ballast.material"), s_.string("sleeper.material")});
+  es.time_step_fraction = s_.time.dem_dt_factor;
+  es.threads = ctx_.threads;
+  engine_ = g::Engine(es);
+  const Material& bm = s_.material(s_.string("ballast.material"));
+  const int m_ballast = engine_.add_material(dem_material(bm));
+  const int m_emb = engine_.add_material(dem_material(s_.material("embankment")));
+  const int m_sleeper =
+      engine_.add_material(dem_material(s_.material(s_.string("sleeper.material"))));
+  g::Material wall = dem_material(bm);
+  wall.friction = 0.0;  // y-faces of the slice: rollers (DESIGN.md §6)
+  const int m_wall = engine_.add_material(wall);
+  (void)m_ballast;
+  for (const auto& sh : library_.shapes)
+    engine_.add_template(g::to_clump_template(sh, bm.density, 0));
+  pack_mass_ = 0.0;
+  // The stones numbered along the slice's long axis (granular::spatial_order, in
+  // cells of the largest stone): the engine's thread parts are then cross-sections
+  // of the bed, each with its share of the embankment contacts, whose narrow phase
+  // and nodal forces run in the parts (docs/notes/coupling.md, Session 8). In pour
+  // order one part would hold the whole bottom layer and all the interface work.
+  std::vector<Eigen::Vector3d> centres;
+  centres.reserve(clumps_.size());
+  for (const auto& cl : clumps_) centres.push_back(cl.position);
+  double cell = 0.0;
+  for (const auto& sh : library_.shapes) cell = std::max(cell, 2.0 * sh.bounding_radius());
+  const std::vector<std::int32_t> order =
+      clumps_.empty() ? std::vector<std::int32_t>{} : g::spatial_order(centres, cell);
+  for (const auto k : order) {
+    const auto& cl = clumps_[static_cast<std::size_t>(k)];
+    g::ClumpInit init;
+    init.position = cl.position;
+    init.orientation = cl.orientation;
+    engine_.add_clump(cl.template_id, init);
+    pack_mass_ += engine_.clump_template(cl.template_id).mass;
+    clump_mass_.push_back(engine_.clump_template(cl.template_id).mass);
+  }
+  cp::FeSurfaceBoundaryOptions fo;
+  fo.name = "embankment_top";
+  fo.material = m_emb;
+  fo.fe_load = cp::FeLoadSampling::HeldConstant;  // matches the Newmark option above
+  // Extrapolated faces are second order in K dt / t_c (coupling/substep_limit.hpp),
+  // so the automatic K is ~3x that of held ones at the same energy error; the
+  // Rayleigh damping of [damping] keeps the high FE modes that spoil a velocity
+  // prediction from ringing.
+  fo.motion =
+      s_.string("time.face_motion") == "held" ? cp::FaceMotion::Held : cp::FaceMotion::Extrapolated;
+  fo.initial_time = newmark_->time();
+  interface_ = std::make_shared<cp::FeSurfaceBoundary>(*surface_, fo);
+  engine_.add_boundary(interface_);
+  const double w = s_.number("geometry.slice_width");
+  engine_.add_boundary(std::make_shared<g::PlaneWall>("y_min", Eigen::Vector3d(0, 0, 0),
+                                                      Eigen::Vector3d::UnitY(), m_wall));
+  engine_.add_boundary(std::make_shared<g::PlaneWall>("y_max", Eigen::Vector3d(0, w, 0),
+                                                      -Eigen::Vector3d::UnitY(), m_wall));
+  // Held shoulders: the frictional planes the bed was settled against.
+  std::vector<int> shoulder_walls;
+  if (held_shoulders())
+    for (auto& wall : g::side_walls(region(), m_emb))
+      shoulder_walls.push_back(engine_.add_boundary(std::move(wall)));
+  // The sleeper: a free rigid box on the ballast top, centred in x.
+  const double L = s_.number("sleeper.length"), W = s_.number("sleeper.width"),
+               H = s_.number("sleeper.height");
+  const double xc = 0.5 * s_.number("geometry.foundation_length");
+  double top = emb_top_z_;
+  const auto x = engine_.sphere_positions();
+  const auto r = engine_.sphere_radii();
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    if (std::abs(x[i].x() - xc) <= 0.5 * L) top = std::max(top, x[i].z() + r[i]);
+  }
+  g::TriangleMesh box;
+  box.add_box(Eigen::Vector3d(-0.5 * L, -0.5 * W, -0.5 * H),
+              Eigen::Vector3d(0.5 * L, 0.5 * W, 0.5 * H));
+  g::RigidPose pose;
+  pose.position = Eigen::Vector3d(xc, 0.5 * w, top + 0.5 * H + 1e-3);
+  sleeper_ = std::make_shared<g::RigidWall>("sleeper", box, m_sleeper, pose);
+  const double ms = s_.material(s_.string("sleeper.material")).density * L * W * H;
+  sleeper_mass_ = ms;
+  sleeper_->set_free(ms,
+                     Eigen::Vector3d(ms * (W * W + H * H) / 12, ms * (L * L + H * H) / 12,
+                                     ms * (L * L + W * W) / 12),
+                     Eigen::Vector3d(0, 0, -kG));
+  if (s_.boolean("sleeper.vertical_only"))
+    sleeper_->set_constraints(Eigen::Vector3d(0, 0, 1), true);
+  std::shared_ptr<const LoadHistory> load = s_.load;
+  // Before t_load0_ (seating) the sleeper carries the preload, ramped in;
+  // from t_load0_ on, the load history.
+  const double* t0 = &t_load0_;
+  const std::function<double(double)> seat_load = [this](double t) {
+    const double ramp = 0.05;  // [s] (1 - cos) ramp: no impact on the bed
+    return preload_ * (t >= ramp ? 1.0 : 0.5 * (1.0 - std::cos(std::numbers::pi * t / ramp)));
+  };
+  auto sleeper_load = [load, t0, seat_load](double t) {
+    return t < *t0 ? seat_load(t) : load->force(t - *t0);
+  };
+  sleeper_->set_load([sleeper_load](double t) { return Eigen::Vector3d(0, 0, -sleeper_load(t)); });
+  sleeper_index_ = engine_.add_boundary(sleeper_);
+  footprint_ = L * W;
+  emb_top_area_ = s_.number("geometry.embankment_top_width") * w;
+  preload_ = s_.number("sleeper.preload_fraction") * peak_load();
+  r_bound_ = 0.0;
+  for (const auto& sh : library_.shapes) r_bound_ = std::max(r_bound_, sh.bounding_radius());
+  const double dt = engine_.estimate_time_step();
+  engine_.set_time_step(dt);
+  cp::SubcyclingOptions so;
+  // 0: the largest ratio that resolves the stiffest stone-embankment impact
+  // (coupling::substep_limit); a given ratio above it is warned about.
+  so.substeps = s_.time.fe_dem_ratio;
+  so.dem_time_step = dt;
+  so.contact = cp::stiffest_interface_contact(engine_, *interface_);
+  dem_side_ =
+      std::make_unique<DemSide>(engine_, [sleeper_load](double t) { return -sleeper_load(t); });
+  dem_side_->walls = shoulder_walls;
+  fe_side_ = std::make_unique<FeSide>(*newmark_);
+  driver_ = std::make_unique<cp::SubcyclingDriver>(*dem_side_, *fe_side_, *interface_, so);
+  // Work the load can do: peak force over a generous settlement of one stone size.
+  double fmax = 0.0;
+  for (int i = 0; i <= 1000; ++i)
+    fmax = std::max(fmax, std::abs(load->force(load->period() * i / 1000.0)));
+  load_work_bound_ = (fmax + ms * kG) * 0.05;
+  spdlog::info(
+      "stage coupled model: {} clumps / {} spheres on {} FE faces, DEM dt {:.4g} s, {} DEM "
+      "steps per FE step ({}; the stiffest impact on the embankment lasts {:.3g} s, {:.0f} DEM "
+      "steps, and allows {} at {:.0f} % energy error), FE dt {:.4g} s",
+      engine_.clump_count(), engine_.sphere_count(), surface_->faces().size(), dt,
+      driver_->options().substeps, s_.time.fe_dem_ratio == 0 ? "from the contact time" : "given",
+      driver_->substep_limit().contact_duration, driver_->substep_limit().steps_per_contact,
+      driver_->substep_limit().max_substeps, 100.0 * driver_->options().energy_tolerance,
+      driver_->fe_time_step());
+}
+
+double TrackSimulation::peak_load() const {
+  double f = 0.0;
+  for (int i = 0; i <= 2000; ++i)
+    f = std::max(f, std::abs(s_.load->force(s_.load->period() * i / 2000.0)));
+  return f;
+}
+
+// Seating (docs/DESIGN.md, the bed): the sleeper under a small preload,
+// ramped in, first with Cundall's local damping on the stones (the bed and
+// the sleeper equilibrate on the FE surface they were not poured on), then
+// without it, until the bed with the sleeper on it passes the rest test
+// twice in a row undamped; then the settlement is zeroed and the cycles start.
+void TrackSimulation::seat(ProgressLine& progress) {
+  const double limit = s_.time.seat_duration;
+  t_load0_ = 1e300;
+  const g::RestCriteria rc = rest_criteria();
+  const double d = mean_stone_diameter();
+  const std::array<int, 1> loading{sleeper_index_};
+  bool passed_once = false, at_rest = false;
+  bool damped = s_.number("ballast.local_damping") > 0.0;
+  if (damped) engine_.set_local_damping(s_.number("ballast.local_damping"));
+  g::RestMeasures m;
+  double next_check = 0.05 + rc.interval;  // after the preload's ramp
+  std::vector<Eigen::Vector3d> earlier;    // clump centres at the previous check
+  double t_earlier = 0.0, z_earlier = 0.0, vs_last = 0.0;
+  while (driver_->time() < limit - 0.5 * driver_->fe_time_step()) {
+    driver_->step();
+    progress.update("seat sleeper", driver_->time(), limit, 0, s_.time.cycles, 0.0);
+    if (stop_requested()) throw std::runtime_error("interrupted while seating the sleeper");
+    if (driver_->time() < next_check) continue;
+    next_check += rc.interval;
+    m = earlier.empty()
+            ? g::measure_rest(engine_, d, loading)
+            : g::measure_rest(engine_, d, loading, earlier, driver_->time() - t_earlier);
+    // The sleeper's speed as the clumps': its displacement since the last check.
+    const double zs = sleeper_->pose().position.z();
+    const double vs = earlier.empty() ? sleeper_->pose().velocity.norm()
+                                      : std::abs(zs - z_earlier) / (driver_->time() - t_earlier);
+    earlier.assign(engine_.clump_positions().begin(), engine_.clump_positions().end());
+    t_earlier = driver_->time();
+    z_earlier = zs;
+    vs_last = vs;
+    spdlog::debug("seating t = {:.4f} s{}: {}; sleeper {:.3g} m/s", driver_->time(),
+                  damped ? " (damped)" : "", m.describe(), vs);
+    const bool ok = m.at_rest(rc) && vs < rc.max_speed;
+    if (ok && passed_once) {
+      if (!damped) {
+        at_rest = true;
+        break;
+      }
+      // At rest with the damping: now it must hold without.
+      damped = false;
+      engine_.set_local_damping(0.0);
+      passed_once = false;
+      continue;
+    }
+    passed_once = ok;
+  }
+  engine_.set_local_damping(0.0);  // the loaded stage is undamped
+  seat_rest_ = m;
+  seat_time_ = driver_->time();
+  if (!at_rest) {
+    std::string why = m.failures(rc);
+    const double vs = vs_last;
+    if (!(vs < rc.max_speed))
+      why += fmt::format("{}sleeper moving at {:.3g} m/s (limit {:.3g})", why.empty() ? "" : ", ",
+                         vs, rc.max_speed);
+    const std::string msg = fmt::format(
+        "seating: the bed with the sleeper under its {:.4g} N preload did not come to rest "
+        "within time.seat_duration = {} s: {}. Raise time.seat_duration (or "
+        "ballast.settle_duration for a denser pour), or set rest.require = false to load it "
+        "anyway",
+        preload_, limit, why.empty() ? "the test did not pass twice in a row" : why);
+    if (s_.boolean("rest.require")) throw std::runtime_error(msg);
+    spdlog::warn("{}", msg);
+    notes_ += msg + "; ";
+  }
+  t_load0_ = driver_->time();
+  dem_side_->seconds = fe_side_->seconds = 0.0;  // the split covers the loaded stage only
+  sleeper_z0_ = sleeper_->pose().position.z();
+  steps_before_load_ = engine_.step_count();
+  // The observation points' displacement at rest is the zero of their settlement.
+  std::vector<double> row;
+  obs_zero_.assign(obs_.size(), 0.0);
+  sample(row);
+  for (std::size_t i = 0; i < obs_.size(); ++i) obs_zero_[i] = row[10 + i];
+  top_stress_zero_ = std::abs(interface_->force().z()) / emb_top_area_;
+  seat_coordination_ = engine_.coordination_number();
+  // The stresses of the seated state (geostatic + ballast + preload) are the
+  // reference of the traffic part.
+  ref_szz_.clear();
+  for (const auto& p : model_->material_points()) ref_szz_.push_back(p.stress[2]);
+  spdlog::info(
+      "stage seat sleeper: {:.3f} s under a {:.4g} N preload, {}; sleeper at z = {:.4f} m; {}",
+      seat_time_, preload_, at_rest ? "at rest" : "NOT at rest", sleeper_z0_, m.describe());
+}
+
+}  // namespace trackbed::app::detail
