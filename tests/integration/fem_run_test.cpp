@@ -29,4 +29,36 @@ TEST(FemRun, ConfinedColumnSettlesByPressureTimesHeightOverConstrainedModulus) {
   // The support carries the load.
   EXPECT_NEAR(c.rows[peak][c.col("reaction_z_n")], c.rows[peak][c.col("load_n")], 0.02 * 2e3);
   expect_valid_vtk(o.out_dir / "substructure_000002.vtu");
+  // The summary's largest stress is the peak's (the pressure: the column is
+  // uniform), not the stress left at the end of the cycle, where the load is 0.
+  ASSERT_EQ(sum.max_stress_pa.size(), 1U);
+  EXPECT_NEAR(sum.max_stress_pa.front().second, p, 0.02 * p);
+  EXPECT_EQ(sum.plastic_zone_volume_m3, 0.0);  // linear elastic
+}
+
+// A Drucker–Prager column loaded far past yield (uniaxial strain under 1 MPa
+// with c = 2 kPa and phi = 5 deg: the elastic path q/p = 3 (1 - 2 v)/(1 + v) =
+// 0.92 leaves the cone at a few kPa) yields at every Gauss point, so the
+// plastic zone is the whole block, 0.2 x 0.2 x 1 m, down to its lowest Gauss
+// point: depth 1 - (1/6)(1 - sqrt(3/5))/2 m.
+TEST(FemRun, DruckerPragerColumnReportsItsWholeVolumeAsPlasticZone) {
+  const auto dir = fresh_dir("fem_dp_column");
+  std::string text = replace(example("fem_column"), "poisson_ratio = 0.3\n",
+                             "poisson_ratio = 0.3\nmodel = \"drucker_prager\"\ncohesion = 2.0e3\n"
+                             "friction_angle = 5.0\n");
+  text = replace(text, "amplitude = 1.0e3", "amplitude = 2.0e4");
+  text = replace(text, "mean = 1.0e3", "mean = 2.0e4");
+  const Scenario s = write_scenario(dir, text);
+  RunOptions o = test_options(dir / "straight");
+  RunSummary sum;
+  ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
+  EXPECT_NEAR(sum.plastic_zone_volume_m3, 0.04, 1e-12);
+  EXPECT_NEAR(sum.plastic_zone_depth_m, 1.0 - (1.0 - std::sqrt(0.6)) / 12.0, 1e-12);
+  // The load is 40 kN at its peak, 1 MPa on the top; the summary's largest
+  // stress is no smaller than the sampled peak pressure.
+  EXPECT_GT(sum.max_stress_pa.front().second, 0.98e6);
+  // Stopped before the peak and resumed, every output is the same: the
+  // largest stress of the first segment travels in the checkpoint.
+  run_interrupted_then_resumed(s, o, dir / "split", 0.37);
+  expect_same_outputs(dir / "straight", dir / "split");
 }

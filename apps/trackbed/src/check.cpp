@@ -57,7 +57,6 @@ const std::vector<IgnoredKey>& ignored_keys(const std::string& kind) {
         {"time.fe_dem_ratio", "it has no DEM"},
         {"time.face_motion", "it has no DEM"},
         {"time.seat_duration", "it has no sleeper"},
-        {"output.plastic_strain_threshold", "it writes no plastic zone"},
         {"output.vtk_fields", "it writes no particles"},
         {"output.force_threshold", "it writes no force chains"},
         {"output.force_chains", "it writes no force chains"}}},

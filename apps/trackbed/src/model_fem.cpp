@@ -14,6 +14,7 @@
 #include <trackbed/continuum/vtu.hpp>
 
 #include <cmath>
+#include <cstring>
 #include <sstream>
 
 namespace trackbed::app::detail {
@@ -115,6 +116,7 @@ class FemSimulation final : public Simulation {
     for (Eigen::Index i = 2; i < r.size(); i += 3) rz += r[i];
     row.insert(row.end(), {time(), s_.load ? s_.load->force(time()) : 0.0, rz});
     newmark_->update_material_points();
+    note_largest_stress();
     for (const auto& [name, x] : probes_) {
       const auto p = model_->probe(x, newmark_->displacement());
       row.insert(row.end(), {p.displacement.x(), p.displacement.y(), p.displacement.z(),
@@ -123,6 +125,7 @@ class FemSimulation final : public Simulation {
   }
   void write_frame(int frame) override {
     newmark_->update_material_points();
+    note_largest_stress();
     std::vector<c::VtuField> pd;
     pd.push_back(c::vector_field_from_dofs("displacement", newmark_->displacement()));
     pd.push_back(c::symmetric_tensor_field("stress", model_->nodal_stress()));
@@ -143,10 +146,19 @@ class FemSimulation final : public Simulation {
     std::ostringstream os(std::ios::binary);
     newmark_->write(os);
     ck.sections["fe"] = os.str();
+    ck.sections["fem_largest_stress"] =
+        std::string(reinterpret_cast<const char*>(&max_szz_), sizeof max_szz_);
   }
   void load(const Checkpoint& ck) override {
     std::istringstream is(ck.section("fe"), std::ios::binary);
     newmark_->read(is);
+    const std::string& m = ck.section("fem_largest_stress");
+    if (m.size() != sizeof max_szz_) {
+      throw std::runtime_error(
+          "checkpoint: section fem_largest_stress has the wrong size; the checkpoint is damaged "
+          "or from another trackbed: rerun without --resume");
+    }
+    std::memcpy(&max_szz_, m.data(), sizeof max_szz_);
   }
   void restore_frames(std::int64_t frames) override {
     pvd_.restore(static_cast<std::size_t>(frames));
@@ -156,12 +168,41 @@ class FemSimulation final : public Simulation {
     sum.elements = model_->mesh().elements.size();
     sum.fe_steps = static_cast<std::uint64_t>(std::llround(time() / dt_));
     newmark_->update_material_points();
-    double smax = 0.0;
-    for (const auto& p : model_->material_points()) smax = std::max(smax, std::abs(p.stress[2]));
-    sum.max_stress_pa = {{"block (vertical)", smax}};
+    note_largest_stress();
+    sum.max_stress_pa = {
+        {"block: largest Gauss-point |sigma_zz| over the time-series samples and frames",
+         max_szz_}};
+    // The plastic zone as the track model reports it (model_track_output.cpp):
+    // the Gauss points whose accumulated equivalent plastic strain exceeds
+    // output.plastic_strain_threshold, each standing for its weight x |J|; the
+    // depth is measured down from the block's top face.
+    const double threshold = s_.number("output.plastic_strain_threshold");
+    const std::vector<double> volume = model_->gauss_point_volumes();
+    const std::vector<Eigen::Vector3d> xyz = model_->gauss_point_positions();
+    const double top = s_.number("fem.block.size[2]");
+    double zone = 0.0, depth = 0.0, yielded = 0.0;
+    const auto& pts = model_->material_points();
+    for (std::size_t q = 0; q < pts.size(); ++q) {
+      if (pts[q].eq_plastic_strain > 0.0) yielded += volume[q];
+      if (pts[q].eq_plastic_strain > threshold) {
+        zone += volume[q];
+        depth = std::max(depth, top - xyz[q].z());
+      }
+    }
+    sum.plastic_zone_volume_m3 = zone;
+    sum.plastic_zone_depth_m = depth;
+    sum.values.emplace_back("yielded_volume_m3", yielded);
+    sum.values.emplace_back("plastic_strain_threshold", threshold);
     sum.files.emplace_back("block (ParaView)", "substructure.pvd");
   }
   [[nodiscard]] std::string stage() const override { return "fem"; }
+
+  /// Raises max_szz_ to the largest Gauss-point |sigma_zz| now [Pa] (the points
+  /// must be up to date: update_material_points()).
+  void note_largest_stress() const {
+    for (const auto& p : model_->material_points())
+      max_szz_ = std::max(max_szz_, std::abs(p.stress[2]));
+  }
 
  private:
   const Scenario& s_;
@@ -172,6 +213,10 @@ class FemSimulation final : public Simulation {
   Eigen::VectorXd fg_, unit_;
   std::vector<c::FaceRef> patch_;
   double area_ = 1.0, dt_ = 1e-3;
+  /// The largest Gauss-point |sigma_zz| seen at a sample or frame [Pa] (from the
+  /// start: a resumed run's maximum covers only its own segment; the summary of
+  /// the interrupted segment had the earlier part).
+  mutable double max_szz_ = 0.0;
   std::vector<std::pair<std::string, Eigen::Vector3d>> probes_;
 };
 

@@ -557,7 +557,12 @@ void Newmark::write(std::ostream& out) const {
        {&s.u, &s.v, &s.a, &s.f_ext, &s.f_int, &s.extra_force, &s.linear_u, &s.linear_f})
     put_vec(out, *v);
   put_vec(out, s.extra_applied.size() ? s.extra_applied : s.extra_force);
-  put_vec(out, s.a_force.size() ? s.a_force : Eigen::VectorXd::Zero(s.a.size()));
+  // + 0.0 turns -0.0 into +0.0: the corrector's a_force *= -(1/(2 beta) - 1)
+  // makes negative zeros of a zero jump, which an uninterrupted run holding no
+  // jumps (empty a_force, written as +0.0) does not have; equal values, but a
+  // resumed run's state must be the same bytes.
+  put_vec(out, s.a_force.size() ? Eigen::VectorXd(s.a_force.array() + 0.0)
+                                : Eigen::VectorXd::Zero(s.a.size()));
   const std::int64_t np = static_cast<std::int64_t>(s.points.size());
   put(out, &np, sizeof np);
   for (const auto& p : s.points) {
