@@ -62,3 +62,23 @@ TEST(FemRun, DruckerPragerColumnReportsItsWholeVolumeAsPlasticZone) {
   run_interrupted_then_resumed(s, o, dir / "split", 0.37);
   expect_same_outputs(dir / "straight", dir / "split");
 }
+
+// The progress line of an FE-only run shows its pace in FE steps/s (it said
+// "0 steps/s": the pace counted sphere-steps only).
+TEST(FemRun, ProgressLineShowsTheFeStepsPace) {
+  const auto dir = fresh_dir("fem_progress");
+  const Scenario s = write_scenario(dir, example("fem_column"));
+  RunOptions o = test_options(dir / "out");
+  RunSummary sum;
+  ::testing::internal::CaptureStderr();
+  const RunStatus status = run_scenario(s, o, sum);
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  ASSERT_EQ(status, kRunCompleted);
+  const auto at = err.find("[fem] t = ");
+  ASSERT_NE(at, std::string::npos) << err;
+  const std::string line = err.substr(at, err.find('\n', at) - at);
+  const auto unit = line.find(" steps/s");
+  ASSERT_NE(unit, std::string::npos) << line;
+  const auto begin = line.rfind(' ', unit - 1) + 1;
+  EXPECT_GT(std::stod(line.substr(begin, unit - begin)), 0.0) << line;
+}

@@ -9,6 +9,7 @@
 #include <trackbed/granular/spatial_order.hpp>
 
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 
@@ -173,9 +174,15 @@ void TrackSimulation::seat(ProgressLine& progress) {
   double next_check = 0.05 + rc.interval;  // after the preload's ramp
   std::vector<Eigen::Vector3d> earlier;    // clump centres at the previous check
   double t_earlier = 0.0, z_earlier = 0.0, vs_last = 0.0;
+  const auto seat_start = std::chrono::steady_clock::now();
+  const std::int64_t seat_steps0 = engine_.step_count();
   while (driver_->time() < limit - 0.5 * driver_->fe_time_step()) {
     driver_->step();
-    progress.update("seat sleeper", driver_->time(), limit, 0, s_.time.cycles, 0.0);
+    const double wall = std::max(
+        1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() - seat_start).count());
+    progress.update("seat sleeper", driver_->time(), limit, 0, s_.time.cycles,
+                    static_cast<double>(engine_.step_count() - seat_steps0) *
+                        static_cast<double>(engine_.sphere_count()) / wall);
     if (stop_requested()) throw std::runtime_error("interrupted while seating the sleeper");
     if (driver_->time() < next_check) continue;
     next_check += rc.interval;

@@ -218,6 +218,16 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
   if (resume_from) good_checkpoint = sim->time();
   const auto loaded_start = Clock::now();
   const double sphere_steps_at_start = sim->sphere_steps();  // of this process's loaded stage
+  const double time_at_start = sim->time();
+  // The progress line's pace: sphere-steps/s where there are spheres, else
+  // (an FE-only model) FE steps/s.
+  auto steps_per_s = [&] {
+    const double wall =
+        std::max(1e-9, std::chrono::duration<double>(Clock::now() - loaded_start).count());
+    const double spheres = sim->sphere_steps() - sphere_steps_at_start;
+    if (spheres > 0.0) return spheres / wall;
+    return (sim->time() - time_at_start) / std::max(1e-300, sim->time_step()) / wall;
+  };
   const int first_cycle = loop.cycle;
   summary.prepare_time_s = std::chrono::duration<double>(loaded_start - start).count();
 
@@ -369,10 +379,7 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
           last_ckpt = Clock::now();
         }
       }
-      progress.update(
-          sim->stage(), now, end, loop.cycle, cycles,
-          (sim->sphere_steps() - sphere_steps_at_start) /
-              std::max(1e-9, std::chrono::duration<double>(Clock::now() - loaded_start).count()));
+      progress.update(sim->stage(), now, end, loop.cycle, cycles, steps_per_s());
     }
     save_checkpoint();
     csv.close();
