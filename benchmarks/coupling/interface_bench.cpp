@@ -582,9 +582,6 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
     }
     const double contacts = static_cast<double>(std::max<std::size_t>(1, out.size()));
     state.counters["frozen_narrow_ns_per_contact"] = 1e9 * narrow / reps / contacts;
-    // The contacts of the batched path (FeSurfaceBoundaryOptions::settle_in_batches).
-    state.counters["batch_settled_share"] =
-        static_cast<double>(iface->batch_settled_contacts()) / contacts;
     state.counters["frozen_nodal_ns_per_contact"] = 1e9 * nodal / reps / contacts;
   }
 }

@@ -124,8 +124,7 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const std::int32_t* f
                                            const std::int32_t* faces_end,
                                            const granular::SphereView& spheres, double range,
                                            std::vector<granular::BoundaryContact>& contacts,
-                                           std::vector<Record>& records, ThreadBuffer& buffer,
-                                           const detail::FirstIteration* first) {
+                                           std::vector<Record>& records, ThreadBuffer& buffer) {
   const Eigen::Vector3d& c = spheres.position[i];
   const double r = spheres.radius[i];
   const WarmStart warm = warm_[static_cast<std::size_t>(i)];
@@ -183,14 +182,10 @@ void FeSurfaceBoundary::contacts_of_sphere(std::int32_t i, const std::int32_t* f
       outside[no++] = f;
       continue;
     }
-    // Warm start from this sphere's last contact on the same face (resumed
-    // after the first iteration when the batch ran it).
+    // Warm start from this sphere's last contact on the same face.
     const Quad8ClosestPoint cp =
         warm.face != f ? quad8_closest_point(face, c, interior, std::nullopt)
-        : first != nullptr
-            ? detail::closest_point_after(face, c, interior, Eigen::Vector2d(warm.s, warm.t),
-                                          *first)
-            : quad8_closest_point(face, c, interior, Eigen::Vector2d(warm.s, warm.t));
+                       : quad8_closest_point(face, c, interior, Eigen::Vector2d(warm.s, warm.t));
     if (!cp.converged) ++buffer.unconverged;
     if (cp.inside) {
       any_inside = true;
@@ -298,10 +293,8 @@ void FeSurfaceBoundary::prepare_contacts(const granular::SphereView& spheres, do
     buffers_[t].records.clear();
     buffers_[t].tests = 0;
     buffers_[t].unconverged = 0;
-    buffers_[t].settled = 0;
     buffers_[t].error = nullptr;
   }
-  batch_settled_ = 0;
   if (n == 0) {
     near_.clear();
     near_epoch_ = 0;
@@ -387,16 +380,7 @@ void FeSurfaceBoundary::prepare_contacts(const granular::SphereView& spheres, do
 void FeSurfaceBoundary::find_contacts_in(const granular::SphereView& spheres, double range,
                                          int part, std::int32_t first, std::int32_t last,
                                          std::vector<granular::BoundaryContact>& out) {
-  // The listed spheres of [first, last) (near_ ascends), in order, in batches.
-  // In a bed at rest almost every sphere touches only the face of its last
-  // contact, where one warm-started Newton iteration settles it. A batch first
-  // finds those spheres (pass A) and runs that iteration for all of them in one
-  // tight loop (pass B: independent solves that the CPU overlaps, where one
-  // sphere's whole narrow phase after another is one long dependency chain).
-  // Pass C then emits, in sphere order, the contacts of those settled by it and
-  // runs the full narrow phase for the others, resumed after that iteration.
-  // The arithmetic is quad8_closest_point's, so the contacts are those of the
-  // full narrow phase, bit for bit.
+  // The listed spheres of [first, last) (near_ ascends), in order.
   ThreadBuffer& buffer = buffers_[static_cast<std::size_t>(part)];
   const auto k0 =
       static_cast<std::size_t>(std::lower_bound(near_.begin(), near_.end(), first) - near_.begin());
@@ -424,119 +408,10 @@ void FeSurfaceBoundary::find_contacts_in(const granular::SphereView& spheres, do
     fb = cell_faces + cell_start_[cell + 1];
     return true;
   };
-  struct Settling {  // a sphere of the batch whose first iteration pass B runs
-    std::size_t k;
-    std::int32_t face;
-    int tests;  // faces in box range
-    detail::FirstIteration first;
-  };
-  constexpr std::size_t kBatch = 32;
-  std::array<Settling, kBatch> batch;
-  const bool batches = options_.settle_in_batches && options_.newton.max_iterations >= 1;
-  for (std::size_t b0 = k0; b0 < k1; b0 += kBatch) {
-    const std::size_t b1 = std::min(k1, b0 + kBatch);
-    // A: the spheres within box range of the face of their last contact and of
-    // none other that the centre may project into (contacts_of_sphere would
-    // solve only that face: the others wait for the edge search, which an
-    // interior solution makes unnecessary).
-    std::size_t nb = 0;
-    for (std::size_t k = b0; k < b1 && batches; ++k) {
-      const std::int32_t i = near_[k];
-      const WarmStart& warm = warm_[static_cast<std::size_t>(i)];
-      if (warm.face < 0) continue;
-      const std::int32_t *fa = nullptr, *fb = nullptr;
-      if (!faces_of(k, i, fa, fb)) continue;
-      const Eigen::Vector3d& c = spheres.position[i];
-      const double reach = spheres.radius[i] + range;
-      int in_range = 0;
-      bool warm_in_range = false, other = false;
-      for (const std::int32_t* fp = fa; fp != fb && !other; ++fp) {
-        if (box_distance2(c, box_min_[*fp], box_max_[*fp]) > reach * reach) continue;
-        ++in_range;
-        if (*fp == warm.face)
-          warm_in_range = true;
-        else
-          other = !projects_outside(*fp, c);
-      }
-      if (!warm_in_range || other || in_range > kMaxCandidates) continue;
-      Settling& st = batch[nb++];
-      st.k = k;
-      st.tests = in_range;
-      st.face = warm.face;
-      st.first.s = std::clamp(warm.s, -detail::kEnlarged, detail::kEnlarged);
-      st.first.t = std::clamp(warm.t, -detail::kEnlarged, detail::kEnlarged);
-    }
-    // B: the first Newton iteration of their warm-started solves, two at a
-    // time (a lane off the common path, and an odd last one, alone).
-    auto iterate = [&](Settling& st) {
-      const Eigen::Vector3d& c = spheres.position[near_[st.k]];
-      const Quad8Polynomial& face = face_poly_[st.face];
-      st.first.step = detail::closest_point_iteration(
-          face, c, options_.newton, detail::rounding_floor_length2(face, c), st.first.s, st.first.t,
-          st.first.xs, st.first.xt);
-    };
-    std::size_t q2 = 0;
-    for (; q2 + 2 <= nb; q2 += 2) {
-      Settling* pair[2] = {&batch[q2], &batch[q2 + 1]};
-      const Quad8Polynomial* faces2[2] = {&face_poly_[pair[0]->face], &face_poly_[pair[1]->face]};
-      const Eigen::Vector3d* centres[2] = {&spheres.position[near_[pair[0]->k]],
-                                           &spheres.position[near_[pair[1]->k]]};
-      const double floor2[2] = {detail::rounding_floor_length2(*faces2[0], *centres[0]),
-                                detail::rounding_floor_length2(*faces2[1], *centres[1])};
-      double s2[2] = {pair[0]->first.s, pair[1]->first.s};
-      double t2[2] = {pair[0]->first.t, pair[1]->first.t};
-      Eigen::Vector3d xs2[2], xt2[2];
-      bool done[2];
-      detail::closest_point_iteration_pair(faces2, centres, options_.newton, floor2, s2, t2, xs2,
-                                           xt2, done);
-      for (int l = 0; l < 2; ++l) {
-        if (!done[l]) {
-          iterate(*pair[l]);
-          continue;
-        }
-        detail::FirstIteration& it = pair[l]->first;
-        it.step = detail::NewtonStep::Converged;
-        it.s = s2[l];
-        it.t = t2[l];
-        it.xs = xs2[l];
-        it.xt = xt2[l];
-      }
-    }
-    if (q2 < nb) iterate(batch[q2]);
-    // C: in sphere order, the contacts of the spheres settled in B (where
-    // quad8_closest_point would accept its first iterate, with the tangents
-    // there, and contacts_of_sphere its one interior candidate), the full
-    // narrow phase for the rest.
-    std::size_t q = 0;
-    for (std::size_t k = b0; k < b1; ++k) {
-      const std::int32_t i = near_[k];
-      const detail::FirstIteration* resume = nullptr;
-      if (q < nb && batch[q].k == k) {
-        const Settling& st = batch[q++];
-        const detail::FirstIteration& it = st.first;
-        Eigen::Vector3d normal;
-        if (it.step == detail::NewtonStep::Converged && std::abs(it.s) <= 1.0 &&
-            std::abs(it.t) <= 1.0 &&
-            detail::unit_normal(face_poly_[st.face], it.xs, it.xt, normal)) {
-          buffer.tests += st.tests;
-          const Eigen::Vector3d& c = spheres.position[i];
-          const double r = spheres.radius[i];
-          const Eigen::Vector3d point = detail::poly_point(face_poly_[st.face], it.s, it.t);
-          const double dist = (c - point).dot(normal);
-          const double gap = dist - r;
-          // No contact (passed through, or out of range): the warm start stays.
-          if (dist < -r || gap > range) continue;
-          warm_[static_cast<std::size_t>(i)] = WarmStart{it.s, it.t, st.face};
-          emit_contact(i, 0, st.face, it.s, it.t, point, normal, gap, out, buffer.records);
-          ++buffer.settled;
-          continue;
-        }
-        resume = &it;
-      }
-      const std::int32_t *fa = nullptr, *fb = nullptr;
-      if (!faces_of(k, i, fa, fb)) continue;
-      contacts_of_sphere(i, fa, fb, spheres, range, out, buffer.records, buffer, resume);
-    }
+  for (std::size_t k = k0; k < k1; ++k) {
+    const std::int32_t *fa = nullptr, *fb = nullptr;
+    if (!faces_of(k, near_[k], fa, fb)) continue;
+    contacts_of_sphere(near_[k], fa, fb, spheres, range, out, buffer.records, buffer);
   }
 }
 
@@ -575,7 +450,6 @@ void FeSurfaceBoundary::find_contacts(const granular::SphereView& spheres, doubl
     records_.insert(records_.end(), buffers_[t].records.begin(), buffers_[t].records.end());
     stats_.narrow_phase_tests += buffers_[t].tests;
     stats_.unconverged += buffers_[t].unconverged;
-    batch_settled_ += buffers_[t].settled;
   }
   stats_.contacts = static_cast<std::int64_t>(records_.size());
 }

@@ -102,7 +102,6 @@ void FeSurfaceBoundary::finish_contact_forces() {
     stats_.narrow_phase_tests += buffer.tests;
     stats_.unconverged += buffer.unconverged;
     stats_.contacts += static_cast<std::int64_t>(buffer.records.size());
-    batch_settled_ += buffer.settled;
   }
 }
 

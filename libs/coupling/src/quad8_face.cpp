@@ -169,8 +169,7 @@ namespace {
 
 Quad8ClosestPoint closest_point(const Quad8Polynomial& face, const Eigen::Vector3d& p,
                                 const Quad8NewtonOptions& options,
-                                std::optional<Eigen::Vector2d> start,
-                                const detail::FirstIteration* first) {
+                                std::optional<Eigen::Vector2d> start) {
   const Quad8Nodes& x = face.nodes;
   const double h = face.size;
   if (!(h > 0.0) || !std::isfinite(h)) {
@@ -219,18 +218,8 @@ Quad8ClosestPoint closest_point(const Quad8Polynomial& face, const Eigen::Vector
   auto newton = [&](int iterations) {
     int at_enlarged_bound = 0;
     for (int it = 0; it < iterations; ++it) {
-      detail::NewtonStep step;
-      if (first != nullptr) {  // the first iteration, run ahead
-        step = first->step;
-        s = first->s;
-        t = first->t;
-        last_xs = first->xs;
-        last_xt = first->xt;
-        first = nullptr;
-      } else {
-        step = detail::closest_point_iteration(face, p, options, floor_length2, s, t, last_xs,
-                                               last_xt);
-      }
+      const detail::NewtonStep step =
+          detail::closest_point_iteration(face, p, options, floor_length2, s, t, last_xs, last_xt);
       have_last = true;
       if (step == detail::NewtonStep::Singular) return false;
       ++r.iterations;
@@ -414,14 +403,7 @@ Quad8ClosestPoint closest_point(const Quad8Polynomial& face, const Eigen::Vector
 Quad8ClosestPoint quad8_closest_point(const Quad8Polynomial& face, const Eigen::Vector3d& p,
                                       const Quad8NewtonOptions& options,
                                       std::optional<Eigen::Vector2d> start) {
-  return closest_point(face, p, options, start, nullptr);
-}
-
-Quad8ClosestPoint detail::closest_point_after(const Quad8Polynomial& face, const Eigen::Vector3d& p,
-                                              const Quad8NewtonOptions& options,
-                                              const Eigen::Vector2d& start,
-                                              const FirstIteration& first) {
-  return closest_point(face, p, options, start, &first);
+  return closest_point(face, p, options, start);
 }
 
 std::array<Eigen::Vector3d, 8> equivalent_nodal_forces(double s, double t,

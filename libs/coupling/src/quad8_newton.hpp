@@ -1,7 +1,5 @@
 // One Newton iteration of the closest-point conditions on a curved 8-node face
-// (DESIGN.md eqs (19)-(22)), inline: quad8_closest_point iterates it, and the FE
-// face set's narrow phase runs the first iteration of its warm-started solves
-// in a batch over many spheres (the same arithmetic, so the same bits). Private
+// (DESIGN.md eqs (19)-(22)), inline: quad8_closest_point iterates it. Private
 // to the library.
 #pragma once
 
@@ -63,23 +61,11 @@ enum class NewtonStep {
   Singular,   ///< the metric is singular at (s, t) (folded extrapolation): stop
 };
 
-// Component arithmetic shared by the scalar iteration (T = double) and the
-// two-lane one (T = Lane2, a GCC vector: SSE2 runs two spheres' solves in one
-// packed instruction where Eigen runs a 3-vector component by component). The
-// same operations in the same order in every lane, so both give the same bits.
-using Lane2 = double __attribute__((vector_size(16)));
-using LaneMask2 = long long __attribute__((vector_size(16)));
-
+// Component arithmetic of the iteration, written on plain arrays of T (T =
+// double): the operations in a fixed order, component by component.
 inline double lane_abs(double a) noexcept { return std::abs(a); }
-inline Lane2 lane_abs(Lane2 a) noexcept {
-  const LaneMask2 magnitude = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL};
-  return reinterpret_cast<Lane2>(reinterpret_cast<LaneMask2>(a) & magnitude);  // as std::abs
-}
-/// std::max and std::min, lane by lane: (a < b) ? b : a and (b < a) ? b : a.
 inline double lane_max(double a, double b) noexcept { return std::max(a, b); }
 inline double lane_min(double a, double b) noexcept { return std::min(a, b); }
-inline Lane2 lane_max(Lane2 a, Lane2 b) noexcept { return a < b ? b : a; }
-inline Lane2 lane_min(Lane2 a, Lane2 b) noexcept { return b < a ? b : a; }
 
 /// The frame at (s, t) and the gradient and Hessian of |x - p|^2 / 2 there.
 template <class T>
@@ -95,7 +81,7 @@ inline T dot3(const T* a, const T* b) noexcept {
   return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
-/// `c(k, d)`: component d of monomial coefficient k (lane by lane).
+/// `c(k, d)`: component d of monomial coefficient k (component by component).
 template <class T, class Coefficient>
 inline void iteration_core(const Coefficient& c, T s, T t, const T* p,
                            IterationCore<T>& r) noexcept {
@@ -121,7 +107,7 @@ inline void iteration_core(const Coefficient& c, T s, T t, const T* p,
   r.h22 = r.g22 + dot3(r.res, r.xtt);
 }
 
-/// |x(s, t) - p|^2, the backtracking's test (lane by lane).
+/// |x(s, t) - p|^2, the backtracking's test (component by component).
 template <class T, class Coefficient>
 inline T distance2_at(const Coefficient& c, T s, T t, const T* p) noexcept {
   const T st = s * t, ss = s * s, tt = t * t, sst = ss * t, stt = s * tt;
@@ -254,79 +240,6 @@ inline NewtonStep closest_point_iteration(const Quad8Polynomial& face, const Eig
     return NewtonStep::Converged;
   return NewtonStep::Continue;
 }
-
-/// closest_point_iteration for two solves at once, where both take its common
-/// path (full Hessian, a full step below 1e-4 inside the enlarged square that
-/// needs no backtracking, settled by the curvature bounds): settled[l] says whether lane l did;
-/// then s[l], t[l], xs[l], xt[l] are what closest_point_iteration gives (Converged), bit for bit. A
-/// lane that did not is left as it was (run closest_point_iteration).
-inline void closest_point_iteration_pair(const Quad8Polynomial* const face[2],
-                                         const Eigen::Vector3d* const p[2],
-                                         const Quad8NewtonOptions& options,
-                                         const double floor_length2[2], double s[2], double t[2],
-                                         Eigen::Vector3d xs[2], Eigen::Vector3d xt[2],
-                                         bool settled[2]) noexcept {
-  const Quad8Polynomial& f0 = *face[0];
-  const Quad8Polynomial& f1 = *face[1];
-  const auto c = [&](int k, int d) { return Lane2{f0.c[k][d], f1.c[k][d]}; };
-  const Lane2 sl = {s[0], s[1]}, tl = {t[0], t[1]};
-  const Lane2 pl[3] = {{p[0]->x(), p[1]->x()}, {p[0]->y(), p[1]->y()}, {p[0]->z(), p[1]->z()}};
-  IterationCore<Lane2> f;
-  iteration_core(c, sl, tl, pl, f);
-  const Lane2 det = f.h11 * f.h22 - f.h12 * f.h12;
-  LaneMask2 ok = (f.h11 > 0.0) & (f.h22 > 0.0) & (det > 1e-12 * f.g11 * f.g22) & (det > 0.0);
-  const Lane2 inv_det = 1.0 / det;
-  const Lane2 ds = -(f.h22 * f.gs - f.h12 * f.gt) * inv_det;
-  const Lane2 dt = -(f.h11 * f.gt - f.h12 * f.gs) * inv_det;
-  const Lane2 newton_step = lane_max(lane_abs(ds), lane_abs(dt));
-  const Lane2 sn = sl + ds, tn = tl + dt;
-  constexpr double kL = kEnlarged;
-  ok &= (newton_step <= 1e-4) & (sn >= -kL) & (sn <= kL) & (tn >= -kL) & (tn <= kL);
-  // Above 1e-6 the scalar iteration checks the full step for descent first.
-  if (((newton_step > 1e-6) & ok)[0] != 0 || ((newton_step > 1e-6) & ok)[1] != 0) {
-    const Lane2 phi0 = dot3(f.res, f.res);
-    ok &= (newton_step <= 1e-6) | ~(distance2_at(c, sn, tn, pl) > phi0);
-  }
-  const Lane2 g_min = lane_min(f.g11, f.g22);
-  const Lane2 scale = estimate_scale(f.h11, f.h12, f.h22, inv_det, newton_step);
-  const Lane2 c6[3] = {c(6, 0), c(6, 1), c(6, 2)}, c7[3] = {c(7, 0), c(7, 1), c(7, 2)};
-  const Lane2 q6 = 2.0 * dot3(f.res, c6), q7 = 2.0 * dot3(f.res, c7);
-  const auto& k0 = f0.curvature_bounds;
-  const auto& k1 = f1.curvature_bounds;
-  const Lane2 m = bounded_curvature(Lane2{k0[0], k1[0]}, Lane2{k0[1], k1[1]}, Lane2{k0[2], k1[2]},
-                                    Lane2{k0[3], k1[3]}, q6, q7);
-  const Lane2 d = scale * m;
-  const Lane2 floor2 = {floor_length2[0], floor_length2[1]};
-  ok &= (d <= options.step_tolerance) | (d * d * g_min <= floor2);
-  Lane2 xsl[3], xtl[3];
-  tangents_after_step(c, f, ds, dt, xsl, xtl);
-  for (int l = 0; l < 2; ++l) {
-    settled[l] = options.quadratic_estimate && ok[l] != 0;
-    if (!settled[l]) continue;
-    s[l] = sn[l];
-    t[l] = tn[l];
-    xs[l] = Eigen::Vector3d(xsl[0][l], xsl[1][l], xsl[2][l]);
-    xt[l] = Eigen::Vector3d(xtl[0][l], xtl[1][l], xtl[2][l]);
-  }
-}
-
-/// The first iteration of a warm-started solve, run ahead (the FE face set's
-/// batches): (s, t) from the clamped start through that iteration, the step's
-/// outcome and the tangents it left.
-struct FirstIteration {
-  NewtonStep step = NewtonStep::Continue;
-  double s = 0.0, t = 0.0;
-  Eigen::Vector3d xs = Eigen::Vector3d::Zero(), xt = Eigen::Vector3d::Zero();
-};
-
-/// quad8_closest_point(face, p, options, start) whose first iteration is
-/// `first` (computed from that start with closest_point_iteration): the same
-/// result, bit for bit, without repeating the iteration.
-[[nodiscard]] Quad8ClosestPoint closest_point_after(const Quad8Polynomial& face,
-                                                    const Eigen::Vector3d& p,
-                                                    const Quad8NewtonOptions& options,
-                                                    const Eigen::Vector2d& start,
-                                                    const FirstIteration& first);
 
 /// The unit normal x_s x x_t / |x_s x x_t| from converged tangents, or false
 /// when they are degenerate (|x_s x x_t| <= 1e-14 h^2).

@@ -54,10 +54,6 @@
 
 namespace trackbed::coupling {
 
-namespace detail {
-struct FirstIteration;  // of a closest-point solve (src/quad8_newton.hpp)
-}  // namespace detail
-
 /// How the DEM sub-steps see the faces move within an FE step.
 enum class FaceMotion {
   /// DEM leads: the DEM window after the FE state at t_b sees the faces held at
@@ -144,13 +140,6 @@ struct FeSurfaceBoundaryOptions {
   /// an exact skip of the far ones (the same contacts as without it). false:
   /// every sphere in a grid cell holding faces is tested at every step.
   bool epoch_gap_filter = true;
-  /// Settle in batches the spheres whose only face within reach is that of
-  /// their last contact: their first warm-started Newton iteration runs for
-  /// many spheres in one loop, which the CPU overlaps (a bed at rest: most of
-  /// the narrow phase). The same arithmetic as the full narrow phase, so the
-  /// same contacts bit for bit. false: every sphere through the full narrow
-  /// phase (the reference the batched path is tested against).
-  bool settle_in_batches = true;
 };
 
 /// What one hand-off passed to the FE side (impulse averages over the window).
@@ -278,9 +267,6 @@ class FeSurfaceBoundary final : public granular::Boundary {
   /// Spheres the last find_contacts ran the narrow phase for (those listed for
   /// the neighbour epoch, see FeSurfaceBoundaryOptions::epoch_gap_filter).
   [[nodiscard]] std::size_t candidate_spheres() const { return near_.size(); }
-  /// Of the last find_contacts' contacts, those settled in batches (see
-  /// FeSurfaceBoundaryOptions::settle_in_batches).
-  [[nodiscard]] std::int64_t batch_settled_contacts() const { return batch_settled_; }
 
  private:
   struct Record {  // per returned contact: where it sits on which face
@@ -302,7 +288,6 @@ class FeSurfaceBoundary final : public granular::Boundary {
     ForceSums sums;
     std::int64_t tests = 0;
     std::int64_t unconverged = 0;
-    std::int64_t settled = 0;  // contacts of the batched path
     std::exception_ptr error;
   };
   // Sums of the contacts' nodal forces (eqs (12)-(18)) and resultants, each
@@ -315,14 +300,11 @@ class FeSurfaceBoundary final : public granular::Boundary {
   void update_face_boxes();
   void rebuild_grid(double reach);
   // The narrow phase of sphere i against the faces [faces, faces_end) (ascending
-  // face index), appending to contacts / records; counters go to `buffer`. With
-  // `first`, the warm-started solve on the sphere's last face resumes after
-  // that first iteration (run in find_contacts_in's batch).
+  // face index), appending to contacts / records; counters go to `buffer`.
   void contacts_of_sphere(std::int32_t i, const std::int32_t* faces, const std::int32_t* faces_end,
                           const granular::SphereView& spheres, double range,
                           std::vector<granular::BoundaryContact>& contacts,
-                          std::vector<Record>& records, ThreadBuffer& buffer,
-                          const detail::FirstIteration* first = nullptr);
+                          std::vector<Record>& records, ThreadBuffer& buffer);
 
   // The cheap screen: centre c, projected along face f's corner-plane normal,
   // lies outside its corner quad by more than the face's slack (its bulge plus
@@ -373,7 +355,6 @@ class FeSurfaceBoundary final : public granular::Boundary {
   std::vector<Record> records_;                 // of the last find_contacts, in output order
   int parts_ = 1;                               // of the last prepare_contacts
   bool listed_faces_ = false;                   // near_faces_ holds the listed spheres' faces
-  std::int64_t batch_settled_ = 0;              // batch_settled_contacts()
   // Per sphere: the face and (s, t) of its nearest interior contact of the
   // last narrow phase (face -1: none), the warm start of the next closest-point
   // solve. One record per sphere: the narrow phase reads it in one cache line.
