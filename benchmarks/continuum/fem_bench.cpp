@@ -117,8 +117,7 @@ BENCHMARK(FemFactorizeSolveReference)
     ->Unit(benchmark::kMillisecond);
 
 /// One forward/back substitution with the reference stiffness's free-DOF
-/// factor: arg 0 = CHOLMOD's serial cholmod_solve (solve_serial), 1 = the
-/// two-way supernodal solve (solve).
+/// factor (CHOLMOD's cholmod_solve).
 void FemSolveReference(benchmark::State& state) {
   tc::Model model = reference_model(false);
   const tc::SparseMatrix& k = model.elastic_stiffness();
@@ -126,15 +125,13 @@ void FemSolveReference(benchmark::State& state) {
   model.add_gravity({0, 0, -9.81}, f);
   tc::SparseFactorization factor;
   factor.factorize(k, model.constrained(), true);
-  const bool two_way = state.range(0) != 0;
   for (auto _ : state) {
-    Eigen::VectorXd x = two_way ? factor.solve(f) : factor.solve_serial(f);
+    Eigen::VectorXd x = factor.solve(f);
     benchmark::DoNotOptimize(x.data());
   }
   set_counters(state, model);
-  state.counters["two_way"] = two_way && factor.two_way_solve();
 }
-BENCHMARK(FemSolveReference)->Arg(0)->Arg(1)->ArgName("two_way")->Unit(benchmark::kMillisecond);
+BENCHMARK(FemSolveReference)->Unit(benchmark::kMillisecond);
 
 /// One solve with the reference model's consistent mass matrix, as a HeldConstant
 /// Newmark step does every step: arg 0 = the whole matrix's factor, 1 = the three

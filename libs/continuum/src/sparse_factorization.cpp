@@ -1,7 +1,6 @@
 #include "trackbed/continuum/sparse_factorization.hpp"
 
 #include "huge_pages.hpp"
-#include "supernodal_solve.hpp"
 
 #include <fmt/format.h>
 #include <Eigen/CholmodSupport>
@@ -275,25 +274,7 @@ struct SparseFactorization::Impl {
   bool lu_analyzed = false;
   bool reduced = false;  ///< the last factor is of a free-DOF block
   FreeBlock upper, full;
-  /// Two-way supernodal solve schedule of llt's symbolic factor (built on the
-  /// first solve after each analysis).
-  detail::SupernodalSolve plan;
-  bool plan_ready = false;
-  Eigen::VectorXd permuted;  ///< P b / P x work vector of the scheduled solve
-  void reset_analysis() {
-    llt_analyzed = ldlt_analyzed = lu_analyzed = false;
-    plan_ready = false;
-  }
-  /// The schedule if the last factor is llt's supernodal one and it splits well.
-  const detail::SupernodalSolve* schedule() {
-    const cholmod_factor* l = llt.factor();
-    if (!l) return nullptr;
-    if (!plan_ready) {
-      plan = detail::SupernodalSolve(*l);
-      plan_ready = true;
-    }
-    return plan.usable() && l->is_super && l->is_ll && l->minor == l->n ? &plan : nullptr;
-  }
+  void reset_analysis() { llt_analyzed = ldlt_analyzed = lu_analyzed = false; }
   /// Analysis of the free block for a Cholesky-type factor.
   template <class Factor>
   void analyze_free(const SparseMatrix& a, Factor& f) {
@@ -327,7 +308,6 @@ void SparseFactorization::factorize(const SparseMatrix& a, bool symmetric) {
     if (!impl_->llt_analyzed) {
       impl_->llt.analyzePattern(a);
       impl_->llt_analyzed = true;
-      impl_->plan_ready = false;
     }
     impl_->llt.factorize(a);
     if (impl_->llt.info() == Eigen::Success) {
@@ -387,7 +367,6 @@ void SparseFactorization::factorize(const SparseMatrix& a,
     if (!m.llt_analyzed) {
       m.analyze_free(a, m.llt);
       m.llt_analyzed = true;
-      m.plan_ready = false;
     }
     m.llt.factorize(m.upper.block);
     if (m.llt.info() == Eigen::Success) {
@@ -429,49 +408,8 @@ void SparseFactorization::factorize(const SparseMatrix& a,
 }
 
 Eigen::VectorXd SparseFactorization::solve(const Eigen::VectorXd& b) const {
-  return solve(b, true);
-}
-
-Eigen::VectorXd SparseFactorization::solve_serial(const Eigen::VectorXd& b) const {
-  return solve(b, false);
-}
-
-bool SparseFactorization::two_way_solve() const {
-  return ready_ && kind_ == Kind::Cholesky && omp_get_max_threads() >= 2 && !omp_in_parallel() &&
-         impl_->schedule() != nullptr;
-}
-
-Eigen::VectorXd SparseFactorization::solve(const Eigen::VectorXd& b, bool two_way) const {
   if (!ready_) throw std::logic_error("SparseFactorization::solve called before factorize");
-  Impl& m = *impl_;
-  if (two_way && two_way_solve()) {
-    if (const detail::SupernodalSolve* plan = m.schedule(); plan != nullptr) {
-      // Two-way supernodal substitution (supernodal_solve.hpp): x = P^T
-      // L^-T L^-1 P b, as cholmod_solve(CHOLMOD_A) computes it (to rounding).
-      const cholmod_factor& l = *m.llt.factor();
-      const int* perm = static_cast<const int*>(l.Perm);
-      const auto nf = static_cast<Eigen::Index>(l.n);
-      const int* dofs = m.reduced ? m.upper.dofs.data() : nullptr;
-      if (m.reduced ? static_cast<std::size_t>(b.size()) != m.upper.constrained.size()
-                    : b.size() != nf)
-        throw std::invalid_argument(fmt::format(
-            "SparseFactorization::solve: b has {} entries, the factorised matrix {}", b.size(),
-            m.reduced ? m.upper.constrained.size() : static_cast<std::size_t>(nf)));
-      m.permuted.resize(nf);
-      double* xp = m.permuted.data();
-      for (Eigen::Index k = 0; k < nf; ++k) {
-        const int f = perm[k];
-        xp[k] = b[dofs ? dofs[f] : f];
-      }
-      plan->solve(l, xp);
-      Eigen::VectorXd x = b;
-      for (Eigen::Index k = 0; k < nf; ++k) {
-        const int f = perm[k];
-        x[dofs ? dofs[f] : f] = xp[k];
-      }
-      return x;
-    }
-  }
+  const Impl& m = *impl_;
   const SerialBlasScope serial(b.size());
   if (!m.reduced) {
     switch (kind_) {

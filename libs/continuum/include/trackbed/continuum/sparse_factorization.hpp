@@ -65,19 +65,9 @@ class SparseFactorization {
   /// std::runtime_error if the free block is singular.
   void factorize(const SparseMatrix& a, const std::vector<std::uint8_t>& constrained,
                  bool symmetric);
-  /// Solves a x = b with the last factor. With two or more OpenMP threads
-  /// (outside a parallel region), a Cholesky factor whose supernodal
-  /// elimination tree splits well is substituted on two threads
-  /// (two_way_solve(); equal to solve_serial() to rounding, deterministic);
-  /// otherwise, and on one thread, by CHOLMOD's own solve (1 thread: the
-  /// two-way schedule measured ~5 % slower there).
+  /// Solves a x = b with the last factor (CHOLMOD's cholmod_solve for a
+  /// Cholesky factor, with BLAS held serial for small systems).
   [[nodiscard]] Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
-  /// The same with CHOLMOD's serial substitution (cholmod_solve) for a
-  /// Cholesky factor: the reference of the two-way solve.
-  [[nodiscard]] Eigen::VectorXd solve_serial(const Eigen::VectorXd& b) const;
-  /// True if solve() now (with the current OpenMP thread count) uses the
-  /// two-way supernodal substitution.
-  [[nodiscard]] bool two_way_solve() const;
   /// True once a factor is available.
   [[nodiscard]] bool ready() const { return ready_; }
   /// True if the last factor is CHOLMOD's Cholesky (else SparseLU).
@@ -94,7 +84,6 @@ class SparseFactorization {
  private:
   struct Impl;
   enum class Kind { Cholesky, Ldlt, Lu };
-  [[nodiscard]] Eigen::VectorXd solve(const Eigen::VectorXd& b, bool two_way) const;
   std::unique_ptr<Impl> impl_;
   Kind kind_ = Kind::Cholesky;
   bool ready_ = false;
