@@ -16,12 +16,10 @@
 
 #include <fmt/format.h>
 
-#include <trackbed/continuum/face_set_surface.hpp>
 #include <trackbed/continuum/model.hpp>
 #include <trackbed/continuum/newmark.hpp>
 #include <trackbed/continuum/vtu.hpp>
-#include <trackbed/coupling/fe_surface_boundary.hpp>
-#include <trackbed/coupling/subcycling.hpp>
+#include <trackbed/coupling/coupled_model.hpp>
 #include <trackbed/granular/ballast_pack.hpp>
 #include <trackbed/granular/engine.hpp>
 #include <trackbed/granular/gradation.hpp>
@@ -29,7 +27,6 @@
 #include <trackbed/granular/template_library.hpp>
 #include <trackbed/granular/walls.hpp>
 
-#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -42,61 +39,23 @@ namespace g = trackbed::granular;
 namespace c = trackbed::continuum;
 namespace cp = trackbed::coupling;
 
-/// The DEM engine as a subdomain of the subcycling driver.
-///
-/// Not coupling::GranularSubdomain: besides the engine's step, this one books
-/// the sleeper load's and the held shoulders' vertical impulses (the momentum
-/// columns of the time series) and the wall time of the DEM steps (the
-/// summary's time split); it also leaves the engine's time step as set
-/// (GranularSubdomain resets it to the driver's dt where they differ).
-class DemSide final : public cp::TimeSteppingSubdomain {
- public:
-  /// `load_z(t)`: the vertical load on the sleeper at DEM time t [N], whose
-  /// impulse is booked per step (as the engine applies it, at t_n + dt).
-  DemSide(g::Engine& e, std::function<double(double)> load_z) : e_(e), load_z_(std::move(load_z)) {}
-  [[nodiscard]] std::string name() const override { return "dem"; }
-  [[nodiscard]] double time() const override { return e_.time(); }
-  void advance(double dt) override {
-    const auto t0 = std::chrono::steady_clock::now();
-    e_.step(1);
-    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    load_impulse_z_ += load_z_(e_.time()) * dt;
-    for (const int b : walls) wall_impulse_z_ += e_.boundary(b).force().z() * dt;
-  }
-  /// Impulse of the sleeper load since the start [N s].
-  [[nodiscard]] double load_impulse_z() const { return load_impulse_z_; }
-  double load_impulse_z_ = 0.0;
+/// The track's bookkeeping of each DEM sub-step (a coupling::CoupledStepObserver):
+/// the sleeper load's and the held shoulders' vertical impulses, the momentum
+/// columns of the time series.
+struct TrackImpulses final : cp::CoupledStepObserver {
+  /// The vertical load on the sleeper at DEM time t [N] (upward positive), whose
+  /// impulse is booked per step as the engine applies it, at t_n + dt.
+  std::function<double(double)> load_z;
   /// Boundaries whose vertical impulse is booked (the held shoulders).
   std::vector<int> walls;
+  /// Impulse of the sleeper load since the start [N s].
+  double load_impulse_z = 0.0;
   /// Vertical impulse of the spheres on `walls` since the start [N s].
-  double wall_impulse_z_ = 0.0;
-  /// Wall time in DEM steps (the FE interface included) since construction [s].
-  double seconds = 0.0;
-
- private:
-  g::Engine& e_;
-  std::function<double(double)> load_z_;
-};
-
-/// The Newmark solver as a subdomain of the subcycling driver.
-///
-/// Not coupling::NewmarkSubdomain: this one books the wall time of the
-/// Newmark steps (the summary's time split).
-class FeSide final : public cp::TimeSteppingSubdomain {
- public:
-  explicit FeSide(c::Newmark& n) : n_(n) {}
-  [[nodiscard]] std::string name() const override { return "fe"; }
-  [[nodiscard]] double time() const override { return n_.time(); }
-  void advance(double dt) override {
-    const auto t0 = std::chrono::steady_clock::now();
-    n_.step(dt);
-    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  double wall_impulse_z = 0.0;
+  void dem_step_done(const g::Engine& e, double dt) override {
+    load_impulse_z += load_z(e.time()) * dt;
+    for (const int b : walls) wall_impulse_z += e.boundary(b).force().z() * dt;
   }
-  /// Wall time in Newmark steps since construction [s].
-  double seconds = 0.0;
-
- private:
-  c::Newmark& n_;
 };
 
 /// A point of the FE mesh located once (element, natural coordinates).
@@ -120,7 +79,7 @@ class TrackSimulation final : public Simulation {
   // The loaded stage (model_track_load.cpp).
   void advance_to(double t) override;
   [[nodiscard]] double time() const override { return newmark_->time() - t_load0_; }
-  [[nodiscard]] double time_step() const override { return driver_->fe_time_step(); }
+  [[nodiscard]] double time_step() const override { return coupled_->fe_time_step(); }
   [[nodiscard]] std::vector<std::string> columns() const override;
   void sample(std::vector<double>& row) const override;
   void check_health() const override;
@@ -195,7 +154,6 @@ class TrackSimulation final : public Simulation {
   std::vector<g::PackedClump> clumps_;
   std::unique_ptr<c::Model> model_;
   std::unique_ptr<c::Newmark> newmark_;
-  std::unique_ptr<c::FaceSetSurface> surface_;
   Eigen::VectorXd gravity_;
   std::vector<double> geo_szz_, ref_szz_, gauss_volume_, obs_zero_;
   std::string support_set_;
@@ -207,11 +165,10 @@ class TrackSimulation final : public Simulation {
   std::vector<Eigen::Vector3d> gauss_xyz_;
   std::vector<Located> obs_;
   g::Engine engine_;
-  std::shared_ptr<cp::FeSurfaceBoundary> interface_;
   std::shared_ptr<g::RigidWall> sleeper_;
-  std::unique_ptr<DemSide> dem_side_;
-  std::unique_ptr<FeSide> fe_side_;
-  std::unique_ptr<cp::SubcyclingDriver> driver_;
+  /// The coupled DEM-FE model (after engine_ and newmark_: destroyed before them).
+  std::unique_ptr<cp::CoupledModel> coupled_;
+  TrackImpulses impulses_;
   double t_load0_ = 0.0, sleeper_z0_ = 0.0, footprint_ = 1.0, pack_mass_ = 0.0;
   double sleeper_mass_ = 0.0, interface_impulse_z_ = 0.0;
   std::vector<double> clump_mass_;

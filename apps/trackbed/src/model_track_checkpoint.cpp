@@ -13,7 +13,7 @@ void TrackSimulation::save(Checkpoint& ck) const {
   ck.sections["dem"] = dem.str();
   ck.sections["fe"] = fe.str();
   std::ostringstream drv(std::ios::binary);
-  driver_->save(drv);
+  coupled_->save(drv);
   ck.sections["coupling"] = drv.str();
   ByteWriter w;
   w.put_vector(per_cycle_sleeper_);
@@ -26,8 +26,8 @@ void TrackSimulation::save(Checkpoint& ck) const {
   w.put<std::uint64_t>(per_cycle_obs_.size());
   for (const auto& v : per_cycle_obs_) w.put_vector(v);
   w.put(interface_impulse_z_);
-  w.put(dem_side_->load_impulse_z_);
-  w.put(dem_side_->wall_impulse_z_);
+  w.put(impulses_.load_impulse_z);
+  w.put(impulses_.wall_impulse_z);
   ck.sections["track"] = w.bytes();
 }
 
@@ -39,7 +39,7 @@ void TrackSimulation::load(const Checkpoint& ck) {
   engine_.load(dem);
   newmark_->read(fe);
   std::istringstream drv(ck.section("coupling"), std::ios::binary);
-  driver_->load(drv);
+  coupled_->load(drv);
   ByteReader r(ck.section("track"));
   per_cycle_sleeper_ = r.get_vector<double>();
   per_cycle_emb_ = r.get_vector<double>();
@@ -51,8 +51,8 @@ void TrackSimulation::load(const Checkpoint& ck) {
   per_cycle_obs_.resize(r.get<std::uint64_t>());
   for (auto& v : per_cycle_obs_) v = r.get_vector<double>();
   interface_impulse_z_ = r.get<double>();
-  dem_side_->load_impulse_z_ = r.get<double>();
-  dem_side_->wall_impulse_z_ = r.get<double>();
+  impulses_.load_impulse_z = r.get<double>();
+  impulses_.wall_impulse_z = r.get<double>();
   write_cycles_csv();
 }
 

@@ -66,7 +66,6 @@ void TrackSimulation::build_fe(ProgressLine&) {
         support, s_.string("ballast.shoulders"),
         held_shoulders() ? "" : ", the embankment slopes and the foundation top"));
   }
-  surface_ = std::make_unique<c::FaceSetSurface>(*newmark_, support);
   support_set_ = support;
   for (const auto& p : s_.observation_points) {
     const auto loc = model_->locate(p);

@@ -14,8 +14,8 @@ namespace trackbed::app::detail {
 
 void TrackSimulation::advance_to(double t) {
   const double target = t_load0_ + t;
-  while (driver_->time() < target - 0.5 * driver_->fe_time_step()) {
-    const auto& rep = driver_->step();
+  while (coupled_->time() < target - 0.5 * coupled_->fe_time_step()) {
+    const auto& rep = coupled_->step();
     interface_impulse_z_ += rep.applied.force.z() * rep.applied.window;
     if (stop_requested()) break;
   }
@@ -52,7 +52,7 @@ void TrackSimulation::sample(std::vector<double>& row) const {
   double rz = 0.0;
   for (Eigen::Index i = 2; i < r.size(); i += 3) rz += r[i];
   row.insert(row.end(), {time(), load, sleeper_z0_ - pose.position.z(), -pose.velocity.z(),
-                         -sleeper_->force().z(), interface_->force().z(),
+                         -sleeper_->force().z(), coupled_->interface().force().z(),
                          e.kinetic_translational + e.kinetic_rotational,
                          static_cast<double>(contacts.size()), engine_.coordination_number(), rz});
   const Eigen::VectorXd& u = newmark_->displacement();
@@ -75,7 +75,7 @@ void TrackSimulation::sample(std::vector<double>& row) const {
   const auto cv = engine_.clump_velocities();
   for (std::size_t k = 0; k < cv.size(); ++k) pz += clump_mass_[k] * cv[k].z();
   row.insert(row.end(),
-             {interface_impulse_z_, dem_side_->load_impulse_z(), pz, dem_side_->wall_impulse_z_});
+             {interface_impulse_z_, impulses_.load_impulse_z, pz, impulses_.wall_impulse_z});
 }
 
 void TrackSimulation::check_health() const {
@@ -169,8 +169,8 @@ void TrackSimulation::write_cycles_csv() const {
 
 void TrackSimulation::track_stress() {
   max_ballast_ = std::max(max_ballast_, std::abs(sleeper_->force().z()) / footprint_);
-  max_top_ =
-      std::max(max_top_, std::abs(interface_->force().z()) / emb_top_area_ - top_stress_zero_);
+  max_top_ = std::max(
+      max_top_, std::abs(coupled_->interface().force().z()) / emb_top_area_ - top_stress_zero_);
   const auto& pts = model_->material_points();
   const auto gp = static_cast<std::size_t>(model_->gauss_points_per_element());
   const auto& blocks = model_->mesh().element_block;

@@ -54,10 +54,10 @@ void TrackSimulation::summarize(RunSummary& sum) const {
   sum.dem_mass_kg = pack_mass_;
   sum.elements = model_->mesh().elements.size();
   sum.dem_steps = static_cast<std::uint64_t>(engine_.step_count());
-  sum.fe_steps = driver_->step_count();
+  sum.fe_steps = coupled_->step_count();
   sum.dem_dt_s = engine_.time_step();
-  sum.time_split_s = {{"dem (with the FE interface)", dem_side_->seconds},
-                      {"fe", fe_side_->seconds}};
+  sum.time_split_s = {{"dem (with the FE interface)", coupled_->dem_seconds()},
+                      {"fe", coupled_->fe_seconds()}};
   sum.sleeper_settlement_m = per_cycle_sleeper_;
   sum.embankment_settlement_m = per_cycle_emb_;
   sum.foundation_settlement_m = per_cycle_fdn_;
@@ -96,11 +96,11 @@ void TrackSimulation::summarize(RunSummary& sum) const {
   sum.values.emplace_back("embankment_volume_m3", emb_volume);
   sum.values.emplace_back("plastic_strain_threshold", threshold);
   std::string notes = notes_;
-  if (interface_ && interface_->stats().unconverged > 0) {
+  if (coupled_ && coupled_->interface().stats().unconverged > 0) {
     notes += fmt::format(
         "interface: {} sphere-face closest-point solves did not converge (faces folded by "
         "large FE deformation; those contacts used the nearest point found); ",
-        interface_->stats().unconverged);
+        coupled_->interface().stats().unconverged);
   }
   // After what the run loop noted (a failure's message comes first).
   sum.notes = sum.notes.empty() ? notes : sum.notes + (notes.empty() ? "" : "; " + notes);

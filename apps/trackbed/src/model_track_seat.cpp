@@ -5,9 +5,9 @@
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
-#include <trackbed/coupling/substep_limit.hpp>
 #include <trackbed/granular/spatial_order.hpp>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -55,19 +55,28 @@ void TrackSimulation::build_coupled() {
     pack_mass_ += engine_.clump_template(cl.template_id).mass;
     clump_mass_.push_back(engine_.clump_template(cl.template_id).mass);
   }
-  cp::FeSurfaceBoundaryOptions fo;
-  fo.name = "embankment_top";
-  fo.material = m_emb;
-  fo.fe_load = cp::FeLoadSampling::HeldConstant;  // matches the Newmark option above
+  // The coupled model derives the interface's load sampling from the Newmark
+  // options (build_fe), checks m_emb's E and nu against the embankment's FE
+  // material and starts the interface at the FE time; m_emb is the engine's
+  // copy that the held shoulders share.
+  cp::CoupledModelOptions co;
+  co.interface.name = "embankment_top";
   // Extrapolated faces are second order in K dt / t_c (coupling/substep_limit.hpp),
   // so the automatic K is ~3x that of held ones at the same energy error; the
   // Rayleigh damping of [damping] keeps the high FE modes that spoil a velocity
   // prediction from ringing.
-  fo.motion =
+  co.interface.motion =
       s_.string("time.face_motion") == "held" ? cp::FaceMotion::Held : cp::FaceMotion::Extrapolated;
-  fo.initial_time = newmark_->time();
-  interface_ = std::make_shared<cp::FeSurfaceBoundary>(*surface_, fo);
-  engine_.add_boundary(interface_);
+  co.surface_material = m_emb;
+  // With free shoulders the support spans the embankment and the foundation;
+  // the stones' contact law takes the embankment's E and nu on all of it.
+  const auto& blocks = model_->mesh().block_names;
+  if (std::find(blocks.begin(), blocks.end(), "embankment") != blocks.end())
+    co.surface_block = "embankment";
+  // 0: the largest ratio that resolves the stiffest stone-embankment impact
+  // (coupling::substep_limit); a given ratio above it is warned about.
+  co.substeps = s_.time.fe_dem_ratio;
+  coupled_ = std::make_unique<cp::CoupledModel>(engine_, *newmark_, support_set_, co);
   const double w = s_.number("geometry.slice_width");
   engine_.add_boundary(std::make_shared<g::PlaneWall>("y_min", Eigen::Vector3d(0, 0, 0),
                                                       Eigen::Vector3d::UnitY(), m_wall));
@@ -122,17 +131,11 @@ void TrackSimulation::build_coupled() {
   for (const auto& sh : library_.shapes) r_bound_ = std::max(r_bound_, sh.bounding_radius());
   const double dt = engine_.estimate_time_step();
   engine_.set_time_step(dt);
-  cp::SubcyclingOptions so;
-  // 0: the largest ratio that resolves the stiffest stone-embankment impact
-  // (coupling::substep_limit); a given ratio above it is warned about.
-  so.substeps = s_.time.fe_dem_ratio;
-  so.dem_time_step = dt;
-  so.contact = cp::stiffest_interface_contact(engine_, *interface_);
-  dem_side_ =
-      std::make_unique<DemSide>(engine_, [sleeper_load](double t) { return -sleeper_load(t); });
-  dem_side_->walls = shoulder_walls;
-  fe_side_ = std::make_unique<FeSide>(*newmark_);
-  driver_ = std::make_unique<cp::SubcyclingDriver>(*dem_side_, *fe_side_, *interface_, so);
+  impulses_.load_z = [sleeper_load](double t) { return -sleeper_load(t); };
+  impulses_.walls = shoulder_walls;
+  coupled_->set_observer(&impulses_);
+  coupled_->start();
+  const cp::SubcyclingDriver& driver = coupled_->driver();
   // Work the load can do: peak force over a generous settlement of one stone size.
   double fmax = 0.0;
   for (int i = 0; i <= 1000; ++i)
@@ -142,11 +145,11 @@ void TrackSimulation::build_coupled() {
       "stage coupled model: {} clumps / {} spheres on {} FE faces, DEM dt {:.4g} s, {} DEM "
       "steps per FE step ({}; the stiffest impact on the embankment lasts {:.3g} s, {:.0f} DEM "
       "steps, and allows {} at {:.0f} % energy error), FE dt {:.4g} s",
-      engine_.clump_count(), engine_.sphere_count(), surface_->faces().size(), dt,
-      driver_->options().substeps, s_.time.fe_dem_ratio == 0 ? "from the contact time" : "given",
-      driver_->substep_limit().contact_duration, driver_->substep_limit().steps_per_contact,
-      driver_->substep_limit().max_substeps, 100.0 * driver_->options().energy_tolerance,
-      driver_->fe_time_step());
+      engine_.clump_count(), engine_.sphere_count(), coupled_->surface().faces().size(), dt,
+      driver.options().substeps, s_.time.fe_dem_ratio == 0 ? "from the contact time" : "given",
+      driver.substep_limit().contact_duration, driver.substep_limit().steps_per_contact,
+      driver.substep_limit().max_substeps, 100.0 * driver.options().energy_tolerance,
+      driver.fe_time_step());
 }
 
 double TrackSimulation::peak_load() const {
@@ -176,28 +179,28 @@ void TrackSimulation::seat(ProgressLine& progress) {
   double t_earlier = 0.0, z_earlier = 0.0, vs_last = 0.0;
   const auto seat_start = std::chrono::steady_clock::now();
   const std::int64_t seat_steps0 = engine_.step_count();
-  while (driver_->time() < limit - 0.5 * driver_->fe_time_step()) {
-    driver_->step();
+  while (coupled_->time() < limit - 0.5 * coupled_->fe_time_step()) {
+    coupled_->step();
     const double wall = std::max(
         1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() - seat_start).count());
-    progress.update("seat sleeper", driver_->time(), limit, 0, s_.time.cycles,
+    progress.update("seat sleeper", coupled_->time(), limit, 0, s_.time.cycles,
                     static_cast<double>(engine_.step_count() - seat_steps0) *
                         static_cast<double>(engine_.sphere_count()) / wall);
     if (stop_requested()) throw std::runtime_error("interrupted while seating the sleeper");
-    if (driver_->time() < next_check) continue;
+    if (coupled_->time() < next_check) continue;
     next_check += rc.interval;
     m = earlier.empty()
             ? g::measure_rest(engine_, d, loading)
-            : g::measure_rest(engine_, d, loading, earlier, driver_->time() - t_earlier);
+            : g::measure_rest(engine_, d, loading, earlier, coupled_->time() - t_earlier);
     // The sleeper's speed as the clumps': its displacement since the last check.
     const double zs = sleeper_->pose().position.z();
     const double vs = earlier.empty() ? sleeper_->pose().velocity.norm()
-                                      : std::abs(zs - z_earlier) / (driver_->time() - t_earlier);
+                                      : std::abs(zs - z_earlier) / (coupled_->time() - t_earlier);
     earlier.assign(engine_.clump_positions().begin(), engine_.clump_positions().end());
-    t_earlier = driver_->time();
+    t_earlier = coupled_->time();
     z_earlier = zs;
     vs_last = vs;
-    spdlog::debug("seating t = {:.4f} s{}: {}; sleeper {:.3g} m/s", driver_->time(),
+    spdlog::debug("seating t = {:.4f} s{}: {}; sleeper {:.3g} m/s", coupled_->time(),
                   damped ? " (damped)" : "", m.describe(), vs);
     const bool ok = m.at_rest(rc) && vs < rc.max_speed;
     if (ok && passed_once) {
@@ -215,7 +218,7 @@ void TrackSimulation::seat(ProgressLine& progress) {
   }
   engine_.set_local_damping(0.0);  // the loaded stage is undamped
   seat_rest_ = m;
-  seat_time_ = driver_->time();
+  seat_time_ = coupled_->time();
   if (!at_rest) {
     std::string why = m.failures(rc);
     const double vs = vs_last;
@@ -232,8 +235,8 @@ void TrackSimulation::seat(ProgressLine& progress) {
     spdlog::warn("{}", msg);
     notes_ += msg + "; ";
   }
-  t_load0_ = driver_->time();
-  dem_side_->seconds = fe_side_->seconds = 0.0;  // the split covers the loaded stage only
+  t_load0_ = coupled_->time();
+  coupled_->reset_wall_times();  // the split covers the loaded stage only
   sleeper_z0_ = sleeper_->pose().position.z();
   steps_before_load_ = engine_.step_count();
   // The observation points' displacement at rest is the zero of their settlement.
@@ -241,7 +244,7 @@ void TrackSimulation::seat(ProgressLine& progress) {
   obs_zero_.assign(obs_.size(), 0.0);
   sample(row);
   for (std::size_t i = 0; i < obs_.size(); ++i) obs_zero_[i] = row[10 + i];
-  top_stress_zero_ = std::abs(interface_->force().z()) / emb_top_area_;
+  top_stress_zero_ = std::abs(coupled_->interface().force().z()) / emb_top_area_;
   seat_coordination_ = engine_.coordination_number();
   // The stresses of the seated state (geostatic + ballast + preload) are the
   // reference of the traffic part.
