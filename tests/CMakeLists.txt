@@ -20,6 +20,8 @@ endfunction()
 
 trackbed_add_test_suite(granular LABEL unit DEPS trackbed::granular)
 trackbed_add_test_suite(continuum LABEL unit DEPS trackbed::continuum)
+# White-box tests of the solver protocol (libs/continuum/src/model_solver_access.hpp, not installed).
+target_include_directories(test_continuum PRIVATE ${PROJECT_SOURCE_DIR}/libs/continuum/src)
 trackbed_add_test_suite(coupling LABEL unit DEPS trackbed::coupling)
 if(TRACKBED_BUILD_APPS AND TARGET trackbed_app)
   trackbed_add_test_suite(integration LABEL integration DEPS trackbed_app)

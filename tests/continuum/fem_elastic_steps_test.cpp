@@ -1,4 +1,4 @@
-// Elastic steps (DynamicOptions::elastic_steps, Model::nonlinear_stays_elastic):
+// Elastic steps (DynamicOptions::elastic_steps, ModelSolverAccess::nonlinear_stays_elastic):
 // - the test is sufficient (it never calls a state elastic that the Drucker–Prager
 //   update yields) and sharp (it calls elastic what the update keeps elastic, to
 //   its 1e-9 margin), from a virgin, a prestressed and a yielded committed state;
@@ -7,6 +7,7 @@
 // - a save while the points are deferred restores bit for bit, and reading the
 //   points (output) changes no bit of the trajectory.
 #include "fem_box_mesh.hpp"
+#include "model_solver_access.hpp"
 #include "trackbed/continuum/newmark.hpp"
 
 #include <gtest/gtest.h>
@@ -17,6 +18,7 @@
 #include <sstream>
 
 using namespace trackbed::continuum;
+using trackbed::continuum::detail::ModelSolverAccess;
 using trackbed::continuum::testing::two_block_model;
 
 namespace {
@@ -61,7 +63,7 @@ Verdict judge(const Eigen::VectorXd& u0, const Eigen::VectorXd& u) {
   m.evaluate(u0, f, nullptr);
   m.commit();
   Verdict v;
-  v.predicted = m.nonlinear_stays_elastic(u);
+  v.predicted = ModelSolverAccess::nonlinear_stays_elastic(m, u);
   m.evaluate(u, f, nullptr);
   m.commit();
   v.elastic = all_elastic(m);

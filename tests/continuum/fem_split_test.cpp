@@ -11,6 +11,7 @@
 // - the partial commit of the deferred regime and the stored geometry of the
 //   nonlinear elements change no bit.
 #include "fem_box_mesh.hpp"
+#include "model_solver_access.hpp"
 #include "trackbed/continuum/newmark.hpp"
 #include "trackbed/continuum/sparse_factorization.hpp"
 
@@ -22,6 +23,7 @@
 #include <sstream>
 
 using namespace trackbed::continuum;
+using trackbed::continuum::detail::ModelSolverAccess;
 using trackbed::continuum::testing::box_mesh;
 using trackbed::continuum::testing::two_block_model;
 
@@ -55,8 +57,8 @@ TEST(SplitEvaluation, EqualsFullEvaluation) {
   SparseMatrix k_full, k_split;
   full.evaluate(u, f_full, &k_full);
   full.commit();
-  split.evaluate_linear(u, f_lin);
-  split.evaluate_nonlinear(u, f_nl, &k_split);
+  ModelSolverAccess::evaluate_linear(split, u, f_lin);
+  ModelSolverAccess::evaluate_nonlinear(split, u, f_nl, &k_split);
   split.commit();
   int yielded = 0;
   for (const auto& p : full.material_points()) yielded += p.mode != YieldMode::Elastic;
@@ -67,8 +69,9 @@ TEST(SplitEvaluation, EqualsFullEvaluation) {
       ks(k_split.valuePtr(), k_split.nonZeros());
   EXPECT_LT((kf - ks).cwiseAbs().maxCoeff(), 1e-12 * max_abs(k_full));
   // K_lin u reproduces the linear blocks' force (zero initial stress).
-  EXPECT_LT((split.linear_stiffness_compressed() * u - f_lin).norm(), 1e-12 * f_lin.norm());
-  EXPECT_LT((split.linear_stiffness() * u - f_lin).norm(), 1e-12 * f_lin.norm());
+  EXPECT_LT((ModelSolverAccess::linear_stiffness_compressed(split) * u - f_lin).norm(),
+            1e-12 * f_lin.norm());
+  EXPECT_LT((ModelSolverAccess::linear_stiffness(split) * u - f_lin).norm(), 1e-12 * f_lin.norm());
   // States: the linear blocks' points evaluated by evaluate_linear, the
   // nonlinear ones by evaluate_nonlinear, all equal to the full evaluation.
   const auto& pf = full.material_points();
@@ -87,9 +90,9 @@ TEST(SplitEvaluation, DeferredLinearPointsAreComputedWhenRead) {
   Eigen::VectorXd f;
   full.evaluate(u, f, nullptr);
   full.commit();
-  split.evaluate_nonlinear(u, f, nullptr);
+  ModelSolverAccess::evaluate_nonlinear(split, u, f, nullptr);
   split.commit();
-  split.defer_linear_points(u);
+  ModelSolverAccess::defer_linear_points(split, u);
   const auto& pf = full.material_points();
   const auto& ps = split.material_points();  // linear blocks computed here
   double smax = 0.0;

@@ -5,6 +5,7 @@
 // bit-identical results for 1, 2 and 3 threads; exact integer products on a
 // box-mesh pattern; fallback for a non-symmetric matrix.
 #include "trackbed/continuum/symmetric_product.hpp"
+#include "model_solver_access.hpp"
 #include "random_vector.hpp"
 #include "trackbed/continuum/mesh_generator.hpp"
 #include "trackbed/continuum/model.hpp"
@@ -89,10 +90,12 @@ TEST(SymmetricProduct, ReferenceMatricesEqualEigenProduct) {
   tc::Model model = reference_model();
   EXPECT_TRUE(tc::has_scalar_blocks(model.mass()));
   EXPECT_FALSE(tc::has_scalar_blocks(model.elastic_stiffness()));
-  EXPECT_FALSE(tc::has_scalar_blocks(model.linear_stiffness_compressed()));
+  EXPECT_FALSE(
+      tc::has_scalar_blocks(tc::detail::ModelSolverAccess::linear_stiffness_compressed(model)));
   check_against_eigen(model.mass(), "mass");
   check_against_eigen(model.elastic_stiffness(), "elastic stiffness");
-  check_against_eigen(model.linear_stiffness_compressed(), "linear-block stiffness");
+  check_against_eigen(tc::detail::ModelSolverAccess::linear_stiffness_compressed(model),
+                      "linear-block stiffness");
 }
 
 TEST(SymmetricProduct, NonSymmetricMatrixFallsBackToEigen) {

@@ -1,8 +1,11 @@
 #include "trackbed/continuum/static_solver.hpp"
 
+#include "newton.hpp"
+
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -80,33 +83,41 @@ StaticSolver::StaticSolver(Model& model, NewtonOptions options) : model_(model),
 
 Eigen::VectorXd StaticSolver::reactions() { return static_reactions(model_, u_, f_); }
 
-bool StaticSolver::increment(const Eigen::VectorXd& f_target, const Eigen::VectorXd& uc_target,
-                             StepReport& report) {
-  const auto& c = model_.constrained();
-  for (std::size_t i = 0; i < c.size(); ++i)
-    if (c[i]) u_[static_cast<Eigen::Index>(i)] = uc_target[static_cast<Eigen::Index>(i)];
-  Eigen::VectorXd f_int, r;
-  SparseMatrix k;
-  double energy0 = 0.0;
-  const bool use_tangent = !(options_.modified || model_.is_linear());
-  for (int it = 0;; ++it) {
-    model_.evaluate(u_, f_int, use_tangent ? &k : nullptr);
-    r = f_target - f_int;
-    zero_constrained(r, c);
-    const double rn = r.norm();
-    report.residual_norms.push_back(rn);
-    if (!std::isfinite(rn)) return false;
-    const double ref = std::max({f_target.norm(), f_int.norm(), 1e-300});
-    const bool energy_ok = options_.energy_tolerance <= 0.0 || report.energy_norms.empty() ||
-                           report.energy_norms.back() <= options_.energy_tolerance * energy0;
-    if (rn <= options_.residual_tolerance * ref && (energy_ok || rn == 0.0)) {
-      report.converged = true;
-      return true;
-    }
-    if (it >= options_.max_iterations) return false;
+namespace detail {
+
+/// The static residual r(u) = f - f_int(u) (free DOFs) of one load increment
+/// and its solves, as an operator of the model for NewtonSolver (newton.hpp):
+/// the tangent refactorised in every iteration, or (modified Newton, linear
+/// models) the elastic stiffness factorised once per solve().
+class StaticResidual {
+ public:
+  /// The residual against the load f [N] (kept by reference).
+  StaticResidual(Model& model, const Eigen::VectorXd& f, bool tangent, SparseFactorization& factor,
+                 bool& elastic_factor_ready)
+      : model_(model),
+        f_(f),
+        tangent_(tangent),
+        factor_(factor),
+        elastic_factor_ready_(elastic_factor_ready) {}
+  /// A static increment has no solution known without its residual.
+  bool solved(const Eigen::VectorXd&, int, bool, StepReport&) { return false; }
+  /// r = f - f_int(u) (free DOFs, the tangent assembled with it); the reference
+  /// is max(|f|, |f_int|) [N].
+  double residual(const Eigen::VectorXd& u, int, bool, Eigen::VectorXd& r) {
+    model_.evaluate(u, f_int_, tangent_ ? &k_ : nullptr);
+    r = f_ - f_int_;
+    zero_constrained(r, model_.constrained());
+    return std::max({f_.norm(), f_int_.norm(), 1e-300});
+  }
+  /// (No switch: the matrix is chosen for the whole solve.)
+  void switch_to_tangent(const Eigen::VectorXd&) {}
+  /// The tangent, or the elastic stiffness once; false if singular (the
+  /// increment is cut back).
+  bool prepare(bool, StepReport&) {
+    const auto& c = model_.constrained();
     try {
-      if (use_tangent) {
-        factor_.factorize(k, c, model_.symmetric());
+      if (tangent_) {
+        factor_.factorize(k_, c, model_.symmetric());
         elastic_factor_ready_ = false;
       } else if (!elastic_factor_ready_) {
         factor_.factorize(model_.elastic_stiffness(), c, true);
@@ -116,13 +127,37 @@ bool StaticSolver::increment(const Eigen::VectorXd& f_target, const Eigen::Vecto
       spdlog::debug("StaticSolver: factorisation failed: {}", e.what());
       return false;
     }
-    const Eigen::VectorXd du = factor_.solve(r);
-    u_ += du;
-    const double energy = std::abs(du.dot(r));
-    if (report.energy_norms.empty()) energy0 = energy;
-    report.energy_norms.push_back(energy);
-    report.iterations = it + 1;
+    return true;
   }
+  /// The correction K^-1 r.
+  [[nodiscard]] Eigen::VectorXd solve(const Eigen::VectorXd& r, bool) const {
+    return factor_.solve(r);
+  }
+
+ private:
+  Model& model_;
+  const Eigen::VectorXd& f_;
+  const bool tangent_;
+  SparseFactorization& factor_;
+  bool& elastic_factor_ready_;
+  Eigen::VectorXd f_int_;
+  SparseMatrix k_;
+};
+
+}  // namespace detail
+
+bool StaticSolver::increment(const Eigen::VectorXd& f_target, const Eigen::VectorXd& uc_target,
+                             StepReport& report) {
+  const auto& c = model_.constrained();
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (c[i]) u_[static_cast<Eigen::Index>(i)] = uc_target[static_cast<Eigen::Index>(i)];
+  detail::NewtonSettings settings;
+  settings.options = options_;
+  settings.tangent = !(options_.modified || model_.is_linear());
+  detail::StaticResidual residual(model_, f_target, settings.tangent, factor_,
+                                  elastic_factor_ready_);
+  return detail::NewtonSolver(settings).solve(residual, u_, report).status ==
+         detail::NewtonStatus::Converged;
 }
 
 std::vector<StepReport> StaticSolver::solve(const Eigen::VectorXd& f_ext, int steps) {

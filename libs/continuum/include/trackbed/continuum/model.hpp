@@ -59,6 +59,10 @@ struct Probe {
   Voigt stress;                  ///< interpolated recovered stress [Pa]
 };
 
+namespace detail {
+class ModelSolverAccess;
+}  // namespace detail
+
 /// The FE model. Holds a copy of the mesh.
 class Model {
  public:
@@ -80,8 +84,6 @@ class Model {
   [[nodiscard]] int gauss_points_per_element() const { return gauss_per_element_; }
   /// True if every region is linear elastic.
   [[nodiscard]] bool is_linear() const { return linear_; }
-  /// True if some element has a linear-elastic material.
-  [[nodiscard]] bool has_linear_blocks() const { return has_linear_blocks_; }
   /// True if every region's tangent is symmetric.
   [[nodiscard]] bool symmetric() const { return symmetric_; }
 
@@ -130,71 +132,11 @@ class Model {
   /// OpenMP over element colours (race-free, deterministic).
   void evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMatrix* tangent);
 
-  // ---- split evaluation (linear-elastic blocks by a matrix-vector product) --
-  /// Stiffness [N/m] of the linear-elastic elements only, on the pattern
-  /// (assembled once, lazily). Their internal force is linear in u, so solvers
-  /// may evaluate it as f(u_ref) + K_lin (u - u_ref) without the Gauss loop.
-  [[nodiscard]] const SparseMatrix& linear_stiffness();
-  /// The same with only the structurally nonzero entries (rows and columns of
-  /// nodes of linear elements): the operand of the matrix-vector product.
-  [[nodiscard]] const SparseMatrix& linear_stiffness_compressed();
-  /// Internal force [N] of the linear-elastic elements only; updates their
-  /// trial Gauss-point states (full Gauss loop over those elements).
-  void evaluate_linear(const Eigen::VectorXd& u, Eigen::VectorXd& f_lin);
-  /// Internal force [N] of the nonlinear-material elements only (their trial
-  /// states updated, the linear elements' left alone) and, if `tangent` is
-  /// non-null, the consistent tangent of the WHOLE model, K_lin +
-  /// K_nonlinear(u), on the pattern. evaluate_linear + evaluate_nonlinear give
-  /// evaluate() to round-off.
-  void evaluate_nonlinear(const Eigen::VectorXd& u, Eigen::VectorXd& f_nl, SparseMatrix* tangent);
-  /// Records that the committed state of the linear-elastic elements is the one
-  /// at displacement u [m] (a solver that used evaluate_nonlinear commits this
-  /// way); their Gauss-point states are computed when next read
-  /// (material_points(), nodal_stress(), evaluate(), ...).
-  void defer_linear_points(const Eigen::VectorXd& u);
-
-  // ---- elastic steps of the nonlinear elements ---------------------------------
-  /// True if, for the total displacement u [m], every Gauss point of every
-  /// nonlinear-material element provably stays elastic from its committed state,
-  /// so that the nonlinear elements' internal force is linear in u between the
-  /// committed displacement and u (f(u) = f(u_c) + K_0 (u - u_c) on them). A
-  /// sufficient test, no Gauss loop: per element, the nodal displacement change
-  /// since the committed state less its mean (a translation strains nothing),
-  /// against the smallest distance to the yield cone of the committed points
-  /// over the Lipschitz bound of the yield function in that change (docs/notes/
-  /// fem.md, "elastic steps"). False if some nonlinear material is not
-  /// Drucker–Prager, if the displacement of the committed states is not known
-  /// (after set_initial_stress(), reset_strains_keep_stress(),
-  /// material_points_mutable()) or if a trial state is pending (an evaluation
-  /// not yet committed or reverted). Costs about one gather of u per element.
-  [[nodiscard]] bool nonlinear_stays_elastic(const Eigen::VectorXd& u);
-  /// Records that the nonlinear elements' state is the elastic one at
-  /// displacement u [m], from the committed states (a solver that found
-  /// nonlinear_stays_elastic(u) and skipped the evaluation commits this way):
-  /// the committed states stay as they are (their displacement too, so that the
-  /// next test measures from them), material_points() returns the elastic
-  /// update at u, and an evaluation starts from them (the same trial stress).
-  /// Throws std::logic_error if a trial state is pending or the committed
-  /// states' displacement is unknown.
-  void defer_nonlinear_points(const Eigen::VectorXd& u);
-  /// The committed Gauss-point states as held (the nonlinear elements' at
-  /// held_points_displacement(), see defer_nonlinear_points()): with that
-  /// displacement, what a bit-exact snapshot needs.
-  [[nodiscard]] const std::vector<MaterialPoint>& held_points() const;
-  /// Displacement [m] at which the held states of the nonlinear elements were
-  /// computed (empty: unknown).
-  [[nodiscard]] const Eigen::VectorXd& held_points_displacement() const { return committed_nl_u_; }
-  /// Restores held states (as held_points(), at displacement `at`, empty if
-  /// unknown) for a model now at displacement u [m]: where `at` differs from u
-  /// the nonlinear elements' states are deferred to u (defer_nonlinear_points()).
-  /// Throws std::invalid_argument on a size mismatch.
-  void restore_held_points(const std::vector<MaterialPoint>& points, const Eigen::VectorXd& at,
-                           const Eigen::VectorXd& u);
-
   /// Makes the trial state the committed one (end of a converged step).
-  /// While the linear elements' states are deferred (defer_linear_points())
-  /// and their trial states are the committed ones, only the nonlinear
-  /// elements' points are copied (the same result).
+  /// While the linear elements' states are deferred (a solver's split
+  /// evaluation, src/model_solver_access.hpp) and their trial states are the
+  /// committed ones, only the nonlinear elements' points are copied (the same
+  /// result).
   void commit();
   /// Discards the trial state (step cut-back); copies only the nonlinear
   /// elements' points under the same condition as commit().
@@ -208,9 +150,8 @@ class Model {
 
   // ---- state and output ----------------------------------------------------
   /// Committed Gauss-point states, element-major (element * gauss_points_per_element() + q).
-  /// (Deferred linear-element states, see defer_linear_points(), are computed
-  /// first: the call is not thread-safe.)
-  /// (Deferred nonlinear-element states, see defer_nonlinear_points(), are
+  /// (Linear-element states a solver deferred are computed first: the call is
+  /// not thread-safe. Nonlinear-element states of a solver's elastic step are
   /// returned as their elastic update, held apart from the committed ones.)
   [[nodiscard]] const std::vector<MaterialPoint>& material_points() const;
   /// Mutable committed states (deferred states are made the committed ones
@@ -238,6 +179,25 @@ class Model {
   [[nodiscard]] std::size_t colour_count() const { return colours_.size(); }
 
  private:
+  // ---- solver protocol ---------------------------------------------------------
+  // What only the solvers' optimisations use (split evaluation of the linear
+  // blocks, elastic steps, held Gauss-point states): documented and reached
+  // through detail::ModelSolverAccess (src/model_solver_access.hpp, not
+  // installed).
+  friend class detail::ModelSolverAccess;
+  [[nodiscard]] bool has_linear_blocks() const { return has_linear_blocks_; }
+  [[nodiscard]] const SparseMatrix& linear_stiffness();
+  [[nodiscard]] const SparseMatrix& linear_stiffness_compressed();
+  void evaluate_linear(const Eigen::VectorXd& u, Eigen::VectorXd& f_lin);
+  void evaluate_nonlinear(const Eigen::VectorXd& u, Eigen::VectorXd& f_nl, SparseMatrix* tangent);
+  void defer_linear_points(const Eigen::VectorXd& u);
+  [[nodiscard]] bool nonlinear_stays_elastic(const Eigen::VectorXd& u);
+  void defer_nonlinear_points(const Eigen::VectorXd& u);
+  [[nodiscard]] const std::vector<MaterialPoint>& held_points() const;
+  [[nodiscard]] const Eigen::VectorXd& held_points_displacement() const { return committed_nl_u_; }
+  void restore_held_points(const std::vector<MaterialPoint>& points, const Eigen::VectorXd& at,
+                           const Eigen::VectorXd& u);
+
   void check_geometry() const;
   void build_pattern();
   void assemble_mass() const;

@@ -6,6 +6,10 @@
 /// Rayleigh damping C = a_M M + a_K K_0 (K_0 the elastic stiffness), and
 /// Newton–Raphson inside each step (full, or modified with the reused elastic
 /// factorisation). A linear model factorises once per step size and reuses it.
+/// A step is the predictor, the Newton solve of the step's residual operator
+/// (src/newmark_residual.hpp, src/newton.hpp: the iteration the static solver
+/// shares) and the corrector; the factorisations sit behind LinearSolver, their
+/// structures chosen once, at construction, from DynamicOptions.
 ///
 /// Generalized-alpha (Chung & Hulbert 1993) balance at the intermediate point:
 ///   M a_{n+1-am} + C v_{n+1-af} + (1-af) f_int(u_{n+1}) + af f_int(u_n) = f_ext(t_{n+1-af}),
@@ -15,18 +19,20 @@
 ///   v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1}).
 /// am = af = 0 is the classical Newmark method.
 
-#include "trackbed/continuum/componentwise_factorization.hpp"
+#include "trackbed/continuum/linear_solver.hpp"
 #include "trackbed/continuum/mirror_symmetry.hpp"
 #include "trackbed/continuum/model.hpp"
-#include "trackbed/continuum/sparse_factorization.hpp"
 #include "trackbed/continuum/static_solver.hpp"
 #include "trackbed/continuum/symmetric_product.hpp"
-#include "trackbed/continuum/symmetry_adapted_factorization.hpp"
 
 #include <functional>
 #include <iosfwd>
 
 namespace trackbed::continuum {
+
+namespace detail {
+class NewmarkResidual;
+}  // namespace detail
 
 /// Parameters of the Newmark / generalized-alpha family.
 struct NewmarkScheme {
@@ -85,7 +91,7 @@ struct DynamicOptions {
   /// Models with both linear-elastic and nonlinear blocks: the linear blocks'
   /// internal force is f_lin(u_0) + K_lin (u - u_0) (one sparse matrix-vector
   /// product) and only the nonlinear elements run the Gauss-point loop; their
-  /// Gauss-point states are computed when read (Model::defer_linear_points).
+  /// Gauss-point states are computed when read (deferred in the model).
   /// Equal to the full evaluation to round-off (tested to 1e-12).
   bool split_linear = true;
   /// How set_extra_force() forces enter a step (see ExtraForceSampling).
@@ -100,11 +106,11 @@ struct DynamicOptions {
   bool mirror_symmetry = true;
   /// Modified Newton on a model with nonlinear blocks: when the first
   /// correction of a step (the reused elastic factor's solve) leaves every
-  /// nonlinear Gauss point provably elastic (Model::nonlinear_stays_elastic),
+  /// nonlinear Gauss point provably elastic (a bound on the model's yield cones),
   /// the step is linear and that correction solves it (as for a linear
   /// model): the internal force is f_int(u_n) + K_0 (u_{n+1} - u_n), without the
   /// Gauss loop and the second residual, and the points are deferred
-  /// (Model::defer_nonlinear_points). Equal to the evaluated step to round-off
+  /// (deferred in the model). Equal to the evaluated step to round-off
   /// (tested); StepReport::elastic tells such a step. False: every correction
   /// is evaluated.
   bool elastic_steps = true;
@@ -129,10 +135,10 @@ struct DynamicState {
   /// (mixed) models: the same for the linear blocks' part (linear_f = their
   /// internal force at linear_u).
   Eigen::VectorXd linear_u, linear_f;
-  /// Gauss-point states as the model holds them (Model::held_points()).
+  /// Gauss-point states as the model holds them (the nonlinear elements' at points_u).
   std::vector<MaterialPoint> points;
   /// Displacement [m] at which the nonlinear elements' states in `points` were
-  /// computed (Model::held_points_displacement(); where it differs from u, their
+  /// computed (where it differs from u, their
   /// state at u is the elastic update, see DynamicOptions::elastic_steps);
   /// empty: unknown (the next step evaluates them).
   Eigen::VectorXd points_u;
@@ -180,24 +186,17 @@ class Newmark {
   [[nodiscard]] const DynamicOptions& options() const { return options_; }
   /// Number of numeric factorisations so far.
   [[nodiscard]] long factorizations() const {
-    return factor_.factorizations() + tangent_factor_.factorizations() +
-           mirror_factor_.factorizations();
+    return reused_.factorizations() + tangent_.factorizations();
   }
 
   /// Blocks of the reused (linear / modified-Newton) factor: 2^k when it is held by
   /// k mirror planes' symmetry blocks (DynamicOptions::mirror_symmetry), 1 when the
   /// whole matrix is factorised, 0 before the first such factorisation.
-  [[nodiscard]] int reused_factor_blocks() const {
-    return mirror_used_ ? mirror_factor_.blocks() : (factor_.ready() ? 1 : 0);
-  }
+  [[nodiscard]] int reused_factor_blocks() const { return reused_.blocks(); }
 
   /// Blocks of the mass factor of ExtraForceSampling::HeldConstant: 2^k by k mirror
   /// planes, 3 by component (M = m (x) I_3), 1 whole, 0 before it is needed.
-  [[nodiscard]] int mass_factor_blocks() const {
-    return mass_mirror_.ready()       ? mass_mirror_.blocks()
-           : mass_components_.ready() ? 3
-                                      : (mass_factor_.ready() ? 1 : 0);
-  }
+  [[nodiscard]] int mass_factor_blocks() const { return mass_.blocks(); }
 
   /// Linear models skip the element loop in steps (f_int = K_0 u by sparse
   /// matrix-vector product); this brings the model's Gauss-point states up to
@@ -214,8 +213,18 @@ class Newmark {
   void read(std::istream& in);
 
  private:
+  // The step's residual and solves (newmark_residual.hpp) use the state, the
+  // products and the factors.
+  friend class detail::NewmarkResidual;
   void damping_times(const Eigen::VectorXd& v, Eigen::VectorXd& out) const;
   void external(double t, Eigen::VectorXd& f) const;
+  /// ExtraForceSampling::HeldConstant: the acceleration's jump at t_n where the
+  /// extra force changed (applied, or deferred into DynamicState::a_force).
+  void apply_extra_force_jump();
+  /// The corrector: the converged u_{n+1} with the residual's kinematics and
+  /// internal force becomes the state at t1 [s] (the model's points committed).
+  void correct(detail::NewmarkResidual& residual, Eigen::VectorXd&& u, Eigen::VectorXd&& f1,
+               double t1);
   Model& model_;
   DynamicOptions options_;
   LoadFunction load_;
@@ -224,25 +233,23 @@ class Newmark {
   /// f_int(u) into f (and the tangent if kt): linear, split or full evaluation.
   void internal_force(const Eigen::VectorXd& u, Eigen::VectorXd& f, SparseMatrix* kt);
   [[nodiscard]] bool split() const;
-  SparseFactorization factor_;
-  /// The reused factor by symmetry blocks (DynamicOptions::mirror_symmetry).
-  SymmetryAdaptedFactorization mirror_factor_;
-  bool mirror_used_ = false;              ///< the reused factor is mirror_factor_, not factor_
+  /// The reused matrix of linear and modified-Newton steps (by the mirror
+  /// planes' symmetry blocks where DynamicOptions::mirror_symmetry allows),
+  /// and full Newton's tangent.
+  LinearSolver reused_;
+  LinearSolver tangent_;  ///< modified Newton after a switch to the tangent
+  /// M (free DOFs), for HeldConstant extra forces (factorised on first use): by
+  /// mirror symmetry, else by component where M = m (x) I_3, else whole.
+  mutable LinearSolver mass_;
   mutable bool mirror_searched_ = false;  ///< mirror_planes_ holds the mesh's planes
   mutable std::vector<MirrorPlane> mirror_planes_;
-  SparseFactorization tangent_factor_;  ///< modified Newton after a switch to the tangent
-  /// M (free DOFs), for HeldConstant extra forces (factorised on first use).
-  mutable SparseFactorization mass_factor_;
-  /// The same by component where M = m (x) I_3 (under half the bytes per solve).
-  mutable ComponentwiseFactorization mass_components_;
-  /// The same by mirror symmetry (DynamicOptions::mirror_symmetry), tried first.
-  mutable SymmetryAdaptedFactorization mass_mirror_;
   /// x = M^-1 f on the free DOFs (0 at constrained ones), factorising M on first use.
   [[nodiscard]] Eigen::VectorXd mass_solve(const Eigen::VectorXd& f) const;
   /// The acceleration with the deferred jumps applied (acceleration()).
   mutable Eigen::VectorXd acceleration_;
   mutable bool acceleration_valid_ = false;
-  /// The mesh's mirror planes (searched on first use).
+  /// The mesh's mirror planes (searched on first use; none without
+  /// DynamicOptions::mirror_symmetry).
   const std::vector<MirrorPlane>& mirror_planes() const;
   /// Parallel products with M, K_0 and the linear blocks' K (bound on first use).
   mutable SymmetricProduct mass_product_, stiffness_product_, linear_product_;
