@@ -1,7 +1,7 @@
 # user_material: a material law written outside the library (linear elasticity by its
-# Lame constants), checked against the built-in LinearElastic at a Gauss point and on
-# a small hex20 block (FE only). An outside project that needs only the continuum
-# component of the installed package:
+# Lame constants), run by the Model per block and checked against the built-in
+# LinearElastic at a Gauss point and on a small hex20 block (FE only). An outside
+# project that needs only the continuum component of the installed package:
 #   cmake -S examples/user_material -B build/user_material -DCMAKE_PREFIX_PATH=<prefix>
 cmake_minimum_required(VERSION 3.25)
 project(user_material LANGUAGES CXX)

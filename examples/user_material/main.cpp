@@ -1,22 +1,19 @@
 // A user-defined FE material, built against the installed package (continuum only).
-// LameElastic implements the Gauss-point protocol of the built-in laws
-// (continuum/material.hpp: update(strain, old, out, tangent), Voigt order, engineering
-// shear, incremental from the committed state) with another parametrisation: the Lame
-// constants. The Model's element loop takes only the built-in laws (Material is a closed
-// std::variant), so the block check runs the user law in a small element loop of its
-// own (hex20.hpp's shape functions and Gauss rule): on a loaded 2 x 2 x 2 block, solved
-// with the built-in LinearElastic of the same constants, the internal force
-// int B^T sigma dV of the user law must equal the Model's. Prints the largest
-// differences and exits non-zero if they exceed 1e-10 (relative).
-#include <trackbed/continuum/hex20.hpp>
+// LameElastic implements the per-point protocol of the built-in laws (material.hpp's
+// PointLaw: update(strain, old, out, tangent), Voigt order, engineering shear,
+// incremental from the committed state) with another parametrisation: the Lame
+// constants. The Model takes it per block like a built-in law (Region{law, rho}) and
+// runs it in its own element loop. On a 2 x 2 x 2 hex20 block, clamped at the bottom,
+// sheared and pressed on top, the static solve with the user law must give the
+// displacement of the built-in LinearElastic of the same constants. Prints the largest
+// differences and exits non-zero if they exceed 1e-12 (relative).
 #include <trackbed/continuum/material.hpp>
 #include <trackbed/continuum/mesh_generator.hpp>
 #include <trackbed/continuum/model.hpp>
 #include <trackbed/continuum/static_solver.hpp>
 
-#include <Eigen/LU>
-
 #include <cstdio>
+#include <stdexcept>
 
 namespace cn = trackbed::continuum;
 
@@ -41,6 +38,17 @@ struct LameElastic {
     out.strain = strain;
     out.stress = old.stress + tangent * (strain - old.strain);
   }
+  // Optional members of the protocol (material.hpp): the Model checks the law once,
+  // may factorise symmetrically, and treats the block as linear (its force by a
+  // matrix-vector product). Without lame_constants() every tangent enters as B^T D B.
+  /// Throws std::invalid_argument unless mu > 0 and lambda > -2 mu / 3 (K > 0).
+  void validate() const {
+    if (!(mu > 0.0) || !(3.0 * lambda + 2.0 * mu > 0.0))
+      throw std::invalid_argument("LameElastic: need mu > 0 Pa and lambda > -2 mu / 3");
+  }
+  [[nodiscard]] bool symmetric_tangent() const { return true; }
+  [[nodiscard]] bool is_linear() const { return true; }
+
   /// The built-in law of the same constants: E = mu (3 lambda + 2 mu) / (lambda + mu) [Pa],
   /// nu = lambda / (2 (lambda + mu)) [-].
   [[nodiscard]] cn::LinearElastic builtin() const {
@@ -48,40 +56,18 @@ struct LameElastic {
   }
 };
 
-/// Internal force int B^T sigma dV [N] of displacement u [m] on `model`'s mesh with the
-/// user law at every Gauss point (3 x 3 x 3 rule, from a zero committed state).
-Eigen::VectorXd user_internal_force(const cn::Model& model, const LameElastic& law,
-                                    const Eigen::VectorXd& u) {
-  Eigen::VectorXd f = Eigen::VectorXd::Zero(u.size());
-  const cn::MaterialPoint zero;
-  for (const cn::Hex20Nodes& nodes : model.mesh().elements) {
-    for (const cn::hex20::GaussPoint& g : cn::hex20::kGauss3) {
-      const auto d = cn::hex20::shape_derivatives(g.xi, g.eta, g.zeta);
-      Eigen::Matrix<double, 3, 20> dn;  // dN_i / d(xi, eta, zeta)
-      for (int k = 0; k < 3; ++k)
-        for (int i = 0; i < 20; ++i) dn(k, i) = d[k][i];
-      Eigen::Matrix<double, 20, 3> x, ue;
-      for (int i = 0; i < 20; ++i) {
-        x.row(i) = model.mesh().nodes[nodes[i]].transpose();
-        ue.row(i) = u.segment<3>(3 * nodes[i]).transpose();
-      }
-      const Eigen::Matrix3d jac = dn * x;                          // dx_j / dxi_k
-      const Eigen::Matrix<double, 3, 20> dx = jac.inverse() * dn;  // dN_i / dx_j
-      const Eigen::Matrix3d grad = (dx * ue).transpose();          // du_a / dx_b
-      cn::Voigt eps;
-      eps << grad(0, 0), grad(1, 1), grad(2, 2), grad(0, 1) + grad(1, 0), grad(1, 2) + grad(2, 1),
-          grad(0, 2) + grad(2, 0);
-      cn::MaterialPoint out;
-      cn::Tangent tangent;
-      law.update(eps, zero, out, tangent);
-      const cn::Voigt& s = out.stress;
-      Eigen::Matrix3d sigma;
-      sigma << s[0], s[3], s[5], s[3], s[1], s[4], s[5], s[4], s[2];
-      const double dv = g.weight * jac.determinant();
-      for (int i = 0; i < 20; ++i) f.segment<3>(3 * nodes[i]) += sigma * dx.col(i) * dv;
-    }
-  }
-  return f;
+/// Static displacement [m] of the loaded 1 m cube of 2 x 2 x 2 hex20 with `material`.
+Eigen::VectorXd block_displacement(const cn::Material& material, std::size_t& elements) {
+  cn::BoxMeshSpec spec;
+  spec.nx = spec.ny = spec.nz = 2;
+  cn::Model model(cn::make_box_mesh(spec), {cn::Region{material, 2000.0}});
+  model.fix_node_set("z_min", {true, true, true});
+  Eigen::VectorXd f_ext = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
+  model.add_face_traction(model.face_set("z_max"), Eigen::Vector3d(5e3, 2e3, -1e4), f_ext);
+  cn::StaticSolver solver(model);
+  solver.solve(f_ext);
+  elements = model.mesh().elements.size();
+  return solver.displacement();
 }
 
 int main() {
@@ -95,30 +81,19 @@ int main() {
   const double point_error = (t_mine - t_theirs).norm() / t_theirs.norm() +
                              (mine.stress - theirs.stress).norm() / theirs.stress.norm();
 
-  // 2. A 1 m cube of 2 x 2 x 2 hex20, clamped at the bottom, sheared and pressed on top,
-  // solved with the built-in law.
-  cn::BoxMeshSpec spec;
-  spec.nx = spec.ny = spec.nz = 2;
-  cn::Model model(cn::make_box_mesh(spec), {cn::Region{law.builtin(), 2000.0}});
-  model.fix_node_set("z_min", {true, true, true});
-  Eigen::VectorXd f_ext = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.dof_count()));
-  model.add_face_traction(model.face_set("z_max"), Eigen::Vector3d(5e3, 2e3, -1e4), f_ext);
-  cn::StaticSolver solver(model);
-  solver.solve(f_ext);
-  const Eigen::VectorXd& u = solver.displacement();
-  Eigen::VectorXd f_builtin;
-  model.evaluate(u, f_builtin, nullptr);
-  const Eigen::VectorXd f_user = user_internal_force(model, law, u);
-  const double block_error =
-      (f_user - f_builtin).lpNorm<Eigen::Infinity>() / f_builtin.lpNorm<Eigen::Infinity>();
+  // 2. The block solved with the user law in the Model and with the built-in one.
+  std::size_t elements = 0;
+  const Eigen::VectorXd u_user = block_displacement(law, elements);
+  const Eigen::VectorXd u_builtin = block_displacement(law.builtin(), elements);
+  const double block_error = (u_user - u_builtin).norm() / u_builtin.norm();
   const auto e = law.builtin();
   std::printf(
       "user_material: Lame (%.3g, %.3g) Pa = E %.6g Pa, nu %.6g; Gauss point: relative "
-      "difference %.2e; block of %zu hex20 (top displacement %.6g m): internal force "
+      "difference %.2e; block of %zu hex20 (top displacement %.6g m): displacement "
       "relative difference %.2e\n",
-      law.lambda, law.mu, e.youngs_modulus, e.poisson_ratio, point_error,
-      model.mesh().elements.size(), u.lpNorm<Eigen::Infinity>(), block_error);
-  if (!(point_error < 1e-10) || !(block_error < 1e-10)) {
+      law.lambda, law.mu, e.youngs_modulus, e.poisson_ratio, point_error, elements,
+      u_builtin.lpNorm<Eigen::Infinity>(), block_error);
+  if (!(point_error < 1e-12) || !(block_error < 1e-12) || !(u_builtin.norm() > 0.0)) {
     std::printf("user_material: FAILED: the user law differs from the built-in one\n");
     return 1;
   }

@@ -4,6 +4,8 @@
 
 #include "trackbed/app/scenario.hpp"
 
+#include <trackbed/continuum/drucker_prager.hpp>
+#include <trackbed/continuum/linear_elastic.hpp>
 #include <trackbed/continuum/material.hpp>
 #include <trackbed/continuum/model.hpp>
 
@@ -12,7 +14,9 @@
 
 namespace trackbed::app {
 
-/// Drucker–Prager when the scenario says so, linear elastic otherwise.
+/// The constitutive law of a scenario material: Drucker–Prager when the
+/// scenario says so, linear elastic otherwise (continuum::Material wraps either;
+/// a further law plugs in here as another continuum law, material.hpp).
 inline continuum::Material fe_material(const Material& m) {
   if (m.model == "drucker_prager") {
     continuum::DruckerPrager dp;

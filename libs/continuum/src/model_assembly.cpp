@@ -8,10 +8,11 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <optional>
+#include <span>
 #include <stdexcept>
-#include <type_traits>
-#include <variant>
 
 namespace trackbed::continuum {
 
@@ -40,19 +41,6 @@ inline double physical_derivatives(const Mat3x20& dn, const Mat3x20& x, Mat3x20&
   dndx.noalias() = ji.lazyProduct(dn);
   if (jinv) *jinv = ji;
   return det;
-}
-
-/// Lame constants (lambda, mu) [Pa] of an isotropic law.
-template <class Law>
-inline std::pair<double, double> lame(const Law& law) {
-  const double e = law.youngs_modulus, nu = law.poisson_ratio;
-  return {e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), e / (2.0 * (1.0 + nu))};
-}
-
-/// Whether the tangent of the last update at a point is the elastic one.
-inline bool elastic_tangent(const LinearElastic&, const MaterialPoint&) { return true; }
-inline bool elastic_tangent(const DruckerPrager&, const MaterialPoint& p) {
-  return p.mode == YieldMode::Elastic;
 }
 
 /// Engineering strain [xx, yy, zz, xy, yz, xz] of the element displacement ue
@@ -141,64 +129,65 @@ inline void add_isotropic_tangent(const Eigen::Matrix<double, NG, 20>& gx,
 }
 
 /// Per-element work: trial states from committed ones, internal force and
-/// (optionally) tangent. Templated on the material: no dispatch inside the
+/// (optionally) tangent. The law updates all the element's points in one call
+/// (ConstitutiveLaw::update_points): one virtual call per element, none in the
 /// Gauss loop. With `elastic` the material is not updated and De is used.
-/// Points whose tangent is the elastic one (all of a LinearElastic element,
-/// the elastic points of a Drucker–Prager element) enter the stiffness through
-/// the closed form of add_isotropic_tangent, the others through B^T D B.
+/// Points whose tangent is the isotropic elastic one (a law with Lame
+/// constants: all of a LinearElastic element, the elastic points of a
+/// Drucker–Prager element) enter the stiffness through the closed form of
+/// add_isotropic_tangent, the others through B^T D B.
 /// `geo`: the element's stored dN/dx and det J per point (kGeometryStride
 /// values each, from physical_derivatives()), or nullptr to compute them.
-template <class Law, std::size_t NG>
-void element_kernel(const Law& law, const RuleTable<NG>& rule, const Mat3x20& x, const Vec60& ue,
-                    const MaterialPoint* old, MaterialPoint* out, Vec60* fe, Mat60* ke,
-                    bool elastic, const double* geo = nullptr) {
+template <std::size_t NG>
+void element_kernel(const ConstitutiveLaw& law, const RuleTable<NG>& rule, const Mat3x20& x,
+                    const Vec60& ue, const MaterialPoint* old, MaterialPoint* out, Vec60* fe,
+                    Mat60* ke, bool elastic, const double* geo = nullptr) {
   constexpr int kNG = static_cast<int>(NG);
-  Mat3x20 dndx;
-  Tangent d;
-  Eigen::Matrix<double, kNG, 20> gx, gy, gz;
-  Eigen::Matrix<double, kNG, 1> wiso;
-  bool any_iso = false;
+  std::array<Mat3x20, NG> dndx;
+  std::array<double, NG> wdet;
   if (fe) fe->setZero();
   if (ke) ke->setZero();
-  // Drucker–Prager: the parameter-only constants once per element, not per point.
-  std::conditional_t<std::is_same_v<Law, DruckerPrager>, DruckerPrager::Constants, char> cst{};
-  if constexpr (std::is_same_v<Law, DruckerPrager>)
-    if (!elastic) cst = law.constants();
   for (std::size_t q = 0; q < NG; ++q) {
     double det;
     if (geo) {
       const double* gq = geo + q * kGeometryStride;
-      dndx = Eigen::Map<const Mat3x20>(gq);
+      dndx[q] = Eigen::Map<const Mat3x20>(gq);
       det = gq[60];
     } else {
-      det = physical_derivatives(rule.dn[q], x, dndx);
+      det = physical_derivatives(rule.dn[q], x, dndx[q]);
     }
-    const double wdet = rule.w[q] * det;
-    if (!elastic) {
-      if constexpr (std::is_same_v<Law, DruckerPrager>)
-        law.update(point_strain(dndx, ue), old[q], out[q], d, cst);
-      else
-        law.update(point_strain(dndx, ue), old[q], out[q], d);
-      if (fe) add_point_force(dndx, out[q].stress, wdet, *fe);
-    }
-    if (ke) {
-      const auto qi = static_cast<Eigen::Index>(q);
-      gx.row(qi) = dndx.row(0);
-      gy.row(qi) = dndx.row(1);
-      gz.row(qi) = dndx.row(2);
-      if (elastic || elastic_tangent(law, out[q])) {
-        wiso[qi] = wdet;
-        any_iso = true;
-      } else {
-        wiso[qi] = 0.0;
-        add_point_tangent(dndx, d * wdet, *ke);
-      }
+    wdet[q] = rule.w[q] * det;
+  }
+  std::array<Tangent, NG> d;
+  if (!elastic) {
+    std::array<Voigt, NG> strain;
+    for (std::size_t q = 0; q < NG; ++q) strain[q] = point_strain(dndx[q], ue);
+    law.update_points(strain, std::span<const MaterialPoint>(old, NG), std::span(out, NG),
+                      ke ? std::span<Tangent>(d) : std::span<Tangent>());
+    if (fe)
+      for (std::size_t q = 0; q < NG; ++q) add_point_force(dndx[q], out[q].stress, wdet[q], *fe);
+  }
+  if (!ke) return;
+  const std::optional<LameConstants> iso = law.lame_constants();
+  Tangent de;
+  if (elastic && !iso) de = law.elasticity();
+  Eigen::Matrix<double, kNG, 20> gx, gy, gz;
+  Eigen::Matrix<double, kNG, 1> wiso;
+  bool any_iso = false;
+  for (std::size_t q = 0; q < NG; ++q) {
+    const auto qi = static_cast<Eigen::Index>(q);
+    gx.row(qi) = dndx[q].row(0);
+    gy.row(qi) = dndx[q].row(1);
+    gz.row(qi) = dndx[q].row(2);
+    if (iso && (elastic || out[q].mode == YieldMode::Elastic)) {
+      wiso[qi] = wdet[q];
+      any_iso = true;
+    } else {
+      wiso[qi] = 0.0;
+      add_point_tangent(dndx[q], (elastic ? de : d[q]) * wdet[q], *ke);
     }
   }
-  if (ke && any_iso) {
-    const auto [lambda, mu] = lame(law);
-    add_isotropic_tangent<kNG>(gx, gy, gz, wiso, lambda, mu, *ke);
-  }
+  if (any_iso) add_isotropic_tangent<kNG>(gx, gy, gz, wiso, iso->lambda, iso->mu, *ke);
 }
 
 /// The kernel of the elastic stiffness assemblies (assemble_elements): K_e with
@@ -229,17 +218,13 @@ void Model::assemble_elements(const std::vector<std::vector<std::int32_t>>& colo
     Mat60 ke;
     Vec60* fp = f ? &fe : nullptr;
     Mat60* kp = values ? &ke : nullptr;
-    const auto& law =
+    const ConstitutiveLaw& law =
         regions_[static_cast<std::size_t>(mesh_.element_block[static_cast<std::size_t>(e)])]
-            .material;
-    std::visit(
-        [&](const auto& l) {
-          if (full)
-            kernel(l, table27(), e, x, ue, fp, kp);
-          else
-            kernel(l, table8(), e, x, ue, fp, kp);
-        },
-        law);
+            .material.law();
+    if (full)
+      kernel(law, table27(), e, x, ue, fp, kp);
+    else
+      kernel(law, table8(), e, x, ue, fp, kp);
     if (fp)
       for (int i = 0; i < 20; ++i)
         f->segment<3>(3 * static_cast<Eigen::Index>(conn[static_cast<std::size_t>(i)])) +=

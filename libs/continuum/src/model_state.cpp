@@ -10,7 +10,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
-#include <variant>
+#include <vector>
 
 namespace trackbed::continuum {
 
@@ -65,6 +65,19 @@ bool trial_inside_cone(const RuleTable<NG>& rule, const Vec60& ue, const double*
     if (!(y.f < -1e-9 * y.scale)) return false;
   }
   return true;
+}
+
+/// The Drucker–Prager law of a region (nullptr for any other law) and its
+/// constants (computed once per call: they take trigonometry).
+struct RegionCone {
+  const DruckerPrager* law = nullptr;
+  DruckerPrager::Constants constants;
+};
+std::vector<RegionCone> region_cones(const std::vector<Region>& regions) {
+  std::vector<RegionCone> c(regions.size());
+  for (std::size_t r = 0; r < regions.size(); ++r)
+    if (const auto* dp = regions[r].material.target<DruckerPrager>()) c[r] = {dp, dp->constants()};
+  return c;
 }
 
 }  // namespace
@@ -218,14 +231,6 @@ void Model::forget_nonlinear_anchor() {
   view_ready_ = false;
 }
 
-std::vector<DruckerPrager::Constants> Model::drucker_prager_constants() const {
-  // Per region once (they take trigonometry); default for other materials.
-  std::vector<DruckerPrager::Constants> c(regions_.size());
-  for (std::size_t r = 0; r < regions_.size(); ++r)
-    if (const auto* dp = std::get_if<DruckerPrager>(&regions_[r].material)) c[r] = dp->constants();
-  return c;
-}
-
 void Model::build_elastic_radii() const {
   // Drucker–Prager yield function f = sqrt(J2) + eta p - xi c (DruckerPrager::update). For a
   // strain change de from the committed state the stress changes by
@@ -238,15 +243,15 @@ void Model::build_elastic_radii() const {
   const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
   const auto count = static_cast<std::ptrdiff_t>(nonlinear_elements_.size());
   elastic_radius_.assign(nonlinear_elements_.size(), 0.0);
-  const std::vector<DruckerPrager::Constants> region_constants = drucker_prager_constants();
+  const std::vector<RegionCone> cones = region_cones(regions_);
 #pragma omp parallel for schedule(static) if (count >= kMinParallelElements)
   for (std::ptrdiff_t k = 0; k < count; ++k) {
     const auto e = static_cast<std::size_t>(nonlinear_elements_[static_cast<std::size_t>(k)]);
     const auto region = static_cast<std::size_t>(mesh_.element_block[e]);
-    const auto* dp = std::get_if<DruckerPrager>(&regions_[region].material);
+    const DruckerPrager* dp = cones[region].law;
     const std::int32_t slot = geometry_slot_[e];
     if (dp == nullptr || slot < 0) continue;  // radius 0: never provably elastic
-    const DruckerPrager::Constants& cst = region_constants[region];
+    const DruckerPrager::Constants& cst = cones[region].constants;
     const double lip = std::sqrt(2.0) * cst.shear + std::sqrt(3.0) * std::abs(cst.eta) * cst.bulk;
     double r = std::numeric_limits<double>::infinity();
     for (std::size_t q = 0; q < ng && r > 0.0; ++q) {
@@ -269,7 +274,7 @@ bool Model::nonlinear_stays_elastic(const Eigen::VectorXd& u) {
   const double* uu = u.data();
   const double* uc = committed_nl_u_.data();
   const auto count = static_cast<std::ptrdiff_t>(nonlinear_elements_.size());
-  const std::vector<DruckerPrager::Constants> region_constants = drucker_prager_constants();
+  const std::vector<RegionCone> cones = region_cones(regions_);
   bool ok = true;
 #pragma omp parallel for schedule(static) reduction(&& : ok) if (count >= kMinParallelElements)
   for (std::ptrdiff_t k = 0; k < count; ++k) {
@@ -298,13 +303,13 @@ bool Model::nonlinear_stays_elastic(const Eigen::VectorXd& u) {
     // 2. Else the trial stress of each point from its committed state (as
     //    DruckerPrager::update forms it), strictly inside the cone.
     const auto region = static_cast<std::size_t>(mesh_.element_block[e]);
-    const auto* dp = std::get_if<DruckerPrager>(&regions_[region].material);
+    const DruckerPrager* dp = cones[region].law;
     const std::int32_t slot = geometry_slot_[e];
     if (dp == nullptr || slot < 0) {
       ok = false;
       continue;
     }
-    const DruckerPrager::Constants& cst = region_constants[region];
+    const DruckerPrager::Constants& cst = cones[region].constants;
     const double* jinv = inv_jacobian_.data() + static_cast<std::size_t>(slot) * ng * 9;
     const MaterialPoint* c = committed_.data() + e * ng;
     ok = ng == 27 ? trial_inside_cone(table27(), ue, jinv, c, *dp, cst)

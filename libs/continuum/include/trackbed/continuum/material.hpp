@@ -1,154 +1,142 @@
 #pragma once
 /// \file
-/// FE materials at a Gauss point (DESIGN.md §4): linear isotropic elastic and
-/// Drucker–Prager elastic–perfectly-plastic with non-associated flow.
+/// The material of an element block (DESIGN.md §4): any constitutive law
+/// (constitutive_law.hpp) behind one value handle, Material. The built-in laws
+/// LinearElastic (linear_elastic.hpp) and DruckerPrager (drucker_prager.hpp)
+/// and a user's law enter it the same way, so the Model's element loop runs
+/// them all: one virtual call per element (ConstitutiveLaw::update_points),
+/// none per Gauss point.
 ///
-/// Conventions: small strain; Voigt order [xx, yy, zz, xy, yz, xz]; strain
-/// vectors carry engineering shear strains (gamma = 2 eps); tension positive
-/// (a compressive stress is negative). Each material is a small value type
-/// with one non-virtual `update` (stress, consistent tangent, state update, in
-/// the manner of MFEM's HyperelasticModel); `Material` is a std::variant so that
-/// the element loop dispatches once per element (std::visit), never per Gauss
-/// point.
+/// A user law is, most simply, a value type with the per-point protocol of the
+/// built-in laws (PointLaw: `elasticity()` and `update(strain, old, out,
+/// tangent)`, in the manner of MFEM's HyperelasticModel), optionally
+/// `validate()`, `symmetric_tangent()`, `is_linear()`, `lame_constants()` and a
+/// batch `update_points(...)`; or a class derived from ConstitutiveLaw.
 
-#include <Eigen/Core>
+#include "trackbed/continuum/constitutive_law.hpp"
+#include "trackbed/continuum/drucker_prager.hpp"
+#include "trackbed/continuum/linear_elastic.hpp"
+#include "trackbed/continuum/material_point.hpp"
 
-#include <cstdint>
-#include <variant>
+#include <concepts>
+#include <cstddef>
+#include <memory>
+#include <optional>
+#include <span>
+#include <utility>
 
 namespace trackbed::continuum {
 
-/// Stress [Pa] or strain [-] in Voigt order [xx, yy, zz, xy, yz, xz].
-using Voigt = Eigen::Matrix<double, 6, 1>;
-/// Material tangent d(stress)/d(strain) [Pa], 6x6 in Voigt order.
-using Tangent = Eigen::Matrix<double, 6, 6>;
-
-/// How the last update at a Gauss point ended.
-enum class YieldMode : std::uint8_t {
-  Elastic = 0,  ///< trial state admissible
-  Cone = 1,     ///< returned to the smooth cone
-  Apex = 2,     ///< returned to the apex of the cone
+/// A value type that is a constitutive law point by point: `elasticity()`
+/// gives D_e [Pa]; `update(strain, old, out, tangent)` the new state `out` for
+/// total strain `strain` [-] from the committed state `old`, and the
+/// consistent tangent [Pa], with the conventions of material_point.hpp.
+template <class L>
+concept PointLaw = std::copy_constructible<L> &&
+    requires(const L& law, const Voigt& strain, const MaterialPoint& old, MaterialPoint& out,
+             Tangent& tangent) {
+  { law.elasticity() } -> std::convertible_to<Tangent>;
+  law.update(strain, old, out, tangent);
 };
 
-/// The state kept at one Gauss point.
-/// The stress update is incremental, sigma = sigma_n + D (eps - eps_n) + plastic
-/// correction, so an initial (e.g. geostatic) stress with zero strain is a valid
-/// state.
-struct MaterialPoint {
-  Voigt stress = Voigt::Zero();          ///< Cauchy stress [Pa]
-  Voigt strain = Voigt::Zero();          ///< total small strain [-] (engineering shear)
-  Voigt plastic_strain = Voigt::Zero();  ///< accumulated plastic strain [-] (engineering shear)
-  double eq_plastic_strain = 0.0;        ///< equivalent plastic strain [-] (DP: xi * sum dgamma)
-  YieldMode mode = YieldMode::Elastic;   ///< how the last update ended
-};
+namespace material_detail {
 
-/// Isotropic elastic stiffness in Voigt form for Young's modulus E [Pa] and
-/// Poisson's ratio nu [-].
-Tangent isotropic_elasticity(double youngs_modulus, double poisson_ratio);
+/// ConstitutiveLaw of a PointLaw value: its optional members where it has
+/// them, else the safe defaults (no parameter check, a non-symmetric and
+/// nonlinear law, every tangent as B^T D B); the batch update loops over the
+/// points, calling the law's non-virtual update (inlined here).
+template <PointLaw L>
+class PointLawAdaptor final : public ConstitutiveLaw {
+ public:
+  explicit PointLawAdaptor(L law) : law_(std::move(law)) {}
+  /// The wrapped law.
+  [[nodiscard]] const L& law() const { return law_; }
 
-/// Linear isotropic elasticity.
-struct LinearElastic {
-  double youngs_modulus = 0.0;  ///< E [Pa], > 0
-  double poisson_ratio = 0.0;   ///< nu [-], in (-1, 0.5)
-
-  /// Throws std::invalid_argument naming the bad parameter.
-  void validate() const;
-  /// Elastic tangent [Pa].
-  [[nodiscard]] Tangent elasticity() const {
-    return isotropic_elasticity(youngs_modulus, poisson_ratio);
+  void validate() const override {
+    if constexpr (requires { law_.validate(); }) law_.validate();
   }
-  /// New state `out` for total strain `strain` from the committed state `old`;
-  /// `tangent` receives the consistent tangent.
-  void update(const Voigt& strain, const MaterialPoint& old, MaterialPoint& out,
-              Tangent& tangent) const;
-  /// The tangent is symmetric.
-  [[nodiscard]] bool symmetric_tangent() const { return true; }
-};
-
-/// Which Drucker–Prager cone matches the Mohr–Coulomb surface of (c, phi)
-/// (de Souza Neto, Peric & Owen, Computational Methods for Plasticity, §6.4.2).
-enum class MohrCoulombMatch {
-  /// Outer edges: coincides with Mohr–Coulomb in triaxial compression.
-  /// eta = 6 sin(phi) / (sqrt(3) (3 - sin(phi))), xi = 6 cos(phi) / (sqrt(3) (3 - sin(phi))).
-  Compression,
-  /// Inner edges: coincides in triaxial extension (3 + sin(phi) in the denominators).
-  Extension,
-  /// Plane-strain match: the same plane-strain limit loads as Mohr–Coulomb
-  /// (for associated flow). eta = 3 tan(phi) / sqrt(9 + 12 tan^2 phi),
-  /// xi = 3 / sqrt(9 + 12 tan^2 phi). The default, because the reference model is
-  /// a slice with roller y-faces (plane strain, DESIGN.md §6).
-  PlaneStrain,
-};
-
-/// Drucker–Prager elastic–perfectly-plastic material:
-/// yield  f = sqrt(J2) + eta p - xi c,   flow potential g = sqrt(J2) + eta_bar p,
-/// with p = tr(sigma)/3 (tension positive) and eta_bar from the dilation angle
-/// psi by the same matching formula as eta from phi. Return mapping to the smooth
-/// cone (closed form for perfect plasticity) or to the apex, with the consistent
-/// (algorithmic) tangent; non-symmetric when psi != phi.
-struct DruckerPrager {
-  double youngs_modulus = 0.0;                             ///< E [Pa], > 0
-  double poisson_ratio = 0.0;                              ///< nu [-], in (-1, 0.5)
-  double cohesion = 0.0;                                   ///< c [Pa], >= 0
-  double friction_angle = 0.0;                             ///< phi [rad], in [0, pi/2)
-  double dilation_angle = 0.0;                             ///< psi [rad], in [0, phi]
-  MohrCoulombMatch match = MohrCoulombMatch::PlaneStrain;  ///< cone choice (see enum)
-
-  /// Throws std::invalid_argument naming the bad parameter.
-  void validate() const;
-  /// Elastic tangent [Pa].
-  [[nodiscard]] Tangent elasticity() const {
-    return isotropic_elasticity(youngs_modulus, poisson_ratio);
+  [[nodiscard]] Tangent elasticity() const override { return law_.elasticity(); }
+  [[nodiscard]] bool symmetric_tangent() const override {
+    if constexpr (requires { bool(law_.symmetric_tangent()); })
+      return law_.symmetric_tangent();
+    else
+      return false;
   }
-  /// Friction coefficient eta [-] of the yield cone.
-  [[nodiscard]] double eta() const;
-  /// Cohesion coefficient xi [-] of the yield cone.
-  [[nodiscard]] double xi() const;
-  /// Dilatancy coefficient eta_bar [-] of the flow potential.
-  [[nodiscard]] double eta_bar() const;
-  /// Yield function f [Pa] of a stress (f <= 0 admissible).
-  [[nodiscard]] double yield_function(const Voigt& stress) const;
-  /// Return mapping: new state `out` for total strain `strain` from the committed
-  /// state `old`; `tangent` receives the consistent tangent.
-  void update(const Voigt& strain, const MaterialPoint& old, MaterialPoint& out,
-              Tangent& tangent) const;
-  /// What update() derives from the parameters alone (the cone coefficients
-  /// take three tangents or sines per call): computed once, e.g. per element.
-  struct Constants {
-    Tangent elastic;       ///< elastic tangent D_e [Pa]
-    double shear = 0.0;    ///< shear modulus G [Pa]
-    double bulk = 0.0;     ///< bulk modulus K [Pa]
-    double eta = 0.0;      ///< eta() [-]
-    double xi = 0.0;       ///< xi() [-]
-    double eta_bar = 0.0;  ///< eta_bar() [-]
-  };
-  /// The constants of this law.
-  [[nodiscard]] Constants constants() const;
-  /// update() with the constants given (bit for bit the same result when
-  /// `c` = constants()).
-  void update(const Voigt& strain, const MaterialPoint& old, MaterialPoint& out, Tangent& tangent,
-              const Constants& c) const;
-  /// Whether the consistent tangent is symmetric (associated flow).
-  [[nodiscard]] bool symmetric_tangent() const { return dilation_angle == friction_angle; }
+  [[nodiscard]] bool is_linear() const override {
+    if constexpr (requires { bool(law_.is_linear()); })
+      return law_.is_linear();
+    else
+      return false;
+  }
+  [[nodiscard]] std::optional<LameConstants> lame_constants() const override {
+    if constexpr (requires { std::optional<LameConstants>(law_.lame_constants()); })
+      return law_.lame_constants();
+    else
+      return std::nullopt;
+  }
+  void update_points(std::span<const Voigt> strain, std::span<const MaterialPoint> old,
+                     std::span<MaterialPoint> out, std::span<Tangent> tangent) const override {
+    if constexpr (requires { law_.update_points(strain, old, out, tangent); }) {
+      law_.update_points(strain, old, out, tangent);
+    } else {
+      Tangent scratch;
+      for (std::size_t q = 0; q < strain.size(); ++q)
+        law_.update(strain[q], old[q], out[q], tangent.empty() ? scratch : tangent[q]);
+    }
+  }
+
+ private:
+  L law_;
 };
 
-/// A material of an element block.
-using Material = std::variant<LinearElastic, DruckerPrager>;
+}  // namespace material_detail
+
+/// The constitutive law of an element block, shared and immutable: copies of
+/// a Material refer to the same law.
+class Material {
+ public:
+  /// LinearElastic{} (E = 0): refused by validate(), as a block given no law must be.
+  Material() : Material(LinearElastic{}) {}
+  /// A value law (LinearElastic, DruckerPrager, a user's PointLaw).
+  template <PointLaw L>
+  requires(!std::derived_from<L, ConstitutiveLaw>)
+      Material(L law)  // NOLINT(google-explicit-constructor): Region{LinearElastic{...}, rho}
+      : law_(std::make_shared<const material_detail::PointLawAdaptor<L>>(std::move(law))) {}
+  /// A law derived from ConstitutiveLaw, copied in.
+  template <class L>
+  requires std::derived_from<L, ConstitutiveLaw> Material(
+      L law)  // NOLINT(google-explicit-constructor)
+      : law_(std::make_shared<const L>(std::move(law))) {}
+  /// A shared law derived from ConstitutiveLaw; throws std::invalid_argument if null.
+  explicit Material(std::shared_ptr<const ConstitutiveLaw> law);
+
+  /// The law.
+  [[nodiscard]] const ConstitutiveLaw& law() const { return *law_; }
+  /// The law as the type it was given as (a value law, or a ConstitutiveLaw
+  /// subclass), or nullptr if it is another: e.g. target<DruckerPrager>().
+  template <class T>
+  [[nodiscard]] const T* target() const {
+    if constexpr (std::derived_from<T, ConstitutiveLaw>) {
+      return dynamic_cast<const T*>(law_.get());
+    } else {
+      const auto* a = dynamic_cast<const material_detail::PointLawAdaptor<T>*>(law_.get());
+      return a != nullptr ? &a->law() : nullptr;
+    }
+  }
+
+ private:
+  std::shared_ptr<const ConstitutiveLaw> law_;
+};
 
 /// Validates any material (throws std::invalid_argument).
-void validate(const Material& material);
+inline void validate(const Material& material) { material.law().validate(); }
 /// Elastic tangent of any material [Pa].
-Tangent elasticity(const Material& material);
+inline Tangent elasticity(const Material& material) { return material.law().elasticity(); }
 /// Whether the material's consistent tangent is symmetric.
-bool symmetric_tangent(const Material& material);
-/// Whether the material is linear (then the FE problem is linear).
-inline bool is_linear(const Material& material) {
-  return std::holds_alternative<LinearElastic>(material);
+inline bool symmetric_tangent(const Material& material) {
+  return material.law().symmetric_tangent();
 }
-
-/// von Mises-like invariant sqrt(J2) [Pa] of a stress.
-double sqrt_j2(const Voigt& stress);
-/// Mean stress p = tr(sigma)/3 [Pa] (tension positive).
-inline double mean_stress(const Voigt& stress) { return (stress[0] + stress[1] + stress[2]) / 3.0; }
+/// Whether the material is linear (then the FE problem is linear).
+inline bool is_linear(const Material& material) { return material.law().is_linear(); }
 
 }  // namespace trackbed::continuum

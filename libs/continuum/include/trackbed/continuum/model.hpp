@@ -38,7 +38,9 @@ enum class Integration {
 
 /// Material and density of one element block (mesh.block_names order).
 struct Region {
-  Material material;     ///< constitutive law
+  /// Constitutive law: LinearElastic, DruckerPrager or a user's law
+  /// (material.hpp), run by the Model's own element loop.
+  Material material;
   double density = 0.0;  ///< mass density rho [kg/m^3] (>= 0)
 };
 
@@ -222,8 +224,6 @@ class Model {
   /// The committed states changed other than by an evaluation's commit.
   void forget_nonlinear_anchor();
   void build_elastic_radii() const;
-  /// DruckerPrager::constants() of each region (default-constructed for others).
-  [[nodiscard]] std::vector<DruckerPrager::Constants> drucker_prager_constants() const;
   /// An evaluation set the nonlinear elements' trial states at u.
   void note_nonlinear_trial(const Eigen::VectorXd& u);
   void build_linear_split();
