@@ -67,12 +67,26 @@ SurfaceElasticity elasticity_of(continuum::Newmark& fe, const continuum::Coupled
         "take one E and nu; set options.surface_block to the block the stones bear on",
         face_set, names()));
   }
-  const auto& material = fe.model().regions().at(static_cast<std::size_t>(block)).material;
-  return std::visit(
-      [](const auto& m) {
-        return SurfaceElasticity{m.youngs_modulus, m.poisson_ratio};
-      },
-      material);
+  const continuum::Material& material =
+      fe.model().regions().at(static_cast<std::size_t>(block)).material;
+  // The built-in laws give their E and nu as the user set them (a copy via the
+  // Lame constants would differ by rounding); any other isotropic law through
+  // its Lame constants: E = mu (3 lambda + 2 mu) / (lambda + mu),
+  // nu = lambda / (2 (lambda + mu)).
+  if (const auto* e = material.target<continuum::LinearElastic>())
+    return SurfaceElasticity{e->youngs_modulus, e->poisson_ratio};
+  if (const auto* dp = material.target<continuum::DruckerPrager>())
+    return SurfaceElasticity{dp->youngs_modulus, dp->poisson_ratio};
+  if (const auto lame = material.law().lame_constants()) {
+    const double l = lame->lambda, mu = lame->mu;
+    return SurfaceElasticity{mu * (3.0 * l + 2.0 * mu) / (l + mu), l / (2.0 * (l + mu))};
+  }
+  throw std::invalid_argument(fmt::format(
+      "CoupledModel: the law of block {} under face set '{}' gives no isotropic elastic "
+      "constants (ConstitutiveLaw::lame_constants), so the DEM contact law has no E and nu; "
+      "give the law lame_constants() or couple through the CoupledSurface constructor with "
+      "its SurfaceElasticity",
+      fe.model().mesh().block_names.at(static_cast<std::size_t>(block)), face_set));
 }
 
 }  // namespace
