@@ -250,12 +250,12 @@ double contact_law_seconds(const gr::Engine& engine, int face_material, double d
   const gr::PairMaterial pm =
       gr::mix(engine.material(sphere_material), engine.material(face_material));
   gr::PairConstants p;
-  p.effective_modulus = pm.effective_modulus;
-  p.effective_shear = pm.effective_shear;
-  p.friction = pm.friction;
-  p.damping_time = pm.damping_time;
-  p.hertz_damping_number = gr::hertz_damping_number(pm.restitution);
-  p.reference_impact_speed = engine.settings().contact.reference_impact_speed;
+  p.normal.effective_modulus = pm.effective_modulus;
+  p.tangential.effective_shear = pm.effective_shear;
+  p.tangential.friction = pm.friction;
+  p.damping.damping_time = pm.damping_time;
+  p.damping.hertz_damping_number = gr::hertz_damping_number(pm.restitution);
+  p.damping.reference_impact_speed = engine.settings().contact.reference_impact_speed;
   std::vector<Eigen::Vector3d> x(n), v(n), w(n), force(n);
   std::vector<double> radius(n), mass(n);
   for (std::size_t k = 0; k < n; ++k) {

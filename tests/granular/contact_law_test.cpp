@@ -65,12 +65,12 @@ Comparison compare_with_reference(bool two_materials, int passes) {
   // The reference's constants, from the materials as Engine::prepare documents them.
   const PairMaterial pm = mix(m, m);
   PairConstants pc;
-  pc.effective_modulus = pm.effective_modulus;
-  pc.effective_shear = pm.effective_shear;
-  pc.friction = pm.friction;
-  pc.damping_time = pm.damping_time;
-  pc.reference_impact_speed = es.contact.reference_impact_speed;
-  pc.hertz_damping_number = hertz_damping_number(pm.restitution);
+  pc.normal.effective_modulus = pm.effective_modulus;
+  pc.tangential.effective_shear = pm.effective_shear;
+  pc.tangential.friction = pm.friction;
+  pc.damping.damping_time = pm.damping_time;
+  pc.damping.reference_impact_speed = es.contact.reference_impact_speed;
+  pc.damping.hertz_damping_number = hertz_damping_number(pm.restitution);
 
   std::map<std::pair<int, int>, ContactHistory> history;
   Comparison out;
@@ -112,7 +112,7 @@ Comparison compare_with_reference(bool two_materials, int passes) {
       out.max_geometry_error = std::max({out.max_geometry_error, (c.normal - g.normal).norm(),
                                          std::abs(c.overlap - g.overlap) / g.overlap});
       const Eigen::Vector3d ft = ref.force - ref.normal_force * g.normal;
-      const bool slides = ft.norm() > (1 - 1e-9) * pc.friction * ref.normal_force;
+      const bool slides = ft.norm() > (1 - 1e-9) * pc.tangential.friction * ref.normal_force;
       out.sliding += slides;
       out.sticking += !slides && ft.norm() > 0.0;
     }

@@ -36,8 +36,12 @@ Engine::Engine(EngineSettings settings)
   if (s.threads < 0)
     throw std::invalid_argument("EngineSettings: threads must be >= 0 (0 = OpenMP default)");
   if (!s.gravity.allFinite()) throw std::invalid_argument("EngineSettings: gravity must be finite");
-  if (!(s.contact.reference_impact_speed > 0.0))
-    throw std::invalid_argument("EngineSettings: contact.reference_impact_speed must be > 0 m/s");
+  if (!(s.contact.reference_impact_speed > 0.0 && std::isfinite(s.contact.reference_impact_speed)))
+    throw std::invalid_argument(fmt::format(
+        "EngineSettings: contact.reference_impact_speed = {} m/s must be a finite speed > 0 (the "
+        "default calibration speed of the damping; a material may give its own, "
+        "Material::reference_impact_speed)",
+        s.contact.reference_impact_speed));
   if (s.contact.normal == NormalModel::Hooke &&
       !(s.contact.normal_stiffness > 0.0 && s.contact.tangential_stiffness >= 0.0))
     throw std::invalid_argument(
@@ -71,6 +75,12 @@ int Engine::add_template(const ClumpTemplate& t) {
                       "{} materials exist; "
                       "add the material first",
                       k, t.name, m, materials_.size()));
+    if (materials_[static_cast<std::size_t>(m)].is_rigid())
+      throw std::invalid_argument(
+          fmt::format("Engine::add_template: sphere {} of template '{}' uses material {}, which is "
+                      "rigid (youngs_modulus = inf): a rigid material is for walls only; give the "
+                      "sphere a finite youngs_modulus",
+                      k, t.name, m));
   }
   templates_.push_back(t);
   return static_cast<int>(templates_.size()) - 1;
@@ -225,37 +235,16 @@ void Engine::prepare() {
   auto calibrate = [&](double e) {
     for (const auto& [ee, c] : calibrated)
       if (ee == e) return c;
-    double c = 0.0;
-    if (cm.damping != DampingModel::None) {
-      if (cm.normal == NormalModel::Hooke)
-        c = linear_damping_ratio(e);  // Viscoelastic uses A = 2 zeta sqrt(m*/kn)
-      else if (cm.damping == DampingModel::Viscoelastic)
-        c = hertz_damping_number(e);
-      else
-        c = hertz_mass_velocity_damping_ratio(e);
-    }
+    const double c = DampingCoefficients::calibration(cm, e);
     calibrated.emplace_back(e, c);
     return c;
   };
+  // Each part's coefficients by its mixing rule (contact_model.hpp).
   for (std::size_t a = 0; a < nm; ++a)
     for (std::size_t b = 0; b < nm; ++b) {
-      const PairMaterial pm = mix(materials_[a], materials_[b]);
-      PairConstants& p = pair_[a * nm + b];
-      p.effective_modulus = pm.effective_modulus;
-      p.effective_shear = pm.effective_shear;
-      p.friction = pm.friction;
-      p.damping_time = pm.damping_time;
-      p.reference_impact_speed = cm.reference_impact_speed;
-      const double c = calibrate(pm.restitution);
-      if (cm.normal == NormalModel::Hooke) {
-        p.hooke_kn = cm.normal_stiffness;
-        p.hooke_ks = cm.tangential_stiffness;
-        p.damping_ratio = c;
-      } else if (cm.damping == DampingModel::Viscoelastic) {
-        p.hertz_damping_number = c;
-      } else {
-        p.damping_ratio = c;
-      }
+      const Material& ma = materials_[a];
+      const Material& mb = materials_[b];
+      pair_[a * nm + b] = pair_constants(ma, mb, cm, calibrate(pair_restitution(ma, mb)));
     }
   // Drop the push_back growth slack of the state arrays (memory per sphere).
   for (auto* v : {&clump_x_, &clump_v_, &clump_l_, &clump_w_, &clump_f_, &clump_t_, &clump_inertia_,

@@ -13,26 +13,31 @@ void Material::validate() const {
   auto fail = [](const std::string& what) { throw std::invalid_argument("Material: " + what); };
   if (!(density > 0.0)) fail(fmt::format("density = {} kg/m^3 must be > 0", density));
   if (!(youngs_modulus > 0.0))
-    fail(fmt::format("youngs_modulus = {} Pa must be > 0", youngs_modulus));
+    fail(fmt::format(
+        "youngs_modulus = {} Pa must be > 0 (+infinity, Material::rigid, for a rigid wall)",
+        youngs_modulus));
   if (!(poisson_ratio > -1.0 && poisson_ratio < 0.5))
     fail(fmt::format("poisson_ratio = {} must lie in (-1, 0.5)", poisson_ratio));
   if (!(friction >= 0.0)) fail(fmt::format("friction = {} must be >= 0", friction));
   if (!(restitution > 0.0 && restitution <= 1.0))
     fail(fmt::format("restitution = {} must lie in (0, 1]", restitution));
   if (std::isnan(damping_time)) fail("damping_time is NaN; use < 0 to calibrate from restitution");
+  if (!(reference_impact_speed >= 0.0 && std::isfinite(reference_impact_speed)))
+    fail(fmt::format(
+        "reference_impact_speed = {} m/s must be a finite speed > 0 (the normal impact speed at "
+        "which `restitution` holds), or 0 to use the engine's "
+        "ContactModel::reference_impact_speed",
+        reference_impact_speed));
 }
 
 PairMaterial mix(const Material& a, const Material& b) {
   PairMaterial p;
-  const double ga = a.shear_modulus(), gb = b.shear_modulus();
-  p.effective_modulus = 1.0 / ((1.0 - a.poisson_ratio * a.poisson_ratio) / a.youngs_modulus +
-                               (1.0 - b.poisson_ratio * b.poisson_ratio) / b.youngs_modulus);
-  p.effective_shear = 1.0 / ((2.0 - a.poisson_ratio) / ga + (2.0 - b.poisson_ratio) / gb);
-  p.friction = std::sqrt(a.friction * b.friction);
-  p.restitution = std::sqrt(a.restitution * b.restitution);
-  p.damping_time = (a.damping_time >= 0.0 && b.damping_time >= 0.0)
-                       ? 0.5 * (a.damping_time + b.damping_time)
-                       : -1.0;
+  p.effective_modulus = effective_modulus(a, b);
+  p.effective_shear = effective_shear_modulus(a, b);
+  p.friction = pair_friction(a, b);
+  p.restitution = pair_restitution(a, b);
+  p.damping_time = pair_damping_time(a, b);
+  p.reference_impact_speed = pair_reference_impact_speed(a, b, 0.0);
   return p;
 }
 

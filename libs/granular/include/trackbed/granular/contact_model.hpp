@@ -4,8 +4,28 @@
 /// functions of plain data, no virtual call, no allocation, so that a GPU
 /// backend can share them. A contact model is composed, at run time, of a
 /// normal part (Hertz or Hooke), a damping part and a tangential part (the
-/// LAMMPS 2023 granular design); the engine turns the run-time choice into one
-/// template instantiation of its force loop (see dispatch_contact_model).
+/// LAMMPS 2023 granular design of sub-models); the engine turns the run-time
+/// choice into one template instantiation of its force loop (see
+/// dispatch_contact_model).
+///
+/// Each part owns its coefficients (NormalCoefficients, DampingCoefficients,
+/// TangentialCoefficients: the members of a pair's PairConstants), the rule that
+/// mixes them from the pair's two materials (their `mix`, built on material.hpp's
+/// one rule per coefficient) and its fields of the contact's history
+/// (ContactHistory). The parts are stateless types: their functions are static and
+/// resolved at compile time, so the force loop has no virtual call.
+///
+/// The mixing rule, as the code does it (DESIGN.md eq. (23)); only friction and
+/// restitution are geometric means:
+///   normal      E* = 1/((1-v_a^2)/E_a + (1-v_b^2)/E_b) (in series; a rigid wall,
+///               Material::rigid, adds no term), R* = R_a R_b/(R_a + R_b) per contact
+///               (a wall: R* = R); Hooke: kn of the model, the same for every pair;
+///   damping     e = sqrt(e_a e_b) -> c(e) (or zeta) for the model's law, calibrated
+///               at v_ref (the materials' reference_impact_speed, else the model's);
+///               A = (A_a + A_b)/2 where both materials give one;
+///               m* = m_a m_b/(m_a + m_b) per contact, m the clump's mass (a wall: m);
+///   tangential  G* = 1/((2-v_a)/G_a + (2-v_b)/G_b) (in series), mu = sqrt(mu_a mu_b);
+///               Hooke: ks of the model.
 
 #include <Eigen/Core>
 
@@ -14,6 +34,8 @@
 #include <cstdint>
 #include <stdexcept>
 #include <utility>
+
+#include "trackbed/granular/material.hpp"
 
 namespace trackbed::granular {
 
@@ -42,34 +64,113 @@ struct ContactModel {
   TangentialModel tangential = TangentialModel::CoulombHistory;  ///< tangential part
   double normal_stiffness = 3e7;        ///< Hooke kn [N/m] (DESIGN.md Table 1 value)
   double tangential_stiffness = 2.6e6;  ///< Hooke ks [N/m]
-  /// Impact speed [m/s] at which the Viscoelastic damping time A is calibrated from
-  /// the pair's restitution (when the materials give no damping_time).
+  /// Default impact speed [m/s], > 0, at which the Viscoelastic damping time A is
+  /// calibrated from the pair's restitution (when the materials give no damping_time):
+  /// used for a pair whose materials give no Material::reference_impact_speed.
   double reference_impact_speed = 1.0;
 };
 
-/// Per-pair constants the kernels read (mixed materials plus model constants).
-struct PairConstants {
-  double effective_modulus = 0.0;       ///< E* [Pa]
-  double effective_shear = 0.0;         ///< G* [Pa]
-  double friction = 0.0;                ///< mu [-]
-  double damping_time = -1.0;           ///< fixed A [s], or < 0: calibrate per contact
-  double hertz_damping_number = 0.0;    ///< c(e) of the dimensionless Hertz impact
-  double damping_ratio = 0.0;           ///< zeta for MassVelocity damping [-]
-  double hooke_kn = 0.0;                ///< Hooke kn [N/m]
-  double hooke_ks = 0.0;                ///< Hooke ks [N/m]
-  double reference_impact_speed = 1.0;  ///< calibration speed [m/s]
+/// The normal part's coefficients of one material pair.
+struct NormalCoefficients {
+  double effective_modulus = 0.0;  ///< E* [Pa] (Hertz), eq. (23)
+  double hooke_kn = 0.0;           ///< Hooke kn [N/m]; 0 for Hertz
+  /// E* of the two materials (in series); Hooke: the model's kn.
+  [[nodiscard]] static NormalCoefficients mix(const Material& a, const Material& b,
+                                              const ContactModel& model) {
+    NormalCoefficients c;
+    c.effective_modulus = granular::effective_modulus(a, b);
+    if (model.normal == NormalModel::Hooke) c.hooke_kn = model.normal_stiffness;
+    return c;
+  }
 };
 
-/// Tangential history and per-contact constants of one contact, kept while it lasts.
+/// The damping part's coefficients of one material pair.
+struct DampingCoefficients {
+  double damping_time = -1.0;           ///< fixed A [s], or < 0: calibrate per contact
+  double hertz_damping_number = 0.0;    ///< c(e) of the dimensionless Hertz impact, eq. (24)
+  double damping_ratio = 0.0;           ///< zeta (MassVelocity, or Viscoelastic on Hooke) [-]
+  double reference_impact_speed = 1.0;  ///< calibration speed v_ref [m/s]
+  /// The number the model's damping law needs for restitution e in (0, 1]: c(e) of
+  /// eq. (24) (Hertz, Viscoelastic), zeta of the linear spring-dashpot (Hooke), zeta of
+  /// the LIGGGHTS mass-velocity form (Hertz, MassVelocity); 0 without damping. Costly
+  /// (an inverted impact integral): the engine computes it once per distinct e.
+  [[nodiscard]] static double calibration(const ContactModel& model, double restitution) {
+    if (model.damping == DampingModel::None) return 0.0;
+    if (model.normal == NormalModel::Hooke)
+      return linear_damping_ratio(restitution);  // Viscoelastic uses A = 2 zeta sqrt(m*/kn)
+    if (model.damping == DampingModel::Viscoelastic)
+      return granular::hertz_damping_number(restitution);
+    return hertz_mass_velocity_damping_ratio(restitution);
+  }
+  /// The pair's coefficients, given `calibrated` = calibration(model, pair_restitution(a, b)):
+  /// A the mean of the materials' (if both give one), v_ref by pair_reference_impact_speed.
+  [[nodiscard]] static DampingCoefficients mix(const Material& a, const Material& b,
+                                               const ContactModel& model, double calibrated) {
+    DampingCoefficients c;
+    c.damping_time = pair_damping_time(a, b);
+    c.reference_impact_speed = pair_reference_impact_speed(a, b, model.reference_impact_speed);
+    if (model.normal == NormalModel::Hertz && model.damping == DampingModel::Viscoelastic)
+      c.hertz_damping_number = calibrated;
+    else
+      c.damping_ratio = calibrated;
+    return c;
+  }
+};
+
+/// The tangential part's coefficients of one material pair.
+struct TangentialCoefficients {
+  double effective_shear = 0.0;  ///< G* [Pa] (Mindlin, with Hertz), eq. (23)
+  double friction = 0.0;         ///< mu [-], eq. (3)
+  double hooke_ks = 0.0;         ///< Hooke ks [N/m]; 0 for Hertz
+  /// G* of the two materials (in series), mu = sqrt(mu_a mu_b); Hooke: the model's ks.
+  [[nodiscard]] static TangentialCoefficients mix(const Material& a, const Material& b,
+                                                  const ContactModel& model) {
+    TangentialCoefficients c;
+    c.effective_shear = effective_shear_modulus(a, b);
+    c.friction = pair_friction(a, b);
+    if (model.normal == NormalModel::Hooke) c.hooke_ks = model.tangential_stiffness;
+    return c;
+  }
+};
+
+/// Per-pair constants the kernels read: each part's coefficients. (A rolling
+/// resistance part adds its RollingCoefficients member here; see NoRolling.)
+struct PairConstants {
+  NormalCoefficients normal;          ///< the normal part's
+  DampingCoefficients damping;        ///< the damping part's
+  TangentialCoefficients tangential;  ///< the tangential part's
+};
+
+/// The pair constants of materials `a`, `b` under `model`, given
+/// `calibrated` = DampingCoefficients::calibration(model, pair_restitution(a, b)).
+[[nodiscard]] inline PairConstants pair_constants(const Material& a, const Material& b,
+                                                  const ContactModel& model, double calibrated) {
+  return {NormalCoefficients::mix(a, b, model), DampingCoefficients::mix(a, b, model, calibrated),
+          TangentialCoefficients::mix(a, b, model)};
+}
+/// The pair constants of materials `a`, `b` under `model`, calibrating the damping here.
+[[nodiscard]] inline PairConstants pair_constants(const Material& a, const Material& b,
+                                                  const ContactModel& model) {
+  return pair_constants(a, b, model,
+                        DampingCoefficients::calibration(model, pair_restitution(a, b)));
+}
+
+/// History and per-contact constants of one contact, kept while it lasts. Each field
+/// belongs to one part (noted); the layout is flat and fixed because Engine::save
+/// writes it as raw bytes (a new part's history means a new state format).
 struct ContactHistory {
-  Eigen::Vector3d shear = Eigen::Vector3d::Zero();  ///< tangential spring elongation xs [m]
-  /// Per-contact damping time A [s] (Viscoelastic), computed at first touch; < 0 = unset.
+  /// Tangential part: spring elongation xs [m].
+  Eigen::Vector3d shear = Eigen::Vector3d::Zero();
+  /// Damping part: per-contact damping time A [s] (Viscoelastic), computed at first
+  /// touch; < 0 = unset.
   double damping_time = -1.0;
-  /// Tangential stiffness of the previous step [N/m] (for energy bookkeeping).
+  /// Tangential part: stiffness of the previous step [N/m] (energy bookkeeping).
   double tangential_stiffness = 0.0;
-  /// Normal damping force of the previous step [N] (for energy bookkeeping).
+  /// Damping part: normal damping force of the previous step [N] (energy bookkeeping).
   double damping_force = 0.0;
 };
+static_assert(sizeof(ContactHistory) == 6 * sizeof(double),
+              "ContactHistory is saved as raw bytes: a changed layout needs a new state format");
 
 /// Geometry and kinematics of one contact, as the kernel needs them.
 struct ContactGeometry {
@@ -90,10 +191,11 @@ struct ContactForce {
   double dissipated = 0.0;      ///< energy dissipated in this step [J] (damping, slip)
 };
 
-/// Hertz normal part, eqs. (1), (5), (6).
+/// Hertz normal part, eqs. (1), (5): reads NormalCoefficients::effective_modulus.
 struct HertzNormal {
+  static constexpr bool kLinear = false;  ///< force not linear in xn
   /// Kn = (4/3) E* sqrt(R*) [N/m^1.5], given sqrt(R*).
-  static double stiffness(const PairConstants& p, double sqrt_r_eff) {
+  static double stiffness(const NormalCoefficients& p, double sqrt_r_eff) {
     return (4.0 / 3.0) * p.effective_modulus * sqrt_r_eff;
   }
   /// Elastic force Kn xn^(3/2) [N]; sets `k_tangent` = dF/dxn = (3/2) Kn xn^(1/2).
@@ -105,16 +207,13 @@ struct HertzNormal {
   static double energy(double kn, double xn, double sqrt_xn) {
     return 0.4 * kn * xn * xn * sqrt_xn;
   }
-  /// Mindlin tangential stiffness 8 G* sqrt(R* xn) [N/m], eqs. (2), (6), given sqrt(R*).
-  static double shear_stiffness(const PairConstants& p, double sqrt_r_eff, double sqrt_xn) {
-    return 8.0 * p.effective_shear * sqrt_r_eff * sqrt_xn;
-  }
 };
 
-/// Hooke (linear spring) normal part.
+/// Hooke (linear spring) normal part: reads NormalCoefficients::hooke_kn.
 struct HookeNormal {
+  static constexpr bool kLinear = true;  ///< force linear in xn
   /// kn [N/m].
-  static double stiffness(const PairConstants& p, double /*r_eff*/) { return p.hooke_kn; }
+  static double stiffness(const NormalCoefficients& p, double /*r_eff*/) { return p.hooke_kn; }
   /// Elastic force kn xn [N]; k_tangent = kn.
   static double force(double kn, double xn, double /*sqrt_xn*/, double& k_tangent) {
     k_tangent = kn;
@@ -122,38 +221,41 @@ struct HookeNormal {
   }
   /// Stored energy kn xn^2 / 2 [J].
   static double energy(double kn, double xn, double /*sqrt_xn*/) { return 0.5 * kn * xn * xn; }
-  /// ks [N/m].
-  static double shear_stiffness(const PairConstants& p, double /*r_eff*/, double /*sqrt_xn*/) {
-    return p.hooke_ks;
-  }
 };
 
 /// No normal damping.
 struct NoDamping {
   static constexpr bool kStateless = true;  ///< coefficient independent of the history
   /// Damping coefficient [N s/m].
-  static double coefficient(const PairConstants&, ContactHistory&, double, double, double) {
+  template <class Normal>
+  static double coefficient(const DampingCoefficients&, ContactHistory&, double, double, double) {
     return 0.0;
   }
 };
 
-/// Viscoelastic damping Fd = A k dxn/dt (eq. (1) for Hertz).
+/// Viscoelastic damping Fd = A k dxn/dt (eq. (1) for Hertz); history: A, calibrated
+/// at first touch (ContactHistory::damping_time).
 struct ViscoelasticDamping {
   static constexpr bool kStateless = false;  ///< A is calibrated into the history at first touch
   /// Damping coefficient A k [N s/m]; calibrates A at first touch when the pair has none.
-  static double coefficient(const PairConstants& p, ContactHistory& h, double kn, double k_tangent,
-                            double m_eff) {
-    if (h.damping_time < 0.0) h.damping_time = calibrate(p, kn, m_eff);
+  template <class Normal>
+  static double coefficient(const DampingCoefficients& p, ContactHistory& h, double kn,
+                            double k_tangent, double m_eff) {
+    if (h.damping_time < 0.0) h.damping_time = calibrate<Normal>(p, kn, m_eff);
     return h.damping_time * k_tangent;
   }
-  /// A [s] for this pair: fixed, or from c(e) with x0 = (m* v^2 / Kn)^(2/5) (Hertz) or
-  /// A = 2 zeta sqrt(m*/kn) (Hooke: `hertz_damping_number` is then 0 and zeta used).
-  static double calibrate(const PairConstants& p, double kn, double m_eff) {
+  /// A [s] for this pair: fixed, or from c(e) with x0 = (m* v_ref^2 / Kn)^(2/5) (Hertz,
+  /// eq. (24)) or A = 2 zeta sqrt(m*/kn) (a linear Normal part).
+  template <class Normal>
+  static double calibrate(const DampingCoefficients& p, double kn, double m_eff) {
     if (p.damping_time >= 0.0) return p.damping_time;
-    if (p.hooke_kn > 0.0) return 2.0 * p.damping_ratio * std::sqrt(m_eff / kn);
-    const double v = p.reference_impact_speed;
-    const double x0 = std::pow(m_eff * v * v / kn, 0.4);
-    return p.hertz_damping_number * x0 / v;
+    if constexpr (Normal::kLinear) {
+      return 2.0 * p.damping_ratio * std::sqrt(m_eff / kn);
+    } else {
+      const double v = p.reference_impact_speed;
+      const double x0 = std::pow(m_eff * v * v / kn, 0.4);
+      return p.hertz_damping_number * x0 / v;
+    }
   }
 };
 
@@ -161,7 +263,8 @@ struct ViscoelasticDamping {
 struct MassVelocityDamping {
   static constexpr bool kStateless = true;  ///< coefficient independent of the history
   /// Damping coefficient [N s/m].
-  static double coefficient(const PairConstants& p, ContactHistory&, double, double k_tangent,
+  template <class Normal>
+  static double coefficient(const DampingCoefficients& p, ContactHistory&, double, double k_tangent,
                             double m_eff) {
     return 2.0 * p.damping_ratio * std::sqrt(k_tangent * m_eff);
   }
@@ -171,9 +274,29 @@ struct MassVelocityDamping {
 struct NoTangential {
   static constexpr bool kActive = false;  ///< no tangential force computed
 };
-/// Incremental Coulomb tangential spring with history, eqs. (2)-(3).
+/// Incremental Coulomb tangential spring with history, eqs. (2)-(3): reads
+/// TangentialCoefficients; history: the spring xs and last step's stiffness.
 struct CoulombHistoryTangential {
   static constexpr bool kActive = true;  ///< tangential force computed
+  /// Spring stiffness [N/m]: Mindlin 8 G* sqrt(R* xn), eqs. (2), (6), on a Hertz normal
+  /// part (its contact radius sqrt(R* xn)); ks on a linear one.
+  template <class Normal>
+  static double stiffness(const TangentialCoefficients& p, double sqrt_r_eff, double sqrt_xn) {
+    if constexpr (Normal::kLinear)
+      return p.hooke_ks;
+    else
+      return 8.0 * p.effective_shear * sqrt_r_eff * sqrt_xn;
+  }
+};
+
+/// The seam for a rolling-resistance part (none yet: every model runs with this
+/// one). A rolling part, like LAMMPS's rolling sub-models, would own a
+/// RollingCoefficients member of PairConstants (a rolling friction mu_r mixed from
+/// the materials by its `mix`), a rolling spring in the history (a new state format,
+/// see ContactHistory) and return a torque beside the force; dispatch_contact_model
+/// gains a RollingModel switch and the force loops one more template parameter.
+struct NoRolling {
+  static constexpr bool kActive = false;  ///< no rolling torque computed
 };
 
 /// The normal part of one contact that does not depend on its history: what a
@@ -196,11 +319,12 @@ template <class Normal, class Damping>
                                                      double effective_mass) {
   NormalPart out;
   out.sqrt_overlap = std::sqrt(xn);
-  out.stiffness = Normal::stiffness(p, sqrt_effective_radius);
+  out.stiffness = Normal::stiffness(p.normal, sqrt_effective_radius);
   out.elastic = Normal::force(out.stiffness, xn, out.sqrt_overlap, out.tangent);
   if constexpr (Damping::kStateless) {
     ContactHistory unused;
-    out.damping = Damping::coefficient(p, unused, out.stiffness, out.tangent, effective_mass);
+    out.damping = Damping::template coefficient<Normal>(p.damping, unused, out.stiffness,
+                                                        out.tangent, effective_mass);
   } else {
     out.damping = 0.0;
   }
@@ -249,7 +373,7 @@ template <class Normal, class Damping, class Tangential>
   } else {
     ContactHistory tmp;
     tmp.damping_time = h.damping_time;
-    c = Damping::coefficient(p, tmp, kn, np.tangent, m_eff);
+    c = Damping::template coefficient<Normal>(p.damping, tmp, kn, np.tangent, m_eff);
     h.damping_time = tmp.damping_time;
   }
   // No attraction: the total normal force is clipped at zero (the spheres then
@@ -280,10 +404,10 @@ template <class Normal, class Damping, class Tangential>
     // Last step's force, in today's tangent plane.
     const PlainVector f_old = {-kt_old * s.x, -kt_old * s.y, -kt_old * s.z};
     s = {s.x + ds.x, s.y + ds.y, s.z + ds.z};
-    const double kt = Normal::shear_stiffness(p, sqrt_r_eff, sqrt_xn);
+    const double kt = Tangential::template stiffness<Normal>(p.tangential, sqrt_r_eff, sqrt_xn);
     PlainVector ft = {-kt * s.x, -kt * s.y, -kt * s.z};
     const double ft2 = ft.x * ft.x + ft.y * ft.y + ft.z * ft.z;
-    const double cap = p.friction * fn;
+    const double cap = p.tangential.friction * fn;
     // Gross slip: rescale the spring so that |Fs| = mu Fn, eq. (3) (ft2 > cap^2 >= 0).
     const double scale = ft2 > cap * cap ? cap / std::sqrt(ft2 > 0.0 ? ft2 : 1.0) : 1.0;
     s = {s.x * scale, s.y * scale, s.z * scale};
@@ -347,7 +471,8 @@ template <class Normal, class Damping, class Tangential>
 }
 
 /// Calls f(Normal{}, Damping{}, Tangential{}) with the parts that `model` selects,
-/// so that a force loop is instantiated once per combination.
+/// so that a force loop is instantiated once per combination (the one run-time
+/// dispatch; rolling resistance would be a fourth level, see NoRolling).
 template <class F>
 decltype(auto) dispatch_contact_model(const ContactModel& model, F&& f) {
   auto with_tangential = [&](auto normal, auto damping) -> decltype(auto) {

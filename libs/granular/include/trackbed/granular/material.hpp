@@ -1,31 +1,104 @@
 #pragma once
 /// \file
 /// DEM materials and the one property-mixing rule used for every contact pair
-/// (DESIGN.md §3.2, eqs. (5)-(6)), plus the calibration of the viscous damping
+/// (DESIGN.md §3.2, eq. (23)), plus the calibration of the viscous damping
 /// time A of eq. (1) from a coefficient of restitution and its inverse.
+///
+/// The rule, coefficient by coefficient (each has its function below; the
+/// contact model's parts, contact_model.hpp, take theirs from these):
+///   E*, G*   the two materials' compliances in series (not a mean): a rigid
+///            material (Material::rigid, E = +infinity) adds no term, so a sphere
+///            against it has E* = E/(1 - v^2), G* = G/(2 - v);
+///   mu, e    geometric means sqrt(mu_a mu_b), sqrt(e_a e_b): a wall's own values
+///            enter, so a wall that does not repeat the sphere's changes the pair
+///            (mu_wall = 0 makes every pair with it frictionless);
+///   A        the arithmetic mean of the two damping times if both give one, else
+///            calibrated from e at the pair's calibration speed;
+///   v_ref    (calibration speed) the geometric mean of the speeds the materials
+///            give, the one given if only one does, else the engine's
+///            ContactModel::reference_impact_speed;
+///   R*, m*   in series, a wall counting as infinite radius and mass.
 
+#include <cmath>
 #include <limits>
 
 namespace trackbed::granular {
 
 /// Elastic and frictional properties of a DEM material (a sphere's or a wall's).
 struct Material {
-  double density = 2545.0;      ///< mass density rho [kg/m^3], > 0
-  double youngs_modulus = 5e9;  ///< Young's modulus E [Pa], > 0
+  double density = 2545.0;  ///< mass density rho [kg/m^3], > 0
+  /// Young's modulus E [Pa], > 0; +infinity: rigid (walls only, see rigid()).
+  double youngs_modulus = 5e9;
   double poisson_ratio = 0.22;  ///< Poisson's ratio v [-], in (-1, 0.5)
   double friction = 0.5;        ///< Coulomb friction coefficient mu [-], >= 0
   double restitution = 0.5;     ///< normal coefficient of restitution e [-], in (0, 1]
   /// Damping time A of eq. (1) [s]. Negative (default): calibrated per contact from
-  /// `restitution` at the engine's reference impact speed. Zero or positive: used as is.
+  /// `restitution` at the pair's calibration speed. Zero or positive: used as is.
   double damping_time = -1.0;
+  /// Normal impact speed [m/s] at which `restitution` holds, i.e. at which the
+  /// Viscoelastic damping time A is calibrated from it (pair rule: see the file
+  /// comment). 0 (default): the engine's ContactModel::reference_impact_speed.
+  double reference_impact_speed = 0.0;
 
-  /// Shear modulus G = E / (2 (1 + v)) [Pa].
+  /// A rigid counterface for walls: E = +infinity, so that a sphere's pair with it
+  /// has the sphere's own elastic properties against a rigid body (Hertz:
+  /// 1/E* = (1 - v^2)/E of the sphere alone), while `friction` and `restitution`
+  /// [-] still mix with the sphere's by geometric means. No sphere may use it.
+  [[nodiscard]] static Material rigid(double friction, double restitution) {
+    Material m;
+    m.youngs_modulus = std::numeric_limits<double>::infinity();
+    m.friction = friction;
+    m.restitution = restitution;
+    return m;
+  }
+  /// True for a rigid material (E = +infinity).
+  [[nodiscard]] bool is_rigid() const { return std::isinf(youngs_modulus); }
+  /// Shear modulus G = E / (2 (1 + v)) [Pa] (+infinity if rigid).
   [[nodiscard]] double shear_modulus() const {
     return youngs_modulus / (2.0 * (1.0 + poisson_ratio));
   }
-  /// Throws std::invalid_argument naming the offending field if any value is out of range.
+  /// Throws std::invalid_argument naming the offending field, its value and the fix
+  /// if any value is out of range.
   void validate() const;
 };
+
+/// E* = 1 / ((1-v_a^2)/E_a + (1-v_b^2)/E_b) [Pa], eq. (23): compliances in series; a
+/// rigid material's term is exactly 0 ((1-v^2)/inf).
+[[nodiscard]] inline double effective_modulus(const Material& a, const Material& b) {
+  return 1.0 / ((1.0 - a.poisson_ratio * a.poisson_ratio) / a.youngs_modulus +
+                (1.0 - b.poisson_ratio * b.poisson_ratio) / b.youngs_modulus);
+}
+/// G* = 1 / ((2-v_a)/G_a + (2-v_b)/G_b) [Pa], eq. (23) (Mindlin); a rigid material's
+/// term is exactly 0.
+[[nodiscard]] inline double effective_shear_modulus(const Material& a, const Material& b) {
+  return 1.0 / ((2.0 - a.poisson_ratio) / a.shear_modulus() +
+                (2.0 - b.poisson_ratio) / b.shear_modulus());
+}
+/// Pair friction mu = sqrt(mu_a mu_b) [-] (geometric mean).
+[[nodiscard]] inline double pair_friction(const Material& a, const Material& b) {
+  return std::sqrt(a.friction * b.friction);
+}
+/// Pair restitution e = sqrt(e_a e_b) [-] (geometric mean).
+[[nodiscard]] inline double pair_restitution(const Material& a, const Material& b) {
+  return std::sqrt(a.restitution * b.restitution);
+}
+/// Pair damping time A [s]: the arithmetic mean if both materials give one (>= 0),
+/// else -1 (calibrate per contact from the pair's restitution).
+[[nodiscard]] inline double pair_damping_time(const Material& a, const Material& b) {
+  return (a.damping_time >= 0.0 && b.damping_time >= 0.0) ? 0.5 * (a.damping_time + b.damping_time)
+                                                          : -1.0;
+}
+/// Pair calibration speed v_ref [m/s]: the geometric mean of the materials'
+/// reference_impact_speed where both give one (> 0; equal ones are kept exactly),
+/// the one given where only one does, else `fallback` (the engine's).
+[[nodiscard]] inline double pair_reference_impact_speed(const Material& a, const Material& b,
+                                                        double fallback) {
+  const double va = a.reference_impact_speed, vb = b.reference_impact_speed;
+  if (va > 0.0 && vb > 0.0) return va == vb ? va : std::sqrt(va * vb);
+  if (va > 0.0) return va;
+  if (vb > 0.0) return vb;
+  return fallback;
+}
 
 /// Properties of one material pair after mixing (the same rule for sphere-sphere and
 /// sphere-wall pairs: a wall is a sphere of infinite radius and mass).
@@ -37,10 +110,14 @@ struct PairMaterial {
   /// Damping time A [s] if both materials give one (>= 0: mean of the two), else -1
   /// (calibrate per contact from `restitution`).
   double damping_time = -1.0;
+  /// Calibration speed [m/s] the materials give (pair_reference_impact_speed), or 0
+  /// where neither does (the engine's ContactModel::reference_impact_speed then).
+  double reference_impact_speed = 0.0;
 };
 
-/// Mixes two materials into pair properties. For identical materials this gives
-/// E* = E / (2 (1 - v^2)) and G* = G / (2 (2 - v)) as in DESIGN.md §3.2.
+/// Mixes two materials into pair properties by the rule of this file. For identical
+/// materials this gives E* = E / (2 (1 - v^2)) and G* = G / (2 (2 - v)) as in DESIGN.md
+/// §3.2; against a rigid material E* = E / (1 - v^2), G* = G / (2 - v).
 [[nodiscard]] PairMaterial mix(const Material& a, const Material& b);
 
 /// Effective radius R* = Ra Rb / (Ra + Rb) [m]; pass +infinity for a wall.
