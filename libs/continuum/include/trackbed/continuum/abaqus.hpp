@@ -7,7 +7,8 @@
 /// 0..5 of mesh.hpp are the element faces S1..S6.
 ///
 /// Import reads the mesh keywords and skips the rest of the deck (materials,
-/// steps, boundary conditions, ...):
+/// steps, boundary conditions, ...; abaqus_deck.hpp reads a linear static deck
+/// as it is, refusing what it does not model):
 ///   *NODE [, NSET=n]                        id, x, y, z
 ///   *ELEMENT, TYPE=C3D20|C3D20R [, ELSET=b]  id, 20 node ids (continuation lines allowed)
 ///   *NSET, NSET=n [, GENERATE]              ids or earlier set names; or first, last, step

@@ -86,9 +86,9 @@ struct AbaqusStaticSolution {
 };
 
 /// Solves the deck's step with StaticSolver (one load step from rest to
-/// deck.load and the prescribed displacements; the model is linear, so Newton
-/// converges in one iteration). Commits the model's state (stresses readable by
-/// Model::nodal_stress()). Throws std::runtime_error if the solver does not converge.
+/// deck.load and the prescribed displacements; the model is linear, so the first
+/// Newton iteration solves it and the second confirms it). Commits the model's state (stresses
+/// readable by Model::nodal_stress()). Throws std::runtime_error if the solver does not converge.
 AbaqusStaticSolution solve_static(AbaqusDeck& deck, const NewtonOptions& options = {});
 
 }  // namespace trackbed::continuum
