@@ -86,7 +86,8 @@ Solved solve(const std::string& name) {
 }  // namespace
 
 // A 1 x 0.1 x 0.2 m steel cantilever of 5 x 1 x 2 C3D20, clamped, under three
-// *CLOADs at its tip (a node set and two single nodes).
+// *CLOADs at its tip (a node set and two single nodes); the step's *BOUNDARY moves
+// the clamp by 10 um in x (a DOF given again keeps the later value, in CalculiX too).
 TEST(AbaqusDeckCcx, CantileverUnderTipLoadsMatchesCalculix) {
   auto [deck, s] = solve("cantilever");
   EXPECT_EQ(deck.model.gauss_points_per_element(), 27);
@@ -99,6 +100,10 @@ TEST(AbaqusDeckCcx, CantileverUnderTipLoadsMatchesCalculix) {
   EXPECT_LT(du.max_relative, 1e-6) << "largest |u| " << du.max_ccx << " m";
   std::printf("u: max |ours - ccx| / max |ccx| = %.3g\n", du.max_relative);
   EXPECT_GT(du.max_ccx, 1e-5);  // the tip deflection, not a trivial zero
+  for (const std::int32_t n : deck.model.node_set("CLAMP")) {
+    EXPECT_EQ(s.displacement[3 * n], 1e-5);
+    EXPECT_EQ(s.displacement.segment<2>(3 * n + 1).norm(), 0.0);
+  }
   // CalculiX's RF is the internal nodal force f_int = reactions + f_ext.
   const Eigen::VectorXd f_int = s.reactions + deck.load;
   const Difference dr = compare(mesh, f_int, ccx.rf);

@@ -156,6 +156,12 @@ TEST(AbaqusDeck, RefusesWhatWouldChangeTheAnswer) {
       {mesh + "*NODE, SYSTEM=C\n999, 1, 2, 3\n", "*NODE, SYSTEM=C is not supported"},
       {mesh + kMaterial + "*EQUATION\n2\n1, 1, 1., 2, 1, -1.\n", "keyword *EQUATION"},
       {mesh + kMaterial + "*TRANSFORM, NSET=x_min\n1, 0, 0, 0, 1, 0\n", "keyword *TRANSFORM"},
+      {mesh + kMaterial + "*INITIAL CONDITIONS, TYPE=STRESS\n", "keyword *INITIAL CONDITIONS"},
+      {ok + "*BOUNDARY\nx_min, 1, 3\n", "*BOUNDARY after *END STEP belongs to no step"},
+      {ok + "*SOLID SECTION, ELSET=box, MATERIAL=SOIL\n", "*SOLID SECTION after the *STEP"},
+      {mesh + "*NSET, NSET=FIX\n1\n" + kMaterial + "*BOUNDARY\nFIX, 1, 3\n*NSET, NSET=FIX\n2\n" +
+           step + "*END STEP\n",
+       "deck.inp:" + std::to_string(m + 10) + ": node set FIX had 1 members here and 2 at the end"},
   };
   for (const auto& c : cases) {
     const std::string msg = refusal(c.text);

@@ -88,14 +88,16 @@ class AnalysisKeywords final : public DeckKeywords {
       const auto e = r.param("ELSET");
       const auto m = r.param("MATERIAL");
       if (!e || !m) r.fail("*SOLID SECTION needs ELSET= and MATERIAL=; give both");
-      sections_.push_back(SectionCard{*e, upper(*m), r.elements_of(*e), r.where()});
+      sections_.push_back(SectionCard{*e, upper(*m), elements(r, *e), r.where()});
       if (!materials_.contains(sections_.back().material_key))
         r.fail(
             fmt::format("*SOLID SECTION names material {}, which is not defined (yet); define "
                         "it by *MATERIAL, NAME={} above the section",
                         *m, *m));
     } else if (name == "BOUNDARY") {
-      r.allow_params("BOUNDARY", {"OP", "TYPE"}, "give displacement values in the data lines");
+      r.allow_params("BOUNDARY", {"OP", "TYPE"},
+                     "remove it (a linear static step applies the data lines' values)");
+      after_step(r, "*BOUNDARY");
       if (const auto op = r.param("OP"); op && upper(*op) != "MOD")
         r.fail(fmt::format("*BOUNDARY, OP={} is not supported; use OP=MOD (the default)", *op));
       if (const auto t = r.param("TYPE"); t && upper(*t) != "DISPLACEMENT")
@@ -120,7 +122,8 @@ class AnalysisKeywords final : public DeckKeywords {
       if (procedure_) r.fail("a second procedure in the step; give one *STATIC per step");
       procedure_ = true;
     } else if (name == "CLOAD" || name == "DLOAD") {
-      r.allow_params(name, {"OP"}, "give the load's value in the data lines");
+      r.allow_params(name, {"OP"},
+                     "remove it (a linear static step applies the data lines' values)");
       if (const auto op = r.param("OP"); op && upper(*op) != "MOD")
         r.fail(fmt::format("*{}, OP={} is not supported; use OP=MOD (the default)", name, *op));
       in_step(r, "*" + name);
@@ -134,7 +137,7 @@ class AnalysisKeywords final : public DeckKeywords {
                              name == "HEATTRANSFER" || name == "VISCO" || name == "MODALDYNAMIC" ||
                              name == "COUPLEDTEMPERATURE-DISPLACEMENT";
       r.fail(fmt::format(
-          "keyword *{} is not supported: {}", name,
+          "keyword *{} is not supported: {}", r.keyword_text(),
           procedure ? "trackbed reads one linear *STATIC step; solve this procedure elsewhere"
                     : "it would change the answer and trackbed does not model it (abaqus_deck.hpp "
                       "lists what is read); remove it or solve the deck with CalculiX"));
@@ -189,6 +192,20 @@ class AnalysisKeywords final : public DeckKeywords {
                       fmt::format("*{} without its data line; give {}", keyword_,
                                   keyword_ == "ELASTIC" ? "'E, nu'" : "the density"));
     keyword_.clear();
+  }
+
+  /// Refuses a set that grew after a keyword used it: the deck would mean the
+  /// whole set, the keyword got the part defined above it.
+  void check_sets(DeckReader& r) {
+    for (const auto& [key, use] : set_uses_) {
+      const std::size_t now =
+          key.second ? r.nodes_of(key.first).size() : r.elements_of(key.first).size();
+      if (now != use.first)
+        DeckReader::fail_at_where(
+            use.second, fmt::format("{} set {} had {} members here and {} at the end of the deck; "
+                                    "define a set fully before a keyword uses it",
+                                    key.second ? "node" : "element", key.first, use.first, now));
+    }
   }
 
   /// The model and load of the deck (after the whole input was read).
@@ -305,12 +322,35 @@ class AnalysisKeywords final : public DeckKeywords {
   }
   void not_in_step(const DeckReader& r, const char* what) const {
     if (step_ != Step::kNone)
+      r.fail(fmt::format("{} {} the *STEP (at {}); define it above the step", what,
+                         step_ == Step::kOpen ? "inside" : "after", step_where_));
+  }
+  /// Model data given after the step would belong to no step.
+  void after_step(const DeckReader& r, const char* what) const {
+    if (step_ == Step::kClosed)
       r.fail(
-          fmt::format("{} inside the *STEP (at {}); define it above the step", what, step_where_));
+          fmt::format("{} after *END STEP belongs to no step (trackbed reads one); move it "
+                      "into the step at {} or above it",
+                      what, step_where_));
   }
   void in_step(const DeckReader& r, const std::string& what) const {
     if (step_ != Step::kOpen)
       r.fail(fmt::format("{} outside a step; put it between *STEP and *END STEP", what));
+  }
+
+  /// Nodes of a data field (node id or set), the set's use recorded.
+  std::vector<std::int32_t> nodes(DeckReader& r, std::string_view field) {
+    auto out = r.nodes_of(field);
+    if (!to_int(field))
+      set_uses_.emplace(std::pair{std::string(field), true}, std::pair{out.size(), r.where()});
+    return out;
+  }
+  /// Elements of a data field (element id, set or block), the set's use recorded.
+  std::vector<std::int32_t> elements(DeckReader& r, std::string_view field) {
+    auto out = r.elements_of(field);
+    if (!to_int(field))
+      set_uses_.emplace(std::pair{std::string(field), false}, std::pair{out.size(), r.where()});
+    return out;
   }
 
   void boundary(DeckReader& r, const std::vector<std::string_view>& f) {
@@ -320,7 +360,7 @@ class AnalysisKeywords final : public DeckKeywords {
     const int last = f.size() > 2 && !f[2].empty() ? dof(r, f[2], "BOUNDARY") : first;
     if (last < first) r.fail("*BOUNDARY last DOF below the first; give first <= last");
     const double value = f.size() > 3 && !f[3].empty() ? number(r, f[3], "displacement") : 0.0;
-    for (const std::int32_t n : r.nodes_of(f[0]))
+    for (const std::int32_t n : nodes(r, f[0]))
       for (int c = first; c <= last; ++c) boundary_[3 * static_cast<std::int64_t>(n) + c] = value;
   }
 
@@ -328,7 +368,7 @@ class AnalysisKeywords final : public DeckKeywords {
     if (f.size() != 3) r.fail("*CLOAD data needs 'node or node set, DOF, force'");
     const int c = dof(r, f[1], "CLOAD");
     const double v = number(r, f[2], "force");
-    for (const std::int32_t n : r.nodes_of(f[0])) {
+    for (const std::int32_t n : nodes(r, f[0])) {
       const auto [it, fresh] =
           cload_.emplace(3 * static_cast<std::int64_t>(n) + c, std::pair{v, r.where()});
       if (!fresh)
@@ -343,7 +383,7 @@ class AnalysisKeywords final : public DeckKeywords {
     if (f.size() < 3) r.fail("*DLOAD data needs 'element or element set, label, magnitude'");
     const std::string label = upper(f[1]);
     const double v = number(r, f[2], "magnitude");
-    const auto elements = r.elements_of(f[0]);
+    const auto elements = this->elements(r, f[0]);
     if (label == "GRAV") {
       if (f.size() != 6) r.fail("*DLOAD GRAV data needs 'elements, GRAV, g, nx, ny, nz'");
       const Eigen::Vector3d n(number(r, f[3], "nx"), number(r, f[4], "ny"), number(r, f[5], "nz"));
@@ -391,6 +431,8 @@ class AnalysisKeywords final : public DeckKeywords {
   std::map<std::int64_t, std::pair<double, std::string>> cload_;  ///< dof -> force [N], where
   std::map<FaceRef, std::pair<double, std::string>, FaceLess> pressure_;     ///< [Pa], where
   std::map<std::int32_t, std::pair<Eigen::Vector3d, std::string>> gravity_;  ///< [m/s^2], where
+  /// (set name, node set?) -> (size when first used, where).
+  std::map<std::pair<std::string, bool>, std::pair<std::size_t, std::string>> set_uses_;
 };
 
 }  // namespace
@@ -401,6 +443,7 @@ AbaqusDeck parse_abaqus_deck(std::istream& in, const std::string& source_name,
   DeckReader reader(&analysis);
   reader.read(in, source_name, base_dir);
   reader.finish();
+  analysis.check_sets(reader);
   Mesh mesh = reader.take();
   std::erase_if(mesh.node_sets, [](const auto& kv) { return kv.second.empty(); });
   std::erase_if(mesh.element_sets, [](const auto& kv) { return kv.second.empty(); });

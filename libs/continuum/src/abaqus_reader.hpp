@@ -162,6 +162,8 @@ class DeckReader {
                          v.empty() ? k : k + "=" + v, fix));
     }
   }
+  /// The current keyword as written (upper case, blanks kept: "SOLID SECTION").
+  [[nodiscard]] const std::string& keyword_text() const { return keyword_text_; }
   /// The mesh read so far.
   [[nodiscard]] const Mesh& mesh() const { return mesh_; }
   /// The element type of each *ELEMENT block so far, upper case, with its "file:line".
@@ -220,6 +222,7 @@ class DeckReader {
     std::string name;
     for (char c : fields.empty() ? std::string_view{} : fields[0])
       if (c != ' ' && c != '\t') name.push_back(static_cast<char>(std::toupper(c)));
+    keyword_text_ = upper(fields.empty() ? std::string_view{} : fields[0]);
     params_.clear();
     for (std::size_t i = 1; i < fields.size(); ++i) {
       const auto eq = fields[i].find('=');
@@ -459,6 +462,7 @@ class DeckReader {
   std::string pending_source_;
   int pending_line_ = 0;
   std::vector<std::pair<std::string, std::string>> element_types_;
+  std::string keyword_text_;
 };
 
 }  // namespace trackbed::continuum::abaqus_detail

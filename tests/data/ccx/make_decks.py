@@ -56,7 +56,8 @@ def id_lines(f, ids):
 
 def cantilever():
     # 1.0 x 0.1 x 0.2 m steel beam, 5 x 1 x 2 C3D20 (full 3x3x3), clamped at x = 0,
-    # tip loads by *CLOAD on a node set and on single nodes.
+    # tip loads by *CLOAD on a node set and on single nodes; the step moves the clamp
+    # by 10 um in x.
     nx, ny, nz = 5, 1, 2
     ids, nodes, elems = grid(nx, ny, nz, 1.0, 0.1, 0.2)
     with open("cantilever.inp", "w") as f:
@@ -70,7 +71,8 @@ def cantilever():
         f.write("*MATERIAL, NAME=STEEL\n*ELASTIC\n2.1E11, 0.3\n*DENSITY\n7850.\n")
         f.write("*SOLID SECTION, ELSET=EALL, MATERIAL=STEEL\n")
         f.write("*BOUNDARY\nCLAMP, 1, 3\n")
-        f.write("*STEP\n*STATIC\n*CLOAD\nTIP, 3, -100.\n")
+        # The clamp's x given again in the step: the later value holds (as in CalculiX).
+        f.write("*STEP\n*STATIC\n*BOUNDARY\nCLAMP, 1, 1, 1.E-5\n*CLOAD\nTIP, 3, -100.\n")
         f.write(f"{ids[(2 * nx, 0, 2 * nz)]}, 2, 250.\n")
         f.write(f"{ids[(2 * nx, 2 * ny, 2 * nz)]}, 1, 1.E3\n")
         f.write("*NODE PRINT, NSET=NALL\nU, RF\n*END STEP\n")
