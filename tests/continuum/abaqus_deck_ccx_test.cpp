@@ -121,7 +121,8 @@ TEST(AbaqusDeckCcx, CantileverUnderTipLoadsMatchesCalculix) {
 
 // A 1 m soil cube of 2 x 2 x 2 C3D20R in two layers of two materials: bottom
 // clamped, rollers on y = 0, the face x = 1 pushed in by a prescribed 1 mm;
-// gravity, 20 kPa on the top (P2) and 5 kPa on x = 0 (P6).
+// gravity, 20 kPa on the top (*DLOAD P2), 5 kPa on x = 0 (P6) and 3 kPa on y = 1
+// (*DSLOAD on a *SURFACE). ccx reports 8 integration points per element.
 TEST(AbaqusDeckCcx, BlockUnderGravityPressureAndPrescribedDisplacementMatchesCalculix) {
   auto [deck, s] = solve("block");
   EXPECT_EQ(deck.model.gauss_points_per_element(), 8);  // C3D20R: 2x2x2
@@ -142,10 +143,10 @@ TEST(AbaqusDeckCcx, BlockUnderGravityPressureAndPrescribedDisplacementMatchesCal
   EXPECT_LT(dr.max_relative, 1e-6) << "largest |RF| " << dr.max_ccx << " N";
   std::printf("RF: max |ours - ccx| / max |ccx| = %.3g\n", dr.max_relative);
   // The load vector itself: weight 9.81 (0.5 1900 + 0.5 2100) N down, 20 kN
-  // down on the top, 5 kN in +x on x = 0.
+  // down on the top, 5 kN in +x on x = 0, 3 kN in -y on y = 1.
   Eigen::Vector3d total = Eigen::Vector3d::Zero();
   for (Eigen::Index n = 0; n < deck.load.size() / 3; ++n) total += deck.load.segment<3>(3 * n);
   EXPECT_NEAR(total.x(), 5e3, 1e-8);
-  EXPECT_NEAR(total.y(), 0.0, 1e-8);
+  EXPECT_NEAR(total.y(), -3e3, 1e-8);
   EXPECT_NEAR(total.z(), -2e4 - 9.81 * 2000.0, 1e-8);
 }

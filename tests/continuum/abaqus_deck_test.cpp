@@ -114,6 +114,10 @@ TEST(AbaqusDeck, RefusesWhatWouldChangeTheAnswer) {
   const std::string step = "*BOUNDARY\nx_min, 1, 3\n*STEP\n*STATIC\n*CLOAD\nx_max, 3, -1.\n";
   const std::string ok = mesh + kMaterial + step + "*END STEP\n";
   EXPECT_NO_THROW((void)parse(ok));
+  // A material may follow the section that names it (Abaqus model data).
+  EXPECT_NO_THROW((void)parse(mesh +
+                              "*SOLID SECTION, ELSET=box, MATERIAL=SOIL\n*MATERIAL, NAME=SOIL\n" +
+                              "*ELASTIC\n5.E7, 0.3\n" + step + "*END STEP\n"));
   struct Case {
     std::string text, expect;
   };
@@ -156,6 +160,17 @@ TEST(AbaqusDeck, RefusesWhatWouldChangeTheAnswer) {
       {mesh + "*NODE, SYSTEM=C\n999, 1, 2, 3\n", "*NODE, SYSTEM=C is not supported"},
       {mesh + kMaterial + "*EQUATION\n2\n1, 1, 1., 2, 1, -1.\n", "keyword *EQUATION"},
       {mesh + kMaterial + "*TRANSFORM, NSET=x_min\n1, 0, 0, 0, 1, 0\n", "keyword *TRANSFORM"},
+      {mesh + kMaterial + "*STEP\n*STATIC\n*DSLOAD\nNOPE, P, 1.\n*END STEP\n",
+       "'NOPE' is not a defined surface"},
+      {mesh + kMaterial + "*STEP\n*STATIC\n*DSLOAD\nx_max, TRNOR, 1.\n*END STEP\n",
+       "*DSLOAD label TRNOR is not supported"},
+      {mesh + kMaterial + "*STEP\n*STATIC\n*DSLOAD\nx_max, P, 1.\n*DLOAD\n2, P4, 1.\n*END STEP\n",
+       "face S4 of element 2 is loaded again"},
+      {mesh + "*SOLID SECTION, ELSET=box, MATERIAL=ROCK\n*MATERIAL, NAME=SOIL\n*ELASTIC\n1, 0\n" +
+           step + "*END STEP\n",
+       "deck.inp:" + std::to_string(m + 1) +
+           ": *SOLID SECTION names material ROCK, which the deck "
+           "does not define"},
       {mesh + kMaterial + "*INITIAL CONDITIONS, TYPE=STRESS\n", "keyword *INITIAL CONDITIONS"},
       {ok + "*BOUNDARY\nx_min, 1, 3\n", "*BOUNDARY after *END STEP belongs to no step"},
       {ok + "*SOLID SECTION, ELSET=box, MATERIAL=SOIL\n", "*SOLID SECTION after the *STEP"},

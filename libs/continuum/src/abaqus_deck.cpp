@@ -36,7 +36,8 @@ struct MaterialCard {
 };
 
 struct SectionCard {
-  std::string elset;  ///< as the deck spells it
+  std::string elset;     ///< as the deck spells it
+  std::string material;  ///< as the deck spells it
   std::string material_key;
   std::vector<std::int32_t> elements;
   std::string where;
@@ -88,12 +89,7 @@ class AnalysisKeywords final : public DeckKeywords {
       const auto e = r.param("ELSET");
       const auto m = r.param("MATERIAL");
       if (!e || !m) r.fail("*SOLID SECTION needs ELSET= and MATERIAL=; give both");
-      sections_.push_back(SectionCard{*e, upper(*m), elements(r, *e), r.where()});
-      if (!materials_.contains(sections_.back().material_key))
-        r.fail(
-            fmt::format("*SOLID SECTION names material {}, which is not defined (yet); define "
-                        "it by *MATERIAL, NAME={} above the section",
-                        *m, *m));
+      sections_.push_back(SectionCard{*e, *m, upper(*m), elements(r, *e), r.where()});
     } else if (name == "BOUNDARY") {
       r.allow_params("BOUNDARY", {"OP", "TYPE"},
                      "remove it (a linear static step applies the data lines' values)");
@@ -121,7 +117,7 @@ class AnalysisKeywords final : public DeckKeywords {
       in_step(r, "*STATIC");
       if (procedure_) r.fail("a second procedure in the step; give one *STATIC per step");
       procedure_ = true;
-    } else if (name == "CLOAD" || name == "DLOAD") {
+    } else if (name == "CLOAD" || name == "DLOAD" || name == "DSLOAD") {
       r.allow_params(name, {"OP"},
                      "remove it (a linear static step applies the data lines' values)");
       if (const auto op = r.param("OP"); op && upper(*op) != "MOD")
@@ -180,6 +176,8 @@ class AnalysisKeywords final : public DeckKeywords {
       cload(r, f);
     } else if (keyword_ == "DLOAD") {
       dload(r, f);
+    } else if (keyword_ == "DSLOAD") {
+      dsload(r, f);
     } else if (keyword_ == "STEP" || keyword_ == "ENDSTEP") {
       r.fail(fmt::format("*{} takes no data line; remove it",
                          keyword_ == "STEP" ? "STEP" : "END STEP"));
@@ -198,13 +196,17 @@ class AnalysisKeywords final : public DeckKeywords {
   /// whole set, the keyword got the part defined above it.
   void check_sets(DeckReader& r) {
     for (const auto& [key, use] : set_uses_) {
-      const std::size_t now =
-          key.second ? r.nodes_of(key.first).size() : r.elements_of(key.first).size();
+      const std::size_t now = key.second == 'n'   ? r.nodes_of(key.first).size()
+                              : key.second == 'e' ? r.elements_of(key.first).size()
+                                                  : r.faces_of(key.first).size();
       if (now != use.first)
         DeckReader::fail_at_where(
-            use.second, fmt::format("{} set {} had {} members here and {} at the end of the deck; "
+            use.second, fmt::format("{} {} had {} members here and {} at the end of the deck; "
                                     "define a set fully before a keyword uses it",
-                                    key.second ? "node" : "element", key.first, use.first, now));
+                                    key.second == 'n'   ? "node set"
+                                    : key.second == 'e' ? "element set"
+                                                        : "surface",
+                                    key.first, use.first, now));
     }
   }
 
@@ -248,6 +250,11 @@ class AnalysisKeywords final : public DeckKeywords {
     std::vector<Region> regions;
     std::vector<std::string> block_names;
     for (const auto& s : sections_) {
+      if (!materials_.contains(s.material_key))
+        throw std::runtime_error(fmt::format(
+            "{}: *SOLID SECTION names material {}, which the deck does not define; define it by "
+            "*MATERIAL, NAME={}",
+            s.where, s.material, s.material));
       const MaterialCard& m = materials_.at(s.material_key);
       if (!m.elastic)
         throw std::runtime_error(fmt::format(
@@ -342,14 +349,14 @@ class AnalysisKeywords final : public DeckKeywords {
   std::vector<std::int32_t> nodes(DeckReader& r, std::string_view field) {
     auto out = r.nodes_of(field);
     if (!to_int(field))
-      set_uses_.emplace(std::pair{std::string(field), true}, std::pair{out.size(), r.where()});
+      set_uses_.emplace(std::pair{std::string(field), 'n'}, std::pair{out.size(), r.where()});
     return out;
   }
   /// Elements of a data field (element id, set or block), the set's use recorded.
   std::vector<std::int32_t> elements(DeckReader& r, std::string_view field) {
     auto out = r.elements_of(field);
     if (!to_int(field))
-      set_uses_.emplace(std::pair{std::string(field), false}, std::pair{out.size(), r.where()});
+      set_uses_.emplace(std::pair{std::string(field), 'e'}, std::pair{out.size(), r.where()});
     return out;
   }
 
@@ -399,20 +406,37 @@ class AnalysisKeywords final : public DeckKeywords {
     if (label.size() == 2 && label[0] == 'P' && label[1] >= '1' && label[1] <= '6') {
       if (f.size() != 3) r.fail("*DLOAD Pn data needs 'elements, Pn, pressure'");
       const auto face = static_cast<std::int8_t>(label[1] - '1');
-      for (const std::int32_t e : elements) {
-        const auto [it, fresh] = pressure_.emplace(FaceRef{e, face}, std::pair{v, r.where()});
-        if (!fresh)
-          r.fail(
-              fmt::format("face S{} of element {} is loaded again (first at {}): CalculiX "
-                          "adds such loads, Abaqus replaces them; give one",
-                          face + 1, element_id(r.mesh(), e), it->second.second));
-      }
+      std::vector<FaceRef> faces;
+      for (const std::int32_t e : elements) faces.push_back({e, face});
+      add_pressure(r, faces, v);
       return;
     }
     r.fail(
         fmt::format("*DLOAD label {} is not supported; give GRAV or P1..P6 (uniform pressure "
                     "on face S1..S6)",
                     f[1]));
+  }
+
+  /// Pressure on faces, each loaded once.
+  void add_pressure(const DeckReader& r, const std::vector<FaceRef>& faces, double p) {
+    for (const FaceRef& face : faces) {
+      const auto [it, fresh] = pressure_.emplace(face, std::pair{p, r.where()});
+      if (!fresh)
+        r.fail(
+            fmt::format("face S{} of element {} is loaded again (first at {}): CalculiX adds "
+                        "such loads, Abaqus replaces them; give one",
+                        face.face + 1, element_id(r.mesh(), face.element), it->second.second));
+    }
+  }
+
+  void dsload(DeckReader& r, const std::vector<std::string_view>& f) {
+    if (f.size() != 3) r.fail("*DSLOAD data needs 'surface, P, pressure'");
+    if (upper(f[1]) != "P")
+      r.fail(fmt::format("*DSLOAD label {} is not supported; give P (uniform pressure)", f[1]));
+    const double v = number(r, f[2], "pressure");
+    const auto faces = r.faces_of(f[0]);
+    set_uses_.emplace(std::pair{std::string(f[0]), 's'}, std::pair{faces.size(), r.where()});
+    add_pressure(r, faces, v);
   }
 
   struct FaceLess {
@@ -431,8 +455,8 @@ class AnalysisKeywords final : public DeckKeywords {
   std::map<std::int64_t, std::pair<double, std::string>> cload_;  ///< dof -> force [N], where
   std::map<FaceRef, std::pair<double, std::string>, FaceLess> pressure_;     ///< [Pa], where
   std::map<std::int32_t, std::pair<Eigen::Vector3d, std::string>> gravity_;  ///< [m/s^2], where
-  /// (set name, node set?) -> (size when first used, where).
-  std::map<std::pair<std::string, bool>, std::pair<std::size_t, std::string>> set_uses_;
+  /// (set name, 'n'ode set / 'e'lement set / 's'urface) -> (size when first used, where).
+  std::map<std::pair<std::string, char>, std::pair<std::size_t, std::string>> set_uses_;
 };
 
 }  // namespace

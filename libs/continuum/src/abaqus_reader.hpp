@@ -200,6 +200,14 @@ class DeckReader {
     }
     return out;
   }
+  /// The faces of a surface (*SURFACE, NAME=) by name.
+  std::vector<FaceRef> faces_of(std::string_view name) const {
+    const auto it = surface_keys_.find(upper(name));
+    if (it == surface_keys_.end())
+      fail(fmt::format("'{}' is not a defined surface; define it by *SURFACE, NAME={} above", name,
+                       name));
+    return mesh_.face_sets.at(it->second);
+  }
   /// Elements (indices) of a data field: an element id, an element set or block name.
   std::vector<std::int32_t> elements_of(std::string_view field) {
     std::vector<std::int32_t> out;

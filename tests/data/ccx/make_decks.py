@@ -81,7 +81,8 @@ def cantilever():
 def block():
     # 1 x 1 x 1 m soil block, 2 x 2 x 2 C3D20R (reduced 2x2x2), two layers of two
     # materials; bottom clamped, face x = 1 pushed in by a prescribed 1 mm, the
-    # symmetry plane y = 0 on rollers; gravity, 20 kPa on the top and 5 kPa on x = 0.
+    # symmetry plane y = 0 on rollers; gravity, 20 kPa on the top and 5 kPa on x = 0
+    # (*DLOAD P2, P6), 3 kPa on y = 1 (*DSLOAD on a surface).
     n = 2
     ids, nodes, elems = grid(n, n, n, 1.0, 1.0, 1.0)
     with open("block.inp", "w") as f:
@@ -95,6 +96,7 @@ def block():
         id_lines(f, [v for (i, j, k), v in ids.items() if j == 0 and k > 0])
         f.write("*ELSET, ELSET=TOPS, GENERATE\n5, 8\n")
         f.write("*ELSET, ELSET=WEST\n1, 3, 5, 7\n")
+        f.write("*SURFACE, NAME=NORTH, TYPE=ELEMENT\n3, S5\n4, S5\n7, S5\n8, S5\n")
         f.write("*MATERIAL, NAME=CLAY\n*ELASTIC\n3.E7, 0.35\n*DENSITY\n1900.\n")
         f.write("*MATERIAL, NAME=GRAVEL\n*ELASTIC\n1.2E8, 0.25\n*DENSITY\n2100.\n")
         f.write("*SOLID SECTION, ELSET=LOWER, MATERIAL=CLAY\n")
@@ -103,7 +105,7 @@ def block():
         f.write("*STEP\n*STATIC\n1., 1.\n")
         f.write("*BOUNDARY\nPUSHED, 1, 1, -1.E-3\n")
         f.write("*DLOAD\nLOWER, GRAV, 9.81, 0., 0., -1.\nUPPER, GRAV, 9.81, 0., 0., -1.\n")
-        f.write("TOPS, P2, 2.E4\nWEST, P6, 5.E3\n")
+        f.write("TOPS, P2, 2.E4\nWEST, P6, 5.E3\n*DSLOAD\nNORTH, P, 3.E3\n")
         f.write("*NODE PRINT, NSET=NALL\nU, RF\n*END STEP\n")
 
 

@@ -22,6 +22,7 @@
 ///                          direction; the same g on every element of the mesh), or
 ///                          Pn (n = 1..6: face Sn, mesh.hpp), pressure [Pa], positive
 ///                          into the body
+///   *DSLOAD                surface (*SURFACE), P, pressure [Pa]
 ///   *HEADING, *NODE PRINT, *EL PRINT, *NODE FILE, *EL FILE, *NODE OUTPUT,
 ///   *ELEMENT OUTPUT, *OUTPUT, *PREPRINT: output requests, skipped
 /// Element types: C3D20 is integrated by 3x3x3 Gauss points and C3D20R by 2x2x2,
@@ -35,7 +36,8 @@
 /// or parameter (each would change the answer or is not modelled: *AMPLITUDE,
 /// *EQUATION, *TRANSFORM, *ORIENTATION, *PLASTIC, AMPLITUDE=, OP=NEW, NLGEOM,
 /// *FREQUENCY, *DYNAMIC, a second *STEP, ...), a load before *STEP, a second
-/// *CLOAD on the same node and DOF or *DLOAD on the same face or element (CalculiX
+/// *CLOAD on the same node and DOF or a second pressure or GRAV on the same
+/// face or element (CalculiX
 /// adds them, Abaqus replaces them under OP=MOD: give one), GRAV on part of the
 /// mesh, GRAV on a material without *DENSITY, a material without *ELASTIC.
 
