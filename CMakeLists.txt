@@ -37,6 +37,7 @@ if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
 endif()
 
+add_subdirectory(libs/core)
 add_subdirectory(libs/granular)
 trackbed_native_arch(trackbed_granular)
 add_subdirectory(libs/continuum)

@@ -4,7 +4,7 @@
 file(GLOB_RECURSE trackbed_app_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/trackbed/src/*.cpp")
 add_library(trackbed_app STATIC ${trackbed_app_sources})
 target_include_directories(trackbed_app PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/trackbed/include")
-target_link_libraries(trackbed_app PUBLIC trackbed::coupling trackbed::granular trackbed::continuum
+target_link_libraries(trackbed_app PUBLIC trackbed::coupling trackbed::granular trackbed::continuum trackbed::core
   CLI11::CLI11 tomlplusplus::tomlplusplus fmt::fmt spdlog::spdlog OpenMP::OpenMP_CXX)
 target_compile_definitions(trackbed_app PUBLIC TRACKBED_VERSION="${PROJECT_VERSION}"
   TRACKBED_SOURCE_DIR_APP="${PROJECT_SOURCE_DIR}")

@@ -1,21 +1,25 @@
 # Installation and the CMake package: find_package(trackbed [COMPONENTS ...]) gives
-# trackbed::granular, trackbed::continuum and trackbed::coupling. Each library is a
+# trackbed::core (header-only; loaded with every other component), trackbed::granular,
+# trackbed::continuum and trackbed::coupling. Each library is a
 # component with its own export set (cmake/TrackbedLibrary.cmake), and the config file
 # (cmake/trackbedConfig.cmake.in) finds only the packages of the components asked for.
 include(CMakePackageConfigHelpers)
 set(TRACKBED_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/trackbed")
-set(TRACKBED_PACKAGE_COMPONENTS granular continuum coupling)
+set(TRACKBED_PACKAGE_COMPONENTS core granular continuum coupling)
 
-# What each component needs: the components it links (loaded before it) and the
+# What each component needs: the components it links, directly or through another
+# component (loaded before it; the config file does not follow them further) and the
 # packages whose targets its link interface names. A static library's interface holds
 # its private link needs too ($<LINK_ONLY:...>), so granular needs OpenMP, fmt, spdlog
 # and Qhull although its public headers include Eigen only; continuum needs CHOLMOD
 # and no Qhull. Checked below against the targets' INTERFACE_LINK_LIBRARIES.
-set(TRACKBED_granular_COMPONENTS "")
+set(TRACKBED_core_COMPONENTS "")
+set(TRACKBED_core_PACKAGES "")
+set(TRACKBED_granular_COMPONENTS core)
 set(TRACKBED_granular_PACKAGES Eigen3 OpenMP fmt spdlog Qhull)
-set(TRACKBED_continuum_COMPONENTS "")
+set(TRACKBED_continuum_COMPONENTS core)
 set(TRACKBED_continuum_PACKAGES Eigen3 CHOLMOD OpenMP fmt spdlog)
-set(TRACKBED_coupling_COMPONENTS granular continuum)
+set(TRACKBED_coupling_COMPONENTS core granular continuum)
 set(TRACKBED_coupling_PACKAGES "")
 # The package that defines an imported target's namespace.
 set(TRACKBED_PACKAGE_OF_Eigen3 Eigen3)
@@ -30,6 +34,12 @@ foreach(component IN LISTS TRACKBED_PACKAGE_COMPONENTS)
   set(covered ${TRACKBED_${component}_PACKAGES})
   foreach(dep IN LISTS TRACKBED_${component}_COMPONENTS)
     list(APPEND covered ${TRACKBED_${dep}_PACKAGES})
+    foreach(indirect IN LISTS TRACKBED_${dep}_COMPONENTS)
+      if(NOT indirect IN_LIST TRACKBED_${component}_COMPONENTS)
+        message(FATAL_ERROR "cmake/TrackbedPackage.cmake: trackbed::${component} loads ${dep}, "
+                            "which needs ${indirect}; add ${indirect} to TRACKBED_${component}_COMPONENTS")
+      endif()
+    endforeach()
   endforeach()
   get_target_property(links trackbed_${component} INTERFACE_LINK_LIBRARIES)
   foreach(link IN LISTS links)

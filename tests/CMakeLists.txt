@@ -18,6 +18,7 @@ function(trackbed_add_test_suite name)
     PROPERTIES LABELS "${ARG_LABEL}" ENVIRONMENT "OMP_NUM_THREADS=2")
 endfunction()
 
+trackbed_add_test_suite(core LABEL unit DEPS trackbed::core)
 trackbed_add_test_suite(granular LABEL unit DEPS trackbed::granular)
 trackbed_add_test_suite(continuum LABEL unit DEPS trackbed::continuum)
 # White-box tests of the solver protocol (libs/continuum/src/model_solver_access.hpp, not installed).
@@ -27,7 +28,7 @@ if(TRACKBED_BUILD_APPS AND TARGET trackbed_app)
   trackbed_add_test_suite(integration LABEL integration DEPS trackbed_app)
 endif()
 
-# Layering: granular and continuum never include each other (DESIGN.md §1).
+# Layering: core uses no other library, granular and continuum core alone (DESIGN.md §1).
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}
          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)
 set_tests_properties(layering PROPERTIES LABELS unit)

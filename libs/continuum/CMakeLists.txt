@@ -1,7 +1,8 @@
 # trackbed::continuum — hex20 FEM with Newmark dynamics (DESIGN.md §4).
-# Must never depend on trackbed::granular (checked by tests/check_layering.cmake).
+# Depends on trackbed::core alone of trackbed; never on trackbed::granular (checked by
+# tests/check_layering.cmake).
 # Sources: src/*.cpp (globbed). The Model lies in model.cpp (construction, geometry check,
 # sparsity pattern), model_assembly.cpp (element kernels and the one element loop),
 # model_state.cpp (material-point state), model_loads.cpp (constraints and loads) and
 # model_output.cpp (output and probes), sharing the private src/model_internal.hpp.
-trackbed_add_library(continuum DEPS Eigen3::Eigen SuiteSparse::CHOLMOD OpenMP::OpenMP_CXX fmt::fmt spdlog::spdlog)
+trackbed_add_library(continuum DEPS trackbed::core Eigen3::Eigen SuiteSparse::CHOLMOD OpenMP::OpenMP_CXX fmt::fmt spdlog::spdlog)

@@ -1,5 +1,8 @@
 #include "trackbed/app/output.hpp"
 
+#include "trackbed/core/atomic_file.hpp"
+#include "trackbed/core/text_escape.hpp"
+
 #include <fmt/format.h>
 
 #include <cerrno>
@@ -105,65 +108,16 @@ void TimeSeriesCsv::close() {
 }
 
 void write_file_atomic(const std::filesystem::path& path, const std::string& bytes) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  errno = 0;
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (f == nullptr) {
-    throw WriteError(fmt::format("cannot write '{}': cannot create '{}': {}; '{}' is unchanged",
-                                 path.string(), tmp.string(), last_error(), path.string()));
-  }
-  errno = 0;
-  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  const bool flushed = written && std::fflush(f) == 0;
-  const std::string why = last_error();
-  const bool closed = std::fclose(f) == 0;
-  std::string failure;
-  if (!written || !flushed || !closed) {
-    failure = fmt::format("{} '{}' failed: {} (disk full?)",
-                          !written   ? "writing"
-                          : !flushed ? "flushing"
-                                     : "closing",
-                          tmp.string(), written && flushed ? last_error() : why);
-  } else {
-    std::error_code ec;
-    std::filesystem::rename(tmp, path, ec);
-    if (ec) failure = fmt::format("renaming '{}' over it failed: {}", tmp.string(), ec.message());
-  }
-  if (!failure.empty()) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw WriteError(
-        fmt::format("cannot write '{}': {}; '{}' is unchanged and the temporary file "
-                    "was removed",
-                    path.string(), failure, path.string()));
+  try {
+    core::write_file_atomically(path, {bytes});
+  } catch (const core::FileWriteError& e) {
+    throw WriteError(e.what());
   }
 }
 
 namespace {
 
-std::string json_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        o += "\\\"";
-        break;
-      case '\\':
-        o += "\\\\";
-        break;
-      case '\n':
-        o += "\\n";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          o += fmt::format("\\u{:04x}", static_cast<int>(c));
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o;
-}
+using core::json_escape;
 
 std::string json_num(double v) { return std::isfinite(v) ? fmt::format("{:.10g}", v) : "null"; }
 
@@ -280,7 +234,7 @@ class AppendedVtk {
     const std::string xml = fmt::format(
         "<DataArray type=\"{}\" Name=\"{}\" NumberOfComponents=\"{}\" format=\"appended\" "
         "offset=\"{}\"/>\n",
-        type, name, comps, blob_.size());
+        type, core::xml_escape(name), comps, blob_.size());
     const std::uint64_t bytes = count * sizeof(T) * static_cast<std::size_t>(comps);
     blob_.append(reinterpret_cast<const char*>(&bytes), sizeof bytes);
     if (bytes) blob_.append(reinterpret_cast<const char*>(data), bytes);

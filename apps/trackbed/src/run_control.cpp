@@ -111,8 +111,6 @@ void install_stop_handlers() {
   std::signal(SIGTERM, on_stop_signal);
 }
 bool stop_requested() { return g_stop.load() > 0; }
-void request_stop() { g_stop.store(1); }
-void clear_stop() { g_stop.store(0); }
 
 void BlowupGuard::check(double time, double kinetic_energy, double work_bound, double overlap_seen,
                         bool finite) const {

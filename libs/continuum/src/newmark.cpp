@@ -3,6 +3,7 @@
 #include "model_solver_access.hpp"
 #include "newmark_residual.hpp"
 #include "newton.hpp"
+#include "trackbed/core/binary_io.hpp"
 
 #include <fmt/format.h>
 
@@ -355,104 +356,105 @@ void Newmark::restore(const DynamicState& s) {
 
 namespace {
 constexpr char kMagic[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '4'};
-constexpr char kMagicV3[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '3'};  // without points_u
-constexpr char kMagicV2[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '2'};  // without a_force
-constexpr char kMagicV1[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '1'};  // without extra_applied
-
-void put(std::ostream& o, const void* p, std::size_t n) {
-  o.write(static_cast<const char*>(p), static_cast<std::streamsize>(n));
-}
-void get(std::istream& i, void* p, std::size_t n) {
-  i.read(static_cast<char*>(p), static_cast<std::streamsize>(n));
-  if (!i) throw std::runtime_error("Newmark::read: truncated state stream");
-}
-void put_vec(std::ostream& o, const Eigen::VectorXd& v) {
-  const std::int64_t n = v.size();
-  put(o, &n, sizeof n);
-  put(o, v.data(), sizeof(double) * static_cast<std::size_t>(n));
-}
-void get_vec(std::istream& i, Eigen::VectorXd& v, std::int64_t expect) {
-  std::int64_t n = 0;
-  get(i, &n, sizeof n);
-  if (n != expect)
-    throw std::runtime_error(
-        fmt::format("Newmark::read: vector of {} entries, this model has {}", n, expect));
-  v.resize(static_cast<Eigen::Index>(n));
-  get(i, v.data(), sizeof(double) * static_cast<std::size_t>(n));
-}
 }  // namespace
 
 void Newmark::write(std::ostream& out) const {
+  using core::write_raw;
+  using core::write_raw_array;
+  const auto put_vec = [&out](const Eigen::VectorXd& v) {
+    write_raw(out, static_cast<std::int64_t>(v.size()));
+    write_raw_array(out, v.data(), static_cast<std::size_t>(v.size()));
+  };
   const DynamicState s = save();
-  put(out, kMagic, sizeof kMagic);
-  put(out, &s.time, sizeof s.time);
-  put(out, &s.step, sizeof s.step);
+  write_raw(out, kMagic);
+  write_raw(out, s.time);
+  write_raw(out, s.step);
   for (const auto* v :
        {&s.u, &s.v, &s.a, &s.f_ext, &s.f_int, &s.extra_force, &s.linear_u, &s.linear_f})
-    put_vec(out, *v);
-  put_vec(out, s.extra_applied.size() ? s.extra_applied : s.extra_force);
+    put_vec(*v);
+  put_vec(s.extra_applied.size() ? s.extra_applied : s.extra_force);
   // + 0.0 turns -0.0 into +0.0: the corrector's a_force *= -(1/(2 beta) - 1)
   // makes negative zeros of a zero jump, which an uninterrupted run holding no
   // jumps (empty a_force, written as +0.0) does not have; equal values, but a
   // resumed run's state must be the same bytes.
-  put_vec(out, s.a_force.size() ? Eigen::VectorXd(s.a_force.array() + 0.0)
-                                : Eigen::VectorXd::Zero(s.a.size()));
-  const std::int64_t np = static_cast<std::int64_t>(s.points.size());
-  put(out, &np, sizeof np);
+  put_vec(s.a_force.size() ? Eigen::VectorXd(s.a_force.array() + 0.0)
+                           : Eigen::VectorXd::Zero(s.a.size()));
+  write_raw(out, static_cast<std::int64_t>(s.points.size()));
   for (const auto& p : s.points) {
-    put(out, p.stress.data(), 6 * sizeof(double));
-    put(out, p.strain.data(), 6 * sizeof(double));
-    put(out, p.plastic_strain.data(), 6 * sizeof(double));
-    put(out, &p.eq_plastic_strain, sizeof(double));
-    const auto mode = static_cast<std::uint8_t>(p.mode);
-    put(out, &mode, 1);
+    write_raw_array(out, p.stress.data(), 6);
+    write_raw_array(out, p.strain.data(), 6);
+    write_raw_array(out, p.plastic_strain.data(), 6);
+    write_raw(out, p.eq_plastic_strain);
+    write_raw(out, static_cast<std::uint8_t>(p.mode));
   }
   const std::int64_t has_points_u = s.points_u.size() != 0 ? 1 : 0;
-  put(out, &has_points_u, sizeof has_points_u);
-  if (has_points_u) put_vec(out, s.points_u);
+  write_raw(out, has_points_u);
+  if (has_points_u) put_vec(s.points_u);
   if (!out) throw std::runtime_error("Newmark::write: stream error");
 }
 
 void Newmark::read(std::istream& in) {
-  char magic[8];
-  get(in, magic, sizeof magic);
-  const bool v1 = std::memcmp(magic, kMagicV1, sizeof magic) == 0;
-  const bool v2 = std::memcmp(magic, kMagicV2, sizeof magic) == 0;
-  const bool v3 = std::memcmp(magic, kMagicV3, sizeof magic) == 0;
-  if (!v1 && !v2 && !v3 && std::memcmp(magic, kMagic, sizeof magic) != 0)
-    throw std::runtime_error("Newmark::read: not a trackbed FE state (bad magic)");
-  DynamicState s;
-  get(in, &s.time, sizeof s.time);
-  get(in, &s.step, sizeof s.step);
+  const auto check = [&in] {
+    if (!in) throw std::runtime_error("Newmark::read: truncated state stream");
+  };
+  const auto get = [&](auto& v) {
+    core::read_raw(in, v);
+    check();
+  };
+  const auto get_array = [&](double* p, std::size_t n) {
+    core::read_raw_array(in, p, n);
+    check();
+  };
   const auto n = static_cast<std::int64_t>(extra_.size());
+  const auto get_vec = [&](Eigen::VectorXd& v) {
+    std::int64_t size = 0;
+    get(size);
+    if (size != n)
+      throw std::runtime_error(
+          fmt::format("Newmark::read: vector of {} entries, this model has {}", size, n));
+    v.resize(static_cast<Eigen::Index>(size));
+    get_array(v.data(), static_cast<std::size_t>(size));
+  };
+  char magic[8];
+  get(magic);
+  if (std::memcmp(magic, kMagic, sizeof magic) != 0) {
+    // TBFEMST1 to 3: the formats before points_u, no longer read.
+    if (std::memcmp(magic, kMagic, sizeof magic - 1) == 0 && magic[7] >= '1' && magic[7] <= '3')
+      throw std::runtime_error(fmt::format(
+          "Newmark::read: an FE state of an older trackbed (format TBFEMST{}), which this one no "
+          "longer reads; rerun without --resume",
+          magic[7]));
+    throw std::runtime_error("Newmark::read: not a trackbed FE state (bad magic)");
+  }
+  DynamicState s;
+  get(s.time);
+  get(s.step);
   for (auto* v : {&s.u, &s.v, &s.a, &s.f_ext, &s.f_int, &s.extra_force, &s.linear_u, &s.linear_f})
-    get_vec(in, *v, n);
-  if (!v1) get_vec(in, s.extra_applied, n);
-  if (!v1 && !v2) get_vec(in, s.a_force, n);
+    get_vec(*v);
+  get_vec(s.extra_applied);
+  get_vec(s.a_force);
   std::int64_t np = 0;
-  get(in, &np, sizeof np);
+  get(np);
   const auto held = detail::ModelSolverAccess::held_points(model_).size();
   if (np != static_cast<std::int64_t>(held))
     throw std::runtime_error(
         fmt::format("Newmark::read: {} Gauss points, this model has {}", np, held));
   s.points.resize(static_cast<std::size_t>(np));
   for (auto& p : s.points) {
-    get(in, p.stress.data(), 6 * sizeof(double));
-    get(in, p.strain.data(), 6 * sizeof(double));
-    get(in, p.plastic_strain.data(), 6 * sizeof(double));
-    get(in, &p.eq_plastic_strain, sizeof(double));
+    get_array(p.stress.data(), 6);
+    get_array(p.strain.data(), 6);
+    get_array(p.plastic_strain.data(), 6);
+    get(p.eq_plastic_strain);
     std::uint8_t mode = 0;
-    get(in, &mode, 1);
+    get(mode);
     if (mode > 2) throw std::runtime_error("Newmark::read: bad yield mode");
     p.mode = static_cast<YieldMode>(mode);
   }
-  if (!v1 && !v2 && !v3) {
-    std::int64_t has_points_u = 0;
-    get(in, &has_points_u, sizeof has_points_u);
-    if (has_points_u != 0 && has_points_u != 1)
-      throw std::runtime_error("Newmark::read: bad points_u flag");
-    if (has_points_u) get_vec(in, s.points_u, n);
-  }
+  std::int64_t has_points_u = 0;
+  get(has_points_u);
+  if (has_points_u != 0 && has_points_u != 1)
+    throw std::runtime_error("Newmark::read: bad points_u flag");
+  if (has_points_u) get_vec(s.points_u);
   restore(s);
 }
 

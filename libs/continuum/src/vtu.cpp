@@ -1,16 +1,15 @@
 #include "trackbed/continuum/vtu.hpp"
 
+#include "trackbed/core/atomic_file.hpp"
+#include "trackbed/core/text_escape.hpp"
+
 #include <fmt/format.h>
 
-#include <array>
 #include <bit>
-#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
-#include <cstring>
 #include <fstream>
-#include <initializer_list>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -20,29 +19,6 @@
 
 namespace trackbed::continuum {
 namespace {
-
-std::string xml_escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out.push_back(c);
-    }
-  }
-  return out;
-}
 
 /// The raw appended block: each array is a UInt64 byte count then its bytes;
 /// offsets are relative to the first byte after the '_' marker.
@@ -86,7 +62,7 @@ void field_headers(std::string& xml, std::span<const VtuField> fields, AppendedD
     xml += fmt::format(
         "        <DataArray type=\"Float64\" Name=\"{}\" NumberOfComponents=\"{}\" "
         "format=\"appended\" offset=\"{}\"/>\n",
-        xml_escape(f.name), static_cast<int>(f.kind), offset);
+        core::xml_escape(f.name), static_cast<int>(f.kind), offset);
   }
 }
 
@@ -123,42 +99,6 @@ VtuField symmetric_tensor_field(std::string name,
     f.values.insert(f.values.end(), {v[0], v[1], v[2], s * v[3], s * v[4], s * v[5]});
   return f;
 }
-
-namespace {
-/// Writes the concatenation of `pieces` to `path` atomically: `path`.tmp,
-/// written and closed with every step checked, then renamed over `path`, so
-/// that a viewer (or the next run) never reads half a file and a failed write
-/// leaves the previous file as it was. Throws std::runtime_error naming the
-/// file and the cause; the temporary file is removed.
-void write_atomically(const std::filesystem::path& path,
-                      std::initializer_list<std::string_view> pieces) {
-  const auto tmp = std::filesystem::path(path.string() + ".tmp");
-  std::error_code ignored;
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out)
-      throw std::runtime_error(fmt::format(
-          "{}: cannot open for writing: {} (check the directory exists and can be written)",
-          tmp.string(), std::strerror(errno)));
-    for (std::string_view p : pieces) out.write(p.data(), static_cast<std::streamsize>(p.size()));
-    out.close();
-    if (!out) {
-      const std::string why = std::strerror(errno);
-      std::filesystem::remove(tmp, ignored);
-      throw std::runtime_error(
-          fmt::format("{}: write error: {} (disk full?); {} was left as it was", tmp.string(), why,
-                      path.string()));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ignored);
-    throw std::runtime_error(
-        fmt::format("{}: cannot replace it by {}: {}", path.string(), tmp.string(), ec.message()));
-  }
-}
-}  // namespace
 
 void write_vtu(const std::filesystem::path& path, const Mesh& mesh,
                std::span<const VtuField> point_data, std::span<const VtuField> cell_data) {
@@ -232,7 +172,8 @@ void write_vtu(const std::filesystem::path& path, const Mesh& mesh,
   xml += "  <AppendedData encoding=\"raw\">\n   _";
 
   const std::string tail = "\n  </AppendedData>\n</VTKFile>\n";
-  write_atomically(path, {xml, std::string_view(data.bytes().data(), data.bytes().size()), tail});
+  core::write_file_atomically(
+      path, {xml, std::string_view(data.bytes().data(), data.bytes().size()), tail});
 }
 
 PvdCollection::PvdCollection(std::filesystem::path pvd_path) : path_(std::move(pvd_path)) {}
@@ -267,36 +208,10 @@ void PvdCollection::write() const {
       "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n";
   for (const Entry& e : entries_)
     xml += fmt::format("    <DataSet timestep=\"{}\" part=\"0\" file=\"{}\"/>\n", e.time,
-                       xml_escape(e.file));
+                       core::xml_escape(e.file));
   xml += "  </Collection>\n</VTKFile>\n";
-  write_atomically(path_, {xml});
+  core::write_file_atomically(path_, {xml});
 }
-
-namespace {
-/// The inverse of xml_escape.
-std::string xml_unescape(const std::string& s) {
-  std::string out;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    if (s[i] != '&') {
-      out.push_back(s[i]);
-      continue;
-    }
-    static constexpr std::array<std::pair<std::string_view, char>, 4> kEntities{
-        {{"&amp;", '&'}, {"&lt;", '<'}, {"&gt;", '>'}, {"&quot;", '"'}}};
-    bool known = false;
-    for (const auto& [entity, c] : kEntities) {
-      if (s.compare(i, entity.size(), entity) == 0) {
-        out.push_back(c);
-        i += entity.size() - 1;
-        known = true;
-        break;
-      }
-    }
-    if (!known) out.push_back('&');
-  }
-  return out;
-}
-}  // namespace
 
 void PvdCollection::restore(std::size_t count) {
   entries_.clear();
@@ -334,7 +249,7 @@ void PvdCollection::restore(std::size_t count) {
           "resume: '{}' line {}: timestep \"{}\" is not a number; the file is damaged: run "
           "without --resume",
           path_.string(), line_no, t));
-    entries_.push_back({time, xml_unescape(attribute("file"))});
+    entries_.push_back({time, core::xml_unescape(attribute("file"))});
   }
   if (entries_.size() < count)
     throw std::runtime_error(fmt::format(

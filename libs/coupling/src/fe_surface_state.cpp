@@ -1,6 +1,8 @@
 // FeSurfaceBoundary's checkpoint: the saved state (TBFESB01) written and restored.
 #include "trackbed/coupling/fe_surface_boundary.hpp"
 
+#include "trackbed/core/binary_io.hpp"
+
 #include <fmt/format.h>
 
 #include <cstring>
@@ -14,23 +16,14 @@ namespace {
 
 constexpr char kStateMagic[8] = {'T', 'B', 'F', 'E', 'S', 'B', '0', '1'};
 
-template <class T>
-void put(std::ostream& out, const T& v) {
-  out.write(reinterpret_cast<const char*>(&v), sizeof v);
-}
-template <class T>
-void get(std::istream& in, T& v) {
-  in.read(reinterpret_cast<char*>(&v), sizeof v);
-}
-void put_points(std::ostream& out, const std::vector<Eigen::Vector3d>& v) {
-  put(out, static_cast<std::uint64_t>(v.size()));
-  out.write(reinterpret_cast<const char*>(v.data()),
-            static_cast<std::streamsize>(v.size() * sizeof(Eigen::Vector3d)));
-}
+using core::read_raw;
+using core::write_counted;
+using core::write_raw;
+
 void get_points(std::istream& in, std::vector<Eigen::Vector3d>& v, std::size_t expected,
                 const std::string& name) {
   std::uint64_t n = 0;
-  get(in, n);
+  read_raw(in, n);
   if (!in || n != expected) {
     throw std::runtime_error(fmt::format(
         "FeSurfaceBoundary '{}': saved state holds {} entries where this surface has {}; "
@@ -38,46 +31,45 @@ void get_points(std::istream& in, std::vector<Eigen::Vector3d>& v, std::size_t e
         name, n, expected));
   }
   v.resize(expected);
-  in.read(reinterpret_cast<char*>(v.data()),
-          static_cast<std::streamsize>(expected * sizeof(Eigen::Vector3d)));
+  core::read_raw_array(in, v.data(), v.size());
 }
 
 }  // namespace
 
 void FeSurfaceBoundary::save_state(std::ostream& out) const {
-  out.write(kStateMagic, sizeof kStateMagic);
-  put(out, static_cast<std::uint64_t>(faces_.size()));
+  write_raw(out, kStateMagic);
+  write_raw(out, static_cast<std::uint64_t>(faces_.size()));
   for (const auto* v : {&u_prev_, &u_cur_, &v_prev_, &v_cur_, &x_, &v_, &impulse_, &handed_,
                         &step_nodal_, &average_})
-    put_points(out, *v);
-  put(out, t_prev_);
-  put(out, t_cur_);
-  put(out, dt_);
-  put(out, window_);
-  put(out, force_impulse_);
-  put(out, moment_impulse_);
-  put(out, window_dem_work_);
-  put(out, total_dem_work_);
-  put(out, step_force_);
-  put(out, step_moment_);
-  put(out, stats_);
+    write_counted(out, *v);
+  write_raw(out, t_prev_);
+  write_raw(out, t_cur_);
+  write_raw(out, dt_);
+  write_raw(out, window_);
+  write_raw(out, force_impulse_);
+  write_raw(out, moment_impulse_);
+  write_raw(out, window_dem_work_);
+  write_raw(out, total_dem_work_);
+  write_raw(out, step_force_);
+  write_raw(out, step_moment_);
+  write_raw(out, stats_);
   // The warm starts as three arrays (faces, s, t): the stream of TBFESB01.
-  put(out, static_cast<std::uint64_t>(warm_.size()));
-  for (const WarmStart& w : warm_) put(out, w.face);
-  for (const WarmStart& w : warm_) put(out, w.s);
-  for (const WarmStart& w : warm_) put(out, w.t);
+  write_raw(out, static_cast<std::uint64_t>(warm_.size()));
+  for (const WarmStart& w : warm_) write_raw(out, w.face);
+  for (const WarmStart& w : warm_) write_raw(out, w.s);
+  for (const WarmStart& w : warm_) write_raw(out, w.t);
   const std::uint8_t valid = grid_valid_ ? 1 : 0;
-  put(out, valid);
-  put(out, built_reach_);
+  write_raw(out, valid);
+  write_raw(out, built_reach_);
   if (grid_valid_) {
-    put_points(out, built_min_);
-    put_points(out, built_max_);
+    write_counted(out, built_min_);
+    write_counted(out, built_max_);
   }
 }
 
 void FeSurfaceBoundary::load_state(std::istream& in) {
   char magic[sizeof kStateMagic];
-  in.read(magic, sizeof magic);
+  read_raw(in, magic);
   if (!in || std::memcmp(magic, kStateMagic, sizeof magic) != 0) {
     throw std::runtime_error(fmt::format(
         "FeSurfaceBoundary '{}': the saved state is not an FE-surface state (bad magic); the "
@@ -85,7 +77,7 @@ void FeSurfaceBoundary::load_state(std::istream& in) {
         options_.name));
   }
   std::uint64_t nf = 0;
-  get(in, nf);
+  read_raw(in, nf);
   if (nf != faces_.size()) {
     throw std::runtime_error(
         fmt::format("FeSurfaceBoundary '{}': saved state has {} faces, this surface {}",
@@ -95,32 +87,32 @@ void FeSurfaceBoundary::load_state(std::istream& in) {
   for (auto* v : {&u_prev_, &u_cur_, &v_prev_, &v_cur_, &x_, &v_, &impulse_, &handed_, &step_nodal_,
                   &average_})
     get_points(in, *v, n, options_.name);
-  get(in, t_prev_);
-  get(in, t_cur_);
-  get(in, dt_);
-  get(in, window_);
-  get(in, force_impulse_);
-  get(in, moment_impulse_);
-  get(in, window_dem_work_);
-  get(in, total_dem_work_);
-  get(in, step_force_);
-  get(in, step_moment_);
+  read_raw(in, t_prev_);
+  read_raw(in, t_cur_);
+  read_raw(in, dt_);
+  read_raw(in, window_);
+  read_raw(in, force_impulse_);
+  read_raw(in, moment_impulse_);
+  read_raw(in, window_dem_work_);
+  read_raw(in, total_dem_work_);
+  read_raw(in, step_force_);
+  read_raw(in, step_moment_);
   FeSurfaceStats stats;
-  get(in, stats);
+  read_raw(in, stats);
   std::uint64_t nw = 0;
-  get(in, nw);
+  read_raw(in, nw);
   if (!in || nw > (std::uint64_t{1} << 32)) {
     throw std::runtime_error(
         fmt::format("FeSurfaceBoundary '{}': truncated saved state", options_.name));
   }
   warm_.assign(nw, WarmStart{});
-  for (WarmStart& w : warm_) get(in, w.face);
-  for (WarmStart& w : warm_) get(in, w.s);
-  for (WarmStart& w : warm_) get(in, w.t);
+  for (WarmStart& w : warm_) read_raw(in, w.face);
+  for (WarmStart& w : warm_) read_raw(in, w.s);
+  for (WarmStart& w : warm_) read_raw(in, w.t);
   std::uint8_t valid = 0;
-  get(in, valid);
+  read_raw(in, valid);
   double reach = -1.0;
-  get(in, reach);
+  read_raw(in, reach);
   grid_valid_ = false;
   if (valid != 0) {
     // Rebuild the grid as it was built (same boxes, same reach), so that the

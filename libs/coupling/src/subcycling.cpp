@@ -1,5 +1,7 @@
 #include "trackbed/coupling/subcycling.hpp"
 
+#include "trackbed/core/binary_io.hpp"
+
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -144,8 +146,8 @@ void each_value(Io&& io, CoupledStepReport& r) {
 }  // namespace
 
 void SubcyclingDriver::save(std::ostream& out) const {
-  auto put = [&out](const auto& v) { out.write(reinterpret_cast<const char*>(&v), sizeof v); };
-  out.write(kDriverMagic, sizeof kDriverMagic);
+  auto put = [&out](const auto& v) { core::write_raw(out, v); };
+  put(kDriverMagic);
   put(work_dem_);
   put(work_fe_);
   put(steps_);
@@ -155,13 +157,13 @@ void SubcyclingDriver::save(std::ostream& out) const {
 
 void SubcyclingDriver::load(std::istream& in) {
   char magic[sizeof kDriverMagic];
-  in.read(magic, sizeof magic);
+  core::read_raw(in, magic);
   if (!in || std::memcmp(magic, kDriverMagic, sizeof magic) != 0) {
     throw std::runtime_error(
         "SubcyclingDriver::load: not a subcycling-driver state of this version (bad magic): the "
         "checkpoint belongs to another model or an older trackbed; rerun without --resume");
   }
-  auto get = [&in](auto& v) { in.read(reinterpret_cast<char*>(&v), sizeof v); };
+  auto get = [&in](auto& v) { core::read_raw(in, v); };
   get(work_dem_);
   get(work_fe_);
   get(steps_);

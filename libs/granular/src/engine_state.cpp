@@ -1,4 +1,5 @@
-// Engine state I/O: save() and load() of the bit-exact DEM state, with the raw-bytes helpers.
+// Engine state I/O: save() and load() of the bit-exact DEM state (raw bytes:
+// trackbed/core/binary_io.hpp).
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
@@ -10,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "engine_impl.hpp"
+#include "trackbed/core/binary_io.hpp"
 #include "trackbed/granular/engine.hpp"
 
 namespace trackbed::granular {
@@ -20,33 +22,22 @@ using detail::next_epoch;
 namespace {
 
 constexpr std::uint64_t kMagic = 0x74726b6264656d32ULL;    // "trkbdem2": v1 + the force-pass parts
-constexpr std::uint64_t kMagicV1 = 0x74726b6264656d31ULL;  // "trkbdem1", still read
+constexpr std::uint64_t kMagicV1 = 0x74726b6264656d31ULL;  // "trkbdem1": refused by load()
 
-template <class T>
-void write_pod(std::ostream& out, const T& v) {
-  // Raw bytes of plain data (Eigen fixed-size vectors are plain arrays of doubles).
-  out.write(reinterpret_cast<const char*>(&v), sizeof v);
-}
-template <class T>
-void read_pod(std::istream& in, T& v) {
-  // Raw bytes of plain data (Eigen fixed-size vectors are plain arrays of doubles).
-  in.read(reinterpret_cast<char*>(&v), sizeof v);
-}
-template <class T>
-void write_vec(std::ostream& out, const std::vector<T>& v) {
-  // Raw bytes of plain data (Eigen fixed-size vectors are plain arrays of doubles).
-  write_pod(out, static_cast<std::uint64_t>(v.size()));
-  out.write(reinterpret_cast<const char*>(v.data()),
-            static_cast<std::streamsize>(v.size() * sizeof(T)));
-}
-/// write_vec for a struct with padding: each element's `members` are copied
+using core::read_raw;
+using core::read_raw_array;
+using core::write_counted;
+using core::write_raw;
+using core::write_raw_array;
+
+/// write_counted for a struct with padding: each element's `members` are copied
 /// into zeroed bytes, so that the padding (indeterminate in memory) is written
 /// as zeros and a state's bytes depend on the state alone (a resumed run's
 /// checkpoint equals an uninterrupted run's byte for byte). Read back with
 /// read_vec; `members` must name every member of T.
 template <class T, class... M>
 void write_vec_zero_padded(std::ostream& out, const std::vector<T>& v, M T::*... members) {
-  write_pod(out, static_cast<std::uint64_t>(v.size()));
+  write_raw(out, static_cast<std::uint64_t>(v.size()));
   std::vector<char> bytes(v.size() * sizeof(T), '\0');
   for (std::size_t i = 0; i < v.size(); ++i) {
     const char* base = reinterpret_cast<const char*>(&v[i]);
@@ -57,16 +48,16 @@ void write_vec_zero_padded(std::ostream& out, const std::vector<T>& v, M T::*...
     };
     (copy(v[i].*members), ...);
   }
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  write_raw_array(out, bytes.data(), bytes.size());
 }
 template <class T>
 void read_vec(std::istream& in, std::vector<T>& v, const char* what) {
   std::uint64_t n = 0;
-  read_pod(in, n);
+  read_raw(in, n);
   if (!in || n > (std::uint64_t{1} << 40))
     throw std::runtime_error(fmt::format("Engine::load: corrupt or truncated state at '{}'", what));
   v.resize(n);
-  in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(n * sizeof(T)));
+  read_raw_array(in, v.data(), v.size());
   if (!in) throw std::runtime_error(fmt::format("Engine::load: truncated state at '{}'", what));
 }
 template <class T>
@@ -83,48 +74,48 @@ void read_vec_expect(std::istream& in, std::vector<T>& v, std::size_t expect, co
 
 void Engine::save(std::ostream& out) const {
   const Impl& m = *impl_;
-  write_pod(out, kMagic);
-  write_pod(out, static_cast<std::uint64_t>(clump_count()));
-  write_pod(out, static_cast<std::uint64_t>(sphere_count()));
-  write_pod(out, static_cast<std::uint64_t>(boundaries_.size()));
-  write_pod(out, time_);
-  write_pod(out, step_);
-  write_pod(out, dt_);
-  write_pod(out, m.skin);
-  write_pod(out, m.elastic);
-  write_pod(out, m.dissipated);
-  write_pod(out, m.external_work);
-  write_pod(out, m.steps_since_build);
-  write_pod(out, static_cast<std::uint8_t>(m.need_build));
-  write_vec(out, clump_x_);
-  write_vec(out, clump_v_);
-  write_vec(out, clump_l_);
-  write_vec(out, clump_w_);
-  write_vec(out, clump_f_);
-  write_vec(out, clump_t_);
-  write_vec(out, clump_q_);
-  write_vec(out, clump_fext_);
-  write_vec(out, clump_text_);
-  write_vec(out, clump_mask_);
-  write_vec(out, clump_lock_rotation_);
-  write_vec(out, sphere_x_);
-  write_vec(out, sphere_v_);
-  write_vec(out, sphere_w_);
-  write_vec(out, sphere_arm_);
+  write_raw(out, kMagic);
+  write_raw(out, static_cast<std::uint64_t>(clump_count()));
+  write_raw(out, static_cast<std::uint64_t>(sphere_count()));
+  write_raw(out, static_cast<std::uint64_t>(boundaries_.size()));
+  write_raw(out, time_);
+  write_raw(out, step_);
+  write_raw(out, dt_);
+  write_raw(out, m.skin);
+  write_raw(out, m.elastic);
+  write_raw(out, m.dissipated);
+  write_raw(out, m.external_work);
+  write_raw(out, m.steps_since_build);
+  write_raw(out, static_cast<std::uint8_t>(m.need_build));
+  write_counted(out, clump_x_);
+  write_counted(out, clump_v_);
+  write_counted(out, clump_l_);
+  write_counted(out, clump_w_);
+  write_counted(out, clump_f_);
+  write_counted(out, clump_t_);
+  write_counted(out, clump_q_);
+  write_counted(out, clump_fext_);
+  write_counted(out, clump_text_);
+  write_counted(out, clump_mask_);
+  write_counted(out, clump_lock_rotation_);
+  write_counted(out, sphere_x_);
+  write_counted(out, sphere_v_);
+  write_counted(out, sphere_w_);
+  write_counted(out, sphere_arm_);
   const std::vector<std::int64_t> off(m.nlist.offsets().begin(), m.nlist.offsets().end());
   const std::vector<NeighborList::Entry> ent(m.nlist.entries().begin(), m.nlist.entries().end());
   const std::vector<Eigen::Vector3d> bp(m.nlist.build_positions().begin(),
                                         m.nlist.build_positions().end());
-  write_vec(out, off);
-  write_vec(out, ent);
-  write_vec(out, bp);
-  write_pod(out, m.nlist.builds());
-  write_pod(out, m.nlist.skin());
-  write_vec(out, m.hist);
-  write_vec(out, m.entry_force);
-  write_vec(out, m.touching);
-  write_vec(out, m.part);
-  write_pod(out, static_cast<std::uint8_t>(m.parts_without_boundaries));
+  write_counted(out, off);
+  write_counted(out, ent);
+  write_counted(out, bp);
+  write_raw(out, m.nlist.builds());
+  write_raw(out, m.nlist.skin());
+  write_counted(out, m.hist);
+  write_counted(out, m.entry_force);
+  write_counted(out, m.touching);
+  write_counted(out, m.part);
+  write_raw(out, static_cast<std::uint8_t>(m.parts_without_boundaries));
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     const auto& bs = m.bstate[b];
     // The last pass's contacts of all parts in part order (sorted by key), as one list.
@@ -146,24 +137,27 @@ void Engine::save(std::ostream& out) const {
                           &BoundaryContact::point, &BoundaryContact::normal, &BoundaryContact::gap,
                           &BoundaryContact::velocity);
     write_vec_zero_padded(out, keys, &BoundaryKey::sphere, &BoundaryKey::feature);
-    write_vec(out, hist);
-    write_vec(out, force);
+    write_counted(out, hist);
+    write_counted(out, force);
     boundaries_[b]->save_state(out);
   }
-  write_pod(out, kMagic);
+  write_raw(out, kMagic);
   if (!out) throw std::runtime_error("Engine::save: write failed");
 }
 
 void Engine::load(std::istream& in) {
   Impl& m = *impl_;
   std::uint64_t magic = 0, nc = 0, ns = 0, nb = 0;
-  read_pod(in, magic);
-  if (!in || (magic != kMagic && magic != kMagicV1))
+  read_raw(in, magic);
+  if (in && magic == kMagicV1)
+    throw std::runtime_error(
+        "Engine::load: a DEM state of an older trackbed (format trkbdem1, without the force-pass "
+        "parts), which this one no longer reads; rerun without --resume");
+  if (!in || magic != kMagic)
     throw std::runtime_error("Engine::load: not a trackbed DEM state (bad magic)");
-  const bool v1 = magic == kMagicV1;
-  read_pod(in, nc);
-  read_pod(in, ns);
-  read_pod(in, nb);
+  read_raw(in, nc);
+  read_raw(in, ns);
+  read_raw(in, nb);
   if (nc != clump_count() || ns != sphere_count() || nb != boundaries_.size())
     throw std::runtime_error(
         fmt::format("Engine::load: the state has {} clumps, {} spheres, {} boundaries; this engine "
@@ -172,15 +166,15 @@ void Engine::load(std::istream& in) {
                     nc, ns, nb, clump_count(), sphere_count(), boundaries_.size()));
   prepare();
   std::uint8_t need_build = 0;
-  read_pod(in, time_);
-  read_pod(in, step_);
-  read_pod(in, dt_);
-  read_pod(in, m.skin);
-  read_pod(in, m.elastic);
-  read_pod(in, m.dissipated);
-  read_pod(in, m.external_work);
-  read_pod(in, m.steps_since_build);
-  read_pod(in, need_build);
+  read_raw(in, time_);
+  read_raw(in, step_);
+  read_raw(in, dt_);
+  read_raw(in, m.skin);
+  read_raw(in, m.elastic);
+  read_raw(in, m.dissipated);
+  read_raw(in, m.external_work);
+  read_raw(in, m.steps_since_build);
+  read_raw(in, need_build);
   m.need_build = need_build != 0;
   read_vec_expect(in, clump_x_, nc, "clump positions");
   read_vec_expect(in, clump_v_, nc, "clump velocities");
@@ -205,17 +199,15 @@ void Engine::load(std::istream& in) {
   read_vec(in, off, "neighbour offsets");
   read_vec(in, ent, "neighbour entries");
   read_vec(in, bp, "neighbour build positions");
-  read_pod(in, builds);
-  read_pod(in, skin);
+  read_raw(in, builds);
+  read_raw(in, skin);
   read_vec_expect(in, m.hist, ent.size(), "contact histories");
   read_vec_expect(in, m.entry_force, ent.size(), "contact forces");
   read_vec_expect(in, m.touching, ent.size(), "contact flags");
-  std::vector<std::int64_t> parts;  // v1 states have none: parts from the cost model
+  std::vector<std::int64_t> parts;
   std::uint8_t parts_without_boundaries = 0;
-  if (!v1) {
-    read_vec(in, parts, "force-pass parts");
-    read_pod(in, parts_without_boundaries);
-  }
+  read_vec(in, parts, "force-pass parts");
+  read_raw(in, parts_without_boundaries);
   m.nlist.assign(std::move(off), std::move(ent), std::move(bp), builds, skin, settings_.periodic);
   // A fresh epoch: boundaries must not keep candidate lists of the state before load().
   m.epoch = next_epoch();
@@ -241,14 +233,14 @@ void Engine::load(std::istream& in) {
     bs.last_bounds = {0, static_cast<std::int64_t>(ns)};
     boundaries_[b]->load_state(in);
   }
-  read_pod(in, magic);
-  if (!in || magic != (v1 ? kMagicV1 : kMagic))
+  read_raw(in, magic);
+  if (!in || magic != kMagic)
     throw std::runtime_error("Engine::load: truncated state (no end marker)");
-  // After the boundary states: a state without parts weighs the loaded contacts.
-  compute_pair_geometry(v1 ? nullptr : &parts);
+  // After the boundary states (the saved parts, not ones weighed from the loaded contacts).
+  compute_pair_geometry(&parts);
   // Whether the saved parts still wait for their first boundary contacts (else a
   // continuation would balance them at another step than the saving run).
-  if (!v1) m.parts_without_boundaries = parts_without_boundaries != 0;
+  m.parts_without_boundaries = parts_without_boundaries != 0;
 }
 
 }  // namespace trackbed::granular

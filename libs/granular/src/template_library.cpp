@@ -1,13 +1,12 @@
 #include "trackbed/granular/template_library.hpp"
 
+#include "trackbed/core/atomic_file.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <charconv>
-#include <cstring>
 #include <exception>
-#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -45,36 +44,9 @@ void TemplateLibrary::save(const std::string& path) const {
                        q.dropped_inertia_change);
     out << "end\n";
   }
-  // Atomically (path.tmp, checked, renamed): a library is a cache that later
-  // runs read back, so a failed write must leave the previous file or none.
-  const std::string tmp = path + ".tmp";
-  std::error_code ignored;
-  {
-    std::ofstream file(tmp, std::ios::binary);
-    if (!file) {
-      throw std::runtime_error(fmt::format(
-          "TemplateLibrary::save: cannot open '{}' for writing: {} (check the directory exists "
-          "and can be written)",
-          tmp, std::strerror(errno)));
-    }
-    const std::string text = out.str();
-    file.write(text.data(), static_cast<std::streamsize>(text.size()));
-    file.close();
-    if (!file) {
-      const std::string why = std::strerror(errno);
-      std::filesystem::remove(tmp, ignored);
-      throw std::runtime_error(fmt::format(
-          "TemplateLibrary::save: write to '{}' failed: {} (disk full?); '{}' was left as it was",
-          tmp, why, path));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ignored);
-    throw std::runtime_error(fmt::format("TemplateLibrary::save: cannot replace '{}' by '{}': {}",
-                                         path, tmp, ec.message()));
-  }
+  // Atomically: a library is a cache that later runs read back, so a failed write
+  // must leave the previous file or none.
+  core::write_file_atomically(path, {out.str()});
 }
 
 namespace {

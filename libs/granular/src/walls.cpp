@@ -12,6 +12,7 @@
 
 #include <fmt/format.h>
 
+#include "trackbed/core/binary_io.hpp"
 #include "trackbed/granular/rigid_rotation.hpp"
 
 namespace trackbed::granular {
@@ -260,15 +261,6 @@ Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vecto
   return a + ab * (vb * denom) + ac * (vc * denom);
 }
 
-template <class T>
-void write_pod(std::ostream& out, const T& v) {
-  out.write(reinterpret_cast<const char*>(&v), sizeof v);
-}
-template <class T>
-void read_pod(std::istream& in, T& v) {
-  in.read(reinterpret_cast<char*>(&v), sizeof v);
-}
-
 }  // namespace
 
 RigidWall::RigidWall(std::string name, TriangleMesh mesh, int material, const RigidPose& pose)
@@ -503,25 +495,25 @@ void RigidWall::end_step(double time, double dt) {
 }
 
 void RigidWall::save_state(std::ostream& out) const {
-  write_pod(out, pose_.position);
-  write_pod(out, pose_.orientation.coeffs().eval());
-  write_pod(out, pose_.velocity);
-  write_pod(out, pose_.angular_velocity);
-  write_pod(out, angular_momentum_);
-  write_pod(out, reaction_.force);
-  write_pod(out, reaction_.moment);
+  core::write_raw(out, pose_.position);
+  core::write_raw(out, pose_.orientation.coeffs().eval());
+  core::write_raw(out, pose_.velocity);
+  core::write_raw(out, pose_.angular_velocity);
+  core::write_raw(out, angular_momentum_);
+  core::write_raw(out, reaction_.force);
+  core::write_raw(out, reaction_.moment);
 }
 
 void RigidWall::load_state(std::istream& in) {
   Eigen::Vector4d q;
-  read_pod(in, pose_.position);
-  read_pod(in, q);
+  core::read_raw(in, pose_.position);
+  core::read_raw(in, q);
   pose_.orientation.coeffs() = q;
-  read_pod(in, pose_.velocity);
-  read_pod(in, pose_.angular_velocity);
-  read_pod(in, angular_momentum_);
-  read_pod(in, reaction_.force);
-  read_pod(in, reaction_.moment);
+  core::read_raw(in, pose_.velocity);
+  core::read_raw(in, pose_.angular_velocity);
+  core::read_raw(in, angular_momentum_);
+  core::read_raw(in, reaction_.force);
+  core::read_raw(in, reaction_.moment);
   if (!in) throw std::runtime_error(fmt::format("RigidWall '{}': truncated state", name_));
   update_world_geometry();
 }

@@ -4,92 +4,19 @@
 /// SIGINT/SIGTERM handling; blow-up detection (the progress line: progress_line.hpp).
 
 #include <cstdint>
-#include <cstring>
 #include <filesystem>
 #include <map>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 #include <vector>
+
+#include "trackbed/core/binary_io.hpp"
 
 namespace trackbed::app {
 
-/// Appends plain values to a byte buffer (little-endian host layout).
-class ByteWriter {
- public:
-  /// Appends a trivially copyable value.
-  template <class T>
-  void put(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    append(&v, sizeof(T));
-  }
-  /// Appends a vector of trivially copyable values, with its length.
-  template <class T>
-  void put_vector(const std::vector<T>& v) {
-    put<std::uint64_t>(v.size());
-    append(v.data(), v.size() * sizeof(T));
-  }
-  /// Appends a string with its length.
-  void put_string(const std::string& s) {
-    put<std::uint64_t>(s.size());
-    append(s.data(), s.size());
-  }
-  /// The bytes so far.
-  [[nodiscard]] const std::string& bytes() const { return bytes_; }
-
- private:
-  void append(const void* p, std::size_t n) {
-    if (n == 0) return;
-    const std::size_t at = bytes_.size();
-    bytes_.resize(at + n);
-    std::memcpy(bytes_.data() + at, p, n);
-  }
-  std::string bytes_;
-};
-
-/// Reads what ByteWriter wrote; throws std::runtime_error when the data run out.
-class ByteReader {
- public:
-  /// Reads from `bytes` (not copied; must outlive the reader).
-  explicit ByteReader(const std::string& bytes) : bytes_(bytes) {}
-  /// Reads one value.
-  template <class T>
-  T get() {
-    static_assert(std::is_trivially_copyable_v<T>);
-    need(sizeof(T));
-    T v;
-    std::memcpy(&v, bytes_.data() + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return v;
-  }
-  /// Reads a vector.
-  template <class T>
-  std::vector<T> get_vector() {
-    const auto n = get<std::uint64_t>();
-    need(n * sizeof(T));
-    std::vector<T> v(n);
-    if (n) std::memcpy(v.data(), bytes_.data() + pos_, n * sizeof(T));
-    pos_ += n * sizeof(T);
-    return v;
-  }
-  /// Reads a string.
-  std::string get_string() {
-    const auto n = get<std::uint64_t>();
-    need(n);
-    std::string s = bytes_.substr(pos_, n);
-    pos_ += n;
-    return s;
-  }
-  /// True when every byte was read.
-  [[nodiscard]] bool done() const { return pos_ == bytes_.size(); }
-
- private:
-  void need(std::size_t n) const {
-    if (pos_ + n > bytes_.size()) throw std::runtime_error("checkpoint section is truncated");
-  }
-  const std::string& bytes_;
-  std::size_t pos_ = 0;
-};
+/// The checkpoint sections' byte buffers (trackbed/core/binary_io.hpp).
+using core::ByteReader;
+using core::ByteWriter;
 
 /// CRC-32 (IEEE 802.3 polynomial) of a byte string.
 [[nodiscard]] std::uint32_t crc32(const std::string& bytes);
@@ -112,12 +39,8 @@ struct Checkpoint {
 
 /// Installs SIGINT/SIGTERM handlers that only set a flag (async-signal-safe).
 void install_stop_handlers();
-/// True once SIGINT or SIGTERM arrived (or request_stop was called).
+/// True once SIGINT or SIGTERM arrived (a second signal restores the default action).
 [[nodiscard]] bool stop_requested();
-/// Sets the stop flag (tests; a second signal restores the default action).
-void request_stop();
-/// Clears the stop flag (tests).
-void clear_stop();
 
 /// Thrown when the run goes unphysical; what() names the likely cause and fix.
 class BlowupError : public std::runtime_error {

@@ -34,8 +34,9 @@ inline constexpr int kTemplateLibraryVersion = 1;
 struct TemplateLibrary {
   std::vector<ClumpShape> shapes;  ///< the stones, each in its principal frame
 
-  /// Writes the library to `path` (format in the file comment). Throws
-  /// std::runtime_error if the file cannot be written.
+  /// Writes the library to `path` (format in the file comment), atomically
+  /// (core::write_file_atomically: a failed write keeps the previous file). Throws
+  /// core::FileWriteError (a std::runtime_error) naming the file and the reason.
   void save(const std::string& path) const;
   /// Reads a library written by save(). Throws std::runtime_error naming the
   /// file, line and what is wrong (bad magic, unsupported version, bad number).
