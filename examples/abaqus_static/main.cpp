@@ -14,7 +14,6 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
-#include <variant>
 
 namespace cn = trackbed::continuum;
 
@@ -27,7 +26,12 @@ int main(int argc, char** argv) {
     const Eigen::VectorXd& u = solution.displacement;
 
     // The closed form's data, from what the deck gave the model.
-    const auto& soil = std::get<cn::LinearElastic>(model.regions().at(0).material);
+    const cn::LinearElastic* law = model.regions().at(0).material.target<cn::LinearElastic>();
+    if (law == nullptr) {
+      std::fprintf(stderr, "abaqus_static: the deck's first section is not linear elastic\n");
+      return 1;
+    }
+    const cn::LinearElastic& soil = *law;
     double height = 0.0, width = 0.0;  // H and L [m], from the nodes
     for (const auto& x : model.mesh().nodes) {
       height = std::max(height, x.z());
