@@ -177,6 +177,20 @@ TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
   EXPECT_GT(a.size(), 1000u);
   EXPECT_EQ(pvd_files(dir / "split" / "substructure.pvd").size(), 5u);
   expect_same_outputs(dir / "straight", dir / "split");
+  // The resume takes the seating's results from the checkpoint instead of
+  // seating again (the seating is a preparation stage the output does not
+  // show): run.log, appended by both segments, holds the seating's rest checks
+  // of the first segment only, as many as the uninterrupted run's.
+  auto count = [](const std::string& text, const std::string& what) {
+    std::size_t n = 0;
+    for (auto p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+    return n;
+  };
+  const std::string straight_log = read_file(dir / "straight" / "run.log");
+  const std::string split_log = read_file(dir / "split" / "run.log");
+  EXPECT_GT(count(straight_log, "seating t = "), 3u);
+  EXPECT_EQ(count(split_log, "seating t = "), count(straight_log, "seating t = "));
+  EXPECT_EQ(count(split_log, "a resume does not seat again"), 1u);
 }
 
 }  // namespace

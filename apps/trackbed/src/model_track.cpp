@@ -10,6 +10,24 @@
 namespace trackbed::app::detail {
 
 void TrackSimulation::prepare(ProgressLine& progress) {
+  build_to_seating(progress);
+  seat(progress);
+}
+
+void TrackSimulation::prepare_to_resume(ProgressLine& progress, const Checkpoint& checkpoint) {
+  if (!checkpoint.sections.contains("seat")) {
+    prepare(progress);
+    return;
+  }
+  build_to_seating(progress);
+  // load() restores the seating's results and the state it left; the loaded
+  // stage is undamped and its time split starts there, as after seat().
+  engine_.set_local_damping(0.0);
+  coupled_->reset_wall_times();
+  spdlog::info("stage seat sleeper: the checkpoint's (a resume does not seat again)");
+}
+
+void TrackSimulation::build_to_seating(ProgressLine& progress) {
   if (s_.slice_load) spdlog::info("{}", s_.slice_load->describe());
   const BearingCheck bc = track_bearing_check(s_);
   if (bc.ratio() > 1.0) {
@@ -21,7 +39,6 @@ void TrackSimulation::prepare(ProgressLine& progress) {
   build_fe(progress);
   pack(progress);
   build_coupled();
-  seat(progress);
 }
 
 std::unique_ptr<Simulation> make_track_simulation(const Scenario& s, const SimulationContext& ctx) {

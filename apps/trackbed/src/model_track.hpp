@@ -75,6 +75,9 @@ class TrackSimulation final : public Simulation {
 
   // The stages in order (model_track.cpp).
   void prepare(ProgressLine& progress) override;
+  /// As prepare() without the seating, whose results the checkpoint holds
+  /// (section "seat"); a checkpoint without that section is seated anew.
+  void prepare_to_resume(ProgressLine& progress, const Checkpoint& checkpoint) override;
 
   // The loaded stage (model_track_load.cpp).
   void advance_to(double t) override;
@@ -143,6 +146,8 @@ class TrackSimulation final : public Simulation {
   /// Largest value of the load history over a cycle [N].
   [[nodiscard]] double peak_load() const;
   void seat(ProgressLine& progress);
+  /// The stages before the seating: templates, FE, pour (or its cache), coupling.
+  void build_to_seating(ProgressLine& progress);
 
   // The loaded stage (model_track_load.cpp).
   void track_stress();

@@ -2,7 +2,10 @@
 #include "model_track.hpp"
 #include "trackbed/app/run_control.hpp"
 
+#include <fmt/format.h>
+
 #include <sstream>
+#include <stdexcept>
 
 namespace trackbed::app::detail {
 
@@ -29,6 +32,25 @@ void TrackSimulation::save(Checkpoint& ck) const {
   w.put(impulses_.load_impulse_z);
   w.put(impulses_.wall_impulse_z);
   ck.sections["track"] = w.bytes();
+  // The seating's results (a resume does not seat again: prepare_to_resume()).
+  ByteWriter st;
+  st.put(t_load0_);
+  st.put(seat_time_);
+  st.put(sleeper_z0_);
+  st.put(steps_before_load_);
+  st.put(top_stress_zero_);
+  st.put(seat_coordination_);
+  st.put_vector(obs_zero_);
+  st.put_vector(ref_szz_);
+  st.put(seat_rest_.kinetic_energy_ratio);
+  st.put(seat_rest_.unbalanced_force_ratio);
+  st.put(seat_rest_.max_speed);
+  st.put(seat_rest_.fastest_clump);
+  for (int k = 0; k < 3; ++k) st.put(seat_rest_.fastest_position[k]);
+  st.put(seat_rest_.support_reaction);
+  st.put(seat_rest_.supported_load);
+  st.put_string(notes_);
+  ck.sections["seat"] = st.bytes();
 }
 
 void TrackSimulation::load(const Checkpoint& ck) {
@@ -53,6 +75,31 @@ void TrackSimulation::load(const Checkpoint& ck) {
   interface_impulse_z_ = r.get<double>();
   impulses_.load_impulse_z = r.get<double>();
   impulses_.wall_impulse_z = r.get<double>();
+  if (ck.sections.contains("seat")) {
+    ByteReader st(ck.section("seat"));
+    t_load0_ = st.get<double>();
+    seat_time_ = st.get<double>();
+    sleeper_z0_ = st.get<double>();
+    steps_before_load_ = st.get<std::int64_t>();
+    top_stress_zero_ = st.get<double>();
+    seat_coordination_ = st.get<double>();
+    obs_zero_ = st.get_vector<double>();
+    ref_szz_ = st.get_vector<double>();
+    seat_rest_.kinetic_energy_ratio = st.get<double>();
+    seat_rest_.unbalanced_force_ratio = st.get<double>();
+    seat_rest_.max_speed = st.get<double>();
+    seat_rest_.fastest_clump = st.get<int>();
+    for (int k = 0; k < 3; ++k) seat_rest_.fastest_position[k] = st.get<double>();
+    seat_rest_.support_reaction = st.get<double>();
+    seat_rest_.supported_load = st.get<double>();
+    notes_ = st.get_string();
+    if (obs_zero_.size() != obs_.size() || ref_szz_.size() != model_->material_points().size()) {
+      throw std::runtime_error(fmt::format(
+          "resume: the checkpoint's seating holds {} observation points and {} Gauss points, "
+          "the model {} and {}; it was written for another mesh: run without --resume",
+          obs_zero_.size(), ref_szz_.size(), obs_.size(), model_->material_points().size()));
+    }
+  }
   write_cycles_csv();
 }
 

@@ -184,7 +184,11 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
   }
 
   try {
-    sim->prepare(progress);
+    if (resume_from) {
+      sim->prepare_to_resume(progress, *resume_from);
+    } else {
+      sim->prepare(progress);
+    }
   } catch (const std::exception& e) {
     // A preparation stage refused to go on (e.g. a bed not at rest): the run
     // ends as failed, with the reason in the summary and the log.

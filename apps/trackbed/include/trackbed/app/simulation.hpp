@@ -47,6 +47,14 @@ class Simulation {
   /// Runs the preparation stages (mesh, geostatic, pour and settle, seating);
   /// afterwards time() is the start of the loaded stage (0).
   virtual void prepare(ProgressLine& progress) = 0;
+  /// Runs the preparation stages that a resume from `checkpoint` needs: those
+  /// whose results the checkpoint does not hold (load() follows). The default
+  /// runs them all (prepare()); a model whose checkpoint holds the results of a
+  /// costly stage (the track model's seating) skips that stage.
+  virtual void prepare_to_resume(ProgressLine& progress, const Checkpoint& checkpoint) {
+    (void)checkpoint;
+    prepare(progress);
+  }
   /// Advances to simulated time `t` [s] of the loaded stage (t > time()).
   virtual void advance_to(double t) = 0;
   /// Current simulated time of the loaded stage [s].
