@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <exception>
@@ -18,6 +19,8 @@
 namespace trackbed::granular {
 
 using detail::BoundaryKey;
+using detail::seconds_since;
+using detail::StepClock;
 
 namespace {
 
@@ -322,19 +325,30 @@ void Engine::compute_forces() {
   //    contacts are sorted by key and split over the parts in the region.
   const SphereView view{sphere_x_, sphere_v_, sphere_radius_,
                         m.epoch,   m.skin,    m.need_build ? 0.0 : m.max_radius};
+  const std::size_t nbnd = boundaries_.size();
+  StepTimings& tm = m.timings;
+  tm.boundary_contacts.resize(nbnd, 0.0);
+  tm.boundary_reactions.resize(nbnd, 0.0);
+  tm.pair_loop.resize(static_cast<std::size_t>(nt), 0.0);
+  tm.part_busy.resize(static_cast<std::size_t>(nt), 0.0);
+  m.t_boundary_times.assign(2 * static_cast<std::size_t>(nt) * nbnd, 0.0);
+  double* const bt = m.t_boundary_times.data();
   m.by_range.resize(boundaries_.size());
   for (std::size_t b = 0; b < boundaries_.size(); ++b) {
     auto& bs = m.bstate[b];
     Boundary& bnd = *boundaries_[b];
     bs.parts.resize(static_cast<std::size_t>(nt));
     m.by_range[b] = bnd.finds_contacts_by_range() ? 1 : 0;
+    const auto t0 = StepClock::now();
     if (m.by_range[b]) {
       bnd.prepare_contacts(view, 0.0, nt);
+      tm.boundary_contacts[b] += seconds_since(t0);
       continue;
     }
     bs.serial.clear();
     bnd.find_contacts(view, 0.0, bs.serial);
     drop_separated_and_sort(bs.serial);
+    tm.boundary_contacts[b] += seconds_since(t0);
     if (!bs.serial.empty() && (bs.serial.front().sphere < 0 || bs.serial.back().sphere >= n))
       throw std::runtime_error(fmt::format(
           "boundary '{}' reported sphere {} of {}", bnd.name(),
@@ -432,6 +446,7 @@ void Engine::compute_forces() {
       const int tn = omp_get_num_threads();
       for (int t = omp_get_thread_num(); t < nt; t += tn) {
         const auto tt = static_cast<std::size_t>(t);
+        const auto busy0 = StepClock::now();
         const std::int64_t i0 = m.part[tt], i1 = m.part[tt + 1];
         std::fill(sphere_f_.data() + i0, sphere_f_.data() + i1, Eigen::Vector3d::Zero());
         std::fill(sphere_t_.data() + i0, sphere_t_.data() + i1, Eigen::Vector3d::Zero());
@@ -465,9 +480,17 @@ void Engine::compute_forces() {
           with_periodic(std::true_type{});
         else
           with_periodic(std::false_type{});
+        auto tb = StepClock::now();
+        tm.pair_loop[tt] += std::chrono::duration<double>(tb - busy0).count();
         // The part's sphere-boundary contacts (same kernel with R_b = m_b = infinity),
         // histories matched with the last pass's by key.
-        for (std::size_t b = 0; b < boundaries_.size(); ++b) boundary_part(b, t, i0, i1);
+        for (std::size_t b = 0; b < nbnd; ++b) {
+          boundary_part(b, t, i0, i1);
+          const auto te = StepClock::now();
+          bt[2 * (tt * nbnd + b)] += std::chrono::duration<double>(te - tb).count();
+          tb = te;
+        }
+        tm.part_busy[tt] += std::chrono::duration<double>(tb - busy0).count();
       }
       // 3. Sums onto the spheres, each part by its own thread after all contacts are
       //    done: per sphere, the spills of the parts before it in part order, then the
@@ -479,6 +502,7 @@ void Engine::compute_forces() {
         for (const auto& bp : bs.parts) failed = failed || bp.error != nullptr;
       for (int t = omp_get_thread_num(); t < nt; t += tn) {
         const auto tt = static_cast<std::size_t>(t);
+        const auto busy0 = StepClock::now();
         const std::int64_t i0 = m.part[tt], i1 = m.part[tt + 1];
         for (int u = 0; u < t; ++u) {
           const auto uu = static_cast<std::size_t>(u);
@@ -502,16 +526,24 @@ void Engine::compute_forces() {
           // The reactions of a boundary that works by range, from the same thread
           // (its contacts stay in this thread's cache); unless a narrow phase failed.
           if (m.by_range[b] && !failed) {
+            const auto ta = StepClock::now();
             try {
               boundaries_[b]->apply_contact_forces_in(t, bp.found, bp.force_on_boundary);
             } catch (...) {
               m.bstate[b].parts[tt].apply_error = std::current_exception();
             }
+            bt[2 * (tt * nbnd + b) + 1] += seconds_since(ta);
           }
         }
+        tm.part_busy[tt] += seconds_since(busy0);
       }
     }
   });
+  for (std::size_t t = 0; t < static_cast<std::size_t>(nt); ++t)
+    for (std::size_t b = 0; b < nbnd; ++b) {
+      tm.boundary_contacts[b] += bt[2 * (t * nbnd + b)];
+      tm.boundary_reactions[b] += bt[2 * (t * nbnd + b) + 1];
+    }
 
   // 4. Errors of the parts' narrow phases (then nothing was applied); energy partials
   //    in part, boundary and contact order; histories and the boundaries' reactions
@@ -538,12 +570,14 @@ void Engine::compute_forces() {
         }
     bs.last.swap(bs.parts);
     bs.last_bounds.assign(m.part.begin(), m.part.end());
+    const auto t0 = StepClock::now();
     if (m.by_range[b]) {
       boundaries_[b]->finish_contact_forces();
     } else {
       for (const auto& bp : bs.last)
         if (!bp.found.empty()) boundaries_[b]->apply_contact_forces(bp.found, bp.force_on_boundary);
     }
+    tm.boundary_reactions[b] += seconds_since(t0);
   }
   if (m.parts_without_boundaries)
     for (const auto& bs : m.bstate)

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <array>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <exception>
@@ -12,6 +13,7 @@
 #include <Eigen/Core>
 
 #include "trackbed/granular/engine.hpp"
+#include "trackbed/granular/step_timings.hpp"
 
 namespace trackbed::granular {
 
@@ -91,6 +93,19 @@ struct Engine::Impl {
   double max_radius = 0.0;  // SphereView::max_radius: of the spheres the lists were built for
   bool need_build = true;
   bool parts_without_boundaries = false;  // the parts were balanced with no boundary contact
+  StepTimings timings;                    // Engine::step_timings()
+  // Per part and boundary, this force pass: contact and reaction times [s]
+  // (index 2 (t nb + b) and 2 (t nb + b) + 1), summed into `timings` after the region.
+  std::vector<double> t_boundary_times;
 };
+
+namespace detail {
+// The step timings' clock.
+using StepClock = std::chrono::steady_clock;
+// Seconds since `t0`.
+inline double seconds_since(StepClock::time_point t0) {
+  return std::chrono::duration<double>(StepClock::now() - t0).count();
+}
+}  // namespace detail
 
 }  // namespace trackbed::granular

@@ -77,6 +77,10 @@ double Engine::coordination_number() const {
   return static_cast<double>(2 * pairs + walls) / static_cast<double>(clump_count());
 }
 
+const StepTimings& Engine::step_timings() const { return impl_->timings; }
+
+void Engine::reset_step_timings() { impl_->timings = StepTimings{}; }
+
 NeighborStats Engine::neighbor_stats() const {
   NeighborStats s;
   s.builds = impl_->nlist.builds();

@@ -2,6 +2,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -12,6 +13,9 @@
 #include "trackbed/granular/rigid_rotation.hpp"
 
 namespace trackbed::granular {
+
+using detail::seconds_since;
+using detail::StepClock;
 
 void Engine::step(std::int64_t nsteps) {
   if (nsteps < 0) throw std::invalid_argument("Engine::step: n must be >= 0");
@@ -173,25 +177,49 @@ void Engine::step(std::int64_t nsteps) {
       }
     return maxd2;
   };
+  // Each phase timed once per step (step_timings.hpp); the clock never touches the state.
+  StepTimings& tm = m.timings;
+  tm.boundary_hooks.resize(boundaries_.size(), 0.0);
+  auto end_steps = [&](double t) {
+    for (std::size_t b = 0; b < boundaries_.size(); ++b) {
+      const auto t0 = StepClock::now();
+      boundaries_[b]->end_step(t, dt);
+      tm.boundary_hooks[b] += seconds_since(t0);
+    }
+  };
   for (std::int64_t s = 0; s < nsteps; ++s) {
     // 1. (Finish the last step and) half kick, drift, rotate, place the spheres.
+    auto t0 = StepClock::now();
     const double maxd2 = clump_pass(s > 0, true);
-    if (s > 0) {
-      for (auto& b : boundaries_) b->end_step(time_, dt);
-    }
+    tm.integration += seconds_since(t0);
+    if (s > 0) end_steps(time_);
     // 2. Rebuild the neighbour lists when a sphere moved more than half the skin.
-    if (maxd2 > 0.25 * m.skin * m.skin) rebuild_neighbors();
+    if (maxd2 > 0.25 * m.skin * m.skin) {
+      t0 = StepClock::now();
+      rebuild_neighbors();
+      tm.neighbor_builds += seconds_since(t0);
+      ++tm.builds;
+    }
     ++m.steps_since_build;
     const double t_new = time_ + dt;
-    for (auto& b : boundaries_) b->begin_step(t_new, dt);
+    for (std::size_t b = 0; b < boundaries_.size(); ++b) {
+      t0 = StepClock::now();
+      boundaries_[b]->begin_step(t_new, dt);
+      tm.boundary_hooks[b] += seconds_since(t0);
+    }
     // 3. Forces at the new positions.
+    t0 = StepClock::now();
     compute_forces();
+    tm.force_pass += seconds_since(t0);
     time_ = t_new;
     ++step_;
+    ++tm.steps;
   }
   // 4. Finish the last step: resultants and second half kick.
+  const auto t0 = StepClock::now();
   clump_pass(true, false);
-  for (auto& b : boundaries_) b->end_step(time_, dt);
+  tm.integration += seconds_since(t0);
+  end_steps(time_);
 }
 
 }  // namespace trackbed::granular

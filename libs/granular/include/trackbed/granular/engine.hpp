@@ -20,6 +20,7 @@
 #include "trackbed/granular/contact_model.hpp"
 #include "trackbed/granular/material.hpp"
 #include "trackbed/granular/neighbor_list.hpp"
+#include "trackbed/granular/step_timings.hpp"
 
 namespace trackbed::granular {
 
@@ -187,6 +188,10 @@ class Engine {
   [[nodiscard]] double coordination_number() const;
   /// Neighbour-list statistics.
   [[nodiscard]] NeighborStats neighbor_stats() const;
+  /// Wall time of the steps so far by phase (step_timings.hpp); not saved by save().
+  [[nodiscard]] const StepTimings& step_timings() const;
+  /// Zeroes the step timings (e.g. at the start of a loaded stage).
+  void reset_step_timings();
 
   /// Evaluates all contact forces at the current state without moving anything (for
   /// kernel benchmarks and diagnostics). Like a step's force pass it advances the
