@@ -31,6 +31,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace trackbed::app::detail {
@@ -97,6 +98,17 @@ class TrackSimulation final : public Simulation {
     return fmt::format("{}{}", i < 6 ? "embankment" : "foundation", i % 6 + 1);
   }
   void write_cycles_csv() const;
+
+  /// The DEM engine (its step timings and statistics, for the job benchmark).
+  [[nodiscard]] const g::Engine& engine() const { return engine_; }
+  /// The coupled model (after prepare()).
+  [[nodiscard]] const cp::CoupledModel& coupled_model() const { return *coupled_; }
+  /// Index of the sleeper among the engine's boundaries (after prepare()).
+  [[nodiscard]] int sleeper_boundary() const { return sleeper_index_; }
+  /// The loaded stage's wall time by part [s] (the summary's time split):
+  /// the DEM and FE sides, then the DEM step's phases (step_timings.hpp),
+  /// CPU times summed over the threads marked "thread-s".
+  [[nodiscard]] std::vector<std::pair<std::string, double>> time_split() const;
 
   // Outputs (model_track_output.cpp).
   void write_frame(int frame) override;

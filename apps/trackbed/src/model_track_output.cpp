@@ -48,6 +48,35 @@ void TrackSimulation::write_frame(int frame) {
   track_stress();
 }
 
+std::vector<std::pair<std::string, double>> TrackSimulation::time_split() const {
+  std::vector<std::pair<std::string, double>> t{
+      {"dem (with the FE interface)", coupled_->dem_seconds()}, {"fe", coupled_->fe_seconds()}};
+  const g::StepTimings& st = engine_.step_timings();
+  t.emplace_back("dem: clump integration", st.integration);
+  t.emplace_back("dem: neighbour-list builds", st.neighbor_builds);
+  t.emplace_back("dem: force pass", st.force_pass);
+  t.emplace_back("dem: pair loop (thread-s)", g::StepTimings::total(st.pair_loop));
+  // The boundaries by role: the FE interface (its narrow phase with the contact
+  // forces, its nodal loads, its faces' motion per DEM step), the sleeper (its
+  // contacts, its own motion), the walls.
+  double walls = 0.0;
+  for (std::size_t b = 0; b < st.boundary_hooks.size(); ++b) {
+    const double contacts = b < st.boundary_contacts.size() ? st.boundary_contacts[b] : 0.0;
+    const double reactions = b < st.boundary_reactions.size() ? st.boundary_reactions[b] : 0.0;
+    if (static_cast<int>(b) == coupled_->interface_index()) {
+      t.emplace_back("dem: FE interface narrow phase (thread-s)", contacts);
+      t.emplace_back("dem: FE interface nodal loads (thread-s)", reactions);
+      t.emplace_back("dem: FE interface face motion", st.boundary_hooks[b]);
+    } else if (static_cast<int>(b) == sleeper_index_) {
+      t.emplace_back("dem: sleeper (thread-s)", contacts + reactions + st.boundary_hooks[b]);
+    } else {
+      walls += contacts + reactions + st.boundary_hooks[b];
+    }
+  }
+  t.emplace_back("dem: walls (thread-s)", walls);
+  return t;
+}
+
 void TrackSimulation::summarize(RunSummary& sum) const {
   sum.spheres = engine_.sphere_count();
   sum.clumps = engine_.clump_count();
@@ -56,8 +85,7 @@ void TrackSimulation::summarize(RunSummary& sum) const {
   sum.dem_steps = static_cast<std::uint64_t>(engine_.step_count());
   sum.fe_steps = coupled_->step_count();
   sum.dem_dt_s = engine_.time_step();
-  sum.time_split_s = {{"dem (with the FE interface)", coupled_->dem_seconds()},
-                      {"fe", coupled_->fe_seconds()}};
+  sum.time_split_s = time_split();
   sum.sleeper_settlement_m = per_cycle_sleeper_;
   sum.embankment_settlement_m = per_cycle_emb_;
   sum.foundation_settlement_m = per_cycle_fdn_;

@@ -237,6 +237,7 @@ void TrackSimulation::seat(ProgressLine& progress) {
   }
   t_load0_ = coupled_->time();
   coupled_->reset_wall_times();  // the split covers the loaded stage only
+  engine_.reset_step_timings();
   sleeper_z0_ = sleeper_->pose().position.z();
   steps_before_load_ = engine_.step_count();
   // The observation points' displacement at rest is the zero of their settlement.

@@ -272,7 +272,15 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
   }
   TimeSeriesCsv csv(out / "timeseries.csv", sim->columns(), resume_from ? loop.csv_bytes : 0);
   std::vector<double> row;
+  // The run loop's own share of the loaded stage's wall time [s] (the summary's
+  // time split, after the model's parts): samples, frames and cycle records;
+  // health checks; checkpoints.
+  double outputs_s = 0.0, health_s = 0.0, checkpoints_s = 0.0;
+  auto seconds_since = [](Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
   auto save_checkpoint = [&] {
+    const auto t0 = Clock::now();
     Checkpoint c;
     c.sections["scenario"] = scenario_id;
     sim->save(c);
@@ -288,6 +296,7 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
     good_checkpoint = sim->time();
     spdlog::debug("checkpoint at t = {:.6g} s", sim->time());
     release_free_memory();
+    checkpoints_s += seconds_since(t0);
   };
   // What a failed run leaves to continue from, said as it is.
   auto kept = [&] {
@@ -316,6 +325,10 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
     summary.files.emplace_back("time series", "timeseries.csv");
     summary.files.emplace_back("log", "run.log");
     sim->summarize(summary);
+    summary.time_split_s.insert(summary.time_split_s.end(),
+                                {{"outputs (samples, frames, cycle records)", outputs_s},
+                                 {"health checks", health_s},
+                                 {"checkpoints", checkpoints_s}});
     write_summary_json(out, summary);
     const std::string text = write_summary_text(out, summary);
     spdlog::info("summary ({}):\n{}", (out / "summary.txt").string(), text);
@@ -343,23 +356,31 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
       const double t_cycle = loop.cycle < cycles ? (loop.cycle + 1) * period : INFINITY;
       const double eps = 0.5 * sim->time_step() + 1e-12;
       if (t_frame <= sim->time() + eps) {
+        const auto t0 = Clock::now();
         sim->write_frame(static_cast<int>(loop.frame_index));
+        outputs_s += seconds_since(t0);
         ++loop.frame_index;
         continue;
       }
       const double target = std::min({t_csv, t_frame, t_cycle, end});
       if (sim->time() >= end - eps && t_frame > end + 1e-12) break;
       if (target > sim->time() + eps) sim->advance_to(target);
+      auto t0 = Clock::now();
       sim->check_health();
+      health_s += seconds_since(t0);
       const double now = sim->time();
       if (now >= t_cycle - eps) {
+        t0 = Clock::now();
         ++loop.cycle;
         sim->end_cycle(loop.cycle);
         spdlog::info("cycle {}/{} done at t = {:.4f} s", loop.cycle, cycles, now);
+        outputs_s += seconds_since(t0);
       }
       if (now >= t_csv - eps || now >= end - eps) {
+        t0 = Clock::now();
         sim->sample(row);
         csv.row(row);
+        outputs_s += seconds_since(t0);
         ++loop.csv_index;
         if (!std::all_of(row.begin(), row.end(), [](double v) { return std::isfinite(v); })) {
           throw BlowupError(fmt::format(
