@@ -26,6 +26,15 @@ endfunction()
 trackbed_add_benchmark(granular DEPS trackbed::granular)
 trackbed_add_benchmark(continuum DEPS trackbed::continuum)
 trackbed_add_benchmark(coupling DEPS trackbed::coupling)
+# The job itself (issue 20): the track model of apps/trackbed, its internal
+# TrackSimulation included (model_track.hpp); the pour cache of its default
+# input is kept in the build folder between runs.
+if(TARGET trackbed_app)
+  trackbed_add_benchmark(track DEPS trackbed_app)
+  target_include_directories(bench_track PRIVATE "${PROJECT_SOURCE_DIR}/apps/trackbed/src")
+  target_compile_definitions(bench_track PRIVATE
+    TRACKBED_BENCH_TRACK_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/bench_track_cache")
+endif()
 
 # The main's own check: a program with one failing sanity check must fail.
 add_executable(bench_main_selftest support/error_selftest.cpp)
