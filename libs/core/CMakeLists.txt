@@ -1,6 +1,7 @@
 # trackbed::core — header-only layer below every library: raw-byte state I/O
-# (binary_io.hpp), the atomic file write (atomic_file.hpp) and XML/JSON text escaping
-# (text_escape.hpp). It depends on nothing of trackbed (checked by
+# (binary_io.hpp), the atomic file write (atomic_file.hpp), XML/JSON text escaping
+# (text_escape.hpp) and the raw appended data block of VTK XML files (vtk_appended.hpp,
+# shared by continuum's .vtu and granular's .vtp writers). It depends on nothing of trackbed (checked by
 # tests/check_layering.cmake), so that granular and continuum can share it without
 # depending on each other. Installed as the package component `core`, which the
 # other components load.

@@ -2,10 +2,10 @@
 
 #include "trackbed/core/atomic_file.hpp"
 #include "trackbed/core/text_escape.hpp"
+#include "trackbed/core/vtk_appended.hpp"
 
 #include <fmt/format.h>
 
-#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -19,26 +19,6 @@
 
 namespace trackbed::continuum {
 namespace {
-
-/// The raw appended block: each array is a UInt64 byte count then its bytes;
-/// offsets are relative to the first byte after the '_' marker.
-class AppendedData {
- public:
-  template <class T>
-  std::size_t add(const T* data, std::size_t count) {
-    const std::size_t offset = bytes_.size();
-    const std::uint64_t n = count * sizeof(T);
-    const auto* h = reinterpret_cast<const char*>(&n);
-    bytes_.insert(bytes_.end(), h, h + sizeof n);
-    const auto* d = reinterpret_cast<const char*>(data);
-    bytes_.insert(bytes_.end(), d, d + n);
-    return offset;
-  }
-  [[nodiscard]] const std::vector<char>& bytes() const { return bytes_; }
-
- private:
-  std::vector<char> bytes_;
-};
 
 void check_fields(std::span<const VtuField> fields, std::size_t count, const char* where) {
   std::set<std::string> names;
@@ -56,14 +36,14 @@ void check_fields(std::span<const VtuField> fields, std::size_t count, const cha
   }
 }
 
-void field_headers(std::string& xml, std::span<const VtuField> fields, AppendedData& data) {
-  for (const VtuField& f : fields) {
-    const std::size_t offset = data.add(f.values.data(), f.values.size());
-    xml += fmt::format(
-        "        <DataArray type=\"Float64\" Name=\"{}\" NumberOfComponents=\"{}\" "
-        "format=\"appended\" offset=\"{}\"/>\n",
-        core::xml_escape(f.name), static_cast<int>(f.kind), offset);
-  }
+/// Indentation of a DataArray element in the .vtu.
+constexpr std::string_view kArrayIndent = "        ";
+
+void field_headers(std::string& xml, std::span<const VtuField> fields,
+                   core::VtkAppendedData& data) {
+  for (const VtuField& f : fields)
+    xml += data.array(kArrayIndent, f.name, static_cast<int>(f.kind), f.values.data(),
+                      f.values.size());
 }
 
 }  // namespace
@@ -112,13 +92,8 @@ void write_vtu(const std::filesystem::path& path, const Mesh& mesh,
   if (mesh.element_block.size() != nc)
     throw std::invalid_argument("vtu: element_block must have one entry per element");
 
-  AppendedData data;
-  std::string xml;
-  xml += "<?xml version=\"1.0\"?>\n";
-  xml += fmt::format(
-      "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"{}\" "
-      "header_type=\"UInt64\">\n",
-      std::endian::native == std::endian::little ? "LittleEndian" : "BigEndian");
+  core::VtkAppendedData data;
+  std::string xml = core::vtk_file_start("UnstructuredGrid");
   xml += "  <UnstructuredGrid>\n";
   xml += fmt::format("    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{}\">\n", np, nc);
 
@@ -128,19 +103,14 @@ void write_vtu(const std::filesystem::path& path, const Mesh& mesh,
   field_headers(xml, cell_data, data);
   {
     std::vector<std::int32_t> block(mesh.element_block.begin(), mesh.element_block.end());
-    xml += fmt::format(
-        "        <DataArray type=\"Int32\" Name=\"block\" format=\"appended\" offset=\"{}\"/>\n",
-        data.add(block.data(), block.size()));
+    xml += data.array(kArrayIndent, "block", 0, block.data(), block.size());
   }
   xml += "      </CellData>\n      <Points>\n";
   {
     std::vector<double> xyz;
     xyz.reserve(3 * np);
     for (const auto& x : mesh.nodes) xyz.insert(xyz.end(), {x.x(), x.y(), x.z()});
-    xml += fmt::format(
-        "        <DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"appended\" "
-        "offset=\"{}\"/>\n",
-        data.add(xyz.data(), xyz.size()));
+    xml += data.array(kArrayIndent, "", 3, xyz.data(), xyz.size());
   }
   xml += "      </Points>\n      <Cells>\n";
   {
@@ -157,23 +127,15 @@ void write_vtu(const std::filesystem::path& path, const Mesh& mesh,
     std::vector<std::int64_t> offsets(nc);
     for (std::size_t e = 0; e < nc; ++e) offsets[e] = static_cast<std::int64_t>(20 * (e + 1));
     const std::vector<std::uint8_t> types(nc, 25);  // VTK_QUADRATIC_HEXAHEDRON
-    xml += fmt::format(
-        "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"appended\" "
-        "offset=\"{}\"/>\n",
-        data.add(conn.data(), conn.size()));
-    xml += fmt::format(
-        "        <DataArray type=\"Int64\" Name=\"offsets\" format=\"appended\" offset=\"{}\"/>\n",
-        data.add(offsets.data(), offsets.size()));
-    xml += fmt::format(
-        "        <DataArray type=\"UInt8\" Name=\"types\" format=\"appended\" offset=\"{}\"/>\n",
-        data.add(types.data(), types.size()));
+    xml += data.array(kArrayIndent, "connectivity", 0, conn.data(), conn.size());
+    xml += data.array(kArrayIndent, "offsets", 0, offsets.data(), offsets.size());
+    xml += data.array(kArrayIndent, "types", 0, types.data(), types.size());
   }
   xml += "      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n";
   xml += "  <AppendedData encoding=\"raw\">\n   _";
 
   const std::string tail = "\n  </AppendedData>\n</VTKFile>\n";
-  core::write_file_atomically(
-      path, {xml, std::string_view(data.bytes().data(), data.bytes().size()), tail});
+  core::write_file_atomically(path, {xml, data.bytes(), tail});
 }
 
 PvdCollection::PvdCollection(std::filesystem::path pvd_path) : path_(std::move(pvd_path)) {}
