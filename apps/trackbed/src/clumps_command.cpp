@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 #include <trackbed/granular/gradation.hpp>
+#include <trackbed/granular/particle_vtk.hpp>
 #include <trackbed/granular/template_library.hpp>
 
 #include <filesystem>
@@ -44,11 +45,11 @@ int run_clumps_command(int count, int spheres, std::uint64_t seed, const std::st
         sh.sieve_size * 1e3, q.spheres, q.dims[0] * 1e3, q.dims[1] * 1e3, q.dims[2] * 1e3,
         q.volume_ratio, q.relative_protrusion, q.converged ? "yes" : "no");
   }
-  ParticleFrame f;
+  g::ParticleFrame f;
   f.position = x;
   f.radius = r;
   f.clump = id;
-  write_particles_vtp(dir / "clumps.vtp", f);
+  g::write_particles_vtp(dir / "clumps.vtp", f);
   std::cout << fmt::format("mean {:.2f} spheres per clump, mean sphere diameter {:.4f} m\n",
                            lib.mean_spheres(), lib.mean_sphere_diameter());
   std::cout << fmt::format("written: {} (template library), {} (ParaView)\n",

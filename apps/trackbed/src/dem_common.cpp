@@ -1,5 +1,7 @@
 #include "dem_common.hpp"
 
+#include <trackbed/granular/particle_vtk.hpp>
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -37,16 +39,6 @@ granular::ContactModel dem_contact_model(const Scenario& s, const std::vector<st
   return c;
 }
 
-std::vector<Eigen::Vector3d> sphere_contact_forces(const granular::Engine& engine,
-                                                   const std::vector<granular::ContactRecord>& c) {
-  std::vector<Eigen::Vector3d> f(engine.sphere_count(), Eigen::Vector3d::Zero());
-  for (const auto& r : c) {
-    f[static_cast<std::size_t>(r.sphere_a)] += r.force;
-    if (r.sphere_b >= 0) f[static_cast<std::size_t>(r.sphere_b)] -= r.force;
-  }
-  return f;
-}
-
 double max_overlap_ratio(const granular::Engine& engine,
                          const std::vector<granular::ContactRecord>& c) {
   const auto radius = engine.sphere_radii();
@@ -69,29 +61,17 @@ void write_dem_frame(const granular::Engine& engine, const OutputControl& out,
   auto has = [&](const char* f) {
     return std::find(out.vtk_fields.begin(), out.vtk_fields.end(), f) != out.vtk_fields.end();
   };
-  std::vector<Eigen::Vector3d> force;
-  if (has("force")) force = sphere_contact_forces(engine, contacts);
-  ParticleFrame pf;
-  pf.position = engine.sphere_positions();
-  if (has("radius")) pf.radius = engine.sphere_radii();
-  if (has("clump")) pf.clump = engine.sphere_clumps();
-  if (has("velocity")) pf.velocity = engine.sphere_velocities();
-  pf.force = force;
+  granular::ParticleFields fields;
+  fields.radius = has("radius");
+  fields.clump = has("clump");
+  fields.velocity = has("velocity");
+  fields.force = has("force");
   const std::string pname = fmt::format("particles_{:06d}.vtp", frame);
-  write_particles_vtp(dir / pname, pf);
+  granular::write_particles_vtp(dir / pname, engine, fields, contacts);
   particles.add(time, dir / pname);
   if (!out.force_chains) return;
-  std::vector<ChainSegment> seg;
-  const auto x = engine.sphere_positions();
-  for (const auto& r : contacts) {
-    const double fn = std::abs(r.force.dot(r.normal));
-    if (fn < out.force_threshold) continue;
-    const Eigen::Vector3d a = x[static_cast<std::size_t>(r.sphere_a)];
-    const Eigen::Vector3d b = r.sphere_b >= 0 ? x[static_cast<std::size_t>(r.sphere_b)] : r.point;
-    seg.push_back({a, b, fn});
-  }
   const std::string cname = fmt::format("chains_{:06d}.vtp", frame);
-  write_force_chains_vtp(dir / cname, seg);
+  granular::write_force_chains_vtp(dir / cname, engine, contacts, out.force_threshold);
   chains.add(time, dir / cname);
 }
 

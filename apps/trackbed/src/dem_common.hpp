@@ -21,17 +21,13 @@ granular::Material dem_material(const Material& m);
 /// the Hooke stiffnesses come from the first material.
 granular::ContactModel dem_contact_model(const Scenario& s, const std::vector<std::string>& used);
 
-/// Total contact force on each sphere [N] from the engine's contact list.
-std::vector<Eigen::Vector3d> sphere_contact_forces(const granular::Engine& engine,
-                                                   const std::vector<granular::ContactRecord>& c);
-
 /// Largest sphere-sphere overlap over the smaller radius [-] (boundary contacts excluded).
 double max_overlap_ratio(const granular::Engine& engine,
                          const std::vector<granular::ContactRecord>& c);
 
 /// Writes particles (fields per [output].vtk_fields) and, if enabled, force
 /// chains (sphere-sphere segments, sphere-boundary to the contact point) of
-/// `frame` and registers them in the collections.
+/// `frame` with granular/particle_vtk.hpp and registers them in the collections.
 void write_dem_frame(const granular::Engine& engine, const OutputControl& out,
                      const std::filesystem::path& dir, int frame, double time,
                      continuum::PvdCollection& particles, continuum::PvdCollection& chains);

@@ -1,11 +1,9 @@
 #pragma once
 /// \file
-/// Result writers: CSV time series, summary.json and summary.txt, ParaView
-/// particle and force-chain files (binary appended XML PolyData, .vtp); the
-/// PVD time collections are trackbed::continuum::PvdCollection's. Every write
+/// Result writers: CSV time series, summary.json and summary.txt. The ParaView
+/// particle and force-chain files are trackbed::granular's (particle_vtk.hpp),
+/// the PVD time collections trackbed::continuum::PvdCollection's. Every write
 /// is checked: a failed one throws WriteError naming the file.
-
-#include <Eigen/Core>
 
 #include <cstdint>
 #include <filesystem>
@@ -106,29 +104,6 @@ struct RunSummary {
 void write_summary_json(const std::filesystem::path& dir, const RunSummary& s);
 /// Writes the human-readable summary.txt into `dir` and returns its text.
 std::string write_summary_text(const std::filesystem::path& dir, const RunSummary& s);
-
-/// Particle fields of a .vtp file (spheres as points).
-struct ParticleFrame {
-  std::span<const Eigen::Vector3d> position;  ///< sphere centres [m]
-  std::span<const double> radius;             ///< radii [m] (empty: omitted)
-  std::span<const std::int32_t> clump;        ///< clump id per sphere (empty: omitted)
-  std::span<const Eigen::Vector3d> velocity;  ///< velocity [m/s] (empty: omitted)
-  std::span<const Eigen::Vector3d> force;     ///< contact force on the sphere [N] (empty: omitted)
-};
-
-/// Writes spheres as VTK PolyData points (binary appended, UInt64 headers).
-void write_particles_vtp(const std::filesystem::path& path, const ParticleFrame& frame);
-
-/// A force chain segment between two sphere centres (or a sphere and a wall point).
-struct ChainSegment {
-  Eigen::Vector3d a;  ///< first end [m]
-  Eigen::Vector3d b;  ///< second end [m]
-  double force;       ///< normal force magnitude [N]
-};
-
-/// Writes force chains as VTK line cells with the cell field "force" [N].
-void write_force_chains_vtp(const std::filesystem::path& path,
-                            std::span<const ChainSegment> chains);
 
 /// A result file that could not be written (disk full, no permission, a
 /// folder in its place); what() names the file, the system's reason and what
