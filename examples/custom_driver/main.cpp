@@ -5,14 +5,18 @@
 // FE/DEM step ratio), then a free plate laid on the bed and loaded. Prints the
 // plate's settlement under the load and checks the statics: at rest the block's
 // support reaction equals the weight of bed and plate plus the load (the side walls
-// are frictionless) within 2 %; exits non-zero otherwise. The problem is tiny: run it
-// with OMP_NUM_THREADS=1 (threads spinning on busy cores cost seconds).
+// are frictionless) within 2 %; exits non-zero otherwise. Writes one ParaView frame
+// of the settled bed (granular/particle_vtk.hpp): the spheres as bed.vtp and the force
+// chains as bed_chains.vtp, in the folder given as its argument (default: the system's
+// temporary folder / custom_driver). The problem is tiny: run it with OMP_NUM_THREADS=1
+// (threads spinning on busy cores cost seconds).
 #include <trackbed/continuum/mesh_generator.hpp>
 #include <trackbed/continuum/model.hpp>
 #include <trackbed/continuum/newmark.hpp>
 #include <trackbed/coupling/coupled_model.hpp>
 #include <trackbed/coupling/version.hpp>
 #include <trackbed/granular/engine.hpp>
+#include <trackbed/granular/particle_vtk.hpp>
 #include <trackbed/granular/walls.hpp>
 
 #include <Eigen/Geometry>
@@ -20,6 +24,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <numbers>
 
@@ -41,7 +46,7 @@ gr::ClumpTemplate pair_of_spheres(double r, double density, int material) {
       Eigen::Vector3d(2 * own, 2 * (own + m * r * r), 2 * (own + m * r * r)), material);
 }
 
-int main() {
+int main(int argc, char** argv) {
   // FE block: 0.16 m x 0.16 m x 0.08 m, top at z = 0, bottom clamped, E = 50 MPa.
   cn::BoxMeshSpec spec;
   spec.lengths = Eigen::Vector3d(kSide, kSide, 0.08);
@@ -95,6 +100,22 @@ int main() {
     engine.add_boundary(std::make_shared<gr::PlaneWall>("high", kSide * n, -n, wall_id));
   }
   coupled.run_until(0.4);  // pour and settle
+
+  // One ParaView frame of the settled bed: the spheres with all their fields, and the
+  // force chains of the contacts that carry at least one clump's weight.
+  const std::filesystem::path frames =
+      argc > 1 ? std::filesystem::path(argv[1])
+               : std::filesystem::temp_directory_path() / "custom_driver";
+  std::filesystem::create_directories(frames);
+  const auto contacts = engine.contacts();
+  gr::write_particles_vtp(frames / "bed.vtp", engine, gr::ParticleFields{}, contacts);
+  const double clump_weight = engine.clump_state(0).mass * kG;  // [N]
+  const auto chains = gr::force_chains(engine, contacts, clump_weight);
+  gr::write_force_chains_vtp(frames / "bed_chains.vtp", chains);
+  std::printf(
+      "custom_driver: wrote %s (%zu spheres) and %s (%zu of %zu contacts carry >= %.3g N)\n",
+      (frames / "bed.vtp").string().c_str(), engine.sphere_count(),
+      (frames / "bed_chains.vtp").string().c_str(), chains.size(), contacts.size(), clump_weight);
 
   // The plate: a free rigid box on the bed, vertical motion only, loaded after 0.05 s.
   double bed_top = 0.0, bed_mass = 0.0;
