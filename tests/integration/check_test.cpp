@@ -189,12 +189,11 @@ TEST(Check, RefusesADemStepAboveTheStableBoundAndWarnsAboveAlpha) {
   // eq. (7) for the example's smallest sphere.
   double r_min = INFINITY;
   std::string mat;
-  const auto* spheres = probe.table.at_path("dem.sphere").as_array();
-  for (std::size_t i = 0; i < spheres->size(); ++i) {
-    const double r = probe.number(fmt::format("dem.sphere[{}].radius", i));
+  for (const auto& sphere : probe.dem.spheres) {
+    const double r = sphere.radius;
     if (r < r_min) {
       r_min = r;
-      mat = probe.string(fmt::format("dem.sphere[{}].material", i));
+      mat = sphere.material;
     }
   }
   const Material& m = probe.material(mat);

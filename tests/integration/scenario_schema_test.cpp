@@ -68,8 +68,9 @@ TEST(ScenarioSchema, ValidFileGetsDocumentedDefaults) {
   EXPECT_DOUBLE_EQ(s.time.dem_dt_factor, 0.2);
   EXPECT_EQ(s.time.fe_dem_ratio, 0);  // 0: from the interface contact time
   EXPECT_DOUBLE_EQ(s.time.duration, 0.01);
-  EXPECT_DOUBLE_EQ(s.number("dem.gravity[2]"), -9.81);
-  EXPECT_DOUBLE_EQ(s.number("dem.sphere[0].velocity[0]"), 0.0);
+  EXPECT_DOUBLE_EQ(s.dem.gravity[2], -9.81);
+  ASSERT_FALSE(s.dem.spheres.empty());
+  EXPECT_DOUBLE_EQ(s.dem.spheres[0].velocity[0], 0.0);
   EXPECT_EQ(s.output.vtk_fields.size(), 4u);
 }
 

@@ -94,7 +94,7 @@ void check_csv_coverage(const Scenario& s, CheckReport& r) {
   const double end = s.kind == "track" ? std::max(s.time.duration, csv->period()) : s.time.duration;
   const double t0 = csv->first_time(), t1 = csv->last_time();
   if (t0 <= 0.0 && t1 >= end) return;
-  const std::string need = s.number("time.duration") > 0.0
+  const std::string need = s.time.given_duration > 0.0
                                ? fmt::format("0 .. {:g} s (time.duration)", end)
                                : fmt::format("0 .. {:g} s ({} cycle(s) x the period {:g} s)", end,
                                              s.time.cycles, csv->period());
@@ -109,19 +109,15 @@ void check_csv_coverage(const Scenario& s, CheckReport& r) {
 /// smallest sphere of each material.
 void check_dem_time_step(const Scenario& s, CheckReport& r) {
   if (s.kind != "dem") return;
-  const double dt = s.number("time.dt");
+  const double dt = s.time.dt;
   if (!(dt > 0.0)) return;
   std::map<std::string, double> r_min;  // per material [m]
-  for (const char* list : {"dem.sphere", "dem.pack"}) {
-    const auto* a = s.table.at_path(list).as_array();
-    for (std::size_t i = 0; a != nullptr && i < a->size(); ++i) {
-      const std::string p = fmt::format("{}[{}]", list, i);
-      const std::string m = s.string(p + ".material");
-      const double radius = s.number(p + ".radius");
-      auto [it, fresh] = r_min.emplace(m, radius);
-      if (!fresh) it->second = std::min(it->second, radius);
-    }
-  }
+  auto note = [&r_min](const std::string& m, double radius) {
+    auto [it, fresh] = r_min.emplace(m, radius);
+    if (!fresh) it->second = std::min(it->second, radius);
+  };
+  for (const DemSphere& sp : s.dem.spheres) note(sp.material, sp.radius);
+  for (const DemPack& pk : s.dem.packs) note(pk.material, pk.radius);
   double t_max = INFINITY, radius = 0.0;
   std::string material;
   for (const auto& [m, rad] : r_min) {
@@ -155,9 +151,9 @@ void check_dem_time_step(const Scenario& s, CheckReport& r) {
 /// the observation points' elements.
 void check_track_fe(const Scenario& s, CheckReport& r) {
   if (s.kind != "track") return;
-  const bool imported = s.string("mesh.source") != "generated";
+  const bool imported = s.mesh.source != "generated";
   const std::string mesh_key = imported ? "mesh.file" : "mesh";
-  const std::string where = imported ? s.path("mesh.file").string() : std::string("generated");
+  const std::string where = imported ? s.mesh.file.string() : std::string("generated");
   continuum::Mesh mesh;
   try {
     mesh = build_track_mesh(s);
@@ -168,8 +164,7 @@ void check_track_fe(const Scenario& s, CheckReport& r) {
     add(r.errors, s, mesh_key, e.what());
     return;
   }
-  const std::string support =
-      s.string("ballast.shoulders") == "held" ? "embankment_top" : "ballast_support";
+  const std::string support = s.ballast.shoulders == "held" ? "embankment_top" : "ballast_support";
   if (!mesh.face_sets.contains(support)) {
     std::string have;
     for (const auto& [name, set] : mesh.face_sets) have += (have.empty() ? "" : ", ") + name;
@@ -178,8 +173,8 @@ void check_track_fe(const Scenario& s, CheckReport& r) {
             "mesh '{}' has no face set '{}' (it has: {}), which ballast.shoulders = "
             "\"{}\" needs as the DEM boundary under the ballast; add it ({} of the "
             "embankment's top faces{}) or use mesh.source = \"generated\"",
-            where, support, have.empty() ? "none" : have, s.string("ballast.shoulders"),
-            s.string("mesh.source") == "gmsh" ? "a physical surface" : "a *SURFACE",
+            where, support, have.empty() ? "none" : have, s.ballast.shoulders,
+            s.mesh.source == "gmsh" ? "a physical surface" : "a *SURFACE",
             support == "embankment_top" ? "" : ", the embankment slopes and the foundation top"));
   }
   std::vector<continuum::Region> regions;
@@ -204,7 +199,7 @@ void check_track_fe(const Scenario& s, CheckReport& r) {
     add(r.errors, s, mesh_key, fmt::format("mesh '{}': {}", where, e.what()));
     return;
   }
-  const double w = s.number("geometry.slice_width");
+  const double w = s.geometry.slice_width;
   const double y = s.observation_points.empty() ? 0.5 * w : s.observation_points.front().y();
   if (y < 0.0 || y > w) {
     add(r.errors, s, "observation.y",

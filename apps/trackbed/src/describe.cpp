@@ -49,11 +49,11 @@ std::string describe_scenario(const Scenario& s) {
   if (s.kind == "track") {
     const auto mesh = build_track_mesh(s);
     t += fmt::format("FE mesh: {} hex20 elements, {} nodes ({})\n", mesh.elements.size(),
-                     mesh.nodes.size(), s.string("mesh.source"));
-    const double bb = s.number("geometry.ballast_bottom_width");
-    const double bt = s.number("geometry.ballast_top_width");
-    const double h = s.number("geometry.ballast_height");
-    const double w = s.number("geometry.slice_width");
+                     mesh.nodes.size(), s.mesh.source);
+    const double bb = s.geometry.ballast_bottom_width;
+    const double bt = s.geometry.ballast_top_width;
+    const double h = s.geometry.ballast_height;
+    const double w = s.geometry.slice_width;
     // The templates the run uses (generated as its templates stage does, a
     // fraction of a second): their mean solid volume sizes the bed, their
     // smallest sphere the DEM step.
@@ -74,7 +74,7 @@ std::string describe_scenario(const Scenario& s) {
     }
     const double clumps = std::round(layer * std::max(fill, 0.0) / mean_volume);
     spheres = clumps * lib.mean_spheres();
-    dem_mat = &s.material(s.string("ballast.material"));
+    dem_mat = &s.material(s.ballast.material);
     t += fmt::format(
         "ballast: {:.4g} m^3 layer; {} clump templates of {:.2f} spheres on average (mean stone "
         "{:.4g} m^3, smallest sphere radius {:.4g} m): about {:.0f} clumps / {:.0f} spheres at "
@@ -85,11 +85,11 @@ std::string describe_scenario(const Scenario& s) {
     // three phases of ballast.settle_duration plus the vibration.
     const double poured =
         std::ceil(bb * w * h * 1.2 * (1.0 - 0.42) / mean_volume) * lib.mean_spheres();
-    const double settle = std::max(0.05, s.number("ballast.settle_duration"));
-    const bool slippery = s.number("ballast.pour_friction") != dem_mat->friction;
+    const double settle = std::max(0.05, s.ballast.settle_duration);
+    const bool slippery = s.ballast.pour_friction != dem_mat->friction;
     const double pour_time =
-        settle * (2.0 + (s.string("ballast.shoulders") == "held" && slippery ? 1.0 : 0.0)) +
-        s.number("ballast.vibration_duration");
+        settle * (2.0 + (s.ballast.shoulders == "held" && slippery ? 1.0 : 0.0)) +
+        s.ballast.vibration_duration;
     pour_sphere_steps = poured * pour_time /
                         (s.time.dem_dt_factor *
                          granular::rayleigh_time_step(detail::dem_material(*dem_mat), r_min));
@@ -101,42 +101,33 @@ std::string describe_scenario(const Scenario& s) {
     if (s.slice_load) t += s.slice_load->describe();
     t += track_bearing_check(s).describe();
   } else if (s.kind == "dem") {
-    if (const auto* a = s.table.at_path("dem.sphere").as_array()) {
-      for (std::size_t i = 0; i < a->size(); ++i) {
-        const double r = s.number(fmt::format("dem.sphere[{}].radius", i));
-        r_min = std::min(r_min, r);
-        dem_mat = &s.material(s.string(fmt::format("dem.sphere[{}].material", i)));
-        spheres += 1;
-      }
+    for (const DemSphere& sp : s.dem.spheres) {
+      r_min = std::min(r_min, sp.radius);
+      dem_mat = &s.material(sp.material);
+      spheres += 1;
     }
-    if (const auto* a = s.table.at_path("dem.pack").as_array()) {
-      for (std::size_t i = 0; i < a->size(); ++i) {
-        const std::string p = fmt::format("dem.pack[{}]", i);
-        const double r = s.number(p + ".radius");
-        const double pitch = 2 * r * s.number(p + ".spacing");
-        double n = 1;
-        for (int k = 0; k < 3; ++k) {
-          const double span =
-              s.number(fmt::format("{}.max[{}]", p, k)) - s.number(fmt::format("{}.min[{}]", p, k));
-          n *= std::max(0.0, std::floor((span - 2 * r) / pitch) + 1);
-        }
-        const auto c = s.integer(p + ".count");
-        spheres += c > 0 ? std::min<double>(static_cast<double>(c), n) : n;
-        r_min = std::min(r_min, r);
-        dem_mat = &s.material(s.string(p + ".material"));
+    for (const DemPack& pk : s.dem.packs) {
+      const double r = pk.radius;
+      const double pitch = 2 * r * pk.spacing;
+      double n = 1;
+      for (int k = 0; k < 3; ++k) {
+        const double span = pk.max[k] - pk.min[k];
+        n *= std::max(0.0, std::floor((span - 2 * r) / pitch) + 1);
       }
+      const auto c = pk.count;
+      spheres += c > 0 ? std::min<double>(static_cast<double>(c), n) : n;
+      r_min = std::min(r_min, r);
+      dem_mat = &s.material(pk.material);
     }
     t += fmt::format("DEM: about {:.0f} spheres\n", spheres);
   } else {
-    t += fmt::format("FE block: {} x {} x {} m, {} x {} x {} hex20, dt {} s\n",
-                     s.number("fem.block.size[0]"), s.number("fem.block.size[1]"),
-                     s.number("fem.block.size[2]"), s.number("fem.block.elements[0]"),
-                     s.number("fem.block.elements[1]"), s.number("fem.block.elements[2]"),
-                     s.number("time.dt"));
+    const FemBlock& b = s.fem.value().block;  // the loader requires [fem] for kind "fem"
+    t += fmt::format("FE block: {} x {} x {} m, {} x {} x {} hex20, dt {} s\n", b.size[0],
+                     b.size[1], b.size[2], b.elements[0], b.elements[1], b.elements[2], s.time.dt);
   }
   if (dem_mat != nullptr && spheres > 0) {
-    const double dt = s.kind != "track" && s.number("time.dt") > 0
-                          ? s.number("time.dt")
+    const double dt = s.kind != "track" && s.time.dt > 0
+                          ? s.time.dt
                           : s.time.dem_dt_factor *
                                 granular::rayleigh_time_step(detail::dem_material(*dem_mat), r_min);
     const double steps = s.time.duration / dt;

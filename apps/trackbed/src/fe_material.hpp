@@ -33,10 +33,9 @@ inline continuum::Material fe_material(const Material& m) {
 /// The [boundary] table on a model (DESIGN.md §4): each of x_faces, y_faces and
 /// bottom is "free", "roller" (fixed along its normal, axis 0, 1, 2) or
 /// "fixed" (all components); `bottom_set` names the bottom node set.
-inline void apply_boundary_conditions(const Scenario& s, continuum::Model& model,
+inline void apply_boundary_conditions(const BoundaryConditions& b, continuum::Model& model,
                                       const std::string& bottom_set) {
-  auto bc = [&](const std::string& key, std::array<const char*, 2> sets, int axis) {
-    const std::string kind = s.string(key);
+  auto bc = [&](const std::string& kind, std::array<const char*, 2> sets, int axis) {
     if (kind == "free") return;
     std::array<bool, 3> comp{false, false, false};
     if (kind == "fixed") comp = {true, true, true};
@@ -45,9 +44,9 @@ inline void apply_boundary_conditions(const Scenario& s, continuum::Model& model
       if (set != nullptr) model.fix_node_set(set, comp);
     }
   };
-  bc("boundary.x_faces", {"x_min", "x_max"}, 0);
-  bc("boundary.y_faces", {"y_min", "y_max"}, 1);
-  bc("boundary.bottom", {bottom_set.c_str(), nullptr}, 2);
+  bc(b.x_faces, {"x_min", "x_max"}, 0);
+  bc(b.y_faces, {"y_min", "y_max"}, 1);
+  bc(b.bottom, {bottom_set.c_str(), nullptr}, 2);
 }
 
 }  // namespace trackbed::app

@@ -91,8 +91,9 @@ std::string BearingCheck::describe() const {
 BearingCheck track_bearing_check(const Scenario& s, double ballast_mass) {
   constexpr double g = 9.81;
   BearingCheck b;
-  const double w = s.number("geometry.slice_width");
-  const double area = s.number("geometry.embankment_top_width") * w;
+  const Geometry& geo = s.geometry;
+  const double w = geo.slice_width;
+  const double area = geo.embankment_top_width * w;
   double peak = 0.0;
   if (s.slice_load) {
     peak = s.slice_load->slice_force;
@@ -103,19 +104,16 @@ BearingCheck track_bearing_check(const Scenario& s, double ballast_mass) {
   b.traffic_pressure = peak / area;
   if (!(ballast_mass > 0.0)) {
     const double layer =
-        0.5 * (s.number("geometry.ballast_bottom_width") + s.number("geometry.ballast_top_width")) *
-        s.number("geometry.ballast_height") * w;
-    ballast_mass = layer * (1.0 - 0.4) * s.material(s.string("ballast.material")).density;
+        0.5 * (geo.ballast_bottom_width + geo.ballast_top_width) * geo.ballast_height * w;
+    ballast_mass = layer * (1.0 - 0.4) * s.material(s.ballast.material).density;
   }
-  const double sleeper = s.material(s.string("sleeper.material")).density *
-                         s.number("sleeper.length") * s.number("sleeper.width") *
-                         s.number("sleeper.height");
+  const double sleeper = s.material(s.sleeper.material).density * s.sleeper.length *
+                         s.sleeper.width * s.sleeper.height;
   b.dead_pressure = (ballast_mass + sleeper) * g / area;
   const Material& e = s.material("embankment");
   if (e.model == "drucker_prager") {
     b.limit_pressure =
-        squeezed_layer_limit_pressure(e.cohesion, s.number("geometry.embankment_top_width"),
-                                      s.number("geometry.embankment_height"));
+        squeezed_layer_limit_pressure(e.cohesion, geo.embankment_top_width, geo.embankment_height);
   }
   return b;
 }

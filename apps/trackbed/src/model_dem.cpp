@@ -15,10 +15,6 @@ namespace trackbed::app::detail {
 
 namespace {
 
-Eigen::Vector3d vec3(const Scenario& s, const std::string& key) {
-  return {s.number(key + "[0]"), s.number(key + "[1]"), s.number(key + "[2]")};
-}
-
 class DemSimulation final : public Simulation {
  public:
   DemSimulation(const Scenario& s, const SimulationContext& ctx)
@@ -27,26 +23,21 @@ class DemSimulation final : public Simulation {
         particles_pvd_(ctx.out_dir / "particles.pvd"),
         chains_pvd_(ctx.out_dir / "force_chains.pvd") {
     // Materials actually used, in file order.
+    const DemPrimitives& d = s.dem;
     std::vector<std::string> used;
-    auto use = [&](const std::string& key) {
-      const std::string n = s.string(key);
+    auto use = [&](const std::string& n) {
       if (std::find(used.begin(), used.end(), n) == used.end()) used.push_back(n);
     };
-    const auto* spheres = s.table.at_path("dem.sphere").as_array();
-    const auto* planes = s.table.at_path("dem.plane").as_array();
-    const auto* packs = s.table.at_path("dem.pack").as_array();
-    const std::size_t ns = spheres ? spheres->size() : 0, np = planes ? planes->size() : 0,
-                      nk = packs ? packs->size() : 0;
-    for (std::size_t i = 0; i < ns; ++i) use(fmt::format("dem.sphere[{}].material", i));
-    for (std::size_t i = 0; i < np; ++i) use(fmt::format("dem.plane[{}].material", i));
-    for (std::size_t i = 0; i < nk; ++i) use(fmt::format("dem.pack[{}].material", i));
+    for (const auto& sp : d.spheres) use(sp.material);
+    for (const auto& pl : d.planes) use(pl.material);
+    for (const auto& pk : d.packs) use(pk.material);
 
     granular::EngineSettings es;
-    es.gravity = vec3(s, "dem.gravity");
+    es.gravity = d.gravity;
     es.contact = dem_contact_model(s, used);
     es.time_step_fraction = s.time.dem_dt_factor;
-    es.time_step = s.number("time.dt");
-    es.local_damping = s.number("dem.local_damping");
+    es.time_step = s.time.dt;
+    es.local_damping = d.local_damping;
     es.threads = ctx.threads;
     engine_ = granular::Engine(es);
     std::map<std::string, int> mat;
@@ -63,26 +54,25 @@ class DemSimulation final : public Simulation {
       templates[key] = id;
       return id;
     };
-    for (std::size_t i = 0; i < ns; ++i) {
-      const std::string p = fmt::format("dem.sphere[{}]", i);
+    for (const DemSphere& sp : d.spheres) {
       granular::ClumpInit init;
-      init.position = vec3(s, p + ".position");
-      init.velocity = vec3(s, p + ".velocity");
-      init.angular_velocity = vec3(s, p + ".spin");
-      const int c = engine_.add_clump(
-          template_of(s.number(p + ".radius"), mat.at(s.string(p + ".material"))), init);
-      if (s.boolean(p + ".fixed")) engine_.set_fixed(c, true);
+      init.position = sp.position;
+      init.velocity = sp.velocity;
+      init.angular_velocity = sp.spin;
+      const int c = engine_.add_clump(template_of(sp.radius, mat.at(sp.material)), init);
+      if (sp.fixed) engine_.set_fixed(c, true);
     }
     std::mt19937_64 rng(s.seed);
     std::uniform_real_distribution<double> jitter(-1.0, 1.0);
-    for (std::size_t i = 0; i < nk; ++i) {
-      const std::string p = fmt::format("dem.pack[{}]", i);
-      const Eigen::Vector3d lo = vec3(s, p + ".min"), hi = vec3(s, p + ".max");
-      const double r = s.number(p + ".radius");
-      const double pitch = 2.0 * r * s.number(p + ".spacing");
-      const double jit = s.number(p + ".jitter") * r;
-      const auto limit = s.integer(p + ".count");
-      const int tid = template_of(r, mat.at(s.string(p + ".material")));
+    for (std::size_t i = 0; i < d.packs.size(); ++i) {
+      const DemPack& pk = d.packs[i];
+      const std::string p = fmt::format("dem.pack[{}]", i);  // for messages
+      const Eigen::Vector3d lo = pk.min, hi = pk.max;
+      const double r = pk.radius;
+      const double pitch = 2.0 * r * pk.spacing;
+      const double jit = pk.jitter * r;
+      const auto limit = pk.count;
+      const int tid = template_of(r, mat.at(pk.material));
       std::int64_t placed = 0;
       int n[3];
       for (int k = 0; k < 3; ++k) {
@@ -108,27 +98,23 @@ class DemSimulation final : public Simulation {
       }
       spdlog::info("{}: {} spheres of radius {} m", p, placed, r);
     }
-    for (std::size_t i = 0; i < np; ++i) {
-      const std::string p = fmt::format("dem.plane[{}]", i);
-      auto wall = std::make_shared<granular::PlaneWall>(
-          fmt::format("plane{}", i), vec3(s, p + ".point"), vec3(s, p + ".normal"),
-          mat.at(s.string(p + ".material")));
+    for (std::size_t i = 0; i < d.planes.size(); ++i) {
+      const DemPlane& pl = d.planes[i];
+      auto wall = std::make_shared<granular::PlaneWall>(fmt::format("plane{}", i), pl.point,
+                                                        pl.normal, mat.at(pl.material));
       planes_.push_back(wall);
       engine_.add_boundary(wall);
     }
-    if (const auto* probes = s.table.at_path("dem.probe").as_array()) {
-      for (std::size_t i = 0; i < probes->size(); ++i) {
-        const std::string p = fmt::format("dem.probe[{}]", i);
-        Probe pr{s.string(p + ".name"), s.string(p + ".what"),
-                 static_cast<std::size_t>(s.integer(p + ".index"))};
-        const std::size_t limit = pr.what == "sphere" ? engine_.clump_count() : planes_.size();
-        if (pr.index >= limit) {
-          throw std::invalid_argument(
-              fmt::format("{}.index = {}: there are only {} {}s (indices from 0, in file order)", p,
-                          pr.index, limit, pr.what));
-        }
-        probes_.push_back(pr);
+    for (std::size_t i = 0; i < d.probes.size(); ++i) {
+      const DemProbe& dp = d.probes[i];
+      Probe pr{dp.name, dp.what, static_cast<std::size_t>(dp.index)};
+      const std::size_t limit = pr.what == "sphere" ? engine_.clump_count() : planes_.size();
+      if (pr.index >= limit) {
+        throw std::invalid_argument(fmt::format(
+            "dem.probe[{}].index = {}: there are only {} {}s (indices from 0, in file order)", i,
+            pr.index, limit, pr.what));
       }
+      probes_.push_back(pr);
     }
     dt_ = engine_.estimate_time_step();
     if (es.time_step > 0) dt_ = es.time_step;
@@ -214,7 +200,7 @@ class DemSimulation final : public Simulation {
     for (const auto& x : engine_.sphere_positions()) finite = finite && x.allFinite();
     BlowupGuard guard;
     guard.max_overlap_ratio = 0.2;
-    if (s_.number("time.dt") > 0.0) guard.time_step_key = "time.dt";  // the step it was given
+    if (s_.time.dt > 0.0) guard.time_step_key = "time.dt";  // the step it was given
     guard.check(engine_.time(), ke, bound, max_overlap_ratio(engine_, engine_.contacts()), finite);
   }
 

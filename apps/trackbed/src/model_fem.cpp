@@ -26,27 +26,27 @@ namespace c = trackbed::continuum;
 class FemSimulation final : public Simulation {
  public:
   FemSimulation(const Scenario& s, const SimulationContext& ctx)
-      : s_(s), ctx_(ctx), pvd_(ctx.out_dir / "substructure.pvd") {}
+      : s_(s), fem_(s.fem.value()), ctx_(ctx), pvd_(ctx.out_dir / "substructure.pvd") {}
 
   void prepare(ProgressLine&) override {
     c::BoxMeshSpec spec;
-    spec.lengths = {s_.number("fem.block.size[0]"), s_.number("fem.block.size[1]"),
-                    s_.number("fem.block.size[2]")};
-    spec.nx = static_cast<int>(s_.number("fem.block.elements[0]"));
-    spec.ny = static_cast<int>(s_.number("fem.block.elements[1]"));
-    spec.nz = static_cast<int>(s_.number("fem.block.elements[2]"));
+    const FemBlock& block = fem_.block;
+    spec.lengths = {block.size[0], block.size[1], block.size[2]};
+    spec.nx = static_cast<int>(block.elements[0]);
+    spec.ny = static_cast<int>(block.elements[1]);
+    spec.nz = static_cast<int>(block.elements[2]);
     spec.block_name = "block";
-    const Material& m = s_.material(s_.string("fem.block.material"));
+    const Material& m = s_.material(block.material);
     model_ = std::make_unique<c::Model>(c::make_box_mesh(spec),
                                         std::vector<c::Region>{{fe_material(m), m.density}});
-    apply_boundary_conditions(s_, *model_, "z_min");
+    apply_boundary_conditions(s_.boundary, *model_, "z_min");
     fg_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model_->dof_count()));
-    if (s_.boolean("fem.gravity")) {
+    if (fem_.gravity) {
       fg_ = c::geostatic_initialize(*model_, Eigen::Vector3d(0, 0, -9.81), 2);
     }
     // The loaded patch of the top face (all of it when the patch is empty).
-    const double x0 = s_.number("fem.load_patch[0]"), x1 = s_.number("fem.load_patch[1]");
-    const double y0 = s_.number("fem.load_patch[2]"), y1 = s_.number("fem.load_patch[3]");
+    const double x0 = fem_.load_patch[0], x1 = fem_.load_patch[1];
+    const double y0 = fem_.load_patch[2], y1 = fem_.load_patch[3];
     const bool all = x1 <= x0 || y1 <= y0;
     for (const auto& f : model_->face_set("z_max")) {
       Eigen::Vector3d ctr = Eigen::Vector3d::Zero();
@@ -68,8 +68,8 @@ class FemSimulation final : public Simulation {
     unit_ = Eigen::VectorXd::Zero(fg_.size());
     model_->add_face_pressure(patch_, 1.0 / area_, unit_);  // a 1 N resultant
     c::DynamicOptions opt;
-    opt.damping.mass = s_.number("fem.rayleigh_alpha");
-    opt.damping.stiffness = s_.number("fem.rayleigh_beta");
+    opt.damping.mass = fem_.rayleigh_alpha;
+    opt.damping.stiffness = fem_.rayleigh_beta;
     newmark_ = std::make_unique<c::Newmark>(*model_, opt);
     const Eigen::VectorXd fg = fg_, unit = unit_;
     std::shared_ptr<const LoadHistory> load = s_.load;
@@ -78,17 +78,13 @@ class FemSimulation final : public Simulation {
       if (load) f += load->force(t) * unit;
     });
     newmark_->initialize(0.0);
-    dt_ = s_.number("time.dt");
-    if (const auto* pr = s_.table.at_path("fem.probe").as_array()) {
-      for (std::size_t i = 0; i < pr->size(); ++i) {
-        const std::string p = fmt::format("fem.probe[{}]", i);
-        const Eigen::Vector3d x(s_.number(p + ".point[0]"), s_.number(p + ".point[1]"),
-                                s_.number(p + ".point[2]"));
-        if (!model_->locate(x)) {
-          throw std::invalid_argument(fmt::format("{}.point lies outside the block", p));
-        }
-        probes_.emplace_back(s_.string(p + ".name"), x);
+    dt_ = s_.time.dt;
+    for (std::size_t i = 0; i < fem_.probes.size(); ++i) {
+      const FemProbe& pr = fem_.probes[i];
+      if (!model_->locate(pr.point)) {
+        throw std::invalid_argument(fmt::format("fem.probe[{}].point lies outside the block", i));
       }
+      probes_.emplace_back(pr.name, pr.point);
     }
     spdlog::info("FEM model: {} hex20 elements, {} nodes, loaded patch {:.4g} m^2, dt {:.4g} s",
                  model_->mesh().elements.size(), model_->node_count(), area_, dt_);
@@ -176,10 +172,10 @@ class FemSimulation final : public Simulation {
     // the Gauss points whose accumulated equivalent plastic strain exceeds
     // output.plastic_strain_threshold, each standing for its weight x |J|; the
     // depth is measured down from the block's top face.
-    const double threshold = s_.number("output.plastic_strain_threshold");
+    const double threshold = s_.output.plastic_strain_threshold;
     const std::vector<double> volume = model_->gauss_point_volumes();
     const std::vector<Eigen::Vector3d> xyz = model_->gauss_point_positions();
-    const double top = s_.number("fem.block.size[2]");
+    const double top = fem_.block.size[2];
     double zone = 0.0, depth = 0.0, yielded = 0.0;
     const auto& pts = model_->material_points();
     for (std::size_t q = 0; q < pts.size(); ++q) {
@@ -206,6 +202,7 @@ class FemSimulation final : public Simulation {
 
  private:
   const Scenario& s_;
+  const FemPrimitives& fem_;  ///< s_.fem: the loader requires [fem] for this kind
   SimulationContext ctx_;
   c::PvdCollection pvd_;
   std::unique_ptr<c::Model> model_;

@@ -139,7 +139,7 @@ class TrackSimulation final : public Simulation {
   g::SieveGradation gradation() const { return track_gradation(s_); }
   void build_templates(ProgressLine&);
   g::BallastPackParams pack_params() const;
-  [[nodiscard]] bool held_shoulders() const { return s_.string("ballast.shoulders") == "held"; }
+  [[nodiscard]] bool held_shoulders() const { return s_.ballast.shoulders == "held"; }
   [[nodiscard]] g::RestCriteria rest_criteria() const;
   /// Mean volume-equivalent stone diameter of the templates [m] (the rest test's d).
   [[nodiscard]] double mean_stone_diameter() const;

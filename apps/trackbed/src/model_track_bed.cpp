@@ -18,10 +18,9 @@ namespace trackbed::app::detail {
 // the slice, thrown far above the bed) is an error: the DEM would go on
 // without it.
 void TrackSimulation::check_stones_in_model() const {
-  const double fl = s_.number("geometry.foundation_length");
-  const double w = s_.number("geometry.slice_width");
-  const double ceiling =
-      emb_top_z_ + s_.number("geometry.ballast_height") + s_.number("sleeper.height") + 0.5;
+  const double fl = s_.geometry.foundation_length;
+  const double w = s_.geometry.slice_width;
+  const double ceiling = emb_top_z_ + s_.geometry.ballast_height + s_.sleeper.height + 0.5;
   const auto xs = engine_.clump_positions();
   for (std::size_t k = 0; k < xs.size(); ++k) {
     const Eigen::Vector3d& x = xs[k];
@@ -77,15 +76,15 @@ std::string TrackSimulation::cache_key(const std::string& what, const std::strin
 
 void TrackSimulation::build_templates(ProgressLine&) {
   std::ostringstream key;
-  key << s_.integer("ballast.template_count") << ' ' << s_.integer("ballast.spheres_per_clump")
-      << ' ' << s_.number("ballast.elongation") << ' ' << s_.number("ballast.flatness") << ' '
-      << s_.number("ballast.size_factor") << ' ' << s_.seed
+  const Ballast& b = s_.ballast;
+  key << b.template_count << ' ' << b.spheres_per_clump << ' ' << b.elongation << ' ' << b.flatness
+      << ' ' << b.size_factor << ' ' << s_.seed
       << " growth-2";  // the generator's version: new shapes never reuse old caches
   const g::SieveGradation grading = gradation();
   for (double v : grading.sieve()) key << ' ' << v;
   for (double v : grading.passing()) key << ' ' << v;
   const auto path = ctx_.cache_dir / (cache_key("templates", key.str()) + ".txt");
-  if (s_.boolean("ballast.cache") && std::filesystem::exists(path)) {
+  if (b.cache && std::filesystem::exists(path)) {
     library_ = g::TemplateLibrary::load(path.string());
     spdlog::info("stage templates: {} clump shapes from the cache {}", library_.shapes.size(),
                  path.string());
@@ -102,15 +101,16 @@ void TrackSimulation::build_templates(ProgressLine&) {
 
 g::BallastPackParams TrackSimulation::pack_params() const {
   g::BallastPackParams p;
-  p.stone = dem_material(s_.material(s_.string("ballast.material")));
+  const Ballast& b = s_.ballast;
+  p.stone = dem_material(s_.material(b.material));
   p.boundary_material = dem_material(s_.material("embankment"));
-  p.local_damping = s_.number("ballast.local_damping");
-  p.max_settle_time = std::max(0.05, s_.number("ballast.settle_duration"));
-  p.vibration_time = s_.number("ballast.vibration_duration");
+  p.local_damping = b.local_damping;
+  p.max_settle_time = std::max(0.05, b.settle_duration);
+  p.vibration_time = b.vibration_duration;
   p.time_step_fraction = s_.time.dem_dt_factor;
   p.seed = s_.seed;
   p.threads = ctx_.threads;
-  p.pour_friction = s_.number("ballast.pour_friction");
+  p.pour_friction = b.pour_friction;
   p.shoulders = held_shoulders() ? g::Shoulders::Held : g::Shoulders::Free;
   p.rest = rest_criteria();
   return p;
@@ -118,11 +118,11 @@ g::BallastPackParams TrackSimulation::pack_params() const {
 
 g::RestCriteria TrackSimulation::rest_criteria() const {
   g::RestCriteria r;
-  r.kinetic_energy_fraction = s_.number("rest.kinetic_energy");
-  r.unbalanced_force_ratio = s_.number("rest.unbalanced_force");
-  r.max_speed = s_.number("rest.max_speed");
-  r.reaction_tolerance = s_.number("rest.reaction_tolerance");
-  r.interval = s_.number("rest.interval");
+  r.kinetic_energy_fraction = s_.rest.kinetic_energy;
+  r.unbalanced_force_ratio = s_.rest.unbalanced_force;
+  r.max_speed = s_.rest.max_speed;
+  r.reaction_tolerance = s_.rest.reaction_tolerance;
+  r.interval = s_.rest.interval;
   return r;
 }
 
@@ -133,11 +133,11 @@ double TrackSimulation::mean_stone_diameter() const {
 }
 
 g::PackRegion TrackSimulation::region() const {
-  const double fl = s_.number("geometry.foundation_length");
-  const double bb = s_.number("geometry.ballast_bottom_width");
-  auto r = g::PackRegion::trapezoid(
-      0.5 * (fl - bb), emb_top_z_, bb, s_.number("geometry.ballast_top_width"),
-      s_.number("geometry.ballast_height"), 0.0, s_.number("geometry.slice_width"));
+  const Geometry& geo = s_.geometry;
+  const double fl = geo.foundation_length;
+  const double bb = geo.ballast_bottom_width;
+  auto r = g::PackRegion::trapezoid(0.5 * (fl - bb), emb_top_z_, bb, geo.ballast_top_width,
+                                    geo.ballast_height, 0.0, geo.slice_width);
   r.periodic_y = false;
   return r;
 }
@@ -163,7 +163,7 @@ void TrackSimulation::pack(ProgressLine& progress) {
       << region().volume()
       << " pack-5";  // the packer's version: a changed packing never reuses old beds
   const auto path = ctx_.cache_dir / (cache_key("pack", key.str()) + ".bin");
-  if (s_.boolean("ballast.cache") && std::filesystem::exists(path)) {
+  if (s_.ballast.cache && std::filesystem::exists(path)) {
     std::ifstream in(path, std::ios::binary);
     std::stringstream ss;
     ss << in.rdbuf();
@@ -242,7 +242,7 @@ void TrackSimulation::note_unsettled_pour() {
   if (bed_settled_) return;
   const std::string msg = fmt::format(
       "pour: the bed did not pass the rest test within ballast.settle_duration = {} s ({})",
-      s_.number("ballast.settle_duration"), bed_rest_failures_);
+      s_.ballast.settle_duration, bed_rest_failures_);
   spdlog::warn("{}", msg);
   notes_ += msg + "; ";
 }

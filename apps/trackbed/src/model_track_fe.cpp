@@ -20,22 +20,22 @@ void TrackSimulation::build_fe(ProgressLine&) {
     regions[b] = c::Region{fe_material(m), m.density};
   }
   model_ = std::make_unique<c::Model>(std::move(mesh), regions);
-  apply_boundary_conditions(s_, *model_, "bottom");
+  apply_boundary_conditions(s_.boundary, *model_, "bottom");
   gravity_ = c::geostatic_initialize(*model_, Eigen::Vector3d(0, 0, -kG), 2);
   geo_szz_.clear();
   for (const auto& p : model_->material_points()) geo_szz_.push_back(p.stress[2]);
   ref_szz_ = geo_szz_;
   gauss_xyz_ = model_->gauss_point_positions();
   gauss_volume_ = model_->gauss_point_volumes();  // weight x |J|: the plastic-zone volume
-  mid_y_ = 0.5 * s_.number("geometry.slice_width");
-  gauss_band_ = 0.5 * s_.number("geometry.slice_width");
+  const Geometry& geo = s_.geometry;
+  mid_y_ = 0.5 * geo.slice_width;
+  gauss_band_ = 0.5 * geo.slice_width;
   emb_block_ = static_cast<int>(std::find(model_->mesh().block_names.begin(),
                                           model_->mesh().block_names.end(), "embankment") -
                                 model_->mesh().block_names.begin());
-  emb_top_z_ = s_.number("geometry.foundation_height") + s_.number("geometry.embankment_height");
-  section_ = {s_.number("geometry.foundation_length"), s_.number("geometry.foundation_height"),
-              s_.number("geometry.embankment_bottom_width"),
-              s_.number("geometry.embankment_top_width"), s_.number("geometry.embankment_height")};
+  emb_top_z_ = geo.foundation_height + geo.embankment_height;
+  section_ = {geo.foundation_length, geo.foundation_height, geo.embankment_bottom_width,
+              geo.embankment_top_width, geo.embankment_height};
   c::DynamicOptions opt;
   opt.newton.modified = true;  // reuse the elastic factorisation (one per step size)
   // The DEM window's average force acts over the whole FE step (impulse
@@ -63,7 +63,7 @@ void TrackSimulation::build_fe(ProgressLine&) {
         "the FE mesh has no face set '{}', which ballast.shoulders = \"{}\" needs as the DEM "
         "boundary under the ballast; add it to the mesh (a *SURFACE of the top faces{}) or use "
         "mesh.source = \"generated\"",
-        support, s_.string("ballast.shoulders"),
+        support, s_.ballast.shoulders,
         held_shoulders() ? "" : ", the embankment slopes and the foundation top"));
   }
   support_set_ = support;
@@ -85,16 +85,15 @@ void TrackSimulation::build_fe(ProgressLine&) {
 
 c::RayleighDamping TrackSimulation::rayleigh_damping() const {
   c::RayleighDamping d;
-  const auto a = s_.table.at_path("damping.rayleigh_alpha").value<double>();
-  const auto b = s_.table.at_path("damping.rayleigh_beta").value<double>();
-  if (a || b) {
-    d.mass = a.value_or(0.0);
-    d.stiffness = b.value_or(0.0);
+  const Damping& dm = s_.damping;
+  if (dm.rayleigh_alpha || dm.rayleigh_beta) {
+    d.mass = dm.rayleigh_alpha.value_or(0.0);
+    d.stiffness = dm.rayleigh_beta.value_or(0.0);
     return d;
   }
-  const double xi = s_.number("damping.ratio");
-  const double w1 = 2.0 * std::numbers::pi * s_.number("damping.frequencies[0]");
-  const double w2 = 2.0 * std::numbers::pi * s_.number("damping.frequencies[1]");
+  const double xi = dm.ratio;
+  const double w1 = 2.0 * std::numbers::pi * dm.frequencies[0];
+  const double w2 = 2.0 * std::numbers::pi * dm.frequencies[1];
   d.mass = 2.0 * xi * w1 * w2 / (w1 + w2);
   d.stiffness = 2.0 * xi / (w1 + w2);
   return d;

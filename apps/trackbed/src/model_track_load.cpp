@@ -108,7 +108,7 @@ double TrackSimulation::observation_settlement(std::size_t i) const {
 // of a millimetre) or the sleeper sinks half the ballast layer.
 void TrackSimulation::check_bearing() const {
   if (obs_zero_.empty()) return;  // not seated yet
-  const double eh = s_.number("geometry.embankment_height");
+  const double eh = s_.geometry.embankment_height;
   double worst = 0.0;
   std::size_t at = 0;
   for (std::size_t i = 0; i < std::min<std::size_t>(6, obs_.size()); ++i) {
@@ -119,7 +119,7 @@ void TrackSimulation::check_bearing() const {
     }
   }
   const double sleeper = sleeper_z0_ - sleeper_->pose().position.z();
-  const double bh = s_.number("geometry.ballast_height");
+  const double bh = s_.geometry.ballast_height;
   if (worst <= 0.1 * eh && sleeper <= 0.5 * bh) return;
   const BearingCheck bc = track_bearing_check(s_, pack_mass_);
   throw ModelFailure(

@@ -102,7 +102,7 @@ void TrackSimulation::summarize(RunSummary& sum) const {
   // standing for its weight x |J|; every point that yielded at all is
   // reported apart (a strain of 1e-9 is yielding too, but no plastic zone
   // one would draw).
-  const double threshold = s_.number("output.plastic_strain_threshold");
+  const double threshold = s_.output.plastic_strain_threshold;
   double vol = 0.0, depth = 0.0, yielded = 0.0;
   const auto& pts = model_->material_points();
   const auto& blocks = model_->mesh().element_block;
@@ -169,16 +169,16 @@ void TrackSimulation::summarize(RunSummary& sum) const {
   std::vector<double> bal;
   for (const auto& p : region().profile) bal.insert(bal.end(), {p.x(), p.y()});
   sum.series.emplace_back("ballast_profile_xz_m", bal);
-  const double fl = s_.number("geometry.foundation_length");
-  const double fh = s_.number("geometry.foundation_height");
-  const double eb = s_.number("geometry.embankment_bottom_width");
-  const double et = s_.number("geometry.embankment_top_width");
+  const double fl = s_.geometry.foundation_length;
+  const double fh = s_.geometry.foundation_height;
+  const double eb = s_.geometry.embankment_bottom_width;
+  const double et = s_.geometry.embankment_top_width;
   sum.series.emplace_back(
       "embankment_profile_xz_m",
       std::vector<double>{0.5 * (fl - eb), fh, 0.5 * (fl + eb), fh, 0.5 * (fl + et), emb_top_z_,
                           0.5 * (fl - et), emb_top_z_});
   sum.series.emplace_back("foundation_box_xz_m", std::vector<double>{0.0, 0.0, fl, fh});
-  const double L = s_.number("sleeper.length"), H = s_.number("sleeper.height");
+  const double L = s_.sleeper.length, H = s_.sleeper.height;
   const double xc = 0.5 * fl;
   sum.series.emplace_back("sleeper_box_xz_m",
                           std::vector<double>{xc - 0.5 * L, sleeper_z0_ - 0.5 * H, xc + 0.5 * L,

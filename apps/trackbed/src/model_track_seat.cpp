@@ -17,16 +17,14 @@ namespace trackbed::app::detail {
 
 void TrackSimulation::build_coupled() {
   g::EngineSettings es;
-  es.contact =
-      dem_contact_model(s_, {s_.string("ballast.material"), s_.string("sleeper.material")});
+  es.contact = dem_contact_model(s_, {s_.ballast.material, s_.sleeper.material});
   es.time_step_fraction = s_.time.dem_dt_factor;
   es.threads = ctx_.threads;
   engine_ = g::Engine(es);
-  const Material& bm = s_.material(s_.string("ballast.material"));
+  const Material& bm = s_.material(s_.ballast.material);
   const int m_ballast = engine_.add_material(dem_material(bm));
   const int m_emb = engine_.add_material(dem_material(s_.material("embankment")));
-  const int m_sleeper =
-      engine_.add_material(dem_material(s_.material(s_.string("sleeper.material"))));
+  const int m_sleeper = engine_.add_material(dem_material(s_.material(s_.sleeper.material)));
   g::Material wall = dem_material(bm);
   wall.friction = 0.0;  // y-faces of the slice: rollers (DESIGN.md §6)
   const int m_wall = engine_.add_material(wall);
@@ -66,7 +64,7 @@ void TrackSimulation::build_coupled() {
   // Rayleigh damping of [damping] keeps the high FE modes that spoil a velocity
   // prediction from ringing.
   co.interface.motion =
-      s_.string("time.face_motion") == "held" ? cp::FaceMotion::Held : cp::FaceMotion::Extrapolated;
+      s_.time.face_motion == "held" ? cp::FaceMotion::Held : cp::FaceMotion::Extrapolated;
   co.surface_material = m_emb;
   // With free shoulders the support spans the embankment and the foundation;
   // the stones' contact law takes the embankment's E and nu on all of it.
@@ -77,7 +75,7 @@ void TrackSimulation::build_coupled() {
   // (coupling::substep_limit); a given ratio above it is warned about.
   co.substeps = s_.time.fe_dem_ratio;
   coupled_ = std::make_unique<cp::CoupledModel>(engine_, *newmark_, support_set_, co);
-  const double w = s_.number("geometry.slice_width");
+  const double w = s_.geometry.slice_width;
   engine_.add_boundary(std::make_shared<g::PlaneWall>("y_min", Eigen::Vector3d(0, 0, 0),
                                                       Eigen::Vector3d::UnitY(), m_wall));
   engine_.add_boundary(std::make_shared<g::PlaneWall>("y_max", Eigen::Vector3d(0, w, 0),
@@ -88,9 +86,8 @@ void TrackSimulation::build_coupled() {
     for (auto& wall : g::side_walls(region(), m_emb))
       shoulder_walls.push_back(engine_.add_boundary(std::move(wall)));
   // The sleeper: a free rigid box on the ballast top, centred in x.
-  const double L = s_.number("sleeper.length"), W = s_.number("sleeper.width"),
-               H = s_.number("sleeper.height");
-  const double xc = 0.5 * s_.number("geometry.foundation_length");
+  const double L = s_.sleeper.length, W = s_.sleeper.width, H = s_.sleeper.height;
+  const double xc = 0.5 * s_.geometry.foundation_length;
   double top = emb_top_z_;
   const auto x = engine_.sphere_positions();
   const auto r = engine_.sphere_radii();
@@ -103,14 +100,13 @@ void TrackSimulation::build_coupled() {
   g::RigidPose pose;
   pose.position = Eigen::Vector3d(xc, 0.5 * w, top + 0.5 * H + 1e-3);
   sleeper_ = std::make_shared<g::RigidWall>("sleeper", box, m_sleeper, pose);
-  const double ms = s_.material(s_.string("sleeper.material")).density * L * W * H;
+  const double ms = s_.material(s_.sleeper.material).density * L * W * H;
   sleeper_mass_ = ms;
   sleeper_->set_free(ms,
                      Eigen::Vector3d(ms * (W * W + H * H) / 12, ms * (L * L + H * H) / 12,
                                      ms * (L * L + W * W) / 12),
                      Eigen::Vector3d(0, 0, -kG));
-  if (s_.boolean("sleeper.vertical_only"))
-    sleeper_->set_constraints(Eigen::Vector3d(0, 0, 1), true);
+  if (s_.sleeper.vertical_only) sleeper_->set_constraints(Eigen::Vector3d(0, 0, 1), true);
   std::shared_ptr<const LoadHistory> load = s_.load;
   // Before t_load0_ (seating) the sleeper carries the preload, ramped in;
   // from t_load0_ on, the load history.
@@ -125,8 +121,8 @@ void TrackSimulation::build_coupled() {
   sleeper_->set_load([sleeper_load](double t) { return Eigen::Vector3d(0, 0, -sleeper_load(t)); });
   sleeper_index_ = engine_.add_boundary(sleeper_);
   footprint_ = L * W;
-  emb_top_area_ = s_.number("geometry.embankment_top_width") * w;
-  preload_ = s_.number("sleeper.preload_fraction") * peak_load();
+  emb_top_area_ = s_.geometry.embankment_top_width * w;
+  preload_ = s_.sleeper.preload_fraction * peak_load();
   r_bound_ = 0.0;
   for (const auto& sh : library_.shapes) r_bound_ = std::max(r_bound_, sh.bounding_radius());
   const double dt = engine_.estimate_time_step();
@@ -171,8 +167,8 @@ void TrackSimulation::seat(ProgressLine& progress) {
   const double d = mean_stone_diameter();
   const std::array<int, 1> loading{sleeper_index_};
   bool passed_once = false, at_rest = false;
-  bool damped = s_.number("ballast.local_damping") > 0.0;
-  if (damped) engine_.set_local_damping(s_.number("ballast.local_damping"));
+  bool damped = s_.ballast.local_damping > 0.0;
+  if (damped) engine_.set_local_damping(s_.ballast.local_damping);
   g::RestMeasures m;
   double next_check = 0.05 + rc.interval;  // after the preload's ramp
   std::vector<Eigen::Vector3d> earlier;    // clump centres at the previous check
@@ -231,7 +227,7 @@ void TrackSimulation::seat(ProgressLine& progress) {
         "ballast.settle_duration for a denser pour), or set rest.require = false to load it "
         "anyway",
         preload_, limit, why.empty() ? "the test did not pass twice in a row" : why);
-    if (s_.boolean("rest.require")) throw std::runtime_error(msg);
+    if (s_.rest.require) throw std::runtime_error(msg);
     spdlog::warn("{}", msg);
     notes_ += msg + "; ";
   }

@@ -12,9 +12,9 @@
 namespace trackbed::app {
 
 continuum::Mesh build_track_mesh(const Scenario& s) {
-  const std::string source = s.string("mesh.source");
+  const std::string& source = s.mesh.source;
   if (source == "abaqus" || source == "gmsh") {
-    const std::filesystem::path file = s.path("mesh.file");
+    const std::filesystem::path& file = s.mesh.file;
     continuum::Mesh m =
         source == "abaqus" ? continuum::read_abaqus_inp(file) : continuum::read_gmsh_msh(file);
     try {
@@ -34,39 +34,34 @@ continuum::Mesh build_track_mesh(const Scenario& s) {
     return m;
   }
   continuum::TrackSubstructureSpec spec;
-  spec.foundation_length = s.number("geometry.foundation_length");
-  spec.foundation_height = s.number("geometry.foundation_height");
-  spec.embankment_bottom = s.number("geometry.embankment_bottom_width");
-  spec.embankment_top = s.number("geometry.embankment_top_width");
-  spec.embankment_height = s.number("geometry.embankment_height");
-  spec.slice_width = s.number("geometry.slice_width");
-  spec.nx_side = static_cast<int>(s.integer("mesh.elements_x_side"));
-  spec.nx_embankment = static_cast<int>(s.integer("mesh.elements_x_embankment"));
-  spec.ny = static_cast<int>(s.integer("mesh.elements_y"));
-  spec.nz_foundation = static_cast<int>(s.integer("mesh.elements_z_foundation"));
-  spec.nz_embankment = static_cast<int>(s.integer("mesh.elements_z_embankment"));
+  const Geometry& g = s.geometry;
+  spec.foundation_length = g.foundation_length;
+  spec.foundation_height = g.foundation_height;
+  spec.embankment_bottom = g.embankment_bottom_width;
+  spec.embankment_top = g.embankment_top_width;
+  spec.embankment_height = g.embankment_height;
+  spec.slice_width = g.slice_width;
+  spec.nx_side = s.mesh.elements_x_side;
+  spec.nx_embankment = s.mesh.elements_x_embankment;
+  spec.ny = s.mesh.elements_y;
+  spec.nz_foundation = s.mesh.elements_z_foundation;
+  spec.nz_embankment = s.mesh.elements_z_embankment;
   return continuum::make_track_substructure_mesh(spec);
 }
 
 granular::SieveGradation track_gradation(const Scenario& s) {
-  std::vector<double> sieve, passing;
-  for (auto&& row : *s.table.at_path("ballast.gradation").as_array()) {
-    const auto* r = row.as_array();
-    sieve.push_back(r->get(0)->value<double>().value() * 1e-3);
-    passing.push_back(r->get(1)->value<double>().value() / 100.0);
-  }
-  return granular::SieveGradation("scenario", sieve, passing);
+  return granular::SieveGradation("scenario", s.ballast.sieve_sizes, s.ballast.passing);
 }
 
 granular::TemplateLibrary generate_track_templates(const Scenario& s) {
   granular::ClumpGenerationParams params;
-  params.growth.target_spheres = static_cast<int>(s.integer("ballast.spheres_per_clump"));
+  params.growth.target_spheres = s.ballast.spheres_per_clump;
   granular::ShapeStatistics stats;
-  stats.elongation_mean = s.number("ballast.elongation");
-  stats.flatness_mean = s.number("ballast.flatness");
-  stats.intermediate_per_sieve = s.number("ballast.size_factor");
-  return granular::generate_template_library(static_cast<int>(s.integer("ballast.template_count")),
-                                             track_gradation(s), stats, params, s.seed);
+  stats.elongation_mean = s.ballast.elongation;
+  stats.flatness_mean = s.ballast.flatness;
+  stats.intermediate_per_sieve = s.ballast.size_factor;
+  return granular::generate_template_library(s.ballast.template_count, track_gradation(s), stats,
+                                             params, s.seed);
 }
 
 int run_mesh_command(const std::string& scenario, const std::string& out) {

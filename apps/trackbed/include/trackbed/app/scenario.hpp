@@ -2,17 +2,23 @@
 /// \file
 /// The scenario file: its schema (every key with unit, range and default;
 /// rendered into scenarios/README.md), loading and validation, and the typed
-/// view the stages read. Kinds: "track" (the reference model of DESIGN.md §6),
+/// sections the stages read (scenario_track.hpp, scenario_load.hpp,
+/// scenario_dem.hpp, scenario_fem.hpp). Kinds: "track" (the reference model of DESIGN.md §6),
 /// "dem" (DEM-only from primitives), "fem" (FEM-only from primitives).
 
 #include "trackbed/app/load_history.hpp"
 #include "trackbed/app/load_rule.hpp"
+#include "trackbed/app/scenario_dem.hpp"
+#include "trackbed/app/scenario_fem.hpp"
+#include "trackbed/app/scenario_load.hpp"
+#include "trackbed/app/scenario_track.hpp"
 #include "trackbed/app/schema.hpp"
 
 #include <toml++/toml.h>
 #include <Eigen/Core>
 
 #include <array>
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -43,9 +49,12 @@ struct Material {
 
 /// Time control of [time].
 struct TimeControl {
-  int cycles = 1;                ///< number of load cycles
-  double dem_dt_factor = 0.2;    ///< alpha of eq. (8): dt = alpha t_max
-  int fe_dem_ratio = 40;         ///< DEM steps per FE step (DESIGN.md §5)
+  int cycles = 0;                ///< number of load cycles [-]
+  double dem_dt_factor = 0.0;    ///< alpha of eq. (8): dt = alpha t_max [-]
+  int fe_dem_ratio = 0;          ///< DEM steps per FE step (DESIGN.md §5) [-]; 0: automatic
+  std::string face_motion;       ///< how DEM sub-steps see the FE face: "extrapolated" or "held"
+  double dt = 0.0;               ///< time.dt: the DEM-only model's step, the FEM-only's [s]
+  double given_duration = 0.0;   ///< time.duration as written [s]; 0: cycles x period
   double duration = 0.0;         ///< total simulated time of the loaded stage [s] (cycles x period)
   double settle_duration = 0.0;  ///< gravity settling before loading [s]
   double seat_duration = 0.0;    ///< upper bound of the sleeper's seating under the preload [s]
@@ -53,16 +62,29 @@ struct TimeControl {
 
 /// Outputs of [output].
 struct OutputControl {
-  double csv_interval = 1e-3;           ///< time-series row interval [s]
+  double csv_interval = 0.0;            ///< time-series row interval [s]
   double vtk_interval = 0.0;            ///< ParaView frame interval [s]; 0: at cycle extremes only
   std::vector<std::string> vtk_fields;  ///< particle fields written
   double force_threshold = 0.0;         ///< force chains: contacts below this force are omitted [N]
-  double checkpoint_interval = 300.0;   ///< wall-clock seconds between checkpoints
-  bool force_chains = true;             ///< write force-chain .vtp files
-  bool figures = true;                  ///< run tools/plot_results.py at the end
+  /// The plastic zone holds the Gauss points whose accumulated equivalent
+  /// plastic strain exceeds this [-] (DESIGN.md §6, the outputs).
+  double plastic_strain_threshold = 0.0;
+  double checkpoint_interval = 0.0;  ///< wall-clock seconds between checkpoints [s]
+  bool force_chains = false;         ///< write force-chain .vtp files
+  bool figures = false;              ///< run tools/plot_results.py at the end
 };
 
-/// A validated scenario: the filled-in TOML table plus typed views.
+/// FE boundary conditions of [boundary] (DESIGN.md §4), for the track and the
+/// FEM-only models: each "free", "roller" (fixed along its normal) or "fixed".
+struct BoundaryConditions {
+  std::string x_faces;  ///< the x = const faces
+  std::string y_faces;  ///< the y = const faces
+  std::string bottom;   ///< the z = 0 face ("roller" or "fixed")
+};
+
+/// A validated scenario: the filled-in TOML table (kept for the source
+/// locations of messages) and its typed sections, filled once by the loader.
+/// The model code reads the typed sections only.
 struct Scenario {
   std::filesystem::path file;               ///< the scenario file
   toml::table table;                        ///< validated, defaults filled in
@@ -72,26 +94,26 @@ struct Scenario {
   std::vector<Material> materials;          ///< [materials.*], in file order
   TimeControl time;                         ///< [time]
   OutputControl output;                     ///< [output]
-  std::shared_ptr<const LoadHistory> load;  ///< null when load.type = "none"
-  std::string load_type;                    ///< "train", "haversine", "csv" or "none"
+  LoadParameters load_parameters;           ///< [load] as written
+  std::shared_ptr<const LoadHistory> load;  ///< the history of [load]; null when type = "none"
   /// The load rule's chain (load.type = "train"): wheel load -> slice load.
   std::optional<SliceLoad> slice_load;
+  Geometry geometry;                 ///< [geometry] (track)
+  Ballast ballast;                   ///< [ballast] (track)
+  TrackMesh mesh;                    ///< [mesh] (track)
+  BoundaryConditions boundary;       ///< [boundary] (track, fem)
+  Sleeper sleeper;                   ///< [sleeper] (track)
+  RestTest rest;                     ///< [rest] (track)
+  Damping damping;                   ///< [damping] (track)
+  Observation observation;           ///< [observation] as written (track)
+  DemPrimitives dem;                 ///< [dem] (dem)
+  std::optional<FemPrimitives> fem;  ///< [fem], when given (always for kind "fem")
   /// Observation points of the track model [m]: 6 on the embankment top, then 6 on the foundation
   /// top.
   std::vector<Eigen::Vector3d> observation_points;
 
   /// The material named `name`; throws ScenarioError (located at [materials]) if absent.
   [[nodiscard]] const Material& material(const std::string& name) const;
-  /// A number from the validated table at a dotted path ("geometry.slice_width").
-  [[nodiscard]] double number(const std::string& dotted) const;
-  /// An integer from the validated table.
-  [[nodiscard]] std::int64_t integer(const std::string& dotted) const;
-  /// A string from the validated table.
-  [[nodiscard]] std::string string(const std::string& dotted) const;
-  /// A boolean from the validated table.
-  [[nodiscard]] bool boolean(const std::string& dotted) const;
-  /// A path from the table, resolved relative to the scenario file's folder.
-  [[nodiscard]] std::filesystem::path path(const std::string& dotted) const;
 };
 
 /// Parses and validates a scenario file; throws ScenarioError listing every
