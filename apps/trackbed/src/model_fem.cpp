@@ -4,6 +4,7 @@
 // patch of the top face, Newmark dynamics; point probes as CSV.
 #include "fe_material.hpp"
 #include "model_kinds.hpp"
+#include "trackbed/app/plastic_zone.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -168,26 +169,15 @@ class FemSimulation final : public Simulation {
     sum.max_stress_pa = {
         {"block: largest Gauss-point |sigma_zz| over the time-series samples and frames",
          max_szz_}};
-    // The plastic zone as the track model reports it (model_track_output.cpp):
-    // the Gauss points whose accumulated equivalent plastic strain exceeds
-    // output.plastic_strain_threshold, each standing for its weight x |J|; the
-    // depth is measured down from the block's top face.
+    // The plastic zone as the track model reports it, over the whole block;
+    // the depth is measured down from the block's top face.
     const double threshold = s_.output.plastic_strain_threshold;
-    const std::vector<double> volume = model_->gauss_point_volumes();
-    const std::vector<Eigen::Vector3d> xyz = model_->gauss_point_positions();
-    const double top = fem_.block.size[2];
-    double zone = 0.0, depth = 0.0, yielded = 0.0;
-    const auto& pts = model_->material_points();
-    for (std::size_t q = 0; q < pts.size(); ++q) {
-      if (pts[q].eq_plastic_strain > 0.0) yielded += volume[q];
-      if (pts[q].eq_plastic_strain > threshold) {
-        zone += volume[q];
-        depth = std::max(depth, top - xyz[q].z());
-      }
-    }
-    sum.plastic_zone_volume_m3 = zone;
-    sum.plastic_zone_depth_m = depth;
-    sum.values.emplace_back("yielded_volume_m3", yielded);
+    const PlasticZone zone =
+        plastic_zone(*model_, model_->gauss_point_volumes(), model_->gauss_point_positions(),
+                     threshold, fem_.block.size[2]);
+    sum.plastic_zone_volume_m3 = zone.volume;
+    sum.plastic_zone_depth_m = zone.depth;
+    sum.values.emplace_back("yielded_volume_m3", zone.yielded_volume);
     sum.values.emplace_back("plastic_strain_threshold", threshold);
     sum.files.emplace_back("block (ParaView)", "substructure.pvd");
   }

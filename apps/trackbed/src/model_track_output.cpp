@@ -3,6 +3,7 @@
 #include "model_track.hpp"
 #include "trackbed/app/load_rule.hpp"
 #include "trackbed/app/output.hpp"
+#include "trackbed/app/plastic_zone.hpp"
 
 #include <fmt/format.h>
 
@@ -103,21 +104,14 @@ void TrackSimulation::summarize(RunSummary& sum) const {
   // reported apart (a strain of 1e-9 is yielding too, but no plastic zone
   // one would draw).
   const double threshold = s_.output.plastic_strain_threshold;
-  double vol = 0.0, depth = 0.0, yielded = 0.0;
+  const PlasticZone zone =
+      plastic_zone(*model_, gauss_volume_, gauss_xyz_, threshold, emb_top_z_, emb_block_);
+  sum.plastic_zone_volume_m3 = zone.volume;
+  sum.plastic_zone_depth_m = zone.depth;
+  sum.values.emplace_back("yielded_volume_m3", zone.yielded_volume);
   const auto& pts = model_->material_points();
   const auto& blocks = model_->mesh().element_block;
   const auto gp = static_cast<std::size_t>(model_->gauss_points_per_element());
-  for (std::size_t q = 0; q < pts.size(); ++q) {
-    if (blocks[q / gp] != emb_block_) continue;  // the embankment's plastic zone only
-    if (pts[q].eq_plastic_strain > 0.0) yielded += gauss_volume_[q];
-    if (pts[q].eq_plastic_strain > threshold) {
-      vol += gauss_volume_[q];
-      depth = std::max(depth, emb_top_z_ - gauss_xyz_[q].z());
-    }
-  }
-  sum.plastic_zone_volume_m3 = vol;
-  sum.plastic_zone_depth_m = depth;
-  sum.values.emplace_back("yielded_volume_m3", yielded);
   double emb_volume = 0.0;
   for (std::size_t q = 0; q < pts.size(); ++q)
     if (blocks[q / gp] == emb_block_) emb_volume += gauss_volume_[q];
