@@ -9,12 +9,17 @@
 namespace trackbed::app::detail {
 
 granular::Material dem_material(const Material& m) {
-  granular::Material g;
+  // A rigid wall: E = +infinity, so that its term of eq. (23) vanishes (v does not enter).
+  granular::Material g =
+      m.rigid ? granular::Material::rigid(m.friction, m.restitution) : granular::Material{};
   g.density = m.density;
-  g.youngs_modulus = m.young_modulus;
-  g.poisson_ratio = m.poisson_ratio;
+  if (!m.rigid) {
+    g.youngs_modulus = m.young_modulus;
+    g.poisson_ratio = m.poisson_ratio;
+  }
   g.friction = m.friction;
   g.restitution = m.restitution;
+  g.reference_impact_speed = m.reference_impact_speed;  // 0: the engine's
   return g;
 }
 

@@ -14,7 +14,8 @@
 
 namespace trackbed::app::detail {
 
-/// The DEM material of a scenario material.
+/// The DEM material of a scenario material: granular::Material::rigid for a rigid
+/// one, the material's reference_impact_speed where given (else 0: the engine's).
 granular::Material dem_material(const Material& m);
 
 /// The engine-wide contact law: every DEM material must ask for the same law;

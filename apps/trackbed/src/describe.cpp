@@ -32,12 +32,18 @@ std::string describe_scenario(const Scenario& s) {
       fmt::format("scenario '{}' ({}) from {}: valid\n", s.name, s.kind, s.file.string());
   t += "materials:\n";
   for (const auto& m : s.materials) {
-    t += fmt::format(
-        "  {:<12} rho {:.0f} kg/m^3, E {:.3g} Pa, v {:.3g}, mu {:.2f}, e {:.2f}, {}{}\n", m.name,
-        m.density, m.young_modulus, m.poisson_ratio, m.friction, m.restitution, m.model,
-        m.model == "drucker_prager" ? fmt::format(" (c {:.3g} Pa, phi {:.1f} deg)", m.cohesion,
-                                                  m.friction_angle * 180 / std::numbers::pi)
-                                    : std::string());
+    const std::string elastic =
+        m.rigid ? std::string("rigid (E = inf)")
+                : fmt::format("E {:.3g} Pa, v {:.3g}", m.young_modulus, m.poisson_ratio);
+    const std::string v_ref = m.reference_impact_speed > 0.0
+                                  ? fmt::format(" at {:.3g} m/s", m.reference_impact_speed)
+                                  : std::string();
+    t += fmt::format("  {:<12} rho {:.0f} kg/m^3, {}, mu {:.2f}, e {:.2f}{}, {}{}\n", m.name,
+                     m.density, elastic, m.friction, m.restitution, v_ref, m.model,
+                     m.model == "drucker_prager"
+                         ? fmt::format(" (c {:.3g} Pa, phi {:.1f} deg)", m.cohesion,
+                                       m.friction_angle * 180 / std::numbers::pi)
+                         : std::string());
   }
   t += fmt::format("load: {}\n", s.load ? s.load->describe() : std::string("none"));
   t +=

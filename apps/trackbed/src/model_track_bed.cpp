@@ -154,6 +154,8 @@ void TrackSimulation::pack(ProgressLine& progress) {
   for (const g::Material& m : {pp.stone, pp.boundary_material}) {
     key << m.density << ' ' << m.youngs_modulus << ' ' << m.poisson_ratio << ' ' << m.friction
         << ' ' << m.restitution << ' ';
+    // Only where given: the beds cached before the key existed keep their keys.
+    if (m.reference_impact_speed > 0.0) key << "v_ref " << m.reference_impact_speed << ' ';
   }
   key << pp.local_damping << ' ' << pp.max_settle_time << ' ' << pp.vibration_time << ' ' << pp.seed
       << ' ' << pp.time_step_fraction << ' ' << pp.threads << ' ' << pp.pour_friction << ' '

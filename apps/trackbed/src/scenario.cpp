@@ -221,6 +221,16 @@ FemPrimitives read_fem(const toml::table& t) {
   return f;
 }
 
+// The schema's key `name` of [materials.<name>] (for its own missing-key message).
+const KeySpec& material_key(const std::string& name) {
+  for (const auto& k : scenario_schema().keys) {
+    if (k.name != "materials") continue;
+    for (const auto& m : k.table->map_of->keys)
+      if (m.name == name) return m;
+  }
+  throw std::logic_error("scenario schema: no key materials.<name>." + name);
+}
+
 }  // namespace
 
 const Material& Scenario::material(const std::string& n) const {
@@ -290,8 +300,21 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
       mat.density = dens ? *dens : gam.value_or(0.0) / kGravity;
       mat.young_modulus = m["young_modulus"].value<double>().value_or(0);
       mat.poisson_ratio = m["poisson_ratio"].value<double>().value_or(0);
+      mat.rigid = m["rigid"].value<bool>().value_or(false);
+      // E and v: required of an elastic material, refused for a rigid one (E = +infinity).
+      for (const char* k : {"young_modulus", "poisson_ratio"}) {
+        if (!mat.rigid && !m.contains(k)) {
+          issues.push_back(missing_key_issue(at(p), fname, p + "." + k, material_key(k)));
+        } else if (mat.rigid && m.contains(k)) {
+          fail(p + "." + k,
+               fmt::format("a rigid material (rigid = true) has E = +infinity and takes no {}: "
+                           "remove {}, or set rigid = false for an elastic material",
+                           k, k));
+        }
+      }
       mat.friction = m["friction"].value<double>().value_or(0);
       mat.restitution = m["restitution"].value<double>().value_or(0);
+      mat.reference_impact_speed = m["reference_impact_speed"].value<double>().value_or(0);
       mat.contact_law = m["contact_law"].value<std::string>().value_or("");
       mat.normal_stiffness = m["normal_stiffness"].value<double>().value_or(0);
       mat.shear_stiffness = m["shear_stiffness"].value<double>().value_or(0);
@@ -314,6 +337,18 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
       if (m.name == n) return;
     }
     fail(key, fmt::format("material '{}' is not defined; add a [materials.{}] table", n, n));
+  };
+  // A rigid material is a wall's only: refuse it where the material `key` names must
+  // deform (`what`: stones, spheres, an FE block).
+  auto need_elastic = [&](const std::string& key, const std::string& n, const std::string& what) {
+    for (const auto& m : s.materials) {
+      if (m.name != n || !m.rigid) continue;
+      fail(key, fmt::format("material '{}' is rigid (materials.{}.rigid = true), but {} must "
+                            "deform: a rigid material is for walls only (dem.plane, "
+                            "sleeper.material). Give {} young_modulus and poisson_ratio instead "
+                            "of rigid = true, or name an elastic material",
+                            n, n, what, n));
+    }
   };
 
   s.time.cycles = static_cast<int>(integer(t, "time.cycles"));
@@ -391,6 +426,9 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
     }
     need_material("ballast.material");
     need_material("sleeper.material");
+    need_elastic("ballast.material", s.ballast.material, "the ballast stones");
+    for (const char* b : {"embankment", "foundation"})
+      need_elastic(fmt::format("materials.{}.rigid", b), b, fmt::format("the FE {} block", b));
     const Geometry& g = s.geometry;
     const double eb = g.embankment_bottom_width;
     const double et = g.embankment_top_width;
@@ -462,8 +500,15 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
     }
     for (const char* lst : {"dem.sphere", "dem.plane", "dem.pack"}) {
       if (const auto* a = t.at_path(lst).as_array()) {
-        for (std::size_t i = 0; i < a->size(); ++i)
-          need_material(fmt::format("{}[{}].material", lst, i));
+        for (std::size_t i = 0; i < a->size(); ++i) {
+          const std::string key = fmt::format("{}[{}].material", lst, i);
+          need_material(key);
+          if (std::string(lst) != "dem.plane")
+            need_elastic(
+                key, string(t, key),
+                fmt::format("the {} of {}[{}]",
+                            std::string(lst) == "dem.sphere" ? "sphere" : "spheres", lst, i));
+        }
       }
     }
     if (s.time.duration <= 0.0)
@@ -473,6 +518,7 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
       fail("fem", "an FEM model needs a [fem.block] table (size, elements, material)");
     } else {
       need_material("fem.block.material");
+      need_elastic("fem.block.material", string(t, "fem.block.material"), "the FE block");
     }
     if (s.time.duration <= 0.0)
       fail("time.duration", "an FEM model needs time.duration > 0 (or a load with cycles)");

@@ -110,12 +110,28 @@ std::shared_ptr<const TableSpec> build_schema() {
       {opt(num("density", "kg/m^3", "mass density", {}, 1.0, 1e5)),
        opt(num("unit_weight", "N/m^3", "unit weight gamma (density = gamma / 9.81)", {}, 10.0,
                1e6)),
-       req(num("young_modulus", "Pa", "Young's modulus E", {}, 0.0, 1e13, true)),
-       req(num("poisson_ratio", "-", "Poisson's ratio v", {}, 0.0, 0.499)),
+       // Required unless rigid (scenario.cpp asks for them with the schema's own
+       // missing-key message: the rule involves two keys).
+       opt(num("young_modulus", "Pa", "Young's modulus E (required unless `rigid`)", {}, 0.0, 1e13,
+               true)),
+       opt(num("poisson_ratio", "-", "Poisson's ratio v (required unless `rigid`)", {}, 0.0,
+               0.499)),
+       boolean("rigid",
+               "a rigid DEM wall (E = +infinity, granular::Material::rigid): give no "
+               "young_modulus or poisson_ratio; a sphere against it has its own E/(1-v^2) "
+               "(docs/DESIGN.md eq. 23). For walls only (dem.plane, the track's sleeper), never "
+               "stones or FE blocks",
+               false),
        num("friction", "-", "DEM Coulomb friction coefficient mu (docs/DESIGN.md eq. 3)", 0.5, 0.0,
            2.0),
        num("restitution", "-", "DEM restitution coefficient e (calibrates A of eq. 1)", 0.5, 0.01,
            1.0),
+       opt(num(
+           "reference_impact_speed", "m/s",
+           "normal impact speed at which `restitution` holds (A of eq. 1 is calibrated "
+           "there); a pair takes the geometric mean of its two materials' speeds, the one given "
+           "if only one gives one, else the engine's 1 m/s",
+           {}, 0.0, 1e3, true)),
        str("contact_law", "DEM contact law", std::string("hertz_mindlin"),
            {"hertz_mindlin", "linear"}),
        num("normal_stiffness", "N/m", "linear law normal stiffness kn", 3.0e7, 0.0, 1e13, true),

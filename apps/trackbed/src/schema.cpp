@@ -284,6 +284,14 @@ SchemaIssue issue_at(const toml::node* node, const std::string& file, const std:
   return i;
 }
 
+SchemaIssue missing_key_issue(const toml::node* table, const std::string& file,
+                              const std::string& dotted, const KeySpec& key) {
+  return issue_at(
+      table, file, dotted,
+      fmt::format("missing required key ({}, {}{}): {}", type_name(key.type), allowed_text(key),
+                  key.unit.empty() ? "" : " [" + key.unit + "]", key.doc));
+}
+
 std::string allowed_text(const KeySpec& key) {
   if (!key.choices.empty()) {
     std::string s = "one of: ";
@@ -356,11 +364,7 @@ void validate_table(toml::table& table, const TableSpec& spec, const std::string
     toml::node* node = table.get(key.name);
     if (node == nullptr) {
       if (key.required) {
-        issues.push_back(
-            issue_at(&table, file, dotted,
-                     fmt::format("missing required key ({}, {}{}): {}", type_name(key.type),
-                                 allowed_text(key), key.unit.empty() ? "" : " [" + key.unit + "]",
-                                 key.doc)));
+        issues.push_back(missing_key_issue(&table, file, dotted, key));
         continue;
       }
       if (key.type == KeyType::kTable && std::holds_alternative<std::monostate>(key.fallback) &&

@@ -32,12 +32,18 @@ namespace trackbed::app {
 
 /// One material of [materials.<name>].
 struct Material {
-  std::string name;             ///< key in [materials]
-  double density = 0.0;         ///< mass density [kg/m^3] (unit_weight / g if given so)
-  double young_modulus = 0.0;   ///< [Pa]
-  double poisson_ratio = 0.0;   ///< [-]
-  double friction = 0.5;        ///< Coulomb friction coefficient [-]
-  double restitution = 0.5;     ///< restitution coefficient at the reference speed [-]
+  std::string name;            ///< key in [materials]
+  double density = 0.0;        ///< mass density [kg/m^3] (unit_weight / g if given so)
+  double young_modulus = 0.0;  ///< [Pa], > 0 (0 if rigid: not given)
+  double poisson_ratio = 0.0;  ///< [-] (0 if rigid: not given)
+  /// A rigid DEM wall (E = +infinity, granular::Material::rigid); only walls use it
+  /// (dem.plane, the track's sleeper), never spheres, stones or FE blocks.
+  bool rigid = false;
+  double friction = 0.5;     ///< Coulomb friction coefficient [-]
+  double restitution = 0.5;  ///< restitution coefficient at the reference speed [-]
+  /// Normal impact speed [m/s] at which `restitution` holds (> 0); 0: not given, the
+  /// engine's granular::ContactModel::reference_impact_speed.
+  double reference_impact_speed = 0.0;
   std::string contact_law;      ///< "hertz_mindlin" or "linear"
   double normal_stiffness = 0;  ///< linear law kn [N/m]
   double shear_stiffness = 0;   ///< linear law ks [N/m]

@@ -100,6 +100,12 @@ void validate_table(toml::table& table, const TableSpec& spec, const std::string
 [[nodiscard]] SchemaIssue issue_at(const toml::node* node, const std::string& file,
                                    const std::string& key, const std::string& message);
 
+/// The issue of a required key `key` missing at dotted path `dotted` from the table
+/// `table` (located there): its type, what is allowed, its unit and its doc. Also
+/// for keys that only a rule between keys makes required (E unless rigid).
+[[nodiscard]] SchemaIssue missing_key_issue(const toml::node* table, const std::string& file,
+                                            const std::string& dotted, const KeySpec& key);
+
 /// Renders `spec` as Markdown tables (one section per table), for scenarios/README.md.
 [[nodiscard]] std::string schema_markdown(const TableSpec& spec, const std::string& title);
 
