@@ -27,6 +27,16 @@ trackbed_add_test_suite(coupling LABEL unit DEPS trackbed::coupling)
 if(TRACKBED_BUILD_APPS AND TARGET trackbed_app)
   trackbed_add_test_suite(integration LABEL integration DEPS trackbed_app)
 endif()
+# The program's OpenMP wait policy, as libgomp reports it (issue 20). Label
+# "program": it runs the trackbed executable, which the sanitizer stages of
+# scripts/test (-L 'unit|integration') do not build.
+if(TARGET trackbed AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_test(NAME wait_policy COMMAND ${CMAKE_COMMAND} -DTRACKBED=$<TARGET_FILE:trackbed>
+           -DSCENARIO=${PROJECT_SOURCE_DIR}/examples/scenarios/sphere_impact.toml
+           -DOUT=${CMAKE_CURRENT_BINARY_DIR}/wait_policy
+           -P ${CMAKE_CURRENT_SOURCE_DIR}/check_wait_policy.cmake)
+  set_tests_properties(wait_policy PROPERTIES LABELS program)
+endif()
 
 # Layering: core uses no other library, granular and continuum core alone (DESIGN.md §1).
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}

@@ -4,6 +4,7 @@
 #include "trackbed/app/progress_line.hpp"
 #include "trackbed/app/run_control.hpp"
 #include "trackbed/app/simulation.hpp"
+#include "trackbed/app/wait_policy.hpp"
 
 #include <fmt/format.h>
 #include <omp.h>
@@ -161,6 +162,7 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
   const int threads = summary.threads;
   spdlog::info("trackbed {}: scenario '{}' ({}) from {}, {} thread(s), results in {}",
                TRACKBED_VERSION, s.name, s.kind, s.file.string(), threads, out.string());
+  spdlog::info("OpenMP wait policy: {}", wait_policy_description());
   if (s.load) spdlog::info("load: {}", s.load->describe());
 
   SimulationContext ctx{out, o.cache_dir.empty() ? out / "cache" : o.cache_dir, threads};
