@@ -412,7 +412,7 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
 
   double dem_seconds = 0.0, fe_seconds = 0.0, dem_cpu = 0.0, fe_cpu = 0.0;
   const std::int64_t builds0 = engine.neighbor_stats().builds;
-  std::int64_t dem_steps = 0, fe_steps = 0, newton = 0, tangent = 0, elastic = 0;
+  std::int64_t dem_steps = 0, fe_steps = 0, newton = 0, tangent = 0;
   for (auto _ : state) {
     // One coupled step (DESIGN.md §5): K DEM steps, hand-off, FE step, read back.
     const auto t0 = Clock::now();
@@ -425,7 +425,6 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
     iface->read_fe_state(fe.time());
     newton += fe.last_report().iterations;
     tangent += fe.last_report().tangent_iterations;
-    elastic += fe.last_report().elastic ? 1 : 0;
     const auto t2 = Clock::now();
     const double c2 = process_cpu_seconds();
     dem_cpu += c1 - c0;
@@ -487,7 +486,6 @@ void BM_ReferenceSliceInterface(benchmark::State& state) {
   state.counters["fe_mass_factor_blocks"] = solver.mass_factor_blocks();
   state.counters["newton_per_fe_step"] =
       static_cast<double>(newton) / static_cast<double>(fe_steps);
-  state.counters["elastic_fe_steps"] = static_cast<double>(elastic) / static_cast<double>(fe_steps);
   state.counters["tangent_per_fe_step"] =
       static_cast<double>(tangent) / static_cast<double>(fe_steps);
   state.counters["interface_share_of_dem_step"] = iface_step / dem_step;

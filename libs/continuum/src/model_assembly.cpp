@@ -33,13 +33,11 @@ namespace {
 constexpr std::size_t kGeometryStride = 61;
 
 /// Jacobian J_kj = dx_j / dxi_k = dN (3x20) * X^T; returns dN/dx (3x20) and det J.
-inline double physical_derivatives(const Mat3x20& dn, const Mat3x20& x, Mat3x20& dndx,
-                                   Eigen::Matrix3d* jinv = nullptr) {
+inline double physical_derivatives(const Mat3x20& dn, const Mat3x20& x, Mat3x20& dndx) {
   const Eigen::Matrix3d j = dn.lazyProduct(x.transpose());
   const double det = j.determinant();
   const Eigen::Matrix3d ji = j.inverse();
   dndx.noalias() = ji.lazyProduct(dn);
-  if (jinv) *jinv = ji;
   return det;
 }
 
@@ -279,13 +277,12 @@ void Model::evaluate(const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMat
   materialize_linear_points();
   linear_in_sync_ = false;
   evaluate_elements(colours_, u, f_int, tangent, true);
-  note_nonlinear_trial(u);
+  nl_trial_in_sync_ = false;
 }
 
 void Model::evaluate_elements(const std::vector<std::vector<std::int32_t>>& colours,
                               const Eigen::VectorXd& u, Eigen::VectorXd& f_int,
-                              SparseMatrix* tangent, bool zero_tangent,
-                              MaterialPoint* out_points) const {
+                              SparseMatrix* tangent, bool zero_tangent) const {
   const auto ndof = static_cast<Eigen::Index>(dof_count());
   if (u.size() != ndof)
     throw std::invalid_argument(
@@ -301,7 +298,7 @@ void Model::evaluate_elements(const std::vector<std::vector<std::int32_t>>& colo
   }
   const std::size_t ng = static_cast<std::size_t>(gauss_per_element_);
   build_geometry_cache();
-  MaterialPoint* out = out_points ? out_points : trial_.data();
+  MaterialPoint* out = trial_.data();
   assemble_elements(
       colours, &u, &f_int, values,
       [&](const auto& law, const auto& rule, std::int32_t e, const Mat3x20& x, const Vec60& ue,
@@ -329,8 +326,6 @@ void Model::build_geometry_cache() const {
       elems.push_back(static_cast<std::int32_t>(e));
     }
   geometry_.assign(elems.size() * ng * kGeometryStride, 0.0);
-  gradient_norm_.assign(elems.size() * ng, 0.0);
-  inv_jacobian_.assign(elems.size() * ng * 9, 0.0);
   const auto count = static_cast<std::ptrdiff_t>(elems.size());
 #pragma omp parallel for schedule(static) if (count >= kMinParallelElements)
   for (std::ptrdiff_t k = 0; k < count; ++k) {
@@ -338,19 +333,9 @@ void Model::build_geometry_cache() const {
     double* g = geometry_.data() + static_cast<std::size_t>(k) * ng * kGeometryStride;
     Mat3x20 dndx;
     for (std::size_t q = 0; q < ng; ++q) {
-      Eigen::Matrix3d jinv;
-      const double det =
-          physical_derivatives(ng == 27 ? table27().dn[q] : table8().dn[q], x, dndx, &jinv);
+      const double det = physical_derivatives(ng == 27 ? table27().dn[q] : table8().dn[q], x, dndx);
       std::copy_n(dndx.data(), 60, g + q * kGeometryStride);
       g[q * kGeometryStride + 60] = det;
-      std::copy_n(jinv.data(), 9,
-                  inv_jacobian_.data() + (static_cast<std::size_t>(k) * ng + q) * 9);
-      // ||dN/dx||_2 = sqrt(lambda_max(D D^T)), a little above (the bound's rounding).
-      const Eigen::Matrix3d dd = dndx * dndx.transpose();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-      eig.computeDirect(dd, Eigen::EigenvaluesOnly);
-      gradient_norm_[static_cast<std::size_t>(k) * ng + q] =
-          (1.0 + 1e-9) * std::sqrt(std::max(eig.eigenvalues().maxCoeff(), dd.trace() / 3.0));
     }
   }
 }
@@ -422,7 +407,7 @@ void Model::evaluate_nonlinear(const Eigen::VectorXd& u, Eigen::VectorXd& f_nl,
               tangent->valuePtr());
   }
   evaluate_elements(nonlinear_colours_, u, f_nl, tangent, false);
-  note_nonlinear_trial(u);
+  nl_trial_in_sync_ = false;
 }
 
 }  // namespace trackbed::continuum

@@ -27,8 +27,6 @@ struct RuleTable {
   std::array<Eigen::Matrix<double, 20, 1>, NG> n;
   std::array<Mat3x20, NG> dn;
   std::array<double, NG> w;
-  /// dN/dxi of every point side by side, transposed (columns 3q..3q+2: point q).
-  Eigen::Matrix<double, 20, 3 * static_cast<int>(NG)> dnt;
   explicit RuleTable(const std::array<hex20::GaussPoint, NG>& g) {
     for (std::size_t q = 0; q < NG; ++q) {
       const auto s = hex20::shape(g[q].xi, g[q].eta, g[q].zeta);
@@ -37,7 +35,6 @@ struct RuleTable {
         n[q][i] = s[i];
         for (int k = 0; k < 3; ++k) dn[q](k, i) = d[k][i];
       }
-      dnt.template middleCols<3>(3 * static_cast<Eigen::Index>(q)) = dn[q].transpose();
       w[q] = g[q].weight;
     }
   }

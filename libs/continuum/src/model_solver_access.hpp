@@ -3,9 +3,8 @@
 /// The solver protocol of Model (not installed): what only the solvers'
 /// optimisations use, so the public model.hpp shows what a user needs. The split
 /// evaluation (linear-elastic blocks by a matrix-vector product,
-/// DynamicOptions::split_linear), the elastic steps of the nonlinear elements
-/// (DynamicOptions::elastic_steps; docs/notes/fem.md, "elastic steps") and the
-/// held Gauss-point states a bit-exact snapshot needs (Newmark::save()).
+/// DynamicOptions::split_linear) and the restore of the Gauss-point states a
+/// bit-exact snapshot needs (Newmark::restore()).
 
 #include "trackbed/continuum/model.hpp"
 
@@ -50,52 +49,13 @@ class ModelSolverAccess {
   /// (material_points(), nodal_stress(), evaluate(), ...).
   static void defer_linear_points(Model& m, const Eigen::VectorXd& u) { m.defer_linear_points(u); }
 
-  // ---- elastic steps of the nonlinear elements ---------------------------------
-  /// True if, for the total displacement u [m], every Gauss point of every
-  /// nonlinear-material element provably stays elastic from its committed state,
-  /// so that the nonlinear elements' internal force is linear in u between the
-  /// committed displacement and u (f(u) = f(u_c) + K_0 (u - u_c) on them). A
-  /// sufficient test, no Gauss loop: per element, the nodal displacement change
-  /// since the committed state less its mean (a translation strains nothing),
-  /// against the smallest distance to the yield cone of the committed points
-  /// over the Lipschitz bound of the yield function in that change (docs/notes/
-  /// fem.md, "elastic steps"). False if some nonlinear material is not
-  /// Drucker–Prager, if the displacement of the committed states is not known
-  /// (after set_initial_stress(), reset_strains_keep_stress(),
-  /// material_points_mutable()) or if a trial state is pending (an evaluation
-  /// not yet committed or reverted). Costs about one gather of u per element.
-  [[nodiscard]] static bool nonlinear_stays_elastic(Model& m, const Eigen::VectorXd& u) {
-    return m.nonlinear_stays_elastic(u);
-  }
-  /// Records that the nonlinear elements' state is the elastic one at
-  /// displacement u [m], from the committed states (a solver that found
-  /// nonlinear_stays_elastic(u) and skipped the evaluation commits this way):
-  /// the committed states stay as they are (their displacement too, so that the
-  /// next test measures from them), material_points() returns the elastic
-  /// update at u, and an evaluation starts from them (the same trial stress).
-  /// Throws std::logic_error if a trial state is pending or the committed
-  /// states' displacement is unknown.
-  static void defer_nonlinear_points(Model& m, const Eigen::VectorXd& u) {
-    m.defer_nonlinear_points(u);
-  }
-  /// The committed Gauss-point states as held (the nonlinear elements' at
-  /// held_points_displacement(), see defer_nonlinear_points()): with that
-  /// displacement, what a bit-exact snapshot needs.
-  [[nodiscard]] static const std::vector<MaterialPoint>& held_points(const Model& m) {
-    return m.held_points();
-  }
-  /// Displacement [m] at which the held states of the nonlinear elements were
-  /// computed (empty: unknown).
-  [[nodiscard]] static const Eigen::VectorXd& held_points_displacement(const Model& m) {
-    return m.held_points_displacement();
-  }
-  /// Restores held states (as held_points(), at displacement `at`, empty if
-  /// unknown) for a model now at displacement u [m]: where `at` differs from u
-  /// the nonlinear elements' states are deferred to u (defer_nonlinear_points()).
-  /// Throws std::invalid_argument on a size mismatch.
-  static void restore_held_points(Model& m, const std::vector<MaterialPoint>& points,
-                                  const Eigen::VectorXd& at, const Eigen::VectorXd& u) {
-    m.restore_held_points(points, at, u);
+  // ---- snapshots ----------------------------------------------------------------
+  /// Makes `points` (as material_points() returned them for a model at the
+  /// displacement the solver restores) the committed and trial Gauss-point
+  /// states, deferred linear states dropped: what a bit-exact restore needs.
+  /// Throws std::invalid_argument if their number is not the model's.
+  static void restore_material_points(Model& m, const std::vector<MaterialPoint>& points) {
+    m.restore_material_points(points);
   }
 };
 

@@ -293,7 +293,6 @@ void Newmark::correct(detail::NewmarkResidual& residual, Eigen::VectorXd&& u, Ei
     } else {
       model_.revert();
     }
-    if (residual.elastic) detail::ModelSolverAccess::defer_nonlinear_points(model_, u);
     if (split()) detail::ModelSolverAccess::defer_linear_points(model_, u);
   }
   if (state_.a_force.size() == residual.a1.size())
@@ -325,8 +324,7 @@ void Newmark::update_material_points() {
 DynamicState Newmark::save() const {
   DynamicState s = state_;
   s.extra_force = extra_;
-  s.points = detail::ModelSolverAccess::held_points(model_);
-  s.points_u = detail::ModelSolverAccess::held_points_displacement(model_);
+  s.points = model_.material_points();
   return s;
 }
 
@@ -335,27 +333,25 @@ void Newmark::restore(const DynamicState& s) {
   if (s.u.size() != n || s.v.size() != n || s.a.size() != n || s.f_ext.size() != n ||
       s.f_int.size() != n || s.extra_force.size() != n || s.linear_u.size() != n ||
       s.linear_f.size() != n || (s.extra_applied.size() != 0 && s.extra_applied.size() != n) ||
-      s.points.size() != detail::ModelSolverAccess::held_points(model_).size())
+      s.points.size() != model_.material_points().size())
     throw std::invalid_argument(
         "Newmark::restore: the saved state does not belong to a model of this size");
-  if ((s.a_force.size() != 0 && s.a_force.size() != n) ||
-      (s.points_u.size() != 0 && s.points_u.size() != n))
+  if (s.a_force.size() != 0 && s.a_force.size() != n)
     throw std::invalid_argument(
         "Newmark::restore: the saved state does not belong to a model of this size");
   state_ = s;
   state_.points.clear();
-  state_.points_u.resize(0);
   acceleration_valid_ = false;
   extra_ = s.extra_force;
   if (state_.extra_applied.size() == 0) state_.extra_applied = extra_;
-  detail::ModelSolverAccess::restore_held_points(model_, s.points, s.points_u, s.u);
+  detail::ModelSolverAccess::restore_material_points(model_, s.points);
   (void)model_.elastic_stiffness();
   factor_dt_ = -1.0;
   initialized_ = true;
 }
 
 namespace {
-constexpr char kMagic[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '4'};
+constexpr char kMagic[8] = {'T', 'B', 'F', 'E', 'M', 'S', 'T', '5'};
 }  // namespace
 
 void Newmark::write(std::ostream& out) const {
@@ -387,9 +383,6 @@ void Newmark::write(std::ostream& out) const {
     write_raw(out, p.eq_plastic_strain);
     write_raw(out, static_cast<std::uint8_t>(p.mode));
   }
-  const std::int64_t has_points_u = s.points_u.size() != 0 ? 1 : 0;
-  write_raw(out, has_points_u);
-  if (has_points_u) put_vec(s.points_u);
   if (!out) throw std::runtime_error("Newmark::write: stream error");
 }
 
@@ -418,8 +411,10 @@ void Newmark::read(std::istream& in) {
   char magic[8];
   get(magic);
   if (std::memcmp(magic, kMagic, sizeof magic) != 0) {
-    // TBFEMST1 to 3: the formats before points_u, no longer read.
-    if (std::memcmp(magic, kMagic, sizeof magic - 1) == 0 && magic[7] >= '1' && magic[7] <= '3')
+    // TBFEMST1 to 3: the formats before points_u; TBFEMST4: with points_u, the
+    // displacement of the elastic-step certificate's held Gauss states (removed,
+    // issue 19 §4). Neither is read.
+    if (std::memcmp(magic, kMagic, sizeof magic - 1) == 0 && magic[7] >= '1' && magic[7] <= '4')
       throw std::runtime_error(fmt::format(
           "Newmark::read: an FE state of an older trackbed (format TBFEMST{}), which this one no "
           "longer reads; rerun without --resume",
@@ -435,10 +430,10 @@ void Newmark::read(std::istream& in) {
   get_vec(s.a_force);
   std::int64_t np = 0;
   get(np);
-  const auto held = detail::ModelSolverAccess::held_points(model_).size();
-  if (np != static_cast<std::int64_t>(held))
+  const auto points = model_.material_points().size();
+  if (np != static_cast<std::int64_t>(points))
     throw std::runtime_error(
-        fmt::format("Newmark::read: {} Gauss points, this model has {}", np, held));
+        fmt::format("Newmark::read: {} Gauss points, this model has {}", np, points));
   s.points.resize(static_cast<std::size_t>(np));
   for (auto& p : s.points) {
     get_array(p.stress.data(), 6);
@@ -450,11 +445,6 @@ void Newmark::read(std::istream& in) {
     if (mode > 2) throw std::runtime_error("Newmark::read: bad yield mode");
     p.mode = static_cast<YieldMode>(mode);
   }
-  std::int64_t has_points_u = 0;
-  get(has_points_u);
-  if (has_points_u != 0 && has_points_u != 1)
-    throw std::runtime_error("Newmark::read: bad points_u flag");
-  if (has_points_u) get_vec(s.points_u);
   restore(s);
 }
 

@@ -55,9 +55,6 @@ NewmarkResidual::NewmarkResidual(Newmark& solver, double dt, const Eigen::Vector
     if (c[i])
       start_is_un_ =
           model_.prescribed()[static_cast<Eigen::Index>(i)] == un[static_cast<Eigen::Index>(i)];
-  // Elastic steps: after the first plain correction of the elastic factor, no
-  // element evaluated yet, the step is linear if no nonlinear point can yield.
-  elastic_candidate_ = solver.options_.elastic_steps && !linear_ && modified_ && start_is_un_;
   if (modified_ && solver.factor_dt_ != dt) {
     SparseMatrix j;
     combine(model_.mass(), cm_, model_.elastic_stiffness(), ck0_ + (1.0 - af_), j);
@@ -82,23 +79,13 @@ NewtonSettings NewmarkResidual::settings() const {
   return s;
 }
 
-bool NewmarkResidual::solved(const Eigen::VectorXd& u, int it, bool tangent, StepReport& rep) {
+bool NewmarkResidual::solved(const Eigen::VectorXd& u, int it, bool /*tangent*/,
+                             StepReport& /*rep*/) {
   const Eigen::VectorXd& un = state_.u;
   const Eigen::VectorXd& vn = state_.v;
   const Eigen::VectorXd& an = state_.a;
   a1 = c0_ * (u - un - dt_ * vn) - (0.5 / beta_ - 1.0) * an;
   v1 = vn + dt_ * ((1.0 - gamma_) * an + gamma_ * a1);
-  if (elastic_candidate_ && it == 1 && !evaluated && !tangent && rep.tangent_iterations == 0 &&
-      ModelSolverAccess::nonlinear_stays_elastic(model_, u)) {
-    // The residual is linear in u with the reused factor's matrix as its exact
-    // Jacobian: one solve is exact (its residual is round-off), and the internal
-    // force of the new state is the elastic extrapolation from u_n.
-    Newmark::product(nm_.stiffness_product_, model_.elastic_stiffness()).apply(u - un, f_int);
-    f_int += state_.f_int;
-    rep.elastic = true;
-    elastic = true;
-    return true;
-  }
   if (linear_ && it == 1) {
     // One direct solve is exact for a linear model: its residual now is
     // round-off, so only the internal force of the new state is evaluated

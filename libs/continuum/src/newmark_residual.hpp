@@ -34,9 +34,7 @@ class NewmarkResidual {
 
   // ---- the NewtonSolver operator protocol (newton.hpp) ------------------------
   /// The kinematics a(u), v(u); true when u solves the step without another
-  /// residual: a linear model after its one direct solve, or a modified-Newton
-  /// step whose first correction leaves every nonlinear point elastic
-  /// (DynamicOptions::elastic_steps; rep.elastic set).
+  /// residual: a linear model after its one direct solve.
   bool solved(const Eigen::VectorXd& u, int it, bool tangent, StepReport& rep);
   /// r = R(u) (free DOFs) with f_int(u) (and K_t if `tangent`); returns the
   /// reference max(|f_alpha|, |inertia|, |f_int,alpha|) [N].
@@ -53,7 +51,6 @@ class NewmarkResidual {
   Eigen::VectorXd v1;      ///< v(u) of the last iterate [m/s]
   Eigen::VectorXd f_int;   ///< f_int of the last iterate [N]
   bool evaluated = false;  ///< some element evaluation set the Gauss points' trial states
-  bool elastic = false;    ///< the step was solved as elastic (solved())
 
  private:
   Newmark& nm_;
@@ -68,7 +65,6 @@ class NewmarkResidual {
   /// The first iterate is u_n (prescribed values unchanged) and its stored
   /// f_int(u_n) is usable.
   bool start_is_un_ = false;
-  bool elastic_candidate_ = false;
   SparseMatrix kt_, j_;
   Eigen::VectorXd cv_;
 };

@@ -12,8 +12,8 @@
 ///   bool solved(const Eigen::VectorXd& u, int it, bool tangent, StepReport& rep):
 ///       called first in each iteration with the current iterate; true when the
 ///       problem knows u to be its solution without another residual (a linear
-///       model after one direct solve, an elastic step; it may mark that in
-///       rep). It may update its own state from u (the dynamic kinematics).
+///       model after one direct solve; it may mark that in rep). It may update its own state from u
+///       (the dynamic kinematics).
 ///   double residual(const Eigen::VectorXd& u, int it, bool tangent, Eigen::VectorXd& r):
 ///       r = the residual at u, zero at constrained DOFs [N] (the tangent at u
 ///       assembled when `tangent`); returns the reference force norm [N] of
@@ -102,7 +102,7 @@ NewtonOutcome NewtonSolver::solve(P& problem, Eigen::VectorXd& u, StepReport& re
     // Energy criterion |du_k . r_k| <= etol |du_0 . r_0|. The energy of the
     // correction the current residual would give scales as (r / r_0)^2 times
     // the first one, so a residual below sqrt(etol) r_0 satisfies it without
-    // that extra iteration (an elastic step then converges after one solve).
+    // that extra iteration.
     const double etol = o.energy_tolerance;
     const bool energy_ok =
         etol <= 0.0 || rep.energy_norms.empty() || rep.energy_norms.back() <= etol * energy0 ||

@@ -153,11 +153,10 @@ class Model {
   // ---- state and output ----------------------------------------------------
   /// Committed Gauss-point states, element-major (element * gauss_points_per_element() + q).
   /// (Linear-element states a solver deferred are computed first: the call is
-  /// not thread-safe. Nonlinear-element states of a solver's elastic step are
-  /// returned as their elastic update, held apart from the committed ones.)
+  /// not thread-safe.)
   [[nodiscard]] const std::vector<MaterialPoint>& material_points() const;
-  /// Mutable committed states (deferred states are made the committed ones
-  /// first; the displacement of the committed states becomes unknown).
+  /// Mutable committed states (deferred linear-element states are made the
+  /// committed ones first).
   [[nodiscard]] std::vector<MaterialPoint>& material_points_mutable();
   /// Physical coordinates of every Gauss point (same order as material_points()).
   [[nodiscard]] std::vector<Eigen::Vector3d> gauss_point_positions() const;
@@ -183,7 +182,7 @@ class Model {
  private:
   // ---- solver protocol ---------------------------------------------------------
   // What only the solvers' optimisations use (split evaluation of the linear
-  // blocks, elastic steps, held Gauss-point states): documented and reached
+  // blocks, restoring a snapshot's Gauss-point states): documented and reached
   // through detail::ModelSolverAccess (src/model_solver_access.hpp, not
   // installed).
   friend class detail::ModelSolverAccess;
@@ -193,20 +192,15 @@ class Model {
   void evaluate_linear(const Eigen::VectorXd& u, Eigen::VectorXd& f_lin);
   void evaluate_nonlinear(const Eigen::VectorXd& u, Eigen::VectorXd& f_nl, SparseMatrix* tangent);
   void defer_linear_points(const Eigen::VectorXd& u);
-  [[nodiscard]] bool nonlinear_stays_elastic(const Eigen::VectorXd& u);
-  void defer_nonlinear_points(const Eigen::VectorXd& u);
-  [[nodiscard]] const std::vector<MaterialPoint>& held_points() const;
-  [[nodiscard]] const Eigen::VectorXd& held_points_displacement() const { return committed_nl_u_; }
-  void restore_held_points(const std::vector<MaterialPoint>& points, const Eigen::VectorXd& at,
-                           const Eigen::VectorXd& u);
+  void restore_material_points(const std::vector<MaterialPoint>& points);
 
   void check_geometry() const;
   void build_pattern();
   void assemble_mass() const;
-  /// `out`: where the elements' new states go (nullptr: trial_).
+  /// The elements' new states go to trial_.
   void evaluate_elements(const std::vector<std::vector<std::int32_t>>& colours,
                          const Eigen::VectorXd& u, Eigen::VectorXd& f_int, SparseMatrix* tangent,
-                         bool zero_tangent, MaterialPoint* out = nullptr) const;
+                         bool zero_tangent) const;
   /// The element loop of the stiffness assemblies and of evaluate_elements()
   /// (model_assembly.cpp): for each element e of `colours`, in parallel within a
   /// colour, kernel(law, rule, e, x, ue, fe, ke) with e's material, Gauss table,
@@ -217,15 +211,6 @@ class Model {
   void assemble_elements(const std::vector<std::vector<std::int32_t>>& colours,
                          const Eigen::VectorXd* u, Eigen::VectorXd* f, double* values,
                          Kernel&& kernel) const;
-  /// The nonlinear elements' deferred states (defer_nonlinear_points()) into `out`.
-  void deferred_nonlinear_points(std::vector<MaterialPoint>& out) const;
-  /// Makes deferred nonlinear states the committed ones (and the trial ones).
-  void settle_nonlinear_points();
-  /// The committed states changed other than by an evaluation's commit.
-  void forget_nonlinear_anchor();
-  void build_elastic_radii() const;
-  /// An evaluation set the nonlinear elements' trial states at u.
-  void note_nonlinear_trial(const Eigen::VectorXd& u);
   void build_linear_split();
   void materialize_linear_points() const;
   /// values[pattern index] += ke for element e (block scatter map).
@@ -268,23 +253,10 @@ class Model {
   /// each element (-1: computed in the kernel).
   void build_geometry_cache() const;
   mutable std::vector<double> geometry_;
-  /// Per nonlinear element and Gauss point (slot order): ||dN/dx||_2 [1/m], the
-  /// spectral norm of the 3 x 20 derivative matrix (the elastic-step bound).
-  mutable std::vector<double> gradient_norm_;
-  /// Per nonlinear element and Gauss point: J^-1 (column-major 3 x 3).
-  mutable std::vector<double> inv_jacobian_;
-  // Elastic steps: the displacement [m] of the nonlinear elements' trial states
-  // (valid while trial_evaluated_) and of their committed states (empty:
-  // unknown); the deferred displacement; per nonlinear element the radius [m]
-  // of nodal displacement change (less its mean) that keeps it elastic.
-  Eigen::VectorXd trial_nl_u_, committed_nl_u_, nl_deferred_u_;
-  bool trial_evaluated_ = false;
-  bool nl_trial_in_sync_ = true;  ///< the nonlinear elements' trial states are the committed ones
-  bool nl_deferred_ = false;
-  mutable std::vector<double> elastic_radius_;
-  mutable bool radii_ready_ = false;
-  mutable std::vector<MaterialPoint> deferred_view_;  ///< material_points() while deferred
-  mutable bool view_ready_ = false;
+  /// The nonlinear elements' trial states are the committed ones (set by
+  /// commit/revert, cleared by the evaluations that write them): commit and
+  /// revert copy them only where they differ.
+  bool nl_trial_in_sync_ = true;
   mutable std::vector<std::int32_t> geometry_slot_;
   mutable bool geometry_ready_ = false;
 };

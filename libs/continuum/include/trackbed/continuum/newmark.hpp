@@ -104,16 +104,6 @@ struct DynamicOptions {
   /// of ExtraForceSampling::HeldConstant. Otherwise, and with false, the whole
   /// matrix is factorised (the mass by component where it is m (x) I_3).
   bool mirror_symmetry = true;
-  /// Modified Newton on a model with nonlinear blocks: when the first
-  /// correction of a step (the reused elastic factor's solve) leaves every
-  /// nonlinear Gauss point provably elastic (a bound on the model's yield cones),
-  /// the step is linear and that correction solves it (as for a linear
-  /// model): the internal force is f_int(u_n) + K_0 (u_{n+1} - u_n), without the
-  /// Gauss loop and the second residual, and the points are deferred
-  /// (deferred in the model). Equal to the evaluated step to round-off
-  /// (tested); StepReport::elastic tells such a step. False: every correction
-  /// is evaluated.
-  bool elastic_steps = true;
 };
 
 /// Full dynamic solver state (save / restore is bit-exact).
@@ -135,13 +125,8 @@ struct DynamicState {
   /// (mixed) models: the same for the linear blocks' part (linear_f = their
   /// internal force at linear_u).
   Eigen::VectorXd linear_u, linear_f;
-  /// Gauss-point states as the model holds them (the nonlinear elements' at points_u).
+  /// Committed Gauss-point states at u (Model::material_points()).
   std::vector<MaterialPoint> points;
-  /// Displacement [m] at which the nonlinear elements' states in `points` were
-  /// computed (where it differs from u, their
-  /// state at u is the elastic update, see DynamicOptions::elastic_steps);
-  /// empty: unknown (the next step evaluates them).
-  Eigen::VectorXd points_u;
 };
 
 /// The Newmark / generalized-alpha dynamic solver (one class, MFEM ode.hpp style).

@@ -55,9 +55,6 @@ struct StepReport {
   /// Iterations that used a consistent-tangent factorisation (full Newton, or
   /// modified Newton after its switch).
   int tangent_iterations = 0;
-  /// Dynamic steps: solved as linear, every nonlinear Gauss point provably
-  /// elastic (DynamicOptions::elastic_steps).
-  bool elastic = false;
 };
 
 /// Linear static solve of a linear model: K u = f with the model's constraints
