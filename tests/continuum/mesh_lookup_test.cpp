@@ -103,3 +103,57 @@ TEST(MeshLookup, LocatePointInvertsTheHex20Map) {
     EXPECT_NE(msg.find("the nearest node"), std::string::npos) << msg;
   }
 }
+
+// Isoparametric completeness: nodal values of a field linear in x are
+// interpolated exactly at any point of a curved hex20, so displacement_at
+// must return A x + b there (to rounding), at every natural coordinate.
+TEST(MeshLookup, DisplacementAtReproducesALinearFieldOnCurvedElements) {
+  const tc::Mesh mesh = curved_mesh();
+  Eigen::Matrix3d a;
+  a << 1e-3, -2e-4, 5e-4, 3e-4, 2e-3, -1e-4, -6e-4, 4e-4, -1.5e-3;
+  const Eigen::Vector3d b(1e-4, -2e-4, 3e-4);
+  Eigen::VectorXd u(3 * static_cast<Eigen::Index>(mesh.nodes.size()));
+  for (std::size_t n = 0; n < mesh.nodes.size(); ++n)
+    u.segment<3>(3 * static_cast<Eigen::Index>(n)) = a * mesh.nodes[n] + b;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> xi(-1.0, 1.0);
+  for (std::int32_t e = 0; e < static_cast<std::int32_t>(mesh.elements.size()); ++e) {
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3d nat(xi(rng), xi(rng), xi(rng));
+      const Eigen::Vector3d x = map(mesh, e, nat);
+      const Eigen::Vector3d d = tc::displacement_at(mesh, {e, nat}, u);
+      EXPECT_LT((d - (a * x + b)).norm(), 1e-15) << "element " << e;
+    }
+  }
+  // A wrong field is not matched: a field quadratic in x is not reproduced on
+  // the curved elements (the check above is sharp).
+  Eigen::VectorXd q(u.size());
+  for (std::size_t n = 0; n < mesh.nodes.size(); ++n)
+    q.segment<3>(3 * static_cast<Eigen::Index>(n)) =
+        Eigen::Vector3d::Constant(mesh.nodes[n].squaredNorm() * mesh.nodes[n].x());
+  double worst = 0.0;
+  for (int k = 0; k < 20; ++k) {
+    const Eigen::Vector3d nat(xi(rng), xi(rng), xi(rng));
+    const Eigen::Vector3d x = map(mesh, 5, nat);
+    worst = std::max(
+        worst, std::abs(tc::displacement_at(mesh, {5, nat}, q).x() - x.squaredNorm() * x.x()));
+  }
+  EXPECT_GT(worst, 1e-6);
+}
+
+TEST(MeshLookup, DisplacementAtRefusesAForeignElementOrAShortField) {
+  const tc::Mesh mesh = curved_mesh();
+  const Eigen::VectorXd u = Eigen::VectorXd::Zero(3 * static_cast<Eigen::Index>(mesh.nodes.size()));
+  try {
+    (void)tc::displacement_at(mesh, {static_cast<std::int32_t>(mesh.elements.size()), {}}, u);
+    FAIL() << "an element index past the mesh was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("locate the point first"), std::string::npos) << e.what();
+  }
+  try {
+    (void)tc::displacement_at(mesh, {0, {}}, u.head(u.size() - 1));
+    FAIL() << "a short displacement vector was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("nodes need"), std::string::npos) << e.what();
+  }
+}

@@ -16,6 +16,7 @@
 
 #include <fmt/format.h>
 
+#include <trackbed/continuum/mesh_lookup.hpp>
 #include <trackbed/continuum/model.hpp>
 #include <trackbed/continuum/newmark.hpp>
 #include <trackbed/continuum/vtu.hpp>
@@ -60,10 +61,6 @@ struct TrackImpulses final : cp::CoupledStepObserver {
 };
 
 /// A point of the FE mesh located once (element, natural coordinates).
-struct Located {
-  std::int32_t element = -1;
-  Eigen::Vector3d natural = Eigen::Vector3d::Zero();
-};
 
 class TrackSimulation final : public Simulation {
  public:
@@ -180,7 +177,7 @@ class TrackSimulation final : public Simulation {
     double embankment_bottom = 0.0, embankment_top = 0.0, embankment_height = 0.0;
   } section_;
   std::vector<Eigen::Vector3d> gauss_xyz_;
-  std::vector<Located> obs_;
+  std::vector<c::PointLocation> obs_;
   g::Engine engine_;
   std::shared_ptr<g::RigidWall> sleeper_;
   /// The coupled DEM-FE model (after engine_ and newmark_: destroyed before them).

@@ -6,7 +6,6 @@
 #include "trackbed/app/run_control.hpp"
 
 #include <fmt/format.h>
-#include <trackbed/continuum/hex20.hpp>
 
 #include <cmath>
 
@@ -55,18 +54,8 @@ void TrackSimulation::sample(std::vector<double>& row) const {
                          -sleeper_->force().z(), coupled_->interface().force().z(),
                          e.kinetic_translational + e.kinetic_rotational,
                          static_cast<double>(contacts.size()), engine_.coordination_number(), rz});
-  const Eigen::VectorXd& u = newmark_->displacement();
-  const auto& mesh = model_->mesh();
-  for (const auto& p : obs_) {
-    const auto n = c::hex20::shape(p.natural.x(), p.natural.y(), p.natural.z());
-    double uz = 0.0;
-    for (int k = 0; k < 20; ++k) {
-      uz += n[static_cast<std::size_t>(k)] *
-            u[3 * mesh.elements[static_cast<std::size_t>(p.element)][static_cast<std::size_t>(k)] +
-              2];
-    }
-    row.push_back(-uz - (obs_zero_.empty() ? 0.0 : obs_zero_[row.size() - 10]));
-  }
+  // The observation points by the continuum's interpolation (columns 10..21).
+  for (std::size_t i = 0; i < obs_.size(); ++i) row.push_back(observation_settlement(i));
   // Momentum bookkeeping of the DEM side (ballast + sleeper): between two
   // rows, the change of its vertical momentum equals the impulse of gravity,
   // of the sleeper load and of the embankment's reaction (the y-walls are
@@ -93,13 +82,7 @@ void TrackSimulation::check_health() const {
 }
 
 double TrackSimulation::observation_settlement(std::size_t i) const {
-  const auto& p = obs_[i];
-  const auto n = c::hex20::shape(p.natural.x(), p.natural.y(), p.natural.z());
-  const auto& el = model_->mesh().elements[static_cast<std::size_t>(p.element)];
-  double uz = 0.0;
-  for (int k = 0; k < 20; ++k)
-    uz += n[static_cast<std::size_t>(k)] *
-          newmark_->displacement()[3 * el[static_cast<std::size_t>(k)] + 2];
+  const double uz = c::displacement_at(model_->mesh(), obs_[i], newmark_->displacement()).z();
   return -uz - (obs_zero_.empty() ? 0.0 : obs_zero_[i]);
 }
 

@@ -1,5 +1,7 @@
 #include "trackbed/continuum/mesh_lookup.hpp"
 
+#include "trackbed/continuum/hex20.hpp"
+
 #include <fmt/format.h>
 
 #include <cmath>
@@ -35,6 +37,28 @@ NearestNode nearest_node(const Mesh& mesh, const Eigen::Vector3d& x, double tole
         "away; check the point or widen the tolerance",
         tolerance, x[0], x[1], x[2], node_id(mesh, best.node), best.distance));
   return best;
+}
+
+Eigen::Vector3d displacement_at(const Mesh& mesh, const PointLocation& point,
+                                const Eigen::VectorXd& u) {
+  if (point.element < 0 || static_cast<std::size_t>(point.element) >= mesh.elements.size())
+    throw std::invalid_argument(fmt::format(
+        "displacement_at: element index {} is not one of the mesh's {} elements; locate the "
+        "point first (locate_point)",
+        point.element, mesh.elements.size()));
+  if (u.size() < 3 * static_cast<Eigen::Index>(mesh.nodes.size()))
+    throw std::invalid_argument(
+        fmt::format("displacement_at: u has {} entries, the mesh's {} nodes need {}", u.size(),
+                    mesh.nodes.size(), 3 * mesh.nodes.size()));
+  const auto n = hex20::shape(point.natural.x(), point.natural.y(), point.natural.z());
+  const auto& el = mesh.elements[static_cast<std::size_t>(point.element)];
+  Eigen::Vector3d d;
+  for (int c = 0; c < 3; ++c) {
+    double s = 0.0;
+    for (std::size_t k = 0; k < 20; ++k) s += n[k] * u[3 * el[k] + c];
+    d[c] = s;
+  }
+  return d;
 }
 
 PointLocation locate_point(const Model& model, const Eigen::Vector3d& x) {

@@ -41,4 +41,13 @@ struct PointLocation {
 /// distance) if no element contains it.
 [[nodiscard]] PointLocation locate_point(const Model& model, const Eigen::Vector3d& x);
 
+/// The displacement [m] at a located point: the hex20 shape functions at its
+/// natural coordinates times its element's nodal displacements, u holding 3
+/// entries per node [m] in the Model's dof order. Model::probe()'s
+/// interpolation without its stress recovery: cheap enough to sample points
+/// every time-series row. Throws std::invalid_argument if the element is not
+/// one of the mesh's or u is shorter than 3 x nodes.
+[[nodiscard]] Eigen::Vector3d displacement_at(const Mesh& mesh, const PointLocation& point,
+                                              const Eigen::VectorXd& u);
+
 }  // namespace trackbed::continuum
