@@ -46,7 +46,8 @@ struct VtpFile {
     }
     EXPECT_EQ(it->second.size() % sizeof(T), 0u) << name;
     std::vector<T> v(it->second.size() / sizeof(T));
-    std::memcpy(v.data(), it->second.data(), v.size() * sizeof(T));
+    // An empty array (no force chains) has no data pointer to copy from or to.
+    if (!v.empty()) std::memcpy(v.data(), it->second.data(), v.size() * sizeof(T));
     return v;
   }
 };
