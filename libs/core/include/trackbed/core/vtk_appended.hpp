@@ -16,6 +16,7 @@
 #include <bit>
 #include <cstddef>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -64,7 +65,12 @@ class VtkAppendedData {
     const std::size_t offset = bytes_.size();
     const std::uint64_t n = count * sizeof(T);
     bytes_.append(reinterpret_cast<const char*>(&n), sizeof n);
-    if (n != 0) bytes_.append(reinterpret_cast<const char*>(data), n);
+    if (n != 0) {
+      if (data == nullptr)
+        throw std::invalid_argument("VtkAppendedData::add: no data for " + std::to_string(count) +
+                                    " values; pass the array's values or count 0");
+      bytes_.append(reinterpret_cast<const char*>(data), n);
+    }
     return offset;
   }
 
