@@ -16,6 +16,8 @@
 #include <trackbed/granular/material.hpp>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <vector>
 
 using namespace trackbed::app;
@@ -149,6 +151,42 @@ TEST(Check, RefusesAnInvertedHex20NamedByItsIdInTheDeck) {
                   (dir / "mesh.inp").string());
   EXPECT_EQ(m.substr(0, head.size()), head) << m;
   EXPECT_TRUE(m.ends_with("check its node order (mesh.hpp) and coordinates")) << m;
+}
+
+// A C3D20R deck names the 2x2x2 rule: the track model runs it so only when
+// mesh.integration says "reduced" (it used to integrate it 3x3x3 silently).
+TEST(Check, AnAbaqusDecksElementTypeMustAgreeWithTheGaussRule) {
+  const auto dir = fresh_dir("check_c3d20r");
+  const tc::Mesh mesh = build_track_mesh(write_scenario(dir, tiny_track()));
+  tc::AbaqusWriteOptions wo;
+  wo.element_type = "C3D20R";
+  tc::write_abaqus_inp(mesh, dir / "mesh.inp", wo);
+  std::ifstream in(dir / "mesh.inp");
+  const std::string deck((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const int line = line_of(deck, "*ELEMENT");
+  const std::string text = imported(tiny_track(), "abaqus", "mesh.inp");
+  const CheckReport r = check_scenario(write_scenario(dir, text));
+  ASSERT_EQ(r.errors.size(), 1u) << ScenarioError(r.errors).what();
+  EXPECT_EQ(r.errors[0].key, "mesh.file");
+  EXPECT_EQ(r.errors[0].message,
+            fmt::format("{}:{}: elements of type C3D20R (2x2x2 Gauss points), but "
+                        "mesh.integration = \"full\" asks for C3D20; set mesh.integration = "
+                        "\"reduced\" or declare the elements TYPE=C3D20",
+                        (dir / "mesh.inp").string(), line));
+  const std::string reduced = replace(text, "[mesh]\n", "[mesh]\nintegration = \"reduced\"\n");
+  const Scenario sr = write_scenario(dir, reduced);
+  const CheckReport rr = check_scenario(sr);
+  EXPECT_TRUE(rr.errors.empty()) << ScenarioError(rr.errors).what();
+  EXPECT_EQ(track_integration(sr), tc::Integration::Reduced);
+  // ... and a C3D20 deck is refused under "reduced".
+  tc::write_abaqus_inp(mesh, dir / "mesh.inp");
+  const CheckReport rf = check_scenario(write_scenario(dir, reduced));
+  ASSERT_EQ(rf.errors.size(), 1u) << ScenarioError(rf.errors).what();
+  EXPECT_NE(rf.errors[0].message.find("elements of type C3D20 (3x3x3 Gauss points), but "
+                                      "mesh.integration = \"reduced\" asks for C3D20R"),
+            std::string::npos)
+      << rf.errors[0].message;
+  EXPECT_EQ(track_integration(write_scenario(dir, tiny_track())), tc::Integration::Full);
 }
 
 TEST(Check, AcceptsAGmshMeshForTheTrackModel) {

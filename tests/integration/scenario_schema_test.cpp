@@ -2,9 +2,11 @@
 // (file:line:column, the key, what is allowed), defaults filled in, and the
 // reference scenarios/README.md in sync with the schema.
 #include "trackbed/app/scenario.hpp"
+#include "trackbed/app/track_newton.hpp"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -67,6 +69,7 @@ TEST(ScenarioSchema, ValidFileGetsDocumentedDefaults) {
   EXPECT_DOUBLE_EQ(s.material("steel").friction, 0.5);    // default
   EXPECT_DOUBLE_EQ(s.time.dem_dt_factor, 0.2);
   EXPECT_EQ(s.time.fe_dem_ratio, 0);  // 0: from the interface contact time
+  EXPECT_DOUBLE_EQ(s.time.newton_tolerance, 1e-5);
   EXPECT_DOUBLE_EQ(s.time.duration, 0.01);
   EXPECT_DOUBLE_EQ(s.dem.gravity[2], -9.81);
   ASSERT_FALSE(s.dem.spheres.empty());
@@ -126,6 +129,35 @@ TEST(ScenarioSchema, RefusesOutOfRangeValue) {
   EXPECT_NE(m3.find("key 'time.dem_dt_factor': value 1.5 is out of range; allowed: 0 < x <= 1"),
             std::string::npos)
       << m3;
+  const std::string m4 =
+      refusal(replace(kDem, "duration = 0.01", "duration = 0.01\nnewton_tolerance = 0.0"));
+  EXPECT_NE(
+      m4.find("key 'time.newton_tolerance': value 0 is out of range; allowed: 0 < x <= 0.001"),
+      std::string::npos)
+      << m4;
+}
+
+// The track's FE steps: modified Newton to time.newton_tolerance, the energy
+// test at its square (the pair 1e-6 / 1e-12 was the fixed choice before it).
+TEST(TrackNewtonOptions, FollowTheScenarioKey) {
+  TimeControl t;
+  t.newton_tolerance = 1e-5;
+  const trackbed::continuum::NewtonOptions o = track_newton_options(t);
+  EXPECT_TRUE(o.modified);
+  EXPECT_DOUBLE_EQ(o.residual_tolerance, 1e-5);
+  EXPECT_DOUBLE_EQ(o.energy_tolerance, 1e-10);
+  EXPECT_EQ(o.max_iterations, 60);
+  t.newton_tolerance = 1e-6;
+  EXPECT_DOUBLE_EQ(track_newton_options(t).energy_tolerance, 1e-12);
+  for (const double bad : {0.0, -1e-6, 2e-3, std::nan("")}) {
+    t.newton_tolerance = bad;
+    try {
+      (void)track_newton_options(t);
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("time.newton_tolerance"), std::string::npos);
+    }
+  }
 }
 
 TEST(ScenarioSchema, RefusesBadChoiceAndArrayLength) {

@@ -96,7 +96,8 @@ void TrackSimulation::load(const Checkpoint& ck) {
     if (obs_zero_.size() != obs_.size() || ref_szz_.size() != model_->material_points().size()) {
       throw std::runtime_error(fmt::format(
           "resume: the checkpoint's seating holds {} observation points and {} Gauss points, "
-          "the model {} and {}; it was written for another mesh: run without --resume",
+          "the model {} and {}; it was written for another mesh or Gauss rule (mesh.integration): "
+          "run without --resume",
           obs_zero_.size(), ref_szz_.size(), obs_.size(), model_->material_points().size()));
     }
   }

@@ -2,6 +2,7 @@
 #include "fe_material.hpp"
 #include "model_track.hpp"
 #include "trackbed/app/track_mesh.hpp"
+#include "trackbed/app/track_newton.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -19,7 +20,9 @@ void TrackSimulation::build_fe(ProgressLine&) {
     const Material& m = s_.material(mesh.block_names[b]);
     regions[b] = c::Region{fe_material(m), m.density};
   }
-  model_ = std::make_unique<c::Model>(std::move(mesh), regions);
+  c::ModelOptions mo;
+  mo.integration = track_integration(s_);
+  model_ = std::make_unique<c::Model>(std::move(mesh), regions, mo);
   apply_boundary_conditions(s_.boundary, *model_, "bottom");
   gravity_ = c::geostatic_initialize(*model_, Eigen::Vector3d(0, 0, -kG), 2);
   geo_szz_.clear();
@@ -37,18 +40,12 @@ void TrackSimulation::build_fe(ProgressLine&) {
   section_ = {geo.foundation_length, geo.foundation_height, geo.embankment_bottom_width,
               geo.embankment_top_width, geo.embankment_height};
   c::DynamicOptions opt;
-  opt.newton.modified = true;  // reuse the elastic factorisation (one per step size)
+  opt.newton = track_newton_options(s_.time);
   // The DEM window's average force acts over the whole FE step (impulse
   // preserving, DESIGN.md §5); with the end-of-step sampling the coupling
   // would pass 2 F_avg - f_n, whose values alternate about F_avg and bias any
   // sampled reaction.
   opt.extra_force_sampling = c::ExtraForceSampling::HeldConstant;
-  // The FE load is the DEM's sub-step average, noisy at the 1e-3 level: a
-  // residual of 1e-6 of the force scale is accurate far beyond it, and spares
-  // the modified Newton's slow linear tail on yielding steps.
-  opt.newton.residual_tolerance = 1e-6;
-  opt.newton.energy_tolerance = 1e-12;
-  opt.newton.max_iterations = 60;
   opt.damping = rayleigh_damping();
   newmark_ = std::make_unique<c::Newmark>(*model_, opt);
   const Eigen::VectorXd fg = gravity_;

@@ -93,6 +93,7 @@ TrackMesh read_mesh(const toml::table& t, const std::filesystem::path& file) {
   m.elements_y = static_cast<int>(integer(t, "mesh.elements_y"));
   m.elements_z_foundation = static_cast<int>(integer(t, "mesh.elements_z_foundation"));
   m.elements_z_embankment = static_cast<int>(integer(t, "mesh.elements_z_embankment"));
+  m.integration = string(t, "mesh.integration");
   return m;
 }
 
@@ -357,6 +358,7 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
   s.time.face_motion = string(t, "time.face_motion");
   s.time.dt = number(t, "time.dt");
   s.time.seat_duration = number(t, "time.seat_duration");
+  s.time.newton_tolerance = number(t, "time.newton_tolerance");
 
   s.output.csv_interval = number(t, "output.csv_interval");
   s.output.vtk_interval = number(t, "output.vtk_interval");

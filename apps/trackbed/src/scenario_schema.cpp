@@ -216,7 +216,13 @@ std::shared_ptr<const TableSpec> build_schema() {
        integer("elements_z_foundation", "generated mesh: element layers in the foundation", 8, 1,
                1000),
        integer("elements_z_embankment", "generated mesh: element layers in the embankment", 4, 1,
-               1000)});
+               1000),
+       str("integration",
+           "Gauss rule of the hex20 elements: \"full\" 3x3x3 (27 points, the reference model) "
+           "or \"reduced\" 2x2x2 (8 points, as Abaqus/CalculiX C3D20R: about a third of the "
+           "element work, and less over-stiff at plastic collapse); an imported Abaqus deck's "
+           "element types must agree with it",
+           std::string("full"), {"full", "reduced"})});
 
   auto boundary = table(
       "FE boundary conditions (docs/DESIGN.md §4: x-faces fixed in x, y-faces fixed in y, bottom "
@@ -304,6 +310,12 @@ std::shared_ptr<const TableSpec> build_schema() {
                  "dem: the explicit DEM step (0: from eq. 7-8; above eq. 7's bound refused); "
                  "fem: the FE step; track: not used (warned about)",
                  0.0, 0.0, 1.0),
+             num("newton_tolerance", "-",
+                 "track: relative residual tolerance of each FE step's Newton iteration (the "
+                 "residual's norm at most tol x the step's force scale; the energy test uses "
+                 "tol^2); the FE load is the DEM's sub-step average, noisy at ~1e-3 of that "
+                 "scale (docs/DESIGN.md §6.7)",
+                 1e-5, 0.0, 1e-3, true),
              num("seat_duration", "s",
                  "upper bound of the sleeper's seating under the preload (the rest test of [rest] "
                  "ends it)",

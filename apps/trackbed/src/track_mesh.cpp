@@ -15,8 +15,21 @@ continuum::Mesh build_track_mesh(const Scenario& s) {
   const std::string& source = s.mesh.source;
   if (source == "abaqus" || source == "gmsh") {
     const std::filesystem::path& file = s.mesh.file;
-    continuum::Mesh m =
-        source == "abaqus" ? continuum::read_abaqus_inp(file) : continuum::read_gmsh_msh(file);
+    continuum::AbaqusElementTypes types;
+    continuum::Mesh m = source == "abaqus" ? continuum::read_abaqus_inp(file, &types)
+                                           : continuum::read_gmsh_msh(file);
+    // The deck's element type names its Gauss rule (C3D20 3x3x3, C3D20R
+    // 2x2x2); a model has one, and it must be the one mesh.integration asks.
+    const std::string want = s.mesh.integration == "reduced" ? "C3D20R" : "C3D20";
+    for (const auto& [type, where] : types) {
+      if (type != want) {
+        throw std::invalid_argument(fmt::format(
+            "{}: elements of type {} ({} Gauss points), but mesh.integration = \"{}\" asks "
+            "for {}; set mesh.integration = \"{}\" or declare the elements TYPE={}",
+            where, type, type == "C3D20R" ? "2x2x2" : "3x3x3", s.mesh.integration, want,
+            type == "C3D20R" ? "reduced" : "full", want));
+      }
+    }
     try {
       continuum::validate_mesh(m);
     } catch (const std::invalid_argument& e) {
@@ -47,6 +60,11 @@ continuum::Mesh build_track_mesh(const Scenario& s) {
   spec.nz_foundation = s.mesh.elements_z_foundation;
   spec.nz_embankment = s.mesh.elements_z_embankment;
   return continuum::make_track_substructure_mesh(spec);
+}
+
+continuum::Integration track_integration(const Scenario& s) {
+  return s.mesh.integration == "reduced" ? continuum::Integration::Reduced
+                                         : continuum::Integration::Full;
 }
 
 granular::SieveGradation track_gradation(const Scenario& s) {

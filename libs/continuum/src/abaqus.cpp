@@ -46,9 +46,10 @@ void write_id_list(std::ostream& out, const std::vector<std::int32_t>& set, IdOf
 }  // namespace
 
 Mesh parse_abaqus_inp(std::istream& in, const std::string& source_name,
-                      const std::filesystem::path& base_dir) {
+                      const std::filesystem::path& base_dir, AbaqusElementTypes* types) {
   DeckReader reader;
   reader.read(in, source_name, base_dir);
+  if (types) *types = reader.element_types();
   Mesh mesh = reader.take();
   // Sets created by a keyword without data are removed only if empty, so a
   // valid deck always yields a mesh that validate_mesh() accepts.
@@ -58,12 +59,12 @@ Mesh parse_abaqus_inp(std::istream& in, const std::string& source_name,
   return mesh;
 }
 
-Mesh read_abaqus_inp(const std::filesystem::path& path) {
+Mesh read_abaqus_inp(const std::filesystem::path& path, AbaqusElementTypes* types) {
   std::ifstream in(path);
   if (!in)
     throw std::runtime_error(
         fmt::format("{}: cannot open the Abaqus/CalculiX deck (check the path)", path.string()));
-  return parse_abaqus_inp(in, path.string(), path.parent_path());
+  return parse_abaqus_inp(in, path.string(), path.parent_path(), types);
 }
 
 void write_abaqus_inp(const Mesh& mesh, std::ostream& out, const AbaqusWriteOptions& options) {

@@ -64,6 +64,9 @@ struct TimeControl {
   double duration = 0.0;         ///< total simulated time of the loaded stage [s] (cycles x period)
   double settle_duration = 0.0;  ///< gravity settling before loading [s]
   double seat_duration = 0.0;    ///< upper bound of the sleeper's seating under the preload [s]
+  /// Track: relative residual tolerance of the FE step's Newton iteration [-]
+  /// (track_newton_options; the energy tolerance is its square).
+  double newton_tolerance = 0.0;
 };
 
 /// Outputs of [output].

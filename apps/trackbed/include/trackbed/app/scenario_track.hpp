@@ -66,6 +66,10 @@ struct TrackMesh {
   int elements_y = 0;             ///< generated: elements across the slice [-]
   int elements_z_foundation = 0;  ///< generated: element layers in the foundation [-]
   int elements_z_embankment = 0;  ///< generated: element layers in the embankment [-]
+  /// Gauss rule of the hex20 elements: "full" (3x3x3, the reference) or
+  /// "reduced" (2x2x2, Abaqus C3D20R); an Abaqus deck's element types agree
+  /// with it (build_track_mesh refuses a disagreement).
+  std::string integration = "full";
 };
 
 /// The rigid sleeper of [sleeper] on the ballast top. Invariants (refused by

@@ -8,6 +8,7 @@
 #include "trackbed/app/scenario.hpp"
 
 #include <trackbed/continuum/mesh.hpp>
+#include <trackbed/continuum/model.hpp>
 #include <trackbed/granular/gradation.hpp>
 #include <trackbed/granular/template_library.hpp>
 
@@ -16,8 +17,13 @@ namespace trackbed::app {
 /// The substructure mesh of a track scenario (blocks "foundation", "embankment";
 /// sets of continuum::make_track_substructure_mesh). Throws ScenarioError /
 /// std::invalid_argument naming the bad key; an imported mesh is validated
-/// (continuum::validate_mesh), its messages name the file's element and node ids.
+/// (continuum::validate_mesh), its messages name the file's element and node ids;
+/// an Abaqus deck whose element types (C3D20: full, C3D20R: reduced) disagree
+/// with mesh.integration, or with each other, is refused naming the line.
 [[nodiscard]] continuum::Mesh build_track_mesh(const Scenario& scenario);
+
+/// The Gauss rule of mesh.integration.
+[[nodiscard]] continuum::Integration track_integration(const Scenario& scenario);
 
 /// The sieve table of ballast.gradation (sizes in m, passing as fractions).
 [[nodiscard]] granular::SieveGradation track_gradation(const Scenario& scenario);

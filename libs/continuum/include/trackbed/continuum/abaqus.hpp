@@ -30,16 +30,28 @@
 #include <filesystem>
 #include <iosfwd>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace trackbed::continuum {
 
-/// Reads the mesh of an Abaqus/CalculiX deck (see the file comment).
-[[nodiscard]] Mesh read_abaqus_inp(const std::filesystem::path& path);
+/// The element types of a deck's *ELEMENT keywords, in order: the type
+/// ("C3D20", 3x3x3 Gauss points, or "C3D20R", 2x2x2) and where it was
+/// declared ("file:line"). The mesh is the same; the Gauss rule is the
+/// caller's to apply (ModelOptions::integration).
+using AbaqusElementTypes = std::vector<std::pair<std::string, std::string>>;
+
+/// Reads the mesh of an Abaqus/CalculiX deck (see the file comment); the
+/// *ELEMENT types go to `types` when given.
+[[nodiscard]] Mesh read_abaqus_inp(const std::filesystem::path& path,
+                                   AbaqusElementTypes* types = nullptr);
 
 /// Parses a deck from a stream; source_name appears in error messages and
-/// *INCLUDE paths are relative to base_dir.
+/// *INCLUDE paths are relative to base_dir; the *ELEMENT types go to `types`
+/// when given.
 [[nodiscard]] Mesh parse_abaqus_inp(std::istream& in, const std::string& source_name,
-                                    const std::filesystem::path& base_dir = ".");
+                                    const std::filesystem::path& base_dir = ".",
+                                    AbaqusElementTypes* types = nullptr);
 
 /// What write_abaqus_inp() writes.
 struct AbaqusWriteOptions {
