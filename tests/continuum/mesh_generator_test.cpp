@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <filesystem>
 #include <set>
 #include <stdexcept>
@@ -135,6 +136,40 @@ TEST(MeshGeneratorTrack, BlockVolumesEqualTheClosedForm) {
     EXPECT_NEAR(block_volume(m, 1), 0.5 * (2.5 + 2.0) * 0.3 * 0.23, 1e-12);
     for (std::size_t e = 0; e < m.elements.size(); ++e) ASSERT_GT(hex20_volume(m, e), 0.0);
   }
+}
+
+// The half-track cross-section (issue 21): the whole mesh's left half, node
+// for node, with the centre line as the face x_max.
+TEST(MeshGeneratorTrack, HalfIsTheLeftHalfOfTheWholeNodeForNode) {
+  tc::TrackSubstructureSpec spec;
+  const tc::Mesh whole = tc::make_track_substructure_mesh(spec);
+  spec.half = true;
+  const tc::Mesh half = tc::make_track_substructure_mesh(spec);
+  EXPECT_NO_THROW(tc::validate_mesh(half));
+  EXPECT_EQ(half.elements.size(), whole.elements.size() / 2);
+  EXPECT_NEAR(block_volume(half, 0), 0.5 * 4.0 * 0.7 * 0.23, 1e-12);
+  EXPECT_NEAR(block_volume(half, 1), 0.25 * (2.5 + 2.0) * 0.3 * 0.23, 1e-12);
+  const auto key = [](const Eigen::Vector3d& x) { return std::array{x.x(), x.y(), x.z()}; };
+  std::set<std::array<double, 3>> left, mid;
+  for (const auto& x : whole.nodes) {
+    if (x.x() <= 2.0) left.insert(key(x));
+    if (x.x() == 2.0) mid.insert(key(x));
+  }
+  std::set<std::array<double, 3>> got;
+  for (const auto& x : half.nodes) got.insert(key(x));
+  EXPECT_EQ(got, left);  // the same coordinates, bit for bit
+  std::set<std::array<double, 3>> xmax;
+  for (auto n : half.node_sets.at("x_max"))
+    xmax.insert(key(half.nodes[static_cast<std::size_t>(n)]));
+  EXPECT_EQ(xmax, mid);
+  // The centre plane's faces: every element layer of both blocks, outward +x.
+  EXPECT_EQ(half.face_sets.at("x_max").size(), 4u * (8 + 4));
+  EXPECT_EQ(half.face_sets.at("embankment_top").size(), 10u * 4);
+  EXPECT_EQ(half.face_sets.at("embankment_slopes").size(), 4u * 4);
+  EXPECT_EQ(half.face_sets.at("foundation_top").size(), 5u * 4);
+  spec.nx_embankment = 7;
+  expect_throw_mentioning([&] { (void)tc::make_track_substructure_mesh(spec); },
+                          "TrackSubstructureSpec::nx_embankment = 7 is odd");
 }
 
 TEST(MeshGeneratorTrack, ConformingInterfaceWithoutDuplicateNodes) {

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -192,7 +193,14 @@ Mesh make_track_substructure_mesh(const TrackSubstructureSpec& spec) {
         "foundation_length = {} (the embankment stands on the foundation with free toes beside it)",
         spec.embankment_bottom, spec.foundation_length));
 
-  const int ns = spec.nx_side, ne = spec.nx_embankment, nx = 2 * ns + ne;
+  if (spec.half && spec.nx_embankment % 2 != 0)
+    throw std::invalid_argument(fmt::format(
+        "mesh generator: TrackSubstructureSpec::nx_embankment = {} is odd; a half cross-section "
+        "(half = true) ends at the centre line, between two of its columns: give an even count",
+        spec.nx_embankment));
+  // The half mesh keeps the columns left of the centre line: i < ns + ne / 2.
+  const int ns = spec.nx_side, ne = spec.nx_embankment;
+  const int nx = spec.half ? ns + ne / 2 : 2 * ns + ne;
   const int nzf = spec.nz_foundation, nze = spec.nz_embankment, nz = nzf + nze;
   const double L = spec.foundation_length, b = spec.embankment_bottom, t = spec.embankment_top;
   const double hf = spec.foundation_height, he = spec.embankment_height;
@@ -206,7 +214,7 @@ Mesh make_track_substructure_mesh(const TrackSubstructureSpec& spec) {
       for (int i = 0; i < nx; ++i) cells.push_back({i, j, k, 0});
   for (int k = nzf; k < nz; ++k)
     for (int j = 0; j < spec.ny; ++j)
-      for (int i = ns; i < ns + ne; ++i) cells.push_back({i, j, k, 1});
+      for (int i = ns; i < std::min(ns + ne, nx); ++i) cells.push_back({i, j, k, 1});
 
   // x of a doubled column index I in the foundation (piecewise uniform).
   const auto foundation_x = [&](int I) {
@@ -239,8 +247,9 @@ Mesh make_track_substructure_mesh(const TrackSubstructureSpec& spec) {
   mesh.node_sets["y_min"] = lattice.select([](int, int J, int) { return J == 0; });
   mesh.node_sets["y_max"] = lattice.select([IY](int, int J, int) { return J == IY; });
   mesh.node_sets["bottom"] = lattice.select([](int, int, int K) { return K == 0; });
-  mesh.node_sets["interface"] = lattice.select(
-      [&](int I, int, int K) { return K == KF && I >= 2 * ns && I <= 2 * (ns + ne); });
+  mesh.node_sets["interface"] = lattice.select([&](int I, int, int K) {
+    return K == KF && I >= 2 * ns && I <= std::min(2 * (ns + ne), IX);
+  });
   mesh.node_sets["embankment_top"] = lattice.select([KT](int, int, int K) { return K == KT; });
 
   mesh.face_sets["embankment_top"] =
@@ -250,9 +259,10 @@ Mesh make_track_substructure_mesh(const TrackSubstructureSpec& spec) {
   // boundary with free shoulders).
   mesh.face_sets["embankment_slopes"] =
       faces_where(cells, 5, [&](const Cell& c) { return c.block == 1 && c.i == ns; });
-  for (const FaceRef f :
-       faces_where(cells, 3, [&](const Cell& c) { return c.block == 1 && c.i == ns + ne - 1; }))
-    mesh.face_sets["embankment_slopes"].push_back(f);
+  if (!spec.half)
+    for (const FaceRef f :
+         faces_where(cells, 3, [&](const Cell& c) { return c.block == 1 && c.i == ns + ne - 1; }))
+      mesh.face_sets["embankment_slopes"].push_back(f);
   mesh.face_sets["foundation_top"] = faces_where(cells, 1, [&](const Cell& c) {
     return c.block == 0 && c.k == nzf - 1 && (c.i < ns || c.i >= ns + ne);
   });

@@ -68,23 +68,30 @@ struct TrackSubstructureSpec {
   int ny = 4;                      ///< elements across the slice (y)
   int nz_foundation = 8;           ///< element layers in the foundation
   int nz_embankment = 4;           ///< element layers in the embankment
+  /// Only the half x <= foundation_length / 2: a half-track cross-section
+  /// whose centre line is the face x_max (a symmetry plane: a roller in x
+  /// there is exact for loads symmetric about it). The half has nx_side +
+  /// nx_embankment / 2 columns, so nx_embankment must be even; its nodes are
+  /// those of the whole mesh with x <= L/2, at the same coordinates.
+  bool half = false;
 };
 
 /// Builds the reference substructure mesh (see TrackSubstructureSpec).
 /// Blocks: 0 "foundation", 1 "embankment".
-/// Node sets: "x_min", "x_max" (foundation faces x = 0 and x = L: rollers in x),
+/// Node sets: "x_min", "x_max" (foundation faces x = 0 and x = L, or the centre
+/// line x = L/2 of both blocks with `half`: rollers in x),
 /// "y_min", "y_max" (y = 0 and y = slice width, both blocks: rollers in y),
 /// "bottom" (z = 0: fixed in z), "interface" (foundation–embankment shared
 /// nodes), "embankment_top" (nodes of the top face).
 /// Face sets: "embankment_top" (local face 1, zeta = +1, of the top embankment
 /// layer; the DEM–FEM interface of DESIGN.md §5), "embankment_slopes" (the
-/// two sloping x-faces of the embankment), "foundation_top" (the foundation's
+/// two sloping x-faces of the embankment; one with `half`), "foundation_top" (the foundation's
 /// top beside the embankment), "ballast_support" (the three together: every
 /// FE surface a stone can reach from above), "x_min", "x_max", "y_min",
 /// "y_max", "bottom".
 /// Throws std::invalid_argument naming the offending field on bad geometry
 /// (non-positive sizes, top wider than bottom, bottom wider than the
-/// foundation) or non-positive counts.
+/// foundation), non-positive counts, or an odd nx_embankment with `half`.
 [[nodiscard]] Mesh make_track_substructure_mesh(const TrackSubstructureSpec& spec = {});
 
 }  // namespace trackbed::continuum
