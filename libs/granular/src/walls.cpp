@@ -332,6 +332,63 @@ void RigidWall::set_load(std::function<Eigen::Vector3d(double)> force_of_time,
   load_point_ = point_body;
 }
 
+void SpringDashpotLoad::validate() const {
+  if (!(std::abs(direction.norm() - 1.0) <= 1e-12))
+    throw std::invalid_argument(
+        fmt::format("spring-dashpot load: direction ({}, {}, {}) must be a unit vector (|d| = {})",
+                    direction.x(), direction.y(), direction.z(), direction.norm()));
+  if (!(stiffness >= 0.0) || !std::isfinite(stiffness))
+    throw std::invalid_argument(fmt::format(
+        "spring-dashpot load: stiffness k = {} N/m must be finite and >= 0", stiffness));
+  if (!(damping >= 0.0) || !std::isfinite(damping))
+    throw std::invalid_argument(
+        fmt::format("spring-dashpot load: damping c = {} N s/m must be finite and >= 0", damping));
+  if (!std::isfinite(anchor) || !std::isfinite(anchor_velocity) || !point_body.allFinite())
+    throw std::invalid_argument(fmt::format(
+        "spring-dashpot load: anchor a = {} m, its velocity {} m/s and the body point must be "
+        "finite",
+        anchor, anchor_velocity));
+}
+
+int RigidWall::add_spring_dashpot(const SpringDashpotLoad& load) {
+  try {
+    load.validate();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("RigidWall '{}': {}", name_, e.what()));
+  }
+  springs_.push_back(load);
+  spring_force_.push_back(0.0);
+  springs_evaluated_ = false;
+  return static_cast<int>(springs_.size()) - 1;
+}
+
+void RigidWall::set_spring_dashpot_anchor(int index, double anchor, double anchor_velocity) {
+  if (index < 0 || index >= spring_dashpot_count())
+    throw std::invalid_argument(
+        fmt::format("RigidWall '{}': spring-dashpot load {} does not exist ({} added)", name_,
+                    index, spring_dashpot_count()));
+  auto& s = springs_[static_cast<std::size_t>(index)];
+  s.anchor = anchor;
+  s.anchor_velocity = anchor_velocity;
+}
+
+void RigidWall::evaluate_springs() {
+  spring_resultant_.setZero();
+  spring_moment_.setZero();
+  const Eigen::Matrix3d rot = pose_.orientation.toRotationMatrix();
+  for (std::size_t i = 0; i < springs_.size(); ++i) {
+    const SpringDashpotLoad& s = springs_[i];
+    const Eigen::Vector3d arm = rot * s.point_body;
+    const Eigen::Vector3d x = pose_.position + arm;
+    const Eigen::Vector3d v = pose_.velocity + pose_.angular_velocity.cross(arm);
+    const double f = s.force(s.direction.dot(x), s.direction.dot(v));
+    spring_force_[i] = f;
+    spring_resultant_ += f * s.direction;
+    spring_moment_ += arm.cross(f * s.direction);
+  }
+  springs_evaluated_ = true;
+}
+
 void RigidWall::set_constraints(const Eigen::Vector3d& translation_mask, bool lock_rotation) {
   mask_ = translation_mask;
   lock_rotation_ = lock_rotation;
@@ -368,6 +425,13 @@ void RigidWall::begin_step(double time, double dt) {
       const Eigen::Vector3d fl = load_(time - dt);
       f += fl;
       torque += (pose_.orientation * load_point_).cross(fl);
+    }
+    if (!springs_.empty()) {
+      // The force of the last end of step (the same in both half kicks around it);
+      // before the first step, the force of the initial pose.
+      if (!springs_evaluated_) evaluate_springs();
+      f += spring_resultant_;
+      torque += spring_moment_;
     }
     pose_.velocity += (0.5 * dt / mass_) * f.cwiseProduct(mask_);
     pose_.position += dt * pose_.velocity;
@@ -487,6 +551,12 @@ void RigidWall::end_step(double time, double dt) {
     f += fl;
     torque += (pose_.orientation * load_point_).cross(fl);
   }
+  if (!springs_.empty()) {
+    // The drifted pose and the half-step velocity (spring_dashpot_load.hpp).
+    evaluate_springs();
+    f += spring_resultant_;
+    torque += spring_moment_;
+  }
   pose_.velocity += (0.5 * dt / mass_) * f.cwiseProduct(mask_);
   if (!lock_rotation_) {
     angular_momentum_ += 0.5 * dt * torque;
@@ -502,6 +572,17 @@ void RigidWall::save_state(std::ostream& out) const {
   core::write_raw(out, angular_momentum_);
   core::write_raw(out, reaction_.force);
   core::write_raw(out, reaction_.moment);
+  // Only a body with spring-dashpot loads has more (the format of the others is
+  // unchanged): the force kicked with last, and the anchors.
+  if (springs_.empty()) return;
+  core::write_raw(out, static_cast<std::uint8_t>(springs_evaluated_));
+  core::write_raw(out, spring_resultant_);
+  core::write_raw(out, spring_moment_);
+  for (std::size_t i = 0; i < springs_.size(); ++i) {
+    core::write_raw(out, spring_force_[i]);
+    core::write_raw(out, springs_[i].anchor);
+    core::write_raw(out, springs_[i].anchor_velocity);
+  }
 }
 
 void RigidWall::load_state(std::istream& in) {
@@ -514,6 +595,18 @@ void RigidWall::load_state(std::istream& in) {
   core::read_raw(in, angular_momentum_);
   core::read_raw(in, reaction_.force);
   core::read_raw(in, reaction_.moment);
+  if (!springs_.empty()) {
+    std::uint8_t evaluated = 0;
+    core::read_raw(in, evaluated);
+    springs_evaluated_ = evaluated != 0;
+    core::read_raw(in, spring_resultant_);
+    core::read_raw(in, spring_moment_);
+    for (std::size_t i = 0; i < springs_.size(); ++i) {
+      core::read_raw(in, spring_force_[i]);
+      core::read_raw(in, springs_[i].anchor);
+      core::read_raw(in, springs_[i].anchor_velocity);
+    }
+  }
   if (!in) throw std::runtime_error(fmt::format("RigidWall '{}': truncated state", name_));
   update_world_geometry();
 }

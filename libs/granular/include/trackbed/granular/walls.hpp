@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "trackbed/granular/boundary.hpp"
+#include "trackbed/granular/spring_dashpot_load.hpp"
 
 namespace trackbed::granular {
 
@@ -178,6 +179,27 @@ class RigidWall final : public Wall {
   /// Applied load for free motion: force(t) [N] acting at body point `point_body` [m].
   void set_load(std::function<Eigen::Vector3d(double)> force_of_time,
                 const Eigen::Vector3d& point_body = Eigen::Vector3d::Zero());
+  /// Adds a state-dependent load (spring_dashpot_load.hpp) for free motion, in
+  /// addition to set_load's; returns its index (0, 1, ... in the order added).
+  /// Evaluated at the end of each step from the drifted pose (file comment there);
+  /// no allocation or indirect call per step. Throws std::invalid_argument as
+  /// SpringDashpotLoad::validate() does, naming this body.
+  int add_spring_dashpot(const SpringDashpotLoad& load);
+  /// Moves load `index`'s anchor to `anchor` [m] along its direction, moving at
+  /// `anchor_velocity` [m/s], from the next end of step on. Between steps only
+  /// (the force already kicked with is kept for the next step's first half kick).
+  void set_spring_dashpot_anchor(int index, double anchor, double anchor_velocity);
+  /// Number of spring–dashpot loads.
+  [[nodiscard]] int spring_dashpot_count() const { return static_cast<int>(springs_.size()); }
+  /// Spring–dashpot load `index` (its anchor as last set).
+  [[nodiscard]] const SpringDashpotLoad& spring_dashpot(int index) const {
+    return springs_.at(static_cast<std::size_t>(index));
+  }
+  /// The force [N] along its direction that load `index` applied at the last end
+  /// of step (0 before the first step).
+  [[nodiscard]] double spring_dashpot_force(int index) const {
+    return spring_force_.at(static_cast<std::size_t>(index));
+  }
   /// Free motion constraints: translation multiplied componentwise by `mask`
   /// (e.g. (0,0,1): vertical only) and rotation locked if `lock_rotation`.
   void set_constraints(const Eigen::Vector3d& translation_mask, bool lock_rotation);
@@ -201,6 +223,9 @@ class RigidWall final : public Wall {
 
  private:
   void update_world_geometry();
+  // Evaluates the spring–dashpot loads at the current pose into spring_force_,
+  // spring_resultant_ and spring_moment_.
+  void evaluate_springs();
   // Whether sphere i comes within radius + reach_extra [m] of the body's box.
   [[nodiscard]] bool near_box(const SphereView& spheres, std::int32_t i, double reach_extra) const;
 
@@ -217,6 +242,11 @@ class RigidWall final : public Wall {
   bool lock_rotation_ = false;
   std::function<Eigen::Vector3d(double)> load_;
   Eigen::Vector3d load_point_ = Eigen::Vector3d::Zero();
+  std::vector<SpringDashpotLoad> springs_;
+  std::vector<double> spring_force_;  // along each load's direction [N], last evaluation
+  Eigen::Vector3d spring_resultant_ = Eigen::Vector3d::Zero();  // their sum [N]
+  Eigen::Vector3d spring_moment_ = Eigen::Vector3d::Zero();     // about the body origin [N m]
+  bool springs_evaluated_ = false;                              // false until the first evaluation
   std::vector<std::int32_t> facet_of_triangle_;
   std::vector<Eigen::Vector3d> facet_normal_;  // body frame
   std::vector<Eigen::Vector3d> world_vertices_;
