@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -76,6 +77,36 @@ TEST(SpringDashpotLoad, FollowsVelocityVerletsDiscreteOscillation) {
   EXPECT_LT(worst, 1e-10 * amplitude);
   // The force reported is the spring's at the last end of step.
   EXPECT_DOUBLE_EQ(b.wall->spring_dashpot_force(0), -k * b.wall->pose().position.z());
+}
+
+// A damped oscillator, zeta = 0.05, against its closed form
+// x = A e^(-zeta omega t) (cos omega_d t + zeta / sqrt(1 - zeta^2) sin omega_d t):
+// with the dashpot's extrapolated end-of-step velocity the error is second order
+// in dt (with the half-step velocity alone it would be first order).
+TEST(SpringDashpotLoad, DampedOscillationConvergesAtSecondOrder) {
+  const double k = 4e7, amplitude = 1e-3, zeta = 0.05, omega = std::sqrt(k / kMass);
+  const double c = 2.0 * zeta * kMass * omega, omega_d = omega * std::sqrt(1.0 - zeta * zeta);
+  const double steps[] = {4e-5, 2e-5, 1e-5};
+  double worst[3] = {};
+  for (int i = 0; i < 3; ++i) {
+    Body b(0.0, true, steps[i], amplitude);
+    b.wall->add_spring_dashpot(spring(k, c, Eigen::Vector3d::Zero(), 0.0));
+    const int per_ms = static_cast<int>(std::lround(1e-3 / steps[i]));
+    for (int ms = 1; ms <= 40; ++ms) {
+      b.engine.step(per_ms);
+      const double t = b.engine.time();
+      const double exact =
+          amplitude * std::exp(-zeta * omega * t) *
+          (std::cos(omega_d * t) + zeta / std::sqrt(1.0 - zeta * zeta) * std::sin(omega_d * t));
+      worst[i] = std::max(worst[i], std::abs(b.wall->pose().position.z() - exact));
+    }
+  }
+  for (int i = 1; i < 3; ++i) {
+    const double order = std::log2(worst[i - 1] / worst[i]);
+    std::printf("dt %.0e s: worst %.3e A, order %.3f\n", steps[i], worst[i] / amplitude, order);
+    EXPECT_GT(order, 1.9);
+  }
+  EXPECT_LT(worst[2], 2e-4 * amplitude) << worst[2] / amplitude;
 }
 
 // Two vertical spring-dashpots at lateral offsets y_1, y_2 under a free body (rotation

@@ -372,7 +372,8 @@ void RigidWall::set_spring_dashpot_anchor(int index, double anchor, double ancho
   s.anchor_velocity = anchor_velocity;
 }
 
-void RigidWall::evaluate_springs() {
+void RigidWall::evaluate_springs(const Eigen::Vector3d& velocity,
+                                 const Eigen::Vector3d& angular_velocity) {
   spring_resultant_.setZero();
   spring_moment_.setZero();
   const Eigen::Matrix3d rot = pose_.orientation.toRotationMatrix();
@@ -380,7 +381,7 @@ void RigidWall::evaluate_springs() {
     const SpringDashpotLoad& s = springs_[i];
     const Eigen::Vector3d arm = rot * s.point_body;
     const Eigen::Vector3d x = pose_.position + arm;
-    const Eigen::Vector3d v = pose_.velocity + pose_.angular_velocity.cross(arm);
+    const Eigen::Vector3d v = velocity + angular_velocity.cross(arm);
     const double f = s.force(s.direction.dot(x), s.direction.dot(v));
     spring_force_[i] = f;
     spring_resultant_ += f * s.direction;
@@ -429,9 +430,11 @@ void RigidWall::begin_step(double time, double dt) {
     if (!springs_.empty()) {
       // The force of the last end of step (the same in both half kicks around it);
       // before the first step, the force of the initial pose.
-      if (!springs_evaluated_) evaluate_springs();
+      if (!springs_evaluated_) evaluate_springs(pose_.velocity, pose_.angular_velocity);
       f += spring_resultant_;
       torque += spring_moment_;
+      step_start_velocity_ = pose_.velocity;
+      step_start_angular_velocity_ = pose_.angular_velocity;
     }
     pose_.velocity += (0.5 * dt / mass_) * f.cwiseProduct(mask_);
     pose_.position += dt * pose_.velocity;
@@ -552,8 +555,10 @@ void RigidWall::end_step(double time, double dt) {
     torque += (pose_.orientation * load_point_).cross(fl);
   }
   if (!springs_.empty()) {
-    // The drifted pose and the half-step velocity (spring_dashpot_load.hpp).
-    evaluate_springs();
+    // The drifted pose, and the end-of-step velocity extrapolated from the half
+    // step, v_{n+1/2} + (v_{n+1/2} - v_n) (spring_dashpot_load.hpp).
+    evaluate_springs(2.0 * pose_.velocity - step_start_velocity_,
+                     2.0 * pose_.angular_velocity - step_start_angular_velocity_);
     f += spring_resultant_;
     torque += spring_moment_;
   }

@@ -9,9 +9,11 @@
 ///
 /// The body evaluates the load at the end of each step, from the pose after the
 /// drift (so that its own stiffness enters the velocity-Verlet step as a force of
-/// the new positions: stable for sqrt(k / m) dt < 2) and the half-step velocity
-/// (the dashpot, explicit as the DEM's contact dashpots), and kicks with it at
-/// the end of that step and the start of the next.
+/// the new positions: stable for sqrt(k / m) dt < 2) and, for the dashpot, the
+/// end-of-step velocity extrapolated from the half step, 2 v_{n+1/2} - v_n (the
+/// half-step velocity alone would make the dashpot first order in dt; explicit,
+/// the extrapolation is stable for c dt / m < 1), and kicks with it at the end of
+/// that step and the start of the next.
 
 #include <Eigen/Core>
 

@@ -223,9 +223,10 @@ class RigidWall final : public Wall {
 
  private:
   void update_world_geometry();
-  // Evaluates the spring–dashpot loads at the current pose into spring_force_,
-  // spring_resultant_ and spring_moment_.
-  void evaluate_springs();
+  // Evaluates the spring–dashpot loads at the current position and orientation,
+  // with the body moving at `velocity` [m/s] and `angular_velocity` [rad/s] (the
+  // dashpots'), into spring_force_, spring_resultant_ and spring_moment_.
+  void evaluate_springs(const Eigen::Vector3d& velocity, const Eigen::Vector3d& angular_velocity);
   // Whether sphere i comes within radius + reach_extra [m] of the body's box.
   [[nodiscard]] bool near_box(const SphereView& spheres, std::int32_t i, double reach_extra) const;
 
@@ -247,6 +248,10 @@ class RigidWall final : public Wall {
   Eigen::Vector3d spring_resultant_ = Eigen::Vector3d::Zero();  // their sum [N]
   Eigen::Vector3d spring_moment_ = Eigen::Vector3d::Zero();     // about the body origin [N m]
   bool springs_evaluated_ = false;                              // false until the first evaluation
+  // The velocities at this step's start (begin_step, before its kick), for the
+  // dashpots' extrapolation at its end.
+  Eigen::Vector3d step_start_velocity_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d step_start_angular_velocity_ = Eigen::Vector3d::Zero();
   std::vector<std::int32_t> facet_of_triangle_;
   std::vector<Eigen::Vector3d> facet_normal_;  // body frame
   std::vector<Eigen::Vector3d> world_vertices_;
