@@ -57,10 +57,10 @@
 /// the default pad (120 MN/m, 50 kN s/m) on a 150 kg half-sleeper omega =
 /// 894 rad/s and c / m = 333 1/s, against DEM steps of 1e-6 .. 1e-5 s
 /// (omega dt <= 0.009, c dt / m <= 0.0033): the ballast's contacts limit the step
-/// long before the pad. Every DEM step, not every k-th: the rail has a few
-/// hundred DOFs (a banded solve of microseconds against a DEM step of
-/// milliseconds), while holding the pad force over k steps would make the
-/// coupling first order and its stability limit k dt omega < ~1.
+/// long before the pad. Every DEM step, not every k-th: advance() takes 1.0 us
+/// for 5 sleepers (34 DOFs), 2.8 us for 13 and 9.1 us for 41 (docs/notes/rail.md),
+/// against the slice's 0.6-0.7 ms DEM step, while holding the pad force over k
+/// steps would make the coupling first order and its stability limit k dt omega < ~1.
 ///
 /// Not thread-safe; one instance per rail. advance() allocates nothing and makes
 /// no indirect calls besides the wheels' x(t) and P(t).
