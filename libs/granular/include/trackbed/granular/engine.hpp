@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "trackbed/granular/boundary.hpp"
+#include "trackbed/granular/clump_motion.hpp"
 #include "trackbed/granular/clump_template.hpp"
 #include "trackbed/granular/contact_model.hpp"
 #include "trackbed/granular/material.hpp"
@@ -208,6 +209,29 @@ class Engine {
   void evaluate_contact_forces();
   /// Heap memory held by the engine's state and work arrays [bytes] (capacities).
   [[nodiscard]] std::size_t memory_bytes() const;
+
+  /// A clump's integrator state between steps (clump_motion.hpp), for copying it
+  /// into another engine (a domain decomposition's ghosts and migration, issue 22).
+  [[nodiscard]] ClumpMotion clump_motion(int clump) const;
+  /// Sets a clump's integrator state exactly (no renormalisation, nothing derived
+  /// again) and places its spheres; the next step moves it on as the engine it came
+  /// from would. Throws std::invalid_argument for a clump that does not exist.
+  void set_clump_motion(int clump, const ClumpMotion& motion);
+  /// Sets the simulated time [s] and the step count (a rebuilt decomposed engine
+  /// continues the clock; moving boundaries read it).
+  void set_clock(double time, std::int64_t step);
+  /// Histories of the touching sphere-sphere contacts of the last force pass, in
+  /// neighbour-list order.
+  [[nodiscard]] std::vector<PairContactHistory> pair_histories() const;
+  /// Histories of the overlapping sphere-boundary contacts of the last force pass,
+  /// by boundary, then sphere and feature.
+  [[nodiscard]] std::vector<BoundaryContactHistory> boundary_histories() const;
+  /// Installs contact histories (as if the last force pass had found these contacts),
+  /// building the neighbour lists first if they are due. `pairs` must name listed
+  /// pairs (touching spheres always are) with sphere_a < sphere_b; `boundaries`
+  /// need not be sorted. Throws std::invalid_argument naming the first bad record.
+  void set_contact_histories(std::span<const PairContactHistory> pairs,
+                             std::span<const BoundaryContactHistory> boundaries);
 
   /// Writes the complete dynamic state (clumps, contact histories, neighbour lists,
   /// boundary states, time, step, energy accumulators) in a binary format.
