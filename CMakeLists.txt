@@ -17,6 +17,9 @@ option(TRACKBED_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(TRACKBED_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(TRACKBED_BUILD_APPS "Build the trackbed command-line program" ON)
 option(TRACKBED_BUILD_EXAMPLES "Build the examples" ON)
+# The MPI domain decomposition of the DEM (libs/granular_mpi, issue 22): OFF by default;
+# the serial libraries, the app and their results do not depend on it.
+option(TRACKBED_MPI "Build trackbed::granular_mpi (the DEM over MPI ranks) and its tests" OFF)
 # -march=native for the DEM library and the FE single-precision substitution
 # (cmake/TrackbedNativeArch.cmake): ON by default for local builds (tests, benchmarks,
 # the app run where it was built). Such a build is for this machine only: `cmake
@@ -43,6 +46,10 @@ add_subdirectory(libs/granular)
 trackbed_native_arch(trackbed_granular)
 add_subdirectory(libs/continuum)
 add_subdirectory(libs/coupling)
+if(TRACKBED_MPI)
+  find_package(MPI 3.0 REQUIRED COMPONENTS CXX)
+  add_subdirectory(libs/granular_mpi)
+endif()
 if(TRACKBED_BUILD_APPS)
   add_subdirectory(apps)
 endif()

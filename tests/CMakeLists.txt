@@ -42,3 +42,20 @@ endif()
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}
          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.cmake)
 set_tests_properties(layering PROPERTIES LABELS unit)
+
+# The MPI decomposition's tests (TRACKBED_MPI=ON): one executable with its own main
+# (MPI_Init), run under mpiexec on 1, 2 and 3 ranks (oversubscribed on a small
+# machine; OpenMPI refuses root without its two opt-in variables). Label "mpi".
+if(TRACKBED_MPI AND TARGET trackbed_granular_mpi)
+  file(GLOB granular_mpi_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/granular_mpi/*.cpp")
+  add_executable(test_granular_mpi ${granular_mpi_tests})
+  target_link_libraries(test_granular_mpi PRIVATE trackbed::granular_mpi GTest::gtest)
+  trackbed_configure_target(test_granular_mpi)
+  foreach(n IN ITEMS 1 2 3)
+    add_test(NAME granular_mpi_ranks${n}
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${n} --oversubscribe
+                     ${MPIEXEC_PREFLAGS} $<TARGET_FILE:test_granular_mpi> ${MPIEXEC_POSTFLAGS})
+    set_tests_properties(granular_mpi_ranks${n} PROPERTIES LABELS mpi PROCESSORS ${n} TIMEOUT 300
+      ENVIRONMENT "OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+  endforeach()
+endif()

@@ -1,0 +1,175 @@
+#pragma once
+/// \file
+/// The DEM engine decomposed into slabs over MPI ranks (issue 22, first part;
+/// docs/notes/mpi.md). LAMMPS "newton off" style ghost clumps: each rank runs an
+/// ordinary granular::Engine holding its own clumps (centre of mass in its slab,
+/// slab_partition.hpp) and whole copies of the other ranks' clumps within the
+/// halo; it computes every contact of its own clumps (a contact with a ghost is
+/// computed on both ranks), integrates all of them, and after every step
+/// overwrites each ghost with its owner's exact state (ClumpMotion), so that at
+/// the next force pass a ghost is where its owner put it, bit for bit.
+///
+/// Invariants: global clump ids (the order of add_clump) are kept; each local
+/// engine holds its clumps in ascending global id, so its spheres are in the
+/// serial engine's order and every pair is oriented as in the serial engine (its
+/// shear history evolves identically on both ranks that compute it). Ownership
+/// and ghost sets change at migrations only: when some owned centre has moved
+/// more than half the migration skin since the last one (every rank agrees, by an all-reduce), the
+/// state and the authoritative contact histories (a pair's from the owner of its
+/// lower sphere's clump, a boundary contact's from the owner of the sphere's
+/// clump) are gathered, and each rank rebuilds its engine. Deterministic for a
+/// given rank count.
+///
+/// What it costs: the halo's pairs are computed twice, and ghosts are integrated
+/// in vain (then overwritten); with halo h and slab width w that is about 2 h / w
+/// of the pair work per rank (docs/notes/mpi.md gives the section's figures). A
+/// migration gathers the whole state on every rank (O(N) memory per rank: fine
+/// for 1e5-1e6 spheres, not for 1e7; neighbour-only migration is issue 22's next
+/// part). Boundaries are each rank's own objects (the same description on every
+/// rank); their reactions count the ghosts' contacts too, so they are not yet
+/// summed over ranks, and the local engines' energies include the ghosts'.
+///
+/// Setup is collective and replicated: every rank makes the same calls with the
+/// same arguments (materials, templates, clumps, boundaries of its own).
+
+#include <mpi.h>
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "trackbed/granular/engine.hpp"
+#include "trackbed/granular_mpi/slab_partition.hpp"
+
+namespace trackbed::granular_mpi {
+
+/// How the domain is cut.
+struct SlabSettings {
+  int axis = 0;  ///< 0 = x (the section's long axis), 1 = y, 2 = z
+  /// Interior cuts [m], ranks - 1 of them, increasing; empty = placed by counts of
+  /// the clumps' initial centres (SlabPartition::by_counts) at the first step.
+  std::vector<double> cuts;
+  /// Migration skin s_m [m]: the clumps migrate when some centre has moved s_m / 2
+  /// since the last migration, and the halo is 2 r_max + s_m. 0 = the engine's
+  /// neighbour skin. Larger: fewer migrations (each gathers the whole state), more
+  /// ghosts (duplicated pair work, about 2 h / w of a slab of width w).
+  double migration_skin = 0.0;
+};
+
+/// A contact in global numbering: spheres are numbered as in a serial engine with
+/// the same clumps added in the same order.
+struct GlobalContact {
+  std::int64_t sphere_a = -1;                       ///< global sphere (the lower one of a pair)
+  std::int64_t sphere_b = -1;                       ///< global sphere, or -1 for a boundary contact
+  std::int32_t boundary = -1;                       ///< boundary index, or -1 for a pair
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();  ///< contact point [m]
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  ///< unit normal, from b to a [-]
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();   ///< force on a [N]
+  double overlap = 0.0;                              ///< [m]
+};
+
+/// Sorts contacts by (sphere_a, boundary, sphere_b, point): the order gather_contacts()
+/// returns them in, for comparing with a serial engine's contacts() in global numbering.
+void sort_contacts(std::vector<GlobalContact>& contacts);
+
+/// The slab-decomposed DEM engine.
+class SlabEngine {
+ public:
+  /// An engine over the ranks of `comm` (duplicated; every rank calls this).
+  /// `settings` as for granular::Engine; time_step 0 and skin 0 are resolved over
+  /// all clumps exactly as a serial engine resolves them.
+  SlabEngine(MPI_Comm comm, granular::EngineSettings settings, SlabSettings slabs = {});
+  ~SlabEngine();
+  SlabEngine(const SlabEngine&) = delete;
+  SlabEngine& operator=(const SlabEngine&) = delete;
+
+  /// As granular::Engine::add_material; returns its index.
+  int add_material(const granular::Material& material);
+  /// As granular::Engine::add_template; returns its index.
+  int add_template(const granular::ClumpTemplate& clump_template);
+  /// Adds a clump (the same on every rank); returns its global id.
+  int add_clump(int template_id, const granular::ClumpInit& init);
+  /// Adds this rank's instance of a boundary (every rank adds the same one).
+  int add_boundary(std::shared_ptr<granular::Boundary> boundary);
+  /// As granular::Engine::set_fixed, by global id (on every rank).
+  void set_fixed(int clump, bool fixed);
+
+  /// Advances n steps (collective).
+  void step(std::int64_t n = 1);
+  /// Gathers the state and histories and rebuilds every rank's engine now
+  /// (collective; step() does it when due).
+  void migrate();
+
+  /// Simulated time [s].
+  [[nodiscard]] double time() const;
+  /// Time step [s] (resolved at the first step).
+  [[nodiscard]] double time_step() const { return dt_; }
+  /// This rank and the number of ranks.
+  [[nodiscard]] int rank() const { return rank_; }
+  [[nodiscard]] int ranks() const { return ranks_; }
+  /// Number of clumps (all ranks).
+  [[nodiscard]] std::size_t clump_count() const { return clumps_.size(); }
+  /// The slabs (after the first step or migrate()).
+  [[nodiscard]] const SlabPartition& partition() const;
+  /// Migrations so far (the first build included).
+  [[nodiscard]] std::int64_t migrations() const { return migrations_; }
+  /// Clumps that changed owner at migrations so far (all ranks).
+  [[nodiscard]] std::int64_t clumps_moved() const { return moved_; }
+  /// The owner rank of each clump, by global id (as of the last migration).
+  [[nodiscard]] std::span<const int> owners() const { return owner_; }
+  /// This rank's engine: its clumps are local_clumps(), ascending.
+  [[nodiscard]] const granular::Engine& local_engine() const { return *local_; }
+  /// Global ids of the local engine's clumps, ascending (owned and ghosts).
+  [[nodiscard]] std::span<const std::int32_t> local_clumps() const { return local_ids_; }
+  /// Number of clumps this rank owns.
+  [[nodiscard]] std::size_t owned_count() const { return owned_local_.size(); }
+
+  /// Every clump's state by global id, gathered from the owners onto every rank
+  /// (collective).
+  [[nodiscard]] std::vector<granular::ClumpMotion> gather_motion() const;
+  /// Every active contact of the last force pass, once (from the owner of sphere_a's
+  /// clump), sorted by (sphere_a, boundary, sphere_b, point), on every rank (collective).
+  [[nodiscard]] std::vector<GlobalContact> gather_contacts() const;
+
+ private:
+  struct ClumpRecord {
+    int template_id = 0;
+    granular::ClumpInit init;
+    bool fixed = false;
+    std::int64_t first_sphere = 0;  // global sphere index of its first sphere
+  };
+  void prepare();
+  void build_local(const std::vector<granular::ClumpMotion>* motion,
+                   std::span<const granular::PairContactHistory> pairs,
+                   std::span<const granular::BoundaryContactHistory> boundaries);
+  void refresh_ghosts();
+  [[nodiscard]] bool migration_due() const;
+
+  MPI_Comm comm_ = MPI_COMM_NULL;
+  int rank_ = 0, ranks_ = 1;
+  granular::EngineSettings settings_;
+  SlabSettings slab_settings_;
+  std::vector<granular::Material> materials_;
+  std::vector<granular::ClumpTemplate> templates_;
+  std::vector<std::shared_ptr<granular::Boundary>> boundaries_;
+  std::vector<ClumpRecord> clumps_;
+  std::int64_t sphere_total_ = 0;
+  bool prepared_ = false;
+  double dt_ = 0.0, skin_ = 0.0;
+  double migration_skin_ = 0.0;  // resolved SlabSettings::migration_skin [m]
+  std::unique_ptr<SlabPartition> partition_;
+  std::unique_ptr<granular::Engine> local_;
+  std::vector<int> owner_;                         // by global id
+  std::vector<std::int32_t> local_ids_;            // local clump -> global id
+  std::vector<std::int32_t> owned_local_;          // local indices of owned clumps
+  std::vector<std::int64_t> local_sphere_global_;  // local sphere -> global sphere
+  std::vector<Eigen::Vector3d> anchor_;  // per owned (owned_local_ order): centre at migration
+  // Ghost refresh: per peer rank, local indices sent (own clumps ghosted there) and
+  // received (its clumps ghosted here), both in ascending global id.
+  std::vector<std::vector<std::int32_t>> send_, recv_;
+  std::vector<std::vector<double>> send_buf_, recv_buf_;
+  std::int64_t migrations_ = 0, moved_ = 0;
+};
+
+}  // namespace trackbed::granular_mpi
