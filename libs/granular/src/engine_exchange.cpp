@@ -95,8 +95,9 @@ void Engine::set_contact_histories(std::span<const PairContactHistory> pairs,
   const auto off = m.nlist.offsets();
   const auto ent = m.nlist.entries();
   const auto n = static_cast<std::int64_t>(sphere_count());
-  std::fill(m.touching.begin(), m.touching.end(), std::uint8_t{0});
-  std::fill(m.hist.begin(), m.hist.end(), ContactHistory{});
+  // Every record is checked before anything is changed (a refused call leaves the
+  // engine as it was).
+  std::vector<std::size_t> entry(pairs.size());
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const auto& p = pairs[k];
     if (!(p.sphere_a >= 0 && p.sphere_a < p.sphere_b && p.sphere_b < n))
@@ -105,20 +106,16 @@ void Engine::set_contact_histories(std::span<const PairContactHistory> pairs,
           "0 <= sphere_a < sphere_b < {} (the sphere count)",
           k, p.sphere_a, p.sphere_b, n));
     const auto a = static_cast<std::size_t>(p.sphere_a);
-    bool found = false;
-    for (auto e = off[a]; e < off[a + 1] && !found; ++e) {
-      const auto ee = static_cast<std::size_t>(e);
-      if (ent[ee].j != p.sphere_b) continue;
-      m.hist[ee] = p.history;
-      m.entry_force[ee] = p.force;
-      m.touching[ee] = 1;
-      found = true;
-    }
-    if (!found)
+    const auto* first = ent.data() + off[a];
+    const auto* last = ent.data() + off[a + 1];
+    const auto* it =
+        std::find_if(first, last, [&](const NeighborList::Entry& x) { return x.j == p.sphere_b; });
+    if (it == last)
       throw std::invalid_argument(fmt::format(
           "Engine::set_contact_histories: pair record {} (spheres {}, {}) is not in the neighbour "
           "list: the spheres are farther apart than r_a + r_b + skin; pass only touching pairs",
           k, p.sphere_a, p.sphere_b));
+    entry[k] = static_cast<std::size_t>(it - ent.data());
   }
   const auto nb = boundaries_.size();
   std::vector<std::vector<const BoundaryContactHistory*>> by_boundary(nb);
@@ -131,6 +128,13 @@ void Engine::set_contact_histories(std::span<const PairContactHistory> pairs,
           "there are {} boundaries and {} spheres",
           k, h.boundary, h.contact.sphere, nb, n));
     by_boundary[static_cast<std::size_t>(h.boundary)].push_back(&h);
+  }
+  std::fill(m.touching.begin(), m.touching.end(), std::uint8_t{0});
+  std::fill(m.hist.begin(), m.hist.end(), ContactHistory{});
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    m.hist[entry[k]] = pairs[k].history;
+    m.entry_force[entry[k]] = pairs[k].force;
+    m.touching[entry[k]] = 1;
   }
   // One part over all spheres, sorted by key: the force pass's history merge works
   // with any split (as after load()).
