@@ -1,9 +1,12 @@
 #include "trackbed/granular/material.hpp"
 
 #include <cmath>
+#include <mutex>
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include <tuple>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -92,6 +95,16 @@ double invert_restitution(ImpactLaw law, double restitution, const char* what) {
     throw std::invalid_argument(
         fmt::format("{}: restitution e = {} must lie in (0, 1]", what, restitution));
   if (restitution == 1.0) return 0.0;
+  // Remembered per (law, e), process-wide: the inversion (60 impact integrals) is a
+  // pure function of them, and a domain decomposition builds an engine, hence
+  // calibrates, at every migration (issue 22: two thirds of its time without this).
+  static std::mutex memo_mutex;
+  static std::vector<std::tuple<ImpactLaw, double, double>> memo;
+  {
+    const std::lock_guard<std::mutex> lock(memo_mutex);
+    for (const auto& [l, e, c] : memo)
+      if (l == law && e == restitution) return c;
+  }
   double lo = 0.0, hi = 0.25;
   while (impact_restitution(law, hi) > restitution) {
     hi *= 2.0;
@@ -103,7 +116,10 @@ double invert_restitution(ImpactLaw law, double restitution, const char* what) {
     const double mid = 0.5 * (lo + hi);
     (impact_restitution(law, mid) > restitution ? lo : hi) = mid;
   }
-  return 0.5 * (lo + hi);
+  const double c = 0.5 * (lo + hi);
+  const std::lock_guard<std::mutex> lock(memo_mutex);
+  memo.emplace_back(law, restitution, c);
+  return c;
 }
 
 void check_damping(double d, const char* what) {
