@@ -50,3 +50,18 @@ if(TRACKBED_BUILD_TESTS)
            --benchmark_filter=Passes)
   set_tests_properties(bench_main_passes PROPERTIES LABELS benchmark)
 endif()
+
+# The MPI decomposition's weak scaling (TRACKBED_MPI=ON; docs/notes/mpi.md): its own
+# main (MPI_Init); a smoke run on 2 ranks, label mpi.
+if(TRACKBED_MPI AND TARGET trackbed_granular_mpi)
+  add_executable(bench_granular_mpi granular_mpi/bench_granular_mpi.cpp)
+  target_link_libraries(bench_granular_mpi PRIVATE trackbed::granular_mpi benchmark::benchmark)
+  trackbed_configure_target(bench_granular_mpi)
+  if(TRACKBED_BUILD_TESTS)
+    add_test(NAME bench_granular_mpi_smoke
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe
+                     ${MPIEXEC_PREFLAGS} $<TARGET_FILE:bench_granular_mpi> ${MPIEXEC_POSTFLAGS})
+    set_tests_properties(bench_granular_mpi_smoke PROPERTIES LABELS "mpi;benchmark" PROCESSORS 2
+      ENVIRONMENT "TRACKBED_BENCH_SMOKE=1;OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+  endif()
+endif()

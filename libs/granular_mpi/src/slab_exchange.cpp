@@ -19,9 +19,20 @@ void SlabEngine::step(std::int64_t n) {
     // One step at a time: the ghosts must be their owners' exact state before the
     // next force pass (Engine::step(n) would fuse the finish of one step with the
     // start of the next; step(1) n times gives the same numbers, engine.hpp).
+    double t0 = MPI_Wtime();
     local_->step(1);
+    double t1 = MPI_Wtime();
+    timings_.local_steps += t1 - t0;
     refresh_ghosts();
-    if (migration_due()) migrate();
+    t0 = MPI_Wtime();
+    timings_.ghost_refresh += t0 - t1;
+    const bool due = migration_due();
+    t1 = MPI_Wtime();
+    timings_.migration_test += t1 - t0;
+    if (due) {
+      migrate();
+      timings_.migrations += MPI_Wtime() - t1;
+    }
   }
 }
 

@@ -73,6 +73,14 @@ struct GlobalContact {
 /// returns them in, for comparing with a serial engine's contacts() in global numbering.
 void sort_contacts(std::vector<GlobalContact>& contacts);
 
+/// Wall time of this rank's steps by phase [s] (MPI_Wtime), since construction.
+struct SlabTimings {
+  double local_steps = 0.0;  ///< the local engine's steps (forces and integration, ghosts included)
+  double ghost_refresh = 0.0;   ///< the point-to-point ghost refresh, waits included
+  double migration_test = 0.0;  ///< the all-reduce deciding a migration, waits included
+  double migrations = 0.0;      ///< gathers and engine rebuilds
+};
+
 /// The slab-decomposed DEM engine.
 class SlabEngine {
  public:
@@ -124,6 +132,10 @@ class SlabEngine {
   [[nodiscard]] std::span<const std::int32_t> local_clumps() const { return local_ids_; }
   /// Number of clumps this rank owns.
   [[nodiscard]] std::size_t owned_count() const { return owned_local_.size(); }
+  /// Wall time of this rank's steps by phase.
+  [[nodiscard]] const SlabTimings& timings() const { return timings_; }
+  /// Number of ghost clumps on this rank (each refreshed every step: 22 doubles).
+  [[nodiscard]] std::size_t ghost_count() const { return local_ids_.size() - owned_local_.size(); }
 
   /// Every clump's state by global id, gathered from the owners onto every rank
   /// (collective).
@@ -170,6 +182,7 @@ class SlabEngine {
   std::vector<std::vector<std::int32_t>> send_, recv_;
   std::vector<std::vector<double>> send_buf_, recv_buf_;
   std::int64_t migrations_ = 0, moved_ = 0;
+  SlabTimings timings_;
 };
 
 }  // namespace trackbed::granular_mpi
