@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "test_pack.hpp"
@@ -236,6 +238,31 @@ TEST(SlabEngine, MigrationKeepsTheStateExactly) {
   }
   EXPECT_EQ(worst, 0.0);
   EXPECT_GT(cr.size(), 300u);
+}
+
+// The engine refuses cuts that leave an interior slab narrower than the halo (2 r_max +
+// skin = 2 x 18.5 mm + about 1.8 mm here: a clump larger than a slab), and a wrong
+// number of cuts, on every rank alike (before any collective call).
+TEST(SlabEngine, RefusesASlabNarrowerThanTheHalo) {
+  int ranks = 1;
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  SlabSettings wrong_count;
+  wrong_count.cuts.assign(static_cast<std::size_t>(ranks), 0.1);  // ranks cuts, not ranks - 1
+  SlabEngine a(MPI_COMM_WORLD, one_thread(), wrong_count);
+  test::build_pack(a, test::PackSpec{});
+  EXPECT_THROW(a.step(1), std::invalid_argument);
+  if (ranks >= 3) {
+    SlabSettings narrow;
+    for (int r = 1; r < ranks; ++r) narrow.cuts.push_back(0.1 + 0.03 * (r - 1));  // 30 mm slabs
+    SlabEngine b(MPI_COMM_WORLD, one_thread(), narrow);
+    test::build_pack(b, test::PackSpec{});
+    try {
+      b.step(1);
+      ADD_FAILURE() << "a 30 mm slab was accepted with a halo of about 39 mm";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("less than the halo"), std::string::npos) << e.what();
+    }
+  }
 }
 }  // namespace
 }  // namespace trackbed::granular_mpi
