@@ -45,7 +45,9 @@ set_tests_properties(layering PROPERTIES LABELS unit)
 
 # The MPI decomposition's tests (TRACKBED_MPI=ON): one executable with its own main
 # (MPI_Init), run under mpiexec on 1, 2 and 3 ranks (oversubscribed on a small
-# machine; OpenMPI refuses root without its two opt-in variables). Label "mpi".
+# machine; OpenMPI refuses root without its two opt-in variables, and its shared-memory
+# transport's single-copy mode needs ptrace rights that containers often withhold, so
+# it copies through the shared segment instead). Label "mpi".
 if(TRACKBED_MPI AND TARGET trackbed_granular_mpi)
   file(GLOB granular_mpi_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/granular_mpi/*.cpp")
   add_executable(test_granular_mpi ${granular_mpi_tests})
@@ -56,6 +58,6 @@ if(TRACKBED_MPI AND TARGET trackbed_granular_mpi)
              COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${n} --oversubscribe
                      ${MPIEXEC_PREFLAGS} $<TARGET_FILE:test_granular_mpi> ${MPIEXEC_POSTFLAGS})
     set_tests_properties(granular_mpi_ranks${n} PROPERTIES LABELS mpi PROCESSORS ${n} TIMEOUT 300
-      ENVIRONMENT "OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+      ENVIRONMENT "OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_btl_vader_single_copy_mechanism=none")
   endforeach()
 endif()
