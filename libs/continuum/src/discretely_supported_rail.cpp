@@ -35,19 +35,10 @@ DiscretelySupportedRail::DiscretelySupportedRail(const RailSection& rail, const 
               rail_.mass_per_length};
   const int ne = element_count();
   const Eigen::Index n = dof_count();
-  const Eigen::Matrix4d ke = element_.stiffness();
-  const Eigen::Matrix4d me = element_.consistent_mass();
   std::vector<Eigen::Triplet<double>> k, m, c;
   k.reserve(16 * static_cast<std::size_t>(ne) + 4 * static_cast<std::size_t>(sleeper_count()));
   m.reserve(16 * static_cast<std::size_t>(ne) + static_cast<std::size_t>(sleeper_count()));
-  for (int e = 0; e < ne; ++e) {
-    for (int a = 0; a < 4; ++a) {
-      for (int b = 0; b < 4; ++b) {
-        k.emplace_back(2 * e + a, 2 * e + b, ke(a, b));
-        m.emplace_back(2 * e + a, 2 * e + b, me(a, b));
-      }
-    }
-  }
+  append_beam_row(element_, ne, k, m);
   // Each sleeper: the pad between rail node j e and the sleeper, the support
   // between the sleeper and the ground (pad and support in series).
   auto spring = [](std::vector<Eigen::Triplet<double>>& t, Eigen::Index i, Eigen::Index j,

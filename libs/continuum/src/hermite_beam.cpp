@@ -45,4 +45,16 @@ double HermiteBeam::clamped_deflection(double force, double a, double x) const {
          (6.0 * bending_stiffness * l * l * l);
 }
 
+void append_beam_row(const HermiteBeam& element, int elements,
+                     std::vector<Eigen::Triplet<double>>& stiffness,
+                     std::vector<Eigen::Triplet<double>>& mass) {
+  const Eigen::Matrix4d ke = element.stiffness(), me = element.consistent_mass();
+  for (int e = 0; e < elements; ++e)
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b) {
+        stiffness.emplace_back(2 * e + a, 2 * e + b, ke(a, b));
+        mass.emplace_back(2 * e + a, 2 * e + b, me(a, b));
+      }
+}
+
 }  // namespace trackbed::continuum

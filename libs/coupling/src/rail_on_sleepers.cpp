@@ -82,22 +82,15 @@ RailOnSleepers::RailOnSleepers(const continuum::RailSection& rail, const continu
   const int ne = (n - 1) * e;
   const Eigen::Index ndof = 2 * static_cast<Eigen::Index>(ne + 1);
   element_ = {s / e, rail_.bending_stiffness(), rail_.mass_per_length};
-  const Eigen::Matrix4d ke = element_.stiffness(), me = element_.consistent_mass();
   std::vector<Eigen::Triplet<double>> kt, mt, ct;
   kt.reserve(16 * static_cast<std::size_t>(ne));
   mt.reserve(16 * static_cast<std::size_t>(ne));
+  continuum::append_beam_row(element_, ne, kt, mt);
   weight_ = Eigen::VectorXd::Zero(ndof);
   // Consistent nodal loads of the uniform weight q = m g: q L (1/2, L/12, 1/2, -L/12).
   const double q = rail_.mass_per_length * layout_.rail_gravity, l = element_.length;
   const Eigen::Vector4d we(0.5 * q * l, q * l * l / 12.0, 0.5 * q * l, -q * l * l / 12.0);
-  for (int el = 0; el < ne; ++el) {
-    for (int a = 0; a < 4; ++a)
-      for (int b = 0; b < 4; ++b) {
-        kt.emplace_back(2 * el + a, 2 * el + b, ke(a, b));
-        mt.emplace_back(2 * el + a, 2 * el + b, me(a, b));
-      }
-    weight_.segment<4>(2 * el) += we;
-  }
+  for (int el = 0; el < ne; ++el) weight_.segment<4>(2 * el) += we;
   k_beam_.resize(ndof, ndof);
   k_beam_.setFromTriplets(kt.begin(), kt.end());
   // The pads: a spring and a dashpot from each seat node to the moving lower end

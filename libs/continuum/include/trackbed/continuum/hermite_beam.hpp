@@ -11,6 +11,9 @@
 /// clamped_deflection() gives).
 
 #include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+#include <vector>
 
 namespace trackbed::continuum {
 
@@ -46,5 +49,12 @@ struct HermiteBeam {
   /// element is the Hermite interpolation of the nodal values plus this.
   [[nodiscard]] double clamped_deflection(double force, double a, double x) const;
 };
+
+/// Appends the consistent stiffness and mass of `elements` equal elements
+/// `element` in a row to triplet lists: element e joins the nodes e and e + 1,
+/// node i's DOFs are (w, theta) = (2 i, 2 i + 1).
+void append_beam_row(const HermiteBeam& element, int elements,
+                     std::vector<Eigen::Triplet<double>>& stiffness,
+                     std::vector<Eigen::Triplet<double>>& mass);
 
 }  // namespace trackbed::continuum
