@@ -46,6 +46,17 @@ std::string describe_scenario(const Scenario& s) {
                          : std::string());
   }
   t += fmt::format("load: {}\n", s.load ? s.load->describe() : std::string("none"));
+  if (s.kind == "track" && s.section.sleepers > 1) {
+    const TrainParameters& tp = s.load_parameters.train;
+    t += fmt::format(
+        "section: {} sleepers {} m apart under a UIC60 rail (E I {:.4g} N m^2, {} elements per "
+        "span) on pads of {:.3g} N/m and {:.3g} N s/m; the train's wheels of {:.4g} N roll along "
+        "it at {:.4g} m/s, so each sleeper's load is a result (the slice's load rule would give "
+        "it DF P = {:.4g} N)\n",
+        s.section.sleepers, tp.sleeper_spacing, tp.rail_bending_stiffness,
+        s.section.elements_per_span, s.section.pad_stiffness, s.section.pad_damping, tp.wheel_load,
+        tp.speed, s.slice_load ? s.slice_load->rail_seat_load : 0.0);
+  }
   t +=
       fmt::format("time: {} cycle(s), {:.4g} s simulated, DEM alpha {}, {} DEM steps per FE step\n",
                   s.time.cycles, s.time.duration, s.time.dem_dt_factor, s.time.fe_dem_ratio);

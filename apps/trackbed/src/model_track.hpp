@@ -21,6 +21,7 @@
 #include <trackbed/continuum/newmark.hpp>
 #include <trackbed/continuum/vtu.hpp>
 #include <trackbed/coupling/coupled_model.hpp>
+#include <trackbed/coupling/rail_on_sleepers.hpp>
 #include <trackbed/granular/ballast_pack.hpp>
 #include <trackbed/granular/engine.hpp>
 #include <trackbed/granular/gradation.hpp>
@@ -28,6 +29,7 @@
 #include <trackbed/granular/template_library.hpp>
 #include <trackbed/granular/walls.hpp>
 
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -54,10 +56,25 @@ struct TrackImpulses final : cp::CoupledStepObserver {
   double load_impulse_z = 0.0;
   /// Vertical impulse of the spheres on `walls` since the start [N s].
   double wall_impulse_z = 0.0;
+  /// The track section's rail (null for the slice and before it is laid): it
+  /// advances after every DEM step (coupling/rail_on_sleepers.hpp), and its
+  /// pads' vertical forces on the sleepers join the load's impulse.
+  cp::RailOnSleepers* rail = nullptr;
   void dem_step_done(const g::Engine& e, double dt) override {
     load_impulse_z += load_z(e.time()) * dt;
     for (const int b : walls) wall_impulse_z += e.boundary(b).force().z() * dt;
+    if (rail == nullptr) return;
+    rail->advance();
+    // The pad is each sleeper's only spring-dashpot load, along +z.
+    const Eigen::VectorXd& f = rail->rail_seat_forces();
+    for (int j = 0; j < rail->sleeper_count(); ++j) {
+      load_impulse_z += rail->sleeper(j)->spring_dashpot_force(0) * dt;
+      max_seat_force[static_cast<std::size_t>(j)] =
+          std::max(max_seat_force[static_cast<std::size_t>(j)], f[j]);
+    }
   }
+  /// Each rail seat's largest force since the rail was laid [N] (every DEM step).
+  std::vector<double> max_seat_force;
 };
 
 /// A point of the FE mesh located once (element, natural coordinates).
@@ -100,8 +117,13 @@ class TrackSimulation final : public Simulation {
   [[nodiscard]] const g::Engine& engine() const { return engine_; }
   /// The coupled model (after prepare()).
   [[nodiscard]] const cp::CoupledModel& coupled_model() const { return *coupled_; }
-  /// Index of the sleeper among the engine's boundaries (after prepare()).
+  /// Index of the sleeper among the engine's boundaries (after prepare()); in
+  /// a section, the middle one's.
   [[nodiscard]] int sleeper_boundary() const { return sleeper_index_; }
+  /// True for a track section (section.sleepers > 1): sleepers under a rail.
+  [[nodiscard]] bool is_section() const { return s_.section.sleepers > 1; }
+  /// The section's rail (null for the slice; after prepare()).
+  [[nodiscard]] const cp::RailOnSleepers* rail() const { return rail_.get(); }
   /// The loaded stage's wall time by part [s] (the summary's time split):
   /// the DEM and FE sides, then the DEM step's phases (step_timings.hpp),
   /// CPU times summed over the threads marked "thread-s".
@@ -155,6 +177,25 @@ class TrackSimulation final : public Simulation {
   /// Largest value of the load history over a cycle [N].
   [[nodiscard]] double peak_load() const;
   void seat(ProgressLine& progress);
+  /// One free sleeper of the coupled model centred at (xc, yc), on the top
+  /// of the spheres under its footprint (the slice's: across the whole
+  /// slice); returns its boundary index.
+  int add_sleeper(double xc, double yc, int material);
+
+  // The track section's rail and wheels (model_track_rail.cpp).
+  /// Lays the rail on the seated sleepers (pads unstretched) with the train's
+  /// wheels, which reach the section from t_load0_ on.
+  void lay_rail();
+  /// The section's columns after the slice's: each sleeper's settlement and
+  /// rail-seat force, the rail's deflection at the middle sleeper.
+  void section_columns(std::vector<std::string>& c) const;
+  void section_sample(std::vector<double>& row) const;
+  /// The rail's vertical momentum [kg m/s], downward positive.
+  [[nodiscard]] double rail_momentum() const;
+  /// rail_NNNNNN.csv: the rail's deflection line and the seat forces at a frame.
+  void write_rail_frame(int frame) const;
+  /// The middle sleeper's index among a section's sleepers (N / 2).
+  [[nodiscard]] Eigen::Index sleeper_index_in_section() const { return s_.section.sleepers / 2; }
   /// The stages before the seating: templates, FE, pour (or its cache), coupling.
   void build_to_seating(ProgressLine& progress);
 
@@ -179,9 +220,14 @@ class TrackSimulation final : public Simulation {
   std::vector<Eigen::Vector3d> gauss_xyz_;
   std::vector<c::PointLocation> obs_;
   g::Engine engine_;
-  std::shared_ptr<g::RigidWall> sleeper_;
+  std::shared_ptr<g::RigidWall> sleeper_;                // the slice's; a section's middle one
+  std::vector<std::shared_ptr<g::RigidWall>> sleepers_;  // all of them, along y
+  std::vector<int> sleeper_indices_;                     // their boundary indices in the engine
+  std::vector<double> sleeper_z0s_;  // their heights at the end of the seating [m]
   /// The coupled DEM-FE model (after engine_ and newmark_: destroyed before them).
   std::unique_ptr<cp::CoupledModel> coupled_;
+  /// The section's rail on the sleepers (after coupled_: it holds pads on them).
+  std::unique_ptr<cp::RailOnSleepers> rail_;
   TrackImpulses impulses_;
   double t_load0_ = 0.0, sleeper_z0_ = 0.0, footprint_ = 1.0, pack_mass_ = 0.0;
   double sleeper_mass_ = 0.0, interface_impulse_z_ = 0.0;

@@ -51,9 +51,29 @@ void TrackSimulation::save(Checkpoint& ck) const {
   st.put(seat_rest_.supported_load);
   st.put_string(notes_);
   ck.sections["seat"] = st.bytes();
+  if (rail_) {
+    // The section: the rail's state, the sleepers' zeros and seat-force maxima.
+    std::ostringstream rail(std::ios::binary);
+    rail_->save_state(rail);
+    ByteWriter sw;
+    sw.put_string(rail.str());
+    sw.put_vector(sleeper_z0s_);
+    sw.put_vector(impulses_.max_seat_force);
+    ck.sections["rail"] = sw.bytes();
+  }
 }
 
 void TrackSimulation::load(const Checkpoint& ck) {
+  // A section's rail adds its pads to the sleepers, whose states the engine
+  // then restores: laid first (on the poses it then overwrites).
+  if (is_section()) {
+    if (!ck.sections.contains("rail") || !ck.sections.contains("seat"))
+      throw std::runtime_error(
+          "resume: the checkpoint holds no rail state, which a track section (section.sleepers "
+          "> 1) needs; it was written by a slice or before the rail was laid: run without "
+          "--resume");
+    if (!rail_) lay_rail();
+  }
   std::istringstream dem(ck.section("dem"), std::ios::binary),
       fe(ck.section("fe"), std::ios::binary);
   // The engine restores its boundaries too, the FE-surface interface included
@@ -100,6 +120,13 @@ void TrackSimulation::load(const Checkpoint& ck) {
           "run without --resume",
           obs_zero_.size(), ref_szz_.size(), obs_.size(), model_->material_points().size()));
     }
+  }
+  if (is_section()) {
+    ByteReader sr(ck.section("rail"));
+    std::istringstream rail(sr.get_string(), std::ios::binary);
+    rail_->load_state(rail);
+    sleeper_z0s_ = sr.get_vector<double>();
+    impulses_.max_seat_force = sr.get_vector<double>();
   }
   write_cycles_csv();
 }

@@ -38,6 +38,7 @@ std::vector<std::string> TrackSimulation::columns() const {
   // Last, so that the observation columns stay at 10..21 (end_cycle reads them).
   c.insert(c.end(), {"interface_impulse_z_n_s", "load_impulse_z_n_s", "dem_momentum_z_kg_m_s",
                      "shoulder_impulse_z_n_s"});
+  if (is_section()) section_columns(c);
   return c;
 }
 
@@ -45,7 +46,10 @@ void TrackSimulation::sample(std::vector<double>& row) const {
   row.clear();
   const auto e = engine_.energies();
   const auto contacts = engine_.contacts();
-  const double load = s_.load->force(std::max(0.0, time()));
+  // A section's load is the middle sleeper's rail-seat force.
+  const double load = !is_section() ? s_.load->force(std::max(0.0, time()))
+                      : rail_       ? rail_->rail_seat_forces()[sleeper_index_in_section()]
+                                    : 0.0;
   const auto& pose = sleeper_->pose();
   const Eigen::VectorXd r = newmark_->reactions();
   double rz = 0.0;
@@ -60,18 +64,21 @@ void TrackSimulation::sample(std::vector<double>& row) const {
   // rows, the change of its vertical momentum equals the impulse of gravity,
   // of the sleeper load and of the embankment's reaction (the y-walls are
   // frictionless): the end-to-end test checks it.
-  double pz = sleeper_mass_ * pose.velocity.z();
+  double pz = 0.0;
+  for (const auto& sl : sleepers_) pz += sleeper_mass_ * sl->pose().velocity.z();
   const auto cv = engine_.clump_velocities();
   for (std::size_t k = 0; k < cv.size(); ++k) pz += clump_mass_[k] * cv[k].z();
   row.insert(row.end(),
              {interface_impulse_z_, impulses_.load_impulse_z, pz, impulses_.wall_impulse_z});
+  if (is_section()) section_sample(row);
 }
 
 void TrackSimulation::check_health() const {
   const auto e = engine_.energies();
   const double ke = e.kinetic_translational + e.kinetic_rotational;
-  bool finite = std::isfinite(ke) && newmark_->displacement().allFinite() &&
-                sleeper_->pose().position.allFinite();
+  bool finite = std::isfinite(ke) && newmark_->displacement().allFinite();
+  for (const auto& sl : sleepers_) finite = finite && sl->pose().position.allFinite();
+  if (rail_) finite = finite && rail_->displacement().allFinite();
   // Work bound: the pack's potential energy scale plus the work the load can do.
   const double bound = pack_mass_ * kG * 0.5 + load_work_bound_;
   BlowupGuard guard;

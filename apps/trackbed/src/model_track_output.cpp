@@ -47,6 +47,7 @@ void TrackSimulation::write_frame(int frame) {
                       pts[q].stress[2], pts[q].stress[2] - ref_szz_[q], pts[q].eq_plastic_strain);
   }
   write_file_atomic(ctx_.out_dir / fmt::format("substructure_{:06d}.csv", frame), fe);
+  write_rail_frame(frame);
   frame_times_.push_back(time());
   track_stress();
 }
@@ -192,6 +193,22 @@ void TrackSimulation::summarize(RunSummary& sum) const {
                                               sleeper_z0_ + 0.5 * H});
   for (std::size_t i = 0; i < per_cycle_obs_.size(); ++i)
     sum.series.emplace_back(observation_name(i) + "_settlement_m", per_cycle_obs_[i]);
+  if (rail_) {
+    // The section's result the slice has to assume: each rail seat's largest
+    // force over the loaded stage as a share of the wheel load, against the
+    // load rule's distribution factor.
+    std::vector<double> share;
+    for (const double f : impulses_.max_seat_force)
+      share.push_back(f / s_.load_parameters.train.wheel_load);
+    sum.series.emplace_back("rail_seat_peak_share", share);
+    sum.values.emplace_back("middle_rail_seat_peak_share",
+                            share[static_cast<std::size_t>(sleeper_index_in_section())]);
+    std::vector<double> settled;
+    for (std::size_t j = 0; j < sleepers_.size(); ++j)
+      settled.push_back(sleeper_z0s_[j] - sleepers_[j]->pose().position.z());
+    sum.series.emplace_back("sleeper_settlements_m", settled);
+    sum.files.emplace_back("rail deflection line per frame", "rail_*.csv");
+  }
   sum.files.emplace_back("settlement per cycle", "cycles.csv");
   sum.files.emplace_back("particles (ParaView)", "particles.pvd");
   sum.files.emplace_back("force chains (ParaView)", "force_chains.pvd");

@@ -85,49 +85,46 @@ void TrackSimulation::build_coupled() {
   if (held_shoulders())
     for (auto& wall : g::side_walls(region(), m_emb))
       shoulder_walls.push_back(engine_.add_boundary(std::move(wall)));
-  // The sleeper: a free rigid box on the ballast top, centred in x.
+  // The sleeper(s): free rigid boxes on the ballast top, centred in x; a
+  // section's N along y at the spacing s, centred in their tributary widths.
   const double L = s_.sleeper.length, W = s_.sleeper.width, H = s_.sleeper.height;
   const double xc = 0.5 * s_.geometry.foundation_length;
-  double top = emb_top_z_;
-  const auto x = engine_.sphere_positions();
-  const auto r = engine_.sphere_radii();
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    if (std::abs(x[i].x() - xc) <= 0.5 * L) top = std::max(top, x[i].z() + r[i]);
-  }
-  g::TriangleMesh box;
-  box.add_box(Eigen::Vector3d(-0.5 * L, -0.5 * W, -0.5 * H),
-              Eigen::Vector3d(0.5 * L, 0.5 * W, 0.5 * H));
-  g::RigidPose pose;
-  pose.position = Eigen::Vector3d(xc, 0.5 * w, top + 0.5 * H + 1e-3);
-  sleeper_ = std::make_shared<g::RigidWall>("sleeper", box, m_sleeper, pose);
   const double ms = s_.material(s_.sleeper.material).density * L * W * H;
   sleeper_mass_ = ms;
-  sleeper_->set_free(ms,
-                     Eigen::Vector3d(ms * (W * W + H * H) / 12, ms * (L * L + H * H) / 12,
-                                     ms * (L * L + W * W) / 12),
-                     Eigen::Vector3d(0, 0, -kG));
-  if (s_.sleeper.vertical_only) sleeper_->set_constraints(Eigen::Vector3d(0, 0, 1), true);
   std::shared_ptr<const LoadHistory> load = s_.load;
-  // Before t_load0_ (seating) the sleeper carries the preload, ramped in;
-  // from t_load0_ on, the load history.
+  // Before t_load0_ (seating) a sleeper carries the preload, ramped in; from
+  // t_load0_ on, the slice's sleeper the load history and a section's its
+  // rail pad (lay_rail) alone.
   const double* t0 = &t_load0_;
   const std::function<double(double)> seat_load = [this](double t) {
     const double ramp = 0.05;  // [s] (1 - cos) ramp: no impact on the bed
     return preload_ * (t >= ramp ? 1.0 : 0.5 * (1.0 - std::cos(std::numbers::pi * t / ramp)));
   };
-  auto sleeper_load = [load, t0, seat_load](double t) {
-    return t < *t0 ? seat_load(t) : load->force(t - *t0);
+  const bool section = is_section();
+  auto sleeper_load = [load, t0, seat_load, section](double t) {
+    return t < *t0 ? seat_load(t) : section ? 0.0 : load->force(t - *t0);
   };
-  sleeper_->set_load([sleeper_load](double t) { return Eigen::Vector3d(0, 0, -sleeper_load(t)); });
-  sleeper_index_ = engine_.add_boundary(sleeper_);
+  const int n = s_.section.sleepers;
+  const double spacing = section ? s_.load_parameters.train.sleeper_spacing : w;
+  sleepers_.clear();
+  sleeper_indices_.clear();
+  for (int j = 0; j < n; ++j) {
+    const int b = add_sleeper(xc, (j + 0.5) * spacing, m_sleeper);
+    sleepers_.back()->set_load(
+        [sleeper_load](double t) { return Eigen::Vector3d(0, 0, -sleeper_load(t)); });
+    if (j == n / 2) sleeper_index_ = b;
+  }
+  sleeper_ = sleepers_[static_cast<std::size_t>(n / 2)];
   footprint_ = L * W;
   emb_top_area_ = s_.geometry.embankment_top_width * w;
-  preload_ = s_.sleeper.preload_fraction * peak_load();
+  // A section's sleeper carries a rail seat's share DF P of a wheel (the load
+  // rule's, DESIGN.md §6); the slice the slice load.
+  preload_ = s_.sleeper.preload_fraction * (section ? s_.slice_load->rail_seat_load : peak_load());
   r_bound_ = 0.0;
   for (const auto& sh : library_.shapes) r_bound_ = std::max(r_bound_, sh.bounding_radius());
   const double dt = engine_.estimate_time_step();
   engine_.set_time_step(dt);
-  impulses_.load_z = [sleeper_load](double t) { return -sleeper_load(t); };
+  impulses_.load_z = [sleeper_load, n](double t) { return -n * sleeper_load(t); };
   impulses_.walls = shoulder_walls;
   coupled_->set_observer(&impulses_);
   coupled_->start();
@@ -136,7 +133,10 @@ void TrackSimulation::build_coupled() {
   double fmax = 0.0;
   for (int i = 0; i <= 1000; ++i)
     fmax = std::max(fmax, std::abs(load->force(load->period() * i / 1000.0)));
-  load_work_bound_ = (fmax + ms * kG) * 0.05;
+  // A section's rail carries at most a bogie's two wheels at once, a
+  // generous four here.
+  if (section) fmax = 4.0 * s_.load_parameters.train.wheel_load;
+  load_work_bound_ = (fmax + n * ms * kG) * 0.05;
   spdlog::info(
       "stage coupled model: {} clumps / {} spheres on {} FE faces, DEM dt {:.4g} s, {} DEM "
       "steps per FE step ({}; the stiffest impact on the embankment lasts {:.3g} s, {:.0f} DEM "
@@ -146,6 +146,36 @@ void TrackSimulation::build_coupled() {
       driver.substep_limit().contact_duration, driver.substep_limit().steps_per_contact,
       driver.substep_limit().max_substeps, 100.0 * driver.options().energy_tolerance,
       driver.fe_time_step());
+}
+
+int TrackSimulation::add_sleeper(double xc, double yc, int material) {
+  const double L = s_.sleeper.length, W = s_.sleeper.width, H = s_.sleeper.height;
+  double top = emb_top_z_;
+  const auto x = engine_.sphere_positions();
+  const auto r = engine_.sphere_radii();
+  const bool section = is_section();
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    // The slice's sleeper spans the slice: every sphere under its length.
+    if (std::abs(x[i].x() - xc) <= 0.5 * L && (!section || std::abs(x[i].y() - yc) <= 0.5 * W))
+      top = std::max(top, x[i].z() + r[i]);
+  }
+  g::TriangleMesh box;
+  box.add_box(Eigen::Vector3d(-0.5 * L, -0.5 * W, -0.5 * H),
+              Eigen::Vector3d(0.5 * L, 0.5 * W, 0.5 * H));
+  g::RigidPose pose;
+  pose.position = Eigen::Vector3d(xc, yc, top + 0.5 * H + 1e-3);
+  const std::string name =
+      section ? fmt::format("sleeper{}", sleepers_.size() + 1) : std::string("sleeper");
+  auto sl = std::make_shared<g::RigidWall>(name, box, material, pose);
+  const double ms = sleeper_mass_;
+  sl->set_free(ms,
+               Eigen::Vector3d(ms * (W * W + H * H) / 12, ms * (L * L + H * H) / 12,
+                               ms * (L * L + W * W) / 12),
+               Eigen::Vector3d(0, 0, -kG));
+  if (s_.sleeper.vertical_only) sl->set_constraints(Eigen::Vector3d(0, 0, 1), true);
+  sleepers_.push_back(sl);
+  sleeper_indices_.push_back(engine_.add_boundary(sl));
+  return sleeper_indices_.back();
 }
 
 double TrackSimulation::peak_load() const {
@@ -165,14 +195,16 @@ void TrackSimulation::seat(ProgressLine& progress) {
   t_load0_ = 1e300;
   const g::RestCriteria rc = rest_criteria();
   const double d = mean_stone_diameter();
-  const std::array<int, 1> loading{sleeper_index_};
+  // The loading bodies of the rest test: the sleeper(s), in boundary order.
+  const std::vector<int>& loading = sleeper_indices_;
   bool passed_once = false, at_rest = false;
   bool damped = s_.ballast.local_damping > 0.0;
   if (damped) engine_.set_local_damping(s_.ballast.local_damping);
   g::RestMeasures m;
   double next_check = 0.05 + rc.interval;  // after the preload's ramp
   std::vector<Eigen::Vector3d> earlier;    // clump centres at the previous check
-  double t_earlier = 0.0, z_earlier = 0.0, vs_last = 0.0;
+  double t_earlier = 0.0, vs_last = 0.0;
+  std::vector<double> z_earlier(sleepers_.size(), 0.0);
   const auto seat_start = std::chrono::steady_clock::now();
   const std::int64_t seat_steps0 = engine_.step_count();
   while (coupled_->time() < limit - 0.5 * coupled_->fe_time_step()) {
@@ -188,13 +220,18 @@ void TrackSimulation::seat(ProgressLine& progress) {
     m = earlier.empty()
             ? g::measure_rest(engine_, d, loading)
             : g::measure_rest(engine_, d, loading, earlier, coupled_->time() - t_earlier);
-    // The sleeper's speed as the clumps': its displacement since the last check.
-    const double zs = sleeper_->pose().position.z();
-    const double vs = earlier.empty() ? sleeper_->pose().velocity.norm()
-                                      : std::abs(zs - z_earlier) / (coupled_->time() - t_earlier);
+    // A sleeper's speed as the clumps': its displacement since the last
+    // check; the fastest sleeper's.
+    double vs = 0.0;
+    for (std::size_t j = 0; j < sleepers_.size(); ++j) {
+      const double zs = sleepers_[j]->pose().position.z();
+      vs = std::max(vs, earlier.empty()
+                            ? sleepers_[j]->pose().velocity.norm()
+                            : std::abs(zs - z_earlier[j]) / (coupled_->time() - t_earlier));
+      z_earlier[j] = zs;
+    }
     earlier.assign(engine_.clump_positions().begin(), engine_.clump_positions().end());
     t_earlier = coupled_->time();
-    z_earlier = zs;
     vs_last = vs;
     spdlog::debug("seating t = {:.4f} s{}: {}; sleeper {:.3g} m/s", coupled_->time(),
                   damped ? " (damped)" : "", m.describe(), vs);
@@ -235,6 +272,9 @@ void TrackSimulation::seat(ProgressLine& progress) {
   coupled_->reset_wall_times();  // the split covers the loaded stage only
   engine_.reset_step_timings();
   sleeper_z0_ = sleeper_->pose().position.z();
+  sleeper_z0s_.clear();
+  for (const auto& sl : sleepers_) sleeper_z0s_.push_back(sl->pose().position.z());
+  if (is_section()) lay_rail();
   steps_before_load_ = engine_.step_count();
   // The observation points' displacement at rest is the zero of their settlement.
   std::vector<double> row;

@@ -97,6 +97,15 @@ TrackMesh read_mesh(const toml::table& t, const std::filesystem::path& file) {
   return m;
 }
 
+SectionSpec read_section(const toml::table& t) {
+  SectionSpec s;
+  s.sleepers = static_cast<int>(integer(t, "section.sleepers"));
+  s.elements_per_span = static_cast<int>(integer(t, "section.elements_per_span"));
+  s.pad_stiffness = number(t, "section.pad_stiffness");
+  s.pad_damping = number(t, "section.pad_damping");
+  return s;
+}
+
 Sleeper read_sleeper(const toml::table& t) {
   Sleeper s;
   s.length = number(t, "sleeper.length");
@@ -276,6 +285,7 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
   s.mesh = read_mesh(t, file);
   s.boundary = read_boundary(t);
   s.sleeper = read_sleeper(t);
+  s.section = read_section(t);
   s.rest = read_rest(t);
   s.damping = read_damping(t);
   s.observation = read_observation(t);
@@ -448,6 +458,22 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
     }
     if (s.sleeper.length > bt + 1e-12) {
       fail("sleeper.length", "must be <= geometry.ballast_top_width");
+    }
+    if (const int n = s.section.sleepers; n > 1) {
+      const double sp = s.load_parameters.train.sleeper_spacing;
+      if (s.load_parameters.type != "train")
+        fail("load.type", fmt::format("a section of {} sleepers (section.sleepers) is loaded by "
+                                      "the train's wheels on its rail: give load.type = \"train\"",
+                                      n));
+      if (std::abs(g.slice_width - n * sp) > 1e-9 * n * sp)
+        fail("geometry.slice_width",
+             fmt::format("{} m does not hold section.sleepers = {} sleepers at "
+                         "load.train.sleeper_spacing = {} m: give geometry.slice_width = {:g}",
+                         g.slice_width, n, sp, n * sp));
+      if (!(s.sleeper.width < sp))
+        fail("sleeper.width", fmt::format("{} m leaves no crib between sleepers {} m apart "
+                                          "(load.train.sleeper_spacing): it must be smaller",
+                                          s.sleeper.width, sp));
     }
     if (!s.load) fail("load.type", "the track model needs a load: train, haversine or csv");
     if (!(s.damping.frequencies[0] < s.damping.frequencies[1])) {

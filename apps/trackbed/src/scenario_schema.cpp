@@ -244,6 +244,18 @@ std::shared_ptr<const TableSpec> build_schema() {
                  0.05, 0.0, 1.0),
              boolean("vertical_only", "constrain the sleeper to vertical translation", true)});
 
+  auto section = table(
+      "The track section (docs/DESIGN.md §9): `sleepers` sleepers in a row along y at "
+      "load.train.sleeper_spacing under a rail (UIC60: E I = load.train.rail_bending_stiffness, "
+      "60.21 kg/m) on rail pads, the train's wheels (load.train: its axles, speed, frequency and "
+      "wheel_load) rolling along the rail; each sleeper's load is then a result. 1 sleeper: the "
+      "slice of §6, loaded by the load rule. With more, geometry.slice_width must be sleepers x "
+      "load.train.sleeper_spacing.",
+      {integer("sleepers", "sleepers along y (1: the slice)", 1, 1, 1000),
+       integer("elements_per_span", "rail beam elements between two sleepers", 4, 1, 64),
+       num("pad_stiffness", "N/m", "rail pad stiffness", 120.0e6, 0.0, 1e12, true),
+       num("pad_damping", "N s/m", "rail pad damping", 50.0e3, 0.0, 1e9)});
+
   auto train = table(
       "Train passage load (docs/DESIGN.md, the load rule): one peak per axle through the Hetenyi "
       "influence line, scaled to the slice's peak F = n_rs DF P w / s (w = "
@@ -435,8 +447,9 @@ std::shared_ptr<const TableSpec> build_schema() {
        sub("materials", "materials by name", materials, true),
        sub("geometry", "track geometry", geometry), sub("ballast", "ballast", ballast),
        sub("mesh", "FE mesh", mesh), sub("boundary", "FE boundary conditions", boundary),
-       sub("sleeper", "sleeper", sleeper), sub("load", "load history", load, true),
-       sub("time", "time control", time, true), sub("rest", "the at-rest test", rest),
+       sub("sleeper", "sleeper", sleeper), sub("section", "track section", section),
+       sub("load", "load history", load, true), sub("time", "time control", time, true),
+       sub("rest", "the at-rest test", rest),
        sub("damping", "substructure damping (track)", damping), sub("output", "outputs", output),
        sub("observation", "observation points", observation), sub("dem", "DEM-only model", dem),
        sub("fem", "FEM-only model", fem)});

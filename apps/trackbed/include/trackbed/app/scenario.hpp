@@ -112,6 +112,7 @@ struct Scenario {
   TrackMesh mesh;                    ///< [mesh] (track)
   BoundaryConditions boundary;       ///< [boundary] (track, fem)
   Sleeper sleeper;                   ///< [sleeper] (track)
+  SectionSpec section;               ///< [section] (track)
   RestTest rest;                     ///< [rest] (track)
   Damping damping;                   ///< [damping] (track)
   Observation observation;           ///< [observation] as written (track)

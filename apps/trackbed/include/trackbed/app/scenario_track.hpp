@@ -84,6 +84,19 @@ struct Sleeper {
   bool vertical_only = false;     ///< constrained to vertical translation
 };
 
+/// The track section of [section] (issue 21, DESIGN.md §9): `sleepers`
+/// sleepers in a row along y at load.train.sleeper_spacing s, under a rail on
+/// rail pads, the train's wheels rolling along it. One sleeper (the default) is
+/// the slice of DESIGN.md §6, loaded by the load rule. Invariants (refused by
+/// the loader otherwise): with sleepers > 1, geometry.slice_width = sleepers x s,
+/// sleeper.width < s and load.type = "train".
+struct SectionSpec {
+  int sleepers = 0;            ///< sleepers N along y [-]; 1: the slice
+  int elements_per_span = 0;   ///< rail beam elements between two sleepers [-]
+  double pad_stiffness = 0.0;  ///< rail pad stiffness k_p [N/m]
+  double pad_damping = 0.0;    ///< rail pad damping c_p [N s/m]
+};
+
 /// The at-rest test of [rest] (DESIGN.md, the bed): every measure below its
 /// limit twice in a row `interval` apart.
 struct RestTest {

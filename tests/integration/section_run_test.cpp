@@ -1,0 +1,130 @@
+// End to end: the track section (issue 21, docs/DESIGN.md §9) on a tiny
+// scenario: three DEM sleepers under a rail on pads, a train's wheels rolling
+// along it. The rail carries the wheels and its weight into the sleepers (the
+// time integral of the rail-seat forces against the wheels' closed-form
+// impulse), the DEM side's momentum balances with the pads, the embankment
+// and the shoulders, and a run stopped and resumed equals the uninterrupted
+// one byte for byte (the rail's state is in the checkpoint).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "run_test_support.hpp"
+
+namespace trackbed::app::testing {
+namespace {
+
+constexpr double kG = 9.81;
+
+std::string tiny_section() {
+  return read_file(std::filesystem::path(TRACKBED_SOURCE_DIR) / "tests" / "integration" /
+                   "tiny_section.toml");
+}
+
+TEST(SectionRun, SlowTinySectionCarriesTheWheelsBalancesAndResumes) {
+  const auto dir = fresh_dir("tiny_section");
+  const Scenario s = write_scenario(dir, tiny_section());
+  ASSERT_EQ(s.section.sleepers, 3);
+  RunOptions o = test_options(dir / "straight", 2);
+  o.cache_dir = dir / "cache";  // the split run reuses the pour
+  RunSummary sum;
+  ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
+  auto value = [&](const std::string& k) -> double {
+    for (const auto& [name, v] : sum.values)
+      if (name == k) return v;
+    ADD_FAILURE() << "summary has no value " << k;
+    return NAN;
+  };
+  auto series = [&](const std::string& k) -> std::vector<double> {
+    for (const auto& [name, v] : sum.series)
+      if (name == k) return v;
+    ADD_FAILURE() << "summary has no series " << k;
+    return {};
+  };
+  EXPECT_EQ(value("stones_lost"), 0.0);
+
+  const Csv c = read_csv(o.out_dir / "timeseries.csv");
+  ASSERT_GT(c.rows.size(), 50u);
+  for (const auto& r : c.rows)
+    for (double v : r) ASSERT_TRUE(std::isfinite(v));
+  const auto& first = c.rows.front();
+  const auto& last = c.rows.back();
+  auto delta = [&](const std::string& col) { return last[c.col(col)] - first[c.col(col)]; };
+  const double duration = delta("time_s");
+
+  // The rail's vertical balance over the loaded stage: the pads' impulse on
+  // the sleepers (booked every DEM step) is the wheels' and the rail weight's
+  // less the change of the rail's momentum (at rest when laid; the rail and
+  // the light sleepers still bounce on the ballast after the train). Each of the 4 wheels of P
+  // = 1.5 kN is on the rail, (3 - 1) x 0.12 m long, for L / V = 0.24 / 69.44 s: 4 P L / V = 20.7 N
+  // s, the rail's weight 60.21 kg/m x 0.24 m x g x duration (47 N s over the cycle). The rail steps
+  // its wheel loads by the trapezoidal rule: each of the 8 entries and exits books up to P dt / 2
+  // more or less than the exact impulse (4 P dt in all, 0.2 % here); a missing wheel is 7 %.
+  const double P = 1.5e3, L = 0.24, V = 250.0 / 3.6;
+  const double wheels = 4 * P * L / V;
+  const double rail_weight = 60.21 * L * kG * duration;
+  const double pads = -delta("load_impulse_z_n_s");
+  EXPECT_NEAR(pads, wheels + rail_weight - delta("rail_momentum_down_kg_m_s"),
+              4 * P * sum.dem_dt_s + 1e-3 * (wheels + rail_weight));
+
+  // The DEM side's (ballast + 3 sleepers) vertical momentum: gravity, the
+  // pads, the embankment and the shoulders, as the slice's (track_run_test).
+  const double sleeper_mass = 3 * 2400.0 * 0.2 * 0.08 * 0.1;
+  const double gravity = -(sum.dem_mass_kg + sleeper_mass) * kG * duration;
+  const double load = delta("load_impulse_z_n_s");
+  const double support = -delta("interface_impulse_z_n_s");
+  const double shoulders = -delta("shoulder_impulse_z_n_s");
+  const double scale = std::abs(gravity) + std::abs(load);
+  EXPECT_NEAR(delta("dem_momentum_z_kg_m_s"), gravity + load + support + shoulders, 1e-3 * scale);
+
+  // Each sleeper carried part of each wheel: its peak rail-seat force lies
+  // between the even share of a rigid rail and the whole wheel, and a wheel
+  // over the middle sleeper loads it the most (the end ones share with the
+  // rail's free ends' lever).
+  const auto share = series("rail_seat_peak_share");
+  ASSERT_EQ(share.size(), 3u);
+  for (double f : share) {
+    EXPECT_GT(f, 0.2);
+    EXPECT_LT(f, 1.0);
+  }
+  EXPECT_DOUBLE_EQ(value("middle_rail_seat_peak_share"), share[1]);
+  // Every sleeper settled under the train (positive, within the bed's
+  // compaction reserve, as the slice test bounds it).
+  const auto settled = series("sleeper_settlements_m");
+  ASSERT_EQ(settled.size(), 3u);
+  const double n0 = value("bed_core_porosity");
+  for (double u : settled) {
+    EXPECT_GT(u, 0.0);
+    EXPECT_LT(u, 0.1 * (n0 - 0.30) / 0.70 + 0.01);
+  }
+  EXPECT_DOUBLE_EQ(sum.sleeper_settlement_m.back(), last[c.col("sleeper2_settlement_m")]);
+  // The rail's deflection line at the frames.
+  EXPECT_TRUE(std::filesystem::exists(o.out_dir / "rail_000000.csv"));
+
+  // Restart equivalence with the rail's state in the checkpoint.
+  run_interrupted_then_resumed(s, o, dir / "split", 0.1);
+  expect_same_outputs(dir / "straight", dir / "split");
+}
+
+TEST(SectionRun, RefusesASectionThatDoesNotHoldItsSleepers) {
+  const std::string t = tiny_section();
+  auto refusal = [](const std::string& text) {
+    try {
+      (void)parse_scenario(text, "section.toml");
+    } catch (const ScenarioError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  const std::string m1 = refusal(replace(t, "slice_width = 0.36", "slice_width = 0.4"));
+  EXPECT_NE(m1.find("geometry.slice_width"), std::string::npos) << m1;
+  EXPECT_NE(m1.find("give geometry.slice_width = 0.36"), std::string::npos) << m1;
+  const std::string m2 = refusal(replace(t, "width = 0.08", "width = 0.12"));
+  EXPECT_NE(m2.find("sleeper.width"), std::string::npos) << m2;
+  EXPECT_NE(m2.find("no crib"), std::string::npos) << m2;
+}
+
+}  // namespace
+}  // namespace trackbed::app::testing
