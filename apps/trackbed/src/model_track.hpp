@@ -190,6 +190,11 @@ class TrackSimulation final : public Simulation {
   /// rail-seat force, the rail's deflection at the middle sleeper.
   void section_columns(std::vector<std::string>& c) const;
   void section_sample(std::vector<double>& row) const;
+  /// Locates a section's grid of embankment-top points (under and between
+  /// the sleepers, at each x of [observation]); zero_grid() takes their
+  /// displacement at the end of the seating as their zero.
+  void locate_grid();
+  void zero_grid();
   /// The rail's vertical momentum [kg m/s], downward positive.
   [[nodiscard]] double rail_momentum() const;
   /// rail_NNNNNN.csv: the rail's deflection line and the seat forces at a frame.
@@ -219,6 +224,9 @@ class TrackSimulation final : public Simulation {
   } section_;
   std::vector<Eigen::Vector3d> gauss_xyz_;
   std::vector<c::PointLocation> obs_;
+  std::vector<c::PointLocation> grid_;  // a section's embankment-top grid
+  std::vector<std::string> grid_names_;
+  std::vector<double> grid_zero_;
   g::Engine engine_;
   std::shared_ptr<g::RigidWall> sleeper_;                // the slice's; a section's middle one
   std::vector<std::shared_ptr<g::RigidWall>> sleepers_;  // all of them, along y
@@ -243,6 +251,7 @@ class TrackSimulation final : public Simulation {
   std::vector<std::vector<double>> per_cycle_obs_;
   std::int64_t steps_before_load_ = 0;
   std::vector<double> per_cycle_sleeper_, per_cycle_emb_, per_cycle_fdn_, frame_times_;
+  std::vector<std::vector<double>> per_cycle_sleepers_;  // a section's, sleeper by sleeper
   double max_ballast_ = 0.0, max_emb_ = 0.0, max_fdn_ = 0.0;
   std::string notes_;
 };

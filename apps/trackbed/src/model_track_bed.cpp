@@ -111,6 +111,7 @@ g::BallastPackParams TrackSimulation::pack_params() const {
   p.seed = s_.seed;
   p.threads = ctx_.threads;
   p.pour_friction = b.pour_friction;
+  p.pour_youngs_modulus = b.pour_young_modulus;
   p.shoulders = held_shoulders() ? g::Shoulders::Held : g::Shoulders::Free;
   p.rest = rest_criteria();
   return p;
@@ -162,8 +163,10 @@ void TrackSimulation::pack(ProgressLine& progress) {
       << static_cast<int>(pp.shoulders) << ' ' << pp.rest.kinetic_energy_fraction << ' '
       << pp.rest.unbalanced_force_ratio << ' ' << pp.rest.max_speed << ' '
       << pp.rest.reaction_tolerance << ' ' << pp.rest.interval << ' ' << emb_top_z_ << ' '
-      << region().volume()
-      << " pack-5";  // the packer's version: a changed packing never reuses old beds
+      << region().volume();
+  // Only where given: the beds cached before the key existed keep their keys.
+  if (pp.pour_youngs_modulus > 0.0) key << " pour_E " << pp.pour_youngs_modulus;
+  key << " pack-5";  // the packer's version: a changed packing never reuses old beds
   const auto path = ctx_.cache_dir / (cache_key("pack", key.str()) + ".bin");
   if (s_.ballast.cache && std::filesystem::exists(path)) {
     std::ifstream in(path, std::ios::binary);

@@ -59,6 +59,9 @@ void TrackSimulation::save(Checkpoint& ck) const {
     sw.put_string(rail.str());
     sw.put_vector(sleeper_z0s_);
     sw.put_vector(impulses_.max_seat_force);
+    sw.put_vector(grid_zero_);
+    sw.put<std::uint64_t>(per_cycle_sleepers_.size());
+    for (const auto& v : per_cycle_sleepers_) sw.put_vector(v);
     ck.sections["rail"] = sw.bytes();
   }
 }
@@ -127,6 +130,9 @@ void TrackSimulation::load(const Checkpoint& ck) {
     rail_->load_state(rail);
     sleeper_z0s_ = sr.get_vector<double>();
     impulses_.max_seat_force = sr.get_vector<double>();
+    grid_zero_ = sr.get_vector<double>();
+    per_cycle_sleepers_.resize(sr.get<std::uint64_t>());
+    for (auto& v : per_cycle_sleepers_) v = sr.get_vector<double>();
   }
   write_cycles_csv();
 }

@@ -73,6 +73,7 @@ void TrackSimulation::build_fe(ProgressLine&) {
     }
     obs_.push_back({loc->first, loc->second});
   }
+  if (is_section()) locate_grid();
   spdlog::info(
       "stage FE: {} hex20 elements, {} nodes, geostatic state set, Rayleigh damping alpha "
       "{:.4g} 1/s, beta {:.4g} s",

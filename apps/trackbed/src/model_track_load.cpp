@@ -127,6 +127,11 @@ void TrackSimulation::check_bearing() const {
 
 void TrackSimulation::end_cycle(int) {
   per_cycle_sleeper_.push_back(sleeper_z0_ - sleeper_->pose().position.z());
+  if (is_section()) {
+    per_cycle_sleepers_.resize(sleepers_.size());
+    for (std::size_t j = 0; j < sleepers_.size(); ++j)
+      per_cycle_sleepers_[j].push_back(sleeper_z0s_[j] - sleepers_[j]->pose().position.z());
+  }
   per_cycle_obs_.resize(obs_.size());
   double emb = 0.0, fdn = 0.0;
   for (std::size_t i = 0; i < obs_.size(); ++i) {
@@ -147,11 +152,16 @@ void TrackSimulation::write_cycles_csv() const {
   std::string t = "cycle,sleeper_settlement_m";
   for (std::size_t i = 0; i < obs_.size(); ++i)
     t += fmt::format(",{}_settlement_m", observation_name(i));
+  // A section's sleepers, each (the column above is the middle one's).
+  for (std::size_t j = 0; j < per_cycle_sleepers_.size(); ++j)
+    t += fmt::format(",sleeper{}_settlement_m", j + 1);
   t += "\n";
   for (std::size_t c = 0; c < per_cycle_sleeper_.size(); ++c) {
     t += fmt::format("{},{:.17g}", c + 1, per_cycle_sleeper_[c]);
     for (std::size_t i = 0; i < obs_.size(); ++i)
       t += fmt::format(",{:.17g}", c < per_cycle_obs_.at(i).size() ? per_cycle_obs_[i][c] : NAN);
+    for (const auto& v : per_cycle_sleepers_)
+      t += fmt::format(",{:.17g}", c < v.size() ? v[c] : NAN);
     t += "\n";
   }
   write_file_atomic(ctx_.out_dir / "cycles.csv", t);

@@ -208,6 +208,7 @@ void TrackSimulation::summarize(RunSummary& sum) const {
       settled.push_back(sleeper_z0s_[j] - sleepers_[j]->pose().position.z());
     sum.series.emplace_back("sleeper_settlements_m", settled);
     sum.files.emplace_back("rail deflection line per frame", "rail_*.csv");
+    sum.files.emplace_back("embankment top stress per frame", "embankment_top_*.csv");
   }
   sum.files.emplace_back("settlement per cycle", "cycles.csv");
   sum.files.emplace_back("particles (ParaView)", "particles.pvd");

@@ -77,6 +77,36 @@ void TrackSimulation::lay_rail() {
       tp.lead_distance);
 }
 
+void TrackSimulation::locate_grid() {
+  // Under each sleeper and half-way between two, at each x of [observation]
+  // on the embankment top (the slice's six points generalised along y).
+  const double sp = s_.load_parameters.train.sleeper_spacing;
+  const int n = s_.section.sleepers;
+  grid_.clear();
+  grid_names_.clear();
+  for (std::size_t i = 0; i < s_.observation.x.size(); ++i) {
+    for (int k = 1; k < 2 * n; ++k) {
+      const Eigen::Vector3d p(s_.observation.x[i], 0.5 * k * sp, emb_top_z_);
+      const auto loc = model_->locate(p);
+      if (!loc)
+        throw std::invalid_argument(fmt::format(
+            "the section's observation point ({}, {}, {}) m (observation.x[{}]) lies outside the "
+            "FE mesh; fix [observation]",
+            p.x(), p.y(), p.z(), i));
+      grid_.push_back({loc->first, loc->second});
+      grid_names_.push_back(fmt::format("top{}_{}{}_settlement_m", i + 1,
+                                        k % 2 == 1 ? "under_sleeper" : "between_sleepers",
+                                        k % 2 == 1 ? (k + 1) / 2 : k / 2));
+    }
+  }
+  grid_zero_.assign(grid_.size(), 0.0);
+}
+
+void TrackSimulation::zero_grid() {
+  for (std::size_t g = 0; g < grid_.size(); ++g)
+    grid_zero_[g] = -c::displacement_at(model_->mesh(), grid_[g], newmark_->displacement()).z();
+}
+
 void TrackSimulation::section_columns(std::vector<std::string>& c) const {
   for (std::size_t j = 0; j < sleepers_.size(); ++j)
     c.push_back(fmt::format("sleeper{}_settlement_m", j + 1));
@@ -84,6 +114,7 @@ void TrackSimulation::section_columns(std::vector<std::string>& c) const {
     c.push_back(fmt::format("rail_seat{}_force_n", j + 1));
   c.emplace_back("rail_deflection_middle_m");
   c.emplace_back("rail_momentum_down_kg_m_s");
+  c.insert(c.end(), grid_names_.begin(), grid_names_.end());
 }
 
 double TrackSimulation::rail_momentum() const {
@@ -104,10 +135,28 @@ void TrackSimulation::section_sample(std::vector<double>& row) const {
     row.push_back(rail_ ? rail_->rail_seat_forces()[static_cast<Eigen::Index>(j)] : 0.0);
   row.push_back(rail_ ? rail_->rail_deflection(0.5 * rail_->length()) : 0.0);
   row.push_back(rail_ ? rail_momentum() : 0.0);
+  for (std::size_t g = 0; g < grid_.size(); ++g)
+    row.push_back(-c::displacement_at(model_->mesh(), grid_[g], newmark_->displacement()).z() -
+                  grid_zero_[g]);
 }
 
 void TrackSimulation::write_rail_frame(int frame) const {
   if (!rail_) return;
+  // The embankment top's vertical stress under and between the sleepers: its
+  // uppermost Gauss points (the traffic part, less the seated state).
+  std::string top = "x_m,y_m,z_m,szz_pa,szz_change_pa\n";
+  const auto& pts = model_->material_points();
+  const auto gp = static_cast<std::size_t>(model_->gauss_points_per_element());
+  const auto& blocks = model_->mesh().element_block;
+  double z_top = -1e300;
+  for (std::size_t q = 0; q < pts.size(); ++q)
+    if (blocks[q / gp] == emb_block_) z_top = std::max(z_top, gauss_xyz_[q].z());
+  for (std::size_t q = 0; q < pts.size(); ++q) {
+    if (blocks[q / gp] != emb_block_ || gauss_xyz_[q].z() < z_top - 1e-9) continue;
+    top += fmt::format("{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", gauss_xyz_[q].x(), gauss_xyz_[q].y(),
+                       gauss_xyz_[q].z(), pts[q].stress[2], pts[q].stress[2] - ref_szz_[q]);
+  }
+  write_file_atomic(ctx_.out_dir / fmt::format("embankment_top_{:06d}.csv", frame), top);
   std::string t = "x_m,deflection_m\n";
   const int n = 40 * (rail_->sleeper_count() - 1);
   for (int i = 0; i <= n; ++i) {

@@ -281,6 +281,7 @@ void TrackSimulation::seat(ProgressLine& progress) {
   obs_zero_.assign(obs_.size(), 0.0);
   sample(row);
   for (std::size_t i = 0; i < obs_.size(); ++i) obs_zero_[i] = row[10 + i];
+  zero_grid();
   top_stress_zero_ = std::abs(coupled_->interface().force().z()) / emb_top_area_;
   seat_coordination_ = engine_.coordination_number();
   // The stresses of the seated state (geostatic + ballast + preload) are the

@@ -76,6 +76,7 @@ Ballast read_ballast(const toml::table& t) {
   b.size_factor = number(t, "ballast.size_factor");
   b.settle_duration = number(t, "ballast.settle_duration");
   b.pour_friction = number(t, "ballast.pour_friction");
+  b.pour_young_modulus = number(t, "ballast.pour_young_modulus");
   b.shoulders = string(t, "ballast.shoulders");
   b.local_damping = number(t, "ballast.local_damping");
   b.vibration_duration = number(t, "ballast.vibration_duration");

@@ -182,6 +182,13 @@ std::shared_ptr<const TableSpec> build_schema() {
            "inter-stone friction while pouring and in the first settle (and vibration); the "
            "stone's own friction is restored for the final settle (docs/DESIGN.md, the bed)",
            0.1, 0.0, 2.0),
+       num("pour_young_modulus", "Pa",
+           "the stones' Young's modulus while pouring, in the first settle and the vibration "
+           "(the boundary's scaled alike), for a sqrt(E / pour E) larger DEM step there; the "
+           "final settle runs at the real stiffness, so the bed handed on is in equilibrium "
+           "with it (granular::BallastPackParams::pour_youngs_modulus). 0: the real stiffness "
+           "throughout",
+           0.0, 0.0, 1e13),
        str("shoulders",
            "held: frictional planes along the trapezoid's slopes hold the shoulders (a deviation "
            "from the study's free 50-degree slopes, steeper than loose ballast stands); free: "

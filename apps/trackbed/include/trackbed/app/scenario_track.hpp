@@ -43,11 +43,13 @@ struct Ballast {
   std::vector<double> sieve_sizes;
   /// Fraction passing each sieve [-], non-decreasing in 0..1 (the file gives %).
   std::vector<double> passing;
-  double elongation = 0.0;          ///< mean intermediate/long axis ratio b/a [-]
-  double flatness = 0.0;            ///< mean short/intermediate axis ratio c/b [-]
-  double size_factor = 0.0;         ///< intermediate stone size b per sieve size [-]
-  double settle_duration = 0.0;     ///< upper bound of each settling phase of the pour [s]
-  double pour_friction = 0.0;       ///< inter-stone friction while pouring [-]
+  double elongation = 0.0;       ///< mean intermediate/long axis ratio b/a [-]
+  double flatness = 0.0;         ///< mean short/intermediate axis ratio c/b [-]
+  double size_factor = 0.0;      ///< intermediate stone size b per sieve size [-]
+  double settle_duration = 0.0;  ///< upper bound of each settling phase of the pour [s]
+  double pour_friction = 0.0;    ///< inter-stone friction while pouring [-]
+  /// The stones' Young's modulus while pouring [Pa] (a larger step there); 0: the real one.
+  double pour_young_modulus = 0.0;
   std::string shoulders;            ///< "held" (frictional side planes) or "free"
   double local_damping = 0.0;       ///< Cundall local damping during pour and settle [-]
   double vibration_duration = 0.0;  ///< vibration compaction before trimming [s]; 0: none
