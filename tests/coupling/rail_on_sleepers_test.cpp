@@ -242,6 +242,20 @@ TEST(RailOnSleepers, AdvanceAllocatesNothing) {
   EXPECT_EQ(allocations.load() - before, 0);
 }
 
+// The same with the rail's extension (its seats in the rail's own system).
+TEST(RailOnSleepers, AdvanceWithAnExtensionAllocatesNothing) {
+  SleeperLayout l = layout(5, 4, 1e-5);
+  l.end_seats = 5;
+  l.end_support = damped_bed();
+  WinklerSleepers bed(
+      continuum::RailPad{}, damped_bed(), l, kG,
+      {WheelLoad::rolling(-2.0, 30.0, kWheel), WheelLoad::rolling(-4.5, 30.0, kWheel)});
+  bed.step(10);
+  const long before = allocations.load();
+  for (int k = 0; k < 100; ++k) bed.rail->advance();
+  EXPECT_EQ(allocations.load() - before, 0);
+}
+
 TEST(RailOnSleepers, RejectsBadInputNamingIt) {
   auto message = [](auto&& f) {
     try {

@@ -38,4 +38,21 @@ void SleeperSupport::validate() const {
   require(damping >= 0.0, "sleeper support: damping c_s [N s/m]", damping, ">= 0");
 }
 
+SleeperSupport support_for_equivalent_stiffness(const RailPad& pad, double equivalent_stiffness,
+                                                double mass, double damping) {
+  pad.validate();
+  if (!(equivalent_stiffness > 0.0 && equivalent_stiffness < pad.stiffness))
+    throw std::invalid_argument(fmt::format(
+        "rail seat: equivalent stiffness k_eq = {} N/m must lie in (0, k_pad = {} N/m): the seat "
+        "is the pad in series with its support (the track's modulus times the sleeper spacing: "
+        "50e6 N/m^2 x 0.6 m = 3e7 N/m)",
+        equivalent_stiffness, pad.stiffness));
+  SleeperSupport s;
+  s.mass = mass;
+  s.stiffness = pad.stiffness * equivalent_stiffness / (pad.stiffness - equivalent_stiffness);
+  s.damping = damping;
+  s.validate();
+  return s;
+}
+
 }  // namespace trackbed::continuum

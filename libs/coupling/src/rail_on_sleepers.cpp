@@ -32,6 +32,16 @@ void SleeperLayout::validate() const {
     fail(fmt::format("rail_gravity = {} m/s^2 must be finite (9.81, or 0)", rail_gravity));
   if (!(time_step > 0.0) || !std::isfinite(time_step))
     fail(fmt::format("time_step dt = {} s must be > 0 (the DEM engine's step)", time_step));
+  if (end_seats < 0)
+    fail(fmt::format(
+        "end_seats = {} must be >= 0 (the rail's extension beyond each end sleeper: 0, or "
+        "ceil(2.5 m / s) for the section's ends)",
+        end_seats));
+  if (end_seats > 0) try {
+      end_support.validate();
+    } catch (const std::invalid_argument& e) {
+      fail(std::string("end_support: ") + e.what());
+    }
 }
 
 WheelLoad WheelLoad::rolling(double start, double speed, double force) {
@@ -78,9 +88,10 @@ RailOnSleepers::RailOnSleepers(const continuum::RailSection& rail, const continu
           j, d, j - 1, s));
   }
 
-  const int e = layout_.elements_per_span;
-  const int ne = (n - 1) * e;
-  const Eigen::Index ndof = 2 * static_cast<Eigen::Index>(ne + 1);
+  const int e = layout_.elements_per_span, m = layout_.end_seats;
+  const int ne = element_count();
+  // The rail's DOFs, then the extension's sleepers (file comment).
+  const Eigen::Index ndof = 2 * static_cast<Eigen::Index>(ne + 1) + 2 * m;
   element_ = {s / e, rail_.bending_stiffness(), rail_.mass_per_length};
   std::vector<Eigen::Triplet<double>> kt, mt, ct;
   kt.reserve(16 * static_cast<std::size_t>(ne));
@@ -93,11 +104,32 @@ RailOnSleepers::RailOnSleepers(const continuum::RailSection& rail, const continu
   for (int el = 0; el < ne; ++el) weight_.segment<4>(2 * el) += we;
   k_beam_.resize(ndof, ndof);
   k_beam_.setFromTriplets(kt.begin(), kt.end());
+  m_beam_.resize(ndof, ndof);
+  m_beam_.setFromTriplets(mt.begin(), mt.end());
   // The pads: a spring and a dashpot from each seat node to the moving lower end
   // (its motion enters the right-hand side).
   for (int j = 0; j < n; ++j) {
     kt.emplace_back(seat_dof(j), seat_dof(j), pad_.stiffness);
     if (pad_.damping > 0.0) ct.emplace_back(seat_dof(j), seat_dof(j), pad_.damping);
+  }
+  // The extension's seats: the pad between rail node and sleeper, the sleeper's
+  // mass, its support to the ground (continuum::DiscretelySupportedRail's seat).
+  const continuum::SleeperSupport& support = layout_.end_support;
+  for (int k = 0; k < 2 * m; ++k) {
+    const Eigen::Index r = end_rail_dof(k), z = end_sleeper_dof(k);
+    auto seat = [r, z](std::vector<Eigen::Triplet<double>>& t, double pad_part,
+                       double support_part) {
+      if (pad_part > 0.0) {
+        t.emplace_back(r, r, pad_part);
+        t.emplace_back(r, z, -pad_part);
+        t.emplace_back(z, r, -pad_part);
+        t.emplace_back(z, z, pad_part);
+      }
+      if (support_part > 0.0) t.emplace_back(z, z, support_part);
+    };
+    seat(kt, pad_.stiffness, support.stiffness);
+    seat(ct, pad_.damping, support.damping);
+    mt.emplace_back(z, z, support.mass);
   }
   k_.resize(ndof, ndof);
   m_.resize(ndof, ndof);
@@ -110,6 +142,7 @@ RailOnSleepers::RailOnSleepers(const continuum::RailSection& rail, const continu
     *x = Eigen::VectorXd::Zero(ndof);
   for (auto* x : {&seat_height0_, &z_, &zdot_, &seat_force_, &z_new_, &zdot_new_})
     *x = Eigen::VectorXd::Zero(n);
+  end_force_ = Eigen::VectorXd::Zero(2 * m);
   for (int j = 0; j < n; ++j) seat_height0_[j] = seat_point(j).z();
   // The pads, vertical (world z up), unstretched now; anchors by set_anchors.
   for (int j = 0; j < n; ++j) {
@@ -166,11 +199,12 @@ void RailOnSleepers::read_seats(Eigen::VectorXd& z, Eigen::VectorXd& zdot) const
 
 void RailOnSleepers::assemble_wheels(double t, Eigen::VectorXd& f) const {
   f.setZero();
-  const double length = (layout_.sleepers - 1) * layout_.sleeper_spacing;
-  const int elements = (layout_.sleepers - 1) * layout_.elements_per_span;
+  const double start = rail_start(), end = rail_end();
+  const int elements = element_count();
   for (const WheelLoad& w : wheels_) {
-    const double x = w.position(t);
-    if (!(x >= 0.0 && x <= length)) continue;  // off the section
+    double x = w.position(t);
+    if (!(x >= start && x <= end)) continue;  // off the rail
+    x -= start;                               // from the rail's first node
     const int el = std::min(static_cast<int>(std::floor(x / element_.length)), elements - 1);
     f.segment<4>(2 * el) += element_.point_load(w.force(t), x - el * element_.length);
   }
@@ -180,6 +214,10 @@ void RailOnSleepers::update_seat_forces() {
   for (int j = 0; j < layout_.sleepers; ++j)
     seat_force_[j] =
         pad_.stiffness * (u_[seat_dof(j)] - z_[j]) + pad_.damping * (v_[seat_dof(j)] - zdot_[j]);
+  for (int k = 0; k < end_seat_count(); ++k) {
+    const Eigen::Index r = end_rail_dof(k), z = end_sleeper_dof(k);
+    end_force_[k] = pad_.stiffness * (u_[r] - u_[z]) + pad_.damping * (v_[r] - v_[z]);
+  }
 }
 
 void RailOnSleepers::set_anchors() {
@@ -222,6 +260,13 @@ void RailOnSleepers::advance() {
       const double rate = 0.5 * (v_[i] + v_new_[i] - zdot_[j] - zdot_new_[j]);
       sums_.pad_dissipated += dt * pad_.damping * rate * rate;
     }
+  const double c_support = layout_.end_support.damping;
+  for (int k = 0; k < end_seat_count(); ++k) {
+    const Eigen::Index r = end_rail_dof(k), z = end_sleeper_dof(k);
+    const double rate = 0.5 * (v_[r] + v_new_[r] - v_[z] - v_new_[z]);
+    const double sink = 0.5 * (v_[z] + v_new_[z]);
+    sums_.end_seat_dissipated += dt * (pad_.damping * rate * rate + c_support * sink * sink);
+  }
   u_.swap(u_new_);
   v_.swap(v_new_);
   a_.swap(a_new_);
@@ -234,49 +279,82 @@ void RailOnSleepers::advance() {
 }
 
 double RailOnSleepers::rail_deflection(double x) const {
-  if (!(x >= 0.0 && x <= length()))
-    throw std::invalid_argument(fmt::format(
-        "rail on sleepers: position x = {} m lies outside the rail, [0, {}] m", x, length()));
-  const int elements = (layout_.sleepers - 1) * layout_.elements_per_span;
-  const int el = std::min(static_cast<int>(std::floor(x / element_.length)), elements - 1);
-  return element_.shape(x - el * element_.length).dot(u_.segment<4>(2 * el));
+  if (!(x >= rail_start() && x <= rail_end()))
+    throw std::invalid_argument(
+        fmt::format("rail on sleepers: position x = {} m lies outside the rail, [{}, {}] m", x,
+                    rail_start(), rail_end()));
+  const double xr = x - rail_start();  // from the rail's first node
+  const int el = std::min(static_cast<int>(std::floor(xr / element_.length)), element_count() - 1);
+  return element_.shape(xr - el * element_.length).dot(u_.segment<4>(2 * el));
 }
 
 RailEnergies RailOnSleepers::energies() const {
   RailEnergies e = sums_;
-  e.rail_kinetic = 0.5 * v_.dot(m_ * v_);
+  e.rail_kinetic = 0.5 * v_.dot(m_beam_ * v_);
   e.rail_strain = 0.5 * u_.dot(k_beam_ * u_);
   e.pad_strain = 0.0;
   for (int j = 0; j < layout_.sleepers; ++j) {
     const double stretch = u_[seat_dof(j)] - z_[j];
     e.pad_strain += 0.5 * pad_.stiffness * stretch * stretch;
   }
+  const continuum::SleeperSupport& support = layout_.end_support;
+  e.end_seat_kinetic = e.end_seat_strain = 0.0;
+  for (int k = 0; k < end_seat_count(); ++k) {
+    const Eigen::Index r = end_rail_dof(k), z = end_sleeper_dof(k);
+    const double stretch = u_[r] - u_[z];
+    e.end_seat_kinetic += 0.5 * support.mass * v_[z] * v_[z];
+    e.end_seat_strain +=
+        0.5 * pad_.stiffness * stretch * stretch + 0.5 * support.stiffness * u_[z] * u_[z];
+  }
   return e;
 }
 
 namespace {
 constexpr std::uint64_t kStateTag = 0x7261696c736c7072ULL;  // "railslpr"
+// An extended rail's state: the tag, then m after the sleepers' count (a free-ended
+// rail's state keeps the first tag's bytes).
+constexpr std::uint64_t kExtendedStateTag = 0x7261696c736c7078ULL;  // "railslpx"
+
+// The energy sums in RailEnergies' order; the extension's only with one.
+template <class Stream, class Io>
+void sums_io(Stream& s, RailEnergies& e, bool extended, Io io) {
+  for (double* x : {&e.rail_kinetic, &e.rail_strain, &e.pad_strain, &e.pad_dissipated,
+                    &e.wheel_work, &e.rail_weight_work})
+    io(s, *x);
+  if (extended)
+    for (double* x : {&e.end_seat_kinetic, &e.end_seat_strain, &e.end_seat_dissipated}) io(s, *x);
 }
+}  // namespace
 
 void RailOnSleepers::save_state(std::ostream& out) const {
-  core::write_raw(out, kStateTag);
+  const bool extended = layout_.end_seats > 0;
+  core::write_raw(out, extended ? kExtendedStateTag : kStateTag);
   core::write_raw(out, static_cast<std::int64_t>(u_.size()));
   core::write_raw(out, static_cast<std::int64_t>(layout_.sleepers));
+  if (extended) core::write_raw(out, static_cast<std::int64_t>(layout_.end_seats));
   core::write_raw(out, time_);
   core::write_raw(out, dt_);
   for (const Eigen::VectorXd* x : {&u_, &v_, &a_, &f_wheels_, &seat_height0_, &z_, &zdot_})
     core::write_raw_array(out, x->data(), static_cast<std::size_t>(x->size()));
-  core::write_raw(out, sums_);
+  RailEnergies sums = sums_;
+  sums_io(out, sums, extended, [](std::ostream& o, double& x) { core::write_raw(o, x); });
 }
 
 void RailOnSleepers::load_state(std::istream& in) {
   std::uint64_t tag = 0;
-  std::int64_t dofs = 0, sleepers = 0;
+  std::int64_t dofs = 0, sleepers = 0, end_seats = 0;
   core::read_raw(in, tag);
   core::read_raw(in, dofs);
   core::read_raw(in, sleepers);
-  if (!in || tag != kStateTag)
+  if (tag == kExtendedStateTag) core::read_raw(in, end_seats);
+  if (!in || (tag != kStateTag && tag != kExtendedStateTag))
     throw std::runtime_error("rail on sleepers: the state is truncated or not a rail's state");
+  if (end_seats != layout_.end_seats)
+    throw std::runtime_error(fmt::format(
+        "rail on sleepers: the state was saved with end_seats = {} (the rail's extension beyond "
+        "each end sleeper), this rail has end_seats = {}: build the rail with the saved run's "
+        "layout",
+        end_seats, layout_.end_seats));
   if (dofs != u_.size() || sleepers != layout_.sleepers)
     throw std::runtime_error(fmt::format(
         "rail on sleepers: the state holds {} rail DOFs over {} sleepers, this rail {} over {}: "
@@ -287,7 +365,7 @@ void RailOnSleepers::load_state(std::istream& in) {
   core::read_raw(in, dt);
   for (Eigen::VectorXd* x : {&u_, &v_, &a_, &f_wheels_, &seat_height0_, &z_, &zdot_})
     core::read_raw_array(in, x->data(), static_cast<std::size_t>(x->size()));
-  core::read_raw(in, sums_);
+  sums_io(in, sums_, end_seats > 0, [](std::istream& i, double& x) { core::read_raw(i, x); });
   if (!in) throw std::runtime_error("rail on sleepers: truncated state");
   if (dt != dt_) {
     dt_ = dt;

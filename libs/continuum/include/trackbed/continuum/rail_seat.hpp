@@ -43,6 +43,19 @@ struct SleeperSupport {
   void validate() const;
 };
 
+/// The support that puts a rail seat at the equivalent stiffness k_eq [N/m]
+/// with `pad`: k_s = k_pad k_eq / (k_pad - k_eq), the inverse of
+/// RailSeat::equivalent_stiffness, with the given mass [kg] and damping [N s/m].
+/// k_eq is the track's support modulus k_f [N/m^2] per rail times the sleeper
+/// spacing s [m] (the slice's `track_modulus`, DESIGN.md §6.4: 50 MN/m^2 x
+/// 0.6 m = 30 MN/m, so k_s = 40 MN/m with the default pad, SleeperSupport's
+/// default). Throws std::invalid_argument unless 0 < k_eq < k_pad (a seat in
+/// series with its pad is softer than the pad) and the support is valid.
+[[nodiscard]] SleeperSupport support_for_equivalent_stiffness(const RailPad& pad,
+                                                              double equivalent_stiffness,
+                                                              double mass = 150.0,
+                                                              double damping = 0.0);
+
 /// One rail seat: the pad on the sleeper's support.
 struct RailSeat {
   RailPad pad;             ///< between rail and sleeper
