@@ -144,7 +144,8 @@ class Engine {
   void step(std::int64_t n = 1);
   /// Advances n steps and calls `after_each_step` once per step, when the step's
   /// forces and its boundaries' end_step hooks are done: time() is the step's end
-  /// time and every boundary's force() is that step's. Consecutive steps share
+  /// time and every boundary's force() is that step's (a free wall's pose too:
+  /// its end_step ran, its next begin_step has not). Consecutive steps share
   /// one clump pass (the finish of one and the start of the next), so the clumps
   /// and spheres may already be half a step further (their first half kick and
   /// drift): read their state after step() returns. The same numbers, bit for
