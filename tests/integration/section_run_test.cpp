@@ -55,19 +55,23 @@ TEST(SectionRun, SlowTinySectionCarriesTheWheelsBalancesAndResumes) {
   const double duration = delta("time_s");
 
   // The rail's vertical balance over the loaded stage: the pads' impulse on
-  // the sleepers (booked every DEM step) is the wheels' and the rail weight's
-  // less the change of the rail's momentum (at rest when laid; the rail and
-  // the light sleepers still bounce on the ballast after the train). Each of the 4 wheels of P
-  // = 1.5 kN is on the rail, (3 - 1) x 0.12 m long, for L / V = 0.24 / 69.44 s: 4 P L / V = 20.7 N
-  // s, the rail's weight 60.21 kg/m x 0.24 m x g x duration (47 N s over the cycle). The rail steps
-  // its wheel loads by the trapezoidal rule: each of the 8 entries and exits books up to P dt / 2
-  // more or less than the exact impulse (4 P dt in all, 0.2 % here); a missing wheel is 7 %.
-  const double P = 1.5e3, L = 0.24, V = 250.0 / 3.6;
+  // the DEM sleepers (booked every DEM step) and on the extension's seats is
+  // the wheels' and the rail weight's less the change of the rail's momentum
+  // (at rest when laid; the rail and the light sleepers still bounce on the
+  // ballast after the train). The rail runs on past both ends by m = 22 seats
+  // (3 / beta = 2.54 m at 0.12 m), L = (3 - 1 + 2 m) 0.12 = 5.52 m: each of
+  // the 4 wheels of P = 1.5 kN is on it for L / V, 4 P L / V = 477 N s, the
+  // rail's weight 60.21 kg/m x L x g x duration (1,304 N s over the 0.4 s cycle).
+  // The rail steps its wheel loads by the trapezoidal rule: each of the 8
+  // entries and exits books up to P dt / 2 more or less than the exact
+  // impulse (4 P dt in all); a missing wheel is 7 % of the wheels' part.
+  ASSERT_EQ(s.section.end_seats, 22);
+  const double P = 1.5e3, L = (2 + 2 * 22) * 0.12, V = 250.0 / 3.6;
   const double wheels = 4 * P * L / V;
   const double rail_weight = 60.21 * L * kG * duration;
-  const double pads = -delta("load_impulse_z_n_s");
+  const double pads = -delta("load_impulse_z_n_s") + delta("end_seat_impulse_n_s");
   EXPECT_NEAR(pads, wheels + rail_weight - delta("rail_momentum_down_kg_m_s"),
-              4 * P * sum.dem_dt_s + 1e-3 * (wheels + rail_weight));
+              4 * P * sum.dem_dt_s + 1e-4 * (wheels + rail_weight));
 
   // The DEM side's (ballast + 3 sleepers) vertical momentum: gravity, the
   // pads, the embankment and the shoulders, as the slice's (track_run_test).
@@ -79,15 +83,18 @@ TEST(SectionRun, SlowTinySectionCarriesTheWheelsBalancesAndResumes) {
   const double scale = std::abs(gravity) + std::abs(load);
   EXPECT_NEAR(delta("dem_momentum_z_kg_m_s"), gravity + load + support + shoulders, 1e-3 * scale);
 
-  // Each sleeper carried part of each wheel: its peak rail-seat force lies
-  // between the even share of a rigid rail and the whole wheel, and a wheel
-  // over the middle sleeper loads it the most (the end ones share with the
-  // rail's free ends' lever).
+  // Each sleeper's peak share of a wheel is the beam on elastic foundation's
+  // DF = beta s / 2 = 0.0709 for the track modulus of the load rule; the
+  // ballast under the sleepers has another stiffness k, but beta goes as
+  // k^(1/4): a factor of 2 in the share would take 16 in k. (Free rail ends
+  // over the end sleepers gave them 0.2-0.3.)
   const auto share = series("rail_seat_peak_share");
   ASSERT_EQ(share.size(), 3u);
+  const double df = value("distribution_factor");
+  EXPECT_NEAR(df, 1.1814 * 0.12 / 2, 1e-4);
   for (double f : share) {
-    EXPECT_GT(f, 0.2);
-    EXPECT_LT(f, 1.0);
+    EXPECT_GT(f, 0.5 * df);
+    EXPECT_LT(f, 2.0 * df);
   }
   EXPECT_DOUBLE_EQ(value("middle_rail_seat_peak_share"), share[1]);
   // Every sleeper settled under the train (positive, within the bed's

@@ -72,7 +72,11 @@ struct TrackImpulses final : cp::CoupledStepObserver {
       max_seat_force[static_cast<std::size_t>(j)] =
           std::max(max_seat_force[static_cast<std::size_t>(j)], f[j]);
     }
+    end_seat_impulse += rail->end_seat_forces().sum() * dt;
   }
+  /// Impulse of the rail on the extension's seats since the rail was laid [N s]
+  /// (downward positive).
+  double end_seat_impulse = 0.0;
   /// Each rail seat's largest force since the rail was laid [N] (every DEM step).
   std::vector<double> max_seat_force;
 };

@@ -60,6 +60,7 @@ void TrackSimulation::save(Checkpoint& ck) const {
     sw.put_vector(sleeper_z0s_);
     sw.put_vector(impulses_.max_seat_force);
     sw.put_vector(grid_zero_);
+    sw.put(impulses_.end_seat_impulse);
     sw.put<std::uint64_t>(per_cycle_sleepers_.size());
     for (const auto& v : per_cycle_sleepers_) sw.put_vector(v);
     ck.sections["rail"] = sw.bytes();
@@ -131,6 +132,7 @@ void TrackSimulation::load(const Checkpoint& ck) {
     sleeper_z0s_ = sr.get_vector<double>();
     impulses_.max_seat_force = sr.get_vector<double>();
     grid_zero_ = sr.get_vector<double>();
+    impulses_.end_seat_impulse = sr.get<double>();
     per_cycle_sleepers_.resize(sr.get<std::uint64_t>());
     for (auto& v : per_cycle_sleepers_) v = sr.get_vector<double>();
   }

@@ -47,12 +47,35 @@ void TrackSimulation::lay_rail() {
   layout.seat_point = Eigen::Vector3d(0.0, 0.0, 0.5 * s_.sleeper.height);
   layout.rail_gravity = kG;
   layout.time_step = engine_.time_step();
+  // The rail runs on past the section's ends on seats of the track's own
+  // stiffness: a pad on a support of k_s with k_pad k_s / (k_pad + k_s) =
+  // k_eq = track_modulus x s, and a sleeper's mass (DESIGN.md §9).
+  layout.end_seats = sec.end_seats;
+  const double k_eq = tp.track_modulus * tp.sleeper_spacing;
+  if (sec.end_seats > 0) {
+    if (!(k_eq < pad.stiffness))
+      throw std::invalid_argument(fmt::format(
+          "the rail's extension seats are to have the track's stiffness k_eq = "
+          "load.train.track_modulus x sleeper_spacing = {:.4g} N/m, which a pad of "
+          "section.pad_stiffness = {:.4g} N/m in series with any support cannot reach: give a "
+          "stiffer pad, a lower track modulus, or section.end_seats = 0",
+          k_eq, pad.stiffness));
+    layout.end_support = c::support_for_equivalent_stiffness(pad, k_eq, sleeper_mass_);
+  }
   // The axles' distances behind the first one, as the slice's load has them.
   const auto& train = dynamic_cast<const TrainPassageLoad&>(*s_.load);
   const std::vector<double>& axles = train.axle_positions();
   const double x_obs = 0.5 * (sec.sleepers - 1) * tp.sleeper_spacing;
   const double* t0 = &t_load0_;
   std::vector<cp::WheelLoad> wheels;
+  // The rail's ends in its own coordinate (x = 0 at sleeper 1).
+  const double rail_start = -sec.end_seats * tp.sleeper_spacing;
+  if (x_obs - tp.lead_distance > rail_start)
+    spdlog::warn(
+        "load.train.lead_distance = {} m puts the first wheel on the rail at the start of a "
+        "cycle ({} m from the middle sleeper, the rail starting {} m from it): it is loaded "
+        "suddenly; give a lead distance above {} m",
+        tp.lead_distance, tp.lead_distance, x_obs - rail_start, x_obs - rail_start);
   for (const double d : axles) {
     cp::WheelLoad w;
     const double behind = d - axles.front(), lead = tp.lead_distance, v = tp.speed;
@@ -69,12 +92,13 @@ void TrackSimulation::lay_rail() {
   impulses_.rail = rail_.get();
   impulses_.max_seat_force.assign(static_cast<std::size_t>(sec.sleepers), 0.0);
   spdlog::info(
-      "stage rail: UIC60 (E I {:.4g} N m^2, {:.2f} kg/m) on {} sleepers {} m apart, {} elements "
-      "per span, pads {:.3g} N/m and {:.3g} N s/m; {} wheels of {:.4g} N at {:.1f} m/s, the "
-      "first {} m before the middle sleeper at each cycle's start",
+      "stage rail: UIC60 (E I {:.4g} N m^2, {:.2f} kg/m) on {} sleepers {} m apart and {} seats "
+      "of {:.3g} N/m beyond each end, {} elements per span, pads {:.3g} N/m and {:.3g} N s/m; "
+      "{} wheels of {:.4g} N at {:.1f} m/s, the first {} m before the middle sleeper at each "
+      "cycle's start",
       rail.bending_stiffness(), rail.mass_per_length, sec.sleepers, tp.sleeper_spacing,
-      sec.elements_per_span, pad.stiffness, pad.damping, axles.size(), tp.wheel_load, tp.speed,
-      tp.lead_distance);
+      sec.end_seats, k_eq, sec.elements_per_span, pad.stiffness, pad.damping, axles.size(),
+      tp.wheel_load, tp.speed, tp.lead_distance);
 }
 
 void TrackSimulation::locate_grid() {
@@ -114,16 +138,20 @@ void TrackSimulation::section_columns(std::vector<std::string>& c) const {
     c.push_back(fmt::format("rail_seat{}_force_n", j + 1));
   c.emplace_back("rail_deflection_middle_m");
   c.emplace_back("rail_momentum_down_kg_m_s");
+  c.emplace_back("end_seat_impulse_n_s");
   c.insert(c.end(), grid_names_.begin(), grid_names_.end());
 }
 
 double TrackSimulation::rail_momentum() const {
   // p = m int wdot dx over the Hermite elements of length h: the cubics
   // integrate to h/2 for each end's w and +-h^2/12 for its theta.
+  // The rail's DOFs come first; the extension's sleepers follow them.
   const Eigen::VectorXd& v = rail_->velocity();
-  const double h = rail_->layout().sleeper_spacing / rail_->layout().elements_per_span;
+  const cp::SleeperLayout& l = rail_->layout();
+  const double h = l.sleeper_spacing / l.elements_per_span;
+  const Eigen::Index dofs = 2 * ((l.sleepers - 1 + 2 * l.end_seats) * l.elements_per_span + 1);
   double p = 0.0;
-  for (Eigen::Index i = 0; i + 3 < v.size(); i += 2)
+  for (Eigen::Index i = 0; i + 3 < dofs; i += 2)
     p += 0.5 * h * (v[i] + v[i + 2]) + h * h / 12.0 * (v[i + 1] - v[i + 3]);
   return rail_->rail().mass_per_length * p;
 }
@@ -133,8 +161,10 @@ void TrackSimulation::section_sample(std::vector<double>& row) const {
     row.push_back(sleeper_z0s_.empty() ? 0.0 : sleeper_z0s_[j] - sleepers_[j]->pose().position.z());
   for (std::size_t j = 0; j < sleepers_.size(); ++j)
     row.push_back(rail_ ? rail_->rail_seat_forces()[static_cast<Eigen::Index>(j)] : 0.0);
-  row.push_back(rail_ ? rail_->rail_deflection(0.5 * rail_->length()) : 0.0);
+  const double x_mid = 0.5 * (s_.section.sleepers - 1) * s_.load_parameters.train.sleeper_spacing;
+  row.push_back(rail_ ? rail_->rail_deflection(x_mid) : 0.0);
   row.push_back(rail_ ? rail_momentum() : 0.0);
+  row.push_back(impulses_.end_seat_impulse);
   for (std::size_t g = 0; g < grid_.size(); ++g)
     row.push_back(-c::displacement_at(model_->mesh(), grid_[g], newmark_->displacement()).z() -
                   grid_zero_[g]);
@@ -158,9 +188,10 @@ void TrackSimulation::write_rail_frame(int frame) const {
   }
   write_file_atomic(ctx_.out_dir / fmt::format("embankment_top_{:06d}.csv", frame), top);
   std::string t = "x_m,deflection_m\n";
-  const int n = 40 * (rail_->sleeper_count() - 1);
+  const int n =
+      static_cast<int>(std::lround(40.0 * rail_->length() / rail_->layout().sleeper_spacing));
   for (int i = 0; i <= n; ++i) {
-    const double x = rail_->length() * i / n;
+    const double x = rail_->rail_start() + rail_->length() * i / n;
     t += fmt::format("{:.6g},{:.9g}\n", x, rail_->rail_deflection(x));
   }
   write_file_atomic(ctx_.out_dir / fmt::format("rail_{:06d}.csv", frame), t);

@@ -102,6 +102,7 @@ SectionSpec read_section(const toml::table& t) {
   SectionSpec s;
   s.sleepers = static_cast<int>(integer(t, "section.sleepers"));
   s.elements_per_span = static_cast<int>(integer(t, "section.elements_per_span"));
+  s.end_seats = static_cast<int>(integer(t, "section.end_seats"));
   s.pad_stiffness = number(t, "section.pad_stiffness");
   s.pad_damping = number(t, "section.pad_damping");
   return s;
@@ -471,6 +472,12 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
              fmt::format("{} m does not hold section.sleepers = {} sleepers at "
                          "load.train.sleeper_spacing = {} m: give geometry.slice_width = {:g}",
                          g.slice_width, n, sp, n * sp));
+      if (s.section.end_seats < 0) {
+        // 3 / beta past each end: the free end's effect has decayed to e^-3.
+        const double beta = beam_wavenumber(s.load_parameters.train.rail_bending_stiffness,
+                                            s.load_parameters.train.track_modulus);
+        s.section.end_seats = static_cast<int>(std::ceil(3.0 / beta / sp - 1e-9));
+      }
       if (!(s.sleeper.width < sp))
         fail("sleeper.width", fmt::format("{} m leaves no crib between sleepers {} m apart "
                                           "(load.train.sleeper_spacing): it must be smaller",

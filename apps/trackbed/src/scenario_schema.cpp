@@ -260,6 +260,14 @@ std::shared_ptr<const TableSpec> build_schema() {
       "load.train.sleeper_spacing.",
       {integer("sleepers", "sleepers along y (1: the slice)", 1, 1, 1000),
        integer("elements_per_span", "rail beam elements between two sleepers", 4, 1, 64),
+       integer("end_seats",
+               "rail seats beyond each end of the section on fixed supports of the track's own "
+               "stiffness (k_eq = load.train.track_modulus x sleeper spacing per seat, a pad in "
+               "series with a support): the rail runs on past the section's ends, so that its "
+               "influence line is not cut and the wheels roll on from the extension (free rail "
+               "ends put 9.5 % more on the middle sleeper at 5 sleepers; docs/DESIGN.md §9). "
+               "-1: the least that reaches 3 / beta past each end",
+               -1, -1, 1000),
        num("pad_stiffness", "N/m", "rail pad stiffness", 120.0e6, 0.0, 1e12, true),
        num("pad_damping", "N s/m", "rail pad damping", 50.0e3, 0.0, 1e9)});
 

@@ -93,8 +93,11 @@ struct Sleeper {
 /// the loader otherwise): with sleepers > 1, geometry.slice_width = sleepers x s,
 /// sleeper.width < s and load.type = "train".
 struct SectionSpec {
-  int sleepers = 0;            ///< sleepers N along y [-]; 1: the slice
-  int elements_per_span = 0;   ///< rail beam elements between two sleepers [-]
+  int sleepers = 0;           ///< sleepers N along y [-]; 1: the slice
+  int elements_per_span = 0;  ///< rail beam elements between two sleepers [-]
+  /// Rail seats on fixed supports beyond each end [-] (-1 in the file: the
+  /// least reaching 3 / beta, resolved by the loader).
+  int end_seats = 0;
   double pad_stiffness = 0.0;  ///< rail pad stiffness k_p [N/m]
   double pad_damping = 0.0;    ///< rail pad damping c_p [N s/m]
 };
