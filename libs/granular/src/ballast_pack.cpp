@@ -13,6 +13,7 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "ballast_pack_phases.hpp"
 #include "trackbed/granular/engine.hpp"
 #include "trackbed/granular/walls.hpp"
 
@@ -20,14 +21,9 @@ namespace trackbed::granular {
 
 namespace {
 
-Eigen::Quaterniond random_orientation(ShapeRandom& rng) {
-  // Shoemake's uniform random rotation.
-  const double u1 = rng.uniform(), u2 = rng.uniform(), u3 = rng.uniform();
-  const double a = std::sqrt(1.0 - u1), b = std::sqrt(u1);
-  const double t2 = 2.0 * std::numbers::pi * u2, t3 = 2.0 * std::numbers::pi * u3;
-  return Eigen::Quaterniond(b * std::cos(t3), a * std::sin(t2), a * std::cos(t2), b * std::sin(t3))
-      .normalized();
-}
+using detail::ProgressReporter;
+using detail::random_orientation;
+using detail::settle;
 
 struct Extent {
   double x0, x1, z0, z1;
@@ -61,95 +57,35 @@ Engine make_engine(const BallastPack& pack, const PackRegion& region, const Exte
   Engine e(s);
   e.add_material(params.stone);
   e.add_material(params.boundary_material);
+  // A track section's rollers and symmetry plane (DESIGN.md §9): material 2,
+  // the boundary material without friction; only such regions have it.
+  const bool frictionless = region.roller_y || region.symmetry_x_max;
+  if (frictionless) {
+    Material roller = params.boundary_material;
+    roller.friction = 0.0;
+    e.add_material(roller);
+  }
   for (const auto& t : pack.templates) e.add_template(t);
   e.add_boundary(std::move(floor));
   if (!region.periodic_y) {
+    const int m = region.roller_y ? 2 : 1;
     e.add_boundary(std::make_shared<PlaneWall>("y-min wall", Eigen::Vector3d(0, region.y_min, 0),
-                                               Eigen::Vector3d::UnitY(), 1));
+                                               Eigen::Vector3d::UnitY(), m));
     e.add_boundary(std::make_shared<PlaneWall>("y-max wall", Eigen::Vector3d(0, region.y_max, 0),
-                                               -Eigen::Vector3d::UnitY(), 1));
+                                               -Eigen::Vector3d::UnitY(), m));
   }
   if (x_walls && !region.periodic_x) {
     e.add_boundary(std::make_shared<PlaneWall>("x-min wall", Eigen::Vector3d(ext.x0, 0, 0),
                                                Eigen::Vector3d::UnitX(), 1));
-    e.add_boundary(std::make_shared<PlaneWall>("x-max wall", Eigen::Vector3d(ext.x1, 0, 0),
-                                               -Eigen::Vector3d::UnitX(), 1));
+    if (!region.symmetry_x_max)
+      e.add_boundary(std::make_shared<PlaneWall>("x-max wall", Eigen::Vector3d(ext.x1, 0, 0),
+                                                 -Eigen::Vector3d::UnitX(), 1));
   }
+  // The symmetry plane is the x-max wall in every phase, pour box or trimmed.
+  if (region.symmetry_x_max) e.add_boundary(symmetry_wall(region, 2));
   if (held_sides)
     for (auto& w : side_walls(region, 1)) e.add_boundary(std::move(w));
   return e;
-}
-
-// The pack's progress over its phases (BallastPackParams::progress): the
-// simulated time and steps of the finished phases plus the current one's.
-class ProgressReporter {
- public:
-  ProgressReporter(const BallastPackParams& p, int phases) : p_(p), count_(phases) {}
-  // Starts phase `name` on `e`, to end by `limit` [s] of `e`'s time from now.
-  void begin(const char* name, const Engine& e, double limit) {
-    name_ = name;
-    ++index_;
-    t0_ = e.time();
-    s0_ = e.step_count();
-    limit_ = limit;
-  }
-  void end(const Engine& e) {
-    done_time_ += e.time() - t0_;
-    done_steps_ += e.step_count() - s0_;
-  }
-  // `m`: the last rest measures (nullptr while the stones are still falling).
-  void report(const Engine& e, const RestMeasures* m) const {
-    if (!p_.progress) return;
-    PackProgress pr;
-    pr.phase = name_;
-    pr.phase_index = index_;
-    pr.phase_count = count_;
-    pr.time = done_time_ + (e.time() - t0_);
-    // A phase checks its limit every rest interval, so it may pass it by one.
-    const double slack = p_.rest.interval;
-    pr.time_bound = done_time_ + limit_ + slack + (count_ - index_) * (p_.max_settle_time + slack);
-    pr.steps = done_steps_ + (e.step_count() - s0_);
-    pr.spheres = e.sphere_count();
-    pr.rest = m ? m->failures(p_.rest) : "not tested while the stones fall";
-    p_.progress(pr);
-  }
-
- private:
-  const BallastPackParams& p_;
-  int count_;
-  int index_ = 0;
-  const char* name_ = "";
-  double t0_ = 0.0, limit_ = 0.0, done_time_ = 0.0;
-  std::int64_t s0_ = 0, done_steps_ = 0;
-};
-
-// Steps until the rest test holds twice in a row rest.interval apart (not
-// before min_time); returns whether it did, with the last measures in `last`.
-bool settle(Engine& e, double min_time, double mean_diameter, const BallastPackParams& p,
-            RestMeasures& last, const ProgressReporter& progress) {
-  const double t0 = e.time();
-  const auto chunk = std::max<std::int64_t>(1, std::llround(p.rest.interval / e.time_step()));
-  bool passed_once = false;
-  std::vector<Eigen::Vector3d> earlier;  // clump centres at the previous check
-  for (int check = 1; e.time() - t0 < p.max_settle_time; ++check) {
-    e.step(chunk);
-    if (check % 20 == 0 && spdlog::should_log(spdlog::level::debug)) {
-      spdlog::debug("pack_ballast: t = {:.3f} s, {}", e.time(),
-                    measure_rest(e, mean_diameter).describe());
-    }
-    if (e.time() - t0 < min_time) {
-      earlier.assign(e.clump_positions().begin(), e.clump_positions().end());
-      progress.report(e, nullptr);
-      continue;
-    }
-    last = measure_rest(e, mean_diameter, {}, earlier, chunk * e.time_step());
-    earlier.assign(e.clump_positions().begin(), e.clump_positions().end());
-    progress.report(e, &last);
-    const bool ok = last.at_rest(p.rest);
-    if (ok && passed_once) return true;
-    passed_once = ok;
-  }
-  return false;
 }
 
 // Core porosity (BallastPackReport::porosity): from one stone diameter above
@@ -174,6 +110,7 @@ double interior_porosity(const Engine& e, const PackRegion& region, const Extent
     tx0 = ext.x0;
     tx1 = ext.x1;
   }
+  if (region.symmetry_x_max) tx1 -= mean_diameter;  // a walled side too
   if (!(z_hi > z_lo && tx1 > tx0)) return 0.0;
   // Away from walled y-sides too (the wall's layer of stones is looser).
   const double yin = region.periodic_y ? 0.0 : mean_diameter;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <utility>
 
@@ -16,6 +17,23 @@
 namespace trackbed::granular {
 
 // ---------------------------------------------------------------- region
+
+namespace {
+
+// The index i of the profile's vertical edge (i, i + 1) at its largest x (the
+// symmetry plane of PackRegion::symmetry_x_max), if there is one.
+std::optional<std::size_t> symmetry_edge(const PackRegion& r) {
+  const auto& p = r.profile;
+  double x1 = -std::numeric_limits<double>::infinity();
+  for (const auto& q : p) x1 = std::max(x1, q.x());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const Eigen::Vector2d a = p[i], b = p[(i + 1) % p.size()];
+    if (a.x() == x1 && b.x() == x1 && b.y() != a.y()) return i;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
 
 PackRegion PackRegion::trapezoid(double x0, double z0, double bottom, double top, double height,
                                  double y0, double width) {
@@ -59,6 +77,18 @@ void PackRegion::validate() const {
           "PackRegion: the profile is not convex and counter-clockwise in (x, z) at corner {}; "
           "list the corners counter-clockwise",
           (i + 1) % n));
+    }
+  }
+  if (symmetry_x_max) {
+    if (periodic_x) {
+      throw std::invalid_argument(
+          "PackRegion: symmetry_x_max and periodic_x are both set; a symmetry plane is a wall, "
+          "so unset one of them");
+    }
+    if (!symmetry_edge(*this)) {
+      throw std::invalid_argument(
+          "PackRegion: symmetry_x_max is set but the profile has no vertical edge at its largest "
+          "x; give the half profile's centre-line edge two corners of equal, largest x");
     }
   }
 }
@@ -205,9 +235,11 @@ namespace {
 std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> sloping_sides(const PackRegion& region) {
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> out;
   const auto& p = region.profile;
+  const auto symmetry = region.symmetry_x_max ? symmetry_edge(region) : std::nullopt;
   for (std::size_t i = 0; i < p.size(); ++i) {
     const Eigen::Vector2d e = p[(i + 1) % p.size()] - p[i];
     if (std::abs(e.y()) <= 1e-12 * e.norm()) continue;  // floor or top
+    if (symmetry && *symmetry == i) continue;           // a wall, not a shoulder
     out.emplace_back(p[i], Eigen::Vector2d(-e.y(), e.x()).normalized());
   }
   return out;
@@ -225,6 +257,14 @@ std::vector<std::shared_ptr<PlaneWall>> side_walls(const PackRegion& region, int
                                                 Eigen::Vector3d(n.x(), 0.0, n.y()), material));
   }
   return walls;
+}
+
+std::shared_ptr<PlaneWall> symmetry_wall(const PackRegion& region, int material) {
+  region.validate();
+  if (!region.symmetry_x_max) return nullptr;
+  const Eigen::Vector2d a = region.profile[*symmetry_edge(region)];
+  return std::make_shared<PlaneWall>("symmetry plane", Eigen::Vector3d(a.x(), 0.0, a.y()),
+                                     -Eigen::Vector3d::UnitX(), material);
 }
 
 std::vector<PackedClump> trim_inside_sides(std::span<const PackedClump> clumps,

@@ -50,6 +50,15 @@ struct PackRegion {
   double y_max = 0.23;      ///< [m]
   bool periodic_y = true;   ///< periodic y-sides (else plane walls)
   bool periodic_x = false;  ///< periodic x-sides (a box with no x-walls; tests)
+  /// The profile's vertical edge at its largest x is a symmetry plane (a
+  /// half-track's centre line, DESIGN.md §9): a frictionless wall throughout
+  /// (the pour box's x-max side, and the trimmed bed's), neither a held
+  /// shoulder (side_walls) nor trimmed against (trim_inside_sides); see
+  /// symmetry_wall(). false (default): every non-horizontal edge is a shoulder.
+  bool symmetry_x_max = false;
+  /// Walled y-sides are rollers: frictionless walls, as a track section's ends
+  /// (DESIGN.md §9). false (default): walls of BallastPackParams::boundary_material.
+  bool roller_y = false;
 
   /// The reference ballast trapezoid of DESIGN.md §6: bottom 2.0 m from x0,
   /// top 1.5 m centred, height 0.3 m above z0, slice [y0, y0 + 0.23].
@@ -64,7 +73,9 @@ struct PackRegion {
   [[nodiscard]] double volume() const;
   /// True if (x, z) lies inside the profile.
   [[nodiscard]] bool contains_xz(double x, double z) const;
-  /// Throws std::invalid_argument if the profile is not a convex CCW polygon or y_max <= y_min.
+  /// Throws std::invalid_argument if the profile is not a convex CCW polygon,
+  /// y_max <= y_min, or symmetry_x_max is set without a vertical edge at the
+  /// largest x (or with periodic_x).
   void validate() const;
 };
 
@@ -195,8 +206,10 @@ struct BallastPack {
 /// Packs `region` with stones of `library` onto `floor` (a boundary using
 /// material index 0 or 1 of the engine: 0 = params.stone, 1 =
 /// params.boundary_material), under gravity -9.81 z. `target` gives the
-/// sieves of the achieved gradation curve. Throws std::invalid_argument for
-/// an empty library or a bad region/params.
+/// sieves of the achieved gradation curve. A region with roller_y or
+/// symmetry_x_max adds engine material 2: boundary_material without friction,
+/// of which its rollers and symmetry plane are made. Throws
+/// std::invalid_argument for an empty library or a bad region/params.
 BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& target,
                          const PackRegion& region, std::shared_ptr<Boundary> floor,
                          const BallastPackParams& params);
@@ -210,7 +223,15 @@ std::vector<PackedClump> trim_to_profile(std::span<const PackedClump> clumps,
 /// The plane walls along the region's sloping (non-horizontal) sides, normals
 /// inwards, made of `material`: what Shoulders::Held puts there. For the
 /// reference trapezoid, the two 50-degree shoulders; for a box, its x-sides.
+/// The symmetry plane of a region with symmetry_x_max is not among them
+/// (symmetry_wall).
 std::vector<std::shared_ptr<PlaneWall>> side_walls(const PackRegion& region, int material);
+
+/// The frictionless plane wall on the region's symmetry plane (its vertical
+/// edge at the largest x, PackRegion::symmetry_x_max), normal -x (inwards),
+/// named "symmetry plane", made of `material` (a material of zero friction);
+/// nullptr if the region has no symmetry plane.
+std::shared_ptr<PlaneWall> symmetry_wall(const PackRegion& region, int material);
 
 /// The trimming step with Shoulders::Held: the clumps whose centre of mass
 /// lies inside the profile and whose every sphere lies wholly inside the
