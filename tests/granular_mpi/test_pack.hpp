@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <random>
+#include <span>
 
 #include "trackbed/granular/engine.hpp"
 #include "trackbed/granular/walls.hpp"
@@ -31,9 +32,10 @@ inline granular::ClumpTemplate three_sphere(double r, double density) {
       {r, r, 0.8 * r}, m, Eigen::Vector3d(0.9, 1.2, 1.9) * m * r * r * 0.4);
 }
 
-// Adds the bed to `eng` (granular::Engine or SlabEngine: the same calls).
+// Adds the bed to `eng` (granular::Engine or SlabEngine: the same calls); with `from`
+// (one per lattice site, in the lattice's order), its clumps start there instead.
 template <class E>
-void build_pack(E& eng, const PackSpec& p) {
+void build_pack(E& eng, const PackSpec& p, std::span<const granular::ClumpInit> from = {}) {
   granular::Material m;
   m.youngs_modulus = p.youngs_modulus;
   m.restitution = 0.4;
@@ -54,7 +56,8 @@ void build_pack(E& eng, const PackSpec& p) {
         init.orientation = Eigen::Quaterniond(u(), u(), u(), u()).normalized();
         init.velocity = p.speed * Eigen::Vector3d(u(), u(), u());
         init.angular_velocity = 10.0 * p.speed * Eigen::Vector3d(u(), u(), u());
-        eng.add_clump((i + j + k) % 3 == 0 ? t1 : t3, init);
+        const auto site = static_cast<std::size_t>((i * p.ny + j) * p.nz + k);
+        eng.add_clump((i + j + k) % 3 == 0 ? t1 : t3, from.empty() ? init : from[site]);
       }
   const double lx = p.spacing * p.nx, ly = p.spacing * p.ny;
   using granular::PlaneWall;

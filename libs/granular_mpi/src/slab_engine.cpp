@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "rank_boundary.hpp"
 #include "wire.hpp"
 
 namespace trackbed::granular_mpi {
@@ -23,6 +24,9 @@ SlabEngine::SlabEngine(MPI_Comm comm, granular::EngineSettings settings, SlabSet
   MPI_Comm_dup(comm, &comm_);
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &ranks_);
+  reactions_ = std::make_unique<detail::BoundaryReactions>();
+  reactions_->comm = comm_;
+  reactions_->ranks = ranks_;
   if (settings_.periodic.any())
     throw std::invalid_argument(
         "SlabEngine: EngineSettings.periodic is not supported yet (a periodic cut axis needs "
@@ -72,8 +76,37 @@ int SlabEngine::add_boundary(std::shared_ptr<granular::Boundary> boundary) {
     throw std::logic_error(
         "SlabEngine::add_boundary: boundaries must be added before the first step");
   if (!boundary) throw std::invalid_argument("SlabEngine::add_boundary: null boundary");
-  boundaries_.push_back(std::move(boundary));
+  auto& r = *reactions_;
+  r.inner.push_back(boundary.get());
+  r.walls.push_back(dynamic_cast<granular::Wall*>(boundary.get()));
+  r.force.emplace_back(Eigen::Vector3d::Zero());
+  r.moment.emplace_back(Eigen::Vector3d::Zero());
+  boundaries_.push_back(
+      std::make_shared<detail::RankBoundary>(std::move(boundary), r, boundaries_.size()));
   return static_cast<int>(boundaries_.size()) - 1;
+}
+
+namespace {
+void check_boundary(int boundary, std::size_t count, const char* caller) {
+  if (boundary < 0 || static_cast<std::size_t>(boundary) >= count)
+    throw std::invalid_argument(fmt::format("SlabEngine::{}: boundary {} does not exist ({} added)",
+                                            caller, boundary, count));
+}
+}  // namespace
+
+granular::Boundary& SlabEngine::boundary(int boundary) const {
+  check_boundary(boundary, boundaries_.size(), "boundary");
+  return *reactions_->inner[static_cast<std::size_t>(boundary)];
+}
+
+Eigen::Vector3d SlabEngine::boundary_force(int boundary) const {
+  check_boundary(boundary, boundaries_.size(), "boundary_force");
+  return reactions_->force[static_cast<std::size_t>(boundary)];
+}
+
+Eigen::Vector3d SlabEngine::boundary_moment(int boundary) const {
+  check_boundary(boundary, boundaries_.size(), "boundary_moment");
+  return reactions_->moment[static_cast<std::size_t>(boundary)];
 }
 
 void SlabEngine::set_fixed(int clump, bool fixed) {
@@ -180,6 +213,8 @@ void SlabEngine::build_local(const std::vector<ClumpMotion>* motion,
   for (const auto& m : materials_) eng->add_material(m);
   for (const auto& t : templates_) eng->add_template(t);
   local_sphere_global_.clear();
+  std::vector<std::uint8_t>& owned_sphere = reactions_->owned;  // the boundary views read it
+  owned_sphere.clear();
   owned_local_.clear();
   anchor_.clear();
   send_.assign(static_cast<std::size_t>(ranks_), {});
@@ -198,8 +233,10 @@ void SlabEngine::build_local(const std::vector<ClumpMotion>* motion,
     // momentum again, which can change their last bits).
     if (motion) eng->set_clump_motion(c, (*motion)[g]);
     const auto ns = templates_[static_cast<std::size_t>(rec.template_id)].size();
-    for (std::size_t k = 0; k < ns; ++k)
+    for (std::size_t k = 0; k < ns; ++k) {
       local_sphere_global_.push_back(rec.first_sphere + static_cast<std::int64_t>(k));
+      owned_sphere.push_back(owner_[g] == rank_ ? 1 : 0);
+    }
     const auto li = static_cast<std::int32_t>(l);
     const Eigen::Vector3d x = centre(g);
     if (owner_[g] == rank_) {

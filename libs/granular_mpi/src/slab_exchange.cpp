@@ -5,6 +5,7 @@
 #include <tuple>
 #include <vector>
 
+#include "rank_boundary.hpp"
 #include "trackbed/granular_mpi/slab_engine.hpp"
 #include "wire.hpp"
 
@@ -20,9 +21,12 @@ void SlabEngine::step(std::int64_t n) {
     // next force pass (Engine::step(n) would fuse the finish of one step with the
     // start of the next; step(1) n times gives the same numbers, engine.hpp).
     double t0 = MPI_Wtime();
+    const double sums0 = reactions_->seconds;
     local_->step(1);
     double t1 = MPI_Wtime();
-    timings_.local_steps += t1 - t0;
+    const double sums = reactions_->seconds - sums0;  // the reactions' all-gather, inside
+    timings_.local_steps += t1 - t0 - sums;
+    timings_.boundary_sums += sums;
     refresh_ghosts();
     t0 = MPI_Wtime();
     timings_.ghost_refresh += t0 - t1;

@@ -64,6 +64,15 @@ class Wall : public Boundary {
   void finish_contact_forces() final;
   [[nodiscard]] Eigen::Vector3d force() const final { return reaction_.force; }
   [[nodiscard]] Eigen::Vector3d moment() const final { return reaction_.moment; }
+  /// Replaces this step's reaction: `force` [N] and `moment` [N m] about the global
+  /// origin, between the force pass and end_step (a free body kicks with it there and
+  /// at the next begin_step). For a domain decomposition (granular_mpi), whose ranks
+  /// each apply their own spheres' contacts and then set the sum over the ranks on
+  /// every rank's copy of the wall. Not called by granular::Engine.
+  void set_reaction(const Eigen::Vector3d& force, const Eigen::Vector3d& moment) {
+    reaction_.force = force;
+    reaction_.moment = moment;
+  }
 
  protected:
   /// Serial, once per step (prepare_contacts): a wall that did not move (`still`,

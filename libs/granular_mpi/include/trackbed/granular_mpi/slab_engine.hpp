@@ -26,8 +26,13 @@
 /// migration gathers the whole state on every rank (O(N) memory per rank: fine
 /// for 1e5-1e6 spheres, not for 1e7; neighbour-only migration is issue 22's next
 /// part). Boundaries are each rank's own objects (the same description on every
-/// rank); their reactions count the ghosts' contacts too, so they are not yet
-/// summed over ranks, and the local engines' energies include the ghosts'.
+/// rank), seen by the local engine through a view that drops the ghost spheres'
+/// contacts (a ghost's contact is its owner's); after each force pass one
+/// all-gather sums their reactions over the ranks in rank order, and every rank
+/// sets the sum on its copy of each granular::Wall before the wall ends the step:
+/// a free body (RigidWall::set_free, the sleeper, with its SpringDashpotLoad) is
+/// integrated from the same numbers on every rank, so every rank has the same pose
+/// bit for bit. The local engines' energies include the ghosts' pair contacts.
 ///
 /// Setup is collective and replicated: every rank makes the same calls with the
 /// same arguments (materials, templates, clumps, boundaries of its own).
@@ -43,6 +48,10 @@
 #include "trackbed/granular_mpi/slab_partition.hpp"
 
 namespace trackbed::granular_mpi {
+
+namespace detail {
+struct BoundaryReactions;
+}
 
 /// How the domain is cut.
 struct SlabSettings {
@@ -76,6 +85,9 @@ void sort_contacts(std::vector<GlobalContact>& contacts);
 /// Wall time of this rank's steps by phase [s] (MPI_Wtime), since construction.
 struct SlabTimings {
   double local_steps = 0.0;  ///< the local engine's steps (forces and integration, ghosts included)
+  /// The all-gather of the boundaries' reactions inside the local steps (not in
+  /// local_steps), waits included.
+  double boundary_sums = 0.0;
   double ghost_refresh = 0.0;   ///< the point-to-point ghost refresh, waits included
   double migration_test = 0.0;  ///< the all-reduce deciding a migration, waits included
   double migrations = 0.0;      ///< gathers and engine rebuilds
@@ -98,7 +110,12 @@ class SlabEngine {
   int add_template(const granular::ClumpTemplate& clump_template);
   /// Adds a clump (the same on every rank); returns its global id.
   int add_clump(int template_id, const granular::ClumpInit& init);
-  /// Adds this rank's instance of a boundary (every rank adds the same one).
+  /// Adds this rank's instance of a boundary (every rank adds the same one, in the
+  /// same order); returns its index. The local engine holds a view of it that passes
+  /// it only the contacts of this rank's own spheres. A granular::Wall (PlaneWall,
+  /// RigidWall) then reports the sum over the ranks as its force() and moment() after
+  /// each step, and a free RigidWall moves by that sum; any other boundary keeps its
+  /// rank's share (its sum is boundary_force()).
   int add_boundary(std::shared_ptr<granular::Boundary> boundary);
   /// As granular::Engine::set_fixed, by global id (on every rank).
   void set_fixed(int clump, bool fixed);
@@ -137,6 +154,17 @@ class SlabEngine {
   /// Number of ghost clumps on this rank (each refreshed every step: 22 doubles).
   [[nodiscard]] std::size_t ghost_count() const { return local_ids_.size() - owned_local_.size(); }
 
+  /// Number of boundaries.
+  [[nodiscard]] std::size_t boundary_count() const { return boundaries_.size(); }
+  /// This rank's instance of boundary `boundary` (the object add_boundary took).
+  [[nodiscard]] granular::Boundary& boundary(int boundary) const;
+  /// Boundary `boundary`'s force of the last step [N]: the sum over the ranks of their
+  /// own spheres' contact forces on it (each contact once), the same bits on every rank
+  /// (added in rank order; deterministic for a given rank count). Zero before a step.
+  [[nodiscard]] Eigen::Vector3d boundary_force(int boundary) const;
+  /// Its moment about the global origin [N m], summed as boundary_force().
+  [[nodiscard]] Eigen::Vector3d boundary_moment(int boundary) const;
+
   /// Every clump's state by global id, gathered from the owners onto every rank
   /// (collective).
   [[nodiscard]] std::vector<granular::ClumpMotion> gather_motion() const;
@@ -164,7 +192,8 @@ class SlabEngine {
   SlabSettings slab_settings_;
   std::vector<granular::Material> materials_;
   std::vector<granular::ClumpTemplate> templates_;
-  std::vector<std::shared_ptr<granular::Boundary>> boundaries_;
+  std::vector<std::shared_ptr<granular::Boundary>> boundaries_;  // the ranks' views (RankBoundary)
+  std::unique_ptr<detail::BoundaryReactions> reactions_;         // their sums over the ranks
   std::vector<ClumpRecord> clumps_;
   std::int64_t sphere_total_ = 0;
   bool prepared_ = false;
