@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "attempt.hpp"
 #include "rank_boundary.hpp"
 #include "wire.hpp"
 
@@ -185,7 +186,8 @@ void SlabEngine::prepare() {
   settings_.skin = skin_;
   owner_.assign(clumps_.size(), -1);
   prepared_ = true;
-  build_local(nullptr, {}, {});
+  // The first build (a rank may refuse, e.g. a boundary): agreed on as a migration's.
+  agree(detail::attempt([&] { build_local(nullptr, {}, {}); }), "building its first engine");
 }
 
 void SlabEngine::build_local(const std::vector<ClumpMotion>* motion,
@@ -277,21 +279,37 @@ void SlabEngine::build_local(const std::vector<ClumpMotion>* motion,
 }
 
 void SlabEngine::migrate() {
+  check_usable("migrate");
   if (!prepared_) {
     prepare();
     return;
   }
-  const std::vector<ClumpMotion> motion = gather_motion();
+  const std::string phase = fmt::format("in the migration after step {}", local_->step_count());
   // The authoritative histories: a pair's from the owner of its lower sphere's clump, a
   // boundary contact's from the owner of its sphere's clump (complete there: every
-  // partner of an owned clump is local).
+  // partner of an owned clump is local). Each rank's local work is agreed on before the
+  // gathers and after the rebuild, so that a rank that throws leaves none waiting.
+  std::vector<detail::MotionWire> mw;
+  std::vector<detail::PairWire> pw;
+  std::vector<detail::BoundaryWire> bw;
+  agree(detail::attempt([&] { pack_migration(mw, pw, bw); }), phase + " (packing its state)");
+  const auto all_mw = detail::all_gather(comm_, mw);
+  const auto all_pw = detail::all_gather(comm_, pw);
+  const auto all_bw = detail::all_gather(comm_, bw);
+  agree(detail::attempt([&] { unpack_migration(all_mw, all_pw, all_bw); }),
+        phase + " (rebuilding its engine)");
+}
+
+void SlabEngine::pack_migration(std::vector<detail::MotionWire>& mw,
+                                std::vector<detail::PairWire>& pw,
+                                std::vector<detail::BoundaryWire>& bw) const {
+  mw = owned_motion();
   const auto sphere_clump = local_->sphere_clumps();
   auto owned = [&](std::int32_t s) {
     return owner_[static_cast<std::size_t>(
                local_ids_[static_cast<std::size_t>(sphere_clump[static_cast<std::size_t>(s)])])] ==
            rank_;
   };
-  std::vector<detail::PairWire> pw;
   for (const auto& p : local_->pair_histories()) {
     if (!owned(p.sphere_a)) continue;
     pw.push_back({local_sphere_global_[static_cast<std::size_t>(p.sphere_a)],
@@ -299,7 +317,6 @@ void SlabEngine::migrate() {
                   detail::pack_history(p.history),
                   {p.force.x(), p.force.y(), p.force.z()}});
   }
-  std::vector<detail::BoundaryWire> bw;
   for (const auto& h : local_->boundary_histories()) {
     if (!owned(h.contact.sphere)) continue;
     const auto& c = h.contact;
@@ -313,8 +330,16 @@ void SlabEngine::migrate() {
                   detail::pack_history(h.history),
                   {h.force_on_boundary.x(), h.force_on_boundary.y(), h.force_on_boundary.z()}});
   }
-  const auto all_pw = detail::all_gather(comm_, pw);
-  const auto all_bw = detail::all_gather(comm_, bw);
+}
+
+void SlabEngine::unpack_migration(const std::vector<detail::MotionWire>& all_mw,
+                                  const std::vector<detail::PairWire>& all_pw,
+                                  const std::vector<detail::BoundaryWire>& all_bw) {
+  if (all_mw.size() != clumps_.size())
+    throw std::logic_error("SlabEngine::migrate: the ranks own a wrong number of clumps");
+  std::vector<ClumpMotion> motion(clumps_.size());
+  for (const auto& w : all_mw)
+    motion[static_cast<std::size_t>(w.clump)] = detail::unpack_motion(w.d);
   // Global sphere numbers fit the records' int32 fields (prepare() checks the total).
   std::vector<PairContactHistory> pairs;
   pairs.reserve(all_pw.size());

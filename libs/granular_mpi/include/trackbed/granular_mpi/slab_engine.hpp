@@ -36,6 +36,14 @@
 ///
 /// Setup is collective and replicated: every rank makes the same calls with the
 /// same arguments (materials, templates, clumps, boundaries of its own).
+///
+/// Failing together: a rank that throws inside a collective call (its local step, a
+/// boundary's hook, a migration's rebuild) does not leave the others waiting for it.
+/// The ranks agree on failures before each exchange (a flag in the step's one
+/// all-reduce, in the reactions' all-gather and around a migration's gathers), and
+/// every rank then throws the same RankFailure with the failing rank's message. The
+/// engine is unusable afterwards (failed(): its ranks' states no longer agree); its
+/// collective calls throw std::logic_error on every rank.
 
 #include <mpi.h>
 
@@ -44,14 +52,21 @@
 #include <span>
 #include <vector>
 
+#include <optional>
+#include <string>
+
 #include "trackbed/granular/engine.hpp"
+#include "trackbed/granular_mpi/rank_failure.hpp"
 #include "trackbed/granular_mpi/slab_partition.hpp"
 
 namespace trackbed::granular_mpi {
 
 namespace detail {
 struct BoundaryReactions;
-}
+struct MotionWire;
+struct PairWire;
+struct BoundaryWire;
+}  // namespace detail
 
 /// How the domain is cut.
 struct SlabSettings {
@@ -120,11 +135,14 @@ class SlabEngine {
   /// As granular::Engine::set_fixed, by global id (on every rank).
   void set_fixed(int clump, bool fixed);
 
-  /// Advances n steps (collective).
+  /// Advances n steps (collective). Throws RankFailure on every rank if one throws.
   void step(std::int64_t n = 1);
   /// Gathers the state and histories and rebuilds every rank's engine now
-  /// (collective; step() does it when due).
+  /// (collective; step() does it when due). Throws RankFailure on every rank if one
+  /// throws (e.g. its rebuild refuses a boundary).
   void migrate();
+  /// Whether a rank failed in a collective call (then every rank's engine is unusable).
+  [[nodiscard]] bool failed() const { return !failure_.empty(); }
 
   /// Simulated time [s].
   [[nodiscard]] double time() const;
@@ -184,7 +202,26 @@ class SlabEngine {
                    std::span<const granular::PairContactHistory> pairs,
                    std::span<const granular::BoundaryContactHistory> boundaries);
   void refresh_ghosts();
-  [[nodiscard]] bool migration_due() const;
+  // Whether some owned centre moved more than s_m / 2 since the last migration (local).
+  [[nodiscard]] bool owned_moved_far() const;
+  // A migration's local halves: this rank's owned states and authoritative histories
+  // (the owner's: of a pair's lower sphere, of a boundary contact's sphere), and the
+  // rebuild from every rank's.
+  void pack_migration(std::vector<detail::MotionWire>& motion, std::vector<detail::PairWire>& pairs,
+                      std::vector<detail::BoundaryWire>& boundaries) const;
+  void unpack_migration(const std::vector<detail::MotionWire>& motion,
+                        const std::vector<detail::PairWire>& pairs,
+                        const std::vector<detail::BoundaryWire>& boundaries);
+  // This rank's owned clumps' states (local).
+  [[nodiscard]] std::vector<detail::MotionWire> owned_motion() const;
+  // Throws std::logic_error naming `caller` once a rank failed.
+  void check_usable(const char* caller) const;
+  // Collective: returns if no rank passed an error; otherwise every rank throws the
+  // RankFailure of the lowest failing rank, with its message, `phase` naming where.
+  void agree(const std::optional<std::string>& error, const std::string& phase);
+  // Every rank: takes `origin`'s message (broadcast from it) and throws RankFailure.
+  [[noreturn]] void fail_together(int origin, const std::optional<std::string>& error,
+                                  const std::string& phase);
 
   MPI_Comm comm_ = MPI_COMM_NULL;
   int rank_ = 0, ranks_ = 1;
@@ -211,6 +248,7 @@ class SlabEngine {
   std::vector<std::vector<std::int32_t>> send_, recv_;
   std::vector<std::vector<double>> send_buf_, recv_buf_;
   std::int64_t migrations_ = 0, moved_ = 0;
+  std::string failure_;  // the RankFailure's message once a rank failed; empty before
   SlabTimings timings_;
 };
 
