@@ -61,3 +61,19 @@ if(TRACKBED_MPI AND TARGET trackbed_granular_mpi)
       ENVIRONMENT "OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_btl_vader_single_copy_mechanism=none")
   endforeach()
 endif()
+# The coupled model over MPI (libs/coupling_mpi), on 1-3 ranks as above; the same
+# GoogleTest main as the granular_mpi tests.
+if(TRACKBED_MPI AND TARGET trackbed_coupling_mpi)
+  file(GLOB coupling_mpi_tests CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/coupling_mpi/*.cpp")
+  add_executable(test_coupling_mpi ${coupling_mpi_tests}
+                                    ${CMAKE_CURRENT_SOURCE_DIR}/granular_mpi/main.cpp)
+  target_link_libraries(test_coupling_mpi PRIVATE trackbed::coupling_mpi GTest::gtest)
+  trackbed_configure_target(test_coupling_mpi)
+  foreach(n IN ITEMS 1 2 3)
+    add_test(NAME coupling_mpi_ranks${n}
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${n} --oversubscribe
+                     ${MPIEXEC_PREFLAGS} $<TARGET_FILE:test_coupling_mpi> ${MPIEXEC_POSTFLAGS})
+    set_tests_properties(coupling_mpi_ranks${n} PROPERTIES LABELS mpi PROCESSORS ${n} TIMEOUT 300
+      ENVIRONMENT "OMP_NUM_THREADS=1;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_btl_vader_single_copy_mechanism=none")
+  endforeach()
+endif()

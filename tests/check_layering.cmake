@@ -4,6 +4,8 @@
 #   granular, continuum   use core only (never each other, never coupling)
 #   coupling              uses all of them
 #   granular_mpi          uses core and granular only (the DEM over MPI, TRACKBED_MPI)
+#   coupling_mpi          uses coupling, granular_mpi and what lies below them (the
+#                         coupled model over MPI, TRACKBED_MPI)
 # A library added under libs/ is forbidden to core, granular and continuum until
 # this file allows it. Comments are ignored.
 cmake_minimum_required(VERSION 3.25)  # script mode: the project's policies (IN_LIST)
@@ -11,9 +13,10 @@ set(allowed_core "")
 set(allowed_granular core)
 set(allowed_continuum core)
 set(allowed_granular_mpi core granular)
+set(allowed_coupling_mpi core granular continuum coupling granular_mpi)
 file(GLOB libs RELATIVE "${ROOT}/libs" "${ROOT}/libs/*")
 set(bad "")
-foreach(lib IN ITEMS core granular continuum granular_mpi)
+foreach(lib IN ITEMS core granular continuum granular_mpi coupling_mpi)
   if(NOT EXISTS "${ROOT}/libs/${lib}")
     string(APPEND bad "  libs/${lib} is missing (tests/check_layering.cmake names it)\n")
     continue()

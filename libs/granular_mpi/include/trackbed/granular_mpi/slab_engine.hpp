@@ -148,6 +148,13 @@ class SlabEngine {
   [[nodiscard]] double time() const;
   /// Time step [s] (resolved at the first step).
   [[nodiscard]] double time_step() const { return dt_; }
+  /// The engine's communicator (its own duplicate of the one it was given).
+  [[nodiscard]] MPI_Comm communicator() const { return comm_; }
+  /// Number of materials, and material `id` (as added).
+  [[nodiscard]] std::size_t material_count() const { return materials_.size(); }
+  [[nodiscard]] const granular::Material& material(int id) const {
+    return materials_.at(static_cast<std::size_t>(id));
+  }
   /// This rank and the number of ranks.
   [[nodiscard]] int rank() const { return rank_; }
   [[nodiscard]] int ranks() const { return ranks_; }

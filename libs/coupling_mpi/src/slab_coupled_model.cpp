@@ -1,0 +1,205 @@
+// SlabCoupledModel: the DEM side over the SlabEngine, the FE side on rank 0 with its
+// time broadcast, the derived material, and the report summed over the ranks.
+#include "trackbed/coupling_mpi/slab_coupled_model.hpp"
+
+#include <fmt/format.h>
+
+#include <array>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace trackbed::coupling_mpi {
+
+/// The SlabEngine as the DEM side: n steps of its own time step.
+class SlabCoupledModel::DemSide final : public coupling::TimeSteppingSubdomain {
+ public:
+  explicit DemSide(granular_mpi::SlabEngine& engine) : engine_(engine) {}
+  [[nodiscard]] std::string name() const override { return "granular_mpi"; }
+  [[nodiscard]] double time() const override { return engine_.time(); }
+  void advance(double dt) override { advance_steps(1, dt); }
+  void advance_steps(int n, double dt) override {
+    if (dt != engine_.time_step())
+      throw std::invalid_argument(fmt::format(
+          "SlabCoupledModel: the driver asks for DEM steps of {} s, the engine takes {} s "
+          "(a SlabEngine's step is fixed at its first step: set EngineSettings::time_step)",
+          dt, engine_.time_step()));
+    engine_.step(n);
+  }
+
+ private:
+  granular_mpi::SlabEngine& engine_;
+};
+
+/// The FE on rank 0: it steps there; its time (or its failure) is broadcast, so every
+/// rank's driver sees the same time and none waits for a rank 0 that threw.
+class SlabCoupledModel::FeSide final : public coupling::TimeSteppingSubdomain {
+ public:
+  FeSide(MPI_Comm comm, int rank, coupling::TimeSteppingSubdomain* fe, double time)
+      : comm_(comm), rank_(rank), fe_(fe), time_(time) {}
+  [[nodiscard]] std::string name() const override { return fe_ ? fe_->name() : "fe_on_rank_0"; }
+  [[nodiscard]] double time() const override { return time_; }
+  void advance(double dt) override {
+    std::string error;
+    if (rank_ == 0) {
+      try {
+        fe_->advance(dt);
+        time_ = fe_->time();
+      } catch (const std::exception& e) {
+        error = e.what();
+        if (error.empty()) error = "(no message)";
+      }
+    }
+    // Rank 0's time and the length of its error message (0: none), then the message.
+    std::array<double, 2> head{time_, static_cast<double>(error.size())};
+    MPI_Bcast(head.data(), 2, MPI_DOUBLE, 0, comm_);
+    time_ = head[0];
+    if (head[1] == 0.0) return;
+    error.resize(static_cast<std::size_t>(head[1]));
+    MPI_Bcast(error.data(), static_cast<int>(error.size()), MPI_CHAR, 0, comm_);
+    throw granular_mpi::RankFailure(
+        0, fmt::format("SlabCoupledModel: the FE step to t = {} s failed on rank 0: {} (every "
+                       "rank stops here)",
+                       time_ + dt, error));
+  }
+
+ private:
+  MPI_Comm comm_;
+  int rank_;
+  coupling::TimeSteppingSubdomain* fe_;  // rank 0 only
+  double time_;
+};
+
+SlabCoupledModel::SlabCoupledModel(granular_mpi::SlabEngine& engine,
+                                   coupling::TimeSteppingSubdomain* fe,
+                                   continuum::CoupledSurface* surface,
+                                   coupling::SurfaceElasticity elasticity,
+                                   coupling::FeLoadSampling sampling,
+                                   coupling::CoupledModelOptions options)
+    : engine_(engine), options_(std::move(options)) {
+  // Replicated checks first (every rank throws alike, before any collective call).
+  if (options_.substeps < 1)
+    throw std::invalid_argument(fmt::format(
+        "SlabCoupledModel: options.substeps = {}; give K >= 1 DEM steps per FE step (the "
+        "automatic choice of CoupledModel is not available over ranks yet)",
+        options_.substeps));
+  MPI_Comm_dup(engine_.communicator(), &comm_);
+  MPI_Comm_rank(comm_, &rank_);
+  MPI_Comm_size(comm_, &ranks_);
+  int have = rank_ != 0 || fe != nullptr ? 1 : 0;
+  MPI_Bcast(&have, 1, MPI_INT, 0, comm_);
+  if (have == 0) {
+    MPI_Comm_free(&comm_);
+    throw std::invalid_argument(
+        "SlabCoupledModel: rank 0 passed no FE subdomain; the FE runs on rank 0, which must "
+        "pass it (the other ranks may pass null)");
+  }
+  // Rank 0's constants and FE time.
+  std::array<double, 4> c{elasticity.youngs_modulus, elasticity.poisson_ratio,
+                          sampling == coupling::FeLoadSampling::HeldConstant ? 1.0 : 0.0,
+                          rank_ == 0 ? fe->time() : 0.0};
+  MPI_Bcast(c.data(), 4, MPI_DOUBLE, 0, comm_);
+  elasticity = {c[0], c[1]};
+  sampling =
+      c[2] != 0.0 ? coupling::FeLoadSampling::HeldConstant : coupling::FeLoadSampling::Trapezoidal;
+  const double fe_time = c[3];
+  // The surface's engine material, as CoupledModel derives it (the same on every rank).
+  const int given = options_.surface_material;
+  if (given < 0) {
+    granular::Material m = options_.surface_contact;
+    m.youngs_modulus = elasticity.youngs_modulus;
+    m.poisson_ratio = elasticity.poisson_ratio;
+    material_ = engine_.add_material(m);
+  } else {
+    if (static_cast<std::size_t>(given) >= engine_.material_count())
+      throw std::invalid_argument(fmt::format(
+          "SlabCoupledModel: options.surface_material = {} is not a material of the engine (it "
+          "has {}); add it first or leave -1 to have it added",
+          given, engine_.material_count()));
+    const granular::Material& m = engine_.material(given);
+    if (m.youngs_modulus != elasticity.youngs_modulus ||
+        m.poisson_ratio != elasticity.poisson_ratio)
+      throw std::invalid_argument(fmt::format(
+          "SlabCoupledModel: engine material {} (options.surface_material) has E = {} Pa, nu = "
+          "{}, the FE surface E = {} Pa, nu = {}; fix that material or leave -1",
+          given, m.youngs_modulus, m.poisson_ratio, elasticity.youngs_modulus,
+          elasticity.poisson_ratio));
+    material_ = given;
+  }
+  surface_ = std::make_unique<RankSurface>(comm_, surface);
+  coupling::FeSurfaceBoundaryOptions io = options_.interface;
+  io.fe_load = sampling;
+  io.material = material_;
+  io.initial_time = fe_time;
+  interface_ = std::make_shared<coupling::FeSurfaceBoundary>(*surface_, io);
+  interface_index_ = engine_.add_boundary(interface_);
+  dem_side_ = std::make_unique<DemSide>(engine_);
+  fe_side_ = std::make_unique<FeSide>(comm_, rank_, rank_ == 0 ? fe : nullptr, fe_time);
+}
+
+SlabCoupledModel::~SlabCoupledModel() {
+  driver_.reset();
+  if (comm_ != MPI_COMM_NULL) MPI_Comm_free(&comm_);
+}
+
+void SlabCoupledModel::start() {
+  if (driver_) return;
+  engine_.step(0);  // resolves the time step (collective)
+  const double dt = engine_.time_step();
+  if (options_.dem_time_step > 0.0 && options_.dem_time_step != dt)
+    throw std::invalid_argument(fmt::format(
+        "SlabCoupledModel: options.dem_time_step = {} s, but the engine steps {} s; set "
+        "EngineSettings::time_step (a SlabEngine's step is fixed) or leave 0",
+        options_.dem_time_step, dt));
+  coupling::SubcyclingOptions so;
+  so.substeps = options_.substeps;
+  so.dem_time_step = dt;
+  so.energy_tolerance = options_.energy_tolerance;
+  driver_ = std::make_unique<coupling::SubcyclingDriver>(*dem_side_, *fe_side_, *interface_, so);
+}
+
+const coupling::CoupledStepReport& SlabCoupledModel::step() {
+  start();
+  const coupling::CoupledStepReport& mine = driver_->step();
+  // Each rank's report is its spheres' share (its interface's impulses and work); the
+  // FE work too is linear in the applied forces. Summed in rank order on every rank.
+  constexpr int kN = 9;
+  std::array<double, kN> d{};
+  for (int k = 0; k < 3; ++k) {
+    d[static_cast<std::size_t>(k)] = mine.applied.force[k];
+    d[static_cast<std::size_t>(3 + k)] = mine.applied.moment[k];
+  }
+  d[6] = mine.applied.dem_work;
+  d[7] = mine.dem_work;
+  d[8] = mine.fe_work;
+  std::vector<double> all(static_cast<std::size_t>(kN * ranks_));
+  MPI_Allgather(d.data(), kN, MPI_DOUBLE, all.data(), kN, MPI_DOUBLE, comm_);
+  std::array<double, kN> sum{};
+  for (int k = 0; k < kN; ++k) sum[static_cast<std::size_t>(k)] = all[static_cast<std::size_t>(k)];
+  for (int r = 1; r < ranks_; ++r)
+    for (int k = 0; k < kN; ++k)
+      sum[static_cast<std::size_t>(k)] += all[static_cast<std::size_t>(r * kN + k)];
+  report_ = mine;
+  report_.applied.force = Eigen::Vector3d(sum[0], sum[1], sum[2]);
+  report_.applied.moment = Eigen::Vector3d(sum[3], sum[4], sum[5]);
+  report_.applied.dem_work = sum[6];
+  report_.dem_work = sum[7];
+  report_.fe_work = sum[8];
+  return report_;
+}
+
+void SlabCoupledModel::run_until(double end) {
+  start();
+  const double h = driver_->fe_time_step();
+  while (time() + 0.5 * h <= end) step();
+}
+
+double SlabCoupledModel::time() const { return fe_side_->time(); }
+
+double SlabCoupledModel::fe_time_step() const {
+  if (!driver_)
+    throw std::logic_error("SlabCoupledModel::fe_time_step: the driver is set up by start()");
+  return driver_->fe_time_step();
+}
+
+}  // namespace trackbed::coupling_mpi

@@ -1,0 +1,150 @@
+// The coupled model over ranks (coupling_mpi/slab_coupled_model.hpp) against the serial
+// CoupledModel on the smallest coupled case of tests/coupling (coupled_model_test.cpp):
+// a 2 x 2 x 1 hex20 block (0.25 x 0.25 x 0.1 m, bottom fixed) and three spheres dropped
+// onto it, 7 DEM steps per FE step. The spheres lie in different slabs (cut along x), so
+// on 2 and 3 ranks the FE's load is the sum of several ranks' shares; the FE runs on
+// rank 0 only (the other ranks build none). Run on 1, 2 and 3 ranks.
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <vector>
+
+#include "trackbed/continuum/face_set_surface.hpp"
+#include "trackbed/continuum/mesh_generator.hpp"
+#include "trackbed/continuum/model.hpp"
+#include "trackbed/continuum/newmark.hpp"
+#include "trackbed/coupling/coupled_model.hpp"
+#include "trackbed/coupling/subdomains.hpp"
+#include "trackbed/coupling_mpi/slab_coupled_model.hpp"
+#include "trackbed/granular/engine.hpp"
+#include "trackbed/granular_mpi/slab_engine.hpp"
+
+namespace {
+
+namespace cn = trackbed::continuum;
+namespace gr = trackbed::granular;
+namespace cp = trackbed::coupling;
+namespace cm = trackbed::coupling_mpi;
+namespace gm = trackbed::granular_mpi;
+
+constexpr double kR = 0.0175;  // sphere radius [m]
+constexpr double kG = 9.81;    // [m/s^2]
+constexpr double kE = 5e7;     // block E [Pa]
+constexpr double kNu = 0.3;    // block nu [-]
+
+// The block of tests/coupling/coupled_model_test.cpp.
+struct Block {
+  std::unique_ptr<cn::Model> model;
+  std::unique_ptr<cn::Newmark> solver;
+  Block() {
+    cn::BoxMeshSpec spec;
+    spec.lengths = Eigen::Vector3d(0.25, 0.25, 0.1);
+    spec.nx = spec.ny = 2;
+    spec.nz = 1;
+    spec.origin = Eigen::Vector3d(0.0, 0.0, -0.1);
+    model = std::make_unique<cn::Model>(
+        cn::make_box_mesh(spec), std::vector<cn::Region>{{cn::LinearElastic{kE, kNu}, 2000.0}});
+    model->fix_node_set("z_min", {true, true, true});
+    cn::DynamicOptions opt;
+    opt.damping.mass = 300.0;
+    solver = std::make_unique<cn::Newmark>(*model, opt);  // end-of-step load sampling
+    solver->initialize(0.0);
+  }
+};
+
+// Its three spheres (the same calls on a serial Engine and a SlabEngine), here all three
+// touching the faces at the start (the original lifts two by 2 and 4 mm, which they do
+// not fall within the run), so that each rank's share of the load is not zero.
+template <class E>
+void add_stones(E& e) {
+  e.add_material(gr::Material{});
+  e.add_template(gr::ClumpTemplate::sphere(kR, 2545.0, 0));
+  for (int k = 0; k < 3; ++k)
+    e.add_clump(0, {.position = Eigen::Vector3d(0.05 + 0.07 * k, 0.11, kR)});
+}
+
+gr::EngineSettings settings() {
+  gr::EngineSettings s;
+  s.gravity = Eigen::Vector3d(0.0, 0.0, -kG);
+  s.threads = 1;
+  return s;
+}
+
+// After 40 FE steps (280 DEM steps, 0.02 s: the spheres land, bounce and press on the
+// faces) the decomposed run equals the serial one to rounding: the FE's load differs
+// only by the order in which the ranks' shares of the nodal forces are added, so the
+// sphere centres agree to 1e-12 m, the FE displacements to 1e-9 of their largest, the
+// interface forces handed to the FE to 1e-9 of their size (a sphere's contacts missing
+// or doubled for one window would change the handed force by a whole sphere's share,
+// about a third of it).
+TEST(SlabCoupledModel, TinyCoupledCaseEqualsTheSerialRun) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  // Serial reference (on every rank).
+  Block ref_block;
+  gr::Engine ref_engine(settings());
+  add_stones(ref_engine);
+  cp::CoupledModelOptions o;
+  o.substeps = 7;
+  cp::CoupledModel ref(ref_engine, *ref_block.solver, "z_max", o);
+  // Decomposed: the FE on rank 0 only.
+  std::unique_ptr<Block> block;
+  std::unique_ptr<cn::FaceSetSurface> surface;
+  std::unique_ptr<cp::NewmarkSubdomain> fe;
+  if (rank == 0) {
+    block = std::make_unique<Block>();
+    surface = std::make_unique<cn::FaceSetSurface>(*block->solver, "z_max");
+    fe = std::make_unique<cp::NewmarkSubdomain>(*block->solver);
+  }
+  gm::SlabEngine dec(MPI_COMM_WORLD, settings());
+  add_stones(dec);
+  cm::SlabCoupledModel m(dec, fe.get(), surface.get(), {kE, kNu}, cp::FeLoadSampling::Trapezoidal,
+                         o);
+  EXPECT_EQ(m.surface_material(), ref.surface_material());
+  double worst_force = 0.0, largest_force = 0.0;
+  for (int k = 0; k < 40; ++k) {
+    const auto& a = ref.step();
+    const auto& b = m.step();
+    ASSERT_EQ(a.time, b.time) << "step " << k;
+    worst_force = std::max(worst_force, (a.applied.force - b.applied.force).norm());
+    largest_force = std::max(largest_force, a.applied.force.norm());
+  }
+  EXPECT_EQ(m.time(), ref.time());
+  // The spheres.
+  const auto md = dec.gather_motion();
+  double dx = 0.0;
+  for (std::size_t g = 0; g < md.size(); ++g)
+    dx = std::max(dx, (md[g].position - ref_engine.clump_positions()[g]).norm());
+  EXPECT_LT(dx, 1e-12);
+  EXPECT_LT(worst_force, 1e-9 * largest_force);
+  EXPECT_GT(largest_force, 0.5 * 3 * 4.0 / 3.0 * M_PI * kR * kR * kR * 2545.0 * kG)
+      << "the spheres do not press on the block: the test is vacuous";
+  // Not vacuous: the spheres are owned by more than one rank where there are several.
+  std::vector<int> owners(dec.owners().begin(), dec.owners().end());
+  std::sort(owners.begin(), owners.end());
+  const auto distinct = std::unique(owners.begin(), owners.end()) - owners.begin();
+  EXPECT_EQ(distinct, std::min(ranks, 3));
+  // The FE (rank 0).
+  double du = 0.0, umax = 0.0;
+  if (rank == 0) {
+    const auto& ur = ref_block.solver->displacement();
+    const auto& ud = block->solver->displacement();
+    du = (ur - ud).lpNorm<Eigen::Infinity>();
+    umax = ur.lpNorm<Eigen::Infinity>();
+    EXPECT_LT(du, 1e-9 * umax);
+    EXPECT_GT(umax, 0.0);
+  }
+  if (rank == 0)
+    std::printf(
+        "[ coupled  ] %d ranks, 40 FE steps: max |dx| = %.2e m (spheres), |du| = %.2e "
+        "of max |u| = %.2e m, handed force off by %.2e of %.3f N\n",
+        ranks, dx, umax > 0 ? du / umax : 0.0, umax,
+        largest_force > 0 ? worst_force / largest_force : 0.0, largest_force);
+}
+
+}  // namespace
