@@ -80,7 +80,14 @@ std::string describe_scenario(const Scenario& s) {
       mean_volume += sh.volume / static_cast<double>(lib.shapes.size());
       for (double r : sh.radius) r_min = std::min(r_min, r);
     }
-    const double layer = 0.5 * (bb + bt) * h * w;
+    // A section's half and its sleepers in the cribs take their share off.
+    const bool section = s.section.sleepers > 1;
+    const double part = section && s.section.half ? 0.5 : 1.0;
+    const double layer =
+        part * (0.5 * (bb + bt) * h * w -
+                (section && s.section.cribs
+                     ? s.section.sleepers * s.sleeper.length * s.sleeper.width * s.sleeper.height
+                     : 0.0));
     const double d_stone = std::cbrt(6.0 * mean_volume / std::numbers::pi);
     const double fill = kCoreSolidFraction * (1.0 - kWallLoss * (d_stone / w) * (d_stone / w));
     if (fill < 0.1) {

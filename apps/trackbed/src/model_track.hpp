@@ -126,6 +126,12 @@ class TrackSimulation final : public Simulation {
   [[nodiscard]] int sleeper_boundary() const { return sleeper_index_; }
   /// True for a track section (section.sleepers > 1): sleepers under a rail.
   [[nodiscard]] bool is_section() const { return s_.section.sleepers > 1; }
+  /// True for the symmetric half of a section (section.half).
+  [[nodiscard]] bool half_section() const { return is_section() && s_.section.half; }
+  /// The wheel load on the modelled rail [N]: a half section's rail carries half.
+  [[nodiscard]] double rail_wheel_load() const {
+    return (half_section() ? 0.5 : 1.0) * s_.load_parameters.train.wheel_load;
+  }
   /// The section's rail (null for the slice; after prepare()).
   [[nodiscard]] const cp::RailOnSleepers* rail() const { return rail_.get(); }
   /// The loaded stage's wall time by part [s] (the summary's time split):
@@ -168,6 +174,12 @@ class TrackSimulation final : public Simulation {
   [[nodiscard]] double mean_stone_diameter() const;
   g::PackRegion region() const;
   void pack(ProgressLine& progress);
+  /// Every input that changes the bed, as text (the pour cache's key).
+  [[nodiscard]] std::string pack_key() const;
+  /// True for a section with cribs: its bed by granular::pack_crib_bed.
+  [[nodiscard]] bool crib_bed() const { return is_section() && s_.section.cribs; }
+  /// The section's bed with its cribs and the sleepers laid in it (cached).
+  void pack_cribs(ProgressLine& progress);
   void note_unsettled_pour();
 
   // The substructure (model_track_fe.cpp).
@@ -235,6 +247,7 @@ class TrackSimulation final : public Simulation {
   std::shared_ptr<g::RigidWall> sleeper_;                // the slice's; a section's middle one
   std::vector<std::shared_ptr<g::RigidWall>> sleepers_;  // all of them, along y
   std::vector<int> sleeper_indices_;                     // their boundary indices in the engine
+  std::vector<Eigen::Vector3d> crib_sleeper_centres_;    // where the crib bed laid them [m]
   std::vector<double> sleeper_z0s_;  // their heights at the end of the seating [m]
   /// The coupled DEM-FE model (after engine_ and newmark_: destroyed before them).
   std::unique_ptr<cp::CoupledModel> coupled_;
@@ -250,6 +263,7 @@ class TrackSimulation final : public Simulation {
   double max_top_ = 0.0, seat_time_ = 0.0, seat_coordination_ = 0.0;
   bool bed_settled_ = false;
   double bed_porosity_ = 0.0, bed_coordination_ = 0.0;
+  double crib_porosity_ = 0.0;  // a crib bed's, between the sleepers
   std::string bed_rest_failures_;
   g::RestMeasures seat_rest_;
   std::vector<std::vector<double>> per_cycle_obs_;

@@ -25,8 +25,9 @@ void TrackSimulation::check_stones_in_model() const {
   for (std::size_t k = 0; k < xs.size(); ++k) {
     const Eigen::Vector3d& x = xs[k];
     std::string where;
-    if (x.x() < 0.0 || x.x() > fl) {
-      where = fmt::format("beyond the foundation's ends x = 0 / {} m", fl);
+    const double x_hi = half_section() ? 0.5 * fl : fl;  // a half section's symmetry plane
+    if (x.x() < 0.0 || x.x() > x_hi) {
+      where = fmt::format("beyond the model's ends x = 0 / {} m", x_hi);
     } else if (x.y() < -r_bound_ || x.y() > w + r_bound_) {
       where = fmt::format("outside the slice 0 <= y <= {} m", w);
     } else if (x.z() < surface_z(x.x()) - r_bound_) {
@@ -140,10 +141,19 @@ g::PackRegion TrackSimulation::region() const {
   auto r = g::PackRegion::trapezoid(0.5 * (fl - bb), emb_top_z_, bb, geo.ballast_top_width,
                                     geo.ballast_height, 0.0, geo.slice_width);
   r.periodic_y = false;
+  if (is_section()) r.roller_y = true;  // the section's ends: rollers, also in the pour
+  if (half_section()) {
+    // The half x <= fl / 2: the trapezoid's left half, its cut a symmetry plane.
+    const double x0 = 0.5 * (fl - bb), xc = 0.5 * fl, h = geo.ballast_height;
+    const double xt = 0.5 * (fl - geo.ballast_top_width);
+    r.profile = {{x0, emb_top_z_}, {xc, emb_top_z_}, {xc, emb_top_z_ + h}, {xt, emb_top_z_ + h}};
+    r.symmetry_x_max = true;
+    r.roller_y = true;
+  }
   return r;
 }
 
-void TrackSimulation::pack(ProgressLine& progress) {
+std::string TrackSimulation::pack_key() const {
   // Every input that changes the bed: the shapes, the stone and boundary
   // materials (stiffness, friction, restitution, density), the time step,
   // the pour's controls, the rest test, the region, the thread count (the
@@ -167,7 +177,16 @@ void TrackSimulation::pack(ProgressLine& progress) {
   // Only where given: the beds cached before the key existed keep their keys.
   if (pp.pour_youngs_modulus > 0.0) key << " pour_E " << pp.pour_youngs_modulus;
   key << " pack-5";  // the packer's version: a changed packing never reuses old beds
-  const auto path = ctx_.cache_dir / (cache_key("pack", key.str()) + ".bin");
+  return key.str();
+}
+
+void TrackSimulation::pack(ProgressLine& progress) {
+  if (crib_bed()) {
+    pack_cribs(progress);
+    return;
+  }
+  const auto pp = pack_params();
+  const auto path = ctx_.cache_dir / (cache_key("pack", pack_key()) + ".bin");
   if (s_.ballast.cache && std::filesystem::exists(path)) {
     std::ifstream in(path, std::ios::binary);
     std::stringstream ss;

@@ -146,6 +146,7 @@ void TrackSimulation::summarize(RunSummary& sum) const {
       "bed_at_rest_before_loading",
       seat_rest_.at_rest(rest_criteria()) ? "yes" : "no: " + seat_rest_.failures(rest_criteria()));
   sum.values.emplace_back("bed_core_porosity", bed_porosity_);
+  if (crib_bed()) sum.values.emplace_back("bed_crib_porosity", crib_porosity_);
   sum.values.emplace_back("bed_coordination_number", seat_coordination_);
   sum.values.emplace_back("seat_time_s", seat_time_);
   sum.values.emplace_back("seat_kinetic_energy_ratio", seat_rest_.kinetic_energy_ratio);
@@ -198,8 +199,7 @@ void TrackSimulation::summarize(RunSummary& sum) const {
     // force over the loaded stage as a share of the wheel load, against the
     // load rule's distribution factor.
     std::vector<double> share;
-    for (const double f : impulses_.max_seat_force)
-      share.push_back(f / s_.load_parameters.train.wheel_load);
+    for (const double f : impulses_.max_seat_force) share.push_back(f / rail_wheel_load());
     sum.series.emplace_back("rail_seat_peak_share", share);
     sum.values.emplace_back("middle_rail_seat_peak_share",
                             share[static_cast<std::size_t>(sleeper_index_in_section())]);

@@ -35,23 +35,31 @@ void TrackSimulation::lay_rail() {
   const SectionSpec& sec = s_.section;
   c::RailSection rail = c::RailSection::uic60();
   rail.second_moment = tp.rail_bending_stiffness / rail.youngs_modulus;
+  // A half section's rail lies on the symmetry plane: half of it is modelled,
+  // on half of each pad.
+  const bool half = half_section();
+  const double part = half ? 0.5 : 1.0;
+  rail.second_moment *= part;
+  rail.area *= part;
+  rail.mass_per_length *= part;
   c::RailPad pad;
-  pad.stiffness = sec.pad_stiffness;
-  pad.damping = sec.pad_damping;
+  pad.stiffness = part * sec.pad_stiffness;
+  pad.damping = part * sec.pad_damping;
   cp::SleeperLayout layout;
   layout.sleepers = sec.sleepers;
   layout.sleeper_spacing = tp.sleeper_spacing;
   layout.elements_per_span = sec.elements_per_span;
   // The rail over the middle of each sleeper's top face: the slice's cross
   // section, whose one sleeper carries one rail seat's load (DESIGN.md §6).
-  layout.seat_point = Eigen::Vector3d(0.0, 0.0, 0.5 * s_.sleeper.height);
+  layout.seat_point =
+      Eigen::Vector3d(half ? 0.25 * s_.sleeper.length : 0.0, 0.0, 0.5 * s_.sleeper.height);
   layout.rail_gravity = kG;
   layout.time_step = engine_.time_step();
   // The rail runs on past the section's ends on seats of the track's own
   // stiffness: a pad on a support of k_s with k_pad k_s / (k_pad + k_s) =
   // k_eq = track_modulus x s, and a sleeper's mass (DESIGN.md §9).
   layout.end_seats = sec.end_seats;
-  const double k_eq = tp.track_modulus * tp.sleeper_spacing;
+  const double k_eq = part * tp.track_modulus * tp.sleeper_spacing;
   if (sec.end_seats > 0) {
     if (!(k_eq < pad.stiffness))
       throw std::invalid_argument(fmt::format(
@@ -83,7 +91,7 @@ void TrackSimulation::lay_rail() {
     w.position = [t0, x_obs, lead, behind, v, period](double t) {
       return axle_position(t - *t0, x_obs, lead, behind, v, period);
     };
-    const double p = tp.wheel_load;
+    const double p = rail_wheel_load();
     w.force = [p](double) { return p; };
     wheels.push_back(std::move(w));
   }
@@ -98,7 +106,7 @@ void TrackSimulation::lay_rail() {
       "cycle's start",
       rail.bending_stiffness(), rail.mass_per_length, sec.sleepers, tp.sleeper_spacing,
       sec.end_seats, k_eq, sec.elements_per_span, pad.stiffness, pad.damping, axles.size(),
-      tp.wheel_load, tp.speed, tp.lead_distance);
+      rail_wheel_load(), tp.speed, tp.lead_distance);
 }
 
 void TrackSimulation::locate_grid() {

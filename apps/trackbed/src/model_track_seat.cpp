@@ -87,8 +87,11 @@ void TrackSimulation::build_coupled() {
       shoulder_walls.push_back(engine_.add_boundary(std::move(wall)));
   // The sleeper(s): free rigid boxes on the ballast top, centred in x; a
   // section's N along y at the spacing s, centred in their tributary widths.
-  const double L = s_.sleeper.length, W = s_.sleeper.width, H = s_.sleeper.height;
-  const double xc = 0.5 * s_.geometry.foundation_length;
+  // A half section's sleepers are the halves x <= xc of the whole ones.
+  const bool half = half_section();
+  const double L = (half ? 0.5 : 1.0) * s_.sleeper.length, W = s_.sleeper.width,
+               H = s_.sleeper.height;
+  const double xc = 0.5 * s_.geometry.foundation_length - (half ? 0.5 * L : 0.0);
   const double ms = s_.material(s_.sleeper.material).density * L * W * H;
   sleeper_mass_ = ms;
   std::shared_ptr<const LoadHistory> load = s_.load;
@@ -116,10 +119,12 @@ void TrackSimulation::build_coupled() {
   }
   sleeper_ = sleepers_[static_cast<std::size_t>(n / 2)];
   footprint_ = L * W;
-  emb_top_area_ = s_.geometry.embankment_top_width * w;
+  emb_top_area_ = (half ? 0.5 : 1.0) * s_.geometry.embankment_top_width * w;
+  if (half) engine_.add_boundary(g::symmetry_wall(region(), m_wall));
   // A section's sleeper carries a rail seat's share DF P of a wheel (the load
   // rule's, DESIGN.md §6); the slice the slice load.
-  preload_ = s_.sleeper.preload_fraction * (section ? s_.slice_load->rail_seat_load : peak_load());
+  preload_ = s_.sleeper.preload_fraction *
+             (section ? s_.slice_load->distribution_factor * rail_wheel_load() : peak_load());
   r_bound_ = 0.0;
   for (const auto& sh : library_.shapes) r_bound_ = std::max(r_bound_, sh.bounding_radius());
   const double dt = engine_.estimate_time_step();
@@ -135,7 +140,7 @@ void TrackSimulation::build_coupled() {
     fmax = std::max(fmax, std::abs(load->force(load->period() * i / 1000.0)));
   // A section's rail carries at most a bogie's two wheels at once, a
   // generous four here.
-  if (section) fmax = 4.0 * s_.load_parameters.train.wheel_load;
+  if (section) fmax = 4.0 * rail_wheel_load();
   load_work_bound_ = (fmax + n * ms * kG) * 0.05;
   spdlog::info(
       "stage coupled model: {} clumps / {} spheres on {} FE faces, DEM dt {:.4g} s, {} DEM "
@@ -149,7 +154,8 @@ void TrackSimulation::build_coupled() {
 }
 
 int TrackSimulation::add_sleeper(double xc, double yc, int material) {
-  const double L = s_.sleeper.length, W = s_.sleeper.width, H = s_.sleeper.height;
+  const double L = (half_section() ? 0.5 : 1.0) * s_.sleeper.length, W = s_.sleeper.width,
+               H = s_.sleeper.height;
   double top = emb_top_z_;
   const auto x = engine_.sphere_positions();
   const auto r = engine_.sphere_radii();
@@ -164,6 +170,9 @@ int TrackSimulation::add_sleeper(double xc, double yc, int material) {
               Eigen::Vector3d(0.5 * L, 0.5 * W, 0.5 * H));
   g::RigidPose pose;
   pose.position = Eigen::Vector3d(xc, yc, top + 0.5 * H + 1e-3);
+  // In a crib bed, where the bed was poured around it.
+  if (sleepers_.size() < crib_sleeper_centres_.size())
+    pose.position = crib_sleeper_centres_[sleepers_.size()];
   const std::string name =
       section ? fmt::format("sleeper{}", sleepers_.size() + 1) : std::string("sleeper");
   auto sl = std::make_shared<g::RigidWall>(name, box, material, pose);

@@ -103,6 +103,8 @@ SectionSpec read_section(const toml::table& t) {
   s.sleepers = static_cast<int>(integer(t, "section.sleepers"));
   s.elements_per_span = static_cast<int>(integer(t, "section.elements_per_span"));
   s.end_seats = static_cast<int>(integer(t, "section.end_seats"));
+  s.cribs = boolean(t, "section.cribs");
+  s.half = boolean(t, "section.half");
   s.pad_stiffness = number(t, "section.pad_stiffness");
   s.pad_damping = number(t, "section.pad_damping");
   return s;
@@ -472,6 +474,16 @@ Scenario parse_scenario(std::string_view text, const std::filesystem::path& file
              fmt::format("{} m does not hold section.sleepers = {} sleepers at "
                          "load.train.sleeper_spacing = {} m: give geometry.slice_width = {:g}",
                          g.slice_width, n, sp, n * sp));
+      if (s.section.cribs && !(s.sleeper.height < g.ballast_height))
+        fail("sleeper.height",
+             fmt::format("{} m leaves no layer under the sleepers in a bed of "
+                         "geometry.ballast_height = {} m with section.cribs (the bed's whole "
+                         "height, the sleepers' top at its top): give a higher bed",
+                         s.sleeper.height, g.ballast_height));
+      if (s.section.half && !s.sleeper.vertical_only)
+        fail("sleeper.vertical_only",
+             "section.half cuts the sleepers at their symmetry plane, which they cannot leave "
+             "or tilt about: give sleeper.vertical_only = true");
       if (s.section.end_seats < 0) {
         // 3 / beta past each end: the free end's effect has decayed to e^-3.
         const double beta = beam_wavenumber(s.load_parameters.train.rail_bending_stiffness,

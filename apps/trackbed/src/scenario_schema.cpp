@@ -260,6 +260,20 @@ std::shared_ptr<const TableSpec> build_schema() {
       "load.train.sleeper_spacing.",
       {integer("sleepers", "sleepers along y (1: the slice)", 1, 1, 1000),
        integer("elements_per_span", "rail beam elements between two sleepers", 4, 1, 64),
+       boolean("cribs",
+               "ballast between the sleepers up to their top (docs/DESIGN.md §9: the layer "
+               "poured and settled, the sleepers laid on it, the cribs poured around them, "
+               "trimmed at their top): geometry.ballast_height is then the whole bed's, the "
+               "sleepers' top at its top, the layer under them ballast_height - sleeper.height; "
+               "false: the sleepers on the bed's top, as the slice's",
+               true),
+       boolean("half",
+               "model the half x <= foundation_length / 2 of the section, which is symmetric "
+               "about that plane (the rail over the sleepers' middle): the plane a frictionless "
+               "wall for the stones and a roller for the FE, the half sleepers held vertical, "
+               "the rail there with half its bending stiffness and mass under half of each wheel "
+               "load; the same results at half the cost",
+               false),
        integer("end_seats",
                "rail seats beyond each end of the section on fixed supports of the track's own "
                "stiffness (k_eq = load.train.track_modulus x sleeper spacing per seat, a pad in "

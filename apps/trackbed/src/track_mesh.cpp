@@ -59,6 +59,7 @@ continuum::Mesh build_track_mesh(const Scenario& s) {
   spec.ny = s.mesh.elements_y;
   spec.nz_foundation = s.mesh.elements_z_foundation;
   spec.nz_embankment = s.mesh.elements_z_embankment;
+  spec.half = s.section.sleepers > 1 && s.section.half;
   return continuum::make_track_substructure_mesh(spec);
 }
 

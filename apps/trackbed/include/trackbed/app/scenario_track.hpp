@@ -95,6 +95,12 @@ struct Sleeper {
 struct SectionSpec {
   int sleepers = 0;           ///< sleepers N along y [-]; 1: the slice
   int elements_per_span = 0;  ///< rail beam elements between two sleepers [-]
+  /// Ballast between the sleepers up to their top (geometry.ballast_height is
+  /// then the whole bed's, the sleepers' top at its top).
+  bool cribs = false;
+  /// Only the half x <= foundation_length / 2, the section's symmetry plane
+  /// (half sleepers, half the rail under half the wheels).
+  bool half = false;
   /// Rail seats on fixed supports beyond each end [-] (-1 in the file: the
   /// least reaching 3 / beta, resolved by the loader).
   int end_seats = 0;

@@ -1,0 +1,119 @@
+// The track section's bed with its cribs (DESIGN.md §9): built by
+// granular::pack_crib_bed as a track is built, the layer, the sleepers laid
+// on it, the cribs poured around them; cached with the sleepers' places.
+#include "dem_common.hpp"
+#include "model_track.hpp"
+#include "trackbed/app/output.hpp"
+#include "trackbed/app/run_control.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <trackbed/granular/crib_bed.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace trackbed::app::detail {
+
+void TrackSimulation::pack_cribs(ProgressLine& progress) {
+  const g::BallastPackParams pp = pack_params();
+  g::CribBedSpec spec;
+  spec.region = region();
+  spec.layer_height = s_.geometry.ballast_height - s_.sleeper.height;
+  const double L = s_.sleeper.length, W = s_.sleeper.width, H = s_.sleeper.height;
+  const double xc = 0.5 * s_.geometry.foundation_length;
+  const double sp = s_.load_parameters.train.sleeper_spacing;
+  // A half section's sleepers end at the symmetry plane x = xc.
+  const double x_max = half_section() ? xc : xc + 0.5 * L;
+  for (int j = 0; j < s_.section.sleepers; ++j)
+    spec.sleepers.push_back({xc - 0.5 * L, x_max, (j + 0.5) * sp, W, H});
+  spec.sleeper_material = dem_material(s_.material(s_.sleeper.material));
+  const g::Material& sm = spec.sleeper_material;
+  std::ostringstream key;
+  key.precision(17);
+  key << pack_key() << " cribs " << spec.layer_height << ' ' << s_.section.sleepers << ' ' << sp
+      << ' ' << L << ' ' << W << ' ' << H << ' ' << sm.density << ' ' << sm.youngs_modulus << ' '
+      << sm.poisson_ratio << ' ' << sm.friction << ' ' << sm.restitution << " crib-1";
+  const auto path = ctx_.cache_dir / (cache_key("cribs", key.str()) + ".bin");
+  if (s_.ballast.cache && std::filesystem::exists(path)) {
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string bytes = ss.str();
+    ByteReader r(bytes);
+    clumps_.resize(r.get<std::uint64_t>());
+    for (auto& cl : clumps_) {
+      cl.template_id = r.get<int>();
+      for (int k = 0; k < 3; ++k) cl.position[k] = r.get<double>();
+      for (int k = 0; k < 4; ++k) cl.orientation.coeffs()[k] = r.get<double>();
+    }
+    crib_sleeper_centres_.resize(r.get<std::uint64_t>());
+    for (auto& c : crib_sleeper_centres_)
+      for (int k = 0; k < 3; ++k) c[k] = r.get<double>();
+    bed_settled_ = r.get<std::uint8_t>() != 0;
+    bed_porosity_ = r.get<double>();
+    bed_coordination_ = r.get<double>();
+    bed_rest_failures_ = r.get_string();
+    crib_porosity_ = r.get<double>();
+    spdlog::info(
+        "stage pour and settle: {} clumps and {} sleepers from the cache {} (layer porosity "
+        "{:.3f}, cribs {:.3f}{})",
+        clumps_.size(), crib_sleeper_centres_.size(), path.string(), bed_porosity_, crib_porosity_,
+        bed_settled_ ? "" : "; the bed had not come to rest: " + bed_rest_failures_);
+    note_unsettled_pour();
+    return;
+  }
+  spdlog::info(
+      "stage pour and settle: the layer under the sleepers ({:.3g} m), the {} sleepers laid on "
+      "it, the cribs poured around them (this is cached)",
+      spec.layer_height, s_.section.sleepers);
+  auto floor = std::make_shared<g::PlaneWall>(
+      "embankment_top_plane", Eigen::Vector3d(0, 0, emb_top_z_), Eigen::Vector3d::UnitZ(), 1);
+  g::BallastPackParams watched = pp;
+  const auto wall0 = std::chrono::steady_clock::now();
+  watched.progress = [&progress, wall0](const g::PackProgress& pr) {
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    progress.update("pour", pr.time, pr.time_bound, 0, 0,
+                    wall > 0.0 ? static_cast<double>(pr.steps) * pr.spheres / wall : 0.0,
+                    fmt::format("phase {}/{} {}{}{}", pr.phase_index, pr.phase_count, pr.phase,
+                                pr.rest.empty() ? "" : "; rest: ", pr.rest),
+                    true);
+  };
+  const g::CribBed bed = g::pack_crib_bed(library_, gradation(), spec, floor, watched);
+  progress.finish();
+  clumps_ = bed.clumps;
+  crib_sleeper_centres_ = bed.sleeper_centres;
+  const auto& rep = bed.report;
+  bed_settled_ = rep.settled;
+  bed_porosity_ = bed.layer_porosity;
+  bed_coordination_ = rep.coordination_number;
+  bed_rest_failures_ = rep.rest_failures;
+  crib_porosity_ = bed.crib_porosity;
+  spdlog::info(
+      "packed: {} clumps ({} poured into the cribs), {} spheres, {:.1f} kg; porosity of the "
+      "layer {:.3f}, of the cribs {:.3f}; coordination {:.2f}, at rest {}",
+      rep.clumps, bed.crib_poured, rep.spheres, rep.mass, bed.layer_porosity, bed.crib_porosity,
+      rep.coordination_number, rep.settled ? "yes" : "no (" + rep.rest_failures + ")");
+  note_unsettled_pour();
+  ByteWriter w;
+  w.put<std::uint64_t>(clumps_.size());
+  for (const auto& cl : clumps_) {
+    w.put<int>(cl.template_id);
+    for (int k = 0; k < 3; ++k) w.put<double>(cl.position[k]);
+    for (int k = 0; k < 4; ++k) w.put<double>(cl.orientation.coeffs()[k]);
+  }
+  w.put<std::uint64_t>(crib_sleeper_centres_.size());
+  for (const auto& c : crib_sleeper_centres_)
+    for (int k = 0; k < 3; ++k) w.put<double>(c[k]);
+  w.put<std::uint8_t>(bed_settled_ ? 1 : 0);
+  w.put(bed_porosity_);
+  w.put(bed_coordination_);
+  w.put_string(bed_rest_failures_);
+  w.put(crib_porosity_);
+  write_file_atomic(path, w.bytes());
+}
+
+}  // namespace trackbed::app::detail
