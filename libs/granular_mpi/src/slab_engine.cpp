@@ -192,12 +192,16 @@ void SlabEngine::prepare() {
 
 void SlabEngine::build_local(const std::vector<ClumpMotion>* motion,
                              std::span<const PairContactHistory> pairs,
-                             std::span<const BoundaryContactHistory> bnd) {
-  const double t_now = local_ ? local_->time() : 0.0;
-  const std::int64_t s_now = local_ ? local_->step_count() : 0;
+                             std::span<const BoundaryContactHistory> bnd,
+                             const std::vector<Eigen::Vector3d>* centres,
+                             const std::pair<double, std::int64_t>* clock) {
+  const double t_now = clock ? clock->first : local_ ? local_->time() : 0.0;
+  const std::int64_t s_now = clock ? clock->second : local_ ? local_->step_count() : 0;
   const auto n = clumps_.size();
+  // Ownership and ghosts follow `centres` where given (a checkpoint's centres at its
+  // last migration), else the states' (or the initial) centres.
   auto centre = [&](std::size_t g) {
-    return motion ? (*motion)[g].position : clumps_[g].init.position;
+    return centres ? (*centres)[g] : motion ? (*motion)[g].position : clumps_[g].init.position;
   };
   std::int64_t moved = 0;
   local_ids_.clear();
@@ -334,7 +338,8 @@ void SlabEngine::pack_migration(std::vector<detail::MotionWire>& mw,
 
 void SlabEngine::unpack_migration(const std::vector<detail::MotionWire>& all_mw,
                                   const std::vector<detail::PairWire>& all_pw,
-                                  const std::vector<detail::BoundaryWire>& all_bw) {
+                                  const std::vector<detail::BoundaryWire>& all_bw,
+                                  const std::pair<double, std::int64_t>* clock) {
   if (all_mw.size() != clumps_.size())
     throw std::logic_error("SlabEngine::migrate: the ranks own a wrong number of clumps");
   std::vector<ClumpMotion> motion(clumps_.size());
@@ -363,7 +368,7 @@ void SlabEngine::unpack_migration(const std::vector<detail::MotionWire>& all_mw,
         Eigen::Vector3d(w.force_on_boundary[0], w.force_on_boundary[1], w.force_on_boundary[2]);
     bnd.push_back(h);
   }
-  build_local(&motion, pairs, bnd);
+  build_local(&motion, pairs, bnd, nullptr, clock);
 }
 
 }  // namespace trackbed::granular_mpi

@@ -52,8 +52,10 @@
 #include <span>
 #include <vector>
 
+#include <iosfwd>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "trackbed/granular/engine.hpp"
 #include "trackbed/granular_mpi/rank_failure.hpp"
@@ -190,6 +192,28 @@ class SlabEngine {
   /// Its moment about the global origin [N m], summed as boundary_force().
   [[nodiscard]] Eigen::Vector3d boundary_moment(int boundary) const;
 
+  /// Writes a checkpoint of the whole decomposed state to `out` on rank 0 (collective;
+  /// the other ranks' `out` is not touched): the global state in global clump order
+  /// (every clump's ClumpMotion, the authoritative contact histories in global sphere
+  /// numbering, the clock, the boundaries' summed reactions and rank 0's boundary
+  /// states), then the decomposition (owners, centres at the last migration, the cuts)
+  /// and every rank's local engine (granular::Engine::save). Any rank count can resume
+  /// it (load()). Binary; exact doubles. Throws std::logic_error before the first step.
+  void save(std::ostream& out) const;
+  /// Resumes a checkpoint written by save() (collective; rank 0 reads `in`, the others'
+  /// is not touched) into an engine set up identically (the same materials, templates,
+  /// clumps and boundaries, in the same order; EngineSettings as at the save), before
+  /// or after its first step. On the rank count that saved it, every rank's engine and
+  /// decomposition are restored as they were: the run continues bit for bit. On another
+  /// rank count the clumps are cut anew (SlabSettings::cuts if given for this count,
+  /// else by counts of the current centres) and each rank's engine is rebuilt from the
+  /// global state, as a migration does (each boundary's state from rank 0's): the run
+  /// continues to rounding (each sphere's contact forces are added in another order);
+  /// the engines' energy accumulators restart at zero then. Throws std::runtime_error
+  /// on every rank, naming what differs, for a stream that is not such a checkpoint or
+  /// was written by an engine set up otherwise; RankFailure if one rank's engine refuses it.
+  void load(std::istream& in);
+
   /// Every clump's state by global id, gathered from the owners onto every rank
   /// (collective).
   [[nodiscard]] std::vector<granular::ClumpMotion> gather_motion() const;
@@ -205,9 +229,16 @@ class SlabEngine {
     std::int64_t first_sphere = 0;  // global sphere index of its first sphere
   };
   void prepare();
+  // `centres` (by global id) decide ownership and ghosts where given, `clock` (time [s],
+  // step) the local engine's clock (else the current one).
   void build_local(const std::vector<granular::ClumpMotion>* motion,
                    std::span<const granular::PairContactHistory> pairs,
-                   std::span<const granular::BoundaryContactHistory> boundaries);
+                   std::span<const granular::BoundaryContactHistory> boundaries,
+                   const std::vector<Eigen::Vector3d>* centres = nullptr,
+                   const std::pair<double, std::int64_t>* clock = nullptr);
+  // load()'s halves: the whole checkpoint on every rank (broadcast from rank 0), and
+  // the rebuild from it.
+  void load_checkpoint(const std::string& bytes);
   void refresh_ghosts();
   // Whether some owned centre moved more than s_m / 2 since the last migration (local).
   [[nodiscard]] bool owned_moved_far() const;
@@ -218,7 +249,8 @@ class SlabEngine {
                       std::vector<detail::BoundaryWire>& boundaries) const;
   void unpack_migration(const std::vector<detail::MotionWire>& motion,
                         const std::vector<detail::PairWire>& pairs,
-                        const std::vector<detail::BoundaryWire>& boundaries);
+                        const std::vector<detail::BoundaryWire>& boundaries,
+                        const std::pair<double, std::int64_t>* clock = nullptr);
   // This rank's owned clumps' states (local).
   [[nodiscard]] std::vector<detail::MotionWire> owned_motion() const;
   // Throws std::logic_error naming `caller` once a rank failed.
