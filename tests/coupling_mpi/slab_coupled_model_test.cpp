@@ -10,7 +10,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <memory>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "trackbed/continuum/face_set_surface.hpp"
@@ -142,9 +145,133 @@ TEST(SlabCoupledModel, TinyCoupledCaseEqualsTheSerialRun) {
   if (rank == 0)
     std::printf(
         "[ coupled  ] %d ranks, 40 FE steps: max |dx| = %.2e m (spheres), |du| = %.2e "
-        "of max |u| = %.2e m, handed force off by %.2e of %.3f N\n",
+        "of max |u| = %.2e m, handed force off by %.2e of %.3f N;\n",
         ranks, dx, umax > 0 ? du / umax : 0.0, umax,
         largest_force > 0 ? worst_force / largest_force : 0.0, largest_force);
+}
+
+// Saved after 20 FE steps (the engine's checkpoint with every rank's interface, the
+// drivers, and rank 0's FE solver after them in the same stream) and resumed into a
+// freshly built model on the same ranks, the run's last 20 steps are the straight run's
+// bit for bit: every sphere's state, the FE displacements and velocities, the handed
+// force, the time and the interface work totals.
+TEST(SlabCoupledModel, ResumedOnTheSameRanksContinuesBitForBit) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  cp::CoupledModelOptions o;
+  o.substeps = 7;
+  struct Run {
+    std::unique_ptr<Block> block;
+    std::unique_ptr<cn::FaceSetSurface> surface;
+    std::unique_ptr<cp::NewmarkSubdomain> fe;
+    std::unique_ptr<gm::SlabEngine> engine;
+    std::unique_ptr<cm::SlabCoupledModel> model;
+  };
+  auto make = [&](int r) {
+    Run run;
+    if (r == 0) {
+      run.block = std::make_unique<Block>();
+      run.surface = std::make_unique<cn::FaceSetSurface>(*run.block->solver, "z_max");
+      run.fe = std::make_unique<cp::NewmarkSubdomain>(*run.block->solver);
+    }
+    run.engine = std::make_unique<gm::SlabEngine>(MPI_COMM_WORLD, settings());
+    add_stones(*run.engine);
+    run.model = std::make_unique<cm::SlabCoupledModel>(*run.engine, run.fe.get(), run.surface.get(),
+                                                       cp::SurfaceElasticity{kE, kNu},
+                                                       cp::FeLoadSampling::Trapezoidal, o);
+    return run;
+  };
+  Run a = make(rank);
+  for (int k = 0; k < 20; ++k) a.model->step();
+  std::stringstream state(std::ios::in | std::ios::out | std::ios::binary);
+  const double t_saved = a.model->time();
+  a.model->save(state);
+  if (rank == 0) a.block->solver->write(state);
+  Eigen::Vector3d fa = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 20; ++k) fa = a.model->step().applied.force;
+
+  Run b = make(rank);
+  b.model->load(state);
+  if (rank == 0) b.block->solver->read(state);
+  EXPECT_EQ(b.model->time(), t_saved);
+  Eigen::Vector3d fb = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 20; ++k) fb = b.model->step().applied.force;
+
+  EXPECT_EQ(a.model->time(), b.model->time());
+  EXPECT_EQ(a.model->step_count(), b.model->step_count());
+  EXPECT_EQ(fa, fb);
+  EXPECT_GT(fa.norm(), 0.0);
+  EXPECT_EQ(a.model->driver().interface_work_dem(), b.model->driver().interface_work_dem());
+  EXPECT_EQ(a.model->driver().interface_work_fe(), b.model->driver().interface_work_fe());
+  const auto ma = a.engine->gather_motion(), mb = b.engine->gather_motion();
+  ASSERT_EQ(ma.size(), mb.size());
+  for (std::size_t g = 0; g < ma.size(); ++g) {
+    EXPECT_EQ(ma[g].position, mb[g].position) << "sphere " << g;
+    EXPECT_EQ(ma[g].velocity, mb[g].velocity) << "sphere " << g;
+    EXPECT_EQ(ma[g].angular_velocity, mb[g].angular_velocity) << "sphere " << g;
+    EXPECT_EQ(ma[g].force, mb[g].force) << "sphere " << g;
+  }
+  if (rank == 0) {
+    const Eigen::VectorXd &ua = a.block->solver->displacement(),
+                          &ub = b.block->solver->displacement();
+    ASSERT_EQ(ua.size(), ub.size());
+    EXPECT_EQ(
+        std::memcmp(ua.data(), ub.data(), sizeof(double) * static_cast<std::size_t>(ua.size())), 0);
+    const Eigen::VectorXd &va = a.block->solver->velocity(), &vb = b.block->solver->velocity();
+    EXPECT_EQ(
+        std::memcmp(va.data(), vb.data(), sizeof(double) * static_cast<std::size_t>(va.size())), 0);
+    EXPECT_GT(ua.lpNorm<Eigen::Infinity>(), 0.0);
+    std::printf("[ coupled  ] %d ranks: saved after 20 FE steps, resumed: last 20 bit for bit\n",
+                ranks);
+  }
+}
+
+// Resumed on another rank count, the coupled state is refused on every rank, naming both
+// counts (each rank's interface holds its own spheres' share of the hand-off).
+TEST(SlabCoupledModel, RefusesAStateOfAnotherRankCount) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  if (ranks == 1) GTEST_SKIP() << "needs 2 or more ranks";
+  cp::CoupledModelOptions o;
+  o.substeps = 7;
+  // Saved on rank 0 alone.
+  std::string bytes;
+  MPI_Comm solo = MPI_COMM_NULL;
+  MPI_Comm_split(MPI_COMM_WORLD, rank == 0 ? 0 : MPI_UNDEFINED, 0, &solo);
+  if (rank == 0) {
+    Block block;
+    cn::FaceSetSurface surface(*block.solver, "z_max");
+    cp::NewmarkSubdomain fe(*block.solver);
+    gm::SlabEngine e(solo, settings());
+    add_stones(e);
+    cm::SlabCoupledModel m(e, &fe, &surface, {kE, kNu}, cp::FeLoadSampling::Trapezoidal, o);
+    m.step();
+    std::ostringstream out(std::ios::binary);
+    m.save(out);
+    bytes = out.str();
+    MPI_Comm_free(&solo);
+  }
+  std::unique_ptr<Block> block;
+  std::unique_ptr<cn::FaceSetSurface> surface;
+  std::unique_ptr<cp::NewmarkSubdomain> fe;
+  if (rank == 0) {
+    block = std::make_unique<Block>();
+    surface = std::make_unique<cn::FaceSetSurface>(*block->solver, "z_max");
+    fe = std::make_unique<cp::NewmarkSubdomain>(*block->solver);
+  }
+  gm::SlabEngine e(MPI_COMM_WORLD, settings());
+  add_stones(e);
+  cm::SlabCoupledModel m(e, fe.get(), surface.get(), {kE, kNu}, cp::FeLoadSampling::Trapezoidal, o);
+  std::istringstream in(bytes, std::ios::binary);
+  try {
+    m.load(in);
+    ADD_FAILURE() << "a state of 1 rank was taken on " << ranks;
+  } catch (const std::runtime_error& err) {
+    EXPECT_NE(std::string(err.what()).find("saved on 1 ranks, this run has"), std::string::npos)
+        << err.what();
+  }
 }
 
 }  // namespace

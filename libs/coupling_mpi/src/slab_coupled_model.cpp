@@ -5,9 +5,14 @@
 #include <fmt/format.h>
 
 #include <array>
+#include <cstring>
+#include <istream>
+#include <ostream>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace trackbed::coupling_mpi {
 
@@ -39,6 +44,8 @@ class SlabCoupledModel::FeSide final : public coupling::TimeSteppingSubdomain {
       : comm_(comm), rank_(rank), fe_(fe), time_(time) {}
   [[nodiscard]] std::string name() const override { return fe_ ? fe_->name() : "fe_on_rank_0"; }
   [[nodiscard]] double time() const override { return time_; }
+  // A restored run's FE time (rank 0's, from the checkpoint).
+  void set_time(double t) { time_ = t; }
   void advance(double dt) override {
     std::string error;
     if (rank_ == 0) {
@@ -160,7 +167,11 @@ void SlabCoupledModel::start() {
 
 const coupling::CoupledStepReport& SlabCoupledModel::step() {
   start();
-  const coupling::CoupledStepReport& mine = driver_->step();
+  sum_over_ranks(driver_->step());
+  return report_;
+}
+
+void SlabCoupledModel::sum_over_ranks(const coupling::CoupledStepReport& mine) {
   // Each rank's report is its spheres' share (its interface's impulses and work); the
   // FE work too is linear in the applied forces. Summed in rank order on every rank.
   constexpr int kN = 9;
@@ -185,7 +196,6 @@ const coupling::CoupledStepReport& SlabCoupledModel::step() {
   report_.applied.dem_work = sum[6];
   report_.dem_work = sum[7];
   report_.fe_work = sum[8];
-  return report_;
 }
 
 void SlabCoupledModel::run_until(double end) {
@@ -200,6 +210,116 @@ double SlabCoupledModel::fe_time_step() const {
   if (!driver_)
     throw std::logic_error("SlabCoupledModel::fe_time_step: the driver is set up by start()");
   return driver_->fe_time_step();
+}
+
+const coupling::SubcyclingDriver& SlabCoupledModel::driver() const {
+  if (!driver_) throw std::logic_error("SlabCoupledModel::driver: the driver is set up by start()");
+  return *driver_;
+}
+
+namespace {
+constexpr std::uint64_t kStateMagic = 0x3144454c50554f43ULL;  // "COUPLED1"
+}  // namespace
+
+void SlabCoupledModel::save(std::ostream& out) {
+  start();
+  engine_.save(out);
+  // Every rank's driver (its totals and last report are its own share) onto rank 0.
+  std::ostringstream mine(std::ios::binary);
+  driver_->save(mine);
+  const std::string d = mine.str();
+  const int n = static_cast<int>(d.size());
+  std::vector<int> counts(static_cast<std::size_t>(ranks_)),
+      displs(static_cast<std::size_t>(ranks_));
+  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm_);
+  int total = 0;
+  for (int r = 0; r < ranks_; ++r) {
+    displs[static_cast<std::size_t>(r)] = total;
+    total += counts[static_cast<std::size_t>(r)];
+  }
+  std::string all(rank_ == 0 ? static_cast<std::size_t>(total) : 0, '\0');
+  MPI_Gatherv(d.data(), n, MPI_BYTE, all.data(), counts.data(), displs.data(), MPI_BYTE, 0, comm_);
+  if (rank_ != 0) return;
+  // Magic, ranks, FE time, the total length of the drivers, each one's length, them.
+  const auto put = [&out](const auto& v) {
+    out.write(reinterpret_cast<const char*>(&v), sizeof(v));
+  };
+  put(kStateMagic);
+  put(static_cast<std::uint64_t>(ranks_));
+  put(fe_side_->time());
+  put(static_cast<std::uint64_t>(total));
+  for (int c : counts) put(static_cast<std::uint64_t>(c));
+  out.write(all.data(), static_cast<std::streamsize>(all.size()));
+  if (!out) throw std::runtime_error("SlabCoupledModel::save: writing the state failed");
+}
+
+void SlabCoupledModel::load(std::istream& in) {
+  start();
+  // Rank 0 reads its header and tells the others what it found (the same refusal on
+  // every rank) before the engine's collective load.
+  std::array<double, 3> head{0.0, 0.0, 0.0};  // ranks (0: not a state), FE time, bytes
+  std::vector<std::uint64_t> counts;
+  std::string all;
+  // The engine's checkpoint comes first in the stream.
+  engine_.load(in);
+  if (rank_ == 0) {
+    std::uint64_t magic = 0, ranks = 0, total = 0;
+    double t = 0.0;
+    in.read(reinterpret_cast<char*>(&magic), sizeof(magic));
+    in.read(reinterpret_cast<char*>(&ranks), sizeof(ranks));
+    in.read(reinterpret_cast<char*>(&t), sizeof(t));
+    in.read(reinterpret_cast<char*>(&total), sizeof(total));
+    if (in && magic == kStateMagic && ranks >= 1 && ranks < (1u << 24) && total < (1ull << 31)) {
+      counts.resize(static_cast<std::size_t>(ranks));
+      in.read(reinterpret_cast<char*>(counts.data()),
+              static_cast<std::streamsize>(counts.size() * sizeof(std::uint64_t)));
+      all.resize(static_cast<std::size_t>(total));
+      in.read(all.data(), static_cast<std::streamsize>(all.size()));
+      if (in) head = {static_cast<double>(ranks), t, static_cast<double>(total)};
+    }
+  }
+  MPI_Bcast(head.data(), 3, MPI_DOUBLE, 0, comm_);
+  if (head[0] == 0.0)
+    throw std::runtime_error(
+        "SlabCoupledModel::load: no coupled state follows the engine's checkpoint (bad magic "
+        "or truncated; write it with SlabCoupledModel::save)");
+  if (head[0] != static_cast<double>(ranks_))
+    throw std::runtime_error(fmt::format(
+        "SlabCoupledModel::load: the state was saved on {} ranks, this run has {}; resume a "
+        "coupled run on the rank count that saved it (each rank's interface holds its own "
+        "spheres' share of the hand-off)",
+        head[0], ranks_));
+  // Rank r's driver state to rank r.
+  std::vector<int> sizes(static_cast<std::size_t>(ranks_)),
+      displs(static_cast<std::size_t>(ranks_));
+  if (rank_ == 0) {
+    int at = 0;
+    for (int r = 0; r < ranks_; ++r) {
+      sizes[static_cast<std::size_t>(r)] = static_cast<int>(counts[static_cast<std::size_t>(r)]);
+      displs[static_cast<std::size_t>(r)] = at;
+      at += sizes[static_cast<std::size_t>(r)];
+    }
+  }
+  int n = 0;
+  MPI_Scatter(sizes.data(), 1, MPI_INT, &n, 1, MPI_INT, 0, comm_);
+  std::string d(static_cast<std::size_t>(n), '\0');
+  MPI_Scatterv(all.data(), sizes.data(), displs.data(), MPI_BYTE, d.data(), n, MPI_BYTE, 0, comm_);
+  std::string error;
+  try {
+    std::istringstream ds(d, std::ios::binary);
+    driver_->load(ds);
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  int bad = error.empty() ? 0 : ranks_ - rank_, worst = 0;
+  MPI_Allreduce(&bad, &worst, 1, MPI_INT, MPI_MAX, comm_);
+  if (worst > 0)
+    throw granular_mpi::RankFailure(
+        ranks_ - worst,
+        fmt::format("SlabCoupledModel::load: rank {} could not read its driver's state{}{}",
+                    ranks_ - worst, error.empty() ? "" : ": ", error));
+  fe_side_->set_time(head[1]);
+  sum_over_ranks(driver_->last_step());
 }
 
 }  // namespace trackbed::coupling_mpi

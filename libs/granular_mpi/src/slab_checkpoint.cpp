@@ -5,7 +5,6 @@
 #include <cstdint>
 #include <cstring>
 #include <istream>
-#include <iterator>
 #include <ostream>
 #include <sstream>
 #include <stdexcept>
@@ -167,6 +166,7 @@ void SlabEngine::save(std::ostream& out) const {
     for (int d = 0; d < 3; ++d) centres[3 * static_cast<std::size_t>(c.clump) + d] = c.x[d];
   Writer w;
   w.raw(kMagic);
+  w.raw(std::uint64_t{0});  // the length of what follows (patched below): streams can follow
   w.raw(static_cast<std::uint64_t>(ranks_));
   w.raw(static_cast<std::uint64_t>(clumps_.size()));
   w.raw(static_cast<std::uint64_t>(sphere_total_));
@@ -199,6 +199,8 @@ void SlabEngine::save(std::ostream& out) const {
   w.vec(owner_);
   w.vec(centres);
   for (const auto& e : engines) w.str(e);
+  const auto length = static_cast<std::uint64_t>(w.bytes.size() - 2 * sizeof(std::uint64_t));
+  std::memcpy(w.bytes.data() + sizeof(std::uint64_t), &length, sizeof(length));
   out.write(w.bytes.data(), static_cast<std::streamsize>(w.bytes.size()));
   if (!out) throw std::runtime_error("SlabEngine::save: writing the checkpoint failed");
 }
@@ -206,8 +208,19 @@ void SlabEngine::save(std::ostream& out) const {
 void SlabEngine::load(std::istream& in) {
   check_usable("load");
   std::string bytes;
-  if (rank_ == 0)
-    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  if (rank_ == 0) {
+    // The header (magic, length), then exactly the checkpoint: what follows it in the
+    // stream is left there (a coupled model's state, the FE's).
+    std::uint64_t head[2] = {0, 0};
+    in.read(reinterpret_cast<char*>(head), sizeof(head));
+    bytes.assign(reinterpret_cast<const char*>(head), static_cast<std::size_t>(in.gcount()));
+    if (in && head[0] == kMagic && head[1] < (std::uint64_t{1} << 40)) {
+      std::string body(static_cast<std::size_t>(head[1]), '\0');
+      in.read(body.data(), static_cast<std::streamsize>(body.size()));
+      body.resize(static_cast<std::size_t>(in.gcount()));
+      bytes += body;
+    }
+  }
   broadcast_string(comm_, bytes);
   // Every rank parses the same bytes (the same refusals on every rank); the local
   // engines' loads are agreed on.
@@ -220,6 +233,11 @@ void SlabEngine::load_checkpoint(const std::string& bytes) {
     throw std::runtime_error(
         "SlabEngine::load: not a SlabEngine checkpoint (bad magic; write it with "
         "SlabEngine::save)");
+  const auto length = r.raw<std::uint64_t>("its header");
+  if (bytes.size() - r.at != length)
+    throw std::runtime_error(
+        fmt::format("SlabEngine::load: the checkpoint is truncated ({} of its {} bytes)",
+                    bytes.size() - r.at, length));
   const auto saved_ranks = r.raw<std::uint64_t>("its header");
   const auto check = [](const char* what, std::uint64_t file, std::size_t here) {
     if (file != here)

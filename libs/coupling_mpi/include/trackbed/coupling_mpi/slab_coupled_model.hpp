@@ -21,6 +21,7 @@
 #include <mpi.h>
 
 #include <cstdint>
+#include <iosfwd>
 #include <memory>
 
 #include "trackbed/coupling/coupled_model.hpp"
@@ -67,6 +68,22 @@ class SlabCoupledModel {
   [[nodiscard]] double fe_time_step() const;
   /// Coupled steps so far.
   [[nodiscard]] std::int64_t step_count() const { return driver_ ? driver_->step_count() : 0; }
+  /// The driver of this rank (its interface work totals are this rank's share).
+  [[nodiscard]] const coupling::SubcyclingDriver& driver() const;
+
+  /// Writes the coupled run's state to `out` on rank 0 (collective; calls start()
+  /// first): the engine's checkpoint (SlabEngine::save, which holds every rank's
+  /// interface state), then every rank's driver state (SubcyclingDriver::save) and the
+  /// FE time. The FE solver saves its own, on rank 0, as with coupling::CoupledModel
+  /// (e.g. continuum::Newmark::write after this, into the same stream).
+  void save(std::ostream& out);
+  /// Restores what save() wrote (collective; rank 0 reads `in`, exactly save()'s bytes,
+  /// so the FE's state may follow) into a model set up identically, on the rank count
+  /// that saved it; then rank 0's FE solver reads its own (continuum::Newmark::read).
+  /// The run continues bit for bit. Throws std::runtime_error on every rank for another
+  /// rank count (each rank's interface holds its own spheres' share of the hand-off:
+  /// not yet redistributed) or a stream that is not such a state.
+  void load(std::istream& in);
   /// This rank's interface (its share: its own spheres' contacts).
   [[nodiscard]] coupling::FeSurfaceBoundary& interface() const { return *interface_; }
   /// Index of the interface among the engine's boundaries.
@@ -91,6 +108,10 @@ class SlabCoupledModel {
   std::unique_ptr<DemSide> dem_side_;
   std::unique_ptr<FeSide> fe_side_;
   std::unique_ptr<coupling::SubcyclingDriver> driver_;
+  // The report of `mine` (this rank's), summed over the ranks in rank order into
+  // report_ (one all-gather).
+  void sum_over_ranks(const coupling::CoupledStepReport& mine);
+
   coupling::CoupledStepReport report_;  // the last step's, summed over the ranks
 };
 

@@ -203,15 +203,16 @@ class SlabEngine {
   /// Resumes a checkpoint written by save() (collective; rank 0 reads `in`, the others'
   /// is not touched) into an engine set up identically (the same materials, templates,
   /// clumps and boundaries, in the same order; EngineSettings as at the save), before
-  /// or after its first step. On the rank count that saved it, every rank's engine and
-  /// decomposition are restored as they were: the run continues bit for bit. On another
-  /// rank count the clumps are cut anew (SlabSettings::cuts if given for this count,
-  /// else by counts of the current centres) and each rank's engine is rebuilt from the
-  /// global state, as a migration does (each boundary's state from rank 0's): the run
-  /// continues to rounding (each sphere's contact forces are added in another order);
-  /// the engines' energy accumulators restart at zero then. Throws std::runtime_error
-  /// on every rank, naming what differs, for a stream that is not such a checkpoint or
-  /// was written by an engine set up otherwise; RankFailure if one rank's engine refuses it.
+  /// or after its first step; it reads exactly the checkpoint (a length leads it), so
+  /// other states may follow it in the stream. On the rank count that saved it, every rank's engine
+  /// and decomposition are restored as they were: the run continues bit for bit. On another rank
+  /// count the clumps are cut anew (SlabSettings::cuts if given for this count, else by counts of
+  /// the current centres) and each rank's engine is rebuilt from the global state, as a migration
+  /// does (each boundary's state from rank 0's): the run continues to rounding (each sphere's
+  /// contact forces are added in another order); the engines' energy accumulators restart at zero
+  /// then. Throws std::runtime_error on every rank, naming what differs, for a stream that is not
+  /// such a checkpoint or was written by an engine set up otherwise; RankFailure if one rank's
+  /// engine refuses it.
   void load(std::istream& in);
 
   /// Every clump's state by global id, gathered from the owners onto every rank
