@@ -118,6 +118,17 @@ TEST(SlabCoupledModel, TinyCoupledCaseEqualsTheSerialRun) {
     largest_force = std::max(largest_force, a.applied.force.norm());
   }
   EXPECT_EQ(m.time(), ref.time());
+  // The interface work totals: the ranks' drivers' running totals summed over the ranks
+  // equal the serial driver's to rounding (each rank's own total is only its spheres'
+  // share: on 2 and 3 ranks a third to two thirds off).
+  const double wd = ref.driver().interface_work_dem(), wf = ref.driver().interface_work_fe();
+  EXPECT_GT(std::abs(wd), 0.0);
+  EXPECT_GT(std::abs(wf), 0.0);
+  EXPECT_LT(std::abs(m.interface_work_dem() - wd), 1e-9 * std::abs(wd));
+  EXPECT_LT(std::abs(m.interface_work_fe() - wf), 1e-9 * std::abs(wf));
+  double share = m.driver().interface_work_dem(), shares = 0.0;
+  MPI_Allreduce(&share, &shares, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  EXPECT_LT(std::abs(shares - m.interface_work_dem()), 1e-9 * std::abs(wd));
   // The spheres.
   const auto md = dec.gather_motion();
   double dx = 0.0;
@@ -145,9 +156,12 @@ TEST(SlabCoupledModel, TinyCoupledCaseEqualsTheSerialRun) {
   if (rank == 0)
     std::printf(
         "[ coupled  ] %d ranks, 40 FE steps: max |dx| = %.2e m (spheres), |du| = %.2e "
-        "of max |u| = %.2e m, handed force off by %.2e of %.3f N;\n",
+        "of max |u| = %.2e m, handed force off by %.2e of %.3f N; interface work DEM "
+        "%.6e J (off by %.2e of it), FE %.6e J (off by %.2e), rank 0's own share %.6e J\n",
         ranks, dx, umax > 0 ? du / umax : 0.0, umax,
-        largest_force > 0 ? worst_force / largest_force : 0.0, largest_force);
+        largest_force > 0 ? worst_force / largest_force : 0.0, largest_force, wd,
+        std::abs(m.interface_work_dem() - wd) / std::abs(wd), wf,
+        std::abs(m.interface_work_fe() - wf) / std::abs(wf), m.driver().interface_work_dem());
 }
 
 // Saved after 20 FE steps (the engine's checkpoint with every rank's interface, the
@@ -202,8 +216,8 @@ TEST(SlabCoupledModel, ResumedOnTheSameRanksContinuesBitForBit) {
   EXPECT_EQ(a.model->step_count(), b.model->step_count());
   EXPECT_EQ(fa, fb);
   EXPECT_GT(fa.norm(), 0.0);
-  EXPECT_EQ(a.model->driver().interface_work_dem(), b.model->driver().interface_work_dem());
-  EXPECT_EQ(a.model->driver().interface_work_fe(), b.model->driver().interface_work_fe());
+  EXPECT_EQ(a.model->interface_work_dem(), b.model->interface_work_dem());
+  EXPECT_EQ(a.model->interface_work_fe(), b.model->interface_work_fe());
   const auto ma = a.engine->gather_motion(), mb = b.engine->gather_motion();
   ASSERT_EQ(ma.size(), mb.size());
   for (std::size_t g = 0; g < ma.size(); ++g) {

@@ -173,8 +173,9 @@ const coupling::CoupledStepReport& SlabCoupledModel::step() {
 
 void SlabCoupledModel::sum_over_ranks(const coupling::CoupledStepReport& mine) {
   // Each rank's report is its spheres' share (its interface's impulses and work); the
-  // FE work too is linear in the applied forces. Summed in rank order on every rank.
-  constexpr int kN = 9;
+  // FE work too is linear in the applied forces, and so are the drivers' running totals
+  // of both works. Summed in rank order on every rank.
+  constexpr int kN = 11;
   std::array<double, kN> d{};
   for (int k = 0; k < 3; ++k) {
     d[static_cast<std::size_t>(k)] = mine.applied.force[k];
@@ -183,6 +184,8 @@ void SlabCoupledModel::sum_over_ranks(const coupling::CoupledStepReport& mine) {
   d[6] = mine.applied.dem_work;
   d[7] = mine.dem_work;
   d[8] = mine.fe_work;
+  d[9] = driver_->interface_work_dem();
+  d[10] = driver_->interface_work_fe();
   std::vector<double> all(static_cast<std::size_t>(kN * ranks_));
   MPI_Allgather(d.data(), kN, MPI_DOUBLE, all.data(), kN, MPI_DOUBLE, comm_);
   std::array<double, kN> sum{};
@@ -196,6 +199,8 @@ void SlabCoupledModel::sum_over_ranks(const coupling::CoupledStepReport& mine) {
   report_.applied.dem_work = sum[6];
   report_.dem_work = sum[7];
   report_.fe_work = sum[8];
+  work_dem_ = sum[9];
+  work_fe_ = sum[10];
 }
 
 void SlabCoupledModel::run_until(double end) {

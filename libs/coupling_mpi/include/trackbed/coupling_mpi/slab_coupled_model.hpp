@@ -68,6 +68,15 @@ class SlabCoupledModel {
   [[nodiscard]] double fe_time_step() const;
   /// Coupled steps so far.
   [[nodiscard]] std::int64_t step_count() const { return driver_ ? driver_->step_count() : 0; }
+  /// Total work done by the spheres on the surface since the start, DEM view [J]: the
+  /// ranks' drivers' running totals (each its own spheres' share,
+  /// SubcyclingDriver::interface_work_dem) summed in rank order, the same bits on every
+  /// rank (carried by each step's one all-gather of the report). Equals the serial
+  /// CoupledModel's total to rounding (the sum of the shares is the whole).
+  [[nodiscard]] double interface_work_dem() const { return work_dem_; }
+  /// Total work done by the interface loads on the FE, FE view [J], summed as
+  /// interface_work_dem().
+  [[nodiscard]] double interface_work_fe() const { return work_fe_; }
   /// The driver of this rank (its interface work totals are this rank's share).
   [[nodiscard]] const coupling::SubcyclingDriver& driver() const;
 
@@ -108,11 +117,12 @@ class SlabCoupledModel {
   std::unique_ptr<DemSide> dem_side_;
   std::unique_ptr<FeSide> fe_side_;
   std::unique_ptr<coupling::SubcyclingDriver> driver_;
-  // The report of `mine` (this rank's), summed over the ranks in rank order into
-  // report_ (one all-gather).
+  // The report of `mine` (this rank's) and the drivers' totals, summed over the ranks
+  // in rank order into report_, work_dem_, work_fe_ (one all-gather).
   void sum_over_ranks(const coupling::CoupledStepReport& mine);
 
-  coupling::CoupledStepReport report_;  // the last step's, summed over the ranks
+  coupling::CoupledStepReport report_;     // the last step's, summed over the ranks
+  double work_dem_ = 0.0, work_fe_ = 0.0;  // the drivers' totals, summed over the ranks [J]
 };
 
 }  // namespace trackbed::coupling_mpi
