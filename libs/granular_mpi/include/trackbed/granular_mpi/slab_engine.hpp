@@ -208,7 +208,9 @@ class SlabEngine {
   /// and decomposition are restored as they were: the run continues bit for bit. On another rank
   /// count the clumps are cut anew (SlabSettings::cuts if given for this count, else by counts of
   /// the current centres) and each rank's engine is rebuilt from the global state, as a migration
-  /// does (each boundary's state from rank 0's): the run continues to rounding (each sphere's
+  /// does (each boundary's state from rank 0's: right for walls, the same on every rank; not
+  /// for a boundary whose state is its rank's share, e.g. an FE face set, which must resume
+  /// on the same rank count): the run continues to rounding (each sphere's
   /// contact forces are added in another order); the engines' energy accumulators restart at zero
   /// then. Throws std::runtime_error on every rank, naming what differs, for a stream that is not
   /// such a checkpoint or was written by an engine set up otherwise; RankFailure if one rank's
