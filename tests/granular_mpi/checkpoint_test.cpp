@@ -87,12 +87,16 @@ TEST(SlabCheckpoint, ResumedOnTheSameRanksContinuesBitForBit) {
   const End a = end_of(straight);
 
   std::string bytes;
+  double save_seconds = 0.0;
   {
     SlabEngine first(MPI_COMM_WORLD, one_thread(), slabs());
     test::build_pack(first, spec());
     first.step(kSteps / 2);
     std::ostringstream out(std::ios::binary);
+    MPI_Barrier(MPI_COMM_WORLD);
+    const double t0 = MPI_Wtime();
     first.save(out);
+    save_seconds = MPI_Wtime() - t0;
     bytes = out.str();
     if (first.rank() == 0) {
       EXPECT_GT(bytes.size(), 300u * 22 * 8);
@@ -101,7 +105,10 @@ TEST(SlabCheckpoint, ResumedOnTheSameRanksContinuesBitForBit) {
   SlabEngine resumed(MPI_COMM_WORLD, one_thread(), slabs());
   test::build_pack(resumed, spec());
   std::istringstream in(bytes, std::ios::binary);  // read on rank 0 only
+  MPI_Barrier(MPI_COMM_WORLD);
+  const double t0 = MPI_Wtime();
   resumed.load(in);
+  const double load_seconds = MPI_Wtime() - t0;
   EXPECT_GT(resumed.time(), 0.0);
   resumed.step(kSteps / 2);
   const End b = end_of(resumed);
@@ -124,8 +131,11 @@ TEST(SlabCheckpoint, ResumedOnTheSameRanksContinuesBitForBit) {
   }
   EXPECT_GT(a.force[0].norm(), 0.0);  // the floor carries the bed: not vacuous
   if (straight.rank() == 0)
-    std::printf("[ checkpoint ] %d ranks: %zu bytes, %lld migrations; resumed bit for bit\n",
-                straight.ranks(), bytes.size(), static_cast<long long>(straight.migrations()));
+    std::printf(
+        "[ checkpoint ] %d ranks: %zu bytes (save %.2f ms, load %.2f ms on rank 0), %lld "
+        "migrations; resumed bit for bit\n",
+        straight.ranks(), bytes.size(), 1e3 * save_seconds, 1e3 * load_seconds,
+        static_cast<long long>(straight.migrations()));
 }
 
 // Saved on s ranks, resumed on r != s (every pair of 1 .. world size): the clumps are cut
