@@ -22,6 +22,7 @@
 #include <trackbed/continuum/vtu.hpp>
 #include <trackbed/coupling/coupled_model.hpp>
 #include <trackbed/coupling/rail_on_sleepers.hpp>
+#include <trackbed/coupling/rail_step_observer.hpp>
 #include <trackbed/granular/ballast_pack.hpp>
 #include <trackbed/granular/engine.hpp>
 #include <trackbed/granular/gradation.hpp>
@@ -56,15 +57,15 @@ struct TrackImpulses final : cp::CoupledStepObserver {
   double load_impulse_z = 0.0;
   /// Vertical impulse of the spheres on `walls` since the start [N s].
   double wall_impulse_z = 0.0;
-  /// The track section's rail (null for the slice and before it is laid): it
-  /// advances after every DEM step (coupling/rail_on_sleepers.hpp), and its
-  /// pads' vertical forces on the sleepers join the load's impulse.
-  cp::RailOnSleepers* rail = nullptr;
+  /// The track section's rail (null for the slice and before it is laid): a
+  /// coupling::RailStepObserver advances it after every DEM step, then calls
+  /// this, which books its pads' vertical forces on the sleepers with the
+  /// load's impulse.
+  const cp::RailOnSleepers* rail = nullptr;
   void dem_step_done(const g::Engine& e, double dt) override {
     load_impulse_z += load_z(e.time()) * dt;
     for (const int b : walls) wall_impulse_z += e.boundary(b).force().z() * dt;
     if (rail == nullptr) return;
-    rail->advance();
     // The pad is each sleeper's only spring-dashpot load, along +z.
     const Eigen::VectorXd& f = rail->rail_seat_forces();
     for (int j = 0; j < rail->sleeper_count(); ++j) {
@@ -253,6 +254,7 @@ class TrackSimulation final : public Simulation {
   std::unique_ptr<cp::CoupledModel> coupled_;
   /// The section's rail on the sleepers (after coupled_: it holds pads on them).
   std::unique_ptr<cp::RailOnSleepers> rail_;
+  std::unique_ptr<cp::RailStepObserver> rail_observer_;  // steps rail_, then impulses_
   TrackImpulses impulses_;
   double t_load0_ = 0.0, sleeper_z0_ = 0.0, footprint_ = 1.0, pack_mass_ = 0.0;
   double sleeper_mass_ = 0.0, interface_impulse_z_ = 0.0;

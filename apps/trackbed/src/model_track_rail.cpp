@@ -98,6 +98,8 @@ void TrackSimulation::lay_rail() {
   rail_ = std::make_unique<cp::RailOnSleepers>(rail, pad, layout, sleepers_, std::move(wheels),
                                                engine_.time());
   impulses_.rail = rail_.get();
+  rail_observer_ = std::make_unique<cp::RailStepObserver>(*rail_, &impulses_);
+  coupled_->set_observer(rail_observer_.get());
   impulses_.max_seat_force.assign(static_cast<std::size_t>(sec.sleepers), 0.0);
   spdlog::info(
       "stage rail: UIC60 (E I {:.4g} N m^2, {:.2f} kg/m) on {} sleepers {} m apart and {} seats "
