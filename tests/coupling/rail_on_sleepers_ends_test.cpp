@@ -357,3 +357,50 @@ TEST(RailExtension, ExtentAndBadInput) {
   one.step(1);
   EXPECT_EQ(one.rail->displacement(), bed.rail->displacement());
 }
+
+// (5) The extension's ground moved (set_end_ground): with the section's Winkler
+// anchors and the extension's ground lowered by the same 2 mm, the whole track
+// stands 2 mm lower and carries the wheel as before: the same seat forces (to
+// the rest the damped bed reaches in 0.12 s) and every settlement 2 mm more. With
+// the ground held, the section's sleepers alone lowered hang from the rail.
+TEST(RailExtension, AGroundMovedWithTheSectionLowersTheWholeTrack) {
+  const int n = 5, m = 5;
+  const double x = 1.37, drop = 2e-3;
+  const auto reference = settled(n, m, x, kG);
+  for (const bool with_ground : {true, false}) {
+    auto bed = std::make_unique<WinklerSleepers>(
+        continuum::RailPad{}, damped_bed(), layout(n, m, damped_bed(), 1e-5), kG,
+        std::vector<WheelLoad>{ramped_wheel(x, kWheel, 0.05)});
+    for (int j = 0; j < n; ++j)
+      bed->sleepers[static_cast<std::size_t>(j)]->set_spring_dashpot_anchor(
+          bed->support[static_cast<std::size_t>(j)], bed->origin_z - drop, 0.0);
+    if (with_ground) bed->rail->set_end_ground(drop, 0.0);
+    EXPECT_EQ(bed->rail->end_ground(), with_ground ? drop : 0.0);
+    bed->step(12000);
+    const auto& r = *reference->rail;
+    const auto& b = *bed->rail;
+    double worst_seat = 0.0, worst_z = 0.0;
+    for (int j = 0; j < n; ++j) {
+      worst_seat =
+          std::max(worst_seat, std::abs(b.rail_seat_forces()[j] - r.rail_seat_forces()[j]));
+      worst_z =
+          std::max(worst_z, std::abs(b.seat_displacements()[j] - r.seat_displacements()[j] - drop));
+    }
+    const Eigen::VectorXd zb = b.end_seat_displacements(), zr = r.end_seat_displacements();
+    for (int k = 0; k < 2 * m; ++k) {
+      worst_seat = std::max(worst_seat, std::abs(b.end_seat_forces()[k] - r.end_seat_forces()[k]));
+      if (with_ground) worst_z = std::max(worst_z, std::abs(zb[k] - zr[k] - drop));
+    }
+    std::printf("ground %s: worst seat force change %.3e P, settlement off by %.3e m\n",
+                with_ground ? "moved" : "held", worst_seat / kWheel, worst_z);
+    if (with_ground) {
+      EXPECT_LT(worst_seat, 1e-6 * kWheel);  // measured 1.0e-8 P
+      EXPECT_LT(worst_z, 1e-6 * drop);       // 1.0e-13 m
+    } else {
+      // Held: a 2 mm drop of the section against 120 MN/m pads is a pull of the
+      // order of the wheel itself.
+      EXPECT_GT(worst_seat, 0.1 * kWheel);
+    }
+  }
+  EXPECT_THROW(reference->rail->set_end_ground(std::nan(""), 0.0), std::invalid_argument);
+}

@@ -74,7 +74,11 @@ struct TrackImpulses final : cp::CoupledStepObserver {
           std::max(max_seat_force[static_cast<std::size_t>(j)], f[j]);
     }
     end_seat_impulse += rail->end_seat_forces().sum() * dt;
+    if (after_rail) after_rail(dt);
   }
+  /// Called after each rail step with the DEM step [s] (the section's
+  /// extension ground, lay_rail).
+  std::function<void(double)> after_rail;
   /// Impulse of the rail on the extension's seats since the rail was laid [N s]
   /// (downward positive).
   double end_seat_impulse = 0.0;
@@ -212,6 +216,11 @@ class TrackSimulation final : public Simulation {
   /// displacement at the end of the seating as their zero.
   void locate_grid();
   void zero_grid();
+  /// After a rail step of dt [s]: the extension's ground follows the
+  /// section's mean seat settlement while no wheel is within 3 / beta of the
+  /// section's sleepers (its permanent part), and holds while one is (DESIGN.md
+  /// §9); section.end_ground = "fixed" holds it at 0.
+  void follow_end_ground(double dt);
   /// The rail's vertical momentum [kg m/s], downward positive.
   [[nodiscard]] double rail_momentum() const;
   /// rail_NNNNNN.csv: the rail's deflection line and the seat forces at a frame.
@@ -255,6 +264,10 @@ class TrackSimulation final : public Simulation {
   /// The section's rail on the sleepers (after coupled_: it holds pads on them).
   std::unique_ptr<cp::RailOnSleepers> rail_;
   std::unique_ptr<cp::RailStepObserver> rail_observer_;  // steps rail_, then impulses_
+  /// The wheels' positions along the rail at DEM time t [m] (lay_rail).
+  std::vector<std::function<double(double)>> wheel_positions_;
+  /// The extension's ground [m] and its rate [m/s] (follow_end_ground).
+  double end_ground_ = 0.0, end_ground_rate_ = 0.0;
   TrackImpulses impulses_;
   double t_load0_ = 0.0, sleeper_z0_ = 0.0, footprint_ = 1.0, pack_mass_ = 0.0;
   double sleeper_mass_ = 0.0, interface_impulse_z_ = 0.0;

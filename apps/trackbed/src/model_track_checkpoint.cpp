@@ -61,6 +61,8 @@ void TrackSimulation::save(Checkpoint& ck) const {
     sw.put_vector(impulses_.max_seat_force);
     sw.put_vector(grid_zero_);
     sw.put(impulses_.end_seat_impulse);
+    sw.put(end_ground_);
+    sw.put(end_ground_rate_);
     sw.put<std::uint64_t>(per_cycle_sleepers_.size());
     for (const auto& v : per_cycle_sleepers_) sw.put_vector(v);
     ck.sections["rail"] = sw.bytes();
@@ -133,6 +135,9 @@ void TrackSimulation::load(const Checkpoint& ck) {
     impulses_.max_seat_force = sr.get_vector<double>();
     grid_zero_ = sr.get_vector<double>();
     impulses_.end_seat_impulse = sr.get<double>();
+    end_ground_ = sr.get<double>();
+    end_ground_rate_ = sr.get<double>();
+    rail_->set_end_ground(end_ground_, end_ground_rate_);
     per_cycle_sleepers_.resize(sr.get<std::uint64_t>());
     for (auto& v : per_cycle_sleepers_) v = sr.get_vector<double>();
   }

@@ -76,6 +76,7 @@ void TrackSimulation::lay_rail() {
   const double x_obs = 0.5 * (sec.sleepers - 1) * tp.sleeper_spacing;
   const double* t0 = &t_load0_;
   std::vector<cp::WheelLoad> wheels;
+  wheel_positions_.clear();
   // The rail's ends in its own coordinate (x = 0 at sleeper 1).
   const double rail_start = -sec.end_seats * tp.sleeper_spacing;
   if (x_obs - tp.lead_distance > rail_start)
@@ -93,12 +94,16 @@ void TrackSimulation::lay_rail() {
     };
     const double p = rail_wheel_load();
     w.force = [p](double) { return p; };
+    wheel_positions_.push_back(w.position);
     wheels.push_back(std::move(w));
   }
   rail_ = std::make_unique<cp::RailOnSleepers>(rail, pad, layout, sleepers_, std::move(wheels),
                                                engine_.time());
   impulses_.rail = rail_.get();
   rail_observer_ = std::make_unique<cp::RailStepObserver>(*rail_, &impulses_);
+  end_ground_ = end_ground_rate_ = 0.0;
+  if (sec.end_seats > 0 && sec.end_ground == "follows")
+    impulses_.after_rail = [this](double dt) { follow_end_ground(dt); };
   coupled_->set_observer(rail_observer_.get());
   impulses_.max_seat_force.assign(static_cast<std::size_t>(sec.sleepers), 0.0);
   spdlog::info(
@@ -141,6 +146,24 @@ void TrackSimulation::zero_grid() {
     grid_zero_[g] = -c::displacement_at(model_->mesh(), grid_[g], newmark_->displacement()).z();
 }
 
+void TrackSimulation::follow_end_ground(double dt) {
+  const TrainParameters& tp = s_.load_parameters.train;
+  const double reach = 3.0 / beam_wavenumber(tp.rail_bending_stiffness, tp.track_modulus);
+  const double x_end = (s_.section.sleepers - 1) * tp.sleeper_spacing;
+  const double t = rail_->time();
+  bool loaded = false;
+  for (const auto& x : wheel_positions_) {
+    const double xw = x(t);
+    loaded = loaded || (xw > -reach && xw < x_end + reach);
+  }
+  // Unloaded, the section's sleepers stand at their permanent settlement:
+  // the ground goes there over kFollow (no jolt); loaded, it holds.
+  constexpr double kFollow = 0.02;  // [s]
+  end_ground_rate_ = loaded ? 0.0 : (rail_->seat_displacements().mean() - end_ground_) / kFollow;
+  end_ground_ += end_ground_rate_ * dt;
+  rail_->set_end_ground(end_ground_, end_ground_rate_);
+}
+
 void TrackSimulation::section_columns(std::vector<std::string>& c) const {
   for (std::size_t j = 0; j < sleepers_.size(); ++j)
     c.push_back(fmt::format("sleeper{}_settlement_m", j + 1));
@@ -149,6 +172,7 @@ void TrackSimulation::section_columns(std::vector<std::string>& c) const {
   c.emplace_back("rail_deflection_middle_m");
   c.emplace_back("rail_momentum_down_kg_m_s");
   c.emplace_back("end_seat_impulse_n_s");
+  c.emplace_back("end_ground_m");
   c.insert(c.end(), grid_names_.begin(), grid_names_.end());
 }
 
@@ -175,6 +199,7 @@ void TrackSimulation::section_sample(std::vector<double>& row) const {
   row.push_back(rail_ ? rail_->rail_deflection(x_mid) : 0.0);
   row.push_back(rail_ ? rail_momentum() : 0.0);
   row.push_back(impulses_.end_seat_impulse);
+  row.push_back(end_ground_);
   for (std::size_t g = 0; g < grid_.size(); ++g)
     row.push_back(-c::displacement_at(model_->mesh(), grid_[g], newmark_->displacement()).z() -
                   grid_zero_[g]);

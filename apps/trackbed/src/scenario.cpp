@@ -105,6 +105,7 @@ SectionSpec read_section(const toml::table& t) {
   s.end_seats = static_cast<int>(integer(t, "section.end_seats"));
   s.cribs = boolean(t, "section.cribs");
   s.half = boolean(t, "section.half");
+  s.end_ground = string(t, "section.end_ground");
   s.pad_stiffness = number(t, "section.pad_stiffness");
   s.pad_damping = number(t, "section.pad_damping");
   return s;

@@ -274,6 +274,12 @@ std::shared_ptr<const TableSpec> build_schema() {
                "the rail there with half its bending stiffness and mass under half of each wheel "
                "load; the same results at half the cost",
                false),
+       str("end_ground",
+           "the ground under the extension's seats: \"follows\" the section's permanent "
+           "settlement (its sleepers' mean, while no wheel is within 3 / beta of them), as the "
+           "track beyond it would settle; \"fixed\": it stays, and the rail hangs the settled "
+           "sleepers from their pads",
+           std::string("follows"), {"follows", "fixed"}),
        integer("end_seats",
                "rail seats beyond each end of the section on fixed supports of the track's own "
                "stiffness (k_eq = load.train.track_modulus x sleeper spacing per seat, a pad in "

@@ -231,6 +231,15 @@ void RailOnSleepers::set_anchors() {
   }
 }
 
+void RailOnSleepers::set_end_ground(double settlement, double rate) {
+  if (!std::isfinite(settlement) || !std::isfinite(rate))
+    throw std::invalid_argument(fmt::format(
+        "rail on sleepers: the extension's ground at {} m moving at {} m/s: give finite values",
+        settlement, rate));
+  ground_ = settlement;
+  ground_rate_ = rate;
+}
+
 void RailOnSleepers::advance() {
   const double dt = dt_, t = time_ + dt;
   const double a0 = 4.0 / (dt * dt), a1 = 2.0 / dt, a2 = 4.0 / dt;
@@ -246,6 +255,12 @@ void RailOnSleepers::advance() {
   rhs_.noalias() += c_ * scratch_;
   for (int j = 0; j < layout_.sleepers; ++j)
     rhs_[seat_dof(j)] += pad_.stiffness * z_new_[j] + pad_.damping * zdot_new_[j];
+  // The extension's supports on a moving ground, as the pads on their sleepers.
+  const continuum::SleeperSupport& ground_support = layout_.end_support;
+  if (ground_ != 0.0 || ground_rate_ != 0.0)
+    for (int k = 0; k < end_seat_count(); ++k)
+      rhs_[end_sleeper_dof(k)] +=
+          ground_support.stiffness * ground_ + ground_support.damping * ground_rate_;
   u_new_ = solver_.solve(rhs_);
   a_new_ = a0 * (u_new_ - u_) - a2 * v_ - a_;
   v_new_ = v_ + 0.5 * dt * (a_ + a_new_);
@@ -264,7 +279,7 @@ void RailOnSleepers::advance() {
   for (int k = 0; k < end_seat_count(); ++k) {
     const Eigen::Index r = end_rail_dof(k), z = end_sleeper_dof(k);
     const double rate = 0.5 * (v_[r] + v_new_[r] - v_[z] - v_new_[z]);
-    const double sink = 0.5 * (v_[z] + v_new_[z]);
+    const double sink = 0.5 * (v_[z] + v_new_[z]) - ground_rate_;
     sums_.end_seat_dissipated += dt * (pad_.damping * rate * rate + c_support * sink * sink);
   }
   u_.swap(u_new_);
@@ -303,8 +318,9 @@ RailEnergies RailOnSleepers::energies() const {
     const Eigen::Index r = end_rail_dof(k), z = end_sleeper_dof(k);
     const double stretch = u_[r] - u_[z];
     e.end_seat_kinetic += 0.5 * support.mass * v_[z] * v_[z];
+    const double sink = u_[z] - ground_;
     e.end_seat_strain +=
-        0.5 * pad_.stiffness * stretch * stretch + 0.5 * support.stiffness * u_[z] * u_[z];
+        0.5 * pad_.stiffness * stretch * stretch + 0.5 * support.stiffness * sink * sink;
   }
   return e;
 }

@@ -101,6 +101,8 @@ struct SectionSpec {
   /// Only the half x <= foundation_length / 2, the section's symmetry plane
   /// (half sleepers, half the rail under half the wheels).
   bool half = false;
+  /// The extension's ground: "follows" the section's permanent settlement, or "fixed".
+  std::string end_ground;
   /// Rail seats on fixed supports beyond each end [-] (-1 in the file: the
   /// least reaching 3 / beta, resolved by the loader).
   int end_seats = 0;

@@ -194,6 +194,19 @@ class RailOnSleepers {
   void advance();
   /// Changes the step [s] (> 0; refactorises): call it with the engine's new step.
   void set_time_step(double dt);
+  /// Moves the ground under the extension's supports to `settlement` [m]
+  /// (downward from where it was at construction), moving at `rate` [m/s], for
+  /// the next advance(): their springs and dashpots then act on z_k - g and
+  /// zdot_k - gdot. The section's own sleepers settle in the ballast, while
+  /// the extension's elastic seats would not: with the ground held the rail
+  /// hangs the settled sleepers from their pads (the caller, e.g. the app,
+  /// lets the ground follow the section's permanent settlement). Not part of
+  /// save_state: the caller sets it again before the next advance(). With the
+  /// ground moved, energies() reckons the supports' strain from it and leaves
+  /// out the ground's work. Throws std::invalid_argument for non-finite values.
+  void set_end_ground(double settlement, double rate);
+  /// The extension's ground [m], downward (set_end_ground; 0 at construction).
+  [[nodiscard]] double end_ground() const { return ground_; }
   /// The rail's step [s].
   [[nodiscard]] double time_step() const { return dt_; }
   /// The rail's time t_n [s].
@@ -308,6 +321,7 @@ class RailOnSleepers {
       solver_;
   Eigen::VectorXd weight_;  // consistent nodal loads of the rail's weight [N, N m]
   double dt_ = 0.0, time_ = 0.0;
+  double ground_ = 0.0, ground_rate_ = 0.0;  // the extension's ground (set_end_ground)
   Eigen::VectorXd u_, v_, a_, f_wheels_;
   Eigen::VectorXd seat_height0_;  // the seat points' heights at construction [m]
   Eigen::VectorXd z_, zdot_, seat_force_;
