@@ -27,6 +27,22 @@ inline std::filesystem::path fresh_dir(const std::string& name) {
 }
 
 /// Reads a text file.
+/// The summary's value `key` (a test failure and NaN if it has none).
+inline double summary_value(const RunSummary& sum, const std::string& key) {
+  for (const auto& [name, v] : sum.values)
+    if (name == key) return v;
+  ADD_FAILURE() << "summary has no value " << key;
+  return NAN;
+}
+
+/// The summary's series `key` (a test failure and an empty one if it has none).
+inline std::vector<double> summary_series(const RunSummary& sum, const std::string& key) {
+  for (const auto& [name, v] : sum.series)
+    if (name == key) return v;
+  ADD_FAILURE() << "summary has no series " << key;
+  return {};
+}
+
 inline std::string read_file(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::stringstream ss;

@@ -31,18 +31,8 @@ TEST(SectionRun, SlowTinySectionCarriesTheWheelsBalancesAndResumes) {
   o.cache_dir = dir / "cache";  // the split run reuses the pour
   RunSummary sum;
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
-  auto value = [&](const std::string& k) -> double {
-    for (const auto& [name, v] : sum.values)
-      if (name == k) return v;
-    ADD_FAILURE() << "summary has no value " << k;
-    return NAN;
-  };
-  auto series = [&](const std::string& k) -> std::vector<double> {
-    for (const auto& [name, v] : sum.series)
-      if (name == k) return v;
-    ADD_FAILURE() << "summary has no series " << k;
-    return {};
-  };
+  auto value = [&](const std::string& k) { return summary_value(sum, k); };
+  auto series = [&](const std::string& k) { return summary_series(sum, k); };
   EXPECT_EQ(value("stones_lost"), 0.0);
 
   const Csv c = read_csv(o.out_dir / "timeseries.csv");

@@ -42,12 +42,7 @@ TEST(TrackRun, SlowTinyTrackSettlesBalancesAndResumes) {
   ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
 
   // The bed was at rest before the first load, and no stone left it.
-  auto value = [&](const std::string& k) -> double {
-    for (const auto& [name, v] : sum.values)
-      if (name == k) return v;
-    ADD_FAILURE() << "summary has no value " << k;
-    return NAN;
-  };
+  auto value = [&](const std::string& k) { return summary_value(sum, k); };
   auto text = [&](const std::string& k) {
     for (const auto& [name, v] : sum.texts)
       if (name == k) return v;

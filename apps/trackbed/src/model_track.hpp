@@ -186,6 +186,13 @@ class TrackSimulation final : public Simulation {
   /// The section's bed with its cribs and the sleepers laid in it (cached).
   void pack_cribs(ProgressLine& progress);
   void note_unsettled_pour();
+  /// The pour's progress line for granular's packers (their `progress`).
+  static std::function<void(const g::PackProgress&)> pour_progress(ProgressLine& progress);
+  /// The pour cache's parts: the clumps, and the bed's verdict and measures.
+  void write_clumps(ByteWriter& w) const;
+  void read_clumps(ByteReader& r);
+  void write_bed_verdict(ByteWriter& w) const;
+  void read_bed_verdict(ByteReader& r);
 
   // The substructure (model_track_fe.cpp).
   void build_fe(ProgressLine&);

@@ -193,20 +193,8 @@ void TrackSimulation::pack(ProgressLine& progress) {
     ss << in.rdbuf();
     const std::string bytes = ss.str();
     ByteReader r(bytes);
-    const auto n = r.get<std::uint64_t>();
-    clumps_.resize(n);
-    for (auto& cl : clumps_) {
-      cl.template_id = r.get<int>();
-      for (int k = 0; k < 3; ++k) cl.position[k] = r.get<double>();
-      // One read per statement: the order of evaluation of function
-      // arguments is unspecified (GCC reads them right to left).
-      for (int k = 0; k < 4; ++k) cl.orientation.coeffs()[k] = r.get<double>();
-    }
-    // The bed's verdict and measures travel with it.
-    bed_settled_ = r.get<std::uint8_t>() != 0;
-    bed_porosity_ = r.get<double>();
-    bed_coordination_ = r.get<double>();
-    bed_rest_failures_ = r.get_string();
+    read_clumps(r);
+    read_bed_verdict(r);
     spdlog::info("stage pour and settle: {} clumps from the cache {} (core porosity {:.3f}{})",
                  clumps_.size(), path.string(), bed_porosity_,
                  bed_settled_ ? "" : "; the pour had not come to rest: " + bed_rest_failures_);
@@ -216,19 +204,8 @@ void TrackSimulation::pack(ProgressLine& progress) {
   spdlog::info("stage pour and settle: packing the ballast layer (this is cached)");
   auto floor = std::make_shared<g::PlaneWall>(
       "embankment_top_plane", Eigen::Vector3d(0, 0, emb_top_z_), Eigen::Vector3d::UnitZ(), 1);
-  // The pour's progress line: its time against the latest it can end (each
-  // phase stops early once the rest test holds) and what the test still lacks.
   g::BallastPackParams watched = pp;
-  const auto wall0 = std::chrono::steady_clock::now();
-  watched.progress = [&progress, wall0](const g::PackProgress& pr) {
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-    progress.update("pour", pr.time, pr.time_bound, 0, 0,
-                    wall > 0.0 ? static_cast<double>(pr.steps) * pr.spheres / wall : 0.0,
-                    fmt::format("phase {}/{} {}{}{}", pr.phase_index, pr.phase_count, pr.phase,
-                                pr.rest.empty() ? "" : "; rest: ", pr.rest),
-                    true);
-  };
+  watched.progress = pour_progress(progress);
   const g::BallastPack pk = g::pack_ballast(library_, gradation(), region(), floor, watched);
   progress.finish();
   clumps_ = pk.clumps;
@@ -249,17 +226,59 @@ void TrackSimulation::pack(ProgressLine& progress) {
         rep.phases_not_at_rest);
   note_unsettled_pour();
   ByteWriter w;
+  write_clumps(w);
+  write_bed_verdict(w);
+  write_file_atomic(path, w.bytes());
+}
+
+std::function<void(const g::PackProgress&)> TrackSimulation::pour_progress(ProgressLine& progress) {
+  // The pour's progress line: its time against the latest it can end (each
+  // phase stops early once the rest test holds) and what the test still lacks.
+  const auto wall0 = std::chrono::steady_clock::now();
+  return [&progress, wall0](const g::PackProgress& pr) {
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    progress.update("pour", pr.time, pr.time_bound, 0, 0,
+                    wall > 0.0 ? static_cast<double>(pr.steps) * pr.spheres / wall : 0.0,
+                    fmt::format("phase {}/{} {}{}{}", pr.phase_index, pr.phase_count, pr.phase,
+                                pr.rest.empty() ? "" : "; rest: ", pr.rest),
+                    true);
+  };
+}
+
+void TrackSimulation::write_clumps(ByteWriter& w) const {
   w.put<std::uint64_t>(clumps_.size());
   for (const auto& cl : clumps_) {
     w.put<int>(cl.template_id);
     for (int k = 0; k < 3; ++k) w.put<double>(cl.position[k]);
     for (int k = 0; k < 4; ++k) w.put<double>(cl.orientation.coeffs()[k]);
   }
+}
+
+void TrackSimulation::read_clumps(ByteReader& r) {
+  clumps_.resize(r.get<std::uint64_t>());
+  for (auto& cl : clumps_) {
+    cl.template_id = r.get<int>();
+    for (int k = 0; k < 3; ++k) cl.position[k] = r.get<double>();
+    // One read per statement: the order of evaluation of function
+    // arguments is unspecified (GCC reads them right to left).
+    for (int k = 0; k < 4; ++k) cl.orientation.coeffs()[k] = r.get<double>();
+  }
+}
+
+// The bed's verdict and measures travel with it.
+void TrackSimulation::write_bed_verdict(ByteWriter& w) const {
   w.put<std::uint8_t>(bed_settled_ ? 1 : 0);
   w.put(bed_porosity_);
   w.put(bed_coordination_);
   w.put_string(bed_rest_failures_);
-  write_file_atomic(path, w.bytes());
+}
+
+void TrackSimulation::read_bed_verdict(ByteReader& r) {
+  bed_settled_ = r.get<std::uint8_t>() != 0;
+  bed_porosity_ = r.get<double>();
+  bed_coordination_ = r.get<double>();
+  bed_rest_failures_ = r.get_string();
 }
 
 void TrackSimulation::note_unsettled_pour() {

@@ -10,7 +10,6 @@
 #include <spdlog/spdlog.h>
 #include <trackbed/granular/crib_bed.hpp>
 
-#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -43,19 +42,11 @@ void TrackSimulation::pack_cribs(ProgressLine& progress) {
     ss << in.rdbuf();
     const std::string bytes = ss.str();
     ByteReader r(bytes);
-    clumps_.resize(r.get<std::uint64_t>());
-    for (auto& cl : clumps_) {
-      cl.template_id = r.get<int>();
-      for (int k = 0; k < 3; ++k) cl.position[k] = r.get<double>();
-      for (int k = 0; k < 4; ++k) cl.orientation.coeffs()[k] = r.get<double>();
-    }
+    read_clumps(r);
     crib_sleeper_centres_.resize(r.get<std::uint64_t>());
     for (auto& c : crib_sleeper_centres_)
       for (int k = 0; k < 3; ++k) c[k] = r.get<double>();
-    bed_settled_ = r.get<std::uint8_t>() != 0;
-    bed_porosity_ = r.get<double>();
-    bed_coordination_ = r.get<double>();
-    bed_rest_failures_ = r.get_string();
+    read_bed_verdict(r);
     crib_porosity_ = r.get<double>();
     spdlog::info(
         "stage pour and settle: {} clumps and {} sleepers from the cache {} (layer porosity "
@@ -72,16 +63,7 @@ void TrackSimulation::pack_cribs(ProgressLine& progress) {
   auto floor = std::make_shared<g::PlaneWall>(
       "embankment_top_plane", Eigen::Vector3d(0, 0, emb_top_z_), Eigen::Vector3d::UnitZ(), 1);
   g::BallastPackParams watched = pp;
-  const auto wall0 = std::chrono::steady_clock::now();
-  watched.progress = [&progress, wall0](const g::PackProgress& pr) {
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-    progress.update("pour", pr.time, pr.time_bound, 0, 0,
-                    wall > 0.0 ? static_cast<double>(pr.steps) * pr.spheres / wall : 0.0,
-                    fmt::format("phase {}/{} {}{}{}", pr.phase_index, pr.phase_count, pr.phase,
-                                pr.rest.empty() ? "" : "; rest: ", pr.rest),
-                    true);
-  };
+  watched.progress = pour_progress(progress);
   const g::CribBed bed = g::pack_crib_bed(library_, gradation(), spec, floor, watched);
   progress.finish();
   clumps_ = bed.clumps;
@@ -99,19 +81,11 @@ void TrackSimulation::pack_cribs(ProgressLine& progress) {
       rep.coordination_number, rep.settled ? "yes" : "no (" + rep.rest_failures + ")");
   note_unsettled_pour();
   ByteWriter w;
-  w.put<std::uint64_t>(clumps_.size());
-  for (const auto& cl : clumps_) {
-    w.put<int>(cl.template_id);
-    for (int k = 0; k < 3; ++k) w.put<double>(cl.position[k]);
-    for (int k = 0; k < 4; ++k) w.put<double>(cl.orientation.coeffs()[k]);
-  }
+  write_clumps(w);
   w.put<std::uint64_t>(crib_sleeper_centres_.size());
   for (const auto& c : crib_sleeper_centres_)
     for (int k = 0; k < 3; ++k) w.put<double>(c[k]);
-  w.put<std::uint8_t>(bed_settled_ ? 1 : 0);
-  w.put(bed_porosity_);
-  w.put(bed_coordination_);
-  w.put_string(bed_rest_failures_);
+  write_bed_verdict(w);
   w.put(crib_porosity_);
   write_file_atomic(path, w.bytes());
 }
