@@ -227,7 +227,7 @@ TEST(ScenarioSchema, ReadmeIsTheGeneratedReference) {
 namespace {
 // The shipped presets are valid scenarios (the quickstart runs one).
 TEST(ScenarioSchema, ShippedPresetsValidate) {
-  for (const char* name : {"quick_track", "paper_track", "quick_section"}) {
+  for (const char* name : {"quick_track", "paper_track", "quick_section", "track_section"}) {
     const std::string path = std::string(TRACKBED_SOURCE_DIR) + "/scenarios/" + name + ".toml";
     EXPECT_NO_THROW((void)load_scenario(path)) << path;
   }
