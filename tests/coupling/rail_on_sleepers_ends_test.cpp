@@ -351,6 +351,15 @@ TEST(RailExtension, ExtentAndBadInput) {
   EXPECT_NO_THROW((void)bed.rail->rail_deflection(2.4));
   EXPECT_NE(message([&] { (void)bed.rail->rail_deflection(2.41); }).find("[-1.2, 2.4]"),
             std::string::npos);
+  // An end reckoned as rail_start() + length() is the end, though a rounding
+  // past it (-3.6 + 8.4 = 4.800000000000001 m with 6 seats each side at
+  // 0.6 m: the section's rail frames hit it).
+  WinklerSleepers six(continuum::RailPad{}, damped_bed(), layout(3, 6, damped_bed(), 1e-5), 0.0,
+                      {WheelLoad::rolling(0.6, 0.0, kWheel)});
+  ASSERT_GT(six.rail->rail_start() + six.rail->length(), six.rail->rail_end());
+  EXPECT_NO_THROW((void)six.rail->rail_deflection(six.rail->rail_start() + six.rail->length()));
+  EXPECT_NE(message([&] { (void)six.rail->rail_deflection(4.8 + 1e-9); }).find("outside the rail"),
+            std::string::npos);
   // The two wheels off the rail load nothing: the same run without them is the same.
   WinklerSleepers one(continuum::RailPad{}, damped_bed(), layout(3, 2, damped_bed(), 1e-5), 0.0,
                       {WheelLoad::rolling(-1.15, 0.0, kWheel)});

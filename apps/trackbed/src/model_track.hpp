@@ -205,6 +205,19 @@ class TrackSimulation final : public Simulation {
   /// Largest value of the load history over a cycle [N].
   [[nodiscard]] double peak_load() const;
   void seat(ProgressLine& progress);
+  /// Steps the coupled model until the bed passes the rest test twice in a
+  /// row (damped first where `damped`) or for `duration` [s]; true at rest,
+  /// with its last measures in m and the fastest sleeper's speed in vs [m/s].
+  bool come_to_rest(ProgressLine& progress, const char* stage, double duration, bool damped,
+                    g::RestMeasures& m, double& vs);
+  /// Two cycles of DF P on a section's sleepers: the extension's support
+  /// stiffness end_support_k_ from the second rebound.
+  void probe_support(ProgressLine& progress);
+  /// One cycle of the probe [s]: on over a 0.05 s ramp, held, off, held.
+  static constexpr double kProbeCycle = 0.2;
+  /// The track modulus of the extension [N/m^2] (per rail of the whole
+  /// track: the probe's with the pad, or load.train.track_modulus).
+  [[nodiscard]] double extension_track_modulus() const;
   /// One free sleeper of the coupled model centred at (xc, yc), on the top
   /// of the spheres under its footprint (the slice's: across the whole
   /// slice); returns its boundary index.
@@ -275,6 +288,11 @@ class TrackSimulation final : public Simulation {
   std::vector<std::function<double(double)>> wheel_positions_;
   /// The extension's ground [m] and its rate [m/s] (follow_end_ground).
   double end_ground_ = 0.0, end_ground_rate_ = 0.0;
+  /// The probe (probe_support): its load DF P [N] from probe_up_ [s]; the
+  /// sleepers' support stiffness on loading and unloading [N/m]; the
+  /// extension's support stiffness [N/m], 0: from load.train.track_modulus.
+  double probe_force_ = 0.0, probe_up_ = 1e300;
+  double probe_k_load_ = 0.0, probe_k_unload_ = 0.0, end_support_k_ = 0.0;
   TrackImpulses impulses_;
   double t_load0_ = 0.0, sleeper_z0_ = 0.0, footprint_ = 1.0, pack_mass_ = 0.0;
   double sleeper_mass_ = 0.0, interface_impulse_z_ = 0.0;

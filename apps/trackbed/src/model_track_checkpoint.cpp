@@ -66,6 +66,13 @@ void TrackSimulation::save(Checkpoint& ck) const {
     sw.put<std::uint64_t>(per_cycle_sleepers_.size());
     for (const auto& v : per_cycle_sleepers_) sw.put_vector(v);
     ck.sections["rail"] = sw.bytes();
+    // The probe's stiffnesses, which lay_rail needs before the rail's state.
+    ByteWriter pw;
+    pw.put(probe_force_);
+    pw.put(probe_k_load_);
+    pw.put(probe_k_unload_);
+    pw.put(end_support_k_);
+    ck.sections["probe"] = pw.bytes();
   }
 }
 
@@ -78,6 +85,13 @@ void TrackSimulation::load(const Checkpoint& ck) {
           "resume: the checkpoint holds no rail state, which a track section (section.sleepers "
           "> 1) needs; it was written by a slice or before the rail was laid: run without "
           "--resume");
+    if (ck.sections.contains("probe")) {
+      ByteReader pr(ck.section("probe"));
+      probe_force_ = pr.get<double>();
+      probe_k_load_ = pr.get<double>();
+      probe_k_unload_ = pr.get<double>();
+      end_support_k_ = pr.get<double>();
+    }
     if (!rail_) lay_rail();
   }
   std::istringstream dem(ck.section("dem"), std::ios::binary),

@@ -207,6 +207,17 @@ void TrackSimulation::summarize(RunSummary& sum) const {
     for (std::size_t j = 0; j < sleepers_.size(); ++j)
       settled.push_back(sleeper_z0s_[j] - sleepers_[j]->pose().position.z());
     sum.series.emplace_back("sleeper_settlements_m", settled);
+    // The track the extension continues: the probe's, or the load rule's.
+    const TrainParameters& tp = s_.load_parameters.train;
+    const double k_track = extension_track_modulus();
+    sum.values.emplace_back("extension_track_modulus_n_m2", k_track);
+    sum.values.emplace_back(
+        "extension_distribution_factor",
+        0.5 * beam_wavenumber(tp.rail_bending_stiffness, k_track) * tp.sleeper_spacing);
+    if (end_support_k_ > 0.0) {
+      sum.values.emplace_back("probe_support_stiffness_loading_n_m", probe_k_load_);
+      sum.values.emplace_back("probe_support_stiffness_unloading_n_m", probe_k_unload_);
+    }
     sum.files.emplace_back("rail deflection line per frame", "rail_*.csv");
     sum.files.emplace_back("embankment top stress per frame", "embankment_top_*.csv");
   }

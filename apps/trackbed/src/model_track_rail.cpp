@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace trackbed::app::detail {
@@ -56,19 +57,35 @@ void TrackSimulation::lay_rail() {
   layout.rail_gravity = kG;
   layout.time_step = engine_.time_step();
   // The rail runs on past the section's ends on seats of the track's own
-  // stiffness: a pad on a support of k_s with k_pad k_s / (k_pad + k_s) =
-  // k_eq = track_modulus x s, and a sleeper's mass (DESIGN.md §9).
+  // stiffness: a pad on a support of k_s, with k_pad k_s / (k_pad + k_s) =
+  // k_eq = track_modulus x s, and a sleeper's mass (DESIGN.md §9); k_s as
+  // the probe measured it on the section's sleepers where it ran.
+  const double k_track = extension_track_modulus();
   layout.end_seats = sec.end_seats;
-  const double k_eq = part * tp.track_modulus * tp.sleeper_spacing;
-  if (sec.end_seats > 0) {
-    if (!(k_eq < pad.stiffness))
-      throw std::invalid_argument(fmt::format(
-          "the rail's extension seats are to have the track's stiffness k_eq = "
-          "load.train.track_modulus x sleeper_spacing = {:.4g} N/m, which a pad of "
-          "section.pad_stiffness = {:.4g} N/m in series with any support cannot reach: give a "
-          "stiffer pad, a lower track modulus, or section.end_seats = 0",
-          k_eq, pad.stiffness));
-    layout.end_support = c::support_for_equivalent_stiffness(pad, k_eq, sleeper_mass_);
+  if (sec.end_seats_auto && end_support_k_ > 0.0)
+    layout.end_seats = std::max(
+        sec.end_seats, static_cast<int>(std::ceil(
+                           3.0 / beam_wavenumber(tp.rail_bending_stiffness, k_track) /
+                               tp.sleeper_spacing -
+                           1e-9)));
+  const double k_eq = part * k_track * tp.sleeper_spacing;
+  if (layout.end_seats > 0) {
+    if (end_support_k_ > 0.0) {
+      layout.end_support.mass = sleeper_mass_;
+      layout.end_support.stiffness = end_support_k_;
+    } else {
+      if (!(k_eq < pad.stiffness))
+        throw std::invalid_argument(fmt::format(
+            "the rail's extension seats are to have the track's stiffness k_eq = "
+            "load.train.track_modulus x sleeper_spacing = {:.4g} N/m, which a pad of "
+            "section.pad_stiffness = {:.4g} N/m in series with any support cannot reach: give a "
+            "stiffer pad, a lower track modulus, or section.end_seats = 0",
+            k_eq, pad.stiffness));
+      layout.end_support = c::support_for_equivalent_stiffness(pad, k_eq, sleeper_mass_);
+    }
+    // The ballast's damping under each seat: the section's sleepers have it
+    // from their contacts; without it the rail rings on the extension.
+    layout.end_support.damping = part * sec.ballast_damping;
   }
   // The axles' distances behind the first one, as the slice's load has them.
   const auto& train = dynamic_cast<const TrainPassageLoad&>(*s_.load);
@@ -78,7 +95,7 @@ void TrackSimulation::lay_rail() {
   std::vector<cp::WheelLoad> wheels;
   wheel_positions_.clear();
   // The rail's ends in its own coordinate (x = 0 at sleeper 1).
-  const double rail_start = -sec.end_seats * tp.sleeper_spacing;
+  const double rail_start = -layout.end_seats * tp.sleeper_spacing;
   if (x_obs - tp.lead_distance > rail_start)
     spdlog::warn(
         "load.train.lead_distance = {} m puts the first wheel on the rail at the start of a "
@@ -102,7 +119,7 @@ void TrackSimulation::lay_rail() {
   impulses_.rail = rail_.get();
   rail_observer_ = std::make_unique<cp::RailStepObserver>(*rail_, &impulses_);
   end_ground_ = end_ground_rate_ = 0.0;
-  if (sec.end_seats > 0 && sec.end_ground == "follows")
+  if (layout.end_seats > 0 && sec.end_ground == "follows")
     impulses_.after_rail = [this](double dt) { follow_end_ground(dt); };
   coupled_->set_observer(rail_observer_.get());
   impulses_.max_seat_force.assign(static_cast<std::size_t>(sec.sleepers), 0.0);
@@ -112,7 +129,7 @@ void TrackSimulation::lay_rail() {
       "{} wheels of {:.4g} N at {:.1f} m/s, the first {} m before the middle sleeper at each "
       "cycle's start",
       rail.bending_stiffness(), rail.mass_per_length, sec.sleepers, tp.sleeper_spacing,
-      sec.end_seats, k_eq, sec.elements_per_span, pad.stiffness, pad.damping, axles.size(),
+      layout.end_seats, k_eq, sec.elements_per_span, pad.stiffness, pad.damping, axles.size(),
       rail_wheel_load(), tp.speed, tp.lead_distance);
 }
 
@@ -146,9 +163,19 @@ void TrackSimulation::zero_grid() {
     grid_zero_[g] = -c::displacement_at(model_->mesh(), grid_[g], newmark_->displacement()).z();
 }
 
+double TrackSimulation::extension_track_modulus() const {
+  const TrainParameters& tp = s_.load_parameters.train;
+  if (!(end_support_k_ > 0.0)) return tp.track_modulus;
+  // The probe's support in series with the pad, per rail seat of the whole
+  // track (a half section's seats are half ones), over the spacing.
+  const double part = half_section() ? 0.5 : 1.0;
+  const double k_pad = part * s_.section.pad_stiffness;
+  return k_pad * end_support_k_ / (k_pad + end_support_k_) / part / tp.sleeper_spacing;
+}
+
 void TrackSimulation::follow_end_ground(double dt) {
   const TrainParameters& tp = s_.load_parameters.train;
-  const double reach = 3.0 / beam_wavenumber(tp.rail_bending_stiffness, tp.track_modulus);
+  const double reach = 3.0 / beam_wavenumber(tp.rail_bending_stiffness, extension_track_modulus());
   const double x_end = (s_.section.sleepers - 1) * tp.sleeper_spacing;
   const double t = rail_->time();
   bool loaded = false;

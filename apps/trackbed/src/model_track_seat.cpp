@@ -100,8 +100,21 @@ void TrackSimulation::build_coupled() {
   // rail pad (lay_rail) alone.
   const double* t0 = &t_load0_;
   const std::function<double(double)> seat_load = [this](double t) {
-    const double ramp = 0.05;  // [s] (1 - cos) ramp: no impact on the bed
-    return preload_ * (t >= ramp ? 1.0 : 0.5 * (1.0 - std::cos(std::numbers::pi * t / ramp)));
+    // (1 - cos) ramps over 0.05 s: no impact on the bed. The preload from
+    // t = 0; the stiffness probe's (probe_support) from probe_up_.
+    const auto ramp = [](double tau) {
+      constexpr double kRamp = 0.05;  // [s]
+      return tau <= 0.0     ? 0.0
+             : tau >= kRamp ? 1.0
+                            : 0.5 * (1.0 - std::cos(std::numbers::pi * tau / kRamp));
+    };
+    // The probe's two cycles of kProbeCycle: on over a ramp, held, off, held.
+    double probe = 0.0;
+    if (t > probe_up_ && t < probe_up_ + 2.0 * kProbeCycle) {
+      const double phase = std::fmod(t - probe_up_, kProbeCycle);
+      probe = probe_force_ * (ramp(phase) - ramp(phase - 0.5 * kProbeCycle));
+    }
+    return preload_ * ramp(t) + probe;
   };
   const bool section = is_section();
   auto sleeper_load = [load, t0, seat_load, section](double t) {
@@ -194,36 +207,34 @@ double TrackSimulation::peak_load() const {
   return f;
 }
 
-// Seating (docs/DESIGN.md, the bed): the sleeper under a small preload,
-// ramped in, first with Cundall's local damping on the stones (the bed and
-// the sleeper equilibrate on the FE surface they were not poured on), then
-// without it, until the bed with the sleeper on it passes the rest test
-// twice in a row undamped; then the settlement is zeroed and the cycles start.
-void TrackSimulation::seat(ProgressLine& progress) {
-  const double limit = s_.time.seat_duration;
-  t_load0_ = 1e300;
+// Runs the coupled model until the bed with the sleepers passes the rest
+// test twice in a row (first with Cundall's local damping where `damped`,
+// then without), or for `duration` [s]; true at rest. The test starts after
+// the load's 0.05 s ramp.
+bool TrackSimulation::come_to_rest(ProgressLine& progress, const char* stage, double duration,
+                                   bool damped, g::RestMeasures& m, double& vs_last) {
   const g::RestCriteria rc = rest_criteria();
   const double d = mean_stone_diameter();
   // The loading bodies of the rest test: the sleeper(s), in boundary order.
   const std::vector<int>& loading = sleeper_indices_;
-  bool passed_once = false, at_rest = false;
-  bool damped = s_.ballast.local_damping > 0.0;
+  bool passed_once = false;
   if (damped) engine_.set_local_damping(s_.ballast.local_damping);
-  g::RestMeasures m;
-  double next_check = 0.05 + rc.interval;  // after the preload's ramp
-  std::vector<Eigen::Vector3d> earlier;    // clump centres at the previous check
-  double t_earlier = 0.0, vs_last = 0.0;
+  const double t_start = coupled_->time(), limit = t_start + duration;
+  double next_check = t_start + 0.05 + rc.interval;
+  std::vector<Eigen::Vector3d> earlier;  // clump centres at the previous check
+  double t_earlier = 0.0;
   std::vector<double> z_earlier(sleepers_.size(), 0.0);
-  const auto seat_start = std::chrono::steady_clock::now();
-  const std::int64_t seat_steps0 = engine_.step_count();
+  const auto wall_start = std::chrono::steady_clock::now();
+  const std::int64_t steps0 = engine_.step_count();
+  bool at_rest = false;
   while (coupled_->time() < limit - 0.5 * coupled_->fe_time_step()) {
     coupled_->step();
     const double wall = std::max(
-        1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() - seat_start).count());
-    progress.update("seat sleeper", coupled_->time(), limit, 0, s_.time.cycles,
-                    static_cast<double>(engine_.step_count() - seat_steps0) *
+        1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count());
+    progress.update(stage, coupled_->time() - t_start, duration, 0, s_.time.cycles,
+                    static_cast<double>(engine_.step_count() - steps0) *
                         static_cast<double>(engine_.sphere_count()) / wall);
-    if (stop_requested()) throw std::runtime_error("interrupted while seating the sleeper");
+    if (stop_requested()) throw std::runtime_error(fmt::format("interrupted in stage {}", stage));
     if (coupled_->time() < next_check) continue;
     next_check += rc.interval;
     m = earlier.empty()
@@ -242,7 +253,7 @@ void TrackSimulation::seat(ProgressLine& progress) {
     earlier.assign(engine_.clump_positions().begin(), engine_.clump_positions().end());
     t_earlier = coupled_->time();
     vs_last = vs;
-    spdlog::debug("seating t = {:.4f} s{}: {}; sleeper {:.3g} m/s", coupled_->time(),
+    spdlog::debug("{} t = {:.4f} s{}: {}; sleeper {:.3g} m/s", stage, coupled_->time(),
                   damped ? " (damped)" : "", m.describe(), vs);
     const bool ok = m.at_rest(rc) && vs < rc.max_speed;
     if (ok && passed_once) {
@@ -259,6 +270,28 @@ void TrackSimulation::seat(ProgressLine& progress) {
     passed_once = ok;
   }
   engine_.set_local_damping(0.0);  // the loaded stage is undamped
+  return at_rest;
+}
+
+// Seating (docs/DESIGN.md, the bed): the sleeper under a small preload,
+// ramped in (a section's sleepers first probed for the extension's
+// stiffness, probe_support), first with Cundall's local damping on the
+// stones (the bed and the sleeper equilibrate on the FE surface they were not
+// poured on), then without it, until the bed with the sleeper on it passes
+// the rest test twice in a row undamped; then the settlement is zeroed and
+// the cycles start.
+void TrackSimulation::seat(ProgressLine& progress) {
+  const double limit = s_.time.seat_duration;
+  t_load0_ = 1e300;
+  probe_up_ = 1e300;
+  const g::RestCriteria rc = rest_criteria();
+  // The probe first: the bed then comes to rest after it, under the preload.
+  if (is_section() && s_.section.end_seats > 0 && s_.section.end_stiffness == "measured")
+    probe_support(progress);
+  g::RestMeasures m;
+  double vs_last = 0.0;
+  const bool at_rest =
+      come_to_rest(progress, "seat sleeper", limit, s_.ballast.local_damping > 0.0, m, vs_last);
   seat_rest_ = m;
   seat_time_ = coupled_->time();
   if (!at_rest) {
@@ -300,6 +333,75 @@ void TrackSimulation::seat(ProgressLine& progress) {
   spdlog::info(
       "stage seat sleeper: {:.3f} s under a {:.4g} N preload, {}; sleeper at z = {:.4f} m; {}",
       seat_time_, preload_, at_rest ? "at rest" : "NOT at rest", sleeper_z0_, m.describe());
+}
+
+// The section's sleepers' support stiffness, for an extension of the same
+// track (DESIGN.md §9): on the freshly laid sleepers under their preload,
+// two cycles of a rail seat's share DF P of a wheel, each on over a 0.05 s
+// ramp, held, off, held (kProbeCycle). The first loading beds the stones in
+// (k_load, its secant); the second cycle's rebound gives the unloading
+// stiffness k_s = DF P / rebound, the elastic one the wheels then see. Fixed
+// times, not a rest test: a loose bed creeps under a held load for seconds.
+void TrackSimulation::probe_support(ProgressLine& progress) {
+  const std::size_t n = sleepers_.size();
+  auto heights = [this, n] {
+    std::vector<double> z(n);
+    for (std::size_t j = 0; j < n; ++j) z[j] = sleepers_[j]->pose().position.z();
+    return z;
+  };
+  auto mean_drop = [n](const std::vector<double>& a, const std::vector<double>& b) {
+    double d = 0.0;
+    for (std::size_t j = 0; j < n; ++j) d += a[j] - b[j];
+    return d / static_cast<double>(n);
+  };
+  probe_force_ = s_.slice_load->distribution_factor * rail_wheel_load();
+  probe_up_ = coupled_->time() + 0.05;  // after the preload's ramp
+  const auto wall_start = std::chrono::steady_clock::now();
+  const std::int64_t steps0 = engine_.step_count();
+  auto run_to = [&](double t) {
+    while (coupled_->time() < t - 0.5 * engine_.time_step()) {
+      coupled_->step();
+      const double wall =
+          std::max(1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                                       wall_start)
+                             .count());
+      progress.update("probe", coupled_->time(), probe_up_ + 2.0 * kProbeCycle, 0,
+                      s_.time.cycles,
+                      static_cast<double>(engine_.step_count() - steps0) *
+                          static_cast<double>(engine_.sphere_count()) / wall);
+      if (stop_requested()) throw std::runtime_error("interrupted in the stiffness probe");
+    }
+  };
+  run_to(probe_up_);
+  const std::vector<double> z0 = heights();
+  run_to(probe_up_ + 0.5 * kProbeCycle);
+  const std::vector<double> z1 = heights();
+  run_to(probe_up_ + 1.5 * kProbeCycle);
+  const std::vector<double> z2 = heights();
+  run_to(probe_up_ + 2.0 * kProbeCycle);
+  const std::vector<double> z3 = heights();
+  const double down = mean_drop(z0, z1), up = mean_drop(z3, z2);
+  if (!(down > 0.0) || !(up > 0.0))
+    throw std::runtime_error(fmt::format(
+        "the stiffness probe of the section's sleepers (two cycles of DF P = {:.4g} N) measured "
+        "no stiffness: the sleepers went down {:.4g} mm on the first loading and came back "
+        "{:.4g} mm on the second unloading; give the extension the load rule's stiffness with "
+        "section.end_stiffness = \"track_modulus\"",
+        probe_force_, 1e3 * down, 1e3 * up));
+  probe_k_load_ = probe_force_ / down;
+  probe_k_unload_ = probe_force_ / up;
+  end_support_k_ = probe_k_unload_;
+  const double part = half_section() ? 0.5 : 1.0;
+  const double k_pad = part * s_.section.pad_stiffness;
+  const double k_eq = k_pad * end_support_k_ / (k_pad + end_support_k_);
+  spdlog::info(
+      "stage probe: the sleepers under DF P = {:.4g} N: down {:.4g} mm on the first loading "
+      "(secant {:.4g} N/m), back {:.4g} mm on the second unloading ({:.4g} N/m, the "
+      "extension's support); with the pad a track modulus of {:.4g} MN/m^2 (the load rule's "
+      "load.train.track_modulus: {:.4g} MN/m^2); {:.4g} mm settled in the probe",
+      probe_force_, 1e3 * down, probe_k_load_, 1e3 * up, probe_k_unload_,
+      k_eq / part / s_.load_parameters.train.sleeper_spacing / 1e6,
+      s_.load_parameters.train.track_modulus / 1e6, 1e3 * mean_drop(z0, z3));
 }
 
 }  // namespace trackbed::app::detail

@@ -108,6 +108,9 @@ SectionSpec read_section(const toml::table& t) {
   s.end_ground = string(t, "section.end_ground");
   s.pad_stiffness = number(t, "section.pad_stiffness");
   s.pad_damping = number(t, "section.pad_damping");
+  s.ballast_damping = number(t, "section.ballast_damping");
+  s.end_stiffness = string(t, "section.end_stiffness");
+  s.end_seats_auto = s.end_seats < 0;
   return s;
 }
 

@@ -280,6 +280,13 @@ std::shared_ptr<const TableSpec> build_schema() {
            "track beyond it would settle; \"fixed\": it stays, and the rail hangs the settled "
            "sleepers from their pads",
            std::string("follows"), {"follows", "fixed"}),
+       str("end_stiffness",
+           "the extension's support: \"measured\" on the section's own sleepers after the "
+           "seating (each loaded by a rail seat's share DF P of a wheel and unloaded, to rest "
+           "each time; the unloading stiffness), so that the track beyond is the section's "
+           "track; \"track_modulus\": the load rule's load.train.track_modulus x sleeper "
+           "spacing, stiffer or softer than the stones under the section (docs/DESIGN.md §9)",
+           std::string("measured"), {"measured", "track_modulus"}),
        integer("end_seats",
                "rail seats beyond each end of the section on fixed supports of the track's own "
                "stiffness (k_eq = load.train.track_modulus x sleeper spacing per seat, a pad in "
@@ -289,7 +296,14 @@ std::shared_ptr<const TableSpec> build_schema() {
                "-1: the least that reaches 3 / beta past each end",
                -1, -1, 1000),
        num("pad_stiffness", "N/m", "rail pad stiffness", 120.0e6, 0.0, 1e12, true),
-       num("pad_damping", "N s/m", "rail pad damping", 50.0e3, 0.0, 1e9)});
+       num("pad_damping", "N s/m", "rail pad damping", 50.0e3, 0.0, 1e9),
+       num("ballast_damping", "N s/m",
+           "the ballast's damping under each of the extension's seats (section.end_seats; per "
+           "rail seat of the whole track, halved on a half section), between its sleeper and "
+           "the ground: vehicle-track models put it near 60 kN s/m (Zhai, Wang and Lin 2004: "
+           "58.8). The section's own sleepers get theirs from the stones' contacts; 0 leaves "
+           "the rail ringing on the extension after each bogie",
+           60.0e3, 0.0, 1e9)});
 
   auto train = table(
       "Train passage load (docs/DESIGN.md, the load rule): one peak per axle through the Hetenyi "

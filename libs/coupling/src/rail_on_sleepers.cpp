@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <istream>
@@ -294,11 +295,14 @@ void RailOnSleepers::advance() {
 }
 
 double RailOnSleepers::rail_deflection(double x) const {
-  if (!(x >= rail_start() && x <= rail_end()))
+  // An end reckoned another way (rail_start() + length()) may lie a rounding
+  // past it: that is the end.
+  const double eps = 1e-12 * length();
+  if (!(x >= rail_start() - eps && x <= rail_end() + eps))
     throw std::invalid_argument(
         fmt::format("rail on sleepers: position x = {} m lies outside the rail, [{}, {}] m", x,
                     rail_start(), rail_end()));
-  const double xr = x - rail_start();  // from the rail's first node
+  const double xr = std::clamp(x - rail_start(), 0.0, length());  // from the rail's first node
   const int el = std::min(static_cast<int>(std::floor(xr / element_.length)), element_count() - 1);
   return element_.shape(xr - el * element_.length).dot(u_.segment<4>(2 * el));
 }

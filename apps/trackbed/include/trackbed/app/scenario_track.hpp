@@ -103,9 +103,18 @@ struct SectionSpec {
   bool half = false;
   /// The extension's ground: "follows" the section's permanent settlement, or "fixed".
   std::string end_ground;
+  /// The extension's ballast damping c_b per rail seat of the whole track
+  /// [N s/m] (halved on a half section), between its sleepers and the ground.
+  double ballast_damping = 0.0;
   /// Rail seats on fixed supports beyond each end [-] (-1 in the file: the
   /// least reaching 3 / beta, resolved by the loader).
   int end_seats = 0;
+  /// end_seats was -1 in the file: the model raises it to reach 3 / beta of
+  /// the measured extension (end_stiffness = "measured").
+  bool end_seats_auto = false;
+  /// The extension's support: "measured" on the section's sleepers (a probe
+  /// after the seating) or "track_modulus" (load.train.track_modulus).
+  std::string end_stiffness;
   double pad_stiffness = 0.0;  ///< rail pad stiffness k_p [N/m]
   double pad_damping = 0.0;    ///< rail pad damping c_p [N s/m]
 };
