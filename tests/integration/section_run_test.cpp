@@ -7,6 +7,7 @@
 // one byte for byte (the rail's state is in the checkpoint).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -21,6 +22,30 @@ constexpr double kG = 9.81;
 std::string tiny_section() {
   return read_file(std::filesystem::path(TRACKBED_SOURCE_DIR) / "tests" / "integration" /
                    "tiny_section.toml");
+}
+
+// The rail's vertical balance over the loaded stage: the pads' impulse on the
+// DEM sleepers (booked every DEM step) and on the extension's seats is the
+// wheels' and the rail weight's less the change of the rail's momentum (at
+// rest when laid; the rail and the light sleepers still bounce on the ballast
+// after the train). The rail runs on past both ends by m seats, L = (3 - 1 +
+// 2 m) 0.12: each of the 4 wheels of P = 1.5 kN is on it for L / V (m = 22:
+// 4 P L / V = 477 N s), the rail's weight 60.21 kg/m x L x g x duration
+// (m = 22: 1,304 N s over the 0.4 s cycle). The rail steps its wheel loads by
+// the trapezoidal rule: each of the 8 entries and exits books up to P dt / 2
+// more or less than the exact impulse (4 P dt in all); a missing wheel is 7 %
+// of the wheels' part.
+void expect_rail_balance(const Csv& c, const RunSummary& sum, int end_seats) {
+  const auto& first = c.rows.front();
+  const auto& last = c.rows.back();
+  auto delta = [&](const std::string& col) { return last[c.col(col)] - first[c.col(col)]; };
+  const double duration = delta("time_s");
+  const double P = 1.5e3, L = (2 + 2 * end_seats) * 0.12, V = 250.0 / 3.6;
+  const double wheels = 4 * P * L / V;
+  const double rail_weight = 60.21 * L * kG * duration;
+  const double pads = -delta("load_impulse_z_n_s") + delta("end_seat_impulse_n_s");
+  EXPECT_NEAR(pads, wheels + rail_weight - delta("rail_momentum_down_kg_m_s"),
+              4 * P * sum.dem_dt_s + 1e-4 * (wheels + rail_weight));
 }
 
 TEST(SectionRun, SlowTinySectionCarriesTheWheelsBalancesAndResumes) {
@@ -43,25 +68,10 @@ TEST(SectionRun, SlowTinySectionCarriesTheWheelsBalancesAndResumes) {
   const auto& last = c.rows.back();
   auto delta = [&](const std::string& col) { return last[c.col(col)] - first[c.col(col)]; };
   const double duration = delta("time_s");
-
-  // The rail's vertical balance over the loaded stage: the pads' impulse on
-  // the DEM sleepers (booked every DEM step) and on the extension's seats is
-  // the wheels' and the rail weight's less the change of the rail's momentum
-  // (at rest when laid; the rail and the light sleepers still bounce on the
-  // ballast after the train). The rail runs on past both ends by m = 22 seats
-  // (3 / beta = 2.54 m at 0.12 m), L = (3 - 1 + 2 m) 0.12 = 5.52 m: each of
-  // the 4 wheels of P = 1.5 kN is on it for L / V, 4 P L / V = 477 N s, the
-  // rail's weight 60.21 kg/m x L x g x duration (1,304 N s over the 0.4 s cycle).
-  // The rail steps its wheel loads by the trapezoidal rule: each of the 8
-  // entries and exits books up to P dt / 2 more or less than the exact
-  // impulse (4 P dt in all); a missing wheel is 7 % of the wheels' part.
+  // 3 / beta = 2.54 m at 0.12 m: 22 seats each side.
   ASSERT_EQ(s.section.end_seats, 22);
-  const double P = 1.5e3, L = (2 + 2 * 22) * 0.12, V = 250.0 / 3.6;
-  const double wheels = 4 * P * L / V;
-  const double rail_weight = 60.21 * L * kG * duration;
-  const double pads = -delta("load_impulse_z_n_s") + delta("end_seat_impulse_n_s");
-  EXPECT_NEAR(pads, wheels + rail_weight - delta("rail_momentum_down_kg_m_s"),
-              4 * P * sum.dem_dt_s + 1e-4 * (wheels + rail_weight));
+  EXPECT_EQ(value("extension_seats_per_end"), 22.0);
+  expect_rail_balance(c, sum, 22);
 
   // The DEM side's (ballast + 3 sleepers) vertical momentum: gravity, the
   // pads, the embankment and the shoulders, as the slice's (track_run_test).
@@ -101,6 +111,41 @@ TEST(SectionRun, SlowTinySectionCarriesTheWheelsBalancesAndResumes) {
   EXPECT_TRUE(std::filesystem::exists(o.out_dir / "rail_000000.csv"));
 
   // Restart equivalence with the rail's state in the checkpoint.
+  run_interrupted_then_resumed(s, o, dir / "split", 0.1);
+  expect_same_outputs(dir / "straight", dir / "split");
+}
+
+// The default extension, measured on the section's sleepers (DESIGN.md §9):
+// the probe's first loading beds the fresh bed in (its secant softer than the
+// second unloading's), the extension is that support in series with the pad
+// (k_eq / s, the track modulus), the auto extension reaches 3 / beta of that
+// track, and the probe's stiffness is in the checkpoint: a run stopped and
+// resumed equals the straight one.
+TEST(SectionRun, SlowProbeMeasuresTheExtensionAndResumes) {
+  const auto dir = fresh_dir("tiny_section_probe");
+  const Scenario s = write_scenario(
+      dir, replace(tiny_section(), "end_stiffness = \"track_modulus\"", "end_seats = -1"));
+  ASSERT_EQ(s.section.end_stiffness, "measured");
+  ASSERT_TRUE(s.section.end_seats_auto);
+  RunOptions o = test_options(dir / "straight", 2);
+  o.cache_dir = dir / "cache";
+  RunSummary sum;
+  ASSERT_EQ(run_scenario(s, o, sum), kRunCompleted);
+  auto value = [&](const std::string& k) { return summary_value(sum, k); };
+  const double k_load = value("probe_support_stiffness_loading_n_m");
+  const double k_s = value("probe_support_stiffness_unloading_n_m");
+  EXPECT_GT(k_load, 0.0);
+  EXPECT_GT(k_s, k_load);
+  const double k_pad = s.section.pad_stiffness, sp = 0.12;
+  const double k_track = k_pad * k_s / (k_pad + k_s) / sp;
+  EXPECT_NEAR(value("extension_track_modulus_n_m2"), k_track, 1e-12 * k_track);
+  const double beta = std::pow(k_track / (4.0 * s.load_parameters.train.rail_bending_stiffness),
+                               0.25);
+  EXPECT_NEAR(value("extension_distribution_factor"), 0.5 * beta * sp, 1e-12);
+  const int m = std::max(22, static_cast<int>(std::ceil(3.0 / beta / sp - 1e-9)));
+  EXPECT_EQ(value("extension_seats_per_end"), m);
+  // (The rail's balance is the first test's: with the rail this long, the
+  // first wheel starts on it and the last is still on it at the cycle's end.)
   run_interrupted_then_resumed(s, o, dir / "split", 0.1);
   expect_same_outputs(dir / "straight", dir / "split");
 }

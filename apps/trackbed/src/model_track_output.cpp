@@ -211,6 +211,7 @@ void TrackSimulation::summarize(RunSummary& sum) const {
     const TrainParameters& tp = s_.load_parameters.train;
     const double k_track = extension_track_modulus();
     sum.values.emplace_back("extension_track_modulus_n_m2", k_track);
+    sum.values.emplace_back("extension_seats_per_end", rail_->layout().end_seats);
     sum.values.emplace_back(
         "extension_distribution_factor",
         0.5 * beam_wavenumber(tp.rail_bending_stiffness, k_track) * tp.sleeper_spacing);

@@ -281,11 +281,12 @@ std::shared_ptr<const TableSpec> build_schema() {
            "sleepers from their pads",
            std::string("follows"), {"follows", "fixed"}),
        str("end_stiffness",
-           "the extension's support: \"measured\" on the section's own sleepers after the "
-           "seating (each loaded by a rail seat's share DF P of a wheel and unloaded, to rest "
-           "each time; the unloading stiffness), so that the track beyond is the section's "
-           "track; \"track_modulus\": the load rule's load.train.track_modulus x sleeper "
-           "spacing, stiffer or softer than the stones under the section (docs/DESIGN.md §9)",
+           "the extension's support: \"measured\" on the section's own sleepers before the "
+           "seating (two cycles of a rail seat's share DF P of a wheel, 0.05 s ramps and holds; "
+           "the second unloading's stiffness), so that the track beyond is the section's track "
+           "(an auto end_seats then reaches 3 / beta of it); \"track_modulus\": the load "
+           "rule's load.train.track_modulus x sleeper spacing, stiffer or softer than the "
+           "stones under the section (docs/DESIGN.md §9)",
            std::string("measured"), {"measured", "track_modulus"}),
        integer("end_seats",
                "rail seats beyond each end of the section on fixed supports of the track's own "
