@@ -139,8 +139,8 @@ TEST(SectionRun, SlowProbeMeasuresTheExtensionAndResumes) {
   const double k_pad = s.section.pad_stiffness, sp = 0.12;
   const double k_track = k_pad * k_s / (k_pad + k_s) / sp;
   EXPECT_NEAR(value("extension_track_modulus_n_m2"), k_track, 1e-12 * k_track);
-  const double beta = std::pow(k_track / (4.0 * s.load_parameters.train.rail_bending_stiffness),
-                               0.25);
+  const double beta =
+      std::pow(k_track / (4.0 * s.load_parameters.train.rail_bending_stiffness), 0.25);
   EXPECT_NEAR(value("extension_distribution_factor"), 0.5 * beta * sp, 1e-12);
   const int m = std::max(22, static_cast<int>(std::ceil(3.0 / beta / sp - 1e-9)));
   EXPECT_EQ(value("extension_seats_per_end"), m);

@@ -64,10 +64,10 @@ void TrackSimulation::lay_rail() {
   layout.end_seats = sec.end_seats;
   if (sec.end_seats_auto && end_support_k_ > 0.0)
     layout.end_seats = std::max(
-        sec.end_seats, static_cast<int>(std::ceil(
-                           3.0 / beam_wavenumber(tp.rail_bending_stiffness, k_track) /
-                               tp.sleeper_spacing -
-                           1e-9)));
+        sec.end_seats,
+        static_cast<int>(std::ceil(3.0 / beam_wavenumber(tp.rail_bending_stiffness, k_track) /
+                                       tp.sleeper_spacing -
+                                   1e-9)));
   const double k_eq = part * k_track * tp.sleeper_spacing;
   if (layout.end_seats > 0) {
     if (end_support_k_ > 0.0) {

@@ -361,12 +361,10 @@ void TrackSimulation::probe_support(ProgressLine& progress) {
   auto run_to = [&](double t) {
     while (coupled_->time() < t - 0.5 * engine_.time_step()) {
       coupled_->step();
-      const double wall =
-          std::max(1e-9, std::chrono::duration<double>(std::chrono::steady_clock::now() -
-                                                       wall_start)
-                             .count());
-      progress.update("probe", coupled_->time(), probe_up_ + 2.0 * kProbeCycle, 0,
-                      s_.time.cycles,
+      const double wall = std::max(
+          1e-9,
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count());
+      progress.update("probe", coupled_->time(), probe_up_ + 2.0 * kProbeCycle, 0, s_.time.cycles,
                       static_cast<double>(engine_.step_count() - steps0) *
                           static_cast<double>(engine_.sphere_count()) / wall);
       if (stop_requested()) throw std::runtime_error("interrupted in the stiffness probe");

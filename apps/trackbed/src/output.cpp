@@ -208,8 +208,9 @@ std::string write_summary_text(const std::filesystem::path& dir, const RunSummar
   t += fmt::format(
       "wall time: {:.1f} s on {} thread(s): preparation {:.1f} s, then {:.1f} s per load cycle\n",
       s.wall_time_s, s.threads, s.prepare_time_s, s.wall_time_per_cycle_s);
-  t += fmt::format("throughput: {:.3g} sphere-steps/s ({} DEM steps, {} FE steps)\n",
-                   s.sphere_steps_per_s, s.dem_steps, s.fe_steps);
+  t += fmt::format(
+      "throughput: {:.3g} sphere-steps/s in the loaded stage ({} DEM steps, {} FE steps)\n",
+      s.sphere_steps_per_s, s.dem_steps, s.fe_steps);
   if (!s.time_split_s.empty()) {
     t += "loaded stage by part:";
     for (const auto& [part, sec] : s.time_split_s) t += fmt::format(" {} {:.1f} s,", part, sec);

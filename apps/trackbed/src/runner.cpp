@@ -323,7 +323,10 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
     const double loaded = std::chrono::duration<double>(Clock::now() - loaded_start).count();
     summary.wall_time_per_cycle_s =
         loop.cycle > first_cycle ? loaded / (loop.cycle - first_cycle) : 0.0;
-    summary.sphere_steps_per_s = wall > 0 ? sim->sphere_steps() / wall : 0.0;
+    // The loaded stage's pace (this process's part of it): the preparation's
+    // pour and seating step other engines, at other steps.
+    summary.sphere_steps_per_s =
+        loaded > 0 ? (sim->sphere_steps() - sphere_steps_at_start) / loaded : 0.0;
     summary.files.emplace_back("time series", "timeseries.csv");
     summary.files.emplace_back("log", "run.log");
     sim->summarize(summary);

@@ -69,7 +69,7 @@ struct RunSummary {
   double plastic_zone_depth_m = 0.0;    ///< depth below the embankment top of yielded points [m]
   double plastic_zone_volume_m3 = 0.0;  ///< volume of yielded Gauss points [m^3]
   double wall_time_s = 0.0;             ///< wall time of the run [s]
-  double sphere_steps_per_s = 0.0;      ///< DEM throughput [sphere-steps/s]
+  double sphere_steps_per_s = 0.0;      ///< the loaded stage's DEM throughput [sphere-steps/s]
   /// Wall time per load cycle of the loaded stage, the preparation stages
   /// (templates, mesh, pour, seating) excluded [s]; a resumed run counts the
   /// cycles of its own segment.
