@@ -144,6 +144,10 @@ TEST(SectionRun, SlowProbeMeasuresTheExtensionAndResumes) {
   EXPECT_NEAR(value("extension_distribution_factor"), 0.5 * beta * sp, 1e-12);
   const int m = std::max(22, static_cast<int>(std::ceil(3.0 / beta / sp - 1e-9)));
   EXPECT_EQ(value("extension_seats_per_end"), m);
+  // Equivalent plastic strain only accumulates: the zone when the train
+  // started (the probe's) lies within the final one.
+  EXPECT_GE(value("plastic_zone_before_loading_m3"), 0.0);
+  EXPECT_LE(value("plastic_zone_before_loading_m3"), sum.plastic_zone_volume_m3);
   // (The rail's balance is the first test's: with the rail this long, the
   // first wheel starts on it and the last is still on it at the cycle's end.)
   run_interrupted_then_resumed(s, o, dir / "split", 0.1);

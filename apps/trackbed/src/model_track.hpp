@@ -293,6 +293,8 @@ class TrackSimulation final : public Simulation {
   /// extension's support stiffness [N/m], 0: from load.train.track_modulus.
   double probe_force_ = 0.0, probe_up_ = 1e300;
   double probe_k_load_ = 0.0, probe_k_unload_ = 0.0, end_support_k_ = 0.0;
+  /// A section's plastic zone at the end of the seating [m^3] (the probe's).
+  double plastic_before_loading_ = 0.0;
   TrackImpulses impulses_;
   double t_load0_ = 0.0, sleeper_z0_ = 0.0, footprint_ = 1.0, pack_mass_ = 0.0;
   double sleeper_mass_ = 0.0, interface_impulse_z_ = 0.0;

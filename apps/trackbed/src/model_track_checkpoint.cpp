@@ -72,6 +72,7 @@ void TrackSimulation::save(Checkpoint& ck) const {
     pw.put(probe_k_load_);
     pw.put(probe_k_unload_);
     pw.put(end_support_k_);
+    pw.put(plastic_before_loading_);
     ck.sections["probe"] = pw.bytes();
   }
 }
@@ -91,6 +92,7 @@ void TrackSimulation::load(const Checkpoint& ck) {
       probe_k_load_ = pr.get<double>();
       probe_k_unload_ = pr.get<double>();
       end_support_k_ = pr.get<double>();
+      plastic_before_loading_ = pr.get<double>();
     }
     if (!rail_) lay_rail();
   }

@@ -123,6 +123,9 @@ void TrackSimulation::summarize(RunSummary& sum) const {
   sum.plastic_zone_volume_m3 = zone.volume;
   sum.plastic_zone_depth_m = zone.depth;
   sum.values.emplace_back("yielded_volume_m3", zone.yielded_volume);
+  // A section's zone when the train started: the probe's DF P on every
+  // sleeper at once loads the embankment as the slice's load rule does.
+  if (rail_) sum.values.emplace_back("plastic_zone_before_loading_m3", plastic_before_loading_);
   const auto& pts = model_->material_points();
   const auto& blocks = model_->mesh().element_block;
   const auto gp = static_cast<std::size_t>(model_->gauss_points_per_element());

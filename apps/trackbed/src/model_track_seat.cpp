@@ -1,6 +1,7 @@
 // The track model's coupled assembly and the seating of the sleeper on the bed.
 #include "dem_common.hpp"
 #include "model_track.hpp"
+#include "trackbed/app/plastic_zone.hpp"
 #include "trackbed/app/run_control.hpp"
 
 #include <fmt/format.h>
@@ -316,7 +317,13 @@ void TrackSimulation::seat(ProgressLine& progress) {
   sleeper_z0_ = sleeper_->pose().position.z();
   sleeper_z0s_.clear();
   for (const auto& sl : sleepers_) sleeper_z0s_.push_back(sl->pose().position.z());
-  if (is_section()) lay_rail();
+  if (is_section()) {
+    plastic_before_loading_ =
+        plastic_zone(*model_, gauss_volume_, gauss_xyz_, s_.output.plastic_strain_threshold,
+                     emb_top_z_, emb_block_)
+            .volume;
+    lay_rail();
+  }
   steps_before_load_ = engine_.step_count();
   // The observation points' displacement at rest is the zero of their settlement.
   std::vector<double> row;
