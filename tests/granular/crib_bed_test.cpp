@@ -294,6 +294,43 @@ TEST(CribBed, SlowTwoSleeperHalfSectionFillsItsCribs) {
   EXPECT_EQ(r.clumps, static_cast<int>(bed.clumps.size()));
 }
 
+// The two-stiffness pour (BallastPackParams::pour_youngs_modulus), as the
+// shipped section presets pour: the stones 10x softer in the layer's and the
+// cribs' pour and intermediate settles, at a sqrt(10) longer step; the final
+// settles at the stones' own stiffness and step. The bed handed on is at rest
+// at that stiffness, its overlaps a contact's, its cribs and layer as porous
+// as a bed poured stiff (the test above's band). The softening is the
+// presets' in effect: the impact overlap goes as (rho v^2 / E)^(2/5), and
+// these stones fall at ~1.7 m/s at 1e7 Pa as theirs at ~4 m/s at 5e7 Pa
+// (about 7 % of a radius); softer, clumps interpenetrate and lock.
+TEST(CribBed, SlowTwoStiffnessPourEndsAtRestAtTheStonesOwnStiffness) {
+  const CribBedSpec spec = test_section();
+  BallastPackParams p = test_params();
+  p.stone.youngs_modulus = 1e8;
+  p.boundary_material = p.stone;
+  p.pour_youngs_modulus = 1e7;
+  const CribBed bed =
+      pack_crib_bed(test_library(), SieveGradation::en13450_31_5_50(), spec, test_floor(), p);
+  const auto& r = bed.report;
+  std::printf(
+      "two-stiffness crib bed: %d clumps, crib porosity %.4f, layer porosity %.4f, "
+      "%lld steps, pour step %.4g s, final step %.4g s\n",
+      r.clumps, bed.crib_porosity, bed.layer_porosity, static_cast<long long>(r.steps),
+      r.pour_time_step, r.time_step);
+  ASSERT_TRUE(r.settled) << r.rest_failures;
+  EXPECT_TRUE(bed.layer.settled) << bed.layer.rest_failures;
+  EXPECT_LT(std::abs(r.rest.reaction_error()), 0.005);
+  // The step goes as sqrt(density / E) x the smallest radius (eq. 7-8), which
+  // every one of the 8 templates brings to the trimmed bed too.
+  EXPECT_NEAR(r.pour_time_step / r.time_step, std::sqrt(10.0), 1e-9);
+  EXPECT_NEAR(bed.layer.pour_time_step / bed.layer.time_step, std::sqrt(10.0), 1e-9);
+  EXPECT_LT(r.max_overlap_ratio, 0.05);
+  EXPECT_NEAR(bed.crib_porosity, bed.layer_porosity, 0.05);
+  EXPECT_GT(bed.crib_porosity, 0.30);
+  EXPECT_LT(bed.crib_porosity, 0.55);
+  EXPECT_GT(bed.crib_poured, 0);
+}
+
 // (e) The same seed and thread count give the same bed bit for bit (each
 // phase cut short at 0.2 s: every step of the process is still taken).
 TEST(CribBed, SlowSameSeedSameBedBitForBit) {
