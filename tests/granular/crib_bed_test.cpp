@@ -296,8 +296,8 @@ TEST(CribBed, SlowTwoSleeperHalfSectionFillsItsCribs) {
 
 // The two-stiffness pour (BallastPackParams::pour_youngs_modulus), as the
 // shipped section presets pour: the stones 10x softer in the layer's and the
-// cribs' pour and intermediate settles, at a sqrt(10) longer step; the final
-// settles at the stones' own stiffness and step. The bed handed on is at rest
+// cribs' pours, at a sqrt(10) longer step; the settles after them at the
+// stones' own stiffness and step. The bed handed on is at rest
 // at that stiffness, its overlaps a contact's, its cribs and layer as porous
 // as a bed poured stiff (the test above's band). The softening is the
 // presets' in effect: the impact overlap goes as (rho v^2 / E)^(2/5), and

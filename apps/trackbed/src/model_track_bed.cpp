@@ -175,8 +175,7 @@ std::string TrackSimulation::pack_key() const {
       << pp.rest.reaction_tolerance << ' ' << pp.rest.interval << ' ' << emb_top_z_ << ' '
       << region().volume();
   // Only where given: the beds cached before the key existed keep their keys.
-  // (pour_E-2: the soft pour's intermediate settles soft too, session 18.)
-  if (pp.pour_youngs_modulus > 0.0) key << " pour_E-2 " << pp.pour_youngs_modulus;
+  if (pp.pour_youngs_modulus > 0.0) key << " pour_E " << pp.pour_youngs_modulus;
   key << " pack-5";  // the packer's version: a changed packing never reuses old beds
   return key.str();
 }

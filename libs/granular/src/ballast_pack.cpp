@@ -390,12 +390,9 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
       return out;
     };
     if (held && slippery_pour) {
-      // At the pour's stiffness and step: filling the trim's gaps needs no
-      // real contact stiffness, and at the real one this phase costs the 10x
-      // steps the soft pour saved (the final settle restores it).
-      BallastPackParams slip = soft_pour ? pour_params : params;
+      BallastPackParams slip = params;
       slip.stone.friction = params.pour_friction;
-      auto en = phase(slip, kept, e1.time_step());
+      auto en = phase(slip, kept, soft_pour ? 0.0 : e1.time_step());
       progress.begin("settle against the walls", *en, params.max_settle_time);
       note(settle(*en, 10.0 * params.rest.interval, mean_diameter, params, last, progress),
            "settle against the walls");

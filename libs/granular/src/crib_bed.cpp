@@ -547,19 +547,17 @@ CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& targ
   const double fall = std::sqrt(2.0 * (top - z_cut) / (kG * (1.0 - params.local_damping)));
   run(e, "cribs: pour", fall);
   if (soft || slippery) {
-    // The stone's own friction at the pour's stiffness and step (the real
-    // stiffness is the final settle's: at it this phase would cost the 10x
-    // steps the soft pour saved).
-    BallastPackParams settle = pour;
-    settle.stone.friction = params.stone.friction;
-    const double dt = e->time_step();
-    e = crib_engine(bed, spec, settle, pour_sleeper, floor, held, &pour_walls, state_of(*e), top);
-    e->set_time_step(dt);
+    // Same step as the pour unless it was softened (then the real one's).
+    const double dt = soft ? 0.0 : e->time_step();
+    e = crib_engine(bed, spec, params, spec.sleeper_material, floor, held, &pour_walls,
+                    state_of(*e), top);
+    e->set_time_step(dt > 0.0 ? dt : e->estimate_time_step());
     run(e, "cribs: settle", 10.0 * params.rest.interval);
   }
 
   // 4. Trim to the profile (centres above the top level or outside) and off
-  //    the sleepers' tops, settle at the stone's own stiffness (its step).
+  //    the sleepers' tops, settle.
+  const double dt = e->time_step();
   //    Held: also those with a sphere above the top level that the shoulder's
   //    plane, which replaces the pour's vertical side there, would cut.
   std::vector<PackedClump> kept;
@@ -578,9 +576,7 @@ CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& targ
     }
     if (!out) kept.push_back(c);
   }
-  const double dt_pour = e->time_step();
   e = crib_engine(bed, spec, params, spec.sleeper_material, floor, held, nullptr, kept, top);
-  const double dt = soft ? e->estimate_time_step() : dt_pour;
   e->set_time_step(dt);
   rep.time_step = dt;
   rep.settled = run(e, "cribs: final settle", 10.0 * params.rest.interval);
