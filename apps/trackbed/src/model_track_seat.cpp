@@ -254,7 +254,8 @@ bool TrackSimulation::come_to_rest(ProgressLine& progress, const char* stage, do
     earlier.assign(engine_.clump_positions().begin(), engine_.clump_positions().end());
     t_earlier = coupled_->time();
     vs_last = vs;
-    spdlog::debug("{} t = {:.4f} s{}: {}; sleeper {:.3g} m/s", stage, coupled_->time(),
+    // "seating t = ": the log's record of the seating (track_run_test counts it).
+    spdlog::debug("seating t = {:.4f} s{}: {}; sleeper {:.3g} m/s", coupled_->time(),
                   damped ? " (damped)" : "", m.describe(), vs);
     const bool ok = m.at_rest(rc) && vs < rc.max_speed;
     if (ok && passed_once) {
