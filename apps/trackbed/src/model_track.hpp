@@ -193,6 +193,11 @@ class TrackSimulation final : public Simulation {
   void read_clumps(ByteReader& r);
   void write_bed_verdict(ByteWriter& w) const;
   void read_bed_verdict(ByteReader& r);
+  /// The pour's floor: the embankment top's plane (boundary material 1).
+  [[nodiscard]] std::shared_ptr<g::PlaneWall> embankment_top_floor() const;
+  /// A fresh pour's verdict (at rest, its failures, coordination) and the
+  /// bed's porosity [-] (the layer's under a crib bed).
+  void take_bed_verdict(const g::BallastPackReport& rep, double porosity);
 
   // The substructure (model_track_fe.cpp).
   void build_fe(ProgressLine&);

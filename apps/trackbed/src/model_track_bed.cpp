@@ -153,6 +153,18 @@ g::PackRegion TrackSimulation::region() const {
   return r;
 }
 
+std::shared_ptr<g::PlaneWall> TrackSimulation::embankment_top_floor() const {
+  return std::make_shared<g::PlaneWall>("embankment_top_plane", Eigen::Vector3d(0, 0, emb_top_z_),
+                                        Eigen::Vector3d::UnitZ(), 1);
+}
+
+void TrackSimulation::take_bed_verdict(const g::BallastPackReport& rep, double porosity) {
+  bed_settled_ = rep.settled;
+  bed_porosity_ = porosity;
+  bed_coordination_ = rep.coordination_number;
+  bed_rest_failures_ = rep.rest_failures;
+}
+
 std::string TrackSimulation::pack_key() const {
   // Every input that changes the bed: the shapes, the stone and boundary
   // materials (stiffness, friction, restitution, density), the time step,
@@ -202,18 +214,14 @@ void TrackSimulation::pack(ProgressLine& progress) {
     return;
   }
   spdlog::info("stage pour and settle: packing the ballast layer (this is cached)");
-  auto floor = std::make_shared<g::PlaneWall>(
-      "embankment_top_plane", Eigen::Vector3d(0, 0, emb_top_z_), Eigen::Vector3d::UnitZ(), 1);
   g::BallastPackParams watched = pp;
   watched.progress = pour_progress(progress);
-  const g::BallastPack pk = g::pack_ballast(library_, gradation(), region(), floor, watched);
+  const g::BallastPack pk =
+      g::pack_ballast(library_, gradation(), region(), embankment_top_floor(), watched);
   progress.finish();
   clumps_ = pk.clumps;
   const auto& rep = pk.report;
-  bed_settled_ = rep.settled;
-  bed_porosity_ = rep.porosity;
-  bed_coordination_ = rep.coordination_number;
-  bed_rest_failures_ = rep.rest_failures;
+  take_bed_verdict(rep, rep.porosity);
   spdlog::info(
       "packed: {} clumps, {} spheres, {:.1f} kg, core porosity {:.3f}, coordination {:.2f}, "
       "at rest {}; {}",

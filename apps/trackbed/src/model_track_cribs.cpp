@@ -60,19 +60,15 @@ void TrackSimulation::pack_cribs(ProgressLine& progress) {
       "stage pour and settle: the layer under the sleepers ({:.3g} m), the {} sleepers laid on "
       "it, the cribs poured around them (this is cached)",
       spec.layer_height, s_.section.sleepers);
-  auto floor = std::make_shared<g::PlaneWall>(
-      "embankment_top_plane", Eigen::Vector3d(0, 0, emb_top_z_), Eigen::Vector3d::UnitZ(), 1);
   g::BallastPackParams watched = pp;
   watched.progress = pour_progress(progress);
-  const g::CribBed bed = g::pack_crib_bed(library_, gradation(), spec, floor, watched);
+  const g::CribBed bed =
+      g::pack_crib_bed(library_, gradation(), spec, embankment_top_floor(), watched);
   progress.finish();
   clumps_ = bed.clumps;
   crib_sleeper_centres_ = bed.sleeper_centres;
   const auto& rep = bed.report;
-  bed_settled_ = rep.settled;
-  bed_porosity_ = bed.layer_porosity;
-  bed_coordination_ = rep.coordination_number;
-  bed_rest_failures_ = rep.rest_failures;
+  take_bed_verdict(rep, bed.layer_porosity);
   crib_porosity_ = bed.crib_porosity;
   spdlog::info(
       "packed: {} clumps ({} poured into the cribs), {} spheres, {:.1f} kg; porosity of the "
