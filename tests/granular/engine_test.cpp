@@ -437,3 +437,55 @@ TEST(PackedContactLaw, EqualsPerPairKernelUpToRounding) {
   // Measured 1.0e-14 of 0.19 m/s.
   EXPECT_LT(dmax, 1e-9 * vmax) << "largest velocity difference, m/s (largest " << vmax << ")";
 }
+
+namespace {
+
+// The Hertz overlap of a sphere of radius r [m] and mass m [kg] resting on a
+// plane of its own material under gravity g [m/s^2]: m g = 4/3 E* sqrt(r) d^1.5,
+// E* = E / (2 (1 - v^2)) (material.hpp, eq. (23)).
+double resting_overlap(const Material& mat, double r, double m, double g) {
+  const double e_star = mat.youngs_modulus / (2.0 * (1.0 - mat.poisson_ratio * mat.poisson_ratio));
+  return std::pow(m * g / (4.0 / 3.0 * e_star * std::sqrt(r)), 2.0 / 3.0);
+}
+
+}  // namespace
+
+// replace_material changes the contact law from the next step: a sphere
+// resting on a plane of its material sinks to the Hertz overlap of the new
+// modulus (10x stiffer: 10^(-2/3) of the old overlap), which a stale pair
+// table (the old overlap, 4.6x too deep) cannot meet.
+TEST(EngineSetup, ReplaceMaterialStiffensTheRestingOverlap) {
+  EngineSettings s;
+  s.local_damping = 0.5;
+  Engine eng(s);
+  Material mat;
+  mat.youngs_modulus = 5e7;
+  eng.add_material(mat);
+  const double r = 0.01;
+  const auto sphere = ClumpTemplate::sphere(r, mat.density);
+  ClumpInit init;
+  init.position = Eigen::Vector3d(0, 0, r);
+  eng.add_clump(eng.add_template(sphere), init);
+  eng.add_boundary(
+      std::make_shared<PlaneWall>("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 0));
+  auto settle_overlap = [&] {
+    eng.set_time_step(eng.estimate_time_step());
+    eng.step(std::llround(0.05 / eng.time_step()));
+    return r - eng.clump_positions()[0].z();
+  };
+  const double soft = settle_overlap();
+  EXPECT_NEAR(soft, resting_overlap(mat, r, sphere.mass, 9.81), 1e-6 * soft);
+  Material stiff = mat;
+  stiff.youngs_modulus = 5e8;
+  eng.replace_material(0, stiff);
+  const double hard = settle_overlap();
+  EXPECT_NEAR(hard, resting_overlap(stiff, r, sphere.mass, 9.81), 1e-6 * hard);
+  EXPECT_NEAR(hard / soft, std::pow(10.0, -2.0 / 3.0), 1e-5);
+  EXPECT_DOUBLE_EQ(eng.material(0).youngs_modulus, 5e8);
+
+  Material heavier = stiff;
+  heavier.density *= 2.0;
+  EXPECT_THROW(eng.replace_material(0, heavier), std::invalid_argument);  // masses are fixed
+  EXPECT_THROW(eng.replace_material(0, Material::rigid(0.5, 0.5)), std::invalid_argument);
+  EXPECT_THROW(eng.replace_material(1, stiff), std::invalid_argument);  // no material 1
+}

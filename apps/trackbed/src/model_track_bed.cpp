@@ -113,6 +113,7 @@ g::BallastPackParams TrackSimulation::pack_params() const {
   p.threads = ctx_.threads;
   p.pour_friction = b.pour_friction;
   p.pour_youngs_modulus = b.pour_young_modulus;
+  p.pour_stiffening_time = b.pour_stiffening_time;
   p.shoulders = held_shoulders() ? g::Shoulders::Held : g::Shoulders::Free;
   p.rest = rest_criteria();
   return p;
@@ -187,7 +188,8 @@ std::string TrackSimulation::pack_key() const {
       << pp.rest.reaction_tolerance << ' ' << pp.rest.interval << ' ' << emb_top_z_ << ' '
       << region().volume();
   // Only where given: the beds cached before the key existed keep their keys.
-  if (pp.pour_youngs_modulus > 0.0) key << " pour_E " << pp.pour_youngs_modulus;
+  if (pp.pour_youngs_modulus > 0.0)
+    key << " pour_E " << pp.pour_youngs_modulus << " stiffened " << pp.pour_stiffening_time;
   key << " pack-5";  // the packer's version: a changed packing never reuses old beds
   return key.str();
 }

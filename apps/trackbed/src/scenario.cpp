@@ -77,6 +77,7 @@ Ballast read_ballast(const toml::table& t) {
   b.settle_duration = number(t, "ballast.settle_duration");
   b.pour_friction = number(t, "ballast.pour_friction");
   b.pour_young_modulus = number(t, "ballast.pour_young_modulus");
+  b.pour_stiffening_time = number(t, "ballast.pour_stiffening_time");
   b.shoulders = string(t, "ballast.shoulders");
   b.local_damping = number(t, "ballast.local_damping");
   b.vibration_duration = number(t, "ballast.vibration_duration");

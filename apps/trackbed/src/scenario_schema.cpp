@@ -176,8 +176,9 @@ std::shared_ptr<const TableSpec> build_schema() {
            "1,727 clumps need 1.5, see docs/notes/clumps.md)",
            1.0, 0.2, 5.0),
        num("settle_duration", "s",
-           "upper bound of each settling phase of the pour (the rest test of [rest] ends it)", 0.5,
-           0.0, 100.0),
+           "upper bound of each settling phase of the pour (the rest test of [rest] ends it); "
+           "the phases at pour_young_modulus get sqrt(E / pour E) times as long, the same steps",
+           0.5, 0.0, 100.0),
        num("pour_friction", "-",
            "inter-stone friction while pouring and in the first settle (and vibration); the "
            "stone's own friction is restored for the final settle (docs/DESIGN.md, the bed)",
@@ -189,6 +190,11 @@ std::shared_ptr<const TableSpec> build_schema() {
            "with it (granular::BallastPackParams::pour_youngs_modulus). 0: the real stiffness "
            "throughout",
            0.0, 0.0, 1e13),
+       num("pour_stiffening_time", "s",
+           "with pour_young_modulus: the simulated time over which the soft stones are "
+           "stiffened to their own modulus, geometrically and at the pour's friction, before the "
+           "final settle; a jump at once sets the bed bouncing (docs/DESIGN.md, the bed)",
+           0.1, 1e-3, 10.0),
        str("shoulders",
            "held: frictional planes along the trapezoid's slopes hold the shoulders (a deviation "
            "from the study's free 50-degree slopes, steeper than loose ballast stands); free: "

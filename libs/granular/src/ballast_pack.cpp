@@ -24,6 +24,7 @@ namespace {
 using detail::ProgressReporter;
 using detail::random_orientation;
 using detail::settle;
+using detail::stiffen;
 
 struct Extent {
   double x0, x1, z0, z1;
@@ -312,10 +313,23 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     return ok;
   };
   const bool resettle = params.trim || soft_pour || slippery_pour;
-  ProgressReporter progress(params, 1 + (params.vibration_time > 0.0 ? 1 : 0) +
-                                        (resettle ? (held && slippery_pour ? 2 : 1) : 0));
-  progress.begin("pour", e1, params.max_settle_time);
-  bool settled = note(settle(e1, fall, mean_diameter, params, last, progress), "pour");
+  // The phases at the pour's modulus may run longer (soft_settle_time).
+  const double soft_limit = detail::soft_settle_time(params);
+  ProgressReporter progress(params,
+                            1 + (params.vibration_time > 0.0 ? 1 : 0) +
+                                (resettle ? (held && slippery_pour ? 2 : 1) : 0) +
+                                (soft_pour ? 1 : 0),
+                            soft_limit);
+  // The soft stones stiffened to their own modulus at the pour's friction
+  // (BallastPackParams::pour_stiffening_time).
+  auto stiffen_phase = [&](Engine& en) {
+    progress.begin("stiffen", en, params.pour_stiffening_time);
+    stiffen(en, params.stone.youngs_modulus / params.pour_youngs_modulus,
+            params.pour_stiffening_time, progress);
+    progress.end(en);
+  };
+  progress.begin("pour", e1, soft_limit);
+  bool settled = note(settle(e1, fall, mean_diameter, params, last, progress, soft_limit), "pour");
   progress.end(e1);
 
   if (params.vibration_time > 0.0) {
@@ -325,7 +339,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     const double period = 1.0 / params.vibration_frequency;
     const auto chunk = std::max<std::int64_t>(1, std::llround(period / 32.0 / e1.time_step()));
     const double t_start = e1.time();
-    progress.begin("vibration", e1, params.vibration_time + params.max_settle_time);
+    progress.begin("vibration", e1, params.vibration_time + soft_limit);
     while (e1.time() - t_start < params.vibration_time) {
       const double t = e1.time() - t_start + 0.5 * chunk * e1.time_step();
       const double a = params.vibration_acceleration * g *
@@ -340,14 +354,18 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
     }
     for (std::size_t c = 0; c < e1.clump_count(); ++c)
       e1.set_external_load(static_cast<int>(c), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
-    settled = note(settle(e1, 10.0 * params.rest.interval, mean_diameter, params, last, progress),
-                   "vibration");
+    settled = note(
+        settle(e1, 10.0 * params.rest.interval, mean_diameter, params, last, progress, soft_limit),
+        "vibration");
     progress.end(e1);
   }
-  rep.simulated_time += e1.time();
-  rep.steps += e1.step_count();
   rep.time_step = e1.time_step();
   rep.pour_time_step = e1.time_step();
+  // Held shoulders at a low friction stiffen after their settle against the
+  // walls (step 4), which then runs at the pour's step too.
+  if (soft_pour && !(held && slippery_pour)) stiffen_phase(e1);
+  rep.simulated_time += e1.time();
+  rep.steps += e1.step_count();
 
   std::vector<PackedClump> kept;
   for (std::size_t c = 0; c < e1.clump_count(); ++c) {
@@ -390,13 +408,15 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
       return out;
     };
     if (held && slippery_pour) {
-      BallastPackParams slip = params;
-      slip.stone.friction = params.pour_friction;
-      auto en = phase(slip, kept, soft_pour ? 0.0 : e1.time_step());
-      progress.begin("settle against the walls", *en, params.max_settle_time);
-      note(settle(*en, 10.0 * params.rest.interval, mean_diameter, params, last, progress),
+      // The pour's materials (soft, if it was), so that this long phase has
+      // the pour's step; then stiffened.
+      auto en = phase(pour_params, kept, soft_pour ? 0.0 : e1.time_step());
+      progress.begin("settle against the walls", *en, soft_limit);
+      note(settle(*en, 10.0 * params.rest.interval, mean_diameter, params, last, progress,
+                  soft_limit),
            "settle against the walls");
       progress.end(*en);
+      if (soft_pour) stiffen_phase(*en);
       rep.simulated_time += en->time();
       rep.steps += en->step_count();
       kept = state_of(*en);

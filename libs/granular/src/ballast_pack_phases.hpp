@@ -31,7 +31,10 @@ inline Eigen::Quaterniond random_orientation(ShapeRandom& rng) {
 // simulated time and steps of the finished phases plus the current one's.
 class ProgressReporter {
  public:
-  ProgressReporter(const BallastPackParams& p, int phases) : p_(p), count_(phases) {}
+  // `phase_bound` [s]: the longest a later phase may run (default: the
+  // params' max_settle_time; soft phases may run longer, soft_settle_time).
+  ProgressReporter(const BallastPackParams& p, int phases, double phase_bound = 0.0)
+      : p_(p), count_(phases), phase_bound_(phase_bound > 0.0 ? phase_bound : p.max_settle_time) {}
   // Counts `time` [s] and `steps` of earlier work (another reporter's phases)
   // as done before this reporter's first phase.
   void continue_after(double time, std::int64_t steps) {
@@ -50,8 +53,10 @@ class ProgressReporter {
     done_time_ += e.time() - t0_;
     done_steps_ += e.step_count() - s0_;
   }
-  // `m`: the last rest measures (nullptr while the stones are still falling).
-  void report(const Engine& e, const RestMeasures* m) const {
+  // `m`: the last rest measures (nullptr while the stones are still falling,
+  // or while `untested` says why not).
+  void report(const Engine& e, const RestMeasures* m,
+              const char* untested = "not tested while the stones fall") const {
     if (!p_.progress) return;
     PackProgress pr;
     pr.phase = name_;
@@ -60,31 +65,45 @@ class ProgressReporter {
     pr.time = done_time_ + (e.time() - t0_);
     // A phase checks its limit every rest interval, so it may pass it by one.
     const double slack = p_.rest.interval;
-    pr.time_bound = done_time_ + limit_ + slack + (count_ - index_) * (p_.max_settle_time + slack);
+    pr.time_bound = done_time_ + limit_ + slack + (count_ - index_) * (phase_bound_ + slack);
     pr.steps = done_steps_ + (e.step_count() - s0_);
     pr.spheres = e.sphere_count();
-    pr.rest = m ? m->failures(p_.rest) : "not tested while the stones fall";
+    pr.rest = m ? m->failures(p_.rest) : untested;
     p_.progress(pr);
   }
 
  private:
   const BallastPackParams& p_;
   int count_;
+  double phase_bound_;
   int index_ = 0;
   const char* name_ = "";
   double t0_ = 0.0, limit_ = 0.0, done_time_ = 0.0;
   std::int64_t s0_ = 0, done_steps_ = 0;
 };
 
+// The bound [s] of a settle phase at the two-stiffness pour's soft modulus:
+// max_settle_time times the steps' ratio sqrt(E / pour E) (eq. (7)), so that
+// it may take as many steps as a phase at the stones' own stiffness. A soft
+// phase that ends short of rest hands a moving bed to the stiff phases, whose
+// steps are the costly ones.
+inline double soft_settle_time(const BallastPackParams& p) {
+  return p.pour_youngs_modulus > 0.0
+             ? p.max_settle_time * std::sqrt(p.stone.youngs_modulus / p.pour_youngs_modulus)
+             : p.max_settle_time;
+}
+
 // Steps until the rest test holds twice in a row rest.interval apart (not
-// before min_time); returns whether it did, with the last measures in `last`.
+// before min_time, and up to max_time [s], by default max_settle_time);
+// returns whether it did, with the last measures in `last`.
 inline bool settle(Engine& e, double min_time, double mean_diameter, const BallastPackParams& p,
-                   RestMeasures& last, const ProgressReporter& progress) {
+                   RestMeasures& last, const ProgressReporter& progress, double max_time = 0.0) {
   const double t0 = e.time();
+  const double limit = max_time > 0.0 ? max_time : p.max_settle_time;
   const auto chunk = std::max<std::int64_t>(1, std::llround(p.rest.interval / e.time_step()));
   bool passed_once = false;
   std::vector<Eigen::Vector3d> earlier;  // clump centres at the previous check
-  for (int check = 1; e.time() - t0 < p.max_settle_time; ++check) {
+  for (int check = 1; e.time() - t0 < limit; ++check) {
     e.step(chunk);
     if (check % 20 == 0 && spdlog::should_log(spdlog::level::debug)) {
       spdlog::debug("pack_ballast: t = {:.3f} s, {}", e.time(),
@@ -103,6 +122,32 @@ inline bool settle(Engine& e, double min_time, double mean_diameter, const Balla
     passed_once = ok;
   }
   return false;
+}
+
+// Stiffens every elastic material of `e` by `factor` (> 0) over `duration`
+// [s] of simulated time: geometrically, in steps of at most 5 %, the time step
+// following the estimate of eqs. (7)-(8) at each (the two-stiffness pour,
+// DESIGN.md §6.5). Each step is many contact durations long, so every overlap
+// shrinks as its stones stiffen, instead of the whole bed's elastic energy
+// times `factor` being set free at once.
+inline void stiffen(Engine& e, double factor, double duration, const ProgressReporter& progress) {
+  const int n =
+      std::max(1, static_cast<int>(std::ceil(std::abs(std::log(factor)) / std::log(1.05))));
+  std::vector<Material> start;
+  for (std::size_t m = 0; m < e.material_count(); ++m)
+    start.push_back(e.material(static_cast<int>(m)));
+  for (int i = 1; i <= n; ++i) {
+    const double f = std::pow(factor, static_cast<double>(i) / n);
+    for (std::size_t m = 0; m < start.size(); ++m) {
+      if (start[m].is_rigid()) continue;
+      Material stiffer = start[m];
+      stiffer.youngs_modulus = start[m].youngs_modulus * f;
+      e.replace_material(static_cast<int>(m), stiffer);
+    }
+    e.set_time_step(e.estimate_time_step());
+    e.step(std::max<std::int64_t>(1, std::llround(duration / n / e.time_step())));
+    progress.report(e, nullptr, "not tested while the stones stiffen");
+  }
 }
 
 }  // namespace trackbed::granular::detail

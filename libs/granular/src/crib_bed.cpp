@@ -517,8 +517,9 @@ CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& targ
     pour_sleeper.youngs_modulus *= factor;
   }
   if (slippery) pour.stone.friction = params.pour_friction;
-  const int phases = (soft || slippery) ? 3 : 2;
-  detail::ProgressReporter progress(params, phases);
+  const int phases = ((soft || slippery) ? 3 : 2) + (soft ? 1 : 0);
+  const double soft_limit = detail::soft_settle_time(params);
+  detail::ProgressReporter progress(params, phases, soft_limit);
   progress.continue_after(layer.report.simulated_time, layer.report.steps);
   BallastPackReport& rep = bed.report;
   rep.simulated_time = layer.report.simulated_time;
@@ -532,10 +533,10 @@ CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& targ
           fmt::format("{}{}", rep.phases_not_at_rest.empty() ? "" : ", ", phase);
     return ok;
   };
-  auto run = [&](std::unique_ptr<Engine>& e, const char* phase, double min_time) {
-    progress.begin(phase, *e, params.max_settle_time);
+  auto run = [&](std::unique_ptr<Engine>& e, const char* phase, double min_time, double limit) {
+    progress.begin(phase, *e, limit);
     const bool ok =
-        note(detail::settle(*e, min_time, mean_diameter, params, last, progress), phase);
+        note(detail::settle(*e, min_time, mean_diameter, params, last, progress, limit), phase);
     progress.end(*e);
     rep.simulated_time += e->time();
     rep.steps += e->step_count();
@@ -545,14 +546,25 @@ CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& targ
   e->set_time_step(e->estimate_time_step());
   rep.pour_time_step = e->time_step();
   const double fall = std::sqrt(2.0 * (top - z_cut) / (kG * (1.0 - params.local_damping)));
-  run(e, "cribs: pour", fall);
+  run(e, "cribs: pour", fall, soft_limit);
+  if (soft) {
+    // Stiffened at the pour's friction (BallastPackParams::pour_stiffening_time).
+    const double t0 = e->time();
+    const std::int64_t s0 = e->step_count();
+    progress.begin("cribs: stiffen", *e, params.pour_stiffening_time);
+    detail::stiffen(*e, params.stone.youngs_modulus / params.pour_youngs_modulus,
+                    params.pour_stiffening_time, progress);
+    progress.end(*e);
+    rep.simulated_time += e->time() - t0;
+    rep.steps += e->step_count() - s0;
+  }
   if (soft || slippery) {
     // Same step as the pour unless it was softened (then the real one's).
     const double dt = soft ? 0.0 : e->time_step();
     e = crib_engine(bed, spec, params, spec.sleeper_material, floor, held, &pour_walls,
                     state_of(*e), top);
     e->set_time_step(dt > 0.0 ? dt : e->estimate_time_step());
-    run(e, "cribs: settle", 10.0 * params.rest.interval);
+    run(e, "cribs: settle", 10.0 * params.rest.interval, params.max_settle_time);
   }
 
   // 4. Trim to the profile (centres above the top level or outside) and off
@@ -579,7 +591,7 @@ CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& targ
   e = crib_engine(bed, spec, params, spec.sleeper_material, floor, held, nullptr, kept, top);
   e->set_time_step(dt);
   rep.time_step = dt;
-  rep.settled = run(e, "cribs: final settle", 10.0 * params.rest.interval);
+  rep.settled = run(e, "cribs: final settle", 10.0 * params.rest.interval, params.max_settle_time);
   rep.rest = measure_rest(*e, mean_diameter);
 
   // Report, as pack_ballast's.

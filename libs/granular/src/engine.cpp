@@ -65,6 +65,27 @@ int Engine::add_material(const Material& material) {
   return static_cast<int>(materials_.size()) - 1;
 }
 
+void Engine::replace_material(int id, const Material& material) {
+  if (id < 0 || id >= static_cast<int>(materials_.size()))
+    throw std::invalid_argument(fmt::format(
+        "Engine::replace_material: material {} does not exist ({} materials); add it first", id,
+        materials_.size()));
+  material.validate();
+  const Material& old = materials_[static_cast<std::size_t>(id)];
+  if (material.density != old.density)
+    throw std::invalid_argument(fmt::format(
+        "Engine::replace_material: material {}'s density {} kg/m^3 would become {} kg/m^3; the "
+        "clumps' masses are fixed, so keep the density",
+        id, old.density, material.density));
+  if (material.is_rigid() != old.is_rigid())
+    throw std::invalid_argument(fmt::format(
+        "Engine::replace_material: material {} would change from {} to {}; keep a wall's "
+        "material rigid and a sphere's elastic",
+        id, old.is_rigid() ? "rigid" : "elastic", material.is_rigid() ? "rigid" : "elastic"));
+  materials_[static_cast<std::size_t>(id)] = material;
+  prepared_ = false;  // prepare() mixes the pairs anew before the next step
+}
+
 int Engine::add_template(const ClumpTemplate& t) {
   t.validate();
   for (std::size_t k = 0; k < t.size(); ++k) {

@@ -50,6 +50,9 @@ struct Ballast {
   double pour_friction = 0.0;    ///< inter-stone friction while pouring [-]
   /// The stones' Young's modulus while pouring [Pa] (a larger step there); 0: the real one.
   double pour_young_modulus = 0.0;
+  /// With pour_young_modulus: the soft stones' stiffening time [s]
+  /// (granular::BallastPackParams::pour_stiffening_time).
+  double pour_stiffening_time = 0.1;
   std::string shoulders;            ///< "held" (frictional side planes) or "free"
   double local_damping = 0.0;       ///< Cundall local damping during pour and settle [-]
   double vibration_duration = 0.0;  ///< vibration compaction before trimming [s]; 0: none

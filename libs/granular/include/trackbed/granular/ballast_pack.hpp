@@ -88,7 +88,8 @@ enum class Shoulders {
 /// Where pack_ballast is, reported after each rest check (every
 /// `rest.interval` of simulated time) and each vibration period.
 struct PackProgress {
-  std::string phase;    ///< "pour", "vibration", "settle against the walls" or "final settle"
+  /// "pour", "vibration", "settle against the walls", "stiffen" or "final settle"
+  std::string phase;
   int phase_index = 1;  ///< 1-based index of the phase [-]
   int phase_count = 1;  ///< phases this pack runs [-]
   /// Simulated time since the pack began, over all phases so far [s].
@@ -116,7 +117,9 @@ struct BallastPackParams {
   /// The rest test every settle phase must pass twice in a row (rest.hpp);
   /// `rest.interval` [s] is also the time between checks.
   RestCriteria rest;
-  double max_settle_time = 4.0;     ///< give up settling after this simulated time [s]
+  /// Give up settling after this simulated time [s]; the phases at
+  /// pour_youngs_modulus get sqrt(E / pour E) times as long (as many steps).
+  double max_settle_time = 4.0;
   double time_step_fraction = 0.2;  ///< alpha of eq. (8) [-]
   std::uint64_t seed = 1;           ///< placement and orientation seed
   int threads = 0;                  ///< OpenMP threads for the engine (0 = all)
@@ -145,6 +148,14 @@ struct BallastPackParams {
   /// real stiffness, so the reported state is in equilibrium with `stone`.
   /// 0 (default): the real stiffness throughout.
   double pour_youngs_modulus = 0.0;
+  /// Two-stiffness pour only: the simulated time [s] (> 0) over which the soft
+  /// stones (and the boundaries softened with them) are stiffened to their own
+  /// modulus, geometrically and at the pour's friction, once the soft phases
+  /// have settled (DESIGN.md §6.5). A jump by the factor E / pour E at once
+  /// releases about that many times the bed's elastic energy (at a given
+  /// overlap the Hertz force scales with E) and leaves the stones bouncing
+  /// for seconds of the real stiffness' short steps.
+  double pour_stiffening_time = 0.1;
   /// Called with the pack's progress (PackProgress); empty (default): not
   /// called. Runs on the calling thread between engine steps.
   std::function<void(const PackProgress&)> progress;

@@ -107,6 +107,12 @@ class Engine {
 
   /// Adds a material (validated); returns its index.
   int add_material(const Material& material);
+  /// Replaces material `id` by `material` (validated) from the next step on: every
+  /// pair's contact coefficients are mixed anew, the contact histories are kept.
+  /// The density and rigidity must stay (the clumps' masses are not recomputed);
+  /// throws std::invalid_argument naming the field otherwise. The packers use it
+  /// to stiffen a soft pour gradually (DESIGN.md §6.5) instead of at a jump.
+  void replace_material(int id, const Material& material);
   /// Adds a clump template (validated; its materials must exist); returns its index.
   int add_template(const ClumpTemplate& clump_template);
   /// Adds a clump of template `template_id`; returns its index.
