@@ -288,4 +288,64 @@ TEST(SlabCoupledModel, RefusesAStateOfAnotherRankCount) {
   }
 }
 
+// The automatic K (substeps = 0) over ranks is the serial CoupledModel's: the stiffest
+// sphere-face contact over every rank's spheres. The smallest sphere (0.6 kR: the
+// shortest Hertz duration, t_c ~ R) lies in the last slab, so on 2 and 3 ranks rank 0
+// does not hold it and must take it from its owner; a rank's own stiffest (the larger
+// spheres') would give another K.
+TEST(SlabCoupledModel, AutomaticSubstepsEqualTheSerialModels) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  auto stones = [](auto& e) {
+    e.add_material(gr::Material{});
+    e.add_template(gr::ClumpTemplate::sphere(kR, 2545.0, 0));
+    e.add_template(gr::ClumpTemplate::sphere(0.6 * kR, 2545.0, 0));
+    e.add_clump(0, {.position = Eigen::Vector3d(0.05, 0.11, kR)});
+    e.add_clump(0, {.position = Eigen::Vector3d(0.12, 0.11, kR)});
+    e.add_clump(1, {.position = Eigen::Vector3d(0.20, 0.11, 0.6 * kR)});
+  };
+  Block ref_block;
+  gr::Engine ref_engine(settings());
+  stones(ref_engine);
+  cp::CoupledModelOptions o;  // substeps = 0: automatic
+  cp::CoupledModel ref(ref_engine, *ref_block.solver, "z_max", o);
+  ref.start();
+  std::unique_ptr<Block> block;
+  std::unique_ptr<cn::FaceSetSurface> surface;
+  std::unique_ptr<cp::NewmarkSubdomain> fe;
+  if (rank == 0) {
+    block = std::make_unique<Block>();
+    surface = std::make_unique<cn::FaceSetSurface>(*block->solver, "z_max");
+    fe = std::make_unique<cp::NewmarkSubdomain>(*block->solver);
+  }
+  gm::SlabEngine dec(MPI_COMM_WORLD, settings());
+  stones(dec);
+  cm::SlabCoupledModel m(dec, fe.get(), surface.get(), {kE, kNu}, cp::FeLoadSampling::Trapezoidal,
+                         o);
+  m.start();
+  const auto& a = ref.driver().options();
+  const auto& b = m.driver().options();
+  EXPECT_EQ(b.substeps, a.substeps);
+  EXPECT_EQ(b.contact.sphere_radius, 0.6 * kR);
+  EXPECT_EQ(b.contact.sphere_radius, a.contact.sphere_radius);
+  EXPECT_EQ(b.contact.sphere_mass, a.contact.sphere_mass);
+  EXPECT_EQ(b.contact.face_youngs_modulus, kE);
+  EXPECT_EQ(cp::hertz_contact_duration(b.contact), cp::hertz_contact_duration(a.contact));
+  // Not vacuous: the large spheres allow a larger K than the small one.
+  cp::InterfaceContact large = a.contact;
+  large.sphere_radius = kR;
+  large.sphere_mass = 4.0 / 3.0 * M_PI * kR * kR * kR * 2545.0;
+  const int k_large =
+      cp::substep_limit(large, a.dem_time_step, ref.interface().motion(), o.energy_tolerance)
+          .max_substeps;
+  EXPECT_GT(k_large, a.substeps);
+  if (ranks > 1) {
+    EXPECT_EQ(dec.owners()[2], ranks - 1);
+  }
+  if (rank == 0)
+    std::printf("[ auto K   ] %d ranks: K = %d (serial %d; the large spheres alone %d)\n", ranks,
+                b.substeps, a.substeps, k_large);
+}
+
 }  // namespace

@@ -5,14 +5,18 @@
 #include <fmt/format.h>
 
 #include <array>
+#include <cmath>
 #include <cstring>
 #include <istream>
+#include <limits>
 #include <ostream>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "trackbed/coupling/substep_limit.hpp"
 
 namespace trackbed::coupling_mpi {
 
@@ -85,10 +89,10 @@ SlabCoupledModel::SlabCoupledModel(granular_mpi::SlabEngine& engine,
                                    coupling::CoupledModelOptions options)
     : engine_(engine), options_(std::move(options)) {
   // Replicated checks first (every rank throws alike, before any collective call).
-  if (options_.substeps < 1)
+  if (options_.substeps < 0)
     throw std::invalid_argument(fmt::format(
-        "SlabCoupledModel: options.substeps = {}; give K >= 1 DEM steps per FE step (the "
-        "automatic choice of CoupledModel is not available over ranks yet)",
+        "SlabCoupledModel: options.substeps = {}; give K >= 1 DEM steps per FE step, or 0 for "
+        "the automatic choice from the stiffest sphere-face contact",
         options_.substeps));
   MPI_Comm_dup(engine_.communicator(), &comm_);
   MPI_Comm_rank(comm_, &rank_);
@@ -162,7 +166,35 @@ void SlabCoupledModel::start() {
   so.substeps = options_.substeps;
   so.dem_time_step = dt;
   so.energy_tolerance = options_.energy_tolerance;
+  so.contact = stiffest_contact();
   driver_ = std::make_unique<coupling::SubcyclingDriver>(*dem_side_, *fe_side_, *interface_, so);
+}
+
+coupling::InterfaceContact SlabCoupledModel::stiffest_contact() const {
+  // Each rank's stiffest over its local engine (its own spheres and its ghosts, so
+  // the union is every sphere), then the shortest duration over the ranks (MINLOC:
+  // the lowest rank on a tie), broadcast from its rank: the serial engine's contact,
+  // bit for bit, on every rank.
+  const granular::Engine& local = engine_.local_engine();
+  coupling::InterfaceContact mine;
+  struct {
+    double duration;
+    int rank;
+  } in{std::numeric_limits<double>::infinity(), rank_}, out{};
+  if (local.sphere_count() > 0) {
+    mine = coupling::stiffest_interface_contact(local, *interface_, options_.impact_velocity);
+    in.duration = coupling::hertz_contact_duration(mine);
+  }
+  MPI_Allreduce(&in, &out, 1, MPI_DOUBLE_INT, MPI_MINLOC, comm_);
+  if (!std::isfinite(out.duration))
+    throw std::invalid_argument(
+        "SlabCoupledModel: no rank holds a sphere; add the clumps before the first step");
+  std::array<double, 7> c{mine.sphere_radius,         mine.sphere_mass,
+                          mine.sphere_youngs_modulus, mine.sphere_poisson_ratio,
+                          mine.face_youngs_modulus,   mine.face_poisson_ratio,
+                          mine.impact_velocity};
+  MPI_Bcast(c.data(), 7, MPI_DOUBLE, out.rank, comm_);
+  return {c[0], c[1], c[2], c[3], c[4], c[5], c[6]};
 }
 
 const coupling::CoupledStepReport& SlabCoupledModel::step() {

@@ -39,11 +39,11 @@ class SlabCoupledModel {
   /// whose coupled face set is `surface`: both on rank 0 only (kept by reference; they
   /// must outlive this object), ignored (may be null) on the other ranks.
   /// `elasticity` and `sampling` are taken from rank 0. From `options`: interface
-  /// (its fe_load, material and initial_time derived), substeps (K, >= 1: the automatic
-  /// choice needs the stiffest contact over a serial engine, not yet), dem_time_step (0:
+  /// (its fe_load, material and initial_time derived), substeps (K >= 1, or 0: from the
+  /// stiffest sphere-face contact over all ranks, as CoupledModel), dem_time_step (0:
   /// the engine's; another value must equal it), surface_material and surface_contact
   /// (as CoupledModel). Collective. Throws std::invalid_argument on every rank for
-  /// substeps < 1, a surface_material out of range or with another E or nu than the
+  /// substeps < 0, a surface_material out of range or with another E or nu than the
   /// FE's, or a DEM step that differs from the engine's.
   SlabCoupledModel(granular_mpi::SlabEngine& engine, coupling::TimeSteppingSubdomain* fe,
                    continuum::CoupledSurface* surface, coupling::SurfaceElasticity elasticity,
@@ -120,6 +120,9 @@ class SlabCoupledModel {
   // The report of `mine` (this rank's) and the drivers' totals, summed over the ranks
   // in rank order into report_, work_dem_, work_fe_ (one all-gather).
   void sum_over_ranks(const coupling::CoupledStepReport& mine);
+  // The stiffest sphere-face contact over all ranks' spheres (collective; after
+  // the engine's step(0)): the serial stiffest_interface_contact's.
+  [[nodiscard]] coupling::InterfaceContact stiffest_contact() const;
 
   coupling::CoupledStepReport report_;     // the last step's, summed over the ranks
   double work_dem_ = 0.0, work_fe_ = 0.0;  // the drivers' totals, summed over the ranks [J]
