@@ -87,6 +87,57 @@ TEST(FeSurfaceBoundary, FlatPatchOneExactContactAnywhere) {
   EXPECT_NEAR(out[0].normal.dot(Eigen::Vector3d(0.01, 0.0, 0.005).normalized()), 1.0, 1e-14);
 }
 
+// Renumbered spheres (a rank's engine rebuilt at a migration) keep their warm
+// starts: each sphere's next closest-point solve starts on its own last face,
+// not on the face of the sphere that had its number before; a new sphere
+// starts cold. The contacts found afterwards are a fresh boundary's.
+TEST(FeSurfaceBoundary, RenumberedSpheresKeepTheirWarmStarts) {
+  PlateSurface plate(4, 3, 0.0, 0.0, 0.25, 0.18);  // faces 0.0625 x 0.06 m
+  FeSurfaceBoundary b(plate);
+  const double r = 0.0175, overlap = 1e-4;
+  Spheres sp;
+  sp.add({0.03, 0.02, r - overlap}, r);  // on a corner face
+  sp.add({0.1, 0.1, r + 0.05}, r);       // far above: no contact
+  sp.add({0.2, 0.15, r - overlap}, r);   // on the opposite corner face
+  b.begin_step(0.0, 1e-6);
+  std::vector<BoundaryContact> out;
+  b.find_contacts(sp.view(), 0.0, out);
+  ASSERT_EQ(out.size(), 2u);
+  const int f0 = b.warm_face(0), f2 = b.warm_face(2);
+  ASSERT_GE(f0, 0);
+  ASSERT_GE(f2, 0);
+  ASSERT_NE(f0, f2);
+  EXPECT_EQ(b.warm_face(1), -1);
+  // New numbering: old 2, a new sphere, old 0, old 1.
+  const std::vector<std::int32_t> old_index{2, -1, 0, 1};
+  b.renumber_spheres(old_index);
+  EXPECT_EQ(b.warm_face(0), f2);
+  EXPECT_EQ(b.warm_face(1), -1);
+  EXPECT_EQ(b.warm_face(2), f0);
+  EXPECT_EQ(b.warm_face(3), -1);
+  Spheres re;
+  re.add(sp.x[2], r);
+  re.add({0.125, 0.09, r - overlap}, r);  // the new one, on a node
+  re.add(sp.x[0], r);
+  re.add(sp.x[1], r);
+  out.clear();
+  b.begin_step(1e-6, 1e-6);
+  b.find_contacts(re.view(), 0.0, out);
+  FeSurfaceBoundary fresh(plate);
+  std::vector<BoundaryContact> ref;
+  fresh.begin_step(1e-6, 1e-6);
+  fresh.find_contacts(re.view(), 0.0, ref);
+  ASSERT_EQ(out.size(), ref.size());
+  ASSERT_EQ(out.size(), 3u);
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    EXPECT_EQ(out[k].sphere, ref[k].sphere);
+    EXPECT_NEAR(out[k].gap, ref[k].gap, 1e-15);
+    EXPECT_NEAR((out[k].point - ref[k].point).norm(), 0.0, 1e-15);
+  }
+  EXPECT_EQ(b.warm_face(0), f2);
+  EXPECT_EQ(b.warm_face(2), f0);
+}
+
 // A tilted patch (a plane through the origin with normal n): gap = n.c - r.
 TEST(FeSurfaceBoundary, TiltedPlaneExactGapAndNormal) {
   const Eigen::Vector3d n = Eigen::Vector3d(-0.2, 0.1, 1.0).normalized();

@@ -138,6 +138,77 @@ TEST(BoundarySum, PlaneWallReactionsOfASettlingPackFollowTheSerialRun) {
         dec.ranks(), w.force, w.moment);
 }
 
+// A boundary that keeps a per-sphere state (as FeSurfaceBoundary keeps its warm starts):
+// each sphere's centre at the last narrow phase, moved along by renumber_spheres. It
+// touches nothing. A state that does not follow its sphere shows as a remembered centre
+// far from the sphere's centre now.
+class CentreKeeper final : public granular::Boundary {
+ public:
+  // Farther than a step moves a sphere here (under 1.5 mm), nearer than any two
+  // spheres' centres (12 mm within a clump).
+  static constexpr double kStray = 0.005;  // [m]
+  std::string name() const override { return "centre keeper"; }
+  int material() const override { return 0; }
+  void begin_step(double, double) override {}
+  void find_contacts(const granular::SphereView& s, double,
+                     std::vector<granular::BoundaryContact>&) override {
+    for (std::size_t i = 0; i < s.position.size() && i < kept.size(); ++i)
+      if (known[i] && (s.position[i] - kept[i]).norm() > kStray) ++strays;
+    kept.assign(s.position.begin(), s.position.end());
+    known.assign(kept.size(), 1);
+  }
+  void apply_contact_forces(std::span<const granular::BoundaryContact>,
+                            std::span<const Eigen::Vector3d>) override {}
+  void end_step(double, double) override {}
+  Eigen::Vector3d force() const override { return Eigen::Vector3d::Zero(); }
+  Eigen::Vector3d moment() const override { return Eigen::Vector3d::Zero(); }
+  void renumber_spheres(std::span<const std::int32_t> old_index) override {
+    std::vector<Eigen::Vector3d> moved(old_index.size(), Eigen::Vector3d::Zero());
+    std::vector<std::uint8_t> moved_known(old_index.size(), 0);
+    for (std::size_t i = 0; i < old_index.size(); ++i) {
+      const std::int32_t o = old_index[i];
+      if (o >= 0 && static_cast<std::size_t>(o) < kept.size()) {
+        moved[i] = kept[static_cast<std::size_t>(o)];
+        moved_known[i] = known[static_cast<std::size_t>(o)];
+      }
+      if (o != static_cast<std::int32_t>(i)) ++shifted;
+    }
+    kept = std::move(moved);
+    known = std::move(moved_known);
+    ++renumbers;
+  }
+  std::vector<Eigen::Vector3d> kept;
+  std::vector<std::uint8_t> known;
+  long strays = 0, renumbers = 0, shifted = 0;
+};
+
+// A rank's engine rebuilt at a migration renumbers its spheres; the boundaries' per-sphere
+// states follow their spheres (SlabEngine calls Boundary::renumber_spheres with the
+// old numbers): over 300 steps of a settling pack, with migrations that shift the local
+// numbering, no kept centre strays from its sphere. (Without the call, every sphere
+// after the first one that leaves or enters a rank would take another's state.)
+TEST(BoundarySum, PerSphereStatesFollowTheirSpheresThroughMigrations) {
+  test::PackSpec spec;
+  spec.speed = 0.5;
+  SlabSettings slabs;
+  slabs.migration_skin = 0.006;
+  SlabEngine dec(MPI_COMM_WORLD, one_thread(), slabs);
+  test::build_pack(dec, spec);
+  auto keeper = std::make_shared<CentreKeeper>();
+  dec.add_boundary(keeper);
+  dec.step(300);
+  EXPECT_EQ(keeper->strays, 0);
+  EXPECT_GT(keeper->renumbers, 0);
+  long shifted = keeper->shifted, all_shifted = 0;
+  MPI_Allreduce(&shifted, &all_shifted, 1, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
+  if (dec.ranks() > 1) {
+    EXPECT_GT(all_shifted, 0) << "no migration renumbered a sphere: the test is vacuous";
+  }
+  if (dec.rank() == 0)
+    std::printf("[ renumber ] %d ranks: %lld migrations, %ld renumbered spheres (all ranks)\n",
+                dec.ranks(), static_cast<long long>(dec.migrations()), all_shifted);
+}
+
 // A pack of 15 x 4 x 3 clumps settled under gravity (serially, with local damping, for
 // 1500 steps: 0.3 s), as the starting state of the free-box runs.
 struct SettledPack {

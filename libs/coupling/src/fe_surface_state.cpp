@@ -67,6 +67,16 @@ void FeSurfaceBoundary::save_state(std::ostream& out) const {
   }
 }
 
+void FeSurfaceBoundary::renumber_spheres(std::span<const std::int32_t> old_index) {
+  std::vector<WarmStart> moved(old_index.size());
+  for (std::size_t i = 0; i < old_index.size(); ++i) {
+    const std::int32_t o = old_index[i];
+    if (o >= 0 && static_cast<std::size_t>(o) < warm_.size())
+      moved[i] = warm_[static_cast<std::size_t>(o)];
+  }
+  warm_ = std::move(moved);
+}
+
 void FeSurfaceBoundary::load_state(std::istream& in) {
   char magic[sizeof kStateMagic];
   read_raw(in, magic);

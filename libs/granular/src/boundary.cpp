@@ -20,4 +20,5 @@ void Boundary::apply_contact_forces_in(int /*part*/, std::span<const BoundaryCon
 void Boundary::finish_contact_forces() {}
 void Boundary::save_state(std::ostream& /*out*/) const {}
 void Boundary::load_state(std::istream& /*in*/) {}
+void Boundary::renumber_spheres(std::span<const std::int32_t> /*old_index*/) {}
 }  // namespace trackbed::granular

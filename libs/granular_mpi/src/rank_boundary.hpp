@@ -84,6 +84,9 @@ class RankBoundary final : public granular::Boundary {
   [[nodiscard]] Eigen::Vector3d moment() const override { return sums_.moment[index_]; }
   void save_state(std::ostream& out) const override { inner_->save_state(out); }
   void load_state(std::istream& in) override { inner_->load_state(in); }
+  void renumber_spheres(std::span<const std::int32_t> old_index) override {
+    inner_->renumber_spheres(old_index);
+  }
 
  private:
   void drop_ghosts(std::vector<granular::BoundaryContact>& out, std::size_t first) const;

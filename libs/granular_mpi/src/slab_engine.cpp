@@ -218,6 +218,10 @@ void SlabEngine::build_local(const std::vector<ClumpMotion>* motion,
   auto eng = std::make_unique<granular::Engine>(settings_);
   for (const auto& m : materials_) eng->add_material(m);
   for (const auto& t : templates_) eng->add_template(t);
+  // The previous engine's numbering, for the boundaries' per-sphere state.
+  const bool renumber = local_ != nullptr;
+  std::vector<std::int64_t> before;
+  if (renumber) before.swap(local_sphere_global_);
   local_sphere_global_.clear();
   std::vector<std::uint8_t>& owned_sphere = reactions_->owned;  // the boundary views read it
   owned_sphere.clear();
@@ -256,6 +260,17 @@ void SlabEngine::build_local(const std::vector<ClumpMotion>* motion,
     }
   }
   for (const auto& b : boundaries_) eng->add_boundary(b);
+  if (renumber) {
+    // Both numberings ascend in the global one: merge them.
+    std::vector<std::int32_t> old_index(local_sphere_global_.size(), -1);
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < old_index.size(); ++i) {
+      while (j < before.size() && before[j] < local_sphere_global_[i]) ++j;
+      if (j < before.size() && before[j] == local_sphere_global_[i])
+        old_index[i] = static_cast<std::int32_t>(j);
+    }
+    for (const auto& b : boundaries_) b->renumber_spheres(old_index);
+  }
   eng->set_clock(t_now, s_now);
   // The histories in local numbering: local spheres are ascending in global numbering.
   auto local_sphere = [&](std::int64_t gs) -> std::int32_t {

@@ -229,6 +229,9 @@ class FeSurfaceBoundary final : public granular::Boundary {
   /// Restores what save_state wrote. Throws std::runtime_error for a truncated
   /// stream, a different magic, or a surface with another node or face count.
   void load_state(std::istream& in) override;
+  /// Moves each sphere's warm start (its last nearest face and (s, t)) to its
+  /// new number; a new sphere (-1) starts cold.
+  void renumber_spheres(std::span<const std::int32_t> old_index) override;
 
   // ---- the FE side ---------------------------------------------------------
   /// Reads the surface's displacements and velocities at FE time `time` [s]:
@@ -264,6 +267,12 @@ class FeSurfaceBoundary final : public granular::Boundary {
   [[nodiscard]] double total_dem_work() const { return total_dem_work_; }
   /// Broad-phase statistics.
   [[nodiscard]] const FeSurfaceStats& stats() const { return stats_; }
+  /// The face (index into the surface's faces) on which the next closest-point
+  /// solve for engine sphere `sphere` starts warm, or -1 (cold: no interior
+  /// contact in the last narrow phase, or a sphere not seen yet).
+  [[nodiscard]] int warm_face(std::size_t sphere) const {
+    return sphere < warm_.size() ? warm_[sphere].face : -1;
+  }
   /// Spheres the last find_contacts ran the narrow phase for (those listed for
   /// the neighbour epoch, see FeSurfaceBoundaryOptions::epoch_gap_filter).
   [[nodiscard]] std::size_t candidate_spheres() const { return near_.size(); }

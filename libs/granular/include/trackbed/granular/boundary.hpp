@@ -145,6 +145,12 @@ class Boundary {
   virtual void save_state(std::ostream& out) const;
   /// Reads what save_state wrote; the default reads nothing.
   virtual void load_state(std::istream& in);
+  /// The engine's spheres were renumbered between two steps (a rank's engine
+  /// rebuilt at a migration, granular_mpi::SlabEngine): sphere i is the one
+  /// that was sphere `old_index[i]`, or new to this engine where -1. A boundary
+  /// that keeps per-sphere state (a warm start) moves it along; the default
+  /// keeps none.
+  virtual void renumber_spheres(std::span<const std::int32_t> old_index);
 };
 
 }  // namespace trackbed::granular
