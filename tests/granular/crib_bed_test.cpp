@@ -11,6 +11,8 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "trackbed/granular/walls.hpp"
 
@@ -309,9 +311,29 @@ TEST(CribBed, SlowTwoStiffnessPourEndsAtRestAtTheStonesOwnStiffness) {
   p.stone.youngs_modulus = 1e8;
   p.boundary_material = p.stone;
   p.pour_youngs_modulus = 1e7;
+  std::vector<PackProgress> seen;
+  p.progress = [&](const PackProgress& pr) { seen.push_back(pr); };
   const CribBed bed =
       pack_crib_bed(test_library(), SieveGradation::en13450_31_5_50(), spec, test_floor(), p);
   const auto& r = bed.report;
+  // The cribs' four phases in order, the stiffening between the soft pour and the
+  // stiff settles; the bound on the end (each phase's own: a soft one's
+  // sqrt(10) x settle_duration) never grows and is never passed.
+  std::vector<std::string> phases;
+  std::vector<PackProgress> cribs;
+  for (const auto& pr : seen)
+    if (pr.phase.rfind("cribs: ", 0) == 0) {
+      cribs.push_back(pr);
+      if (phases.empty() || phases.back() != pr.phase) phases.push_back(pr.phase);
+    }
+  EXPECT_EQ(phases, (std::vector<std::string>{"cribs: pour", "cribs: stiffen", "cribs: settle",
+                                              "cribs: final settle"}));
+  for (std::size_t i = 1; i < cribs.size(); ++i) {
+    EXPECT_LE(cribs[i].time_bound, cribs[i - 1].time_bound) << cribs[i].phase;
+    EXPECT_LE(cribs[i].time, cribs[i].time_bound) << cribs[i].phase;
+  }
+  ASSERT_FALSE(cribs.empty());
+  EXPECT_DOUBLE_EQ(cribs.back().time, r.simulated_time);
   std::printf(
       "two-stiffness crib bed: %d clumps, crib porosity %.4f, layer porosity %.4f, "
       "%lld steps, pour step %.4g s, final step %.4g s\n",

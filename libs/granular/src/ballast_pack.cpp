@@ -315,11 +315,15 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   const bool resettle = params.trim || soft_pour || slippery_pour;
   // The phases at the pour's modulus may run longer (soft_settle_time).
   const double soft_limit = detail::soft_settle_time(params);
-  ProgressReporter progress(params,
-                            1 + (params.vibration_time > 0.0 ? 1 : 0) +
-                                (resettle ? (held && slippery_pour ? 2 : 1) : 0) +
-                                (soft_pour ? 1 : 0),
-                            soft_limit);
+  std::vector<double> limits{soft_limit};  // the phases' bounds, in the order they run
+  if (params.vibration_time > 0.0) limits.push_back(params.vibration_time + soft_limit);
+  if (soft_pour && !(held && slippery_pour)) limits.push_back(params.pour_stiffening_time);
+  if (resettle && held && slippery_pour) {
+    limits.push_back(soft_pour ? soft_limit : params.max_settle_time);
+    if (soft_pour) limits.push_back(params.pour_stiffening_time);
+  }
+  if (resettle) limits.push_back(params.max_settle_time);
+  ProgressReporter progress(params, std::move(limits));
   // The soft stones stiffened to their own modulus at the pour's friction
   // (BallastPackParams::pour_stiffening_time).
   auto stiffen_phase = [&](Engine& en) {

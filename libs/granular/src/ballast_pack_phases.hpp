@@ -31,10 +31,10 @@ inline Eigen::Quaterniond random_orientation(ShapeRandom& rng) {
 // simulated time and steps of the finished phases plus the current one's.
 class ProgressReporter {
  public:
-  // `phase_bound` [s]: the longest a later phase may run (default: the
-  // params' max_settle_time; soft phases may run longer, soft_settle_time).
-  ProgressReporter(const BallastPackParams& p, int phases, double phase_bound = 0.0)
-      : p_(p), count_(phases), phase_bound_(phase_bound > 0.0 ? phase_bound : p.max_settle_time) {}
+  // `limits` [s]: the longest each phase may run, in the order they run (a
+  // settle's max_settle_time, a soft one's soft_settle_time, ...).
+  ProgressReporter(const BallastPackParams& p, std::vector<double> limits)
+      : p_(p), count_(static_cast<int>(limits.size())), limits_(std::move(limits)) {}
   // Counts `time` [s] and `steps` of earlier work (another reporter's phases)
   // as done before this reporter's first phase.
   void continue_after(double time, std::int64_t steps) {
@@ -65,7 +65,9 @@ class ProgressReporter {
     pr.time = done_time_ + (e.time() - t0_);
     // A phase checks its limit every rest interval, so it may pass it by one.
     const double slack = p_.rest.interval;
-    pr.time_bound = done_time_ + limit_ + slack + (count_ - index_) * (phase_bound_ + slack);
+    double later = 0.0;
+    for (int k = index_; k < count_; ++k) later += limits_[static_cast<std::size_t>(k)] + slack;
+    pr.time_bound = done_time_ + limit_ + slack + later;
     pr.steps = done_steps_ + (e.step_count() - s0_);
     pr.spheres = e.sphere_count();
     pr.rest = m ? m->failures(p_.rest) : untested;
@@ -75,7 +77,7 @@ class ProgressReporter {
  private:
   const BallastPackParams& p_;
   int count_;
-  double phase_bound_;
+  std::vector<double> limits_;
   int index_ = 0;
   const char* name_ = "";
   double t0_ = 0.0, limit_ = 0.0, done_time_ = 0.0;

@@ -517,9 +517,12 @@ CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& targ
     pour_sleeper.youngs_modulus *= factor;
   }
   if (slippery) pour.stone.friction = params.pour_friction;
-  const int phases = ((soft || slippery) ? 3 : 2) + (soft ? 1 : 0);
   const double soft_limit = detail::soft_settle_time(params);
-  detail::ProgressReporter progress(params, phases, soft_limit);
+  std::vector<double> limits{soft_limit};  // the phases' bounds, in the order they run
+  if (soft) limits.push_back(params.pour_stiffening_time);
+  if (soft || slippery) limits.push_back(params.max_settle_time);
+  limits.push_back(params.max_settle_time);
+  detail::ProgressReporter progress(params, std::move(limits));
   progress.continue_after(layer.report.simulated_time, layer.report.steps);
   BallastPackReport& rep = bed.report;
   rep.simulated_time = layer.report.simulated_time;
