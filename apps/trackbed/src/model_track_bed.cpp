@@ -253,6 +253,13 @@ std::function<void(const g::PackProgress&)> TrackSimulation::pour_progress(Progr
                     fmt::format("phase {}/{} {}{}{}", pr.phase_index, pr.phase_count, pr.phase,
                                 pr.rest.empty() ? "" : "; rest: ", pr.rest),
                     true);
+    // A stop signal ends the run here too (the seating and the probe check it
+    // alike): a section's pour takes an hour and more.
+    if (stop_requested())
+      throw std::runtime_error(fmt::format(
+          "interrupted in the pour (phase {}/{} {}, t = {:.4g} s): a pour is cached only once "
+          "it ends, so nothing of it is kept; run again to pour anew",
+          pr.phase_index, pr.phase_count, pr.phase, pr.time));
   };
 }
 
