@@ -59,6 +59,20 @@ struct Block {
   }
 };
 
+// The decomposed model's FE side: the block, its coupled face set and its subdomain,
+// on rank 0 only (null on the other ranks).
+struct RankZeroFe {
+  std::unique_ptr<Block> block;
+  std::unique_ptr<cn::FaceSetSurface> surface;
+  std::unique_ptr<cp::NewmarkSubdomain> fe;
+  explicit RankZeroFe(int rank) {
+    if (rank != 0) return;
+    block = std::make_unique<Block>();
+    surface = std::make_unique<cn::FaceSetSurface>(*block->solver, "z_max");
+    fe = std::make_unique<cp::NewmarkSubdomain>(*block->solver);
+  }
+};
+
 // Its three spheres (the same calls on a serial Engine and a SlabEngine), here all three
 // touching the faces at the start (the original lifts two by 2 and 4 mm, which they do
 // not fall within the run), so that each rank's share of the load is not zero.
@@ -96,18 +110,11 @@ TEST(SlabCoupledModel, TinyCoupledCaseEqualsTheSerialRun) {
   o.substeps = 7;
   cp::CoupledModel ref(ref_engine, *ref_block.solver, "z_max", o);
   // Decomposed: the FE on rank 0 only.
-  std::unique_ptr<Block> block;
-  std::unique_ptr<cn::FaceSetSurface> surface;
-  std::unique_ptr<cp::NewmarkSubdomain> fe;
-  if (rank == 0) {
-    block = std::make_unique<Block>();
-    surface = std::make_unique<cn::FaceSetSurface>(*block->solver, "z_max");
-    fe = std::make_unique<cp::NewmarkSubdomain>(*block->solver);
-  }
+  const RankZeroFe zero(rank);
   gm::SlabEngine dec(MPI_COMM_WORLD, settings());
   add_stones(dec);
-  cm::SlabCoupledModel m(dec, fe.get(), surface.get(), {kE, kNu}, cp::FeLoadSampling::Trapezoidal,
-                         o);
+  cm::SlabCoupledModel m(dec, zero.fe.get(), zero.surface.get(), {kE, kNu},
+                         cp::FeLoadSampling::Trapezoidal, o);
   EXPECT_EQ(m.surface_material(), ref.surface_material());
   double worst_force = 0.0, largest_force = 0.0;
   for (int k = 0; k < 40; ++k) {
@@ -147,7 +154,7 @@ TEST(SlabCoupledModel, TinyCoupledCaseEqualsTheSerialRun) {
   double du = 0.0, umax = 0.0;
   if (rank == 0) {
     const auto& ur = ref_block.solver->displacement();
-    const auto& ud = block->solver->displacement();
+    const auto& ud = zero.block->solver->displacement();
     du = (ur - ud).lpNorm<Eigen::Infinity>();
     umax = ur.lpNorm<Eigen::Infinity>();
     EXPECT_LT(du, 1e-9 * umax);
@@ -176,24 +183,17 @@ TEST(SlabCoupledModel, ResumedOnTheSameRanksContinuesBitForBit) {
   cp::CoupledModelOptions o;
   o.substeps = 7;
   struct Run {
-    std::unique_ptr<Block> block;
-    std::unique_ptr<cn::FaceSetSurface> surface;
-    std::unique_ptr<cp::NewmarkSubdomain> fe;
+    RankZeroFe zero;
     std::unique_ptr<gm::SlabEngine> engine;
     std::unique_ptr<cm::SlabCoupledModel> model;
   };
   auto make = [&](int r) {
-    Run run;
-    if (r == 0) {
-      run.block = std::make_unique<Block>();
-      run.surface = std::make_unique<cn::FaceSetSurface>(*run.block->solver, "z_max");
-      run.fe = std::make_unique<cp::NewmarkSubdomain>(*run.block->solver);
-    }
+    Run run{RankZeroFe(r), nullptr, nullptr};
     run.engine = std::make_unique<gm::SlabEngine>(MPI_COMM_WORLD, settings());
     add_stones(*run.engine);
-    run.model = std::make_unique<cm::SlabCoupledModel>(*run.engine, run.fe.get(), run.surface.get(),
-                                                       cp::SurfaceElasticity{kE, kNu},
-                                                       cp::FeLoadSampling::Trapezoidal, o);
+    run.model = std::make_unique<cm::SlabCoupledModel>(
+        *run.engine, run.zero.fe.get(), run.zero.surface.get(), cp::SurfaceElasticity{kE, kNu},
+        cp::FeLoadSampling::Trapezoidal, o);
     return run;
   };
   Run a = make(rank);
@@ -201,13 +201,13 @@ TEST(SlabCoupledModel, ResumedOnTheSameRanksContinuesBitForBit) {
   std::stringstream state(std::ios::in | std::ios::out | std::ios::binary);
   const double t_saved = a.model->time();
   a.model->save(state);
-  if (rank == 0) a.block->solver->write(state);
+  if (rank == 0) a.zero.block->solver->write(state);
   Eigen::Vector3d fa = Eigen::Vector3d::Zero();
   for (int k = 0; k < 20; ++k) fa = a.model->step().applied.force;
 
   Run b = make(rank);
   b.model->load(state);
-  if (rank == 0) b.block->solver->read(state);
+  if (rank == 0) b.zero.block->solver->read(state);
   EXPECT_EQ(b.model->time(), t_saved);
   Eigen::Vector3d fb = Eigen::Vector3d::Zero();
   for (int k = 0; k < 20; ++k) fb = b.model->step().applied.force;
@@ -227,12 +227,13 @@ TEST(SlabCoupledModel, ResumedOnTheSameRanksContinuesBitForBit) {
     EXPECT_EQ(ma[g].force, mb[g].force) << "sphere " << g;
   }
   if (rank == 0) {
-    const Eigen::VectorXd &ua = a.block->solver->displacement(),
-                          &ub = b.block->solver->displacement();
+    const Eigen::VectorXd &ua = a.zero.block->solver->displacement(),
+                          &ub = b.zero.block->solver->displacement();
     ASSERT_EQ(ua.size(), ub.size());
     EXPECT_EQ(
         std::memcmp(ua.data(), ub.data(), sizeof(double) * static_cast<std::size_t>(ua.size())), 0);
-    const Eigen::VectorXd &va = a.block->solver->velocity(), &vb = b.block->solver->velocity();
+    const Eigen::VectorXd &va = a.zero.block->solver->velocity(),
+                          &vb = b.zero.block->solver->velocity();
     EXPECT_EQ(
         std::memcmp(va.data(), vb.data(), sizeof(double) * static_cast<std::size_t>(va.size())), 0);
     EXPECT_GT(ua.lpNorm<Eigen::Infinity>(), 0.0);
@@ -267,17 +268,11 @@ TEST(SlabCoupledModel, RefusesAStateOfAnotherRankCount) {
     bytes = out.str();
     MPI_Comm_free(&solo);
   }
-  std::unique_ptr<Block> block;
-  std::unique_ptr<cn::FaceSetSurface> surface;
-  std::unique_ptr<cp::NewmarkSubdomain> fe;
-  if (rank == 0) {
-    block = std::make_unique<Block>();
-    surface = std::make_unique<cn::FaceSetSurface>(*block->solver, "z_max");
-    fe = std::make_unique<cp::NewmarkSubdomain>(*block->solver);
-  }
+  const RankZeroFe zero(rank);
   gm::SlabEngine e(MPI_COMM_WORLD, settings());
   add_stones(e);
-  cm::SlabCoupledModel m(e, fe.get(), surface.get(), {kE, kNu}, cp::FeLoadSampling::Trapezoidal, o);
+  cm::SlabCoupledModel m(e, zero.fe.get(), zero.surface.get(), {kE, kNu},
+                         cp::FeLoadSampling::Trapezoidal, o);
   std::istringstream in(bytes, std::ios::binary);
   try {
     m.load(in);
@@ -311,18 +306,11 @@ TEST(SlabCoupledModel, AutomaticSubstepsEqualTheSerialModels) {
   cp::CoupledModelOptions o;  // substeps = 0: automatic
   cp::CoupledModel ref(ref_engine, *ref_block.solver, "z_max", o);
   ref.start();
-  std::unique_ptr<Block> block;
-  std::unique_ptr<cn::FaceSetSurface> surface;
-  std::unique_ptr<cp::NewmarkSubdomain> fe;
-  if (rank == 0) {
-    block = std::make_unique<Block>();
-    surface = std::make_unique<cn::FaceSetSurface>(*block->solver, "z_max");
-    fe = std::make_unique<cp::NewmarkSubdomain>(*block->solver);
-  }
+  const RankZeroFe zero(rank);
   gm::SlabEngine dec(MPI_COMM_WORLD, settings());
   stones(dec);
-  cm::SlabCoupledModel m(dec, fe.get(), surface.get(), {kE, kNu}, cp::FeLoadSampling::Trapezoidal,
-                         o);
+  cm::SlabCoupledModel m(dec, zero.fe.get(), zero.surface.get(), {kE, kNu},
+                         cp::FeLoadSampling::Trapezoidal, o);
   m.start();
   const auto& a = ref.driver().options();
   const auto& b = m.driver().options();
