@@ -24,7 +24,6 @@ namespace {
 using detail::ProgressReporter;
 using detail::random_orientation;
 using detail::settle;
-using detail::stiffen;
 
 struct Extent {
   double x0, x1, z0, z1;
@@ -324,14 +323,6 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   }
   if (resettle) limits.push_back(params.max_settle_time);
   ProgressReporter progress(params, std::move(limits));
-  // The soft stones stiffened to their own modulus at the pour's friction
-  // (BallastPackParams::pour_stiffening_time).
-  auto stiffen_phase = [&](Engine& en) {
-    progress.begin("stiffen", en, params.pour_stiffening_time);
-    stiffen(en, params.stone.youngs_modulus / params.pour_youngs_modulus,
-            params.pour_stiffening_time, progress);
-    progress.end(en);
-  };
   progress.begin("pour", e1, soft_limit);
   bool settled = note(settle(e1, fall, mean_diameter, params, last, progress, soft_limit), "pour");
   progress.end(e1);
@@ -367,7 +358,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
   rep.pour_time_step = e1.time_step();
   // Held shoulders at a low friction stiffen after their settle against the
   // walls (step 4), which then runs at the pour's step too.
-  if (soft_pour && !(held && slippery_pour)) stiffen_phase(e1);
+  if (soft_pour && !(held && slippery_pour)) detail::stiffen_phase(e1, "stiffen", params, progress);
   rep.simulated_time += e1.time();
   rep.steps += e1.step_count();
 
@@ -420,7 +411,7 @@ BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& t
                   soft_limit),
            "settle against the walls");
       progress.end(*en);
-      if (soft_pour) stiffen_phase(*en);
+      if (soft_pour) detail::stiffen_phase(*en, "stiffen", params, progress);
       rep.simulated_time += en->time();
       rep.steps += en->step_count();
       kept = state_of(*en);

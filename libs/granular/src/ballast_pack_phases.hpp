@@ -152,4 +152,13 @@ inline void stiffen(Engine& e, double factor, double duration, const ProgressRep
   }
 }
 
+// The phase `name` of the two-stiffness pour that stiffens `e`'s stones from
+// the pour's modulus to the stones' own (BallastPackParams::pour_stiffening_time).
+inline void stiffen_phase(Engine& e, const char* name, const BallastPackParams& p,
+                          ProgressReporter& progress) {
+  progress.begin(name, e, p.pour_stiffening_time);
+  stiffen(e, p.stone.youngs_modulus / p.pour_youngs_modulus, p.pour_stiffening_time, progress);
+  progress.end(e);
+}
+
 }  // namespace trackbed::granular::detail

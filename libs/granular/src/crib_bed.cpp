@@ -554,10 +554,7 @@ CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& targ
     // Stiffened at the pour's friction (BallastPackParams::pour_stiffening_time).
     const double t0 = e->time();
     const std::int64_t s0 = e->step_count();
-    progress.begin("cribs: stiffen", *e, params.pour_stiffening_time);
-    detail::stiffen(*e, params.stone.youngs_modulus / params.pour_youngs_modulus,
-                    params.pour_stiffening_time, progress);
-    progress.end(*e);
+    detail::stiffen_phase(*e, "cribs: stiffen", params, progress);
     rep.simulated_time += e->time() - t0;
     rep.steps += e->step_count() - s0;
   }
