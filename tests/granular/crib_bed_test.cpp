@@ -355,13 +355,29 @@ TEST(CribBed, SlowTwoStiffnessPourEndsAtRestAtTheStonesOwnStiffness) {
 
 // (e) The same seed and thread count give the same bed bit for bit (each
 // phase cut short at 0.2 s: every step of the process is still taken).
-TEST(CribBed, SlowSameSeedSameBedBitForBit) {
+// The second bed is built in the two halves a caller that keeps the layer uses
+// (the app caches it): the same bed, bit for bit, as pack_crib_bed's.
+TEST(CribBed, SlowSameSeedSameBedBitForBitAlsoFromAKeptLayer) {
   const CribBedSpec spec = test_section();
   const TemplateLibrary lib = test_library();
   BallastPackParams p = test_params();
   p.max_settle_time = 0.2;
-  const CribBed a = pack_crib_bed(lib, SieveGradation::en13450_31_5_50(), spec, test_floor(), p);
-  const CribBed b = pack_crib_bed(lib, SieveGradation::en13450_31_5_50(), spec, test_floor(), p);
+  const SieveGradation g = SieveGradation::en13450_31_5_50();
+  const CribBed a = pack_crib_bed(lib, g, spec, test_floor(), p);
+  const BallastPack layer = pack_crib_layer(lib, g, spec, test_floor(), p);
+  const BallastPack kept = layer;  // as a cache gives it back
+  const CribBed b = pack_cribs_on(kept, lib, g, spec, test_floor(), p);
+  EXPECT_EQ(a.layer.steps, layer.report.steps);
+  EXPECT_EQ(a.report.simulated_time, b.report.simulated_time);
+  // A layer from another library is refused, naming what to give.
+  TemplateLibrary other = lib;
+  other.shapes.pop_back();
+  try {
+    (void)pack_cribs_on(kept, other, g, spec, test_floor(), p);
+    ADD_FAILURE() << "a layer of other templates was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("pack_crib_layer"), std::string::npos) << e.what();
+  }
   EXPECT_GT(a.crib_poured, 0);
   ASSERT_EQ(a.clumps.size(), b.clumps.size());
   for (std::size_t i = 0; i < a.clumps.size(); ++i) {

@@ -4,8 +4,13 @@
 // plate pressed on it counts as a load the floor carries.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <cmath>
+#include <cstdio>
 #include <memory>
+#include <numbers>
+#include <string>
 #include <vector>
 
 #include "trackbed/granular/engine.hpp"
@@ -103,4 +108,53 @@ TEST(RestTest, LoadingBoundaryCountsAsCarriedLoad) {
   EXPECT_NEAR(m.supported_load, weight + 10.0, 1e-3 * (weight + 10.0)) << m.describe();
   EXPECT_NEAR(m.support_reaction, weight + 10.0, 1e-3 * (weight + 10.0));
   EXPECT_TRUE(m.at_rest(RestCriteria{})) << m.describe();
+}
+
+// describe_clump on a two-sphere clump lying still on a 20-degree slope along
+// its fall line (it can neither roll nor slip: tan 20 = 0.36 < mu = 0.5): its
+// two slope contacts carry F_n = M g cos 20 and F_t = M g sin 20 between them.
+// A summary that took the whole force for F_n (M g) or |F| for F_t fails.
+TEST(RestTest, DescribeClumpNamesTheSlopeAndItsForces) {
+  EngineSettings s;
+  s.local_damping = 0.3;  // a quick rest
+  Engine e(s);
+  Material m;
+  m.friction = 0.5;
+  e.add_material(m);
+  const double r = 0.02, ms = 4.0 / 3.0 * std::numbers::pi * r * r * r * 2545.0;
+  const double i_own = 0.4 * ms * r * r;
+  e.add_template(ClumpTemplate::from_principal(
+      {Eigen::Vector3d(-r, 0, 0), Eigen::Vector3d(r, 0, 0)}, {r, r}, 2.0 * ms,
+      Eigen::Vector3d(2.0 * i_own, 2.0 * (i_own + ms * r * r), 2.0 * (i_own + ms * r * r))));
+  const double theta = 20.0 * std::numbers::pi / 180.0;
+  const Eigen::Vector3d n(std::sin(theta), 0.0, std::cos(theta));
+  e.add_boundary(std::make_shared<PlaneWall>("slope", Eigen::Vector3d::Zero(), n, 0));
+  ClumpInit init;
+  init.position = (r - 5e-7) * n;  // about the Hertz overlap under its weight
+  init.orientation = Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitY());  // its axis down the slope
+  e.add_clump(0, init);
+  e.set_time_step(e.estimate_time_step());
+  e.step(static_cast<std::int64_t>(0.3 / e.time_step()));
+  const std::string d = describe_clump(e, 0);
+  EXPECT_NE(d.find("clump 0 at ("), std::string::npos) << d;
+  EXPECT_NE(d.find("0 stone contacts"), std::string::npos) << d;
+  double fn_sum = 0.0, ft_sum = 0.0;
+  int walls = 0;
+  for (auto at = d.find("'slope': F_n "); at != std::string::npos;
+       at = d.find("'slope': F_n ", at + 1)) {
+    double fn = 0.0, ratio = 0.0, mu = 0.0;
+    ASSERT_EQ(std::sscanf(d.c_str() + at, "'slope': F_n %lf N, |F_t|/F_n %lf (friction %lf)", &fn,
+                          &ratio, &mu),
+              3)
+        << d;
+    EXPECT_EQ(mu, 0.5) << d;
+    fn_sum += fn;
+    ft_sum += ratio * fn;
+    ++walls;
+  }
+  EXPECT_EQ(walls, 2) << d;
+  const double weight = 2.0 * ms * 9.81;  // the printed 3 digits: 0.5 % each
+  EXPECT_NEAR(fn_sum, weight * std::cos(theta), 0.01 * weight * std::cos(theta)) << d;
+  EXPECT_NEAR(ft_sum, weight * std::sin(theta), 0.01 * weight * std::sin(theta)) << d;
+  EXPECT_THROW((void)describe_clump(e, 1), std::out_of_range);
 }

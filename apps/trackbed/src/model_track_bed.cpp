@@ -257,8 +257,9 @@ std::function<void(const g::PackProgress&)> TrackSimulation::pour_progress(Progr
     // alike): a section's pour takes an hour and more.
     if (stop_requested())
       throw std::runtime_error(fmt::format(
-          "interrupted in the pour (phase {}/{} {}, t = {:.4g} s): a pour is cached only once "
-          "it ends, so nothing of it is kept; run again to pour anew",
+          "interrupted in the pour (phase {}/{} {}, t = {:.4g} s): a pour is cached only at the "
+          "end of a stage (a section's layer under the sleepers, then its cribs), so this "
+          "stage's work is lost; run again to pour it anew",
           pr.phase_index, pr.phase_count, pr.phase, pr.time));
   };
 }

@@ -16,6 +16,105 @@
 
 namespace trackbed::app::detail {
 
+namespace {
+
+// The layer under the sleepers as cached between the crib stage's two halves
+// (granular::pack_crib_layer, pack_cribs_on): its clumps and the whole report;
+// the templates are the library's, made again on reading.
+void write_layer(ByteWriter& w, const g::BallastPack& layer) {
+  w.put<std::uint64_t>(layer.clumps.size());
+  for (const auto& c : layer.clumps) {
+    w.put<int>(c.template_id);
+    for (int k = 0; k < 3; ++k) w.put<double>(c.position[k]);
+    for (int k = 0; k < 4; ++k) w.put<double>(c.orientation.coeffs()[k]);
+  }
+  const g::BallastPackReport& r = layer.report;
+  w.put(r.clumps);
+  w.put(r.spheres);
+  w.put(r.mass);
+  w.put(r.porosity);
+  w.put(r.profile_porosity);
+  w.put(r.coordination_number);
+  w.put_vector(r.sieve);
+  w.put_vector(r.passing);
+  w.put_vector(r.target_passing);
+  for (int k = 0; k < 3; ++k) w.put<double>(r.floor_reaction[k]);
+  w.put(r.weight);
+  w.put(r.max_overlap_ratio);
+  w.put(r.poured_clumps);
+  w.put<std::uint8_t>(r.settled ? 1 : 0);
+  const g::RestMeasures& m = r.rest;
+  w.put(m.kinetic_energy_ratio);
+  w.put(m.unbalanced_force_ratio);
+  w.put(m.max_speed);
+  w.put(m.fastest_clump);
+  for (int k = 0; k < 3; ++k) w.put<double>(m.fastest_position[k]);
+  w.put(m.support_reaction);
+  w.put(m.supported_load);
+  w.put_string(r.rest_failures);
+  w.put_string(r.phases_not_at_rest);
+  w.put(r.porosity_before_vibration);
+  w.put(r.simulated_time);
+  w.put(r.steps);
+  w.put(r.time_step);
+  w.put(r.pour_time_step);
+}
+
+g::BallastPack read_layer(ByteReader& rd, const g::TemplateLibrary& library, double density) {
+  g::BallastPack layer;
+  for (const auto& sh : library.shapes) {
+    layer.templates.push_back(g::to_clump_template(sh, density, 0));
+    layer.template_sieve.push_back(sh.sieve_size);
+  }
+  layer.clumps.resize(rd.get<std::uint64_t>());
+  for (auto& c : layer.clumps) {
+    c.template_id = rd.get<int>();
+    // One read per statement: the order of evaluation of arguments is unspecified.
+    for (int k = 0; k < 3; ++k) c.position[k] = rd.get<double>();
+    for (int k = 0; k < 4; ++k) c.orientation.coeffs()[k] = rd.get<double>();
+  }
+  g::BallastPackReport& r = layer.report;
+  r.clumps = rd.get<int>();
+  r.spheres = rd.get<int>();
+  r.mass = rd.get<double>();
+  r.porosity = rd.get<double>();
+  r.profile_porosity = rd.get<double>();
+  r.coordination_number = rd.get<double>();
+  r.sieve = rd.get_vector<double>();
+  r.passing = rd.get_vector<double>();
+  r.target_passing = rd.get_vector<double>();
+  for (int k = 0; k < 3; ++k) r.floor_reaction[k] = rd.get<double>();
+  r.weight = rd.get<double>();
+  r.max_overlap_ratio = rd.get<double>();
+  r.poured_clumps = rd.get<int>();
+  r.settled = rd.get<std::uint8_t>() != 0;
+  g::RestMeasures& m = r.rest;
+  m.kinetic_energy_ratio = rd.get<double>();
+  m.unbalanced_force_ratio = rd.get<double>();
+  m.max_speed = rd.get<double>();
+  m.fastest_clump = rd.get<int>();
+  for (int k = 0; k < 3; ++k) m.fastest_position[k] = rd.get<double>();
+  m.support_reaction = rd.get<double>();
+  m.supported_load = rd.get<double>();
+  r.rest_failures = rd.get_string();
+  r.phases_not_at_rest = rd.get_string();
+  r.porosity_before_vibration = rd.get<double>();
+  r.simulated_time = rd.get<double>();
+  r.steps = rd.get<std::int64_t>();
+  r.time_step = rd.get<double>();
+  r.pour_time_step = rd.get<double>();
+  return layer;
+}
+
+std::string read_bytes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
 void TrackSimulation::pack_cribs(ProgressLine& progress) {
   const g::BallastPackParams pp = pack_params();
   g::CribBedSpec spec;
@@ -34,13 +133,10 @@ void TrackSimulation::pack_cribs(ProgressLine& progress) {
   key.precision(17);
   key << pack_key() << " cribs " << spec.layer_height << ' ' << s_.section.sleepers << ' ' << sp
       << ' ' << L << ' ' << W << ' ' << H << ' ' << sm.density << ' ' << sm.youngs_modulus << ' '
-      << sm.poisson_ratio << ' ' << sm.friction << ' ' << sm.restitution << " crib-1";
+      << sm.poisson_ratio << ' ' << sm.friction << ' ' << sm.restitution << " crib-2";
   const auto path = ctx_.cache_dir / (cache_key("cribs", key.str()) + ".bin");
   if (s_.ballast.cache && std::filesystem::exists(path)) {
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    const std::string bytes = ss.str();
+    const std::string bytes = read_bytes(path);
     ByteReader r(bytes);
     read_clumps(r);
     crib_sleeper_centres_.resize(r.get<std::uint64_t>());
@@ -62,8 +158,30 @@ void TrackSimulation::pack_cribs(ProgressLine& progress) {
       spec.layer_height, s_.section.sleepers);
   g::BallastPackParams watched = pp;
   watched.progress = pour_progress(progress);
-  const g::CribBed bed =
-      g::pack_crib_bed(library_, gradation(), spec, embankment_top_floor(), watched);
+  // The layer is cached on its own (the section's takes half an hour): a crib
+  // stage stopped or failed then starts from it. Its key: the bed's inputs
+  // less the sleepers (pack_key) and the layer's height.
+  std::ostringstream layer_key;
+  layer_key.precision(17);
+  layer_key << pack_key() << " crib layer " << spec.layer_height << " layer-1";
+  const auto layer_path = ctx_.cache_dir / (cache_key("crib-layer", layer_key.str()) + ".bin");
+  const auto floor = embankment_top_floor();
+  g::BallastPack layer;
+  if (s_.ballast.cache && std::filesystem::exists(layer_path)) {
+    const std::string bytes = read_bytes(layer_path);
+    ByteReader r(bytes, "the cached layer " + layer_path.string());
+    layer = read_layer(r, library_, pp.stone.density);
+    spdlog::info("pour: the layer under the sleepers, {} clumps, from the cache {}",
+                 layer.clumps.size(), layer_path.string());
+  } else {
+    layer = g::pack_crib_layer(library_, gradation(), spec, floor, watched);
+    ByteWriter lw;
+    write_layer(lw, layer);
+    write_file_atomic(layer_path, lw.bytes());
+    spdlog::info("pour: the layer under the sleepers, {} clumps, cached in {}", layer.clumps.size(),
+                 layer_path.string());
+  }
+  const g::CribBed bed = g::pack_cribs_on(layer, library_, gradation(), spec, floor, watched);
   progress.finish();
   clumps_ = bed.clumps;
   crib_sleeper_centres_ = bed.sleeper_centres;

@@ -105,6 +105,7 @@ inline bool settle(Engine& e, double min_time, double mean_diameter, const Balla
   const auto chunk = std::max<std::int64_t>(1, std::llround(p.rest.interval / e.time_step()));
   bool passed_once = false;
   std::vector<Eigen::Vector3d> earlier;  // clump centres at the previous check
+  int fastest = -1, same_fastest = 0;    // the fastest clump, for how many checks in a row
   for (int check = 1; e.time() - t0 < limit; ++check) {
     e.step(chunk);
     if (check % 20 == 0 && spdlog::should_log(spdlog::level::debug)) {
@@ -120,6 +121,15 @@ inline bool settle(Engine& e, double min_time, double mean_diameter, const Balla
     earlier.assign(e.clump_positions().begin(), e.clump_positions().end());
     progress.report(e, &last);
     const bool ok = last.at_rest(p.rest);
+    // A stone that stays the fastest and too fast for 40 checks in a row (0.2
+    // s at rest.interval's default), and every 40 after: what holds it (or
+    // fails to), so that a bed that will not settle says where and why.
+    const bool fast = !(last.max_speed < p.rest.max_speed) && last.fastest_clump >= 0;
+    same_fastest = fast && last.fastest_clump == fastest ? same_fastest + 1 : 0;
+    fastest = fast ? last.fastest_clump : -1;
+    if (same_fastest > 0 && same_fastest % 40 == 0)
+      spdlog::info("pack: t = {:.3f} s, one stone keeps moving ({}); {}", e.time(),
+                   last.failures(p.rest), describe_clump(e, fastest));
     if (ok && passed_once) return true;
     passed_once = ok;
   }

@@ -13,6 +13,7 @@
 
 #include "ballast_pack_phases.hpp"
 #include "trackbed/granular/engine.hpp"
+#include "trackbed/granular/spatial_order.hpp"
 #include "trackbed/granular/walls.hpp"
 
 namespace trackbed::granular {
@@ -283,7 +284,22 @@ std::unique_ptr<Engine> crib_engine(const CribBed& bed, const CribBedSpec& spec,
     pose.position = bed.sleeper_centres[k];
     e->add_boundary(std::make_shared<RigidWall>(fmt::format("sleeper {}", k), box, 3, pose));
   }
-  for (const auto& c : clumps) {
+  // The stones numbered in space (spatial_order, cells of the largest stone),
+  // not in pour order: the layer's and the cribs' stones would otherwise lie
+  // apart in memory and each thread's part would span the whole section
+  // (7.1e6 sphere-steps/s on the full section's stiff phases, 2 threads,
+  // against 1.6e7 for the spatially numbered loaded stage; docs/notes/app.md).
+  double cell = 0.0;
+  for (const auto& t : bed.templates)
+    for (std::size_t i = 0; i < t.size(); ++i)
+      cell = std::max(cell, 2.0 * (t.positions[i].norm() + t.radii[i]));
+  std::vector<Eigen::Vector3d> centres;
+  centres.reserve(clumps.size());
+  for (const auto& c : clumps) centres.push_back(c.position);
+  const std::vector<std::int32_t> order =
+      clumps.empty() ? std::vector<std::int32_t>{} : spatial_order(centres, cell);
+  for (const std::int32_t k : order) {
+    const PackedClump& c = clumps[static_cast<std::size_t>(k)];
     ClumpInit init;
     init.position = c.position;
     init.orientation = c.orientation;
@@ -424,23 +440,56 @@ PackRegion region_below(const PackRegion& region, double z) {
   return out;
 }
 
-CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& target,
-                      const CribBedSpec& spec_in, std::shared_ptr<Boundary> floor,
-                      const BallastPackParams& params) {
+namespace {
+
+// The spec as both halves use it: validated, its y faces rollers.
+CribBedSpec checked_spec(const TemplateLibrary& library, const CribBedSpec& spec_in,
+                         const std::shared_ptr<Boundary>& floor) {
   if (library.shapes.empty())
     throw std::invalid_argument("pack_crib_bed: the template library is empty; generate shapes");
   if (!floor) throw std::invalid_argument("pack_crib_bed: no floor boundary given");
   validate_spec(spec_in);
   CribBedSpec spec = spec_in;
   spec.region.roller_y = true;  // the section's ends (crib_bed.hpp)
+  return spec;
+}
+
+}  // namespace
+
+BallastPack pack_crib_layer(const TemplateLibrary& library, const SieveGradation& target,
+                            const CribBedSpec& spec_in, std::shared_ptr<Boundary> floor,
+                            const BallastPackParams& params) {
+  const CribBedSpec spec = checked_spec(library, spec_in, floor);
+  const double z_cut = extent_of(spec.region.profile).z0 + spec.layer_height;
+  return pack_ballast(library, target, region_below(spec.region, z_cut), floor, params);
+}
+
+CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& target,
+                      const CribBedSpec& spec, std::shared_ptr<Boundary> floor,
+                      const BallastPackParams& params) {
+  return pack_cribs_on(pack_crib_layer(library, target, spec, floor, params), library, target, spec,
+                       floor, params);
+}
+
+CribBed pack_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
+                      const SieveGradation& target, const CribBedSpec& spec_in,
+                      std::shared_ptr<Boundary> floor, const BallastPackParams& params) {
+  const CribBedSpec spec = checked_spec(library, spec_in, floor);
+  if (layer.clumps.empty() || layer.templates.size() != library.shapes.size())
+    throw std::invalid_argument(fmt::format(
+        "pack_cribs_on: the layer has {} clumps and {} templates, the library {} shapes; give the "
+        "layer pack_crib_layer made from this library and spec",
+        layer.clumps.size(), layer.templates.size(), library.shapes.size()));
+  for (const auto& c : layer.clumps)
+    if (c.template_id < 0 || static_cast<std::size_t>(c.template_id) >= layer.templates.size())
+      throw std::invalid_argument(fmt::format(
+          "pack_cribs_on: a layer clump has template {} of {}; give the layer pack_crib_layer made",
+          c.template_id, layer.templates.size()));
   const PackRegion& region = spec.region;
   const Extent ext = extent_of(region.profile);
   const double z_cut = ext.z0 + spec.layer_height;
   const bool held = params.trim && params.shoulders == Shoulders::Held;
 
-  // 1. The layer under the sleepers.
-  const BallastPack layer =
-      pack_ballast(library, target, region_below(region, z_cut), floor, params);
   CribBed bed;
   bed.templates = layer.templates;
   bed.template_sieve = layer.template_sieve;

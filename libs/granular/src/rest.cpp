@@ -2,8 +2,11 @@
 
 #include <fmt/format.h>
 
+#include "trackbed/granular/material.hpp"
+
 #include <algorithm>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace trackbed::granular {
@@ -111,6 +114,48 @@ RestMeasures measure_rest(const Engine& e, double length_scale, std::span<const 
     }
   }
   return m;
+}
+
+std::string describe_clump(const Engine& e, int clump) {
+  if (clump < 0 || static_cast<std::size_t>(clump) >= e.clump_count())
+    throw std::out_of_range(
+        fmt::format("describe_clump: no clump {} (the engine has {})", clump, e.clump_count()));
+  const ClumpState st = e.clump_state(clump);
+  std::string out = fmt::format(
+      "clump {} at ({:.4f}, {:.4f}, {:.4f}) m, v ({:.3g}, {:.3g}, {:.3g}) m/s, w ({:.3g}, {:.3g}, "
+      "{:.3g}) rad/s",
+      clump, st.position.x(), st.position.y(), st.position.z(), st.velocity.x(), st.velocity.y(),
+      st.velocity.z(), st.angular_velocity.x(), st.angular_velocity.y(), st.angular_velocity.z());
+  const auto owner = e.sphere_clumps();
+  const auto material = e.sphere_materials();
+  // A contact at 99.9 % of its Coulomb limit slides (eq. (3)'s cap).
+  constexpr double kSliding = 0.999;
+  int stones = 0, stones_sliding = 0;
+  double stones_fn = 0.0;
+  std::vector<std::string> walls;
+  for (const auto& c : e.contacts()) {
+    const bool a_here = owner[static_cast<std::size_t>(c.sphere_a)] == clump;
+    const bool b_here = c.sphere_b >= 0 && owner[static_cast<std::size_t>(c.sphere_b)] == clump;
+    if (a_here == b_here) continue;  // not this clump's, or within it
+    const double fn = c.force.dot(c.normal);
+    const double ft = (c.force - fn * c.normal).norm();
+    const Material& ma = e.material(material[static_cast<std::size_t>(c.sphere_a)]);
+    if (c.sphere_b >= 0) {
+      const Material& mb = e.material(material[static_cast<std::size_t>(c.sphere_b)]);
+      ++stones;
+      stones_fn += fn;
+      if (ft >= kSliding * pair_friction(ma, mb) * fn) ++stones_sliding;
+      continue;
+    }
+    const Boundary& b = e.boundary(c.boundary);
+    const double mu = pair_friction(ma, e.material(b.material()));
+    walls.push_back(fmt::format("'{}': F_n {:.3g} N, |F_t|/F_n {:.3g} (friction {:.3g})", b.name(),
+                                fn, fn > 0.0 ? ft / fn : 0.0, mu));
+  }
+  out += fmt::format("; {} stone contacts (F_n {:.3g} N, {} sliding)", stones, stones_fn,
+                     stones_sliding);
+  for (const auto& w : walls) out += "; " + w;
+  return out;
 }
 
 }  // namespace trackbed::granular

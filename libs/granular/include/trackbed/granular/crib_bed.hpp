@@ -131,6 +131,23 @@ CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& targ
                       const CribBedSpec& spec, std::shared_ptr<Boundary> floor,
                       const BallastPackParams& params);
 
+/// Step 1 alone: the layer under the sleepers, pack_ballast on
+/// region_below(spec.region, the layer's top). With pack_cribs_on the two
+/// halves of pack_crib_bed, for a caller that keeps the layer (the app caches
+/// it, so that a crib stage stopped or failed does not pour it again). Throws
+/// as pack_crib_bed does.
+BallastPack pack_crib_layer(const TemplateLibrary& library, const SieveGradation& target,
+                            const CribBedSpec& spec, std::shared_ptr<Boundary> floor,
+                            const BallastPackParams& params);
+
+/// Steps 2-4 on `layer`, which pack_crib_layer made from the same library,
+/// spec, floor and params: pack_crib_bed's result, bit for bit. Throws as
+/// pack_crib_bed does, and std::invalid_argument for a layer with no clumps or
+/// with other templates than the library's (a layer from other inputs).
+CribBed pack_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
+                      const SieveGradation& target, const CribBedSpec& spec,
+                      std::shared_ptr<Boundary> floor, const BallastPackParams& params);
+
 /// The part of `region` at or below z = `z` [m] (its profile clipped by the
 /// horizontal line; the y range and flags kept): the layer's region of step 1.
 /// Throws std::invalid_argument unless z lies strictly between the region's

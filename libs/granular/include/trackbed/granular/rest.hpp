@@ -78,4 +78,15 @@ RestMeasures measure_rest(const Engine& e, double length_scale, std::span<const 
                           std::span<const Eigen::Vector3d> earlier_positions = {},
                           double interval = 0.0);
 
+/// What holds clump `clump` of `e` (or fails to), for the message of a bed that
+/// will not come to rest: its centre, velocity and angular velocity, then its
+/// contacts of the last force pass, the stones' summed and each boundary's by
+/// name, with the normal force and the tangential-to-normal ratio |F_t| / F_n
+/// against the pair's friction coefficient (a contact at its Coulomb limit is
+/// sliding). One line, e.g. "clump 7 at (0.1, 0.2, 0.3) m, v (0, 0, -0.02) m/s,
+/// w (0, 0, 0) rad/s; 4 stone contacts (F_n 12 N, 1 sliding); 'y-max roller':
+/// F_n 3.1 N, |F_t|/F_n 0 (friction 0)". Throws std::out_of_range for a clump
+/// that does not exist.
+std::string describe_clump(const Engine& e, int clump);
+
 }  // namespace trackbed::granular
