@@ -4,6 +4,7 @@
 #include "dem_common.hpp"
 #include "model_track.hpp"
 #include "trackbed/app/output.hpp"
+#include "trackbed/app/pack_cache.hpp"
 #include "trackbed/app/run_control.hpp"
 
 #include <fmt/format.h>
@@ -17,94 +18,6 @@
 namespace trackbed::app::detail {
 
 namespace {
-
-// The layer under the sleepers as cached between the crib stage's two halves
-// (granular::pack_crib_layer, pack_cribs_on): its clumps and the whole report;
-// the templates are the library's, made again on reading.
-void write_layer(ByteWriter& w, const g::BallastPack& layer) {
-  w.put<std::uint64_t>(layer.clumps.size());
-  for (const auto& c : layer.clumps) {
-    w.put<int>(c.template_id);
-    for (int k = 0; k < 3; ++k) w.put<double>(c.position[k]);
-    for (int k = 0; k < 4; ++k) w.put<double>(c.orientation.coeffs()[k]);
-  }
-  const g::BallastPackReport& r = layer.report;
-  w.put(r.clumps);
-  w.put(r.spheres);
-  w.put(r.mass);
-  w.put(r.porosity);
-  w.put(r.profile_porosity);
-  w.put(r.coordination_number);
-  w.put_vector(r.sieve);
-  w.put_vector(r.passing);
-  w.put_vector(r.target_passing);
-  for (int k = 0; k < 3; ++k) w.put<double>(r.floor_reaction[k]);
-  w.put(r.weight);
-  w.put(r.max_overlap_ratio);
-  w.put(r.poured_clumps);
-  w.put<std::uint8_t>(r.settled ? 1 : 0);
-  const g::RestMeasures& m = r.rest;
-  w.put(m.kinetic_energy_ratio);
-  w.put(m.unbalanced_force_ratio);
-  w.put(m.max_speed);
-  w.put(m.fastest_clump);
-  for (int k = 0; k < 3; ++k) w.put<double>(m.fastest_position[k]);
-  w.put(m.support_reaction);
-  w.put(m.supported_load);
-  w.put_string(r.rest_failures);
-  w.put_string(r.phases_not_at_rest);
-  w.put(r.porosity_before_vibration);
-  w.put(r.simulated_time);
-  w.put(r.steps);
-  w.put(r.time_step);
-  w.put(r.pour_time_step);
-}
-
-g::BallastPack read_layer(ByteReader& rd, const g::TemplateLibrary& library, double density) {
-  g::BallastPack layer;
-  for (const auto& sh : library.shapes) {
-    layer.templates.push_back(g::to_clump_template(sh, density, 0));
-    layer.template_sieve.push_back(sh.sieve_size);
-  }
-  layer.clumps.resize(rd.get<std::uint64_t>());
-  for (auto& c : layer.clumps) {
-    c.template_id = rd.get<int>();
-    // One read per statement: the order of evaluation of arguments is unspecified.
-    for (int k = 0; k < 3; ++k) c.position[k] = rd.get<double>();
-    for (int k = 0; k < 4; ++k) c.orientation.coeffs()[k] = rd.get<double>();
-  }
-  g::BallastPackReport& r = layer.report;
-  r.clumps = rd.get<int>();
-  r.spheres = rd.get<int>();
-  r.mass = rd.get<double>();
-  r.porosity = rd.get<double>();
-  r.profile_porosity = rd.get<double>();
-  r.coordination_number = rd.get<double>();
-  r.sieve = rd.get_vector<double>();
-  r.passing = rd.get_vector<double>();
-  r.target_passing = rd.get_vector<double>();
-  for (int k = 0; k < 3; ++k) r.floor_reaction[k] = rd.get<double>();
-  r.weight = rd.get<double>();
-  r.max_overlap_ratio = rd.get<double>();
-  r.poured_clumps = rd.get<int>();
-  r.settled = rd.get<std::uint8_t>() != 0;
-  g::RestMeasures& m = r.rest;
-  m.kinetic_energy_ratio = rd.get<double>();
-  m.unbalanced_force_ratio = rd.get<double>();
-  m.max_speed = rd.get<double>();
-  m.fastest_clump = rd.get<int>();
-  for (int k = 0; k < 3; ++k) m.fastest_position[k] = rd.get<double>();
-  m.support_reaction = rd.get<double>();
-  m.supported_load = rd.get<double>();
-  r.rest_failures = rd.get_string();
-  r.phases_not_at_rest = rd.get_string();
-  r.porosity_before_vibration = rd.get<double>();
-  r.simulated_time = rd.get<double>();
-  r.steps = rd.get<std::int64_t>();
-  r.time_step = rd.get<double>();
-  r.pour_time_step = rd.get<double>();
-  return layer;
-}
 
 std::string read_bytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -169,14 +82,15 @@ void TrackSimulation::pack_cribs(ProgressLine& progress) {
   g::BallastPack layer;
   if (s_.ballast.cache && std::filesystem::exists(layer_path)) {
     const std::string bytes = read_bytes(layer_path);
-    ByteReader r(bytes, "the cached layer " + layer_path.string());
-    layer = read_layer(r, library_, pp.stone.density);
+    const std::string what = "the cached layer " + layer_path.string();  // outlives r
+    ByteReader r(bytes, what);
+    layer = read_ballast_pack(r, library_, pp.stone.density);
     spdlog::info("pour: the layer under the sleepers, {} clumps, from the cache {}",
                  layer.clumps.size(), layer_path.string());
   } else {
     layer = g::pack_crib_layer(library_, gradation(), spec, floor, watched);
     ByteWriter lw;
-    write_layer(lw, layer);
+    write_ballast_pack(lw, layer);
     write_file_atomic(layer_path, lw.bytes());
     spdlog::info("pour: the layer under the sleepers, {} clumps, cached in {}", layer.clumps.size(),
                  layer_path.string());
