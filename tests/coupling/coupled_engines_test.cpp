@@ -181,7 +181,8 @@ struct DropSetup {
   /// FeLoadSampling::HeldConstant with continuum ExtraForceSampling::HeldConstant
   /// (the app's coupling); false: Trapezoidal with EndOfStep.
   bool held_load = false;
-  bool pass_contact = true;                              ///< give the driver the stiffest contact
+  bool pass_contact = true;  ///< give the driver the stiffest contact
+  bool log = true;           ///< SubcyclingOptions::log (false: a decomposed model's other ranks)
   Eigen::Vector2d at = Eigen::Vector2d(0.1107, 0.0919);  ///< impact point on the face [m]
 };
 
@@ -249,6 +250,7 @@ Impact drop(double e_block, const DropSetup& setup, double duration, bool rigid)
     cp::SubcyclingOptions so = fixed_ratio(setup.substeps, dt);
     r.contact = cp::stiffest_interface_contact(*dem.engine, *iface, v0);
     if (setup.pass_contact) so.contact = r.contact;
+    so.log = setup.log;
     cp::SubcyclingDriver driver(dem_side, fe_side, *iface, so);
     r.substeps = driver.options().substeps;
     r.limit = driver.substep_limit();
@@ -401,10 +403,13 @@ TEST(CoupledEngines, SubstepsBeyondTheContactLimitWarn) {
   const int loud = warnings();
   drop(5e7, DropSetup{.substeps = 40, .pass_contact = false}, 0.0, false);  // nothing to check
   const int unknown = warnings();
+  drop(5e7, DropSetup{.substeps = 40, .log = false}, 0.0, false);  // told not to log
+  const int silent = warnings();
   spdlog::set_default_logger(previous);
   EXPECT_EQ(quiet, 0);
   EXPECT_EQ(loud, 1);
   EXPECT_EQ(unknown, 1);
+  EXPECT_EQ(silent, 1);
 }
 
 // On a block 1000 times stiffer than the sphere the impact is that on a rigid

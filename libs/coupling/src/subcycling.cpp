@@ -48,13 +48,14 @@ SubcyclingDriver::SubcyclingDriver(TimeSteppingSubdomain& dem, TimeSteppingSubdo
   }
   if (options_.substeps == 0) {
     options_.substeps = limit_.max_substeps;
-    spdlog::info(
-        "subcycling: {} DEM steps per FE step from the interface contact time t_c = {:.4g} s "
-        "({:.1f} DEM steps of {:.4g} s), predicted impact energy error {:.2g} (tolerance {:.2g})",
-        options_.substeps, limit_.contact_duration, limit_.steps_per_contact,
-        options_.dem_time_step, limit_.energy_error, options_.energy_tolerance);
+    if (options_.log)
+      spdlog::info(
+          "subcycling: {} DEM steps per FE step from the interface contact time t_c = {:.4g} s "
+          "({:.1f} DEM steps of {:.4g} s), predicted impact energy error {:.2g} (tolerance {:.2g})",
+          options_.substeps, limit_.contact_duration, limit_.steps_per_contact,
+          options_.dem_time_step, limit_.energy_error, options_.energy_tolerance);
   }
-  if (options_.contact.known()) {
+  if (options_.contact.known() && options_.log) {
     if (!limit_.resolved) {
       spdlog::warn(
           "subcycling: the DEM step {:.4g} s does not resolve the interface contact (t_c = "

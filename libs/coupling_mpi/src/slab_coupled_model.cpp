@@ -167,6 +167,7 @@ void SlabCoupledModel::start() {
   so.dem_time_step = dt;
   so.energy_tolerance = options_.energy_tolerance;
   so.contact = stiffest_contact();
+  so.log = rank_ == 0;  // every rank chose the same K (stiffest_contact is reduced)
   driver_ = std::make_unique<coupling::SubcyclingDriver>(*dem_side_, *fe_side_, *interface_, so);
 }
 

@@ -67,6 +67,10 @@ struct SubcyclingOptions {
   /// Largest relative energy error of an impact through the interface that
   /// the automatic K allows and above which a given K is warned about [-].
   double energy_tolerance = 0.02;
+  /// Whether the constructor logs its choice of K and its warnings (spdlog).
+  /// A driver on every rank of a decomposed model logs on one (the others
+  /// compute the same K from the same reduced contact and set false).
+  bool log = true;
 };
 
 /// Diagnostics of one coupled step.
@@ -88,9 +92,8 @@ class SubcyclingDriver {
   /// substep_limit(contact, dem_time_step, interface.motion(),
   /// energy_tolerance).max_substeps; a given K above that limit, or a contact
   /// that even K = 1 does not resolve, is warned about (spdlog::warn, once per
-  /// driver). Throws std::invalid_argument for substeps < 0, substeps = 0
-  /// without a contact, dem_time_step <= 0, or subdomain/interface times that
-  /// do not agree.
+  /// driver, unless options.log is false). Throws std::invalid_argument for substeps < 0, substeps
+  /// = 0 without a contact, dem_time_step <= 0, or subdomain/interface times that do not agree.
   SubcyclingDriver(TimeSteppingSubdomain& dem, TimeSteppingSubdomain& fe,
                    FeSurfaceBoundary& interface, SubcyclingOptions options);
 
