@@ -17,6 +17,10 @@ OUT_DIR/figures/:
                     equivalent plastic strain over the mesh section, at the
                     maximum load of the last cycle and at the end (cf. Figs. 15-16)
   energy.png        DEM energies (DEM-only runs)
+  section.png       a track section's (several sleepers under a rail): (a) each
+                    rail seat's force over time with its peak share of a wheel and
+                    the beam on the measured track's share, (b) each sleeper's
+                    settlement, (c) the rail's deflection line at the frames
 
 Every input but timeseries.csv is optional, and so is every summary.json key:
 what is missing is not drawn. A figure that fails is reported on stderr, the
@@ -524,23 +528,24 @@ def triangulation(x, z, geo):
     t = tri.triangles
     cx = x[t].mean(axis=1)
     cz = z[t].mean(axis=1)
+    # Drop the triangles with an edge much longer than the local point spacing
+    # (the spacing of each vertex to its nearest neighbour): the slivers along
+    # a straight mesh edge, e.g. a half section's symmetry plane, where the
+    # outermost Gauss-point columns of two layers join points metres apart.
+    nn = np.full(len(x), np.inf)
+    e = tri.edges
+    le = np.hypot(x[e[:, 0]] - x[e[:, 1]], z[e[:, 0]] - z[e[:, 1]])
+    np.minimum.at(nn, e[:, 0], le)
+    np.minimum.at(nn, e[:, 1], le)
+    edge = np.stack([np.hypot(x[t[:, i]] - x[t[:, (i + 1) % 3]], z[t[:, i]] - z[t[:, (i + 1) % 3]])
+                     for i in range(3)], axis=1)
+    mask = edge.max(axis=1) > 3.0 * nn[t].max(axis=1)
     parts = geo.substructure()
     if parts:
         inside = np.zeros(len(t), dtype=bool)
         for p in parts:
             inside |= Path(p).contains_points(np.stack([cx, cz], axis=1))
-        mask = ~inside
-    else:
-        # No profile: drop the triangles with an edge much longer than the
-        # local point spacing (the spacing of each vertex to its nearest neighbour).
-        nn = np.full(len(x), np.inf)
-        e = tri.edges
-        le = np.hypot(x[e[:, 0]] - x[e[:, 1]], z[e[:, 0]] - z[e[:, 1]])
-        np.minimum.at(nn, e[:, 0], le)
-        np.minimum.at(nn, e[:, 1], le)
-        edge = np.stack([np.hypot(x[t[:, i]] - x[t[:, (i + 1) % 3]], z[t[:, i]] - z[t[:, (i + 1) % 3]])
-                         for i in range(3)], axis=1)
-        mask = edge.max(axis=1) > 3.0 * nn[t].max(axis=1)
+        mask |= ~inside
     if mask.all():
         mask[:] = False
     tri.set_mask(mask)
@@ -686,6 +691,68 @@ def fig_energy(out, figs, ts, summary):
     return "energy.png"
 
 
+def fig_section(out, figs, ts, summary):
+    n = 0
+    while f"rail_seat{n + 1}_force_n" in ts:
+        n += 1
+    if n == 0:
+        return None
+    t = ts["time_s"]
+    shares = summary.get("rail_seat_peak_share") or []
+    beam = num(summary, "extension_distribution_factor")
+    cmap = plt.get_cmap("viridis")
+    colour = [cmap(0.9 * k / max(1, n - 1)) for k in range(n)]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    ax = axes[0]
+    wheel = None  # the wheel load the shares are of: a peak over its share
+    for k in range(n):
+        f = ts[f"rail_seat{k + 1}_force_n"]
+        label = f"sleeper {k + 1}"
+        if k < len(shares) and shares[k]:
+            label += f": peak {shares[k]:.3f} of a wheel"
+            if wheel is None and len(f):
+                wheel = np.nanmax(f) / shares[k]
+        ax.plot(t, f / 1e3, color=colour[k], lw=1.0, label=label)
+    if beam and wheel:
+        ax.axhline(beam * wheel / 1e3, color="k", ls="--", lw=0.8,
+                   label=f"beam on the measured track: {beam:.3f}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("rail-seat force [kN]")
+    ax.set_title("(a) Rail-seat forces")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best")
+    ax = axes[1]
+    for k in range(n):
+        key = f"sleeper{k + 1}_settlement_m"
+        if key in ts:
+            ax.plot(t, ts[key] * 1e3, color=colour[k], lw=1.0, label=f"sleeper {k + 1}")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("settlement [mm] (positive down)")
+    ax.set_title("(b) Sleeper settlements")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best")
+    ax = axes[2]
+    rails = frames(out, "rail", "force_chains.pvd")
+    for i, (num_, path, time) in enumerate(rails):
+        r = read_csv(path)
+        if "x_m" not in r or "deflection_m" not in r:
+            continue
+        lab = f"frame {num_}" + (f", t = {time:.3f} s" if time is not None else "")
+        ax.plot(r["x_m"], r["deflection_m"] * 1e3, lw=1.0,
+                color=plt.get_cmap("plasma")(0.85 * i / max(1, len(rails) - 1)), label=lab)
+    ax.set_xlabel("position along the rail [m]")
+    ax.set_ylabel("deflection [mm] (positive down)")
+    ax.set_title("(c) Rail deflection line")
+    ax.grid(alpha=0.3)
+    if rails:
+        ax.legend(loc="best")
+    fig.suptitle("Track section: the load each sleeper carries is a result")
+    fig.tight_layout()
+    fig.savefig(os.path.join(figs, "section.png"), dpi=DPI)
+    plt.close(fig)
+    return "section.png"
+
+
 def main(out):
     figs = os.path.join(out, "figures")
     os.makedirs(figs, exist_ok=True)
@@ -700,6 +767,8 @@ def main(out):
         jobs.append(lambda: fig_load(out, figs, ts, summary))
     jobs.append(lambda: fig_force_chains(out, figs, ts, summary, geo))
     jobs.append(lambda: fig_substructure(out, figs, ts, summary, geo))
+    if "rail_seat1_force_n" in ts:
+        jobs.append(lambda: fig_section(out, figs, ts, summary))
     if "kinetic_energy_j" in ts and "load_n" not in ts:
         jobs.append(lambda: fig_energy(out, figs, ts, summary))
     failed = 0
