@@ -16,6 +16,7 @@
 #include <trackbed/granular/material.hpp>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <vector>
@@ -355,4 +356,29 @@ TEST(Check, EstimatesComeFromTheTemplatesTheRunUses) {
             std::string::npos)
       << text;
   EXPECT_NE(text.find("each load cycle "), std::string::npos) << text;
+}
+
+// `trackbed run` started by mpiexec as several processes refuses before it
+// writes anything: each would run the whole serial model into the same folder
+// (issue 22: the app does not decompose yet). One process under a launcher, or
+// none, runs.
+TEST(Check, RunUnderAnMpiLauncherOfSeveralProcessesIsRefused) {
+  const auto dir = fresh_dir("check_mpiexec");
+  std::ofstream(dir / "scenario.toml") << tiny_track();
+  std::string err;
+  ASSERT_EQ(::setenv("OMPI_COMM_WORLD_SIZE", "2", 1), 0);
+  ASSERT_EQ(::setenv("OMPI_COMM_WORLD_RANK", "0", 1), 0);
+  EXPECT_EQ(mpi_launch_size(), 2);
+  const int rc =
+      cli({"run", (dir / "scenario.toml").string(), "--out", (dir / "out").string()}, err);
+  ::unsetenv("OMPI_COMM_WORLD_SIZE");
+  ::unsetenv("OMPI_COMM_WORLD_RANK");
+  EXPECT_EQ(rc, kRunFailed);
+  EXPECT_NE(err.find("started by an MPI launcher as 2 processes"), std::string::npos) << err;
+  EXPECT_NE(err.find("run it without mpiexec"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+  ASSERT_EQ(::setenv("PMI_SIZE", "1", 1), 0);
+  EXPECT_EQ(mpi_launch_size(), 1);
+  ::unsetenv("PMI_SIZE");
+  EXPECT_EQ(mpi_launch_size(), 1);
 }

@@ -7,7 +7,9 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include <cstdlib>
 #include <iostream>
+#include <string>
 
 namespace trackbed::app {
 
@@ -81,6 +83,17 @@ int run_cli(int argc, char** argv) {
     if (*clumps) return run_clumps_command(clump_count, clump_spheres, clump_seed, clump_out);
     if (*mesh) return run_mesh_command(mesh_file, mesh_out);
     if (*run) {
+      if (const int n = mpi_launch_size(); n > 1) {
+        // Every rank would print it: rank 0 alone does (OpenMPI names it).
+        const char* rank = std::getenv("OMPI_COMM_WORLD_RANK");
+        if (!rank || std::string(rank) == "0")
+          std::cerr << "trackbed: error: `trackbed run` was started by an MPI launcher as " << n
+                    << " processes, but the app runs its model on one process (the DEM over "
+                       "MPI ranks is the library trackbed::granular_mpi, not yet the app; "
+                       "docs/notes/mpi.md); run it without mpiexec, with --threads for the "
+                       "cores\n";
+        return kRunFailed;
+      }
       const Scenario s = load_scenario(run_file);
       // What `check` refuses, `run` refuses before it starts; its warnings go
       // to the console (and are not silent).

@@ -457,6 +457,17 @@ RunStatus run_in_folder(const Scenario& s, const RunOptions& o, const fs::path& 
 
 }  // namespace
 
+int mpi_launch_size() {
+  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"}) {
+    const char* v = std::getenv(name);
+    if (!v) continue;
+    char* end = nullptr;
+    const long n = std::strtol(v, &end, 10);
+    if (end != v && *end == '\0' && n > 0) return static_cast<int>(n);
+  }
+  return 1;
+}
+
 RunStatus run_scenario(const Scenario& s, const RunOptions& o, RunSummary& summary) {
   const fs::path out = o.out_dir.empty() ? fs::path("out") / s.name : o.out_dir;
   fs::create_directories(out);

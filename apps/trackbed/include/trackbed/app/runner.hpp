@@ -38,6 +38,13 @@ enum RunStatus : int {
 /// Throws std::exception for input it cannot run (message says what and how to fix).
 RunStatus run_scenario(const Scenario& scenario, const RunOptions& options, RunSummary& summary);
 
+/// The number of processes an MPI launcher started this one among (mpiexec -n N
+/// with OpenMPI sets OMPI_COMM_WORLD_SIZE, MPICH's Hydra PMI_SIZE), or 1 when it
+/// was not started by one. `trackbed run` refuses N > 1: the app does not yet
+/// decompose its model over ranks (issue 22), and N copies of one serial run would
+/// write the same files at once.
+[[nodiscard]] int mpi_launch_size();
+
 /// `trackbed check`: the resolved model (counts, time step, estimated run time) as text.
 [[nodiscard]] std::string describe_scenario(const Scenario& scenario);
 
