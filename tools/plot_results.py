@@ -691,6 +691,15 @@ def fig_energy(out, figs, ts, summary):
     return "energy.png"
 
 
+def decorate(ax, xlabel, ylabel, title, legend=True):
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    if legend:
+        ax.legend(loc="best")
+
+
 def fig_section(out, figs, ts, summary):
     n = 0
     while f"rail_seat{n + 1}_force_n" in ts:
@@ -716,21 +725,13 @@ def fig_section(out, figs, ts, summary):
     if beam and wheel:
         ax.axhline(beam * wheel / 1e3, color="k", ls="--", lw=0.8,
                    label=f"beam on the measured track: {beam:.3f}")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("rail-seat force [kN]")
-    ax.set_title("(a) Rail-seat forces")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best")
+    decorate(ax, "time [s]", "rail-seat force [kN]", "(a) Rail-seat forces")
     ax = axes[1]
     for k in range(n):
         key = f"sleeper{k + 1}_settlement_m"
         if key in ts:
             ax.plot(t, ts[key] * 1e3, color=colour[k], lw=1.0, label=f"sleeper {k + 1}")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("settlement [mm] (positive down)")
-    ax.set_title("(b) Sleeper settlements")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best")
+    decorate(ax, "time [s]", "settlement [mm] (positive down)", "(b) Sleeper settlements")
     ax = axes[2]
     rails = frames(out, "rail", "force_chains.pvd")
     for i, (num_, path, time) in enumerate(rails):
@@ -740,12 +741,8 @@ def fig_section(out, figs, ts, summary):
         lab = f"frame {num_}" + (f", t = {time:.3f} s" if time is not None else "")
         ax.plot(r["x_m"], r["deflection_m"] * 1e3, lw=1.0,
                 color=plt.get_cmap("plasma")(0.85 * i / max(1, len(rails) - 1)), label=lab)
-    ax.set_xlabel("position along the rail [m]")
-    ax.set_ylabel("deflection [mm] (positive down)")
-    ax.set_title("(c) Rail deflection line")
-    ax.grid(alpha=0.3)
-    if rails:
-        ax.legend(loc="best")
+    decorate(ax, "position along the rail [m]", "deflection [mm] (positive down)",
+             "(c) Rail deflection line", legend=bool(rails))
     fig.suptitle("Track section: the load each sleeper carries is a result")
     fig.tight_layout()
     fig.savefig(os.path.join(figs, "section.png"), dpi=DPI)

@@ -3,91 +3,96 @@
 
 #include <trackbed/granular/clump_template.hpp>
 
+#include <string>
+#include <vector>
+
 namespace trackbed::app {
+
+namespace {
+
+// Every field of a clump and of a report, in the file's order, handed to `f`:
+// the writer and the reader walk the same list, so they cannot disagree.
+template <class F>
+void clump_fields(granular::PackedClump& c, F&& f) {
+  f(c.template_id);
+  for (int k = 0; k < 3; ++k) f(c.position[k]);
+  for (int k = 0; k < 4; ++k) f(c.orientation.coeffs()[k]);
+}
+
+template <class F>
+void report_fields(granular::BallastPackReport& r, F&& f) {
+  f(r.clumps);
+  f(r.spheres);
+  f(r.mass);
+  f(r.porosity);
+  f(r.profile_porosity);
+  f(r.coordination_number);
+  f(r.sieve);
+  f(r.passing);
+  f(r.target_passing);
+  for (int k = 0; k < 3; ++k) f(r.floor_reaction[k]);
+  f(r.weight);
+  f(r.max_overlap_ratio);
+  f(r.poured_clumps);
+  f(r.settled);
+  granular::RestMeasures& m = r.rest;
+  f(m.kinetic_energy_ratio);
+  f(m.unbalanced_force_ratio);
+  f(m.max_speed);
+  f(m.fastest_clump);
+  for (int k = 0; k < 3; ++k) f(m.fastest_position[k]);
+  f(m.support_reaction);
+  f(m.supported_load);
+  f(r.rest_failures);
+  f(r.phases_not_at_rest);
+  f(r.porosity_before_vibration);
+  f(r.simulated_time);
+  f(r.steps);
+  f(r.time_step);
+  f(r.pour_time_step);
+}
+
+struct Put {
+  core::ByteWriter& w;
+  void operator()(const std::string& s) const { w.put_string(s); }
+  void operator()(const std::vector<double>& v) const { w.put_vector(v); }
+  void operator()(bool b) const { w.put<std::uint8_t>(b ? 1 : 0); }
+  template <class T>
+  void operator()(const T& v) const {
+    w.put(v);
+  }
+};
+
+struct Get {
+  core::ByteReader& r;
+  void operator()(std::string& s) const { s = r.get_string(); }
+  void operator()(std::vector<double>& v) const { v = r.get_vector<double>(); }
+  void operator()(bool& b) const { b = r.get<std::uint8_t>() != 0; }
+  template <class T>
+  void operator()(T& v) const {
+    v = r.get<T>();
+  }
+};
+
+}  // namespace
 
 void write_ballast_pack(core::ByteWriter& w, const granular::BallastPack& pack) {
   w.put<std::uint64_t>(pack.clumps.size());
-  for (const auto& c : pack.clumps) {
-    w.put<int>(c.template_id);
-    for (int k = 0; k < 3; ++k) w.put<double>(c.position[k]);
-    for (int k = 0; k < 4; ++k) w.put<double>(c.orientation.coeffs()[k]);
-  }
-  const granular::BallastPackReport& r = pack.report;
-  w.put(r.clumps);
-  w.put(r.spheres);
-  w.put(r.mass);
-  w.put(r.porosity);
-  w.put(r.profile_porosity);
-  w.put(r.coordination_number);
-  w.put_vector(r.sieve);
-  w.put_vector(r.passing);
-  w.put_vector(r.target_passing);
-  for (int k = 0; k < 3; ++k) w.put<double>(r.floor_reaction[k]);
-  w.put(r.weight);
-  w.put(r.max_overlap_ratio);
-  w.put(r.poured_clumps);
-  w.put<std::uint8_t>(r.settled ? 1 : 0);
-  const granular::RestMeasures& m = r.rest;
-  w.put(m.kinetic_energy_ratio);
-  w.put(m.unbalanced_force_ratio);
-  w.put(m.max_speed);
-  w.put(m.fastest_clump);
-  for (int k = 0; k < 3; ++k) w.put<double>(m.fastest_position[k]);
-  w.put(m.support_reaction);
-  w.put(m.supported_load);
-  w.put_string(r.rest_failures);
-  w.put_string(r.phases_not_at_rest);
-  w.put(r.porosity_before_vibration);
-  w.put(r.simulated_time);
-  w.put(r.steps);
-  w.put(r.time_step);
-  w.put(r.pour_time_step);
+  for (granular::PackedClump c : pack.clumps) clump_fields(c, Put{w});
+  granular::BallastPackReport r = pack.report;  // the visitor takes it by reference
+  report_fields(r, Put{w});
 }
 
-granular::BallastPack read_ballast_pack(core::ByteReader& rd,
+granular::BallastPack read_ballast_pack(core::ByteReader& r,
                                         const granular::TemplateLibrary& library, double density) {
   granular::BallastPack pack;
   for (const auto& sh : library.shapes) {
     pack.templates.push_back(granular::to_clump_template(sh, density, 0));
     pack.template_sieve.push_back(sh.sieve_size);
   }
-  pack.clumps.resize(rd.get<std::uint64_t>());
-  for (auto& c : pack.clumps) {
-    c.template_id = rd.get<int>();
-    // One read per statement: the order of evaluation of arguments is unspecified.
-    for (int k = 0; k < 3; ++k) c.position[k] = rd.get<double>();
-    for (int k = 0; k < 4; ++k) c.orientation.coeffs()[k] = rd.get<double>();
-  }
-  granular::BallastPackReport& r = pack.report;
-  r.clumps = rd.get<int>();
-  r.spheres = rd.get<int>();
-  r.mass = rd.get<double>();
-  r.porosity = rd.get<double>();
-  r.profile_porosity = rd.get<double>();
-  r.coordination_number = rd.get<double>();
-  r.sieve = rd.get_vector<double>();
-  r.passing = rd.get_vector<double>();
-  r.target_passing = rd.get_vector<double>();
-  for (int k = 0; k < 3; ++k) r.floor_reaction[k] = rd.get<double>();
-  r.weight = rd.get<double>();
-  r.max_overlap_ratio = rd.get<double>();
-  r.poured_clumps = rd.get<int>();
-  r.settled = rd.get<std::uint8_t>() != 0;
-  granular::RestMeasures& m = r.rest;
-  m.kinetic_energy_ratio = rd.get<double>();
-  m.unbalanced_force_ratio = rd.get<double>();
-  m.max_speed = rd.get<double>();
-  m.fastest_clump = rd.get<int>();
-  for (int k = 0; k < 3; ++k) m.fastest_position[k] = rd.get<double>();
-  m.support_reaction = rd.get<double>();
-  m.supported_load = rd.get<double>();
-  r.rest_failures = rd.get_string();
-  r.phases_not_at_rest = rd.get_string();
-  r.porosity_before_vibration = rd.get<double>();
-  r.simulated_time = rd.get<double>();
-  r.steps = rd.get<std::int64_t>();
-  r.time_step = rd.get<double>();
-  r.pour_time_step = rd.get<double>();
+  pack.clumps.resize(r.get<std::uint64_t>());
+  for (auto& c : pack.clumps) clump_fields(c, Get{r});
+  report_fields(pack.report, Get{r});
   return pack;
 }
 
