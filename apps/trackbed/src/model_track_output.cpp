@@ -192,16 +192,16 @@ void TrackSimulation::summarize(RunSummary& sum) const {
   const double x_end = half_section() ? xc : fl;
   sum.series.emplace_back(
       "embankment_profile_xz_m",
-      half_section() ? std::vector<double>{0.5 * (fl - eb), fh, xc, fh, xc, emb_top_z_,
-                                           0.5 * (fl - et), emb_top_z_}
-                     : std::vector<double>{0.5 * (fl - eb), fh, 0.5 * (fl + eb), fh,
-                                           0.5 * (fl + et), emb_top_z_, 0.5 * (fl - et),
-                                           emb_top_z_});
+      half_section()
+          ? std::vector<double>{0.5 * (fl - eb), fh, xc, fh, xc, emb_top_z_, 0.5 * (fl - et),
+                                emb_top_z_}
+          : std::vector<double>{0.5 * (fl - eb), fh, 0.5 * (fl + eb), fh, 0.5 * (fl + et),
+                                emb_top_z_, 0.5 * (fl - et), emb_top_z_});
   sum.series.emplace_back("foundation_box_xz_m", std::vector<double>{0.0, 0.0, x_end, fh});
-  sum.series.emplace_back("sleeper_box_xz_m",
-                          std::vector<double>{xc - 0.5 * L, sleeper_z0_ - 0.5 * H,
-                                              half_section() ? xc : xc + 0.5 * L,
-                                              sleeper_z0_ + 0.5 * H});
+  sum.series.emplace_back(
+      "sleeper_box_xz_m",
+      std::vector<double>{xc - 0.5 * L, sleeper_z0_ - 0.5 * H, half_section() ? xc : xc + 0.5 * L,
+                          sleeper_z0_ + 0.5 * H});
   for (std::size_t i = 0; i < per_cycle_obs_.size(); ++i)
     sum.series.emplace_back(observation_name(i) + "_settlement_m", per_cycle_obs_[i]);
   if (rail_) {
