@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -121,14 +122,20 @@ inline bool settle(Engine& e, double min_time, double mean_diameter, const Balla
     earlier.assign(e.clump_positions().begin(), e.clump_positions().end());
     progress.report(e, &last);
     const bool ok = last.at_rest(p.rest);
-    // A stone that stays the fastest and too fast for 40 checks in a row (0.2
-    // s at rest.interval's default), and every 40 after: what holds it (or
-    // fails to), so that a bed that will not settle says where and why.
+    // What holds the fastest stone (or fails to), so that a bed that will not
+    // settle says where and why: once a stone has been the fastest and too
+    // fast for 40 checks in a row (0.2 s at rest.interval's default), and
+    // every 40th check while it is the only measure that fails (the bed at
+    // rest but for a few creeping stones, which take turns at the top).
     const bool fast = !(last.max_speed < p.rest.max_speed) && last.fastest_clump >= 0;
     same_fastest = fast && last.fastest_clump == fastest ? same_fastest + 1 : 0;
     fastest = fast ? last.fastest_clump : -1;
-    if (same_fastest > 0 && same_fastest % 40 == 0)
-      spdlog::info("pack: t = {:.3f} s, one stone keeps moving ({}); {}", e.time(),
+    RestCriteria but_speed = p.rest;
+    but_speed.max_speed = std::numeric_limits<double>::infinity();
+    const bool only_speed = fast && last.at_rest(but_speed);
+    if ((same_fastest > 0 && same_fastest % 40 == 0) || (only_speed && check % 40 == 0))
+      spdlog::info("pack: t = {:.3f} s, {} ({}); {}", e.time(),
+                   only_speed ? "at rest but for its fastest stones" : "one stone keeps moving",
                    last.failures(p.rest), describe_clump(e, fastest));
     if (ok && passed_once) return true;
     passed_once = ok;
