@@ -285,10 +285,11 @@ std::unique_ptr<Engine> crib_engine(const CribBed& bed, const CribBedSpec& spec,
     e->add_boundary(std::make_shared<RigidWall>(fmt::format("sleeper {}", k), box, 3, pose));
   }
   // The stones numbered in space (spatial_order, cells of the largest stone),
-  // not in pour order: the layer's and the cribs' stones would otherwise lie
-  // apart in memory and each thread's part would span the whole section
-  // (7.1e6 sphere-steps/s on the full section's stiff phases, 2 threads,
-  // against 1.6e7 for the spatially numbered loaded stage; docs/notes/app.md).
+  // not in pour order, where the layer's and the cribs' stones would lie apart
+  // in memory and each thread's part would span the whole section. Measured
+  // (docs/notes/app.md, session 20): the quick section's pour 4.5 -> 3.5 min;
+  // the full section's stiff phases 7.1e6 sphere-steps/s either way, there
+  // bound by the pair histories' memory traffic.
   double cell = 0.0;
   for (const auto& t : bed.templates)
     for (std::size_t i = 0; i < t.size(); ++i)
