@@ -97,7 +97,7 @@ PreparedTrack& prepared(int threads) {
   if (smoke() && std::getenv("TRACKBED_BENCH_TRACK_SCENARIO") == nullptr) {
     // A short pour (no rest test) and seating: seconds, not the minutes of the real bed.
     std::string text = read_text(file);
-    text = replace(text, "settle_duration = 0.4", "settle_duration = 0.01");
+    text = replace(text, "settle_duration = 0.4", "settle_duration = 0.05");
     text = replace(text, "seat_duration = 0.5", "seat_duration = 0.065");
     text += "\n[rest]\nrequire = false\n";
     file = p.out / "tiny_track_smoke.toml";

@@ -135,6 +135,14 @@ TEST(ScenarioSchema, RefusesOutOfRangeValue) {
       m4.find("key 'time.newton_tolerance': value 0 is out of range; allowed: 0 < x <= 0.001"),
       std::string::npos)
       << m4;
+  // A pour phase runs ten rest intervals (0.05 s) before its first test: a
+  // shorter bound is refused, not raised without a word as it once was.
+  const std::string m5 = refusal(
+      replace(kDem, "duration = 0.01", "duration = 0.01\n[ballast]\nsettle_duration = 0.01"));
+  EXPECT_NE(m5.find("key 'ballast.settle_duration': value 0.01 is out of range; allowed: 0.05 <= "
+                    "x <= 100 [s]"),
+            std::string::npos)
+      << m5;
 }
 
 // The track's FE steps: modified Newton to time.newton_tolerance, the energy

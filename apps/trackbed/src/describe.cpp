@@ -109,7 +109,7 @@ std::string describe_scenario(const Scenario& s) {
     // three phases of ballast.settle_duration plus the vibration.
     const double poured =
         std::ceil(bb * w * h * 1.2 * (1.0 - 0.42) / mean_volume) * lib.mean_spheres();
-    const double settle = std::max(0.05, s.ballast.settle_duration);
+    const double settle = s.ballast.settle_duration;  // >= 0.05 s (the schema)
     const bool slippery = s.ballast.pour_friction != dem_mat->friction;
     const double pour_time =
         settle * (2.0 + (s.ballast.shoulders == "held" && slippery ? 1.0 : 0.0)) +

@@ -106,7 +106,7 @@ g::BallastPackParams TrackSimulation::pack_params() const {
   p.stone = dem_material(s_.material(b.material));
   p.boundary_material = dem_material(s_.material("embankment"));
   p.local_damping = b.local_damping;
-  p.max_settle_time = std::max(0.05, b.settle_duration);
+  p.max_settle_time = b.settle_duration;  // >= 0.05 s (the schema's range)
   p.vibration_time = b.vibration_duration;
   p.time_step_fraction = s_.time.dem_dt_factor;
   p.seed = s_.seed;

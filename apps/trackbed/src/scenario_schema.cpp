@@ -177,8 +177,9 @@ std::shared_ptr<const TableSpec> build_schema() {
            1.0, 0.2, 5.0),
        num("settle_duration", "s",
            "upper bound of each settling phase of the pour (the rest test of [rest] ends it); "
-           "the phases at pour_young_modulus get sqrt(E / pour E) times as long, the same steps",
-           0.5, 0.0, 100.0),
+           "the phases at pour_young_modulus get sqrt(E / pour E) times as long, the same steps; "
+           "at least 0.05 s, the ten rest intervals a phase runs before it is tested",
+           0.5, 0.05, 100.0),
        num("pour_friction", "-",
            "inter-stone friction while pouring and in the first settle (and vibration); the "
            "stone's own friction is restored for the final settle (docs/DESIGN.md, the bed)",
