@@ -355,9 +355,10 @@ TEST(CribBed, SlowTwoStiffnessPourEndsAtRestAtTheStonesOwnStiffness) {
 
 // (e) The same seed and thread count give the same bed bit for bit (each
 // phase cut short at 0.2 s: every step of the process is still taken).
-// The second bed is built in the two halves a caller that keeps the layer uses
-// (the app caches it): the same bed, bit for bit, as pack_crib_bed's.
-TEST(CribBed, SlowSameSeedSameBedBitForBitAlsoFromAKeptLayer) {
+// The second bed is built in the three parts a caller that keeps the layer and
+// the poured cribs uses (the app caches both): the same bed, bit for bit, as
+// pack_crib_bed's.
+TEST(CribBed, SlowSameSeedSameBedBitForBitAlsoFromAKeptLayerAndPour) {
   const CribBedSpec spec = test_section();
   const TemplateLibrary lib = test_library();
   BallastPackParams p = test_params();
@@ -366,7 +367,18 @@ TEST(CribBed, SlowSameSeedSameBedBitForBitAlsoFromAKeptLayer) {
   const CribBed a = pack_crib_bed(lib, g, spec, test_floor(), p);
   const BallastPack layer = pack_crib_layer(lib, g, spec, test_floor(), p);
   const BallastPack kept = layer;  // as a cache gives it back
-  const CribBed b = pack_cribs_on(kept, lib, g, spec, test_floor(), p);
+  const CribPour pour = pour_cribs_on(kept, lib, g, spec, test_floor(), p);
+  const CribPour kept_pour = pour;  // as a cache gives it back
+  const CribBed b = settle_cribs(kept_pour, lib, g, spec, test_floor(), p);
+  // A pour of another number of sleepers is refused, naming what to give.
+  CribBedSpec fewer = spec;
+  fewer.sleepers.pop_back();
+  try {
+    (void)settle_cribs(kept_pour, lib, g, fewer, test_floor(), p);
+    ADD_FAILURE() << "a pour of other sleepers was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("pour_cribs_on"), std::string::npos) << e.what();
+  }
   EXPECT_EQ(a.layer.steps, layer.report.steps);
   EXPECT_EQ(a.report.simulated_time, b.report.simulated_time);
   // A layer from another library is refused, naming what to give.
@@ -388,5 +400,8 @@ TEST(CribBed, SlowSameSeedSameBedBitForBitAlsoFromAKeptLayer) {
   for (std::size_t k = 0; k < a.sleeper_centres.size(); ++k)
     EXPECT_EQ(a.sleeper_centres[k], b.sleeper_centres[k]);
   EXPECT_EQ(a.crib_porosity, b.crib_porosity);
+  EXPECT_EQ(a.layer_porosity, b.layer_porosity);
+  EXPECT_EQ(a.report.profile_porosity, b.report.profile_porosity);
+  EXPECT_EQ(a.report.phases_not_at_rest, b.report.phases_not_at_rest);
   EXPECT_EQ(a.report.steps, b.report.steps);
 }

@@ -95,7 +95,28 @@ void TrackSimulation::pack_cribs(ProgressLine& progress) {
     spdlog::info("pour: the layer under the sleepers, {} clumps, cached in {}", layer.clumps.size(),
                  layer_path.string());
   }
-  const g::CribBed bed = g::pack_cribs_on(layer, library_, gradation(), spec, floor, watched);
+  // The cribs poured and stiffened, cached too: the settle that follows is
+  // rebuilt from the stones' positions alone, so a run stopped in it (or one
+  // that studies it) restarts it bit for bit, without the hour before it.
+  const auto pour_path =
+      ctx_.cache_dir / (cache_key("crib-pour", key.str() + " crib-pour-1") + ".bin");
+  g::CribPour pour;
+  if (s_.ballast.cache && std::filesystem::exists(pour_path)) {
+    const std::string bytes = read_bytes(pour_path);
+    const std::string what = "the cached crib pour " + pour_path.string();  // outlives r
+    ByteReader r(bytes, what);
+    pour = read_crib_pour(r, library_, pp.stone.density);
+    spdlog::info("pour: the cribs poured on the layer, {} clumps, from the cache {}",
+                 pour.bed.clumps.size(), pour_path.string());
+  } else {
+    pour = g::pour_cribs_on(layer, library_, gradation(), spec, floor, watched);
+    ByteWriter cw;
+    write_crib_pour(cw, pour);
+    write_file_atomic(pour_path, cw.bytes());
+    spdlog::info("pour: the cribs poured on the layer, {} clumps, cached in {}",
+                 pour.bed.clumps.size(), pour_path.string());
+  }
+  const g::CribBed bed = g::settle_cribs(pour, library_, gradation(), spec, floor, watched);
   progress.finish();
   clumps_ = bed.clumps;
   crib_sleeper_centres_ = bed.sleeper_centres;

@@ -1,4 +1,4 @@
-// The cache file of a packed bed's layer (pack_cache.hpp).
+// The cache files of a track section's pour (pack_cache.hpp).
 #include "trackbed/app/pack_cache.hpp"
 
 #include <trackbed/granular/clump_template.hpp>
@@ -74,26 +74,76 @@ struct Get {
   }
 };
 
+// A CribPour's fields past its clumps and report, in the file's order.
+template <class F>
+void crib_pour_fields(granular::CribPour& p, F&& f) {
+  granular::CribBed& b = p.bed;
+  report_fields(b.layer, f);
+  f(b.crib_poured);
+  f(b.crib_porosity);
+  f(b.layer_porosity);
+  f(p.top);
+  f(p.time_step);
+  f(p.crib_sought);
+  f(p.sleeper_volume);
+}
+
+std::vector<granular::ClumpTemplate> library_templates(const granular::TemplateLibrary& library,
+                                                       double density, std::vector<double>& sieve) {
+  std::vector<granular::ClumpTemplate> out;
+  for (const auto& sh : library.shapes) {
+    out.push_back(granular::to_clump_template(sh, density, 0));
+    sieve.push_back(sh.sieve_size);
+  }
+  return out;
+}
+
+void write_clumps_and_report(core::ByteWriter& w, const std::vector<granular::PackedClump>& clumps,
+                             const granular::BallastPackReport& report) {
+  w.put<std::uint64_t>(clumps.size());
+  for (granular::PackedClump c : clumps) clump_fields(c, Put{w});
+  granular::BallastPackReport r = report;  // the visitor takes it by reference
+  report_fields(r, Put{w});
+}
+
 }  // namespace
 
 void write_ballast_pack(core::ByteWriter& w, const granular::BallastPack& pack) {
-  w.put<std::uint64_t>(pack.clumps.size());
-  for (granular::PackedClump c : pack.clumps) clump_fields(c, Put{w});
-  granular::BallastPackReport r = pack.report;  // the visitor takes it by reference
-  report_fields(r, Put{w});
+  write_clumps_and_report(w, pack.clumps, pack.report);
 }
 
 granular::BallastPack read_ballast_pack(core::ByteReader& r,
                                         const granular::TemplateLibrary& library, double density) {
   granular::BallastPack pack;
-  for (const auto& sh : library.shapes) {
-    pack.templates.push_back(granular::to_clump_template(sh, density, 0));
-    pack.template_sieve.push_back(sh.sieve_size);
-  }
+  pack.templates = library_templates(library, density, pack.template_sieve);
   pack.clumps.resize(r.get<std::uint64_t>());
   for (auto& c : pack.clumps) clump_fields(c, Get{r});
   report_fields(pack.report, Get{r});
   return pack;
+}
+
+void write_crib_pour(core::ByteWriter& w, const granular::CribPour& pour) {
+  write_clumps_and_report(w, pour.bed.clumps, pour.bed.report);
+  w.put<std::uint64_t>(pour.bed.sleeper_centres.size());
+  for (const auto& c : pour.bed.sleeper_centres)
+    for (int k = 0; k < 3; ++k) w.put<double>(c[k]);
+  granular::CribPour p = pour;  // the visitor takes it by reference
+  crib_pour_fields(p, Put{w});
+}
+
+granular::CribPour read_crib_pour(core::ByteReader& r, const granular::TemplateLibrary& library,
+                                  double density) {
+  granular::BallastPack pack = read_ballast_pack(r, library, density);
+  granular::CribPour p;
+  p.bed.templates = std::move(pack.templates);
+  p.bed.template_sieve = std::move(pack.template_sieve);
+  p.bed.clumps = std::move(pack.clumps);
+  p.bed.report = std::move(pack.report);
+  p.bed.sleeper_centres.resize(r.get<std::uint64_t>());
+  for (auto& c : p.bed.sleeper_centres)
+    for (int k = 0; k < 3; ++k) c[k] = r.get<double>();
+  crib_pour_fields(p, Get{r});
+  return p;
 }
 
 }  // namespace trackbed::app

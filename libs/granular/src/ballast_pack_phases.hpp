@@ -37,10 +37,12 @@ class ProgressReporter {
   ProgressReporter(const BallastPackParams& p, std::vector<double> limits)
       : p_(p), count_(static_cast<int>(limits.size())), limits_(std::move(limits)) {}
   // Counts `time` [s] and `steps` of earlier work (another reporter's phases)
-  // as done before this reporter's first phase.
-  void continue_after(double time, std::int64_t steps) {
+  // as done before this reporter's first phase; the first `phases` of its own
+  // limits are among them (a pour resumed from a cache point).
+  void continue_after(double time, std::int64_t steps, int phases = 0) {
     done_time_ = time;
     done_steps_ = steps;
+    index_ = phases;
   }
   // Starts phase `name` on `e`, to end by `limit` [s] of `e`'s time from now.
   void begin(const char* name, const Engine& e, double limit) {

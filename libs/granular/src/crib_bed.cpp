@@ -473,8 +473,73 @@ CribBed pack_crib_bed(const TemplateLibrary& library, const SieveGradation& targ
 }
 
 CribBed pack_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
-                      const SieveGradation& target, const CribBedSpec& spec_in,
+                      const SieveGradation& target, const CribBedSpec& spec,
                       std::shared_ptr<Boundary> floor, const BallastPackParams& params) {
+  return settle_cribs(pour_cribs_on(layer, library, target, spec, floor, params), library, target,
+                      spec, floor, params);
+}
+
+namespace {
+
+double mean_diameter_of(const TemplateLibrary& library) {
+  double d = 0.0;
+  for (const auto& s : library.shapes) d += s.equivalent_diameter();
+  return d / static_cast<double>(library.shapes.size());
+}
+
+// Whether the pour is softened, and slippery (pour_cribs_on's phases).
+bool soft_pour(const BallastPackParams& p) { return p.pour_youngs_modulus > 0.0; }
+bool slippery_pour(const BallastPackParams& p) {
+  return p.pour_friction >= 0.0 && p.pour_friction != p.stone.friction;
+}
+
+// The crib phases' bounds [s], in the order they run (the progress reports').
+std::vector<double> crib_phase_limits(const BallastPackParams& p) {
+  std::vector<double> limits{detail::soft_settle_time(p)};
+  if (soft_pour(p)) limits.push_back(p.pour_stiffening_time);
+  if (soft_pour(p) || slippery_pour(p)) limits.push_back(p.max_settle_time);
+  limits.push_back(p.max_settle_time);
+  return limits;
+}
+
+// Runs settle phases of the cribs, counting them into `rep`.
+class CribPhases {
+ public:
+  CribPhases(const BallastPackParams& p, double mean_diameter, BallastPackReport& rep,
+             detail::ProgressReporter& progress)
+      : p_(p), d_(mean_diameter), rep_(rep), progress_(progress) {}
+  // Settles `e` as phase `phase` (at least `min_time`, at most `limit` [s]);
+  // returns whether it came to rest.
+  bool run(Engine& e, const char* phase, double min_time, double limit) {
+    progress_.begin(phase, e, limit);
+    const bool ok = note(detail::settle(e, min_time, d_, p_, last_, progress_, limit), phase);
+    progress_.end(e);
+    rep_.simulated_time += e.time();
+    rep_.steps += e.step_count();
+    return ok;
+  }
+
+ private:
+  bool note(bool ok, const char* phase) {
+    rep_.rest_failures = ok ? "" : fmt::format("{}: {}", phase, last_.failures(p_.rest));
+    if (!ok)
+      rep_.phases_not_at_rest +=
+          fmt::format("{}{}", rep_.phases_not_at_rest.empty() ? "" : ", ", phase);
+    return ok;
+  }
+  const BallastPackParams& p_;
+  double d_;
+  BallastPackReport& rep_;
+  detail::ProgressReporter& progress_;
+  RestMeasures last_;
+};
+
+}  // namespace
+
+CribPour pour_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
+                       const SieveGradation& /*target: measured once the bed is finished*/,
+                       const CribBedSpec& spec_in, std::shared_ptr<Boundary> floor,
+                       const BallastPackParams& params) {
   const CribBedSpec spec = checked_spec(library, spec_in, floor);
   if (layer.clumps.empty() || layer.templates.size() != library.shapes.size())
     throw std::invalid_argument(fmt::format(
@@ -491,17 +556,15 @@ CribBed pack_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
   const double z_cut = ext.z0 + spec.layer_height;
   const bool held = params.trim && params.shoulders == Shoulders::Held;
 
-  CribBed bed;
+  CribPour out;
+  CribBed& bed = out.bed;
   bed.templates = layer.templates;
   bed.template_sieve = layer.template_sieve;
   bed.layer = layer.report;
-  double mean_volume = 0.0, mean_diameter = 0.0;
-  for (const auto& s : library.shapes) {
-    mean_volume += s.volume;
-    mean_diameter += s.equivalent_diameter();
-  }
+  double mean_volume = 0.0;
+  for (const auto& s : library.shapes) mean_volume += s.volume;
   mean_volume /= static_cast<double>(library.shapes.size());
-  mean_diameter /= static_cast<double>(library.shapes.size());
+  const double mean_diameter = mean_diameter_of(library);
 
   // 2. The sleepers: each box lowered until it touches the highest sphere
   //    under its footprint (the floor if there is none).
@@ -555,9 +618,7 @@ CribBed pack_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
 
   // The pour's materials (softened and slippery as the layer's), then the
   // stone's own.
-  const bool soft = params.pour_youngs_modulus > 0.0;
-  const bool slippery =
-      params.pour_friction >= 0.0 && params.pour_friction != params.stone.friction;
+  const bool soft = soft_pour(params);
   BallastPackParams pour = params;
   Material pour_sleeper = spec.sleeper_material;
   if (soft) {
@@ -566,40 +627,19 @@ CribBed pack_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
     pour.boundary_material.youngs_modulus *= factor;
     pour_sleeper.youngs_modulus *= factor;
   }
-  if (slippery) pour.stone.friction = params.pour_friction;
-  const double soft_limit = detail::soft_settle_time(params);
-  std::vector<double> limits{soft_limit};  // the phases' bounds, in the order they run
-  if (soft) limits.push_back(params.pour_stiffening_time);
-  if (soft || slippery) limits.push_back(params.max_settle_time);
-  limits.push_back(params.max_settle_time);
-  detail::ProgressReporter progress(params, std::move(limits));
+  if (slippery_pour(params)) pour.stone.friction = params.pour_friction;
+  detail::ProgressReporter progress(params, crib_phase_limits(params));
   progress.continue_after(layer.report.simulated_time, layer.report.steps);
   BallastPackReport& rep = bed.report;
   rep.simulated_time = layer.report.simulated_time;
   rep.steps = layer.report.steps;
   rep.phases_not_at_rest = layer.report.phases_not_at_rest;
-  RestMeasures last;
-  auto note = [&](bool ok, const char* phase) {
-    rep.rest_failures = ok ? "" : fmt::format("{}: {}", phase, last.failures(params.rest));
-    if (!ok)
-      rep.phases_not_at_rest +=
-          fmt::format("{}{}", rep.phases_not_at_rest.empty() ? "" : ", ", phase);
-    return ok;
-  };
-  auto run = [&](std::unique_ptr<Engine>& e, const char* phase, double min_time, double limit) {
-    progress.begin(phase, *e, limit);
-    const bool ok =
-        note(detail::settle(*e, min_time, mean_diameter, params, last, progress, limit), phase);
-    progress.end(*e);
-    rep.simulated_time += e->time();
-    rep.steps += e->step_count();
-    return ok;
-  };
+  CribPhases phases(params, mean_diameter, rep, progress);
   auto e = crib_engine(bed, spec, pour, pour_sleeper, floor, held, &pour_walls, all, top);
   e->set_time_step(e->estimate_time_step());
   rep.pour_time_step = e->time_step();
   const double fall = std::sqrt(2.0 * (top - z_cut) / (kG * (1.0 - params.local_damping)));
-  run(e, "cribs: pour", fall, soft_limit);
+  phases.run(*e, "cribs: pour", fall, detail::soft_settle_time(params));
   if (soft) {
     // Stiffened at the pour's friction (BallastPackParams::pour_stiffening_time).
     const double t0 = e->time();
@@ -608,23 +648,59 @@ CribBed pack_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
     rep.simulated_time += e->time() - t0;
     rep.steps += e->step_count() - s0;
   }
-  if (soft || slippery) {
-    // Same step as the pour unless it was softened (then the real one's).
-    const double dt = soft ? 0.0 : e->time_step();
-    e = crib_engine(bed, spec, params, spec.sleeper_material, floor, held, &pour_walls,
-                    state_of(*e), top);
+  bed.clumps = state_of(*e);
+  out.top = top;
+  // Same step as the pour unless it was softened (then the real one's).
+  out.time_step = soft ? 0.0 : e->time_step();
+  out.crib_sought = n_crib;
+  out.sleeper_volume = sleeper_volume;
+  return out;
+}
+
+CribBed settle_cribs(const CribPour& pour, const TemplateLibrary& library,
+                     const SieveGradation& target, const CribBedSpec& spec_in,
+                     std::shared_ptr<Boundary> floor, const BallastPackParams& params) {
+  const CribBedSpec spec = checked_spec(library, spec_in, floor);
+  if (pour.bed.templates.size() != library.shapes.size() ||
+      pour.bed.sleeper_centres.size() != spec.sleepers.size())
+    throw std::invalid_argument(fmt::format(
+        "settle_cribs: the pour has {} templates and {} sleepers, the library {} shapes and the "
+        "spec {} sleepers; give the pour pour_cribs_on made from this library and spec",
+        pour.bed.templates.size(), pour.bed.sleeper_centres.size(), library.shapes.size(),
+        spec.sleepers.size()));
+  const PackRegion& region = spec.region;
+  const Extent ext = extent_of(region.profile);
+  const bool held = params.trim && params.shoulders == Shoulders::Held;
+  const double mean_diameter = mean_diameter_of(library);
+  const double top = pour.top;
+  const double sleeper_volume = pour.sleeper_volume;
+  const int n_crib = pour.crib_sought;
+  const PourSides pour_walls = pour_sides(region, top + 1.0);
+  CribBed bed = pour.bed;
+  BallastPackReport& rep = bed.report;
+  const BallastPackReport& layer_report = bed.layer;
+  // The phases after pour_cribs_on's (its pour, and its stiffening if soft).
+  detail::ProgressReporter progress(params, crib_phase_limits(params));
+  progress.continue_after(rep.simulated_time, rep.steps, soft_pour(params) ? 2 : 1);
+  CribPhases phases(params, mean_diameter, rep, progress);
+  std::vector<PackedClump> state = bed.clumps;
+  double dt = pour.time_step;
+  if (soft_pour(params) || slippery_pour(params)) {
+    auto e =
+        crib_engine(bed, spec, params, spec.sleeper_material, floor, held, &pour_walls, state, top);
     e->set_time_step(dt > 0.0 ? dt : e->estimate_time_step());
-    run(e, "cribs: settle", 10.0 * params.rest.interval, params.max_settle_time);
+    phases.run(*e, "cribs: settle", 10.0 * params.rest.interval, params.max_settle_time);
+    state = state_of(*e);
+    dt = e->time_step();
   }
 
   // 4. Trim to the profile (centres above the top level or outside) and off
   //    the sleepers' tops, settle.
-  const double dt = e->time_step();
   //    Held: also those with a sphere above the top level that the shoulder's
   //    plane, which replaces the pour's vertical side there, would cut.
   std::vector<PackedClump> kept;
   const auto planes = held ? side_walls(region, 1) : std::vector<std::shared_ptr<PlaneWall>>{};
-  for (const auto& c : trim_to_profile(state_of(*e), region)) {
+  for (const auto& c : trim_to_profile(state, region)) {
     bool out = false;  // its centre over a sleeper's top face, or cut by a plane
     for (std::size_t k = 0; k < spec.sleepers.size() && !out; ++k)
       out = footprint_distance(spec.sleepers[k], c.position.x(), c.position.y()) == 0.0 &&
@@ -638,10 +714,11 @@ CribBed pack_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
     }
     if (!out) kept.push_back(c);
   }
-  e = crib_engine(bed, spec, params, spec.sleeper_material, floor, held, nullptr, kept, top);
+  auto e = crib_engine(bed, spec, params, spec.sleeper_material, floor, held, nullptr, kept, top);
   e->set_time_step(dt);
   rep.time_step = dt;
-  rep.settled = run(e, "cribs: final settle", 10.0 * params.rest.interval, params.max_settle_time);
+  rep.settled =
+      phases.run(*e, "cribs: final settle", 10.0 * params.rest.interval, params.max_settle_time);
   rep.rest = measure_rest(*e, mean_diameter);
 
   // Report, as pack_ballast's.
@@ -661,7 +738,7 @@ CribBed pack_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
   rep.sieve = target.sieve();
   rep.passing = passing_by_mass(rep.sieve, sizes, masses);
   rep.target_passing = target.passing();
-  rep.poured_clumps = layer.report.poured_clumps + bed.crib_poured;
+  rep.poured_clumps = layer_report.poured_clumps + bed.crib_poured;
   for (const auto& c : e->contacts()) {
     if (c.sphere_b < 0) continue;
     const double rmin = std::min(e->sphere_radii()[static_cast<std::size_t>(c.sphere_a)],
@@ -707,7 +784,7 @@ CribBed pack_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
       "pack_crib_bed: {} clumps ({} spheres, {:.2f} kg): {} in the layer, {} poured above it "
       "({} places not found); porosity of the cribs {:.3f}, of the layer under the sleepers "
       "{:.3f}; {} steps, settled {}",
-      rep.clumps, rep.spheres, rep.mass, layer.report.clumps, bed.crib_poured,
+      rep.clumps, rep.spheres, rep.mass, layer_report.clumps, bed.crib_poured,
       n_crib - bed.crib_poured, bed.crib_porosity, bed.layer_porosity, rep.steps, rep.settled);
   return bed;
 }

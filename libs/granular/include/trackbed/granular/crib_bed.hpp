@@ -141,12 +141,56 @@ BallastPack pack_crib_layer(const TemplateLibrary& library, const SieveGradation
                             const BallastPackParams& params);
 
 /// Steps 2-4 on `layer`, which pack_crib_layer made from the same library,
-/// spec, floor and params: pack_crib_bed's result, bit for bit. Throws as
+/// spec, floor and params: pack_crib_bed's result, bit for bit (it is
+/// settle_cribs of pour_cribs_on). Throws as
 /// pack_crib_bed does, and std::invalid_argument for a layer with no clumps or
 /// with other templates than the library's (a layer from other inputs).
 CribBed pack_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
                       const SieveGradation& target, const CribBedSpec& spec,
                       std::shared_ptr<Boundary> floor, const BallastPackParams& params);
+
+/// The cribs poured on a layer and, with BallastPackParams::pour_youngs_modulus,
+/// stiffened to the stones' own modulus: pack_cribs_on's steps 2 and 3 up to the
+/// settle at the stones' own friction. A cache point: settle_cribs builds its
+/// engines from these positions alone, so it finishes the same bed, bit for
+/// bit, from a CribPour kept by a caller (the app caches it: on the full
+/// section the steps before it take an hour, the settle after it is where a
+/// bed that will not come to rest is studied).
+struct CribPour {
+  /// The bed so far: templates, template_sieve, layer, sleeper_centres and
+  /// crib_poured as in the finished bed; clumps the stones as the pour (and
+  /// its stiffening) left them, layer and cribs; report's simulated_time,
+  /// steps, pour_time_step, phases_not_at_rest and rest_failures so far.
+  CribBed bed;
+  /// The highest sphere top at step 3's placement [m]: the pour's walls reach
+  /// 1 m above it.
+  double top = 0.0;
+  /// The step the settle continues with [s]; 0: estimated anew at the stones'
+  /// own stiffness (after a softened pour).
+  double time_step = 0.0;
+  /// The clumps step 3 sought to place (bed.crib_poured of them found room) [-].
+  int crib_sought = 0;
+  /// The sleepers' volume inside the region's profile [m^3] (the profile
+  /// porosity's denominator leaves it out).
+  double sleeper_volume = 0.0;
+};
+
+/// Steps 2 and 3 on `layer` (as pack_cribs_on): the sleepers laid, the cribs
+/// poured and stiffened; settle_cribs finishes the bed. Throws as
+/// pack_cribs_on does.
+CribPour pour_cribs_on(const BallastPack& layer, const TemplateLibrary& library,
+                       const SieveGradation& target, const CribBedSpec& spec,
+                       std::shared_ptr<Boundary> floor, const BallastPackParams& params);
+
+/// The rest of step 3 and step 4 on `pour`, which pour_cribs_on made from the
+/// same library, spec, floor and params: the settle at the stones' own
+/// friction, the trim, the final settle and the report; pack_cribs_on's
+/// result, bit for bit. Throws as pack_cribs_on does, and
+/// std::invalid_argument for a pour with other templates than the library's
+/// or with another number of sleepers than `spec`.
+CribBed settle_cribs(const CribPour& pour, const TemplateLibrary& library,
+                     const SieveGradation& target, const CribBedSpec& spec,
+                     std::shared_ptr<Boundary> floor, const BallastPackParams& params);
 
 /// The part of `region` at or below z = `z` [m] (its profile clipped by the
 /// horizontal line; the y range and flags kept): the layer's region of step 1.
