@@ -191,6 +191,8 @@ std::string TrackSimulation::pack_key() const {
   if (pp.pour_youngs_modulus > 0.0)
     key << " pour_E " << pp.pour_youngs_modulus << " stiffened " << pp.pour_stiffening_time;
   key << " pack-5";  // the packer's version: a changed packing never reuses old beds
+  // A section's rollers are the stone's material since session 21 (pack_ballast).
+  if (is_section()) key << " rollers of stone";
   return key.str();
 }
 
@@ -244,12 +246,15 @@ void TrackSimulation::pack(ProgressLine& progress) {
 std::function<void(const g::PackProgress&)> TrackSimulation::pour_progress(ProgressLine& progress) {
   // The pour's progress line: its time against the latest it can end (each
   // phase stops early once the rest test holds) and what the test still lacks.
+  // Its rate counts the steps of this run alone: a pour resumed from a cache
+  // point reports the steps of the phases before it too.
   const auto wall0 = std::chrono::steady_clock::now();
-  return [&progress, wall0](const g::PackProgress& pr) {
+  return [&progress, wall0, steps0 = std::int64_t{-1}](const g::PackProgress& pr) mutable {
+    if (steps0 < 0) steps0 = pr.steps;
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     progress.update("pour", pr.time, pr.time_bound, 0, 0,
-                    wall > 0.0 ? static_cast<double>(pr.steps) * pr.spheres / wall : 0.0,
+                    wall > 0.0 ? static_cast<double>(pr.steps - steps0) * pr.spheres / wall : 0.0,
                     fmt::format("phase {}/{} {}{}{}", pr.phase_index, pr.phase_count, pr.phase,
                                 pr.rest.empty() ? "" : "; rest: ", pr.rest),
                     true);
@@ -258,8 +263,8 @@ std::function<void(const g::PackProgress&)> TrackSimulation::pour_progress(Progr
     if (stop_requested())
       throw std::runtime_error(fmt::format(
           "interrupted in the pour (phase {}/{} {}, t = {:.4g} s): a pour is cached only at the "
-          "end of a stage (a section's layer under the sleepers, then its cribs), so this "
-          "stage's work is lost; run again to pour it anew",
+          "end of a stage (a section's layer under the sleepers, its cribs poured, then "
+          "settled), so this stage's work is lost; run again to go on from the last",
           pr.phase_index, pr.phase_count, pr.phase, pr.time));
   };
 }

@@ -46,7 +46,7 @@ void TrackSimulation::pack_cribs(ProgressLine& progress) {
   key.precision(17);
   key << pack_key() << " cribs " << spec.layer_height << ' ' << s_.section.sleepers << ' ' << sp
       << ' ' << L << ' ' << W << ' ' << H << ' ' << sm.density << ' ' << sm.youngs_modulus << ' '
-      << sm.poisson_ratio << ' ' << sm.friction << ' ' << sm.restitution << " crib-2";
+      << sm.poisson_ratio << ' ' << sm.friction << ' ' << sm.restitution << " crib-3";
   const auto path = ctx_.cache_dir / (cache_key("cribs", key.str()) + ".bin");
   if (s_.ballast.cache && std::filesystem::exists(path)) {
     const std::string bytes = read_bytes(path);
@@ -76,7 +76,7 @@ void TrackSimulation::pack_cribs(ProgressLine& progress) {
   // less the sleepers (pack_key) and the layer's height.
   std::ostringstream layer_key;
   layer_key.precision(17);
-  layer_key << pack_key() << " crib layer " << spec.layer_height << " layer-1";
+  layer_key << pack_key() << " crib layer " << spec.layer_height << " layer-2";
   const auto layer_path = ctx_.cache_dir / (cache_key("crib-layer", layer_key.str()) + ".bin");
   const auto floor = embankment_top_floor();
   g::BallastPack layer;

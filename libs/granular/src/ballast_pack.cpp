@@ -58,10 +58,13 @@ Engine make_engine(const BallastPack& pack, const PackRegion& region, const Exte
   e.add_material(params.stone);
   e.add_material(params.boundary_material);
   // A track section's rollers and symmetry plane (DESIGN.md §9): material 2,
-  // the boundary material without friction; only such regions have it.
+  // the stone without friction, as the loaded stage's: a mirror of the bed, so
+  // that the bed is settled against the walls it is loaded against (they were
+  // the boundary material, 200 times softer, until session 21); only such
+  // regions have it.
   const bool frictionless = region.roller_y || region.symmetry_x_max;
   if (frictionless) {
-    Material roller = params.boundary_material;
+    Material roller = params.stone;
     roller.friction = 0.0;
     e.add_material(roller);
   }

@@ -254,7 +254,7 @@ std::unique_ptr<Engine> crib_engine(const CribBed& bed, const CribBedSpec& spec,
   auto e = std::make_unique<Engine>(s);
   e->add_material(pp.stone);
   e->add_material(pp.boundary_material);
-  Material roller = pp.boundary_material;
+  Material roller = pp.stone;  // rollers and the symmetry plane (pack_ballast's)
   roller.friction = 0.0;
   e->add_material(roller);
   e->add_material(sleeper);

@@ -218,8 +218,9 @@ struct BallastPack {
 /// material index 0 or 1 of the engine: 0 = params.stone, 1 =
 /// params.boundary_material), under gravity -9.81 z. `target` gives the
 /// sieves of the achieved gradation curve. A region with roller_y or
-/// symmetry_x_max adds engine material 2: boundary_material without friction,
-/// of which its rollers and symmetry plane are made. Throws
+/// symmetry_x_max adds engine material 2: the stone without friction, of
+/// which its rollers and symmetry plane are made (a mirror of the bed: a
+/// stone against it meets its own stiffness, as under load). Throws
 /// std::invalid_argument for an empty library or a bad region/params.
 BallastPack pack_ballast(const TemplateLibrary& library, const SieveGradation& target,
                          const PackRegion& region, std::shared_ptr<Boundary> floor,

@@ -28,8 +28,9 @@
 /// pack_ballast.
 ///
 /// Engine materials of steps 3-4: 0 the stone, 1 the boundary material (the
-/// floor may use it, held shoulders do), 2 the boundary material without
-/// friction (the rollers and the symmetry plane), 3 the sleepers'.
+/// floor may use it, held shoulders do), 2 the stone without friction (the
+/// rollers and the symmetry plane: a mirror of the bed, as the loaded stage's
+/// rollers are), 3 the sleepers'.
 
 #include <Eigen/Core>
 
