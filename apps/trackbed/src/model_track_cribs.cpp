@@ -26,6 +26,28 @@ std::string read_bytes(const std::filesystem::path& path) {
   return ss.str();
 }
 
+// What a stage of the section's pour made (`what`, e.g. "the layer under the
+// sleepers"): read from its cache file `path` when `use` and the file is
+// there, else made by `make` and written there for the next run.
+template <class T, class Make, class Read, class Write>
+T cached_stage(bool use, const std::filesystem::path& path, const std::string& what, Make&& make,
+               Read&& read, Write&& write) {
+  if (use && std::filesystem::exists(path)) {
+    const std::string bytes = read_bytes(path);
+    const std::string name = "the cached " + what + " " + path.string();  // outlives r
+    ByteReader r(bytes, name);
+    T made = read(r);
+    spdlog::info("pour: {}, from the cache {}", what, path.string());
+    return made;
+  }
+  T made = make();
+  ByteWriter w;
+  write(w, made);
+  write_file_atomic(path, w.bytes());
+  spdlog::info("pour: {}, cached in {}", what, path.string());
+  return made;
+}
+
 }  // namespace
 
 void TrackSimulation::pack_cribs(ProgressLine& progress) {
@@ -79,43 +101,21 @@ void TrackSimulation::pack_cribs(ProgressLine& progress) {
   layer_key << pack_key() << " crib layer " << spec.layer_height << " layer-2";
   const auto layer_path = ctx_.cache_dir / (cache_key("crib-layer", layer_key.str()) + ".bin");
   const auto floor = embankment_top_floor();
-  g::BallastPack layer;
-  if (s_.ballast.cache && std::filesystem::exists(layer_path)) {
-    const std::string bytes = read_bytes(layer_path);
-    const std::string what = "the cached layer " + layer_path.string();  // outlives r
-    ByteReader r(bytes, what);
-    layer = read_ballast_pack(r, library_, pp.stone.density);
-    spdlog::info("pour: the layer under the sleepers, {} clumps, from the cache {}",
-                 layer.clumps.size(), layer_path.string());
-  } else {
-    layer = g::pack_crib_layer(library_, gradation(), spec, floor, watched);
-    ByteWriter lw;
-    write_ballast_pack(lw, layer);
-    write_file_atomic(layer_path, lw.bytes());
-    spdlog::info("pour: the layer under the sleepers, {} clumps, cached in {}", layer.clumps.size(),
-                 layer_path.string());
-  }
+  const auto layer = cached_stage<g::BallastPack>(
+      s_.ballast.cache, layer_path, "layer under the sleepers",
+      [&] { return g::pack_crib_layer(library_, gradation(), spec, floor, watched); },
+      [&](ByteReader& r) { return read_ballast_pack(r, library_, pp.stone.density); },
+      write_ballast_pack);
   // The cribs poured and stiffened, cached too: the settle that follows is
   // rebuilt from the stones' positions alone, so a run stopped in it (or one
   // that studies it) restarts it bit for bit, without the hour before it.
   const auto pour_path =
       ctx_.cache_dir / (cache_key("crib-pour", key.str() + " crib-pour-1") + ".bin");
-  g::CribPour pour;
-  if (s_.ballast.cache && std::filesystem::exists(pour_path)) {
-    const std::string bytes = read_bytes(pour_path);
-    const std::string what = "the cached crib pour " + pour_path.string();  // outlives r
-    ByteReader r(bytes, what);
-    pour = read_crib_pour(r, library_, pp.stone.density);
-    spdlog::info("pour: the cribs poured on the layer, {} clumps, from the cache {}",
-                 pour.bed.clumps.size(), pour_path.string());
-  } else {
-    pour = g::pour_cribs_on(layer, library_, gradation(), spec, floor, watched);
-    ByteWriter cw;
-    write_crib_pour(cw, pour);
-    write_file_atomic(pour_path, cw.bytes());
-    spdlog::info("pour: the cribs poured on the layer, {} clumps, cached in {}",
-                 pour.bed.clumps.size(), pour_path.string());
-  }
+  const auto pour = cached_stage<g::CribPour>(
+      s_.ballast.cache, pour_path, "cribs poured on the layer",
+      [&] { return g::pour_cribs_on(layer, library_, gradation(), spec, floor, watched); },
+      [&](ByteReader& r) { return read_crib_pour(r, library_, pp.stone.density); },
+      write_crib_pour);
   const g::CribBed bed = g::settle_cribs(pour, library_, gradation(), spec, floor, watched);
   progress.finish();
   clumps_ = bed.clumps;
